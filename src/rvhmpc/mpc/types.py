@@ -1,0 +1,119 @@
+"""Problem data and result types shared by every per-horizon solver (reference and fast).
+
+The per-horizon nominal problem of one axis, eq. (6)-(7) of the paper, for horizon N:
+
+    min_{z_0..z_N, v_0..v_{N-1}}  sum_{j=0}^{N} ||z_j - r_j||_Q^2 + sum_{j=0}^{N-1} ||v_j||_R^2
+    s.t.  H_E (x - z_0) <= h_E                     (x in z_0 + E, eq. 7b)
+          z_{j+1} = A z_j + B v_j,   j = 0..N-1     (nominal dynamics)
+          z_lo <= z_j <= z_hi,        j = 0..N-1     (z_j in X - E)
+          v_lo <= v_j <= v_hi,        j = 0..N-1     (v_j in U - K E)
+          z_N = r_N                                  (terminal equality, eq. 7f)
+
+where r_j = r(k + j) is the caller's reference sequence. Bounds may be +-inf. The cost J reported by a
+solver excludes the gamma * N term, which the horizon search adds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["AxisQP", "HorizonSolution", "HorizonSolver"]
+
+
+@dataclass(frozen=True)
+class AxisQP:
+    """Everything the online problem of one axis needs; built once from a tube.
+
+    Attributes
+    ----------
+    name : str
+    A : (n, n) ndarray
+    B : (n, m) ndarray
+    K : (m, n) ndarray
+        Tube feedback, u = v + K (x - z).
+    E_H, E_h : (p, n), (p,) ndarray
+        Tube cross-section E = {e : E_H e <= E_h}.
+    z_lo, z_hi : (n,) ndarray
+        Tightened state box X - E (entries may be -inf/+inf).
+    v_lo, v_hi : (m,) ndarray
+        Tightened input box U - K E.
+    Q : (n, n) ndarray
+    R : (m, m) ndarray
+    N_max : int
+    """
+
+    name: str
+    A: NDArray[np.float64]
+    B: NDArray[np.float64]
+    K: NDArray[np.float64]
+    E_H: NDArray[np.float64]
+    E_h: NDArray[np.float64]
+    z_lo: NDArray[np.float64]
+    z_hi: NDArray[np.float64]
+    v_lo: NDArray[np.float64]
+    v_hi: NDArray[np.float64]
+    Q: NDArray[np.float64]
+    R: NDArray[np.float64]
+    N_max: int
+
+    @property
+    def n(self) -> int:
+        return self.A.shape[0]
+
+    @property
+    def m(self) -> int:
+        return self.B.shape[1]
+
+
+@dataclass(frozen=True)
+class HorizonSolution:
+    """Solution of the per-horizon problem for one axis and one N.
+
+    Attributes
+    ----------
+    N : int
+    feasible : bool
+    cost : float
+        J of eq. (6) without gamma N; ``inf`` when infeasible.
+    z : (N+1, n) ndarray or None
+        Nominal states; None when infeasible.
+    v : (N, m) ndarray or None
+        Nominal inputs; None when infeasible.
+    status : str
+        Solver status text ("optimal", "infeasible", "unconstrained-optimal", ...).
+    solve_time : float  [s]
+    """
+
+    N: int
+    feasible: bool
+    cost: float
+    z: NDArray[np.float64] | None
+    v: NDArray[np.float64] | None
+    status: str
+    solve_time: float = 0.0
+
+
+class HorizonSolver(Protocol):
+    """Solves the per-horizon problem of one axis for several horizons at one time step."""
+
+    qp: AxisQP
+
+    def solve(
+        self, x: NDArray[np.float64], r: NDArray[np.float64], horizons: Sequence[int]
+    ) -> list[HorizonSolution]:
+        """Solve for every N in ``horizons``.
+
+        Parameters
+        ----------
+        x : (n,) ndarray
+            Measured state x(k).
+        r : (N_max + 1, n) ndarray
+            Reference r(k), ..., r(k + N_max); row j is r(k + j).
+        horizons : sequence of int
+            Candidate horizons, each in [1, N_max].
+        """
+        ...
