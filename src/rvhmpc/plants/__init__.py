@@ -1,0 +1,52 @@
+"""Plants: the simulated vehicles the controller drives, and touchdown detection on the moving deck.
+
+* :class:`Plant` -- the protocol (``reset``, ``step(cmd, duration)``, ``state``, ``mass``) with the
+  shared types :class:`VehicleState` and :class:`Command` (:mod:`rvhmpc.plants.base`).
+* :class:`LinearPlant` -- the exactly discretised decoupled model of eq. (11) with additive
+  disturbances (:mod:`rvhmpc.plants.linear`).
+* :class:`RotorPyPlant` -- the nonlinear RotorPy multirotor with wind (:mod:`rvhmpc.plants.rotorpy_plant`;
+  needs the ``sim`` extra, imported only when used).
+* :class:`VehicleParams` -- the X500-like vehicle (:mod:`rvhmpc.plants.vehicle`).
+* :class:`TouchdownDetector` and its :class:`TouchdownReport` (:mod:`rvhmpc.plants.touchdown`).
+"""
+
+from rvhmpc.plants.base import (
+    Command,
+    Plant,
+    VehicleState,
+    body_rates_to_euler_rates,
+    euler_rates_to_body_rates,
+)
+from rvhmpc.plants.linear import DiscreteAxisModel, LinearPlant, UniformBoxDisturbance, hover_axis_models
+from rvhmpc.plants.rotorpy_plant import Integrator, RotorPyPlant, WindKind, make_wind
+from rvhmpc.plants.touchdown import (
+    TouchdownCriterion,
+    TouchdownDetector,
+    TouchdownReport,
+    TouchdownTolerances,
+    deck_angular_velocity,
+)
+from rvhmpc.plants.vehicle import GRAVITY, VehicleParams
+
+__all__ = [
+    "GRAVITY",
+    "Command",
+    "DiscreteAxisModel",
+    "Integrator",
+    "LinearPlant",
+    "Plant",
+    "RotorPyPlant",
+    "TouchdownCriterion",
+    "TouchdownDetector",
+    "TouchdownReport",
+    "TouchdownTolerances",
+    "UniformBoxDisturbance",
+    "VehicleParams",
+    "VehicleState",
+    "WindKind",
+    "body_rates_to_euler_rates",
+    "deck_angular_velocity",
+    "euler_rates_to_body_rates",
+    "hover_axis_models",
+    "make_wind",
+]

@@ -1,0 +1,580 @@
+"""Extended Kalman Filter that estimates and predicts the deck motion (the paper's reference estimation).
+
+The paper (Section V-C/D) predicts the platform state over the horizon with "a simple Extended Kalman
+Filter" from motion-capture pose measurements; it does not give the model. This module uses, for each of
+the six DOFs (x, y, z, roll, pitch, yaw) independently, a harmonic oscillator of unknown frequency
+around an unknown slowly drifting mean:
+
+.. math::
+    s = [c,\\ y,\\ \\dot y,\\ \\omega]^\\top, \\qquad
+    \\dot c = w_c, \\quad \\ddot y = -\\omega^2 y + w_a, \\quad \\dot \\omega = w_\\omega, \\qquad
+    z = c + y + v,
+
+with white noises w_c, w_a, w_omega and measurement noise v. The oscillator term is nonlinear in omega,
+hence the EKF.
+
+A single EKF of this model has a well-known failure: when its frequency guess is wrong, it explains the
+observed curvature by a large oscillation y around a wrong mean c, and locks into omega -> 0 (seen in
+about 1 of 7 random phases of the Stewart-platform motion). :class:`DeckEKF` therefore runs a small
+bank of identical EKFs started at log-spaced frequencies (``EKFConfig.initial_frequencies``) and, per
+DOF, reports the member with the largest exponentially forgotten innovation log-likelihood (a
+multiple-model adaptive estimator with hard selection). All members share one measurement stream.
+
+Algorithm (one call of :meth:`DeckEKF.update`)
+----------------------------------------------
+1. Time update over h = t - t_last with the exact rotation of the oscillator for each member's omega,
+   y+ = y cos(wh) + ydot sin(wh)/w, ydot+ = -y w sin(wh) + ydot cos(wh); the Jacobian includes the
+   derivatives with respect to omega. Process noise: c and omega random walks (q h), acceleration
+   noise on (y, ydot) with the double-integrator covariance q [[h^3/3, h^2/2], [h^2/2, h]]
+   (accurate for omega h << 1; omega h <= 0.25 at 20 Hz for omega <= 5 rad/s).
+2. Non-finite measurement -> status ``nan``: only step 1 is applied (the state is never touched by NaN).
+3. Innovation nu_i = z_i - (c_i + y_i), wrapped to (-pi, pi] for the angles (yaw wrap-around),
+   S_i = H P_i H^T + r_i; the squared Mahalanobis distance d2 = sum_i min_m nu_im^2 / S_im over the six
+   DOFs takes, per DOF, the member that finds the measurement most plausible (so a diverging selected
+   member cannot gate out the data the better members need).
+4. Gate: after ``gate_warmup`` accepted updates, d2 > ``gate_chi2`` -> status ``outlier`` (step 1 only).
+   After ``max_consecutive_outliers`` consecutive outliers the filter re-initialises the pose at the
+   measurement (keeping the frequency estimates), so that a real jump of the deck cannot lock it out.
+5. Otherwise every member makes its scalar Kalman update per DOF (Joseph form); omega is clipped to
+   [``min_frequency``, ``max_frequency``], the angle means are wrapped to (-pi, pi], and the member
+   scores L <- exp(-h / tau) L - (nu^2 / S + log S) / 2 select the reported member per DOF.
+
+Prediction (:meth:`DeckEKF.predict`) propagates the selected oscillators in closed form, so the j-step
+prediction costs the same for every j.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rvhmpc.platform.state import DeckState
+
+__all__ = ["DeckEKF", "EKFConfig", "EKFUpdate", "UpdateStatus", "wrap_angle"]
+
+logger = logging.getLogger(__name__)
+
+N_DOF = 6
+N_STATE = 4  # [c, y, ydot, omega] per DOF
+_IDX_C, _IDX_Y, _IDX_YD, _IDX_W = 0, 1, 2, 3
+_POSITION = slice(0, 3)
+_ANGLE = slice(3, 6)
+_H = np.array([1.0, 1.0, 0.0, 0.0])
+_DOF = np.arange(N_DOF)
+
+SMALL_FREQUENCY_H = 1e-6
+"""Below this value of omega * h [rad] the propagation uses the Taylor series of sin(wh)/w."""
+
+TIME_TOL = 1e-9
+"""Measurements older than the filter time by more than this [s] are rejected as ``stale``."""
+
+DEFAULT_FREQUENCY_BANK: tuple[float, ...] = tuple(float(0.1 * 2.0 ** (i / 2.0)) for i in range(11))
+"""Initial frequencies [rad/s] of the EKF bank: 0.1 * sqrt(2)^i, i = 0..10 (0.1 ... 3.2 rad/s)."""
+
+
+def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
+    """Wrap angles to (-pi, pi].
+
+    Parameters
+    ----------
+    angle : array_like  [rad]
+
+    Returns
+    -------
+    ndarray  [rad]
+        Same shape.
+    """
+    a = np.asarray(angle, dtype=float)
+    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+
+
+class UpdateStatus(str, Enum):
+    """Outcome of :meth:`DeckEKF.update`. Values compare equal to their strings (``status == "nan"``)."""
+
+    ACCEPTED = "accepted"
+    """Measurement fused."""
+    INITIALIZED = "initialized"
+    """First accepted measurement: the filter was initialised at it."""
+    REINITIALIZED = "reinitialized"
+    """Too many consecutive outliers: the pose was re-initialised at this measurement."""
+    NAN = "nan"
+    """Rejected: the measurement contains NaN or inf; the filter only predicted."""
+    OUTLIER = "outlier"
+    """Rejected: the Mahalanobis gate failed; the filter only predicted."""
+    STALE = "stale"
+    """Rejected: the measurement time is older than the filter time; nothing changed."""
+
+
+_ACCEPTING = (UpdateStatus.ACCEPTED, UpdateStatus.INITIALIZED, UpdateStatus.REINITIALIZED)
+
+
+@dataclass(frozen=True)
+class EKFUpdate:
+    """Result of one :meth:`DeckEKF.update` call.
+
+    Attributes
+    ----------
+    t : float  [s]
+        Measurement time.
+    status : UpdateStatus
+    mahalanobis2 : float  [-]
+        Squared Mahalanobis distance of the innovation summed over the six DOFs, per DOF for the most
+        plausible bank member (NaN when not computed: NaN measurement, first measurement, stale).
+    innovation : (6,) ndarray  [m, m, m, rad, rad, rad]
+        z - (c + y) of the selected members before the update (angles wrapped); NaN when not computed.
+    """
+
+    t: float
+    status: UpdateStatus
+    mahalanobis2: float
+    innovation: NDArray[np.float64]
+
+    @property
+    def accepted(self) -> bool:
+        """True if the measurement was fused (including (re-)initialisation)."""
+        return self.status in _ACCEPTING
+
+    @property
+    def reason(self) -> str | None:
+        """Rejection reason (``"nan"``, ``"outlier"``, ``"stale"``) or None if accepted."""
+        return None if self.accepted else self.status.value
+
+
+@dataclass(frozen=True)
+class EKFConfig:
+    """Tuning of :class:`DeckEKF`. Position entries apply to x, y, z; angle entries to roll, pitch, yaw.
+
+    Attributes
+    ----------
+    dt : float  [s]
+        Prediction step (the control period, Table I: 0.05 s).
+    horizon : int
+        Default number of prediction steps N_max (Table I: 30).
+    position_std : float  [m]
+        Measurement noise standard deviation of each position coordinate.
+    angle_std : float  [rad]
+        Measurement noise standard deviation of each Euler angle.
+    position_accel_psd : float  [m^2/s^3]
+        Spectral density of the white acceleration noise on the position oscillators: the model error
+        of a non-sinusoidal motion. Larger values track irregular (sea-state) motion better and
+        predict pure sinusoids worse.
+    angle_accel_psd : float  [rad^2/s^3]
+        Same for the attitude oscillators.
+    position_mean_psd : float  [m^2/s]
+        Random-walk density of the position means c (drift of the vessel's mean position).
+    angle_mean_psd : float  [rad^2/s]
+        Random-walk density of the attitude means (heading changes).
+    frequency_psd : float  [rad^2/s^3]
+        Random-walk density of the oscillation frequencies omega.
+    initial_frequencies : tuple of float  [rad/s]
+        Prior means of omega, one per bank member (a single value gives a plain EKF).
+    initial_frequency_rel_std : float  [-]
+        Prior standard deviation of each member's omega, relative to its prior mean.
+    initial_position_amplitude : float  [m]
+        Prior standard deviation of the position mean and oscillation (splits the first measurement
+        into c and y).
+    initial_angle_amplitude : float  [rad]
+        Same for the angles.
+    min_frequency, max_frequency : float  [rad/s]
+        Clip range of the omega estimates (0 < min < max; contains ``initial_frequencies``).
+    likelihood_time_constant : float  [s]
+        Forgetting time constant tau of the member scores.
+    gate_chi2 : float  [-]
+        Mahalanobis gate on the 6-DOF innovation; 38.3 is the 1 - 1e-6 quantile of chi2(6).
+    gate_warmup : int
+        Accepted updates before the gate is armed (the prior is crude at start-up).
+    max_consecutive_outliers : int
+        Consecutive outliers after which the pose is re-initialised at the measurement (>= 1).
+    """
+
+    dt: float = 0.05
+    horizon: int = 30
+    position_std: float = 0.01
+    angle_std: float = 0.01
+    position_accel_psd: float = 1e-4
+    angle_accel_psd: float = 1e-4
+    position_mean_psd: float = 1e-5
+    angle_mean_psd: float = 1e-5
+    frequency_psd: float = 1e-4
+    initial_frequencies: tuple[float, ...] = DEFAULT_FREQUENCY_BANK
+    initial_frequency_rel_std: float = 0.3
+    initial_position_amplitude: float = 0.5
+    initial_angle_amplitude: float = 0.3
+    min_frequency: float = 0.02
+    max_frequency: float = 5.0
+    likelihood_time_constant: float = 5.0
+    gate_chi2: float = 38.3
+    gate_warmup: int = 20
+    max_consecutive_outliers: int = 20
+
+    def __post_init__(self) -> None:
+        positive = (
+            "dt",
+            "position_std",
+            "angle_std",
+            "initial_frequency_rel_std",
+            "initial_position_amplitude",
+            "initial_angle_amplitude",
+            "min_frequency",
+            "max_frequency",
+            "likelihood_time_constant",
+            "gate_chi2",
+        )
+        nonnegative = (
+            "position_accel_psd",
+            "angle_accel_psd",
+            "position_mean_psd",
+            "angle_mean_psd",
+            "frequency_psd",
+        )
+        for name in positive:
+            val = getattr(self, name)
+            if not (math.isfinite(val) and val > 0.0):
+                raise ValueError(f"{name}: must be finite and > 0, got {val!r}")
+        for name in nonnegative:
+            val = getattr(self, name)
+            if not (math.isfinite(val) and val >= 0.0):
+                raise ValueError(f"{name}: must be finite and >= 0, got {val!r}")
+        for name, low in (("horizon", 0), ("gate_warmup", 0), ("max_consecutive_outliers", 1)):
+            val = getattr(self, name)
+            if isinstance(val, bool) or int(val) != val or val < low:
+                raise ValueError(f"{name}: must be an integer >= {low}, got {val!r}")
+        if self.min_frequency >= self.max_frequency:
+            raise ValueError(
+                f"max_frequency: must exceed min_frequency ({self.min_frequency}), got {self.max_frequency}"
+            )
+        freqs = tuple(float(f) for f in self.initial_frequencies)
+        if len(freqs) == 0:
+            raise ValueError("initial_frequencies: needs at least one frequency")
+        if not all(math.isfinite(f) and self.min_frequency <= f <= self.max_frequency for f in freqs):
+            raise ValueError(
+                f"initial_frequencies: each must lie in [min_frequency, max_frequency], got {freqs}"
+            )
+        object.__setattr__(self, "initial_frequencies", freqs)
+
+    def per_dof(self, position: float, angle: float) -> NDArray[np.float64]:
+        """(6,) vector with ``position`` for x, y, z and ``angle`` for roll, pitch, yaw."""
+        return np.array([position] * 3 + [angle] * 3, dtype=float)
+
+
+def _oscillator(
+    y: NDArray[np.float64], yd: NDArray[np.float64], w: NDArray[np.float64], h: float | NDArray[np.float64]
+) -> tuple[NDArray[np.float64], ...]:
+    """Exact oscillator propagation over ``h`` and its Jacobian entries (all arrays broadcast).
+
+    Returns
+    -------
+    tuple of ndarray
+        y+, ydot+, cos(wh), sin(wh)/w, -w sin(wh), d y+ / d w, d ydot+ / d w.
+    """
+    wh = w * h
+    cwh = np.cos(wh)
+    swh = np.sin(wh)
+    small = np.abs(wh) < SMALL_FREQUENCY_H
+    w_safe = np.where(small, 1.0, w)
+    s_over_w = np.where(small, h * (1.0 - wh**2 / 6.0), swh / w_safe)
+    ds_dw = np.where(small, -w * h**3 / 3.0, (h * cwh - s_over_w) / w_safe)
+    y_new = y * cwh + yd * s_over_w
+    yd_new = -y * w * swh + yd * cwh
+    dy_dw = -y * h * swh + yd * ds_dw
+    dyd_dw = -y * (swh + wh * cwh) - yd * h * swh
+    return y_new, yd_new, cwh, s_over_w, -w * swh, dy_dw, dyd_dw
+
+
+class DeckEKF:
+    """Bank of per-DOF oscillator EKFs estimating and predicting the deck pose from pose measurements.
+
+    Parameters
+    ----------
+    config : EKFConfig, optional
+        Tuning (defaults: 20 Hz, 1 cm / 0.01 rad measurement noise, 11 bank members 0.1-3.2 rad/s).
+
+    Attributes
+    ----------
+    config : EKFConfig
+
+    Examples
+    --------
+    >>> from rvhmpc.platform.deck import stewart_pitch_deck
+    >>> deck, ekf = stewart_pitch_deck(), DeckEKF()
+    >>> for k in range(400):
+    ...     s = deck.state(0.05 * k)
+    ...     _ = ekf.update(s.t, s.position, s.euler)
+    >>> prediction = ekf.predict(30)   # 31 DeckStates at t, t + dt, ..., t + 30 dt
+    >>> len(prediction)
+    31
+    """
+
+    def __init__(self, config: EKFConfig | None = None) -> None:
+        self.config = config if config is not None else EKFConfig()
+        cfg = self.config
+        self._r = cfg.per_dof(cfg.position_std, cfg.angle_std) ** 2
+        self._q_accel = cfg.per_dof(cfg.position_accel_psd, cfg.angle_accel_psd)
+        self._q_mean = cfg.per_dof(cfg.position_mean_psd, cfg.angle_mean_psd)
+        self._amp0 = cfg.per_dof(cfg.initial_position_amplitude, cfg.initial_angle_amplitude)
+        self._w0 = np.array(cfg.initial_frequencies, dtype=float)
+        self.reset()
+
+    # ------------------------------------------------------------------ state access
+    def reset(self) -> None:
+        """Forget everything; the next finite measurement initialises the filter."""
+        m = self._w0.size
+        self._x = np.zeros((m, N_DOF, N_STATE))
+        self._P = np.zeros((m, N_DOF, N_STATE, N_STATE))
+        self._score = np.zeros((m, N_DOF))
+        self._sel = np.zeros(N_DOF, dtype=int)
+        self._t = math.nan
+        self._initialized = False
+        self._n_accepted = 0
+        self._n_consecutive_outliers = 0
+
+    @property
+    def initialized(self) -> bool:
+        """True once a finite measurement has initialised the filter."""
+        return self._initialized
+
+    @property
+    def time(self) -> float:
+        """Time [s] of the current estimate (NaN before initialisation)."""
+        return self._t
+
+    @property
+    def n_models(self) -> int:
+        """Number of EKFs in the bank."""
+        return int(self._w0.size)
+
+    @property
+    def selected_model(self) -> NDArray[np.int_]:
+        """(6,) index of the bank member reported for each DOF."""
+        return self._sel.copy()
+
+    @property
+    def state_vector(self) -> NDArray[np.float64]:
+        """(6, 4) selected per-DOF states [c, y, ydot, omega] [m or rad, ..., m/s or rad/s, rad/s]."""
+        return self._x[self._sel, _DOF].copy()
+
+    @property
+    def covariance(self) -> NDArray[np.float64]:
+        """(6, 4, 4) selected per-DOF covariances (the 24 x 24 covariance is block diagonal)."""
+        return self._P[self._sel, _DOF].copy()
+
+    @property
+    def frequency(self) -> NDArray[np.float64]:
+        """(6,) estimated angular frequencies omega [rad/s] (selected members)."""
+        return self._x[self._sel, _DOF, _IDX_W].copy()
+
+    @property
+    def frequency_std(self) -> NDArray[np.float64]:
+        """(6,) standard deviations of the frequency estimates [rad/s] (selected members)."""
+        return np.sqrt(self._P[self._sel, _DOF, _IDX_W, _IDX_W])
+
+    # ------------------------------------------------------------------ filter steps
+    def _time_update(self, h: float) -> None:
+        if h <= 0.0:
+            return
+        x = self._x
+        y_new, yd_new, cwh, s_over_w, m_wswh, dy_dw, dyd_dw = _oscillator(
+            x[..., _IDX_Y], x[..., _IDX_YD], x[..., _IDX_W], h
+        )
+        F = np.zeros(self._P.shape)
+        F[..., _IDX_C, _IDX_C] = 1.0
+        F[..., _IDX_Y, _IDX_Y] = cwh
+        F[..., _IDX_Y, _IDX_YD] = s_over_w
+        F[..., _IDX_Y, _IDX_W] = dy_dw
+        F[..., _IDX_YD, _IDX_Y] = m_wswh
+        F[..., _IDX_YD, _IDX_YD] = cwh
+        F[..., _IDX_YD, _IDX_W] = dyd_dw
+        F[..., _IDX_W, _IDX_W] = 1.0
+        Q = np.zeros((N_DOF, N_STATE, N_STATE))
+        Q[:, _IDX_C, _IDX_C] = self._q_mean * h
+        Q[:, _IDX_Y, _IDX_Y] = self._q_accel * h**3 / 3.0
+        Q[:, _IDX_Y, _IDX_YD] = self._q_accel * h**2 / 2.0
+        Q[:, _IDX_YD, _IDX_Y] = self._q_accel * h**2 / 2.0
+        Q[:, _IDX_YD, _IDX_YD] = self._q_accel * h
+        Q[:, _IDX_W, _IDX_W] = self.config.frequency_psd * h
+        x[..., _IDX_Y] = y_new
+        x[..., _IDX_YD] = yd_new
+        self._P = F @ self._P @ np.swapaxes(F, -1, -2) + Q
+        self._score *= math.exp(-h / self.config.likelihood_time_constant)
+
+    def _innovation(self, z: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(M, 6) innovations (angles wrapped) and innovation variances."""
+        nu = z - (self._x[..., _IDX_C] + self._x[..., _IDX_Y])
+        nu[:, _ANGLE] = wrap_angle(nu[:, _ANGLE])
+        S = self._P @ _H @ _H + self._r
+        return nu, S
+
+    def _measurement_update(self, nu: NDArray[np.float64], S: NDArray[np.float64]) -> None:
+        K = (self._P @ _H) / S[..., None]  # (M, 6, 4)
+        self._x += K * nu[..., None]
+        IKH = np.eye(N_STATE) - K[..., :, None] * _H
+        P = IKH @ self._P @ np.swapaxes(IKH, -1, -2) + self._r[:, None, None] * (K[..., :, None] * K[..., None, :])
+        self._P = 0.5 * (P + np.swapaxes(P, -1, -2))
+        cfg = self.config
+        self._x[..., _IDX_W] = np.clip(self._x[..., _IDX_W], cfg.min_frequency, cfg.max_frequency)
+        self._x[:, _ANGLE, _IDX_C] = wrap_angle(self._x[:, _ANGLE, _IDX_C])
+
+    def _initialize(self, z: NDArray[np.float64], keep_frequency: bool) -> None:
+        m = self.n_models
+        if keep_frequency:
+            w = self._x[..., _IDX_W].copy()
+            var_w = self._P[..., _IDX_W, _IDX_W].copy()
+        else:
+            w = np.repeat(self._w0[:, None], N_DOF, axis=1)
+            var_w = (self.config.initial_frequency_rel_std * w) ** 2
+            self._score = np.zeros((m, N_DOF))
+        self._x = np.zeros((m, N_DOF, N_STATE))
+        self._x[..., _IDX_C] = z
+        self._x[..., _IDX_W] = w
+        self._P = np.zeros((m, N_DOF, N_STATE, N_STATE))
+        self._P[..., _IDX_C, _IDX_C] = self._amp0**2
+        self._P[..., _IDX_Y, _IDX_Y] = self._amp0**2
+        self._P[..., _IDX_YD, _IDX_YD] = (self._amp0 * w) ** 2
+        self._P[..., _IDX_W, _IDX_W] = var_w
+        nu, S = self._innovation(z)
+        self._measurement_update(nu, S)
+        self._initialized = True
+
+    def update(self, t: float, position: ArrayLike, euler: ArrayLike) -> EKFUpdate:
+        """Predict to time ``t`` and fuse one pose measurement.
+
+        Parameters
+        ----------
+        t : float  [s]
+            Measurement time (non-decreasing across calls).
+        position : (3,) array_like  [m]
+            Measured deck-centre position.
+        euler : (3,) array_like  [rad]
+            Measured (roll, pitch, yaw); any branch (innovations are wrapped).
+
+        Returns
+        -------
+        EKFUpdate
+            ``status`` says whether it was fused, or why not (``"nan"``, ``"outlier"``, ``"stale"``).
+
+        Raises
+        ------
+        ValueError
+            Wrong shapes or non-finite ``t`` (programming errors, unlike bad measurement values).
+        """
+        t = float(t)
+        if not math.isfinite(t):
+            raise ValueError(f"t: must be finite, got {t!r}")
+        p = np.asarray(position, dtype=float)
+        e = np.asarray(euler, dtype=float)
+        if p.shape != (3,):
+            raise ValueError(f"position: expected shape (3,), got {p.shape}")
+        if e.shape != (3,):
+            raise ValueError(f"euler: expected shape (3,), got {e.shape}")
+        z = np.concatenate([p, e])
+        nan6 = np.full(N_DOF, np.nan)
+
+        if self._initialized and t < self._t - TIME_TOL:
+            logger.debug("stale measurement at t=%.3f < filter time %.3f", t, self._t)
+            return EKFUpdate(t, UpdateStatus.STALE, math.nan, nan6)
+        if not np.all(np.isfinite(z)):
+            if self._initialized:
+                self._time_update(t - self._t)
+                self._t = max(self._t, t)
+            logger.debug("non-finite measurement at t=%.3f rejected", t)
+            return EKFUpdate(t, UpdateStatus.NAN, math.nan, nan6)
+        if not self._initialized:
+            self._t = t
+            self._initialize(z, keep_frequency=False)
+            self._n_accepted = 1
+            logger.debug("DeckEKF initialised at t=%.3f with %d models", t, self.n_models)
+            return EKFUpdate(t, UpdateStatus.INITIALIZED, math.nan, nan6)
+
+        self._time_update(t - self._t)
+        self._t = max(self._t, t)
+        nu, S = self._innovation(z)
+        nu_sel = nu[self._sel, _DOF]
+        d2 = float(np.sum(np.min(nu**2 / S, axis=0)))
+        if self._n_accepted >= self.config.gate_warmup and d2 > self.config.gate_chi2:
+            self._n_consecutive_outliers += 1
+            if self._n_consecutive_outliers <= self.config.max_consecutive_outliers:
+                logger.debug("outlier at t=%.3f: d2=%.3g > %.3g", t, d2, self.config.gate_chi2)
+                return EKFUpdate(t, UpdateStatus.OUTLIER, d2, nu_sel)
+            logger.warning(
+                "DeckEKF: %d consecutive outliers, re-initialising the pose at t=%.3f",
+                self._n_consecutive_outliers,
+                t,
+            )
+            self._initialize(z, keep_frequency=True)
+            self._n_consecutive_outliers = 0
+            self._n_accepted = 1
+            return EKFUpdate(t, UpdateStatus.REINITIALIZED, d2, nu_sel)
+        self._score -= 0.5 * (nu**2 / S + np.log(S))
+        self._measurement_update(nu, S)
+        self._sel = np.argmax(self._score, axis=0)
+        self._n_consecutive_outliers = 0
+        self._n_accepted += 1
+        return EKFUpdate(t, UpdateStatus.ACCEPTED, d2, nu_sel)
+
+    # ------------------------------------------------------------------ outputs
+    def _require_initialized(self) -> None:
+        if not self._initialized:
+            raise RuntimeError("DeckEKF has no estimate yet: call update() with a finite measurement first")
+
+    def _states_at(self, offsets: NDArray[np.float64]) -> list[DeckState]:
+        x = self._x[self._sel, _DOF]  # (6, 4)
+        h = offsets[None, :]  # (1, M)
+        y, yd, *_ = _oscillator(x[:, _IDX_Y, None], x[:, _IDX_YD, None], x[:, _IDX_W, None], h)
+        q = x[:, _IDX_C, None] + y  # (6, M)
+        q[_ANGLE] = wrap_angle(q[_ANGLE])
+        return [
+            DeckState(
+                t=self._t + float(offsets[j]),
+                position=q[_POSITION, j].copy(),
+                velocity=yd[_POSITION, j].copy(),
+                euler=q[_ANGLE, j].copy(),
+                euler_rate=yd[_ANGLE, j].copy(),
+            )
+            for j in range(offsets.size)
+        ]
+
+    def estimate(self) -> DeckState:
+        """Current filtered deck state (at :attr:`time`).
+
+        Returns
+        -------
+        DeckState
+            Euler angles wrapped to (-pi, pi].
+
+        Raises
+        ------
+        RuntimeError
+            Before the first finite measurement.
+        """
+        self._require_initialized()
+        return self._states_at(np.zeros(1))[0]
+
+    def predict(self, n_steps: int | None = None) -> list[DeckState]:
+        """Closed-form prediction at t, t + dt, ..., t + n_steps dt (t = :attr:`time`, dt = ``config.dt``).
+
+        Parameters
+        ----------
+        n_steps : int, optional
+            Number of steps (default ``config.horizon``, the paper's N_max = 30).
+
+        Returns
+        -------
+        list of DeckState
+            Length ``n_steps + 1``; element 0 equals :meth:`estimate`. Velocities and Euler rates are the
+            predicted oscillator rates; Euler angles are wrapped to (-pi, pi].
+
+        Raises
+        ------
+        RuntimeError
+            Before the first finite measurement.
+        """
+        self._require_initialized()
+        n = self.config.horizon if n_steps is None else n_steps
+        if isinstance(n, bool) or int(n) != n or n < 0:
+            raise ValueError(f"n_steps: must be an integer >= 0, got {n_steps!r}")
+        return self._states_at(self.config.dt * np.arange(int(n) + 1, dtype=float))

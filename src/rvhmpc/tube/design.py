@@ -1,0 +1,256 @@
+"""Offline tube design of Sec. IV-B, per axis of the decoupled UAV model.
+
+The algorithm, for one axis with discrete model (A, B) and box disturbance bound:
+
+1. K = discrete LQR gain with (Q_i, R_i) (Sec. V), A_cl = A + B K (Schur).
+2. W_d = G Box(w_max) with G from the configured disturbance model (:mod:`rvhmpc.tube.disturbance`).
+3. Invariant ellipsoid S(P) of e+ = A_cl e + w from an LMI (:mod:`rvhmpc.tube.ellipsoid`).
+4. Facet normals H of supporting hyperplanes of S(P), sampled by rotations in each coordinate plane
+   (:mod:`rvhmpc.tube.normals`).
+5. Offsets h from Trodden's one-step LP (:mod:`rvhmpc.tube.rpi`), inflated by (1 + rpi_inflation).
+6. Certificate: A_cl E + W_d subset of E facet by facet (:mod:`rvhmpc.tube.certificate`); a tube
+   that fails is never returned.
+7. Tightened sets X - E and U - K E (eq. 7d-e) from the box bounds; empty sets raise
+   :class:`InfeasibleSetError` naming the axis and the bound.
+8. For comparison, the Rakovic et al. (2005) outer approximation of the minimal RPI set in the same
+   directions H, and the size of E relative to it.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rvhmpc.config import AxisConfig, Config, MPCConfig, TubeConfig
+from rvhmpc.errors import InfeasibleSetError, TubeCertificateError
+from rvhmpc.models import STATE_NAMES, axis_model, disturbance_map, dlqr
+from rvhmpc.mpc.types import AxisQP
+from rvhmpc.sets import Polytope
+from rvhmpc.tube.certificate import RPICertificate, certify_rpi
+from rvhmpc.tube.disturbance import BoxImage
+from rvhmpc.tube.ellipsoid import invariant_ellipsoid
+from rvhmpc.tube.mrpi import MRPIOuter, mrpi_outer
+from rvhmpc.tube.normals import ellipsoid_normals
+from rvhmpc.tube.rpi import one_step_rpi
+
+__all__ = ["AxisTube", "design_axis_tube", "design_tubes", "tighten"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class AxisTube:
+    """A certified tube for one axis, with everything the online problem needs.
+
+    Attributes
+    ----------
+    axis : str
+    A, B : (n, n), (n, m) ndarray
+        Discrete model (ZOH at ``dt``).
+    K : (m, n) ndarray
+        Tube feedback (LQR), u = v + K (x - z).
+    Q, R : (n, n), (m, m) ndarray
+    W : BoxImage
+        Discrete disturbance set W_d.
+    E : Polytope
+        Tube cross-section {e : H e <= h}.
+    x_max, u_max : (n,), (m,) ndarray
+        Original symmetric box bounds X, U.
+    z_lo, z_hi : (n,) ndarray
+        X - E.
+    v_lo, v_hi : (m,) ndarray
+        U - K E.
+    certificate : RPICertificate
+    lp_time : float  [s]
+    mrpi : MRPIOuter or None
+    ellipsoid_P : (n, n) ndarray or None
+    dt : float  [s]
+    """
+
+    axis: str
+    A: NDArray[np.float64]
+    B: NDArray[np.float64]
+    K: NDArray[np.float64]
+    Q: NDArray[np.float64]
+    R: NDArray[np.float64]
+    W: BoxImage
+    E: Polytope
+    x_max: NDArray[np.float64]
+    u_max: NDArray[np.float64]
+    z_lo: NDArray[np.float64]
+    z_hi: NDArray[np.float64]
+    v_lo: NDArray[np.float64]
+    v_hi: NDArray[np.float64]
+    certificate: RPICertificate
+    lp_time: float
+    mrpi: MRPIOuter | None
+    ellipsoid_P: NDArray[np.float64] | None
+    dt: float
+
+    @property
+    def A_cl(self) -> NDArray[np.float64]:
+        return self.A + self.B @ self.K
+
+    @property
+    def n(self) -> int:
+        return self.A.shape[0]
+
+    def E_bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Bounding box (lo, hi) of E."""
+        return self.E.bounding_box()
+
+    def KE_bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Interval K E, (lo, hi) of shape (m,)."""
+        hi = np.atleast_1d(self.E.support(self.K))
+        lo = -np.atleast_1d(self.E.support(-self.K))
+        return lo, hi
+
+    def mrpi_ratio(self) -> float:
+        """Mean over facets of h_E / h_mRPI-outer in the same directions (>= ~1; 1 = as tight)."""
+        if self.mrpi is None:
+            return float("nan")
+        H, h = self.E.A, self.E.b
+        scale = np.linalg.norm(H, axis=1)
+        ratio = (h / scale) / np.maximum(self.mrpi.h, 1e-300)
+        return float(np.mean(ratio))
+
+    def to_axis_qp(self, N_max: int) -> AxisQP:
+        """The online problem data of eq. (7) for this axis."""
+        return AxisQP(
+            name=self.axis,
+            A=self.A,
+            B=self.B,
+            K=self.K,
+            E_H=np.asarray(self.E.A),
+            E_h=np.asarray(self.E.b),
+            z_lo=self.z_lo,
+            z_hi=self.z_hi,
+            v_lo=self.v_lo,
+            v_hi=self.v_hi,
+            Q=self.Q,
+            R=self.R,
+            N_max=N_max,
+        )
+
+
+def tighten(
+    E: Polytope, K: NDArray[np.float64], x_max: NDArray[np.float64], u_max: NDArray[np.float64], axis: str
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """X - E and U - K E for symmetric boxes X = {|x| <= x_max}, U = {|u| <= u_max} (eq. 7d-e).
+
+    Returns
+    -------
+    z_lo, z_hi, v_lo, v_hi : ndarray
+
+    Raises
+    ------
+    InfeasibleSetError
+        Naming the axis and the state or input bound that is too tight for the tube.
+    """
+    n = E.dim
+    I = np.eye(n)
+    e_hi = np.atleast_1d(E.support(I))
+    e_lo = -np.atleast_1d(E.support(-I))
+    z_hi = x_max - e_hi
+    z_lo = -x_max - e_lo
+    names = STATE_NAMES.get(axis, tuple(f"x{i}" for i in range(n)))
+    for i in range(n):
+        if z_lo[i] > z_hi[i]:
+            raise InfeasibleSetError(
+                f"axes.{axis}.x_max[{i}] ({names[i]}): X - E is empty; the bound {x_max[i]:.4g} is "
+                f"smaller than the tube's extent [{e_lo[i]:.4g}, {e_hi[i]:.4g}]; raise the bound or "
+                f"shrink the disturbance set"
+            )
+    ke_hi = np.atleast_1d(E.support(K))
+    ke_lo = -np.atleast_1d(E.support(-K))
+    v_hi = u_max - ke_hi
+    v_lo = -u_max - ke_lo
+    for i in range(len(u_max)):
+        if v_lo[i] > v_hi[i]:
+            raise InfeasibleSetError(
+                f"axes.{axis}.u_max[{i}]: U - K E is empty; the input bound {u_max[i]:.4g} is smaller "
+                f"than the tube feedback's range [{ke_lo[i]:.4g}, {ke_hi[i]:.4g}]; raise the bound or "
+                f"shrink the disturbance set"
+            )
+    return z_lo, z_hi, v_lo, v_hi
+
+
+def design_axis_tube(axis: str, ax: AxisConfig, mpc: MPCConfig, tube: TubeConfig) -> AxisTube:
+    """Design and certify the tube of one axis (steps 1-8 of the module docstring).
+
+    Raises
+    ------
+    InfeasibleSetError
+        When X - E or U - K E is empty.
+    TubeCertificateError
+        When the certificate fails (never expected; the tube is not returned).
+    UnboundedTubeError
+        When the one-step LP is unbounded for the normals.
+    """
+    model = axis_model(axis)
+    d = model.discretize(mpc.dt)
+    Q = np.diag(ax.Q)
+    R = np.diag(ax.R)
+    K, _ = dlqr(d.A, d.B, Q, R)
+    A_cl = d.A + d.B @ K
+    G = disturbance_map(model.A, mpc.dt, tube.disturbance_model)
+    W = BoxImage(G, tube.disturbance_scale * np.asarray(ax.w_max, float))
+    n = d.n
+    if np.max(W.w_max) == 0.0:
+        # No disturbance: the tube collapses to the origin, E = {0}.
+        E = Polytope(np.vstack([np.eye(n), -np.eye(n)]), np.zeros(2 * n))
+        P = None
+        lp_time = 0.0
+    else:
+        ell = invariant_ellipsoid(A_cl, W.vertices())
+        P = ell.P
+        H = ellipsoid_normals(P, tube.n_rotations)
+        res = one_step_rpi(A_cl, H, np.asarray(W.support(H)))
+        lp_time = res.lp_time
+        E = Polytope(H, (1.0 + tube.rpi_inflation) * res.h)
+    cert = certify_rpi(E, A_cl, W.support, tube.certificate_tol)
+    if not cert.ok:
+        raise TubeCertificateError(
+            f"axis {axis}: tube failed its RPI certificate (min margin {cert.min_margin:.3e} < "
+            f"-{tube.certificate_tol:.1e})"
+        )
+    x_max = np.asarray(ax.x_max, float)
+    u_max = np.asarray(ax.u_max, float)
+    z_lo, z_hi, v_lo, v_hi = tighten(E, K, x_max, u_max, axis)
+    mrpi = mrpi_outer(A_cl, W, np.asarray(E.A) / np.linalg.norm(E.A, axis=1, keepdims=True), tube.mrpi_epsilon)
+    return AxisTube(
+        axis=axis,
+        A=d.A,
+        B=d.B,
+        K=K,
+        Q=Q,
+        R=R,
+        W=W,
+        E=E,
+        x_max=x_max,
+        u_max=u_max,
+        z_lo=z_lo,
+        z_hi=z_hi,
+        v_lo=v_lo,
+        v_hi=v_hi,
+        certificate=cert,
+        lp_time=lp_time,
+        mrpi=mrpi,
+        ellipsoid_P=P,
+        dt=mpc.dt,
+    )
+
+
+def design_tubes(cfg: Config) -> Mapping[str, AxisTube]:
+    """Tubes of the three UAV axes, in the order x, y, z."""
+    out = {}
+    for axis in ("x", "y", "z"):
+        t0 = time.perf_counter()
+        out[axis] = design_axis_tube(axis, cfg.axes[axis], cfg.mpc, cfg.tube)
+        log.info("tube %s: %d facets in %.2f s", axis, out[axis].E.n_constraints, time.perf_counter() - t0)
+    return out

@@ -1,0 +1,425 @@
+"""Exact-answer tests of rvhmpc.sets: supports, vertices, set algebra and validation."""
+
+from __future__ import annotations
+
+from itertools import product
+
+import numpy as np
+import pytest
+
+from rvhmpc.sets import Ellipsoid, Polytope
+
+SQRT2 = np.sqrt(2.0)
+ATOL = 1e-9
+
+
+def rot2(theta: float) -> np.ndarray:
+    c, s = np.cos(theta), np.sin(theta)
+    return np.array([[c, -s], [s, c]])
+
+
+def rot_x(theta: float) -> np.ndarray:
+    c, s = np.cos(theta), np.sin(theta)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def same_points(V: np.ndarray, expected: np.ndarray, atol: float = 1e-9) -> bool:
+    """Equal as sets of rows (order-free)."""
+    V, expected = np.asarray(V, float), np.asarray(expected, float)
+    if V.shape != expected.shape:
+        return False
+    return all(np.min(np.max(np.abs(V - e), axis=1)) <= atol for e in expected)
+
+
+def signed_area(V: np.ndarray) -> float:
+    x, y = V[:, 0], V[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+@pytest.fixture
+def square() -> Polytope:
+    return Polytope.box([-1.0, -1.0], [1.0, 1.0])
+
+
+@pytest.fixture
+def rotated_square(square: Polytope) -> Polytope:
+    """[-1, 1]^2 rotated by 45 deg: vertices (+-sqrt2, 0), (0, +-sqrt2)."""
+    return rot2(np.pi / 4) @ square
+
+
+@pytest.fixture
+def triangle() -> Polytope:
+    return Polytope.from_vertices([[0.0, 0.0], [2.0, 0.0], [0.0, 1.0]])
+
+
+@pytest.fixture
+def W() -> Polytope:
+    """Our vertical disturbance set: {0} x {0} x [-0.1, 0.1]."""
+    return Polytope.box([0.0, 0.0, -0.1], [0.0, 0.0, 0.1])
+
+
+@pytest.fixture
+def cube() -> Polytope:
+    return Polytope.box([-1.0, -1.0, -1.0], [1.0, 1.0, 1.0])
+
+
+# ---------------------------------------------------------------- support
+def test_box_support_closed_form() -> None:
+    P = Polytope.box([-1.0, -3.0], [2.0, 4.0])
+    assert P.is_box
+    assert P.support([1.0, 1.0]) == pytest.approx(6.0)
+    assert P.support([-1.0, 2.0]) == pytest.approx(9.0)
+    h = P.support(np.array([[1.0, 0.0], [0.0, -1.0], [0.0, 0.0]]))
+    assert h.shape == (3,)
+    np.testing.assert_allclose(h, [2.0, 3.0, 0.0])
+
+
+def test_unbounded_box_support() -> None:
+    P = Polytope.box([-np.inf, 0.0], [1.0, np.inf])
+    assert P.n_constraints == 2
+    np.testing.assert_array_equal(
+        P.support(np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])), [1.0, np.inf, np.inf, 0.0]
+    )
+    assert not P.is_bounded()
+
+
+def test_rotated_square_support(rotated_square: Polytope) -> None:
+    assert not rotated_square.is_box
+    assert rotated_square.support([1.0, 0.0]) == pytest.approx(SQRT2, abs=ATOL)
+    assert rotated_square.support([0.0, -1.0]) == pytest.approx(SQRT2, abs=ATOL)
+    assert rotated_square.support(np.array([1.0, 1.0]) / SQRT2) == pytest.approx(1.0, abs=ATOL)
+
+
+def test_triangle_support(triangle: Polytope) -> None:
+    D = np.array([[1.0, 1.0], [-1.0, -1.0], [1.0, 2.0], [0.0, 1.0], [-1.0, 3.0]])
+    np.testing.assert_allclose(triangle.support(D), [2.0, 0.0, 2.0, 1.0, 3.0], atol=ATOL)
+
+
+def test_degenerate_W_support(W: Polytope) -> None:
+    D = np.array([[1.0, 1.0, 1.0], [0.0, 0.0, -2.0], [5.0, -3.0, 0.0], [0.0, 0.0, 0.0]])
+    np.testing.assert_allclose(W.support(D), [0.1, 0.2, 0.0, 0.0], atol=ATOL)
+
+
+def test_degenerate_non_box_support_by_lp(W: Polytope) -> None:
+    Wr = rot_x(0.3) @ W  # a tilted segment: no longer a box, support goes through HiGHS
+    assert not Wr.is_box
+    ends = (rot_x(0.3) @ np.array([[0.0, 0.0, -0.1], [0.0, 0.0, 0.1]]).T).T
+    rng = np.random.default_rng(0)
+    D = rng.normal(size=(6, 3))
+    np.testing.assert_allclose(Wr.support(D), np.max(D @ ends.T, axis=1), atol=1e-8)
+
+
+def test_support_of_hull_matches_points() -> None:
+    rng = np.random.default_rng(1)
+    pts = rng.normal(size=(25, 3))
+    P = Polytope.from_vertices(pts)
+    D = rng.normal(size=(8, 3))
+    np.testing.assert_allclose(P.support(D), np.max(D @ pts.T, axis=1), atol=1e-8)
+    V = P.vertices()
+    assert all(np.min(np.linalg.norm(pts - v, axis=1)) < 1e-8 for v in V)
+
+
+# ---------------------------------------------------------------- vertices
+def test_unit_square_vertices_ccw() -> None:
+    V = Polytope.box([0.0, 0.0], [1.0, 1.0]).vertices()
+    assert same_points(V, [[0, 0], [1, 0], [1, 1], [0, 1]])
+    assert signed_area(V) == pytest.approx(1.0)
+    assert not V.flags.writeable
+
+
+def test_triangle_vertices(triangle: Polytope) -> None:
+    V = triangle.vertices()
+    assert same_points(V, [[0, 0], [2, 0], [0, 1]])
+    assert signed_area(V) == pytest.approx(1.0)
+
+
+def test_rotated_square_vertices_ccw(rotated_square: Polytope) -> None:
+    V = rotated_square.vertices()
+    assert same_points(V, [[SQRT2, 0], [0, SQRT2], [-SQRT2, 0], [0, -SQRT2]])
+    assert signed_area(V) == pytest.approx(2.0 * 2.0)
+
+
+def test_cube_has_8_vertices(cube: Polytope) -> None:
+    V = cube.vertices()
+    assert same_points(V, list(product([-1.0, 1.0], repeat=3)))
+    Vr = (rot_x(0.4) @ cube).vertices()  # non-box path (half-space intersection)
+    assert same_points(Vr, V @ rot_x(0.4).T)
+
+
+def test_degenerate_vertices(W: Polytope) -> None:
+    assert same_points(W.vertices(), [[0, 0, -0.1], [0, 0, 0.1]])
+    Wr = rot_x(0.3) @ W  # degenerate, non-box: enumeration fallback
+    assert same_points(Wr.vertices(), W.vertices() @ rot_x(0.3).T)
+    flat = Polytope.from_vertices([[0, 0, 0], [1, 0, 1], [1, 1, 1], [0, 1, 0]])  # square in plane z = x
+    assert same_points(flat.vertices(), [[0, 0, 0], [1, 0, 1], [1, 1, 1], [0, 1, 0]])
+    assert flat.volume() == 0.0
+    assert flat.contains([0.5, 0.5, 0.5]) and not flat.contains([0.5, 0.5, 0.6])
+
+
+def test_vertices_of_unbounded_raises() -> None:
+    with pytest.raises(ValueError, match="unbounded"):
+        Polytope.box([0.0, -np.inf], [1.0, 1.0]).vertices()
+
+
+# ---------------------------------------------------------------- set algebra
+def test_box_minus_box_shrinks_bounds() -> None:
+    X = Polytope.box([-5.0, -2.0, -1.0], [5.0, 2.0, 3.0])
+    E = Polytope.box([-1.0, -0.5, -0.25], [1.0, 0.5, 0.25])
+    Z = X - E
+    assert Z.is_box
+    lo, hi = Z.bounding_box()
+    np.testing.assert_allclose(lo, [-4.0, -1.5, -0.75])
+    np.testing.assert_allclose(hi, [4.0, 1.5, 2.75])
+
+
+def test_box_minus_degenerate_W(W: Polytope) -> None:
+    X = Polytope.box([-1.0, -1.0, -1.0], [1.0, 1.0, 1.0])
+    lo, hi = (X - W).bounding_box()
+    np.testing.assert_allclose(lo, [-1.0, -1.0, -0.9])
+    np.testing.assert_allclose(hi, [1.0, 1.0, 0.9])
+
+
+def test_box_plus_box() -> None:
+    S = Polytope.box([-1.0, 0.0], [1.0, 2.0]) + Polytope.box([-0.5, -np.inf], [0.25, 1.0])
+    assert S.is_box
+    lo, hi = S.bounding_box()
+    np.testing.assert_allclose(lo, [-1.5, -np.inf])
+    np.testing.assert_allclose(hi, [1.25, 3.0])
+
+
+def test_minkowski_sum_2d(square: Polytope) -> None:
+    tri = Polytope.from_vertices([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    S = tri + square
+    assert same_points(S.vertices(), [[-1, -1], [2, -1], [2, 1], [1, 2], [-1, 2]])
+    assert S.volume() == pytest.approx(8.5)
+
+
+def test_minkowski_sum_2d_unbounded(triangle: Polytope) -> None:
+    H = Polytope([[1.0, 1.0]], [0.0])  # half-plane x1 + x2 <= 0
+    S = H + triangle  # = {x1 + x2 <= 2}
+    assert S.support([1.0, 1.0]) == pytest.approx(2.0, abs=ATOL)
+    assert S.support([1.0, 0.0]) == np.inf
+    assert S.contains([3.0, -1.0]) and not S.contains([1.5, 1.0])
+
+
+def test_minkowski_sum_3d_cube_plus_octahedron_is_exact(cube: Polytope) -> None:
+    octa = Polytope.from_vertices(np.vstack([np.eye(3), -np.eye(3)]))
+    S = cube + octa  # h_S(d) = ||d||_inf + ||d||_1; facets from edge pairs too
+    rng = np.random.default_rng(2)
+    D = np.vstack([rng.normal(size=(10, 3)), [[1.0, 1.0, 0.0], [1.0, 1.0, 1.0]]])
+    expected = np.abs(D).max(axis=1) + np.abs(D).sum(axis=1)
+    np.testing.assert_allclose(S.support(D), expected, atol=1e-8)
+
+
+def test_minkowski_sum_with_degenerate_W(cube: Polytope, W: Polytope) -> None:
+    E = rot_x(0.5) @ cube
+    S = E + W
+    rng = np.random.default_rng(3)
+    D = rng.normal(size=(8, 3))
+    np.testing.assert_allclose(S.support(D), E.support(D) + W.support(D), atol=1e-8)
+    # prism: vol(E) + 0.2 * area of E's shadow on the x-y plane
+    shadow = E.project([0, 1]).volume()
+    assert S.volume() == pytest.approx(8.0 + 0.2 * shadow, rel=1e-9)
+
+
+def test_translation(square: Polytope) -> None:
+    x = np.array([2.0, -1.0])
+    for P in (square + x, x + square):
+        np.testing.assert_allclose(P.bounding_box()[0], [1.0, -2.0])
+        np.testing.assert_allclose(P.bounding_box()[1], [3.0, 0.0])
+    np.testing.assert_allclose((square - x).bounding_box()[1], [-1.0, 2.0])
+
+
+def test_scaling(triangle: Polytope) -> None:
+    assert same_points((2.0 * triangle).vertices(), [[0, 0], [4, 0], [0, 2]])
+    assert same_points((triangle * -1.0).vertices(), [[0, 0], [-2, 0], [0, -1]])
+    assert same_points((0 * triangle).vertices(), [[0, 0]])
+
+
+def test_rotation_matches_from_vertices(square: Polytope, rotated_square: Polytope) -> None:
+    R = rot2(np.pi / 4)
+    Q = Polytope.from_vertices(square.vertices() @ R.T)
+    assert rotated_square.contains(Q) and Q.contains(rotated_square)
+    assert not rotated_square.contains(square)
+
+
+def test_gain_times_box_is_exact_interval() -> None:
+    E = Polytope.box([-1.0, 0.0, -4.0], [1.0, 2.0, 4.0])
+    KE = np.array([[1.0, -2.0, 0.5]]) @ E
+    assert KE.dim == 1
+    lo, hi = KE.bounding_box()
+    np.testing.assert_allclose([lo[0], hi[0]], [-7.0, 3.0], atol=ATOL)
+
+
+def test_singular_and_rectangular_maps(square: Polytope, cube: Polytope) -> None:
+    seg = np.array([[1.0, 1.0], [1.0, 1.0]]) @ square
+    assert same_points(seg.vertices(), [[-2, -2], [2, 2]])
+    assert seg.volume() == 0.0
+    shadow = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]) @ (rot_x(0.0) @ cube)
+    assert same_points(shadow.vertices(), [[-1, -1], [1, -1], [1, 1], [-1, 1]])
+
+
+def test_projection_of_sheared_box() -> None:
+    M = np.array([[1.0, 0.5, 0.0], [0.0, 1.0, 0.3], [0.2, 0.0, 1.0]])
+    P = M @ Polytope.box([-1.0, -2.0, -3.0], [1.0, 2.0, 3.0])
+    expected = [[-2, -3.2], [0, -3.2], [2, -2.8], [2, 3.2], [0, 3.2], [-2, 2.8]]
+    V = P.project([0, 2]).vertices()
+    assert same_points(V, expected, atol=1e-8)
+    assert signed_area(V) > 0
+
+
+def test_pontryagin_with_ellipsoid(square: Polytope) -> None:
+    Z = square - Ellipsoid([[4.0, 0.0], [0.0, 1.0]])  # half-widths 0.5 and 1
+    lo, hi = Z.bounding_box()
+    np.testing.assert_allclose(lo, [-0.5, 0.0], atol=ATOL)
+    np.testing.assert_allclose(hi, [0.5, 0.0], atol=ATOL)
+
+
+def test_intersection(square: Polytope) -> None:
+    P = square & Polytope([[1.0, 1.0]], [0.0])
+    assert same_points(P.vertices(), [[-1, -1], [1, -1], [-1, 1]])
+    assert P.volume() == pytest.approx(2.0)
+
+
+# ---------------------------------------------------------------- containment and queries
+def test_point_containment_with_tolerance(square: Polytope) -> None:
+    assert square.contains([0.5, -0.5])
+    assert square.contains([1.0, 1.0])
+    assert [1.0 + 1e-10, 0.0] in square
+    assert not square.contains([1.001, 0.0])
+    assert square.contains([1.001, 0.0], tol=1e-2)
+    np.testing.assert_array_equal(square.contains(np.array([[0.0, 0.0], [2.0, 0.0]])), [True, False])
+
+
+def test_set_containment(square: Polytope, triangle: Polytope, W: Polytope) -> None:
+    small = Polytope.box([-0.5, -0.5], [0.5, 0.5])
+    assert square.contains(small) and not small.contains(square)
+    tri = Polytope.from_vertices([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    assert square.contains(tri) and not tri.contains(square)
+    assert not square.contains(triangle)  # vertex (2, 0) sticks out
+    assert Polytope.box([-1.0, -1.0, -0.1], [1.0, 1.0, 0.1]).contains(W)
+    assert not Polytope.box([-1.0, -1.0, -0.05], [1.0, 1.0, 0.05]).contains(W)
+    assert square.contains(Ellipsoid(np.eye(2))) and not square.contains(Ellipsoid(0.5 * np.eye(2)))
+    assert square.equals(Polytope.from_vertices(square.vertices()))
+
+
+def test_emptiness(W: Polytope) -> None:
+    assert (Polytope.box([-np.inf], [0.0]) & Polytope.box([1.0], [np.inf])).is_empty()
+    tilted = Polytope([[1.0, 1.0], [-1.0, -1.0]], [0.0, -1.0])  # x1 + x2 <= 0 and >= 1
+    assert not tilted.is_box
+    assert tilted.is_empty()
+    assert tilted.support([1.0, 0.0]) == -np.inf
+    assert tilted.vertices().shape == (0, 2)
+    assert tilted.volume() == 0.0
+    assert not W.is_empty()
+    assert not (rot_x(0.3) @ W).is_empty()
+    assert not Polytope([[1.0, 1.0]], [0.0]).is_empty()
+
+
+def test_empty_pontryagin_difference(square: Polytope, rotated_square: Polytope) -> None:
+    assert (square - Polytope.box([-2.0, -2.0], [2.0, 2.0])).is_empty()
+    assert (rotated_square - Polytope.box([-1.2, -1.2], [1.2, 1.2])).is_empty()
+    point = square - square
+    assert not point.is_empty()
+    assert same_points(point.vertices(), [[0.0, 0.0]])
+
+
+def test_bounding_box_of_rotated_square(rotated_square: Polytope) -> None:
+    lo, hi = rotated_square.bounding_box()
+    np.testing.assert_allclose(lo, [-SQRT2, -SQRT2], atol=ATOL)
+    np.testing.assert_allclose(hi, [SQRT2, SQRT2], atol=ATOL)
+    assert rotated_square.is_bounded()
+
+
+def test_volumes(cube: Polytope, triangle: Polytope, W: Polytope) -> None:
+    assert Polytope.box([0.0, 0.0, 0.0], [2.0, 2.0, 2.0]).volume() == pytest.approx(8.0)
+    assert (rot_x(0.7) @ cube).volume() == pytest.approx(8.0)
+    assert triangle.volume() == pytest.approx(1.0)
+    assert W.volume() == 0.0
+    assert (rot_x(0.3) @ W).volume() == 0.0
+    assert Polytope.box([0.0, -np.inf], [1.0, 0.0]).volume() == np.inf
+
+
+def test_chebyshev_ball(triangle: Polytope) -> None:
+    ball = Polytope.box([0.0, 0.0], [2.0, 4.0]).chebyshev_ball()
+    assert ball.radius == pytest.approx(1.0)
+    unit = Polytope.from_vertices([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    r = (2.0 - SQRT2) / 2.0  # inradius of the right isosceles triangle with legs 1
+    np.testing.assert_allclose(unit.chebyshev_center(), [r, r], atol=1e-8)
+    with pytest.raises(ValueError, match="empty"):
+        Polytope.empty(2).chebyshev_ball()
+
+
+def test_minimal_drops_redundant_rows(square: Polytope) -> None:
+    A = np.vstack([square.A, [[1.0, 1.0], [2.0, 0.0], [1.0, 1.0]]])
+    b = np.concatenate([square.b, [5.0, 2.0, 2.0]])  # far, duplicate (scaled), touching at a vertex
+    P = Polytope(A, b)
+    assert not P.is_box
+    M = P.minimal()
+    assert M.n_constraints == 4
+    assert M.equals(square)
+    cut = Polytope(np.vstack([square.A, [[1.0, 1.0]]]), np.concatenate([square.b, [1.5]]))
+    assert cut.minimal().n_constraints == 5
+
+
+# ---------------------------------------------------------------- ellipsoid
+def test_ellipsoid_support_closed_form() -> None:
+    E = Ellipsoid([[4.0, 0.0], [0.0, 1.0]])
+    D = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0], [3.0, -2.0]])
+    np.testing.assert_allclose(E.support(D), np.sqrt(D[:, 0] ** 2 / 4.0 + D[:, 1] ** 2))
+    P = np.array([[2.0, 0.6], [0.6, 1.0]])
+    F = Ellipsoid(P)
+    d = np.array([0.3, -1.7])
+    assert F.support(d) == pytest.approx(float(np.sqrt(d @ np.linalg.solve(P, d))))
+    B = F.boundary(400)
+    assert B.shape == (400, 2)
+    np.testing.assert_allclose(np.einsum("ki,ij,kj->k", B, P, B), 1.0)
+    assert signed_area(B[:-1]) > 0
+    assert F.support(d) == pytest.approx(np.max(B @ d), rel=1e-3)
+    assert F.contains([0.0, 0.0]) and not F.contains([0.0, 1.01])
+
+
+def test_ellipsoid_bad_inputs() -> None:
+    with pytest.raises(ValueError, match="symmetric"):
+        Ellipsoid([[1.0, 0.5], [0.0, 1.0]])
+    with pytest.raises(ValueError, match="positive definite"):
+        Ellipsoid([[1.0, 0.0], [0.0, -1.0]])
+    with pytest.raises(ValueError, match="P must be finite"):
+        Ellipsoid([[1.0, np.nan], [np.nan, 1.0]])
+
+
+# ---------------------------------------------------------------- validation and immutability
+def test_bad_inputs_name_the_field() -> None:
+    with pytest.raises(ValueError, match=r"A must be finite.*NaN"):
+        Polytope([[1.0, np.nan]], [1.0])
+    with pytest.raises(ValueError, match=r"b must be finite.*b\[1\] is NaN"):
+        Polytope(np.eye(2), [1.0, np.nan])
+    with pytest.raises(ValueError, match=r"b must have shape \(m,\) = \(2,\)"):
+        Polytope(np.eye(2), [1.0, 1.0, 1.0])
+    with pytest.raises(ValueError, match="A must be a 2-D"):
+        Polytope([1.0, 2.0], [1.0, 2.0])
+    with pytest.raises(ValueError, match=r"lo\[1\] = 2.0 > hi\[1\] = 1.0"):
+        Polytope.box([0.0, 2.0], [1.0, 1.0])
+    with pytest.raises(ValueError, match=r"lo must not be NaN"):
+        Polytope.box([np.nan], [1.0])
+    with pytest.raises(ValueError, match="hi must have the shape"):
+        Polytope.box([0.0, 0.0], [1.0])
+    with pytest.raises(ValueError, match="V must be finite"):
+        Polytope.from_vertices([[0.0, 0.0], [np.inf, 1.0]])
+    with pytest.raises(ValueError, match="d must have shape"):
+        Polytope.box([0.0], [1.0]).support([1.0, 2.0])
+    with pytest.raises(ValueError, match="dimensions differ"):
+        Polytope.box([0.0], [1.0]) + Polytope.box([0.0, 0.0], [1.0, 1.0])
+
+
+def test_immutable() -> None:
+    A = np.eye(2)
+    b = np.ones(2)
+    P = Polytope(A, b)
+    A[0, 0] = 5.0
+    b[:] = -1.0
+    np.testing.assert_array_equal(P.A, np.eye(2))
+    np.testing.assert_array_equal(P.b, [1.0, 1.0])
+    with pytest.raises(ValueError):
+        P.A[0, 0] = 2.0
+    assert "Polytope" in repr(P) and "Polytope.box" in repr(Polytope.box([0.0], [1.0]))
