@@ -13,6 +13,7 @@ from rvhmpc.platform.deck import (
     motion_bounds,
     sample_states,
     sea_state_deck,
+    static_deck,
     stewart_pitch_deck,
     table_iii_deck,
 )
@@ -184,7 +185,10 @@ def test_sea_state_heading_and_wave_following_slope():
         ({"amplitude": np.zeros(6), "frequency": [0, 0, -1.0, 0, 0, 0]}, "frequency"),
         ({"amplitude": np.zeros(6), "frequency": np.zeros(6), "phase": [np.nan, 0, 0, 0, 0, 0]}, "phase"),
         ({"amplitude": np.zeros(6), "frequency": np.zeros(6), "offset": [0.0, 1.0]}, "offset"),
-        ({"amplitude": np.zeros(6), "frequency": np.zeros(6), "attitude_offset": [np.inf, 0, 0]}, "attitude_offset"),
+        (
+            {"amplitude": np.zeros(6), "frequency": np.zeros(6), "attitude_offset": [np.inf, 0, 0]},
+            "attitude_offset",
+        ),
         ({"amplitude": np.zeros(5), "frequency": np.zeros(6)}, "amplitude"),
     ],
 )
@@ -216,3 +220,20 @@ def test_decks_are_immutable():
     with pytest.raises(AttributeError):
         deck.offset = np.ones(3)  # type: ignore[misc]
     assert DOF_NAMES == ("x", "y", "z", "roll", "pitch", "yaw")
+
+
+def test_scaled_and_static_decks():
+    deck = table_iii_deck(phase=[0.1, 0.2, 0.3, 0.4, 0.5, 0.6], offset=[1.0, 0.0, 0.2])
+    half = deck.scaled(0.5)
+    t = 3.1
+    expected = 0.5 * (_pose(deck, t) - deck.nominal)
+    np.testing.assert_allclose(_pose(half, t) - half.nominal, expected, atol=EXACT_TOL)
+    np.testing.assert_allclose(_rates(half, t), 0.5 * _rates(deck, t), atol=EXACT_TOL)
+    sea = sea_state_deck(1.0, 6.0, seed=1)
+    np.testing.assert_allclose(_pose(sea.scaled(0.0), t), sea.nominal, atol=EXACT_TOL)
+    with pytest.raises(ValueError, match="factor"):
+        deck.scaled(-1.0)
+    tilted = static_deck(euler=np.deg2rad([15.0, 30.0, 0.0]), offset=[0.0, 0.0, 1.0])
+    for t in (0.0, 5.0):
+        np.testing.assert_allclose(_pose(tilted, t), np.r_[0.0, 0.0, 1.0, np.deg2rad([15.0, 30.0, 0.0])])
+        np.testing.assert_allclose(_rates(tilted, t), 0.0)

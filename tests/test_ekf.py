@@ -261,3 +261,21 @@ def test_input_shapes_and_config_validation():
     single = DeckEKF(EKFConfig(initial_frequencies=(0.5,)))
     assert single.n_models == 1
     assert DeckEKF().n_models == 11
+
+
+def test_oscillator_jacobian_matches_finite_differences():
+    from rvhmpc.platform.ekf import _oscillator
+
+    y, yd, h, eps = 0.3, -0.2, 0.05, 1e-7
+    for w in (1e-9, 0.01, 0.7, 4.0):
+        y1, yd1, cwh, s_over_w, m_wswh, dy_dw, dyd_dw = _oscillator(y, yd, w, h)
+        # Closed form of the harmonic oscillator.
+        assert y1 == pytest.approx(y * np.cos(w * h) + yd * np.sinc(w * h / np.pi) * h, abs=1e-15)
+        up, dn = _oscillator(y, yd, w + eps, h), _oscillator(y, yd, w - eps, h)
+        assert dy_dw == pytest.approx((up[0] - dn[0]) / (2 * eps), abs=1e-8)
+        assert dyd_dw == pytest.approx((up[1] - dn[1]) / (2 * eps), abs=1e-8)
+        for i, (col_y, col_yd) in enumerate(((cwh, s_over_w), (m_wswh, cwh))):
+            fy = (_oscillator(y + eps, yd, w, h)[i] - _oscillator(y - eps, yd, w, h)[i]) / (2 * eps)
+            fyd = (_oscillator(y, yd + eps, w, h)[i] - _oscillator(y, yd - eps, w, h)[i]) / (2 * eps)
+            assert col_y == pytest.approx(fy, abs=1e-8)
+            assert col_yd == pytest.approx(fyd, abs=1e-8)

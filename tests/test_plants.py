@@ -21,7 +21,6 @@ from rvhmpc.plants import (
     VehicleState,
     body_rates_to_euler_rates,
     euler_rates_to_body_rates,
-    hover_axis_models,
 )
 
 DT = 0.05
@@ -143,6 +142,16 @@ class TestVehicleParams:
         with pytest.raises(ValueError, match="hover thrust"):
             VehicleParams(mass=5.0)
 
+    def test_missing_rotorpy_gives_install_hint(self, monkeypatch: pytest.MonkeyPatch) -> None:
+        from rvhmpc.plants import RotorPyPlant, make_wind
+
+        for name in ("rotorpy", "rotorpy.vehicles", "rotorpy.vehicles.multirotor", "rotorpy.wind"):
+            monkeypatch.setitem(sys.modules, name, None)
+        with pytest.raises(ImportError, match=r"rvhmpc\[sim\]"):
+            RotorPyPlant()
+        with pytest.raises(ImportError, match="pip install"):
+            make_wind("none")
+
     def test_importing_plants_does_not_import_rotorpy(self) -> None:
         import subprocess
 
@@ -166,13 +175,6 @@ class TestLinearPlantMatrices:
         bd = [[sg * DT**3 / 6], [sg * DT**2 / 2], [DT]]
         np.testing.assert_allclose(m.A, ad, atol=EXACT)
         np.testing.assert_allclose(m.B, bd, atol=EXACT)
-
-    def test_continuous_models(self) -> None:
-        (a1, b1), (a2, _), (a3, b3) = hover_axis_models(G)
-        assert a1[1, 2] == G and a2[1, 2] == -G
-        np.testing.assert_array_equal(b1[:, 0], [0, 0, 1])
-        np.testing.assert_array_equal(a3, [[0, 1], [0, 0]])
-        np.testing.assert_array_equal(b3[:, 0], [0, 1])
 
 
 class TestLinearPlantStep:

@@ -141,7 +141,8 @@ class TestDynamics:
 
     def test_no_wind_and_aero_off_ignore_wind(self) -> None:
         params = dataclasses.replace(PARAMS, aero=False)
-        plant = RotorPyPlant(params, wind=make_wind("constant", velocity=(5.0, 0.0, 0.0)), initial_state=START)
+        wind = make_wind("constant", velocity=(5.0, 0.0, 0.0))
+        plant = RotorPyPlant(params, wind=wind, initial_state=START)
         s = _run(plant, _cmd(), 0.5)
         assert np.linalg.norm(s.position - START.position) < HOVER_DRIFT_TOL
 
@@ -159,7 +160,9 @@ class TestDynamics:
 
     def test_motor_noise_is_seeded(self) -> None:
         params = dataclasses.replace(PARAMS, motor_noise_std=5.0)
-        runs = [_run(RotorPyPlant(params, seed=s, initial_state=START), _cmd(), 0.3).position for s in (1, 1, 2)]
+        runs = [
+            _run(RotorPyPlant(params, seed=s, initial_state=START), _cmd(), 0.3).position for s in (1, 1, 2)
+        ]
         np.testing.assert_array_equal(runs[0], runs[1])
         assert np.any(runs[0] != runs[2])
 
@@ -204,9 +207,11 @@ class TestCommands:
 class TestMakeWind:
     def test_kinds(self) -> None:
         np.testing.assert_array_equal(make_wind("none").update(0.0, np.zeros(3)), np.zeros(3))
-        np.testing.assert_array_equal(make_wind("constant", velocity=(1, 2, 3)).update(5.0, np.zeros(3)), [1, 2, 3])
+        constant = make_wind("constant", velocity=(1, 2, 3))
+        np.testing.assert_array_equal(constant.update(5.0, np.zeros(3)), [1, 2, 3])
         sine = make_wind("sinusoid", amplitudes=(1, 2, 0), frequencies=(0.5, 0.25, 1.0), phase=(0, 0, 0))
-        np.testing.assert_allclose(sine.update(0.5, np.zeros(3)), [1.0, 2 * math.sin(math.pi / 4), 0.0], atol=1e-12)
+        expected = [1.0, 2 * math.sin(math.pi / 4), 0.0]
+        np.testing.assert_allclose(sine.update(0.5, np.zeros(3)), expected, atol=1e-12)
 
     def test_errors(self) -> None:
         with pytest.raises(ValueError, match="unknown kind"):

@@ -17,7 +17,7 @@ from rvhmpc.plants.base import (
     body_rates_to_euler_rates,
     euler_rates_to_body_rates,
 )
-from rvhmpc.plants.linear import DiscreteAxisModel, LinearPlant, UniformBoxDisturbance, hover_axis_models
+from rvhmpc.plants.linear import LinearPlant, UniformBoxDisturbance
 from rvhmpc.plants.rotorpy_plant import Integrator, RotorPyPlant, WindKind, make_wind
 from rvhmpc.plants.touchdown import (
     TouchdownCriterion,
@@ -31,7 +31,6 @@ from rvhmpc.plants.vehicle import GRAVITY, VehicleParams
 __all__ = [
     "GRAVITY",
     "Command",
-    "DiscreteAxisModel",
     "Integrator",
     "LinearPlant",
     "Plant",
@@ -47,6 +46,5 @@ __all__ = [
     "body_rates_to_euler_rates",
     "deck_angular_velocity",
     "euler_rates_to_body_rates",
-    "hover_axis_models",
     "make_wind",
 ]

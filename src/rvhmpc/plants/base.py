@@ -158,7 +158,8 @@ class VehicleState:
         object.__setattr__(self, "t", float(self.t))
         if not math.isfinite(self.t):
             raise ValueError(f"VehicleState.t must be finite, got {self.t!r}")
-        for name, size in (("position", 3), ("velocity", 3), ("euler", 3), ("body_rates", 3), ("quaternion", 4)):
+        sizes = (("position", 3), ("velocity", 3), ("euler", 3), ("body_rates", 3), ("quaternion", 4))
+        for name, size in sizes:
             arr = _vector("VehicleState", name, getattr(self, name), size)
             if not np.all(np.isfinite(arr)):
                 raise ValueError(f"VehicleState.{name} must be finite, got {arr}")

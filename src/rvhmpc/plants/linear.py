@@ -18,8 +18,10 @@ nilpotent the closed forms are (x-axis; the y-axis has -g in place of g)::
 
 and for the z-axis double integrator ``Ad = [[1, dt], [0, 1]]``, ``Bd = [dt^2 / 2, dt]``.
 
-The additive disturbances ``w = (w1, w2, w3)`` are the discrete-time ones of the tube MPC,
-eq. (1), drawn once per step from a :data:`DisturbanceFn`, e.g. :class:`UniformBoxDisturbance`.
+The continuous models and their ZOH discretisation come from :mod:`rvhmpc.models` (``axis_model``,
+``zoh``), so the plant and the controller share one definition of eq. (11). The additive disturbances
+``w = (w1, w2, w3)`` are the discrete-time ones of the tube MPC, eq. (1), drawn once per step from a
+:data:`DisturbanceFn`, e.g. :class:`UniformBoxDisturbance`.
 """
 
 from __future__ import annotations
@@ -27,22 +29,19 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from rvhmpc.models import AXES, DiscreteLTI, axis_model
 from rvhmpc.plants.base import Command, VehicleState
 from rvhmpc.plants.vehicle import GRAVITY, VehicleParams
 
 __all__ = [
     "AXIS_DIMENSIONS",
     "DisturbanceFn",
-    "DiscreteAxisModel",
     "LinearPlant",
     "UniformBoxDisturbance",
-    "hover_axis_models",
 ]
 
 logger = logging.getLogger(__name__)
@@ -55,55 +54,6 @@ DURATION_TOL = 1e-9
 
 DisturbanceFn = Callable[[float], Sequence[ArrayLike]]
 """``w(t) -> (w1 (3,), w2 (3,), w3 (2,))``: additive disturbance of the step starting at ``t`` [s]."""
-
-
-@dataclass(frozen=True, eq=False)
-class DiscreteAxisModel:
-    """Discrete-time model ``x+ = A x + B u`` of one axis.
-
-    Attributes
-    ----------
-    name : str
-        ``"x"``, ``"y"`` or ``"z"``.
-    A : (n, n) ndarray
-    B : (n, 1) ndarray
-    dt : float  [s]
-    """
-
-    name: str
-    A: NDArray[np.float64]
-    B: NDArray[np.float64]
-    dt: float
-
-
-def hover_axis_models(gravity: float = GRAVITY) -> tuple[tuple[NDArray[np.float64], NDArray[np.float64]], ...]:
-    """Continuous-time ``(A, B)`` pairs of the x, y and z subsystems of eq. (11).
-
-    Parameters
-    ----------
-    gravity : float  [m/s^2]
-
-    Returns
-    -------
-    tuple of three (A (n, n), B (n, 1)) pairs
-    """
-    g = float(gravity)
-    a1 = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, g], [0.0, 0.0, 0.0]])
-    a2 = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -g], [0.0, 0.0, 0.0]])
-    a3 = np.array([[0.0, 1.0], [0.0, 0.0]])
-    b12 = np.array([[0.0], [0.0], [1.0]])
-    b3 = np.array([[0.0], [1.0]])
-    return (a1, b12.copy()), (a2, b12.copy()), (a3, b3)
-
-
-def _zoh(a: NDArray[np.float64], b: NDArray[np.float64], dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Exact zero-order-hold discretisation via the matrix exponential of the augmented matrix."""
-    n, m = b.shape
-    aug = np.zeros((n + m, n + m))
-    aug[:n, :n] = a
-    aug[:n, n:] = b
-    phi = scipy.linalg.expm(aug * dt)
-    return phi[:n, :n], phi[:n, n:]
 
 
 class UniformBoxDisturbance:
@@ -188,10 +138,7 @@ class LinearPlant:
         self._mass = float(mass)
         self._gravity = float(gravity)
         self._disturbance = disturbance
-        self._models = tuple(
-            DiscreteAxisModel(name, *_zoh(a, b, self._dt), self._dt)
-            for name, (a, b) in zip(("x", "y", "z"), hover_axis_models(self._gravity))
-        )
+        self._models = tuple(axis_model(axis, self._gravity).discretize(self._dt) for axis in AXES)
         self._last_w: tuple[NDArray[np.float64], ...] = tuple(np.zeros(n) for n in AXIS_DIMENSIONS)
         self.reset(initial_state if initial_state is not None else VehicleState.hover(np.zeros(3)))
 
@@ -212,8 +159,8 @@ class LinearPlant:
         return self._gravity
 
     @property
-    def models(self) -> tuple[DiscreteAxisModel, DiscreteAxisModel, DiscreteAxisModel]:
-        """Discrete (A, B) of the x, y and z axes."""
+    def models(self) -> tuple[DiscreteLTI, DiscreteLTI, DiscreteLTI]:
+        """Discrete models (``A``, ``B``, ``dt``) of the x, y and z axes, in that order."""
         return self._models  # type: ignore[return-value]
 
     @property
@@ -291,7 +238,9 @@ class LinearPlant:
         w = self._disturbance(self._t)
         if len(w) != 3:
             raise ValueError(f"LinearPlant: the disturbance must return (w1, w2, w3), got {len(w)} items")
-        out = tuple(_axis_vector(f"disturbance w{i + 1}", wi, n) for i, (wi, n) in enumerate(zip(w, AXIS_DIMENSIONS)))
+        out = tuple(
+            _axis_vector(f"disturbance w{i + 1}", wi, n) for i, (wi, n) in enumerate(zip(w, AXIS_DIMENSIONS))
+        )
         for i, wi in enumerate(out):
             if not np.all(np.isfinite(wi)):
                 raise ValueError(f"LinearPlant: disturbance w{i + 1} must be finite, got {wi}")

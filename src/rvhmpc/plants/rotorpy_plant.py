@@ -21,11 +21,13 @@ Conversions between RotorPy and this package (see :mod:`rvhmpc.plants.base`):
 Integration
 -----------
 RotorPy's ``Multirotor.step`` calls ``scipy.integrate.solve_ivp`` (adaptive RK45) once per physics step,
-about 0.8 ms of overhead per 4 ms step. The default :attr:`Integrator.RK4` integrates the same RotorPy
-state derivative (``Multirotor._s_dot_fn``, with RotorPy's own rotor-speed clipping and quaternion
-renormalisation) with one classical Runge-Kutta step per physics step, about 3x faster and accurate to
-well below the model's fidelity at these step sizes (the fastest mode, the 12.5 ms motor lag, is
-resolved with h / tau_m ~ 0.3). :attr:`Integrator.SOLVE_IVP` uses ``Multirotor.step`` unchanged.
+which costs ~2 ms per step. The default :attr:`Integrator.RK4` integrates the same RotorPy state
+derivative (``Multirotor._s_dot_fn``, followed by RotorPy's rotor-speed clipping and quaternion
+renormalisation) with one classical Runge-Kutta step per physics step: 10 s simulated take ~1 s wall
+instead of ~6 s (4 ms physics step, X500 defaults), and the two agree to a few micrometres over 2 s of
+manoeuvring (the fastest mode, the 12.5 ms motor lag, is resolved with h / tau_m ~ 0.3).
+:attr:`Integrator.SOLVE_IVP` uses ``Multirotor.step`` unchanged. ``_s_dot_fn`` is RotorPy-private; if a
+RotorPy version lacks it the plant falls back to ``SOLVE_IVP`` with a warning.
 
 RotorPy is an optional dependency, imported only when a plant or a wind model is built.
 """
@@ -58,7 +60,7 @@ def _import_rotorpy() -> tuple[Any, Any]:
     try:
         from rotorpy.vehicles.multirotor import Multirotor
         from rotorpy.wind import default_winds
-    except ImportError as exc:  # pragma: no cover - exercised only without the extra
+    except ImportError as exc:
         raise ImportError(_INSTALL_HINT) from exc
     return Multirotor, default_winds
 
@@ -362,14 +364,18 @@ class RotorPyPlant:
             raise ValueError(f"RotorPyPlant: the wind model returned {wind!r}; expected a finite 3-vector")
         return wind
 
-    def _rotorpy_dict(self, state: VehicleState, rotor_speeds: ArrayLike | None) -> dict[str, NDArray[np.float64]]:
+    def _rotorpy_dict(
+        self, state: VehicleState, rotor_speeds: ArrayLike | None
+    ) -> dict[str, NDArray[np.float64]]:
         """VehicleState -> RotorPy state dict (quaternion order is the same, scalar-last)."""
         if rotor_speeds is None:
             speeds = np.full(4, self._params.hover_rotor_speed)
         else:
             speeds = np.asarray(rotor_speeds, dtype=float).reshape(-1)
             if speeds.shape != (4,) or not np.all(np.isfinite(speeds)):
-                raise ValueError(f"RotorPyPlant.reset: rotor_speeds must be a finite (4,) vector, got {rotor_speeds!r}")
+                raise ValueError(
+                    f"RotorPyPlant.reset: rotor_speeds must be a finite (4,) vector, got {rotor_speeds!r}"
+                )
         return {
             "x": np.array(state.position, dtype=float),
             "v": np.array(state.velocity, dtype=float),

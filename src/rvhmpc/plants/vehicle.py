@@ -38,12 +38,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from rvhmpc.models import GRAVITY
+
 __all__ = ["GRAVITY", "VehicleParams", "X500_FOOT_POINTS"]
 
 logger = logging.getLogger(__name__)
 
-GRAVITY = 9.81
-"""Gravitational acceleration [m/s^2]; equal to the value hard-coded in RotorPy's ``Multirotor``."""
+# GRAVITY [m/s^2] is the package-wide value of rvhmpc.models (9.81), equal to the value hard-coded in
+# RotorPy's Multirotor, so the linear and the RotorPy plant share one g.
 
 _SQRT_HALF = math.sqrt(0.5)
 

@@ -14,6 +14,7 @@ from rvhmpc.platform.deck import (
     motion_bounds,
     sample_states,
     sea_state_deck,
+    static_deck,
     stewart_pitch_deck,
     table_iii_deck,
 )
@@ -51,6 +52,7 @@ __all__ = [
     "reference_from_deck",
     "sample_states",
     "sea_state_deck",
+    "static_deck",
     "stewart_pitch_deck",
     "table_iii_deck",
     "tilt_from_axis",

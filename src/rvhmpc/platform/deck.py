@@ -12,8 +12,8 @@ so velocities and Euler rates are analytic:
 Models
 ------
 * :class:`PeriodicDeck` -- one sinusoid per DOF; :func:`table_iii_deck` (the Gazebo robustness study,
-  Table III of the paper) and :func:`stewart_pitch_deck` (the hardware experiment, Section V-D: a
-  harmonic pitch of 15 deg amplitude and 7 s period).
+  Table III of the paper), :func:`stewart_pitch_deck` (the hardware experiment, Section V-D: a
+  harmonic pitch of 15 deg amplitude and 7 s period) and :func:`static_deck` (a fixed tilted deck).
 * :class:`MultiSineDeck` -- several sinusoids per DOF; :func:`sea_state_deck` draws them from a
   Bretschneider (two-parameter Pierson-Moskowitz) wave spectrum.
 
@@ -24,7 +24,7 @@ over a horizon) and :func:`motion_bounds` (sampled maxima of speed, attitude and
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -40,6 +40,7 @@ __all__ = [
     "motion_bounds",
     "sample_states",
     "sea_state_deck",
+    "static_deck",
     "stewart_pitch_deck",
     "table_iii_deck",
 ]
@@ -112,7 +113,7 @@ def _sum_of_sines(
     )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class MotionBounds:
     """Maxima of the deck motion, per axis (e.g. for a reachability or initial-feasibility check).
 
@@ -217,6 +218,12 @@ class MultiSineDeck:
             max_abs_euler_rate=rate[3:],
         )
 
+    def scaled(self, factor: float) -> MultiSineDeck:
+        """Copy with every amplitude multiplied by ``factor`` >= 0 (frequencies, phases, offsets kept)."""
+        if not (np.isfinite(factor) and factor >= 0.0):
+            raise ValueError(f"factor: must be finite and >= 0, got {factor!r}")
+        return replace(self, amplitude=factor * self.amplitude)
+
 
 @dataclass(frozen=True, eq=False)
 class PeriodicDeck:
@@ -249,8 +256,10 @@ class PeriodicDeck:
     attitude_offset: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "amplitude", _as_vector("amplitude", self.amplitude, N_DOF, nonnegative=True))
-        object.__setattr__(self, "frequency", _as_vector("frequency", self.frequency, N_DOF, nonnegative=True))
+        amplitude = _as_vector("amplitude", self.amplitude, N_DOF, nonnegative=True)
+        frequency = _as_vector("frequency", self.frequency, N_DOF, nonnegative=True)
+        object.__setattr__(self, "amplitude", amplitude)
+        object.__setattr__(self, "frequency", frequency)
         object.__setattr__(self, "phase", _as_vector("phase", self.phase, N_DOF))
         object.__setattr__(self, "offset", _as_vector("offset", self.offset, 3))
         object.__setattr__(self, "attitude_offset", _as_vector("attitude_offset", self.attitude_offset, 3))
@@ -297,6 +306,12 @@ class PeriodicDeck:
             max_abs_euler_rate=rate[3:],
         )
 
+    def scaled(self, factor: float) -> PeriodicDeck:
+        """Copy with every amplitude multiplied by ``factor`` >= 0 (frequencies, phases, offsets kept)."""
+        if not (np.isfinite(factor) and factor >= 0.0):
+            raise ValueError(f"factor: must be finite and >= 0, got {factor!r}")
+        return replace(self, amplitude=factor * self.amplitude)
+
     def as_multisine(self) -> MultiSineDeck:
         """The same motion as a one-component :class:`MultiSineDeck`."""
         return MultiSineDeck(
@@ -306,6 +321,29 @@ class PeriodicDeck:
             offset=self.offset,
             attitude_offset=self.attitude_offset,
         )
+
+
+def static_deck(euler: ArrayLike = (0.0, 0.0, 0.0), offset: ArrayLike | None = None) -> PeriodicDeck:
+    """A deck at rest with a fixed attitude (e.g. the 15 deg roll / 30 deg pitch case of Section V-A).
+
+    Parameters
+    ----------
+    euler : (3,) array_like  [rad]
+        (roll, pitch, yaw).
+    offset : (3,) array_like  [m], optional
+        Deck-centre position (default origin).
+
+    Returns
+    -------
+    PeriodicDeck
+        Zero amplitudes.
+    """
+    return PeriodicDeck(
+        amplitude=np.zeros(N_DOF),
+        frequency=np.zeros(N_DOF),
+        offset=np.zeros(3) if offset is None else offset,
+        attitude_offset=euler,
+    )
 
 
 def table_iii_deck(
@@ -370,7 +408,9 @@ def stewart_pitch_deck(
     )
 
 
-def bretschneider_spectrum(omega: ArrayLike, significant_height: float, peak_period: float) -> NDArray[np.float64]:
+def bretschneider_spectrum(
+    omega: ArrayLike, significant_height: float, peak_period: float
+) -> NDArray[np.float64]:
     """Two-parameter Pierson-Moskowitz (Bretschneider / ITTC) wave spectrum.
 
     .. math:: S(w) = \\frac{5}{16} H_s^2 \\frac{w_p^4}{w^5} \\exp\\left(-\\frac{5}{4}(w_p/w)^4\\right),
@@ -500,7 +540,9 @@ def sea_state_deck(
     phases = np.stack([eps, eps, eps + np.pi / 2.0, eps, eps, eps])
     phases = phases + np.where(coeffs < 0.0, np.pi, 0.0)
     phases = np.mod(phases, 2.0 * np.pi)
-    logger.debug("sea state Hs=%.3g m Tp=%.3g s: %d components, seed=%r", significant_height, peak_period, n, seed)
+    logger.debug(
+        "sea state Hs=%.3g m Tp=%.3g s: %d components, seed=%r", significant_height, peak_period, n, seed
+    )
     return MultiSineDeck(
         amplitude=np.abs(coeffs),
         frequency=np.tile(w, (N_DOF, 1)),

@@ -113,7 +113,7 @@ class UpdateStatus(str, Enum):
 _ACCEPTING = (UpdateStatus.ACCEPTED, UpdateStatus.INITIALIZED, UpdateStatus.REINITIALIZED)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class EKFUpdate:
     """Result of one :meth:`DeckEKF.update` call.
 
@@ -413,7 +413,8 @@ class DeckEKF:
         K = (self._P @ _H) / S[..., None]  # (M, 6, 4)
         self._x += K * nu[..., None]
         IKH = np.eye(N_STATE) - K[..., :, None] * _H
-        P = IKH @ self._P @ np.swapaxes(IKH, -1, -2) + self._r[:, None, None] * (K[..., :, None] * K[..., None, :])
+        KRK = self._r[:, None, None] * (K[..., :, None] * K[..., None, :])
+        P = IKH @ self._P @ np.swapaxes(IKH, -1, -2) + KRK
         self._P = 0.5 * (P + np.swapaxes(P, -1, -2))
         cfg = self.config
         self._x[..., _IDX_W] = np.clip(self._x[..., _IDX_W], cfg.min_frequency, cfg.max_frequency)

@@ -133,7 +133,7 @@ def normal_rate(euler: ArrayLike, euler_rate: ArrayLike) -> NDArray[np.float64]:
     return rz @ db + drz @ b
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class LandingReference:
     """Reference trajectory r(k + j), j = 0..N, of the three decoupled axis models.
 

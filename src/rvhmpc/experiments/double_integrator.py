@@ -1,0 +1,310 @@
+"""The paper's Fig. 2 and Fig. 3 examples.
+
+Fig. 2: a double integrator from x0 = [2.5, 0] to the non-equilibrium target r = [1, 1] under bounded
+disturbances, with three controllers on the same disturbance sequence:
+- robust VH-MPC (this package: tube, tightened sets, terminal equality, horizon search);
+- VH-MPC (terminal equality, untightened constraints, z_0 = x): loses feasibility when a disturbance
+  pushes it out of X while its plan rides the constraint boundary;
+- nominal fixed-horizon MPC tracking r (no terminal equality, no tube): cannot attain a target that is
+  not an equilibrium.
+
+Fig. 3: cost gamma N + J of every evaluated horizon at every step, with the chosen horizon and the
+infeasible ones, for a few values of gamma, on a 3-state system (the UAV x axis) with a constant reference.
+
+The example's bounds (ours; the paper does not list them): dt = 0.1 s, X = {0 <= p <= 3, |v| <= 1.5},
+U = {|u| <= 1}, W = {|w| <= [0.002, 0.01]} per step, Q = diag(1, 1), R = 1, gamma = 0.5, N_max = 60, dN = 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rvhmpc.config import AxisConfig, MPCConfig, TubeConfig
+from rvhmpc.mpc.reference import ReferenceSolver
+from rvhmpc.mpc.types import AxisQP
+from rvhmpc.mpc.vhmpc import RobustVHMPC, StepResult, StepStatus
+from rvhmpc.models import ContinuousLTI, dlqr
+from rvhmpc.sets import Polytope
+from rvhmpc.tube.certificate import certify_rpi
+from rvhmpc.tube.design import tighten
+from rvhmpc.tube.disturbance import BoxImage
+from rvhmpc.tube.ellipsoid import invariant_ellipsoid
+from rvhmpc.tube.normals import ellipsoid_normals
+from rvhmpc.tube.rpi import one_step_rpi
+
+__all__ = ["DIExample", "DIRun", "cost_map", "double_integrator_example", "run_example_cli"]
+
+log = logging.getLogger(__name__)
+
+DT = 0.1
+X0 = np.array([2.5, 0.0])
+TARGET = np.array([1.0, 1.0])
+P_MIN, P_MAX, V_MAX, U_MAX = 0.0, 3.0, 1.5, 1.0
+W_MAX = np.array([0.002, 0.01])
+N_MAX = 60
+
+
+@dataclass(frozen=True)
+class DIExample:
+    """The example's problem data: tube and the three controllers' QP data."""
+
+    qp_robust: AxisQP
+    qp_plain: AxisQP
+    E: Polytope
+    X: Polytope
+    W: BoxImage
+    K: NDArray[np.float64]
+
+
+@dataclass
+class DIRun:
+    """One controller's closed-loop run.
+
+    Attributes
+    ----------
+    name : str
+    x : (k+1, 2) ndarray
+        States.
+    z0 : (k, 2) ndarray
+        Nominal initial states (robust VH-MPC; equals x otherwise).
+    steps : list of StepResult
+    reached : bool
+        Terminal state within ``z_N + E`` of the target (robust) or within 1e-6 (others).
+    infeasible_at : int or None
+        First step whose nominal window had no feasible horizon.
+    """
+
+    name: str
+    x: NDArray[np.float64]
+    z0: NDArray[np.float64]
+    steps: list[StepResult] = field(default_factory=list)
+    reached: bool = False
+    infeasible_at: int | None = None
+
+
+def _tube(A: NDArray, B: NDArray, K: NDArray, W: BoxImage) -> Polytope:
+    A_cl = A + B @ K
+    P = invariant_ellipsoid(A_cl, W.vertices()).P
+    H = ellipsoid_normals(P, TubeConfig().n_rotations)
+    h = one_step_rpi(A_cl, H, np.asarray(W.support(H))).h * (1 + TubeConfig().rpi_inflation)
+    E = Polytope(H, h)
+    if not certify_rpi(E, A_cl, W.support, TubeConfig().certificate_tol).ok:  # pragma: no cover
+        raise RuntimeError("double-integrator tube failed its certificate")
+    return E
+
+
+def double_integrator_example() -> DIExample:
+    """Build the Fig. 2 problem (see the module docstring for the numbers)."""
+    sys_d = ContinuousLTI(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]])).discretize(DT)
+    Q, R = np.eye(2), np.eye(1)
+    K, _ = dlqr(sys_d.A, sys_d.B, Q, R)
+    W = BoxImage(np.eye(2), W_MAX)
+    E = _tube(sys_d.A, sys_d.B, K, W)
+    # X is not symmetric in p: shift p by its centre to use the symmetric-box tightening.
+    centre = 0.5 * (P_MIN + P_MAX)
+    half = np.array([0.5 * (P_MAX - P_MIN), V_MAX])
+    z_lo, z_hi, v_lo, v_hi = tighten(E, K, half, np.array([U_MAX]), "double-integrator")
+    shift = np.array([centre, 0.0])
+    common = dict(name="di", A=sys_d.A, B=sys_d.B, K=K, E_H=np.asarray(E.A), E_h=np.asarray(E.b), Q=Q, R=R)
+    qp_robust = AxisQP(
+        **common, z_lo=z_lo + shift, z_hi=z_hi + shift, v_lo=v_lo, v_hi=v_hi, N_max=N_MAX
+    )
+    qp_plain = AxisQP(
+        **common,
+        z_lo=np.array([P_MIN, -V_MAX]),
+        z_hi=np.array([P_MAX, V_MAX]),
+        v_lo=np.array([-U_MAX]),
+        v_hi=np.array([U_MAX]),
+        N_max=N_MAX,
+    )
+    X = Polytope.box([P_MIN, -V_MAX], [P_MAX, V_MAX])
+    return DIExample(qp_robust, qp_plain, E, X, W, K)
+
+
+def _disturbances(seed: int, n: int) -> NDArray[np.float64]:
+    """Seeded disturbances in W: a mix of vertices (worst case) and interior points."""
+    rng = np.random.default_rng(seed)
+    w = rng.uniform(-1, 1, size=(n, 2))
+    at_vertex = rng.random(n) < 0.5
+    w[at_vertex] = np.sign(w[at_vertex])
+    return w * W_MAX
+
+
+def simulate(ex: DIExample, seed: int = 0, gamma: float = 0.5, dN: int = 2, k_max: int = 80) -> dict[str, DIRun]:
+    """Run the three controllers of Fig. 2 on the same disturbance sequence."""
+    w = _disturbances(seed, k_max)
+    r = np.tile(TARGET, (N_MAX + 1, 1))
+    A, B = ex.qp_robust.A, ex.qp_robust.B
+    runs: dict[str, DIRun] = {}
+
+    robust = RobustVHMPC(ex.qp_robust, gamma=gamma, dN=dN, solver="reference", u_max={"di": [U_MAX]})
+    plain = RobustVHMPC(
+        ex.qp_plain, gamma=gamma, dN=dN, solver=lambda qp: ReferenceSolver(qp, tube=False), u_max={"di": [U_MAX]}
+    )
+    for name, ctl in (("robust VH-MPC", robust), ("VH-MPC", plain)):
+        x = X0.copy()
+        xs, z0s, steps = [x.copy()], [], []
+        run = DIRun(name, np.empty((0, 2)), np.empty((0, 2)))
+        for k in range(k_max):
+            res = ctl.step(x, r)
+            if res.target_reached:
+                run.reached = True
+                break
+            if res.status is not StepStatus.OPTIMAL:
+                run.infeasible_at = k
+                break
+            steps.append(res)
+            z0s.append(res.z["di"][0])
+            x = A @ x + B @ res.u["di"] + w[k]
+            xs.append(x.copy())
+        run.x, run.z0, run.steps = np.array(xs), np.array(z0s), steps
+        runs[name] = run
+
+    nominal = ReferenceSolver(ex.qp_plain, tube=False, terminal=False)
+    N_nom = 20
+    x = X0.copy()
+    xs = [x.copy()]
+    run = DIRun("nominal MPC", np.empty((0, 2)), np.empty((0, 2)))
+    for k in range(k_max):
+        sol = nominal.solve(x, r, [N_nom])[0]
+        if not sol.feasible:
+            run.infeasible_at = k
+            break
+        u = np.clip(sol.v[0], -U_MAX, U_MAX)
+        x = A @ x + B @ u + w[k]
+        xs.append(x.copy())
+    run.x = np.array(xs)
+    run.z0 = run.x[:-1]
+    run.reached = bool(np.min(np.linalg.norm(run.x - TARGET, axis=1)) < 0.05)
+    runs["nominal MPC"] = run
+    return runs
+
+
+def cost_map(gamma: float, dN: int = 2, seed: int = 0, k_max: int = 60) -> list[StepResult]:
+    """Fig. 3 analogue: the UAV x axis (3 states) to a constant reference, recording every step."""
+    from rvhmpc.tube.design import design_axis_tube
+
+    ax = AxisConfig(Q=(2.0, 2.0, 0.8), R=(6.0,), x_max=(np.inf, 3.0, 0.6), u_max=(3.0,), w_max=(0.0, 0.0, 0.1))
+    t = design_axis_tube("x", ax, MPCConfig(), TubeConfig())
+    qp = t.to_axis_qp(30)
+    ctl = RobustVHMPC(qp, gamma=gamma, dN=dN, solver="reference", u_max={"x": t.u_max})
+    rng = np.random.default_rng(seed)
+    Wv = t.W.vertices()
+    x = np.array([1.5, 0.0, 0.0])
+    r = np.tile([0.0, 0.0, 0.3], (31, 1))  # a constant, non-equilibrium target (tilted)
+    out = []
+    for _ in range(k_max):
+        res = ctl.step(x, r)
+        out.append(res)
+        if res.target_reached:
+            break
+        x = t.A @ x + t.B @ res.u["x"] + Wv[rng.integers(len(Wv))] * rng.uniform(0, 1)
+    return out
+
+
+def plot_fig2(ex: DIExample, runs: dict[str, DIRun], path: Path) -> Path:
+    """Fig. 2: trajectories in the (p, v) plane with X, X - E and the tube along the robust run."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon, Rectangle
+
+    fig, ax = plt.subplots(figsize=(8, 5))
+    lo, hi = ex.X.bounding_box()
+    ax.add_patch(Rectangle(lo, *(hi - lo), color="#f4b6b6", alpha=0.5, label=r"$\mathcal{X}$"))
+    q = ex.qp_robust
+    ax.add_patch(
+        Rectangle(q.z_lo, *(q.z_hi - q.z_lo), color="#f7e26b", alpha=0.6, label=r"$\mathcal{X}\ominus\mathcal{E}$")
+    )
+    Ev = ex.E.vertices()
+    rob = runs["robust VH-MPC"]
+    for i, z0 in enumerate(rob.z0):
+        ax.add_patch(
+            Polygon(Ev + z0, closed=True, color="#7fb3e6", alpha=0.35, lw=0, label=r"tube $z_k(0)\oplus\mathcal{E}$" if i == 0 else None)
+        )
+    styles = {"robust VH-MPC": ("C0", "o"), "VH-MPC": ("C3", "s"), "nominal MPC": ("C2", "^")}
+    for name, run in runs.items():
+        c, m = styles[name]
+        ax.plot(run.x[:, 0], run.x[:, 1], "-", color=c, marker=m, ms=3, lw=1.2, label=name)
+        if run.infeasible_at is not None:
+            p = run.x[-1]
+            ax.plot(p[0], p[1], "x", color="magenta", ms=12, mew=3, label=f"{name} infeasible")
+    ax.plot(*TARGET, "x", color="green", ms=14, mew=3, label="target $r$")
+    ax.plot(*X0, "k*", ms=10, label="$x_0$")
+    ax.set_xlabel("position $p$ [m]")
+    ax.set_ylabel("velocity $v$ [m/s]")
+    ax.set_xlim(lo[0] - 0.3, hi[0] + 0.3)
+    ax.set_ylim(lo[1] - 0.3, hi[1] + 0.3)
+    ax.set_title("Double integrator to a non-equilibrium target under bounded disturbances (Fig. 2)")
+    ax.legend(loc="upper right", fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def plot_cost_maps(maps: dict[float, list[StepResult]], path: Path) -> Path:
+    """Fig. 3 analogue: cost of each evaluated horizon per step; chosen (red dots), infeasible (magenta x)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(maps), figsize=(5 * len(maps), 4), sharey=True)
+    axes = np.atleast_1d(axes)
+    for ax, (gamma, steps) in zip(axes, maps.items()):
+        ks, Ns, Js, bad = [], [], [], []
+        for k, s in enumerate(steps):
+            for N, J in s.cost.items():
+                if np.isfinite(J):
+                    ks.append(k), Ns.append(N), Js.append(J)
+                else:
+                    bad.append((k, N))
+        sc = ax.scatter(ks, Ns, c=np.log10(np.maximum(Js, 1e-3)), cmap="viridis", s=14)
+        ax.plot(range(len(steps)), [s.N for s in steps], "r.", ms=7, label="chosen $N_k$")
+        if bad:
+            b = np.array(bad)
+            ax.plot(b[:, 0], b[:, 1], "x", color="magenta", ms=6, label="infeasible")
+        ax.set_title(f"gamma = {gamma}")
+        ax.set_xlabel("step k")
+        fig.colorbar(sc, ax=ax, label=r"$\log_{10}(J + \gamma N)$")
+    axes[0].set_ylabel("horizon N")
+    axes[0].legend(loc="upper right", fontsize=8)
+    fig.suptitle("Cost of every evaluated horizon (Fig. 3 analogue, UAV x axis, constant reference)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def run_example_cli(args: argparse.Namespace) -> int:
+    """``rvhmpc example double-integrator --out DIR``."""
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    ex = double_integrator_example()
+    runs = simulate(ex, seed=args.seed)
+    fig2 = plot_fig2(ex, runs, out / "fig2_double_integrator.png")
+    maps = {g: cost_map(g) for g in (0.05, 0.5, 5.0)}
+    fig3 = plot_cost_maps(maps, out / "fig3_cost_per_horizon.png")
+    summary = {
+        name: {
+            "reached_target": run.reached,
+            "infeasible_at_step": run.infeasible_at,
+            "final_state": run.x[-1].tolist(),
+            "steps": int(len(run.x) - 1),
+        }
+        for name, run in runs.items()
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    for name, s in summary.items():
+        log.info("%-14s reached=%s infeasible_at=%s final=%s", name, s["reached_target"], s["infeasible_at_step"], np.round(s["final_state"], 3))
+    log.info("figures: %s, %s", fig2, fig3)
+    return 0
