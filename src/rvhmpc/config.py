@@ -216,7 +216,7 @@ class ScenarioConfig:
 
     plant: str = "rotorpy"
     """"rotorpy" (realistic quadrotor) or "linear" (the decoupled model with disturbances from W)."""
-    initial_offset: tuple[float, float, float] = (2.75, -0.5, 2.5)
+    initial_offset: tuple[float, float, float] = (2.5, -0.5, 2.5)
     """Initial hover position relative to the deck centre [m] (Table III: x in [2.5, 3], y in [-1, 0],
     z = 2.5)."""
     t_max: float = 20.0

@@ -238,7 +238,7 @@ class FastSolver:
         eq_pos = np.arange(eq_start, eq_start + n)
         sense[eq_pos] = 5
         model = daqp.Model()
-        Hn = np.ascontiguousarray(c.H[N - 1, :d, :d])
+        Hn = np.array(c.H[N - 1, :d, :d], order="C")  # DAQP needs writable buffers
         flag, _ = model.setup(Hn, np.zeros(d), A, bu_all, bl_all, sense)
         if flag < 0:
             raise RuntimeError(f"axis {self.qp.name!r}, N={N}: DAQP setup failed with exit flag {flag}")
