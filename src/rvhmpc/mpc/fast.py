@@ -80,8 +80,12 @@ class FastSolverSettings:
     ----------
     pdas_rounds : int
         Batched primal-dual active-set updates tried before a horizon goes to DAQP.
+    pdas_min_batch : int
+        Run the batched PDAS rounds only when at least this many horizons failed the warm-start check
+        (a batched round has a fixed numpy overhead of several DAQP warm solves).
     certificates : bool
-        Keep and re-check Farkas certificates of infeasible horizons.
+        Keep and re-check Farkas certificates of infeasible horizons. A certificate is computed when DAQP
+        finds a horizon infeasible that was already infeasible at the previous call.
     daqp_primal_tol : float
         DAQP ``primal_tol`` (its default 1e-6 is too loose for 1e-9 agreement).
     daqp_iter_limit : int
@@ -89,6 +93,7 @@ class FastSolverSettings:
     """
 
     pdas_rounds: int = 2
+    pdas_min_batch: int = 4
     certificates: bool = True
     daqp_primal_tol: float = 1e-10
     daqp_iter_limit: int = 2000
@@ -105,6 +110,7 @@ class _DaqpHorizon:
     tube_pos: NDArray[np.intp]
     eq_pos: NDArray[np.intp]
     to_vals: NDArray[np.intp]  # DAQP constraint index -> value-vector index (-1 for equality rows)
+    n_ineq: int  # constraints before the (last) equality rows
 
 
 class FastSolver:
@@ -144,15 +150,19 @@ class FastSolver:
         self._toff, self._dummy = c.toff, c.dummy
         self._EH = np.ascontiguousarray(qp.E_H, dtype=float)
         self._Eh = np.asarray(qp.E_h, dtype=float).reshape(-1)
-        self._Q = np.asarray(qp.Q, dtype=float)
-        self._R = np.asarray(qp.R, dtype=float)
-        self._G2 = c.G  # (Nm, D, nr)
-        self._MvT = c.MvT
+        self._Lq = np.linalg.cholesky(0.5 * (qp.Q + np.transpose(qp.Q)))  # x'Qx = ||x @ Lq||^2
+        self._Lr = np.linalg.cholesky(0.5 * (qp.R + np.transpose(qp.R)))
+        self._G, self._P, self._Mv, self._MvT = c.G, c.P, c.Mv, c.MvT
+        self._PhiQ3 = c.PhiQ.reshape(D, Nm + 1, n)
+        self._ar = np.arange(Nm * m + 1)
+        self._rowoff: dict[int, NDArray[np.intp]] = {}
         self._lo = np.array(c.lo)  # writable copies: tube entries set per call
         self._hi = np.array(c.hi)
         self._bnd2 = np.concatenate([c.lo_common, c.hi_common])  # lower | upper bound of each row
-        self._smask = (np.arange(Nm + 1)[None, :] <= np.arange(1, Nm + 1)[:, None]).astype(float)
-        self._vmask = (np.arange(Nm)[None, :] < np.arange(1, Nm + 1)[:, None]).astype(float)
+        stage = np.repeat(np.arange(Nm + 1), n)
+        self._zmask = (stage[None, :] <= np.arange(1, Nm + 1)[:, None]).astype(float)  # (Nm, nr): j <= N
+        vstage = np.repeat(np.arange(Nm), m)
+        self._umask = (vstage[None, :] < np.arange(1, Nm + 1)[:, None]).astype(float)  # (Nm, Nm m): i < N
         self._cap = np.arange(1, Nm + 1) * m  # LICQ bound on |W| (d_N minus n equality rows)
 
         # Warm-start state per horizon (index N - 1).
@@ -163,8 +173,10 @@ class FastSolver:
         self._w_bidx = np.full((Nm, Wc), c.dummy, dtype=np.intp)
         self._K = np.zeros((Nm, Wc, Wc))
         self._PAt = np.zeros((Nm, D, Wc))
+        self._ext = np.zeros(Nm, dtype=np.intp)  # extent of the non-zero data in K, PAt
         self._map_ok = np.ones(Nm, dtype=bool)  # W = {} needs no map
         self._w_bad = np.zeros(Nm, dtype=bool)  # W's KKT matrix singular: go straight to DAQP
+        self._last_infeasible = np.zeros(Nm, dtype=bool)
 
         # Infeasibility certificates.
         self._ebox = self._tube_halfwidths()
@@ -176,7 +188,7 @@ class FastSolver:
         self._cert_nu = np.zeros((Nm, n))
         self._cert_rz = np.zeros((Nm, n))
         self._cert_rv = np.zeros(Nm)
-        self._cert_data: dict[int, tuple] = {}
+        self._cert_data: dict[int, list] = {}
 
         self._daqp = [self._setup_daqp(N) for N in range(1, Nm + 1)]
         self._hcache: dict[tuple, tuple] = {}
@@ -250,13 +262,14 @@ class FastSolver:
         return _DaqpHorizon(
             model=model, bu=bu_all, bl=bl_all, sense=sense, tube_pos=tube_pos, eq_pos=eq_pos,
             to_vals=np.r_[np.arange(n), c.voff + np.arange(N * m), np.array(to_vals)].astype(np.intp),
+            n_ineq=int(eq_start),
         )
 
     def nbytes(self) -> int:
         """Bytes of offline data and warm-start buffers held in numpy arrays (DAQP workspaces excluded)."""
         own = sum(
             a.nbytes
-            for a in (self._lo, self._hi, self._bnd2, self._smask, self._vmask, self._w_idx, self._w_side,
+            for a in (self._lo, self._hi, self._bnd2, self._zmask, self._umask, self._w_idx, self._w_side,
                       self._w_bidx, self._K, self._PAt, self._cert_lt, self._cert_nu, self._cert_rz)
         )
         dq = sum(h.bu.nbytes + h.bl.nbytes + h.sense.nbytes + h.to_vals.nbytes for h in self._daqp)
@@ -278,6 +291,10 @@ class FastSolver:
         self._w_bidx[:] = self._dummy
         self._map_ok[:] = True
         self._w_bad[:] = False
+        self._last_infeasible[:] = False
+        self._K[:] = 0.0
+        self._PAt[:] = 0.0
+        self._ext[:] = 0
         self._cert_ok[:] = False
         for h in self._daqp:
             h.model.update(sense=h.sense)
@@ -333,7 +350,7 @@ class FastSolver:
         Hn = hs.size
         if Hn == 0:
             return []
-        n, m, Nm = self._n, self._m, self._Nm
+        n, Nm = self._n, self._Nm
         x = np.asarray(x, dtype=float)
         r = np.asarray(r, dtype=float)
         if x.shape != (n,):
@@ -347,11 +364,12 @@ class FastSolver:
         if not math.isfinite(float(x.sum()) + float(rf.sum())):
             raise ValueError("x, r: inputs must be finite")
 
+        # 1. equality-constrained optimum of every horizon
         tb = self._EH @ x - self._Eh
         toff, dummy = self._toff, self._dummy
         self._lo[:, toff:dummy] = tb
         self._bnd2[toff:dummy] = tb
-        G = self._G2[sel]
+        G = self._G[sel]
         Y0 = (G.reshape(-1, G.shape[2]) @ rf).reshape(Hn, self._D)
         V0 = Y0 @ self._MvT
         status = np.zeros(Hn, dtype=np.int8)
@@ -359,29 +377,27 @@ class FastSolver:
         t1 = perf_counter()
         tm["prep"] += t1 - t0
 
-        # 2. certificates
+        # 2. stored infeasibility certificates
         if self.settings.certificates:
             cok = self._cert_ok[sel]
             if cok.any():
                 margin, scale = self._cert_margin(sel, hs, x, tb, rr)
                 proven = cok & (margin < -TOL_CERT * (1.0 + scale))
                 status[proven] = _ST_INFEASIBLE
-                self.counts["certificate"] += int(proven.sum())
+                self.counts["certificate"] += int(np.count_nonzero(proven))
             t2 = perf_counter()
             tm["certificate"] += t2 - t1
             t1 = t2
 
-        # 3. guess and verify, batched
+        # 3. guess (last active set) and verify, batched
         pend = status == _ST_PENDING
         if pend.all():
-            pos, hsub = None, sel
-            Y0p, V0p = Y0, V0
+            pos, hsub, hidx, Y0p, V0p = None, sel, hs, Y0, V0
         else:
             pos = np.flatnonzero(pend)
-            hsub = hs[pos]
-            Y0p, V0p = Y0[pos], V0[pos]
-        hidx = hs if pos is None else hsub
-        if pos is None or pos.size:
+            hidx = hs[pos]
+            hsub, Y0p, V0p = hidx, Y0[pos], V0[pos]
+        if hidx.size:
             need = ~self._map_ok[hsub]
             if need.any():
                 self._build(hidx[need])
@@ -389,53 +405,26 @@ class FastSolver:
                 tm["build"] += t2 - t1
                 t1 = t2
             Yv, Vv, mu, ok, wm = self._verify(hsub, Y0p, V0p)
-            ok &= ~self._w_bad[hsub]
-            cnt = self._w_cnt[hsub]
-            st = np.where(cnt == 0, _ST_UNCONSTRAINED, _ST_VERIFIED).astype(np.int8)
-            if pos is None:
-                Y[ok] = Yv[ok]
-                status[ok] = st[ok]
-                fail_pos = np.flatnonzero(~ok)
-            else:
-                Y[pos[ok]] = Yv[ok]
-                status[pos[ok]] = st[ok]
-                fail_pos = pos[~ok]
-            self.counts["verified-0"] += int(ok.sum())
+            nok = int(np.count_nonzero(ok))
+            if nok:
+                good = np.flatnonzero(ok) if pos is None else pos[ok]
+                Y[good] = Yv[ok]
+                status[good] = np.where(self._w_cnt[hidx[ok]] == 0, _ST_UNCONSTRAINED, _ST_VERIFIED)
+                self.counts["verified-0"] += nok
             t2 = perf_counter()
             tm["verify"] += t2 - t1
             t1 = t2
 
-            # PDAS rounds on the failures
-            rounds = self.settings.pdas_rounds
-            if fail_pos.size and rounds > 0:
-                keep = ~ok
-                Yf0, Vf0 = Y0p[keep], V0p[keep]
-                Vf, muf = Vv[keep], (mu[keep] if mu is not None else None)
-                hf = hidx[keep]
-                fp = fail_pos
-                for _ in range(rounds):
-                    go = self._pdas_update(hf, Vf, muf, wm)
-                    if not go.any():
-                        break
-                    fp, hf, Yf0, Vf0 = fp[go], hf[go], Yf0[go], Vf0[go]
-                    ta = perf_counter()
-                    self._build(hf)
-                    tm["build"] += perf_counter() - ta
-                    Yv, Vf, muf, okf, wm = self._verify(hf, Yf0, Vf0)
-                    okf &= ~self._w_bad[hf]
-                    if okf.any():
-                        cnt = self._w_cnt[hf[okf]]
-                        Y[fp[okf]] = Yv[okf]
-                        status[fp[okf]] = np.where(cnt == 0, _ST_UNCONSTRAINED, _ST_VERIFIED)
-                        self.counts["verified-pdas"] += int(okf.sum())
-                    nk = ~okf
-                    if not nk.any():
-                        break
-                    fp, hf, Yf0, Vf0, Vf = fp[nk], hf[nk], Yf0[nk], Vf0[nk], Vf[nk]
-                    muf = muf[nk] if muf is not None else None
-                t2 = perf_counter()
-                tm["pdas"] += t2 - t1
-                t1 = t2
+            # PDAS rounds, batched, on the failures that are not known to be infeasible
+            if nok < hidx.size and self.settings.pdas_rounds > 0:
+                bad = ~ok
+                bad &= ~self._last_infeasible[hidx]
+                if np.count_nonzero(bad) >= self.settings.pdas_min_batch:
+                    fp = np.flatnonzero(bad) if pos is None else pos[bad]
+                    self._pdas(fp, hidx[bad], Y0p[bad], Vv[bad], None if mu is None else mu[bad], wm, Y, status)
+                    t2 = perf_counter()
+                    tm["pdas"] += t2 - t1
+                    t1 = t2
 
         # 4. DAQP for whatever is left
         own_time = None
@@ -443,43 +432,77 @@ class FastSolver:
         if left.size:
             own_time = np.zeros(Hn)
             F = self._linear_terms(rr)
-            for i in left:
+            for i in left.tolist():
                 ta = perf_counter()
                 status[i] = self._solve_daqp(int(hs[i]), F, tb, rr, x, Y, i)
                 own_time[i] = perf_counter() - ta
             tm["daqp"] += float(own_time.sum())
             t1 = perf_counter()
+        infeas = status == _ST_INFEASIBLE
+        self._last_infeasible[hs] = infeas
 
-        # outputs
-        out = self._outputs(hs, sel, rr, Y, status, t0, own_time)
+        out = self._outputs(hs, sel, rf, Y, status, t0, own_time)
         tm["output"] += perf_counter() - t1
         return out
+
+    def _pdas(self, fp, hf, Yf0, Vf, muf, wm, Y, status) -> None:
+        """Batched primal-dual active-set rounds for the failed horizons ``hf`` (batch positions ``fp``)."""
+        for _ in range(self.settings.pdas_rounds):
+            go = self._pdas_update(hf, Vf, muf, wm)
+            if not go.all():
+                fp, hf, Yf0 = fp[go], hf[go], Yf0[go]
+            if not hf.size:
+                return
+            ta = perf_counter()
+            self._build(hf)
+            self.times["build"] += perf_counter() - ta
+            Yv, Vf, muf, okf, wm = self._verify(hf, Yf0, Yf0 @ self._MvT)
+            nok = int(np.count_nonzero(okf))
+            if nok:
+                Y[fp[okf]] = Yv[okf]
+                status[fp[okf]] = np.where(self._w_cnt[hf[okf]] == 0, _ST_UNCONSTRAINED, _ST_VERIFIED)
+                self.counts["verified-pdas"] += nok
+                if nok == hf.size:
+                    return
+                nk = ~okf
+                fp, hf, Yf0, Vf = fp[nk], hf[nk], Yf0[nk], Vf[nk]
+                muf = None if muf is None else muf[nk]
 
     def _cert_margin(self, sel, hs, x, tb, rr) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Farkas margin of the stored certificates at (x, r); negative proves infeasibility."""
         rN = rr[hs + 1]
         lt, nu = self._cert_lt[sel], self._cert_nu[sel]
-        t_lt = lt @ tb
-        t_nu = np.einsum("hi,hi->h", nu, rN)
-        yb = np.abs(x) + self._ebox
         c0 = self._cert_c0[sel]
-        margin = c0 - t_lt + t_nu + self._cert_rz[sel] @ yb + self._cert_rv[sel]
-        scale = np.abs(c0) + np.abs(lt) @ np.abs(tb) + np.einsum("hi,hi->h", np.abs(nu), np.abs(rN))
+        margin = c0 - lt @ tb + np.einsum("hi,hi->h", nu, rN)
+        margin += self._cert_rz[sel] @ (np.abs(x) + self._ebox) + self._cert_rv[sel]
+        scale = np.abs(c0) + lt @ np.abs(tb) + np.einsum("hi,hi->h", np.abs(nu), np.abs(rN))
         return margin, scale
 
+    def _rows(self, k: int) -> NDArray[np.intp]:
+        """(k, 1) row offsets into a flattened (k, L1) array."""
+        ro = self._rowoff.get(k)
+        if ro is None:
+            ro = (np.arange(k, dtype=np.intp) * self._L1)[:, None]
+            self._rowoff[k] = ro
+        return ro
+
     def _build(self, hb: NDArray[np.intp]) -> None:
-        """Factor A_W P A_W' and store K = inverse and P A_W' for the horizons ``hb`` (batched)."""
+        """Invert S = A_W P A_W' and store K = S^{-1}, P A_W' for the horizons ``hb`` (batched).
+
+        Invariant: K[h] and PAt[h] are zero outside their leading ``ext[h]`` rows/columns, and rows/columns
+        between a horizon's own |W| and ``ext[h]`` of K are an identity block (padding, multiplier 0).
+        """
         cnt = self._w_cnt[hb]
-        wm = int(cnt.max()) if cnt.size else 0
+        wm = int(cnt.max())
         self._w_bad[hb] = False
+        self._map_ok[hb] = True
         if wm == 0:
-            self._map_ok[hb] = True
             return
         k = hb.size
-        Aw = self.cond.Mv[self._w_idx[hb, :wm]]  # (k, wm, D), padding rows are zero
-        PAt = np.matmul(self.cond.P[hb], Aw.transpose(0, 2, 1))
+        Aw = self._Mv[self._w_idx[hb, :wm]]  # (k, wm, D); padding rows index the zero dummy row
+        PAt = np.matmul(self._P[hb], Aw.transpose(0, 2, 1))
         S = np.matmul(Aw, PAt)
-        S.reshape(k, -1)[:, :: wm + 1] += np.arange(wm)[None, :] >= cnt[:, None]
+        S.reshape(k, -1)[:, :: wm + 1] += self._ar[:wm] >= cnt[:, None]
         try:
             K = np.linalg.inv(S)
         except np.linalg.LinAlgError:
@@ -489,87 +512,92 @@ class FastSolver:
                     K[i] = np.linalg.inv(S[i])
                 except np.linalg.LinAlgError:
                     self._w_bad[hb[i]] = True
-        self._K[hb] = 0.0
+        old = int(self._ext[hb].max())
+        if old > wm:
+            self._K[hb, wm:old, :old] = 0.0
+            self._K[hb, :wm, wm:old] = 0.0
+            self._PAt[hb, :, wm:old] = 0.0
         self._K[hb, :wm, :wm] = K
-        self._PAt[hb] = 0.0
         self._PAt[hb, :, :wm] = PAt
-        self._map_ok[hb] = True
+        self._ext[hb] = wm
 
     def _verify(self, hsub, Y0, V0):
         """KKT point of each horizon's current active set and whether it is the QP optimum."""
         cnt = self._w_cnt[hsub]
-        wm = int(cnt.max()) if cnt.size else 0
+        wm = int(cnt.max())
         lo, hi = self._lo[hsub], self._hi[hsub]
         if wm == 0:
             ok = np.maximum(lo - V0, V0 - hi).max(1) <= TOL_PRIMAL
             return Y0, V0, None, ok, 0
-        idx = self._w_idx[hsub, :wm]
+        k = V0.shape[0]
+        flat = self._w_idx[hsub, :wm] + self._rows(k)
         bnd = self._bnd2[self._w_bidx[hsub, :wm]]
-        e = np.take_along_axis(V0, idx, 1) - bnd
+        e = V0.ravel()[flat] - bnd
         mu = np.matmul(self._K[hsub, :wm, :wm], e[:, :, None])[:, :, 0]
         Y = Y0 - np.matmul(self._PAt[hsub, :, :wm], mu[:, :, None])[:, :, 0]
         V = Y @ self._MvT
-        viol = np.maximum(lo - V, V - hi).max(1)
-        res = np.abs(np.take_along_axis(V, idx, 1) - bnd).max(1)
-        smu = (self._w_side[hsub, :wm] * mu).min(1)
-        ok = (viol <= TOL_PRIMAL) & (res <= TOL_PRIMAL) & (smu >= -TOL_DUAL * (1.0 + np.abs(mu).max(1)))
+        viol = np.maximum(np.maximum(lo - V, V - hi).max(1), np.abs(V.ravel()[flat] - bnd).max(1))
+        smu = self._w_side[hsub, :wm] * mu
+        ok = (viol <= TOL_PRIMAL) & (smu.min(1) >= -TOL_DUAL * (1.0 + np.abs(mu).max(1)))
+        if self._w_bad.any():
+            ok &= ~self._w_bad[hsub]
         return Y, V, mu, ok, wm
 
     def _pdas_update(self, hf, V, mu, wm) -> NDArray[np.bool_]:
-        """Primal-dual active-set step for horizons ``hf``; returns which got a new, admissible W."""
+        """Primal-dual active-set step for horizons ``hf``; returns which got a new, admissible W.
+
+        New W = {rows of W whose multiplier has the right sign} + {rows violated at the current point}.
+        """
         k, L1, dummy = hf.size, self._L1, self._dummy
-        sign = np.zeros((k, L1))
-        rows = np.arange(k)[:, None]
-        if wm:
-            idx = self._w_idx[hf, :wm]
-            sign[rows, idx] = self._w_side[hf, :wm]
-            sign[:, dummy] = 0.0
-            old = sign.copy()
-            mufull = np.zeros((k, L1))
-            mufull[rows, idx] = mu
-            sign *= sign * mufull > -TOL_DUAL * (1.0 + np.abs(mu).max(1))[:, None]
-        else:
-            old = None
         lo, hi = self._lo[hf], self._hi[hf]
-        free = sign == 0.0
-        sign += free & (V - hi > TOL_PRIMAL)
-        sign -= free & (lo - V > TOL_PRIMAL)
+        sign = (V - hi > TOL_PRIMAL).astype(float)
+        sign -= lo - V > TOL_PRIMAL
+        if wm:
+            flat = self._w_idx[hf, :wm] + self._rows(k)
+            side = self._w_side[hf, :wm]
+            sign.ravel()[flat] = 0.0  # rows already in W are kept or dropped, never "added"
+            sign[:, dummy] = 0.0
+            changed = sign.any(1)
+            inw = self._ar[:wm] < self._w_cnt[hf][:, None]
+            keep = (side * mu > -TOL_DUAL * (1.0 + np.abs(mu).max(1))[:, None]) & inw
+            changed |= (inw & ~keep).any(1)
+            sign.ravel()[flat] = side * keep
+            sign[:, dummy] = 0.0
+        else:
+            changed = sign.any(1)
         cnt = np.count_nonzero(sign, axis=1)
         order = np.argsort(sign == 0.0, axis=1, kind="stable")[:, : self._Wc]
-        side = np.take_along_axis(sign, order, 1)
+        side = sign.ravel()[order + self._rows(k)]
         pad = side == 0.0
-        idx = np.where(pad, dummy, order)
+        order[pad] = dummy
         side[pad] = 1.0
-        go = (cnt <= self._cap[hf]) & (cnt > 0)
-        if old is not None:
-            go &= ~np.all(sign == old, axis=1)
+        go = changed & (cnt <= self._cap[hf]) & (cnt > 0)
         hg = hf[go]
         self._w_cnt[hg] = cnt[go]
-        self._w_idx[hg] = idx[go]
+        self._w_idx[hg] = order[go]
         self._w_side[hg] = side[go]
-        self._w_bidx[hg] = idx[go] + L1 * (side[go] > 0)
+        self._w_bidx[hg] = order[go] + L1 * (side[go] > 0)
         self._map_ok[hg] = False
         return go
 
     def _linear_terms(self, rr: NDArray[np.float64]) -> NDArray[np.float64]:
         """f_N for every horizon: F[:, N] = -2 sum_{j<=N} Phi_j' Q r_j; shape (D, N_max+1)."""
-        s = (self.cond.PhiQ.reshape(self._D, self._Nm + 1, self._n) * rr[None]).sum(2)
-        return -2.0 * np.cumsum(s, axis=1)
+        s = (self._PhiQ3 * rr).sum(2)
+        return np.cumsum(s, axis=1)
 
     def _set_active_set(self, h: int, lam: NDArray[np.float64], dq: _DaqpHorizon) -> None:
         """Store DAQP's optimal active set as the warm start of horizon index ``h``."""
-        act = np.flatnonzero(lam)
-        vi = dq.to_vals[act]
-        keep = vi >= 0
-        vi, sd = vi[keep], np.sign(lam[act][keep])
-        c = vi.size
+        act = np.flatnonzero(lam[: dq.n_ineq])
+        c = act.size
         if c > self._cap[h]:
-            c = 0
+            act, c = act[:0], 0
+        vi = dq.to_vals[act]
+        sd = np.sign(lam[act])
         self._w_cnt[h] = c
-        self._w_idx[h] = self._dummy
-        self._w_side[h] = 1.0
-        self._w_idx[h, :c] = vi[:c]
-        self._w_side[h, :c] = sd[:c]
+        self._w_idx[h, :c] = vi
+        self._w_idx[h, c:] = self._dummy
+        self._w_side[h, :c] = sd
+        self._w_side[h, c:] = 1.0
         self._w_bidx[h] = self._w_idx[h] + self._L1 * (self._w_side[h] > 0)
         self._map_ok[h] = c == 0
 
@@ -581,15 +609,15 @@ class FastSolver:
         dq.bl[dq.tube_pos] = tb
         dq.bu[dq.eq_pos] = rr[N]
         dq.bl[dq.eq_pos] = rr[N]
-        f = np.ascontiguousarray(F[:d, N])
+        f = -2.0 * F[:d, N]
         dq.model.update(f=f, bupper=dq.bu, blower=dq.bl)
         y, _, flag, info = dq.model.solve()
-        if flag not in (DAQP_OPTIMAL, DAQP_INFEASIBLE):
+        if flag != DAQP_OPTIMAL and flag != DAQP_INFEASIBLE:
             logger.debug("axis %s N=%d: DAQP exit flag %d, retrying cold", self.qp.name, N, flag)
             self.counts["daqp-cold"] += 1
             dq.model.update(sense=dq.sense)
             y, _, flag, info = dq.model.solve()
-        if flag == DAQP_OPTIMAL and np.all(np.isfinite(y)):
+        if flag == DAQP_OPTIMAL and math.isfinite(float(y.sum())):
             Y[i, :d] = y
             Y[i, d:] = 0.0
             self._set_active_set(h, info["lam"], dq)
@@ -598,7 +626,7 @@ class FastSolver:
         if flag == DAQP_INFEASIBLE:
             self.counts["daqp-infeasible"] += 1
             dq.model.update(sense=dq.sense)  # a stale working set is a poor start for the next solve
-            if self.settings.certificates:
+            if self.settings.certificates and self._last_infeasible[h]:
                 ta = perf_counter()
                 self._make_certificate(h, x, tb, rr)
                 self.times["certgen"] += perf_counter() - ta
@@ -609,8 +637,13 @@ class FastSolver:
         return _ST_ERROR
 
     # ------------------------------------------------------------------ certificates
-    def _cert_static(self, h: int) -> tuple:
-        """Static rows of the Farkas system of horizon index h (built on first use)."""
+    def _cert_model(self, h: int) -> list:
+        """Farkas QP of horizon index h: static rows and a persistent DAQP workspace (built on first use).
+
+        Variables (lambda, nu): lambda >= 0 weights the one-sided rows g_k' y <= c_k (upper bounds, negated
+        lower bounds, negated tube rows), nu the terminal rows C y = r_N. Constraints: the d_N rows of
+        sum_k lambda_k g_k + C' nu = 0 (equalities) and one row c' lambda + r_N' nu <= -1.
+        """
         got = self._cert_data.get(h)
         if got is not None:
             return got
@@ -621,12 +654,17 @@ class FastSolver:
         tube = np.zeros(c.L1, dtype=bool)
         tube[c.toff : c.dummy] = True
         up = np.flatnonzero(np.isfinite(hi) & ~tube)
-        dn_c = np.flatnonzero(np.isfinite(lo) & ~tube)
-        dn_t = np.flatnonzero(tube)
-        Gt = np.concatenate(
-            [c.Mv[up, :d].T, -c.Mv[dn_c, :d].T, -c.Mv[dn_t, :d].T, c.Phi[N][:, :d].T], axis=1
-        )  # (d, nlam + n): columns are the one-sided rows g_k (g_k' y <= c_k) and C'
-        got = (up, dn_c, dn_t, np.ascontiguousarray(Gt))
+        dn = np.flatnonzero(np.isfinite(lo) & ~tube)
+        Gt = np.concatenate([c.Mv[up, :d].T, -c.Mv[dn, :d].T, -c.Mv[tube, :d].T, c.Phi[N][:, :d].T], axis=1)
+        nv = Gt.shape[1]
+        nl = nv - n
+        cstat = np.concatenate([c.hi_common[up], -c.lo_common[dn]])
+        A = np.ascontiguousarray(np.vstack([Gt, np.zeros((1, nv))]))
+        bu = np.concatenate([np.full(nv, np.inf), np.zeros(d), [-1.0]])
+        bl = np.concatenate([np.zeros(nl), np.full(n, -np.inf), np.zeros(d), [-np.inf]])
+        sense = np.zeros(bu.size, dtype=np.int32)
+        sense[nv : nv + d] = 5
+        got = [up.size, dn.size, np.ascontiguousarray(Gt), cstat, A, bu, bl, sense, None]
         self._cert_data[h] = got
         return got
 
@@ -634,72 +672,75 @@ class FastSolver:
         """Minimum-norm Farkas certificate of horizon index h at (x, r), by DAQP; stored if it proves.
 
         Solves  min 1/2 ||(lambda, nu)||^2  s.t.  sum_k lambda_k g_k + C' nu = 0,  c' lambda + r_N' nu <= -1,
-        lambda >= 0, which is feasible iff the horizon's QP is infeasible.
+        lambda >= 0, which is feasible iff the horizon's QP is infeasible. The workspace is kept, so a later
+        certificate of the same horizon starts from this one's working set.
         """
         self._cert_ok[h] = False
         if not np.all(np.isfinite(self._ebox)):
             return
-        c = self.cond
+        n = self._n
         N = h + 1
-        up, dn_c, dn_t, Gt = self._cert_static(h)
-        d, nv = Gt.shape
-        nl = nv - self._n
-        rN = rr[N]
-        cvec = np.r_[c.hi_common[up], -c.lo_common[dn_c], -tb, rN]
-        A = np.vstack([Gt, cvec[None, :]])
-        bu = np.r_[np.full(nl, np.inf), np.full(self._n, np.inf), np.zeros(d), -1.0]
-        bl = np.r_[np.zeros(nl), np.full(self._n, -np.inf), np.zeros(d), -np.inf]
-        sense = np.zeros(bu.size, dtype=np.int32)
-        sense[nv : nv + d] = 5
-        sol, _, flag, _ = daqp.solve(np.eye(nv), np.zeros(nv), A, bu, bl, sense, primal_tol=1e-12, eps_prox=0.0)
-        if flag != DAQP_OPTIMAL or not np.all(np.isfinite(sol)):
+        cm = self._cert_model(h)
+        nu_, nd, Gt, cstat, A, bu, bl, sense, model = cm
+        nv = Gt.shape[1]
+        nl = nv - n
+        A[-1, : nu_ + nd] = cstat
+        A[-1, nu_ + nd : nl] = -tb
+        A[-1, nl:] = rr[N]
+        if model is None:
+            model = daqp.Model()
+            flag, _ = model.setup(np.eye(nv), np.zeros(nv), A, bu, bl, sense)
+            model.settings = {"primal_tol": 1e-12, "eps_prox": 0.0, "iter_limit": 20 * nv}
+            cm[8] = model
+        else:
+            model.update(A=A)
+        sol, _, flag, _ = model.solve()
+        if flag != DAQP_OPTIMAL or not math.isfinite(float(sol.sum())):
             logger.debug("axis %s N=%d: no Farkas certificate (DAQP flag %d)", self.qp.name, N, flag)
+            model.update(sense=sense)
             return
         lam = np.maximum(sol[:nl], 0.0)
+        sol[:nl] = lam
         nu = sol[nl:]
-        rho = Gt @ np.r_[lam, nu]
-        nu_, nc = up.size, dn_c.size
-        c0 = float(c.hi_common[up] @ lam[:nu_] - c.lo_common[dn_c] @ lam[nu_ : nu_ + nc])
-        lt = lam[nu_ + nc :]
-        rz = np.abs(rho[: self._n])
-        rvv = np.abs(rho[self._n :])
-        nzv = rvv > 0.0
-        rv = float(rvv[nzv] @ self._vmax[: rvv.size][nzv]) if nzv.any() else 0.0
-        self._cert_c0[h], self._cert_lt[h], self._cert_nu[h] = c0, lt, nu
-        self._cert_rz[h], self._cert_rv[h] = rz, rv
-        sl = slice(h, h + 1)
-        margin, scale = self._cert_margin(sl, np.array([h]), x, tb, rr)
+        rho = Gt @ sol
+        self._cert_c0[h] = float(cstat @ lam[: nu_ + nd])
+        self._cert_lt[h] = lam[nu_ + nd :]
+        self._cert_nu[h] = nu
+        self._cert_rz[h] = np.abs(rho[:n])
+        rv = np.abs(rho[n:])
+        nz = rv > 0.0
+        self._cert_rv[h] = float(rv[nz] @ self._vmax[: rv.size][nz]) if nz.any() else 0.0
+        margin, scale = self._cert_margin(slice(h, h + 1), np.array([h]), x, tb, rr)
         self._cert_ok[h] = bool(margin[0] < -TOL_CERT * (1.0 + scale[0]))
 
     # ------------------------------------------------------------------ outputs
-    def _outputs(self, hs, sel, rr, Y, status, t0, own_time) -> list[HorizonSolution]:
+    def _outputs(self, hs, sel, rf, Y, status, t0, own_time) -> list[HorizonSolution]:
         n, m, Nm = self._n, self._m, self._Nm
         Hn = hs.size
         feas = status <= _ST_DAQP
-        Y[~feas] = 0.0
+        if not feas.all():
+            Y[~feas] = 0.0
         V = Y @ self._MvT
-        Z = V[:, : self._nr].reshape(Hn, Nm + 1, n)
-        dz = Z - rr
-        Jz = ((dz.reshape(-1, n) @ self._Q).reshape(dz.shape) * dz).sum(2)
-        U = Y[:, n:].reshape(Hn, Nm, m)
-        Ju = ((U.reshape(-1, m) @ self._R).reshape(U.shape) * U).sum(2)
-        J = np.einsum("hj,hj->h", Jz, self._smask[sel]) + np.einsum("hj,hj->h", Ju, self._vmask[sel])
+        Zf = V[:, : self._nr]
+        dz = ((Zf - rf).reshape(-1, n) @ self._Lq).reshape(Hn, -1)
+        U = Y[:, n:]
+        du = (U.reshape(-1, m) @ self._Lr).reshape(Hn, -1)
+        J = np.einsum("hj,hj,hj->h", dz, dz, self._zmask[sel]) + np.einsum("hj,hj,hj->h", du, du, self._umask[sel])
         bad = feas & ~np.isfinite(J)
         if bad.any():
             logger.warning("axis %s: non-finite plan for horizons %s", self.qp.name, (hs[bad] + 1).tolist())
             status[bad] = _ST_ERROR
             self.counts["solver-error"] += int(bad.sum())
+        Z = Zf.reshape(Hn, Nm + 1, n)
+        U = U.reshape(Hn, Nm, m)
         total = perf_counter() - t0
         if own_time is None:
             share = [total / Hn] * Hn
         else:
-            base = (total - float(own_time.sum())) / Hn
-            share = (base + own_time).tolist()
+            share = ((total - float(own_time.sum())) / Hn + own_time).tolist()
         out = []
-        st_list = status.tolist()
         J_list = J.tolist()
-        for i, N in enumerate((hs + 1).tolist()):
-            s = st_list[i]
+        for i, (N, s) in enumerate(zip((hs + 1).tolist(), status.tolist())):
             if s <= _ST_DAQP:
                 out.append(HorizonSolution(N, True, J_list[i], Z[i, : N + 1], U[i, :N], _STATUS_TEXT[s], share[i]))
             else:
