@@ -168,12 +168,22 @@ class VehicleConfig:
     """Bound on the commanded yaw rate [rad/s]."""
     max_thrust: float = 34.19
     """Collective thrust limit [N] (4 k_eta w_max^2 of the X500 model)."""
+    rate_time_constant: float = 0.03
+    """Time constant of the vehicle's body-rate loop [s], for the lead in the rate command (0 = none)."""
+    drag_rate: float = 0.3
+    """Known linear horizontal drag rate c [1/s] (a_drag = -c v), compensated by feed-forward (0 = none)."""
+    drag_rate_z: float = 0.3
+    """Known linear vertical drag rate [1/s], compensated by feed-forward (0 = none)."""
 
     def __post_init__(self) -> None:
         for name in ("mass", "max_thrust", "max_yaw_rate"):
             v = getattr(self, name)
             if not (v > 0 and math.isfinite(v)):
                 raise ConfigError(f"{name}: must be a positive finite number")
+        if not (0 <= self.drag_rate < 5 and 0 <= self.drag_rate_z < 5):
+            raise ConfigError("drag_rate/drag_rate_z: must be in [0, 5) 1/s")
+        if not (0 <= self.rate_time_constant < 0.05):
+            raise ConfigError("rate_time_constant: must be in [0, 0.05) s (below the control period)")
         if not (0 <= self.gear_height < 2):
             raise ConfigError("gear_height: must be in [0, 2) m")
         if self.yaw_kp < 0 or self.yaw_kd < 0:

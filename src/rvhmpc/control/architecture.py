@@ -2,18 +2,28 @@
 
 Per step:
 1. the vehicle state is split into the axis states of eq. (11): x1 = (p_x, v_x, theta),
-   x2 = (p_y, v_y, phi), x3 = (p_z, v_z), where (theta, phi) is the *yaw-free tilt* of the thrust axis
-   b3 (the third column of R): theta = atan2(b3_x, b3_z), phi = asin(-b3_y). At psi = 0 these are the
-   Euler pitch and roll; for any yaw they are the world-frame tilts the decoupled model of eq. (11)
-   describes;
+   x2 = (p_y, v_y, phi), x3 = (p_z, v_z). The model's tilt states are taken in the *flat* sense of
+   differential flatness: eq. (11) says v_x_dot = g theta and v_y_dot = -g phi, so we define
+   theta := a_x / g and phi := -a_y / g, the horizontal accelerations the held thrust produces. With
+   thrust T along the thrust axis b3 (third column of R) and T b3_z / m = g + a_z,
+   a_x = (g + a_z) b3_x / b3_z, so theta = (1 + a_z / g) b3_x / b3_z and phi = -(1 + a_z / g) b3_y / b3_z,
+   with a_z the vertical acceleration currently commanded. At hover (a_z = 0, small angles) these are the
+   pitch and roll; away from hover they keep eq. (11) exact for the translational dynamics, so the
+   (1 + a_z/g) tan(tilt) effect is not left to the disturbance set. A known linear drag
+   a_drag = -c v (rotor drag, ``vehicle.drag_rate``) is folded in the same way: the horizontal
+   acceleration is (g + a_z) b3_x / b3_z - c v_x, so theta = ((g + a_z) b3_x / b3_z - c v_x) / g, and the
+   thrust command adds c v back (a feed-forward that keeps eq. (11) exact for the drag it knows);
 2. the robust VH-MPC (:class:`rvhmpc.mpc.vhmpc.RobustVHMPC`) solves every axis for every candidate N
-   and picks N* = argmin gamma N + sum_i J_i (eq. 13);
+   and picks N* = argmin gamma N + sum_i J_i (eq. 13). The reference tilt (the deck normal n) is
+   mapped the same way at a_z = 0: theta_ref = n_x / n_z, phi_ref = -n_y / n_z;
 3. the axis inputs (theta_dot, phi_dot, a_z) become a collective thrust and body rates:
-   - thrust T = m (g + a_z) / b3_z, so the vertical acceleration is exactly a_z (tilt compensation),
-     clipped to [0, T_max];
-   - the commanded tilt rates give the world-frame rate of the thrust axis,
-     b3_dot = (d b3 / d theta) theta_dot + (d b3 / d phi) phi_dot; since b3_dot = R (omega x e3) =
-     R [q, -p, 0]', the body rates are p = -(R' b3_dot)_y and q = (R' b3_dot)_x. At hover this is
+   - thrust T = m (g + a_z + c_z v_z) / b3_z, so the vertical acceleration is exactly a_z, clipped to
+     [0, T_max];
+   - the thrust axis that realises the tilt states at the end of the period,
+     b3_end ~ [g theta_end + c v_x, -g phi_end + c v_y, g + a_z + c_z v_z] with
+     theta_end = theta + theta_dot dt, is reached by
+     rotating at b3_dot = (b3_end - b3) / dt (world frame); since b3_dot = R (omega x e3) =
+     R [q, -p, 0]', the body rates are p = -(R' b3_dot)_y, q = (R' b3_dot)_x. At hover this is
      (p, q) = (phi_dot, theta_dot), as eq. (11) assumes;
    - yaw: a PD loop to the deck's yaw, psi_dot_cmd = psi_dot_deck + k_p wrap(psi_deck - psi)
      + k_d (psi_dot_deck - psi_dot), clipped; r is chosen so the Euler yaw rate equals psi_dot_cmd given
@@ -33,56 +43,105 @@ from rvhmpc.config import Config
 from rvhmpc.models import GRAVITY
 from rvhmpc.mpc.types import AxisQP
 from rvhmpc.mpc.vhmpc import RobustVHMPC, StepResult
-from rvhmpc.platform.reference import LandingReference, tilt_from_axis
+from rvhmpc.platform.reference import LandingReference, axis_from_tilt
 from rvhmpc.platform.state import DeckState
 from rvhmpc.plants.base import Command, VehicleState, body_rates_to_euler_rates
 from rvhmpc.tube.design import AxisTube
 
-__all__ = ["ControlOutput", "UAVController", "axis_states", "axis_inputs_to_command"]
+__all__ = ["ControlOutput", "UAVController", "axis_inputs_to_command", "axis_states", "flat_tilt_reference"]
+
+#: Smallest thrust-axis z component used in divisions (tilts beyond ~78 deg are clamped).
+MIN_B3Z = 0.2
 
 
-def axis_states(vehicle: VehicleState) -> dict[str, NDArray[np.float64]]:
-    """The axis states of eq. (11) from the full vehicle state (yaw-free tilt, see module docstring)."""
-    theta, phi = tilt_from_axis(vehicle.rotation[:, 2])
+def axis_states(
+    vehicle: VehicleState, a_z: float = 0.0, drag_rate: float = 0.0, g: float = GRAVITY
+) -> dict[str, NDArray[np.float64]]:
+    """The axis states of eq. (11), tilt states in the flat sense (module docstring, step 1).
+
+    Parameters
+    ----------
+    vehicle : VehicleState
+    a_z : float  [m/s^2]
+        Vertical acceleration of the thrust currently held (the last command; 0 at hover).
+    drag_rate : float  [1/s]
+        Known linear horizontal drag rate c (a_drag = -c v).
+    """
+    b3 = vehicle.rotation[:, 2]
+    bz = max(float(b3[2]), MIN_B3Z)
     p, v = np.asarray(vehicle.position), np.asarray(vehicle.velocity)
+    ax = (g + a_z) * b3[0] / bz - drag_rate * v[0]
+    ay = (g + a_z) * b3[1] / bz - drag_rate * v[1]
     return {
-        "x": np.array([p[0], v[0], theta]),
-        "y": np.array([p[1], v[1], phi]),
+        "x": np.array([p[0], v[0], ax / g]),
+        "y": np.array([p[1], v[1], -ay / g]),
         "z": np.array([p[2], v[2]]),
     }
 
 
+def flat_tilt_reference(ref: LandingReference) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The x and y axis references with the deck tilt mapped to flat tilt states (theta = n_x / n_z)."""
+    rx, ry = np.array(ref.x, float), np.array(ref.y, float)
+    n = np.array([axis_from_tilt(th, ph) for th, ph in zip(rx[:, 2], ry[:, 2])])
+    rx[:, 2] = n[:, 0] / n[:, 2]
+    ry[:, 2] = -n[:, 1] / n[:, 2]
+    return rx, ry
+
+
 def axis_inputs_to_command(
     u: NDArray[np.float64],
+    x: Mapping[str, NDArray[np.float64]],
     vehicle: VehicleState,
     yaw_rate_cmd: float,
     mass: float,
     max_thrust: float,
+    dt: float,
+    rate_tau: float = 0.0,
+    drag_rate: float = 0.0,
+    drag_rate_z: float = 0.0,
     g: float = GRAVITY,
 ) -> Command:
-    """Collective thrust and body rates from (theta_dot, phi_dot, a_z) (see module docstring, step 3).
+    """Collective thrust and body rates from (theta_dot, phi_dot, a_z) (module docstring, step 3).
 
     Parameters
     ----------
     u : (3,) ndarray  [rad/s, rad/s, m/s^2]
         (theta_dot, phi_dot, a_z).
+    x : mapping
+        The axis states the inputs were computed for.
     vehicle : VehicleState
     yaw_rate_cmd : float  [rad/s]
         Desired Euler yaw rate.
-    mass, max_thrust : float  [kg], [N]
+    mass, max_thrust, dt : float  [kg], [N], [s]
+    rate_tau : float  [s]
+        Time constant of the vehicle's body-rate loop; > 0 adds a lead so the rotation over the period
+        is the one planned despite the loop's lag (0: rates tracked instantly, as the paper assumes).
+    drag_rate, drag_rate_z : float  [1/s]
+        Known linear drag rates (horizontal, vertical) compensated by feed-forward.
     """
     theta_dot, phi_dot, a_z = (float(v) for v in u)
     R = vehicle.rotation
     b3 = R[:, 2]
-    theta, phi = tilt_from_axis(b3)
-    ct, st, cf, sf = math.cos(theta), math.sin(theta), math.cos(phi), math.sin(phi)
-    db3 = np.array([cf * ct, 0.0, -cf * st]) * theta_dot + np.array([-sf * st, -cf, -sf * ct]) * phi_dot
-    body = R.T @ db3
-    p, q = -body[1], body[0]
+    theta_end = float(x["x"][2]) + theta_dot * dt
+    phi_end = float(x["y"][2]) + phi_dot * dt
+    vel = np.asarray(vehicle.velocity, float)
+    fz = max(g + a_z + drag_rate_z * vel[2], 0.1 * g)
+    f = np.array([g * theta_end + drag_rate * vel[0], -g * phi_end + drag_rate * vel[1], fz])
+    b3_end = f / np.linalg.norm(f)
+    body = R.T @ (b3_end - b3)  # rotation needed over the period, as a small body-frame rotation
+    delta = np.array([-body[1], body[0]])  # (p, q) integrated over dt
+    if rate_tau > 0.0:
+        # First-order rate loop w_dot = (w_cmd - w) / tau: over dt the rotation is
+        # w_cmd dt + (w0 - w_cmd) tau a, a = 1 - exp(-dt / tau); solve for w_cmd (deadbeat lead).
+        a = 1.0 - math.exp(-dt / rate_tau)
+        w0 = np.asarray(vehicle.body_rates, float)[:2]
+        p, q = (delta - w0 * rate_tau * a) / (dt - rate_tau * a)
+    else:
+        p, q = delta / dt
     e_phi, e_theta, _ = (float(a) for a in vehicle.euler)
     cos_phi = math.cos(e_phi)
     r = (yaw_rate_cmd * math.cos(e_theta) - math.sin(e_phi) * q) / (cos_phi if abs(cos_phi) > 1e-3 else 1e-3)
-    thrust = mass * (g + a_z) / max(float(b3[2]), 0.2)
+    thrust = mass * fz / max(float(b3[2]), MIN_B3Z)
     thrust = float(np.clip(thrust, 0.0, max_thrust))
     return Command(thrust=thrust, body_rates=np.array([p, q, r]), axis_inputs=np.array(u, float))
 
@@ -95,6 +154,8 @@ class ControlOutput:
     mpc: StepResult
     x: dict[str, NDArray[np.float64]]
     yaw_rate_cmd: float
+    ref: dict[str, NDArray[np.float64]]
+    """The per-axis references given to the MPC (flat tilt states)."""
 
 
 class UAVController:
@@ -108,8 +169,9 @@ class UAVController:
         The certified tubes of the axes "x", "y", "z".
     """
 
-    def __init__(self, cfg: Config, tubes: Mapping[str, AxisTube]) -> None:
+    def __init__(self, cfg: Config, tubes: Mapping[str, AxisTube], rate_tau: float | None = None) -> None:
         self.cfg = cfg
+        self.rate_tau = cfg.vehicle.rate_time_constant if rate_tau is None else float(rate_tau)
         self.tubes = dict(tubes)
         qps: dict[str, AxisQP] = {a: t.to_axis_qp(cfg.mpc.N_max) for a, t in self.tubes.items()}
         dN = None if cfg.mpc.dN < 0 else cfg.mpc.dN
@@ -117,8 +179,12 @@ class UAVController:
             qps, gamma=cfg.mpc.gamma, dN=dN, solver=cfg.mpc.solver, u_max={a: t.u_max for a, t in self.tubes.items()}
         )
 
+        self._a_z = 0.0
+
     def reset(self) -> None:
+        """Forget the previous horizon, plan and commanded vertical acceleration (hover)."""
         self.mpc.reset()
+        self._a_z = 0.0
 
     def yaw_rate(self, vehicle: VehicleState, deck_yaw: float, deck_yaw_rate: float) -> float:
         """Yaw PD to the deck's yaw, with the deck's yaw rate as feed-forward (clipped)."""
@@ -132,11 +198,33 @@ class UAVController:
         cmd = deck_yaw_rate + v.yaw_kp * err + v.yaw_kd * (deck_yaw_rate - psi_dot)
         return float(np.clip(cmd, -v.max_yaw_rate, v.max_yaw_rate))
 
-    def step(self, vehicle: VehicleState, ref: LandingReference, deck_now: DeckState) -> ControlOutput:
-        """Compute the command for the current vehicle state and landing reference."""
-        x = axis_states(vehicle)
-        res = self.mpc.step(x, {"x": ref.x, "y": ref.y, "z": ref.z})
+    def step(
+        self,
+        vehicle: VehicleState,
+        ref: LandingReference,
+        deck_now: DeckState,
+        x: Mapping[str, NDArray[np.float64]] | None = None,
+    ) -> ControlOutput:
+        """Compute the command for the current vehicle state and landing reference.
+
+        Parameters
+        ----------
+        vehicle : VehicleState
+        ref : LandingReference
+            r(k + j), j = 0..N_max, with the deck tilt as Euler-like angles.
+        deck_now : DeckState
+            Current deck estimate (for the yaw loop).
+        x : mapping, optional
+            Axis states to use instead of :func:`axis_states` (the linear plant's exact states).
+        """
+        v = self.cfg.vehicle
+        x = dict(x) if x is not None else axis_states(vehicle, self._a_z, v.drag_rate)
+        rx, ry = flat_tilt_reference(ref)
+        res = self.mpc.step(x, {"x": rx, "y": ry, "z": ref.z})
         u = np.array([res.u["x"][0], res.u["y"][0], res.u["z"][0]])
         yaw_cmd = self.yaw_rate(vehicle, float(deck_now.euler[2]), float(deck_now.euler_rate[2]))
-        cmd = axis_inputs_to_command(u, vehicle, yaw_cmd, self.cfg.vehicle.mass, self.cfg.vehicle.max_thrust)
-        return ControlOutput(command=cmd, mpc=res, x=x, yaw_rate_cmd=yaw_cmd)
+        cmd = axis_inputs_to_command(
+            u, x, vehicle, yaw_cmd, v.mass, v.max_thrust, self.cfg.mpc.dt, self.rate_tau, v.drag_rate, v.drag_rate_z
+        )
+        self._a_z = float(u[2])
+        return ControlOutput(command=cmd, mpc=res, x=x, yaw_rate_cmd=yaw_cmd, ref={"x": rx, "y": ry, "z": ref.z})

@@ -364,7 +364,8 @@ def run_landing(
             # The EKF's clock is the measurement time; re-stamp to the control time (same instant).
             predicted = [dataclasses.replace(s, t=t + j * dt) for j, s in enumerate(predicted)]
         ref = landing_reference(predicted, cfg.mpc.v_z_land, h_gear)
-        out = ctl.step(vehicle, ref, predicted[0])
+        x_lin = dict(zip(("x", "y", "z"), plant.axis_states())) if linear else None
+        out = ctl.step(vehicle, ref, predicted[0], x=x_lin)
         res = out.mpc
         if k == 0 and res.status is StepStatus.SAFE_INPUT:
             infeasible_axes = [
@@ -388,7 +389,7 @@ def run_landing(
             StepLog(
                 t=t,
                 x=out.x,
-                ref={"x": ref.x, "y": ref.y, "z": ref.z},
+                ref=out.ref,
                 z=res.z,
                 u=cmd.axis_inputs,
                 thrust=cmd.thrust,

@@ -83,6 +83,9 @@ class FastSolverSettings:
     pdas_min_batch : int
         Run the batched PDAS rounds only when at least this many horizons failed the warm-start check
         (a batched round has a fixed numpy overhead of several DAQP warm solves).
+    direct_max : int
+        With at most this many horizons to solve (after certificates), skip the batched check and warm
+        start DAQP directly (from its own last working set).
     certificates : bool
         Keep and re-check Farkas certificates of infeasible horizons. A certificate is computed when DAQP
         finds a horizon infeasible that was already infeasible at the previous call.
@@ -94,6 +97,7 @@ class FastSolverSettings:
 
     pdas_rounds: int = 2
     pdas_min_batch: int = 4
+    direct_max: int = 4
     certificates: bool = True
     daqp_primal_tol: float = 1e-10
     daqp_iter_limit: int = 2000
@@ -107,8 +111,8 @@ class _DaqpHorizon:
     bu: NDArray[np.float64]
     bl: NDArray[np.float64]
     sense: NDArray[np.int32]
-    tube_pos: NDArray[np.intp]
-    eq_pos: NDArray[np.intp]
+    tube_sl: slice
+    eq_sl: slice
     to_vals: NDArray[np.intp]  # DAQP constraint index -> value-vector index (-1 for equality rows)
     n_ineq: int  # constraints before the (last) equality rows
 
@@ -223,7 +227,6 @@ class FastSolver:
         # simple bounds: z_0 (value indices 0..n-1) and v_0..v_{N-1} (voff..)
         simple_idx = np.r_[np.arange(n), c.voff + np.arange(N * m)]
         sbl, sbu = lo_c[simple_idx], hi_c[simple_idx]
-        tube_pos = np.arange(d, d + c.p)
         for k in range(c.p):
             rows.append(c.Mv[c.toff + k, :d])
             bl.append(-np.inf)
@@ -260,7 +263,8 @@ class FastSolver:
             "iter_limit": self.settings.daqp_iter_limit,
         }
         return _DaqpHorizon(
-            model=model, bu=bu_all, bl=bl_all, sense=sense, tube_pos=tube_pos, eq_pos=eq_pos,
+            model=model, bu=bu_all, bl=bl_all, sense=sense,
+            tube_sl=slice(d, d + c.p), eq_sl=slice(eq_start, eq_start + n),
             to_vals=np.r_[np.arange(n), c.voff + np.arange(N * m), np.array(to_vals)].astype(np.intp),
             n_ineq=int(eq_start),
         )
@@ -364,69 +368,34 @@ class FastSolver:
         if not math.isfinite(float(x.sum()) + float(rf.sum())):
             raise ValueError("x, r: inputs must be finite")
 
-        # 1. equality-constrained optimum of every horizon
         tb = self._EH @ x - self._Eh
-        toff, dummy = self._toff, self._dummy
-        self._lo[:, toff:dummy] = tb
-        self._bnd2[toff:dummy] = tb
-        G = self._G[sel]
-        Y0 = (G.reshape(-1, G.shape[2]) @ rf).reshape(Hn, self._D)
-        V0 = Y0 @ self._MvT
         status = np.zeros(Hn, dtype=np.int8)
-        Y = np.empty_like(Y0)
+        Y = np.empty((Hn, self._D))
         t1 = perf_counter()
         tm["prep"] += t1 - t0
 
-        # 2. stored infeasibility certificates
+        # 1. stored infeasibility certificates
+        npend = Hn
         if self.settings.certificates:
             cok = self._cert_ok[sel]
             if cok.any():
                 margin, scale = self._cert_margin(sel, hs, x, tb, rr)
                 proven = cok & (margin < -TOL_CERT * (1.0 + scale))
                 status[proven] = _ST_INFEASIBLE
-                self.counts["certificate"] += int(np.count_nonzero(proven))
+                nproven = int(np.count_nonzero(proven))
+                self.counts["certificate"] += nproven
+                npend -= nproven
             t2 = perf_counter()
             tm["certificate"] += t2 - t1
             t1 = t2
 
-        # 3. guess (last active set) and verify, batched
-        pend = status == _ST_PENDING
-        if pend.all():
-            pos, hsub, hidx, Y0p, V0p = None, sel, hs, Y0, V0
-        else:
-            pos = np.flatnonzero(pend)
-            hidx = hs[pos]
-            hsub, Y0p, V0p = hidx, Y0[pos], V0[pos]
-        if hidx.size:
-            need = ~self._map_ok[hsub]
-            if need.any():
-                self._build(hidx[need])
-                t2 = perf_counter()
-                tm["build"] += t2 - t1
-                t1 = t2
-            Yv, Vv, mu, ok, wm = self._verify(hsub, Y0p, V0p)
-            nok = int(np.count_nonzero(ok))
-            if nok:
-                good = np.flatnonzero(ok) if pos is None else pos[ok]
-                Y[good] = Yv[ok]
-                status[good] = np.where(self._w_cnt[hidx[ok]] == 0, _ST_UNCONSTRAINED, _ST_VERIFIED)
-                self.counts["verified-0"] += nok
-            t2 = perf_counter()
-            tm["verify"] += t2 - t1
-            t1 = t2
+        # 2. batched guess-and-verify (worth its fixed numpy cost only for many horizons)
+        batched = npend > self.settings.direct_max
+        if batched:
+            self._batched(hs, sel, rf, tb, status, Y)
+            t1 = perf_counter()
 
-            # PDAS rounds, batched, on the failures that are not known to be infeasible
-            if nok < hidx.size and self.settings.pdas_rounds > 0:
-                bad = ~ok
-                bad &= ~self._last_infeasible[hidx]
-                if np.count_nonzero(bad) >= self.settings.pdas_min_batch:
-                    fp = np.flatnonzero(bad) if pos is None else pos[bad]
-                    self._pdas(fp, hidx[bad], Y0p[bad], Vv[bad], None if mu is None else mu[bad], wm, Y, status)
-                    t2 = perf_counter()
-                    tm["pdas"] += t2 - t1
-                    t1 = t2
-
-        # 4. DAQP for whatever is left
+        # 3. DAQP for whatever is left
         own_time = None
         left = np.flatnonzero(status == _ST_PENDING)
         if left.size:
@@ -434,7 +403,7 @@ class FastSolver:
             F = self._linear_terms(rr)
             for i in left.tolist():
                 ta = perf_counter()
-                status[i] = self._solve_daqp(int(hs[i]), F, tb, rr, x, Y, i)
+                status[i] = self._solve_daqp(int(hs[i]), F, tb, rr, x, Y, i, batched)
                 own_time[i] = perf_counter() - ta
             tm["daqp"] += float(own_time.sum())
             t1 = perf_counter()
@@ -444,6 +413,50 @@ class FastSolver:
         out = self._outputs(hs, sel, rf, Y, status, t0, own_time)
         tm["output"] += perf_counter() - t1
         return out
+
+    def _batched(self, hs, sel, rf, tb, status, Y) -> None:
+        """Steps 1 and 3 of the algorithm for the pending horizons; fills ``Y`` and ``status``."""
+        tm = self.times
+        t1 = perf_counter()
+        Hn = hs.size
+        toff, dummy = self._toff, self._dummy
+        self._lo[:, toff:dummy] = tb
+        self._bnd2[toff:dummy] = tb
+        pend = status == _ST_PENDING
+        if pend.all():
+            G = self._G[sel]
+            pos, hsub, hidx = None, sel, hs
+        else:
+            pos = np.flatnonzero(pend)
+            hidx = hs[pos]
+            hsub = hidx
+            G = self._G[hidx]
+        Y0p = (G.reshape(-1, G.shape[2]) @ rf).reshape(-1, self._D)
+        V0p = Y0p @ self._MvT
+        need = ~self._map_ok[hsub]
+        if need.any():
+            self._build(hidx[need])
+        t2 = perf_counter()
+        tm["build"] += t2 - t1
+        t1 = t2
+        Yv, Vv, mu, ok, wm = self._verify(hsub, Y0p, V0p)
+        nok = int(np.count_nonzero(ok))
+        if nok:
+            good = np.flatnonzero(ok) if pos is None else pos[ok]
+            Y[good] = Yv[ok]
+            status[good] = np.where(self._w_cnt[hidx[ok]] == 0, _ST_UNCONSTRAINED, _ST_VERIFIED)
+            self.counts["verified-0"] += nok
+        t2 = perf_counter()
+        tm["verify"] += t2 - t1
+        t1 = t2
+        # PDAS rounds, batched, on the failures that are not known to be infeasible
+        if nok < hidx.size and self.settings.pdas_rounds > 0:
+            bad = ~ok
+            bad &= ~self._last_infeasible[hidx]
+            if np.count_nonzero(bad) >= self.settings.pdas_min_batch:
+                fp = np.flatnonzero(bad) if pos is None else pos[bad]
+                self._pdas(fp, hidx[bad], Y0p[bad], Vv[bad], None if mu is None else mu[bad], wm, Y, status)
+                tm["pdas"] += perf_counter() - t1
 
     def _pdas(self, fp, hf, Yf0, Vf, muf, wm, Y, status) -> None:
         """Batched primal-dual active-set rounds for the failed horizons ``hf`` (batch positions ``fp``)."""
@@ -601,14 +614,17 @@ class FastSolver:
         self._w_bidx[h] = self._w_idx[h] + self._L1 * (self._w_side[h] > 0)
         self._map_ok[h] = c == 0
 
-    def _solve_daqp(self, h, F, tb, rr, x, Y, i) -> int:
-        """DAQP on horizon index ``h``; writes Y[i] and returns the status code."""
+    def _solve_daqp(self, h, F, tb, rr, x, Y, i, record: bool) -> int:
+        """DAQP on horizon index ``h``; writes Y[i] and returns the status code.
+
+        ``record``: store DAQP's active set as the horizon's warm start for the batched check.
+        """
         N = h + 1
         d = self._n + N * self._m
         dq = self._daqp[h]
-        dq.bl[dq.tube_pos] = tb
-        dq.bu[dq.eq_pos] = rr[N]
-        dq.bl[dq.eq_pos] = rr[N]
+        dq.bl[dq.tube_sl] = tb
+        dq.bu[dq.eq_sl] = rr[N]
+        dq.bl[dq.eq_sl] = rr[N]
         f = -2.0 * F[:d, N]
         dq.model.update(f=f, bupper=dq.bu, blower=dq.bl)
         y, _, flag, info = dq.model.solve()
@@ -620,7 +636,8 @@ class FastSolver:
         if flag == DAQP_OPTIMAL and math.isfinite(float(y.sum())):
             Y[i, :d] = y
             Y[i, d:] = 0.0
-            self._set_active_set(h, info["lam"], dq)
+            if record:
+                self._set_active_set(h, info["lam"], dq)
             self.counts["daqp"] += 1
             return _ST_DAQP
         if flag == DAQP_INFEASIBLE:

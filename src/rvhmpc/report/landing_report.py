@@ -128,11 +128,11 @@ def _series(steps: Sequence[StepLog], axis: str, n: int, dt: float) -> dict[str,
 def _touchdown_pose(result: LandingResult) -> tuple[float, NDArray[np.float64], NDArray[np.float64]] | None:
     """(time, deck centre, deck Euler angles) at touchdown, or at the end of the run without one."""
     steps = result.steps
-    traj = np.asarray(result.trajectory, dtype=float).reshape(-1, 7) if result.trajectory is not None else None
+    traj = _trajectory(result)
     td = result.touchdown
     if td is not None:
         t_end = float(td.time)
-    elif traj is not None and len(traj):
+    elif len(traj):
         t_end = float(traj[-1, 0])
     elif steps:
         t_end = float(steps[-1].t)
@@ -146,7 +146,7 @@ def _touchdown_pose(result: LandingResult) -> tuple[float, NDArray[np.float64], 
         return t_end, np.asarray(st.position, dtype=float), np.asarray(st.euler, dtype=float)
     except Exception as exc:  # noqa: BLE001 - a report falls back to the logged pose
         log.debug("deck pose from the config unavailable (%s); using the logged pose", exc)
-    if traj is not None and len(traj):
+    if len(traj):
         pos = traj[-1, 4:7]
     elif steps:
         pos = np.asarray(steps[-1].deck_position, dtype=float)
@@ -154,6 +154,13 @@ def _touchdown_pose(result: LandingResult) -> tuple[float, NDArray[np.float64], 
         return None
     eul = np.asarray(steps[-1].deck_euler, dtype=float) if steps else np.zeros(3)
     return t_end, pos, eul
+
+
+def _trajectory(result: LandingResult) -> NDArray[np.float64]:
+    """The fine trajectory as a (k, 7) array (possibly empty)."""
+    if result.trajectory is None:
+        return np.zeros((0, 7))
+    return np.asarray(result.trajectory, dtype=float).reshape(-1, 7)
 
 
 def _box_edges(lo: NDArray[np.float64], hi: NDArray[np.float64]) -> list[NDArray[np.float64]]:
@@ -170,6 +177,12 @@ def _box_edges(lo: NDArray[np.float64], hi: NDArray[np.float64]) -> list[NDArray
 def _no_data(ax: Axes, text: str = "no control steps logged") -> None:
     put = getattr(ax, "text2D", ax.text)  # Axes3D.text takes (x, y, z, s)
     put(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, color="0.4")
+
+
+def _legend(ax: Axes, **kwargs: Any) -> None:
+    """A legend, only when something is labelled (avoids matplotlib's empty-legend warning)."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(**kwargs)
 
 
 def _fmt_num(v: float | None, spec: str = ".3g") -> str:
@@ -201,9 +214,9 @@ def plot_trajectory_3d(result: LandingResult) -> Figure:
     ax = fig.add_subplot(projection="3d")
     pts: list[NDArray[np.float64]] = []  # everything drawn, for the limits
 
-    traj = np.asarray(result.trajectory, dtype=float).reshape(-1, 7) if result.trajectory is not None else None
+    traj = _trajectory(result)
     step_pos = np.array([s.position for s in steps], dtype=float).reshape(-1, 3)
-    if traj is not None and len(traj):
+    if len(traj):
         path = traj[:, 1:4]
         if len(step_pos):
             path = np.vstack([step_pos[:1], path])  # the fine trajectory starts after the first step
@@ -312,7 +325,7 @@ def plot_trajectory_3d(result: LandingResult) -> Figure:
     ax.view_init(elev=22, azim=-125)
     outcome = getattr(result.outcome, "value", str(result.outcome))
     ax.set_title(f"Fig. 7 - 3D landing trajectory and projected RPI tube E ({outcome})")
-    ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=8, framealpha=0.9)
+    _legend(ax, loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=8, framealpha=0.9)
     fig.subplots_adjust(left=0.03, right=0.7, bottom=0.02, top=0.95)
     return fig
 
@@ -508,8 +521,9 @@ def plot_cost_per_horizon(result: LandingResult) -> Figure:
     ax.grid(True, alpha=0.3)
     if result.touchdown is not None:
         for a in (ax, ax2):
-            a.axvline(result.touchdown.time, color="tab:red", lw=0.9, ls=":", label="touchdown" if a is ax else None)
-    ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+            a.axvline(result.touchdown.time, color="tab:red", lw=0.9, ls=":",
+                      label="touchdown" if a is ax else None)
+    _legend(ax, loc="upper right", fontsize=8, framealpha=0.9)
     dN = getattr(getattr(result.config, "mpc", None), "dN", None)
     ax.set_title(f"Fig. 9 - cost per candidate horizon and selected horizon (dN = {dN})")
 
@@ -521,7 +535,7 @@ def plot_cost_per_horizon(result: LandingResult) -> Figure:
         pos = st[st > 0]
         if len(pos) and pos.max() / max(pos.min(), 1e-9) > 30:
             ax2.set_yscale("log")
-        ax2.legend(loc="upper right", fontsize=8, framealpha=0.9)
+        _legend(ax2, loc="upper right", fontsize=8, framealpha=0.9)
     else:
         _no_data(ax2)
     ax2.set_ylabel("solve time [ms]")
@@ -605,8 +619,8 @@ def format_landing_summary(result: LandingResult) -> str:
     deck_kind = getattr(getattr(cfg, "deck", None), "kind", "?")
     ekf = getattr(getattr(cfg, "deck", None), "use_ekf", "?")
     lines.append(
-        f"setup        : plant={summ.get('plant')}, deck={deck_kind} (EKF {ekf}), solver={summ.get('solver')}, "
-        f"dN={summ.get('dN')}, dt={_dt(result):g} s"
+        f"setup        : plant={summ.get('plant')}, deck={deck_kind} (EKF {ekf}), "
+        f"solver={summ.get('solver')}, dN={summ.get('dN')}, dt={_dt(result):g} s"
     )
     lines.append("")
     td = summ.get("touchdown")
@@ -652,11 +666,14 @@ def format_landing_summary(result: LandingResult) -> str:
     if total:
         lines.append(f"tube         : x(k) - z_k(0) in E at {inside} of {total} steps with a nominal plan")
     st = summ["solve_time_ms"]
-    lines += [
-        f"solve time   : median {_fmt_num(st['median'], '.2f')} ms, p99 {_fmt_num(st['p99'], '.2f')} ms, "
-        f"max {_fmt_num(st['max'], '.2f')} ms",
-        f"total cost   : {summ['cumulative_cost']:.6g}",
-    ]
+    if st["median"] is None:
+        lines.append("solve time   : n/a (no steps)")
+    else:
+        lines.append(
+            f"solve time   : median {_fmt_num(st['median'], '.2f')} ms, p99 {_fmt_num(st['p99'], '.2f')} ms, "
+            f"max {_fmt_num(st['max'], '.2f')} ms"
+        )
+    lines.append(f"total cost   : {summ['cumulative_cost']:.6g}")
     return "\n".join(lines) + "\n"
 
 
