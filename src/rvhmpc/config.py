@@ -174,12 +174,16 @@ class VehicleConfig:
     """Known linear horizontal drag rate c [1/s] (a_drag = -c v), compensated by feed-forward (0 = none)."""
     drag_rate_z: float = 0.3
     """Known linear vertical drag rate [1/s], compensated by feed-forward (0 = none)."""
+    disturbance_observer_tau: float = 1.5
+    """Time constant of the unknown-acceleration (wind) estimator [s]; 0 turns it off."""
 
     def __post_init__(self) -> None:
         for name in ("mass", "max_thrust", "max_yaw_rate"):
             v = getattr(self, name)
             if not (v > 0 and math.isfinite(v)):
                 raise ConfigError(f"{name}: must be a positive finite number")
+        if not (self.disturbance_observer_tau == 0 or 0.05 <= self.disturbance_observer_tau <= 10):
+            raise ConfigError("disturbance_observer_tau: must be 0 (off) or in [0.05, 10] s")
         if not (0 <= self.drag_rate < 5 and 0 <= self.drag_rate_z < 5):
             raise ConfigError("drag_rate/drag_rate_z: must be in [0, 5) 1/s")
         if not (0 <= self.rate_time_constant < 0.05):
@@ -237,6 +241,8 @@ class ScenarioConfig:
     """Mean wind velocity (world) [m/s]; for "sinusoid" the amplitude per axis."""
     wind_frequency: float = 0.5
     """Sinusoid wind frequency [Hz]."""
+    hover_time: float = 5.0
+    """Hover hold before the landing is enabled [s] (RotorPy only): the disturbance estimate converges."""
     delay: str = "none"
     """Computation delay: "none", "measured" (apply after the measured solve time) or a number of
     seconds as a string, e.g. "0.02"."""
@@ -248,6 +254,8 @@ class ScenarioConfig:
             raise ConfigError(f"plant: must be one of {PLANTS}, got {self.plant!r}")
         if self.wind not in WIND_KINDS:
             raise ConfigError(f"wind: must be one of {WIND_KINDS}, got {self.wind!r}")
+        if not (0 <= self.hover_time <= 60):
+            raise ConfigError("hover_time: must be in [0, 60] s")
         if not (self.t_max > 0 and math.isfinite(self.t_max)):
             raise ConfigError("t_max: must be > 0")
         if self.delay not in ("none", "measured"):

@@ -13,6 +13,13 @@ Per step:
    a_drag = -c v (rotor drag, ``vehicle.drag_rate``) is folded in the same way: the horizontal
    acceleration is (g + a_z) b3_x / b3_z - c v_x, so theta = ((g + a_z) b3_x / b3_z - c v_x) / g, and the
    thrust command adds c v back (a feed-forward that keeps eq. (11) exact for the drag it knows);
+   Optionally (``vehicle.disturbance_observer_tau`` > 0) an unknown, slowly varying acceleration d
+   (steady wind, a payload, thrust-model error) is estimated from the velocity change over each period,
+   d_k = (1 - alpha) d_{k-1} + alpha ((v_k - v_{k-1}) / dt - a_model), alpha = dt / tau, while the
+   vehicle holds its hover before the landing (:meth:`UAVController.hover_command`), and folded in like
+   the drag. It is frozen once the landing is enabled: a changing estimate would enter the tilt states
+   as a disturbance far outside W during the ~2 s manoeuvre (an offset-free extension of ours; the
+   paper leaves wind to W);
 2. the robust VH-MPC (:class:`rvhmpc.mpc.vhmpc.RobustVHMPC`) solves every axis for every candidate N
    and picks N* = argmin gamma N + sum_i J_i (eq. 13). The reference tilt (the deck normal n) is
    mapped the same way at a_z = 0: theta_ref = n_x / n_z, phi_ref = -n_y / n_z;
@@ -52,10 +59,18 @@ __all__ = ["ControlOutput", "UAVController", "axis_inputs_to_command", "axis_sta
 
 #: Smallest thrust-axis z component used in divisions (tilts beyond ~78 deg are clamped).
 MIN_B3Z = 0.2
+#: Bound on each component of the disturbance estimate [m/s^2].
+D_HAT_MAX = 3.0
+#: Hover-hold gains (position [1/s^2], velocity [1/s]) and tilt time constant [s].
+HOVER_KP, HOVER_KD, HOVER_TILT_TAU = 2.0, 2.5, 0.15
 
 
 def axis_states(
-    vehicle: VehicleState, a_z: float = 0.0, drag_rate: float = 0.0, g: float = GRAVITY
+    vehicle: VehicleState,
+    a_z: float = 0.0,
+    drag_rate: float = 0.0,
+    d_hat: NDArray[np.float64] | None = None,
+    g: float = GRAVITY,
 ) -> dict[str, NDArray[np.float64]]:
     """The axis states of eq. (11), tilt states in the flat sense (module docstring, step 1).
 
@@ -66,12 +81,15 @@ def axis_states(
         Vertical acceleration of the thrust currently held (the last command; 0 at hover).
     drag_rate : float  [1/s]
         Known linear horizontal drag rate c (a_drag = -c v).
+    d_hat : (3,) ndarray  [m/s^2], optional
+        Estimated unknown acceleration (world frame).
     """
+    d = np.zeros(3) if d_hat is None else np.asarray(d_hat, float)
     b3 = vehicle.rotation[:, 2]
     bz = max(float(b3[2]), MIN_B3Z)
     p, v = np.asarray(vehicle.position), np.asarray(vehicle.velocity)
-    ax = (g + a_z) * b3[0] / bz - drag_rate * v[0]
-    ay = (g + a_z) * b3[1] / bz - drag_rate * v[1]
+    ax = (g + a_z) * b3[0] / bz - drag_rate * v[0] + d[0]
+    ay = (g + a_z) * b3[1] / bz - drag_rate * v[1] + d[1]
     return {
         "x": np.array([p[0], v[0], ax / g]),
         "y": np.array([p[1], v[1], -ay / g]),
@@ -99,6 +117,7 @@ def axis_inputs_to_command(
     rate_tau: float = 0.0,
     drag_rate: float = 0.0,
     drag_rate_z: float = 0.0,
+    d_hat: NDArray[np.float64] | None = None,
     g: float = GRAVITY,
 ) -> Command:
     """Collective thrust and body rates from (theta_dot, phi_dot, a_z) (module docstring, step 3).
@@ -118,15 +137,18 @@ def axis_inputs_to_command(
         is the one planned despite the loop's lag (0: rates tracked instantly, as the paper assumes).
     drag_rate, drag_rate_z : float  [1/s]
         Known linear drag rates (horizontal, vertical) compensated by feed-forward.
+    d_hat : (3,) ndarray  [m/s^2], optional
+        Estimated unknown acceleration, compensated by feed-forward.
     """
+    d = np.zeros(3) if d_hat is None else np.asarray(d_hat, float)
     theta_dot, phi_dot, a_z = (float(v) for v in u)
     R = vehicle.rotation
     b3 = R[:, 2]
     theta_end = float(x["x"][2]) + theta_dot * dt
     phi_end = float(x["y"][2]) + phi_dot * dt
     vel = np.asarray(vehicle.velocity, float)
-    fz = max(g + a_z + drag_rate_z * vel[2], 0.1 * g)
-    f = np.array([g * theta_end + drag_rate * vel[0], -g * phi_end + drag_rate * vel[1], fz])
+    fz = max(g + a_z + drag_rate_z * vel[2] - d[2], 0.1 * g)
+    f = np.array([g * theta_end + drag_rate * vel[0] - d[0], -g * phi_end + drag_rate * vel[1] - d[1], fz])
     b3_end = f / np.linalg.norm(f)
     body = R.T @ (b3_end - b3)  # rotation needed over the period, as a small body-frame rotation
     delta = np.array([-body[1], body[0]])  # (p, q) integrated over dt
@@ -179,12 +201,65 @@ class UAVController:
             qps, gamma=cfg.mpc.gamma, dN=dN, solver=cfg.mpc.solver, u_max={a: t.u_max for a, t in self.tubes.items()}
         )
 
-        self._a_z = 0.0
+        self.reset()
 
     def reset(self) -> None:
-        """Forget the previous horizon, plan and commanded vertical acceleration (hover)."""
+        """Forget the previous horizon, plan, commanded acceleration and disturbance estimate."""
         self.mpc.reset()
         self._a_z = 0.0
+        self.d_hat = np.zeros(3)
+        self._prev: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+
+    def _observe(self, vehicle: VehicleState) -> None:
+        """Update the disturbance estimate d_hat from the last period (module docstring, step 1)."""
+        v = self.cfg.vehicle
+        tau = v.disturbance_observer_tau
+        vel = np.asarray(vehicle.velocity, float)
+        thrust_acc = self._thrust_acc(vehicle)
+        if tau > 0 and self._prev is not None:
+            vel_prev, acc_prev = self._prev
+            dt = self.cfg.mpc.dt
+            drag = np.array([v.drag_rate, v.drag_rate, v.drag_rate_z]) * 0.5 * (vel + vel_prev)
+            a_model = 0.5 * (thrust_acc + acc_prev) - drag - np.array([0.0, 0.0, GRAVITY])
+            alpha = min(1.0, dt / tau)
+            resid = (vel - vel_prev) / dt - a_model
+            self.d_hat = np.clip((1 - alpha) * self.d_hat + alpha * resid, -D_HAT_MAX, D_HAT_MAX)
+        self._prev = (vel, thrust_acc)
+
+    def _thrust_acc(self, vehicle: VehicleState) -> NDArray[np.float64]:
+        """World-frame acceleration of the thrust currently held, T b3 / m with T b3_z / m = g + a_z."""
+        b3 = vehicle.rotation[:, 2]
+        return (GRAVITY + self._a_z) * b3 / max(float(b3[2]), MIN_B3Z)
+
+    def hover_command(self, vehicle: VehicleState, p_hold: NDArray[np.float64], yaw: float) -> Command:
+        """Position hold before the landing starts (a PD law through the same command mapping).
+
+        The vehicle hovers where the landing is enabled, as in the paper's experiments; meanwhile the
+        disturbance estimate converges. u = (theta_dot, phi_dot, a_z) with a_des = -k_p e - k_d v,
+        the tilt states driven to a_des / g with time constant ``HOVER_TILT_TAU``.
+        """
+        v = self.cfg.vehicle
+        self._observe(vehicle)
+        x = axis_states(vehicle, self._a_z, v.drag_rate, self.d_hat)
+        e = np.asarray(vehicle.position, float) - np.asarray(p_hold, float)
+        vel = np.asarray(vehicle.velocity, float)
+        a_des = -HOVER_KP * e - HOVER_KD * vel
+        theta_dot = (a_des[0] / GRAVITY - x["x"][2]) / HOVER_TILT_TAU
+        phi_dot = (-a_des[1] / GRAVITY - x["y"][2]) / HOVER_TILT_TAU
+        u = np.array(
+            [
+                np.clip(theta_dot, -self.tubes["x"].u_max[0], self.tubes["x"].u_max[0]),
+                np.clip(phi_dot, -self.tubes["y"].u_max[0], self.tubes["y"].u_max[0]),
+                np.clip(a_des[2], -self.tubes["z"].u_max[0], self.tubes["z"].u_max[0]),
+            ]
+        )
+        yaw_cmd = self.yaw_rate(vehicle, yaw, 0.0)
+        cmd = axis_inputs_to_command(
+            u, x, vehicle, yaw_cmd, v.mass, v.max_thrust, self.cfg.mpc.dt, self.rate_tau, v.drag_rate,
+            v.drag_rate_z, self.d_hat,
+        )
+        self._a_z = float(u[2])
+        return cmd
 
     def yaw_rate(self, vehicle: VehicleState, deck_yaw: float, deck_yaw_rate: float) -> float:
         """Yaw PD to the deck's yaw, with the deck's yaw rate as feed-forward (clipped)."""
@@ -218,13 +293,17 @@ class UAVController:
             Axis states to use instead of :func:`axis_states` (the linear plant's exact states).
         """
         v = self.cfg.vehicle
-        x = dict(x) if x is not None else axis_states(vehicle, self._a_z, v.drag_rate)
+        if x is None:
+            x = axis_states(vehicle, self._a_z, v.drag_rate, self.d_hat)  # d_hat frozen while landing
+        else:
+            x = dict(x)
         rx, ry = flat_tilt_reference(ref)
         res = self.mpc.step(x, {"x": rx, "y": ry, "z": ref.z})
         u = np.array([res.u["x"][0], res.u["y"][0], res.u["z"][0]])
         yaw_cmd = self.yaw_rate(vehicle, float(deck_now.euler[2]), float(deck_now.euler_rate[2]))
         cmd = axis_inputs_to_command(
-            u, x, vehicle, yaw_cmd, v.mass, v.max_thrust, self.cfg.mpc.dt, self.rate_tau, v.drag_rate, v.drag_rate_z
+            u, x, vehicle, yaw_cmd, v.mass, v.max_thrust, self.cfg.mpc.dt, self.rate_tau, v.drag_rate, v.drag_rate_z,
+            self.d_hat,
         )
         self._a_z = float(u[2])
         return ControlOutput(command=cmd, mpc=res, x=x, yaw_rate_cmd=yaw_cmd, ref={"x": rx, "y": ry, "z": ref.z})

@@ -11,9 +11,10 @@ The loop at the control rate (dt = 0.05 s):
    for the rest of the period, as an onboard computer would apply it (the paper's Table IV effect);
 5. touchdown (a landing-gear foot on the moving deck plane) ends the run.
 
-Before the landing starts the EKF observes the deck for ``OBSERVE_TIME`` seconds while the vehicle
-hovers (as in the paper's experiments, where the platform estimate runs before the controller is
-enabled).
+Before the landing starts the EKF observes the deck for ``OBSERVE_TIME`` seconds, and the vehicle
+(RotorPy) holds its hover position for ``scenario.hover_time`` seconds with a PD law while the
+disturbance (wind) estimate converges, as in the paper's experiments, where the vehicle is flown to a
+hover above the platform and then the controller is enabled. The landing starts at t = 0.
 """
 
 from __future__ import annotations
@@ -339,6 +340,11 @@ def run_landing(
     offset = np.asarray(cfg.scenario.initial_offset if initial_offset is None else initial_offset, float)
     d0 = deck.state(0.0)
     start = VehicleState.hover(np.asarray(d0.position) + offset, yaw=float(d0.euler[2]), t=0.0)
+    linear = cfg.scenario.plant == "linear"
+    hover_time = 0.0 if linear else cfg.scenario.hover_time
+    n_hover = int(round(hover_time / dt))
+    if n_hover:
+        start = VehicleState.hover(start.position, yaw=float(d0.euler[2]), t=-n_hover * dt)
     plant = _make_plant(cfg, tubes, start, rng)
     detector = TouchdownDetector.from_params(params)
     tol = TouchdownTolerances(
@@ -348,14 +354,15 @@ def run_landing(
         attitude=math.radians(cfg.touchdown.attitude_deg),
     )
     ctl = UAVController(cfg, tubes)
+    vehicle = plant.state
+    for _ in range(n_hover):  # position hold before the landing is enabled
+        vehicle = plant.step(ctl.hover_command(vehicle, start.position, float(d0.euler[2])), dt)
     steps: list[StepLog] = []
     traj: list[list[float]] = []
     total_cost = 0.0
     prev_cmd: Command | None = None
     td: TouchdownReport | None = None
-    vehicle = plant.state
     k_max = int(math.ceil(cfg.scenario.t_max / dt))
-    linear = isinstance(plant, LinearPlant)
     for k in range(k_max):
         t = k * dt
         measure(t)

@@ -144,7 +144,7 @@ def _equality_maps(
         If C is rank deficient (the terminal state is not reachable in every direction) or the reduced
         Hessian is too ill-conditioned.
     """
-    d, n = Hn.shape[0], C.shape[0]
+    n = C.shape[0]
     U, s, Vt = np.linalg.svd(C)
     if s[-1] <= TERMINAL_RANK_TOL * max(s[0], 1.0):
         raise ValueError(
@@ -154,7 +154,9 @@ def _equality_maps(
     Z = Vt[n:].T  # (d, d - n) orthonormal null-space basis
     Hr = Z.T @ Hn @ Z
     if np.linalg.cond(Hr) > MAX_REDUCED_HESSIAN_COND:
-        raise ValueError(f"horizon N={N}: reduced Hessian condition number exceeds {MAX_REDUCED_HESSIAN_COND:g}")
+        raise ValueError(
+            f"horizon N={N}: reduced Hessian condition number exceeds {MAX_REDUCED_HESSIAN_COND:g}"
+        )
     cho = sla.cho_factor(Hr)
     P = Z @ sla.cho_solve(cho, Z.T)
     P = 0.5 * (P + P.T)

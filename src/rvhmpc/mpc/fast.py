@@ -2,31 +2,33 @@
 
 Implements :class:`rvhmpc.mpc.types.HorizonSolver` for the condensed problem of
 :mod:`rvhmpc.mpc.condensed` (eq. 6-7 with the dynamics eliminated). Every returned plan is the exact
-optimum of the convex QP, certified by its KKT conditions or by DAQP; nothing is approximated.
+optimum of the convex QP, certified by its KKT conditions or by DAQP, and every "infeasible" is proven
+(DAQP's infeasible exit flag or a Farkas certificate); nothing is approximated or guessed.
 
-Algorithm (one call, candidate horizons N in ``horizons``, all stacked along a leading axis):
+Algorithm of one call (candidate horizons stacked along a leading axis):
 
-1. **Equality-constrained optimum.** y0_N = G_N r_flat, one matrix product for all horizons
-   (G_N is the offline solution of the KKT system [H_N, C_N'; C_N, 0], see ``condense``).
-2. **Infeasibility certificates.** A horizon found infeasible earlier keeps a Farkas certificate
-   (lambda >= 0, nu) with lambda' G + nu' C = rho ~ 0. It proves the horizon infeasible again iff
-   lambda' c(x, r) + nu' r_N + |rho|' ybound(x) < 0, a dot product per horizon (``_cert_margin``).
-   Only proofs are used: a certificate that no longer proves anything sends the horizon on to step 3.
-3. **Guess and verify (batched).** Each horizon keeps its last optimal active set W (warm start). The
-   KKT point of the equality-constrained problem with W held active is y = y0 - P A_W' mu,
-   mu = (A_W P A_W')^{-1} (A_W y0 - b_W); it is the exact QP optimum iff it is primal feasible, the rows
-   of W are at their bounds and every multiplier has the right sign (tolerances ``TOL_PRIMAL``,
-   ``TOL_DUAL``). W = {} gives the "unconstrained-optimal" plans. Horizons that fail are updated by
-   the primal-dual active-set rule (keep rows with correctly signed multipliers, add violated rows) and
-   re-verified, at most ``PDAS_ROUNDS`` times, all batched.
-4. **DAQP.** Remaining horizons go to DAQP, one persistent ``daqp.Model`` per horizon: only f and the
-   x/r-dependent bounds are updated, so DAQP restarts from its own last working set. Its infeasible exit
-   flag (-1) is the verdict; then a Farkas certificate is computed (a small DAQP QP on the dual, see
-   ``_make_certificate``) for step 2 of later calls. Any other non-optimal flag triggers one cold solve
-   and then status "solver-error" (feasible=False). DAQP's active set becomes the horizon's warm start.
+1. **Infeasibility certificates.** A horizon that DAQP found infeasible at two consecutive calls gets a
+   Farkas certificate (lambda >= 0, nu) with lambda' G + nu' C = rho ~ 0 (G: one-sided inequality rows,
+   C: terminal rows). It proves the horizon infeasible again iff
+   lambda' c(x) + nu' r_N + |rho|' ybound(x) < 0 -- a dot product per horizon (``_cert_margin``); the
+   |rho| term makes the proof rigorous despite rounding (|y| is bounded on the feasible set through the
+   tube and the input box). A certificate that no longer proves anything sends the horizon on.
+2. **Guess and verify (batched, when more than ``direct_max`` horizons are pending).** The
+   equality-constrained optimum y0_N = G_N r_flat of all horizons is one matrix product (G_N comes from
+   the KKT system [H_N, C_N'; C_N, 0] solved offline, see :func:`condense`). Each horizon keeps its last
+   optimal active set W (rows of the value vector with a side) and the matrices K = (A_W P A_W')^{-1},
+   P A_W' of that set. The KKT point with W active is y = y0 - P A_W' mu, mu = K (A_W y0 - b_W); it is the
+   QP optimum iff it is primal feasible, the rows of W sit at their bounds and the multipliers have the
+   right sign (``TOL_PRIMAL``, ``TOL_DUAL``). W = {} yields the "unconstrained-optimal" plans.
+3. **DAQP.** Every horizon still open is solved by DAQP in one persistent ``daqp.Model`` per horizon:
+   only f and the x/r-dependent bounds change, so DAQP restarts from its own last working set (its
+   warm start). Exit flag 1 is optimal (its active set becomes the horizon's W for step 2), -1 is
+   infeasible; any other flag triggers one cold solve and then status "solver-error" (feasible=False).
 
-Costs are evaluated directly from the plan (sum ||z_j - r_j||_Q^2 + ||v_j||_R^2), not from the QP value,
-so they carry no cancellation error.
+Costs are evaluated from the plan, sum ||z_j - r_j||_Q^2 + ||v_j||_R^2, not from the QP value, so they
+carry no cancellation error. Batched primal-dual active-set rounds and a DAQP warm start from the
+one-step time-shifted active set were tried and measured slower on the replayed landing sequences of
+``benchmarks/bench_fast_solver.py`` (numpy's per-call overhead exceeds the DAQP iterations they save).
 """
 
 from __future__ import annotations
@@ -43,7 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linprog
 
-from rvhmpc.mpc.condensed import CondensedAxis, condense
+from rvhmpc.mpc.condensed import condense
 from rvhmpc.mpc.types import AxisQP, HorizonSolution
 
 __all__ = ["FastSolver", "FastSolverSettings"]
@@ -78,11 +80,6 @@ class FastSolverSettings:
 
     Attributes
     ----------
-    pdas_rounds : int
-        Batched primal-dual active-set updates tried before a horizon goes to DAQP.
-    pdas_min_batch : int
-        Run the batched PDAS rounds only when at least this many horizons failed the warm-start check
-        (a batched round has a fixed numpy overhead of several DAQP warm solves).
     direct_max : int
         With at most this many horizons to solve (after certificates), skip the batched check and warm
         start DAQP directly (from its own last working set).
@@ -95,8 +92,6 @@ class FastSolverSettings:
         DAQP ``iter_limit``.
     """
 
-    pdas_rounds: int = 2
-    pdas_min_batch: int = 4
     direct_max: int = 4
     certificates: bool = True
     daqp_primal_tol: float = 1e-10
@@ -128,14 +123,15 @@ class FastSolver:
     Attributes
     ----------
     qp : AxisQP
-    cond : CondensedAxis
+    cond : rvhmpc.mpc.condensed.CondensedAxis
         Offline condensed data.
     counts : collections.Counter
-        How horizons were settled since the last :meth:`reset_stats` ("certificate", "verified-0",
-        "verified-pdas", "daqp", "daqp-infeasible", "solver-error", "daqp-cold").
+        How horizons were settled since the last :meth:`reset_stats` ("certificate", "verified",
+        "daqp", "daqp-infeasible", "solver-error", "daqp-cold").
     times : dict[str, float]
-        Cumulative wall time [s] per stage ("prep", "certificate", "verify", "pdas", "build", "daqp",
-        "certgen", "output") since the last :meth:`reset_stats`.
+        Cumulative wall time [s] per stage since the last :meth:`reset_stats`: "prep" (input checks),
+        "certificate" (certificate checks), "build" (y0 and new K, P A_W'), "verify", "daqp" (DAQP solves,
+        including "certgen", the computation of new certificates) and "output" (costs, result objects).
 
     Notes
     -----
@@ -157,7 +153,7 @@ class FastSolver:
         self._Lq = np.linalg.cholesky(0.5 * (qp.Q + np.transpose(qp.Q)))  # x'Qx = ||x @ Lq||^2
         self._Lr = np.linalg.cholesky(0.5 * (qp.R + np.transpose(qp.R)))
         self._G, self._P, self._Mv, self._MvT = c.G, c.P, c.Mv, c.MvT
-        self._PhiQ3 = c.PhiQ.reshape(D, Nm + 1, n)
+        self._PhiQm2 = -2.0 * c.PhiQ
         self._ar = np.arange(Nm * m + 1)
         self._rowoff: dict[int, NDArray[np.intp]] = {}
         self._lo = np.array(c.lo)  # writable copies: tube entries set per call
@@ -186,12 +182,11 @@ class FastSolver:
         self._ebox = self._tube_halfwidths()
         vabs = np.maximum(np.abs(np.asarray(qp.v_lo, float)), np.abs(np.asarray(qp.v_hi, float))).reshape(m)
         self._vmax = np.tile(vabs, Nm)
+        self._p = c.p
         self._cert_ok = np.zeros(Nm, dtype=bool)
-        self._cert_c0 = np.zeros(Nm)
-        self._cert_lt = np.zeros((Nm, c.p))
-        self._cert_nu = np.zeros((Nm, n))
-        self._cert_rz = np.zeros((Nm, n))
-        self._cert_rv = np.zeros(Nm)
+        # certificate as weights on the features phi = [1, tb (p), r_N (n), |x| + ebox (n)]
+        self._cert_w = np.zeros((Nm, 1 + c.p + 2 * n))
+        self._phi = np.ones((Nm, 1 + c.p + 2 * n))
         self._cert_data: dict[int, list] = {}
 
         self._daqp = [self._setup_daqp(N) for N in range(1, Nm + 1)]
@@ -215,7 +210,9 @@ class FastSolver:
                 else:
                     out[i] = np.inf
         if not np.all(np.isfinite(out)):
-            logger.warning("axis %s: tube E is unbounded or empty; infeasibility certificates disabled", self.qp.name)
+            logger.warning(
+                "axis %s: tube E is unbounded or empty; infeasibility certificates disabled", self.qp.name
+            )
         return out
 
     def _setup_daqp(self, N: int) -> _DaqpHorizon:
@@ -274,17 +271,17 @@ class FastSolver:
         own = sum(
             a.nbytes
             for a in (self._lo, self._hi, self._bnd2, self._zmask, self._umask, self._w_idx, self._w_side,
-                      self._w_bidx, self._K, self._PAt, self._cert_lt, self._cert_nu, self._cert_rz)
+                      self._w_bidx, self._K, self._PAt, self._cert_w, self._phi)
         )
         dq = sum(h.bu.nbytes + h.bl.nbytes + h.sense.nbytes + h.to_vals.nbytes for h in self._daqp)
-        dq += sum(self.cond.H[N - 1, : self.cond.d(N), : self.cond.d(N)].nbytes for N in range(1, self._Nm + 1))
+        dq += sum(8 * self.cond.d(N) ** 2 for N in range(1, self._Nm + 1))  # DAQP's copies of H_N
         return int(self.cond.nbytes() + own + dq)
 
     def reset_stats(self) -> None:
         """Zero :attr:`counts` and :attr:`times`."""
         self.counts.clear()
         self.times = dict.fromkeys(
-            ("prep", "certificate", "verify", "pdas", "build", "daqp", "certgen", "output"), 0.0
+            ("prep", "certificate", "build", "verify", "daqp", "certgen", "output"), 0.0
         )
 
     def reset_warm_start(self) -> None:
@@ -399,13 +396,12 @@ class FastSolver:
         own_time = None
         left = np.flatnonzero(status == _ST_PENDING)
         if left.size:
-            own_time = np.zeros(Hn)
-            F = self._linear_terms(rr)
+            own_time = [0.0] * Hn
             for i in left.tolist():
                 ta = perf_counter()
-                status[i] = self._solve_daqp(int(hs[i]), F, tb, rr, x, Y, i, batched)
+                status[i] = self._solve_daqp(int(hs[i]), rf, tb, rr, x, Y, i, batched)
                 own_time[i] = perf_counter() - ta
-            tm["daqp"] += float(own_time.sum())
+            tm["daqp"] += sum(own_time)
             t1 = perf_counter()
         infeas = status == _ST_INFEASIBLE
         self._last_infeasible[hs] = infeas
@@ -415,10 +411,9 @@ class FastSolver:
         return out
 
     def _batched(self, hs, sel, rf, tb, status, Y) -> None:
-        """Steps 1 and 3 of the algorithm for the pending horizons; fills ``Y`` and ``status``."""
+        """Step 2 of the algorithm for the pending horizons; fills ``Y`` and ``status`` of the verified."""
         tm = self.times
         t1 = perf_counter()
-        Hn = hs.size
         toff, dummy = self._toff, self._dummy
         self._lo[:, toff:dummy] = tb
         self._bnd2[toff:dummy] = tb
@@ -439,56 +434,29 @@ class FastSolver:
         t2 = perf_counter()
         tm["build"] += t2 - t1
         t1 = t2
-        Yv, Vv, mu, ok, wm = self._verify(hsub, Y0p, V0p)
+        Yv, ok = self._verify(hsub, Y0p, V0p)
         nok = int(np.count_nonzero(ok))
         if nok:
             good = np.flatnonzero(ok) if pos is None else pos[ok]
             Y[good] = Yv[ok]
             status[good] = np.where(self._w_cnt[hidx[ok]] == 0, _ST_UNCONSTRAINED, _ST_VERIFIED)
-            self.counts["verified-0"] += nok
-        t2 = perf_counter()
-        tm["verify"] += t2 - t1
-        t1 = t2
-        # PDAS rounds, batched, on the failures that are not known to be infeasible
-        if nok < hidx.size and self.settings.pdas_rounds > 0:
-            bad = ~ok
-            bad &= ~self._last_infeasible[hidx]
-            if np.count_nonzero(bad) >= self.settings.pdas_min_batch:
-                fp = np.flatnonzero(bad) if pos is None else pos[bad]
-                self._pdas(fp, hidx[bad], Y0p[bad], Vv[bad], None if mu is None else mu[bad], wm, Y, status)
-                tm["pdas"] += perf_counter() - t1
-
-    def _pdas(self, fp, hf, Yf0, Vf, muf, wm, Y, status) -> None:
-        """Batched primal-dual active-set rounds for the failed horizons ``hf`` (batch positions ``fp``)."""
-        for _ in range(self.settings.pdas_rounds):
-            go = self._pdas_update(hf, Vf, muf, wm)
-            if not go.all():
-                fp, hf, Yf0 = fp[go], hf[go], Yf0[go]
-            if not hf.size:
-                return
-            ta = perf_counter()
-            self._build(hf)
-            self.times["build"] += perf_counter() - ta
-            Yv, Vf, muf, okf, wm = self._verify(hf, Yf0, Yf0 @ self._MvT)
-            nok = int(np.count_nonzero(okf))
-            if nok:
-                Y[fp[okf]] = Yv[okf]
-                status[fp[okf]] = np.where(self._w_cnt[hf[okf]] == 0, _ST_UNCONSTRAINED, _ST_VERIFIED)
-                self.counts["verified-pdas"] += nok
-                if nok == hf.size:
-                    return
-                nk = ~okf
-                fp, hf, Yf0, Vf = fp[nk], hf[nk], Yf0[nk], Vf[nk]
-                muf = None if muf is None else muf[nk]
+            self.counts["verified"] += nok
+        tm["verify"] += perf_counter() - t1
 
     def _cert_margin(self, sel, hs, x, tb, rr) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Farkas margin of the stored certificates at (x, r); negative proves infeasibility."""
-        rN = rr[hs + 1]
-        lt, nu = self._cert_lt[sel], self._cert_nu[sel]
-        c0 = self._cert_c0[sel]
-        margin = c0 - lt @ tb + np.einsum("hi,hi->h", nu, rN)
-        margin += self._cert_rz[sel] @ (np.abs(x) + self._ebox) + self._cert_rv[sel]
-        scale = np.abs(c0) + lt @ np.abs(tb) + np.einsum("hi,hi->h", np.abs(nu), np.abs(rN))
+        """Farkas margin of the stored certificates at (x, r); negative proves infeasibility.
+
+        margin = c0 - lt . tb + nu . r_N + rz . (|x| + ebox) + rv, with tb = E_H x - E_h; the last two terms
+        bound |rho' y| over the feasible set (rho is the certificate's stationarity residual).
+        """
+        ph = self._phi[: hs.size]
+        p, n = self._p, self._n
+        ph[:, 1 : 1 + p] = tb
+        ph[:, 1 + p : 1 + p + n] = rr[hs + 1]
+        ph[:, 1 + p + n :] = np.abs(x) + self._ebox
+        w = self._cert_w[sel]
+        margin = np.einsum("hf,hf->h", w, ph)
+        scale = np.einsum("hf,hf->h", np.abs(w), np.abs(ph))
         return margin, scale
 
     def _rows(self, k: int) -> NDArray[np.intp]:
@@ -534,14 +502,13 @@ class FastSolver:
         self._PAt[hb, :, :wm] = PAt
         self._ext[hb] = wm
 
-    def _verify(self, hsub, Y0, V0):
-        """KKT point of each horizon's current active set and whether it is the QP optimum."""
+    def _verify(self, hsub, Y0, V0) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """KKT point (k, D) of each horizon's stored active set and whether it is the QP optimum (k,)."""
         cnt = self._w_cnt[hsub]
         wm = int(cnt.max())
         lo, hi = self._lo[hsub], self._hi[hsub]
         if wm == 0:
-            ok = np.maximum(lo - V0, V0 - hi).max(1) <= TOL_PRIMAL
-            return Y0, V0, None, ok, 0
+            return Y0, np.maximum(lo - V0, V0 - hi).max(1) <= TOL_PRIMAL
         k = V0.shape[0]
         flat = self._w_idx[hsub, :wm] + self._rows(k)
         bnd = self._bnd2[self._w_bidx[hsub, :wm]]
@@ -554,49 +521,7 @@ class FastSolver:
         ok = (viol <= TOL_PRIMAL) & (smu.min(1) >= -TOL_DUAL * (1.0 + np.abs(mu).max(1)))
         if self._w_bad.any():
             ok &= ~self._w_bad[hsub]
-        return Y, V, mu, ok, wm
-
-    def _pdas_update(self, hf, V, mu, wm) -> NDArray[np.bool_]:
-        """Primal-dual active-set step for horizons ``hf``; returns which got a new, admissible W.
-
-        New W = {rows of W whose multiplier has the right sign} + {rows violated at the current point}.
-        """
-        k, L1, dummy = hf.size, self._L1, self._dummy
-        lo, hi = self._lo[hf], self._hi[hf]
-        sign = (V - hi > TOL_PRIMAL).astype(float)
-        sign -= lo - V > TOL_PRIMAL
-        if wm:
-            flat = self._w_idx[hf, :wm] + self._rows(k)
-            side = self._w_side[hf, :wm]
-            sign.ravel()[flat] = 0.0  # rows already in W are kept or dropped, never "added"
-            sign[:, dummy] = 0.0
-            changed = sign.any(1)
-            inw = self._ar[:wm] < self._w_cnt[hf][:, None]
-            keep = (side * mu > -TOL_DUAL * (1.0 + np.abs(mu).max(1))[:, None]) & inw
-            changed |= (inw & ~keep).any(1)
-            sign.ravel()[flat] = side * keep
-            sign[:, dummy] = 0.0
-        else:
-            changed = sign.any(1)
-        cnt = np.count_nonzero(sign, axis=1)
-        order = np.argsort(sign == 0.0, axis=1, kind="stable")[:, : self._Wc]
-        side = sign.ravel()[order + self._rows(k)]
-        pad = side == 0.0
-        order[pad] = dummy
-        side[pad] = 1.0
-        go = changed & (cnt <= self._cap[hf]) & (cnt > 0)
-        hg = hf[go]
-        self._w_cnt[hg] = cnt[go]
-        self._w_idx[hg] = order[go]
-        self._w_side[hg] = side[go]
-        self._w_bidx[hg] = order[go] + L1 * (side[go] > 0)
-        self._map_ok[hg] = False
-        return go
-
-    def _linear_terms(self, rr: NDArray[np.float64]) -> NDArray[np.float64]:
-        """f_N for every horizon: F[:, N] = -2 sum_{j<=N} Phi_j' Q r_j; shape (D, N_max+1)."""
-        s = (self._PhiQ3 * rr).sum(2)
-        return np.cumsum(s, axis=1)
+        return Y, ok
 
     def _set_active_set(self, h: int, lam: NDArray[np.float64], dq: _DaqpHorizon) -> None:
         """Store DAQP's optimal active set as the warm start of horizon index ``h``."""
@@ -614,7 +539,7 @@ class FastSolver:
         self._w_bidx[h] = self._w_idx[h] + self._L1 * (self._w_side[h] > 0)
         self._map_ok[h] = c == 0
 
-    def _solve_daqp(self, h, F, tb, rr, x, Y, i, record: bool) -> int:
+    def _solve_daqp(self, h, rf, tb, rr, x, Y, i, record: bool) -> int:
         """DAQP on horizon index ``h``; writes Y[i] and returns the status code.
 
         ``record``: store DAQP's active set as the horizon's warm start for the batched check.
@@ -625,7 +550,8 @@ class FastSolver:
         dq.bl[dq.tube_sl] = tb
         dq.bu[dq.eq_sl] = rr[N]
         dq.bl[dq.eq_sl] = rr[N]
-        f = -2.0 * F[:d, N]
+        nrN = (N + 1) * self._n
+        f = self._PhiQm2[:d, :nrN] @ rf[:nrN]  # f_N = -2 sum_{j<=N} Phi_j' Q r_j
         dq.model.update(f=f, bupper=dq.bu, blower=dq.bl)
         y, _, flag, info = dq.model.solve()
         if flag != DAQP_OPTIMAL and flag != DAQP_INFEASIBLE:
@@ -636,10 +562,11 @@ class FastSolver:
         if flag == DAQP_OPTIMAL and math.isfinite(float(y.sum())):
             Y[i, :d] = y
             Y[i, d:] = 0.0
+            lam = info["lam"]
             if record:
-                self._set_active_set(h, info["lam"], dq)
+                self._set_active_set(h, lam, dq)
             self.counts["daqp"] += 1
-            return _ST_DAQP
+            return _ST_DAQP if lam[: dq.n_ineq].any() else _ST_UNCONSTRAINED
         if flag == DAQP_INFEASIBLE:
             self.counts["daqp-infeasible"] += 1
             dq.model.update(sense=dq.sense)  # a stale working set is a poor start for the next solve
@@ -720,13 +647,14 @@ class FastSolver:
         sol[:nl] = lam
         nu = sol[nl:]
         rho = Gt @ sol
-        self._cert_c0[h] = float(cstat @ lam[: nu_ + nd])
-        self._cert_lt[h] = lam[nu_ + nd :]
-        self._cert_nu[h] = nu
-        self._cert_rz[h] = np.abs(rho[:n])
         rv = np.abs(rho[n:])
         nz = rv > 0.0
-        self._cert_rv[h] = float(rv[nz] @ self._vmax[: rv.size][nz]) if nz.any() else 0.0
+        rv = float(rv[nz] @ self._vmax[: rv.size][nz]) if nz.any() else 0.0
+        w = self._cert_w[h]
+        w[0] = float(cstat @ lam[: nu_ + nd]) + rv
+        w[1 : 1 + self._p] = -lam[nu_ + nd :]
+        w[1 + self._p : 1 + self._p + n] = nu
+        w[1 + self._p + n :] = np.abs(rho[:n])
         margin, scale = self._cert_margin(slice(h, h + 1), np.array([h]), x, tb, rr)
         self._cert_ok[h] = bool(margin[0] < -TOL_CERT * (1.0 + scale[0]))
 
@@ -742,9 +670,10 @@ class FastSolver:
         dz = ((Zf - rf).reshape(-1, n) @ self._Lq).reshape(Hn, -1)
         U = Y[:, n:]
         du = (U.reshape(-1, m) @ self._Lr).reshape(Hn, -1)
-        J = np.einsum("hj,hj,hj->h", dz, dz, self._zmask[sel]) + np.einsum("hj,hj,hj->h", du, du, self._umask[sel])
-        bad = feas & ~np.isfinite(J)
-        if bad.any():
+        J = np.einsum("hj,hj->h", dz * dz, self._zmask[sel])
+        J += np.einsum("hj,hj->h", du * du, self._umask[sel])
+        bad = None if math.isfinite(float(J[feas].sum())) else feas & ~np.isfinite(J)
+        if bad is not None:
             logger.warning("axis %s: non-finite plan for horizons %s", self.qp.name, (hs[bad] + 1).tolist())
             status[bad] = _ST_ERROR
             self.counts["solver-error"] += int(bad.sum())
@@ -754,12 +683,15 @@ class FastSolver:
         if own_time is None:
             share = [total / Hn] * Hn
         else:
-            share = ((total - float(own_time.sum())) / Hn + own_time).tolist()
+            base = (total - sum(own_time)) / Hn
+            share = [base + t for t in own_time]
         out = []
         J_list = J.tolist()
         for i, (N, s) in enumerate(zip((hs + 1).tolist(), status.tolist())):
             if s <= _ST_DAQP:
-                out.append(HorizonSolution(N, True, J_list[i], Z[i, : N + 1], U[i, :N], _STATUS_TEXT[s], share[i]))
+                out.append(
+                    HorizonSolution(N, True, J_list[i], Z[i, : N + 1], U[i, :N], _STATUS_TEXT[s], share[i])
+                )
             else:
                 out.append(HorizonSolution(N, False, math.inf, None, None, _STATUS_TEXT[s], share[i]))
         return out

@@ -1,0 +1,525 @@
+"""Tests of the fast exact per-horizon solver (rvhmpc.mpc.fast) and its offline data (rvhmpc.mpc.condensed).
+
+The truth is an independent formulation: the SPARSE problem of eq. (6)-(7) (z and v both variables, dynamics
+as equality rows) written in cvxpy and solved by Clarabel with tight tolerances. Instances are the paper's
+UAV axes (Table I weights, dt = 0.05 s, N_max = 30) with a box tube and tightened bounds.
+
+Solution comparison: when v_0, z_0 or the cost differ by more than TOL_AGREE, the truth is recomputed with
+Clarabel tolerances of 1e-13 (ill-conditioned instances with multipliers ~1e4, where a 1e-12 violation
+by the interior-point solution moves v_0 by ~1e-6) and the comparison is repeated; such cases are counted.
+
+Verdict comparison: an instance counts as near-degenerate -- and is left out of the feasibility-verdict
+comparison only -- when Clarabel's status is inaccurate, or when the two verdicts differ and Clarabel's own
+verdict flips after moving every inequality bound by DEGENERATE_SHIFT (i.e. the instance is within that
+distance of the feasibility boundary). Every near-degenerate case is counted and reported.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, replace
+
+import cvxpy as cp
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from rvhmpc.mpc.condensed import condense
+from rvhmpc.mpc.fast import FastSolver, FastSolverSettings
+from rvhmpc.mpc.types import AxisQP
+
+logger = logging.getLogger(__name__)
+
+DT = 0.05
+N_MAX = 30
+G0 = 9.81
+#: agreement required in v_0, z_0 and cost (cost relative to max(1, |J|)).
+TOL_AGREE = 1e-6
+#: bound shift used to classify a verdict mismatch as near-degenerate.
+DEGENERATE_SHIFT = 1e-7
+#: a constraint counts as active at distance below this.
+ACTIVE_TOL = 1e-6
+CLARABEL = dict(
+    tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10, tol_infeas_abs=1e-10, tol_infeas_rel=1e-10,
+    max_iter=300,
+)
+#: Refined truth for ill-conditioned instances (large multipliers: a 1e-12 constraint violation by the
+#: interior-point solution can move v_0 by ~1e-6); used only when the first comparison is off.
+CLARABEL_REFINED = dict(CLARABEL, tol_gap_abs=1e-13, tol_gap_rel=1e-13, tol_feas=1e-13)
+
+
+# ---------------------------------------------------------------------------------------------- instances
+def zoh(Ac: np.ndarray, Bc: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-order-hold discretisation via the matrix exponential of [[Ac, Bc], [0, 0]]."""
+    n, m = Bc.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n], M[:n, n:] = Ac, Bc
+    E = sla.expm(M * dt)
+    return E[:n, :n], E[:n, n:]
+
+
+def make_axis(name: str, N_max: int = N_MAX) -> AxisQP:
+    """UAV axis of eq. (11) (x: pitch, y: roll, z: vertical), LQR tube gain, box tube, tightened bounds."""
+    if name == "z":
+        Ac, Bc = np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]])
+        Q, R = np.diag([30.0, 10.0]), np.array([[2.0]])
+        eh = np.array([0.1, 0.05])
+        z_max, u_max = np.array([np.inf, 1.5]), np.array([4.0])
+    else:
+        g = G0 if name == "x" else -G0
+        Ac = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, g], [0.0, 0.0, 0.0]])
+        Bc = np.array([[0.0], [0.0], [1.0]])
+        Q, R = np.diag([2.0, 2.0, 0.8]), np.array([[6.0]])
+        eh = np.array([0.1, 0.05, 0.03])
+        z_max, u_max = np.array([np.inf, 2.0, 0.6]), np.array([2.0])
+    A, B = zoh(Ac, Bc, DT)
+    P = sla.solve_discrete_are(A, B, Q, R)
+    K = -np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    n = A.shape[0]
+    E_H, E_h = np.vstack([np.eye(n), -np.eye(n)]), np.r_[eh, eh]
+    zt = z_max - eh  # X - E for a box E
+    ut = u_max - np.abs(K) @ eh  # U - K E
+    return AxisQP(name, A, B, K, E_H, E_h, -zt, zt, -ut, ut, Q, R, N_max)
+
+
+def random_instance(
+    qp: AxisQP, rng: np.random.Generator, length: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """(x, r) of a landing-like situation (a deck moving at constant speed, a fixed attitude target);
+    distances are spread so that short horizons are often infeasible. ``r`` has ``length`` rows
+    (default N_max + 1): row j is the target at time j dt."""
+    t = DT * np.arange(length or qp.N_max + 1)
+    scale = rng.choice([0.1, 0.4, 1.0, 2.5])
+    if qp.n == 3:
+        speed = rng.uniform(-1.5, 1.5) * min(1.0, 1.5 * scale)
+        x = np.array([rng.uniform(-1, 1) * scale, speed, rng.uniform(-0.6, 0.6)])
+        v_t, ang = rng.uniform(-1.0, 1.0), rng.uniform(-0.5, 0.5)
+        r = np.c_[rng.uniform(-0.3, 0.3) + v_t * t, np.full_like(t, v_t), np.full_like(t, ang)]
+    else:
+        x = np.array([rng.uniform(-0.5, 1.0) * scale, rng.uniform(-1.6, 1.6)])
+        v_t = rng.uniform(-0.8, 0.8)
+        r = np.c_[rng.uniform(-0.2, 0.2) + v_t * t, np.full_like(t, v_t - 0.35)]
+    return x, r
+
+
+# ---------------------------------------------------------------------------------------------- truth
+@dataclass(frozen=True)
+class Truth:
+    status: str
+    cost: float
+    z: np.ndarray | None
+    v: np.ndarray | None
+
+
+class SparseClarabel:
+    """Independent truth: the sparse problem in cvxpy (one DPP problem per horizon), Clarabel."""
+
+    def __init__(self, qp: AxisQP) -> None:
+        self.qp = qp
+        self._probs: dict[tuple[int, float], tuple] = {}
+
+    def _problem(self, N: int, shift: float):
+        key = (N, shift)
+        if key not in self._probs:
+            qp = self.qp
+            n, m = qp.n, qp.m
+            z, v = cp.Variable((N + 1, n)), cp.Variable((N, m))
+            xp, rp = cp.Parameter(n), cp.Parameter((N + 1, n))
+            cons = [
+                qp.E_H @ (xp - z[0]) <= qp.E_h + shift,
+                z[1:] == z[:-1] @ qp.A.T + v @ qp.B.T,
+                z[N] == rp[N],
+            ]
+            for i in range(n):
+                if np.isfinite(qp.z_hi[i]):
+                    cons.append(z[:N, i] <= qp.z_hi[i] + shift)
+                if np.isfinite(qp.z_lo[i]):
+                    cons.append(z[:N, i] >= qp.z_lo[i] - shift)
+            for i in range(m):
+                if np.isfinite(qp.v_hi[i]):
+                    cons.append(v[:, i] <= qp.v_hi[i] + shift)
+                if np.isfinite(qp.v_lo[i]):
+                    cons.append(v[:, i] >= qp.v_lo[i] - shift)
+            Lq, Lr = np.linalg.cholesky(qp.Q), np.linalg.cholesky(qp.R)
+            obj = cp.sum_squares((z - rp) @ Lq) + cp.sum_squares(v @ Lr)
+            self._probs[key] = (cp.Problem(cp.Minimize(obj), cons), z, v, xp, rp)
+        return self._probs[key]
+
+    def solve(self, x: np.ndarray, r: np.ndarray, N: int, shift: float = 0.0, refined: bool = False) -> Truth:
+        prob, z, v, xp, rp = self._problem(N, shift)
+        xp.value, rp.value = x, r[: N + 1]
+        try:
+            prob.solve(solver=cp.CLARABEL, **(CLARABEL_REFINED if refined else CLARABEL))
+        except cp.SolverError:
+            return Truth("solver_error", np.inf, None, None)
+        if prob.status == "optimal":
+            return Truth("optimal", float(prob.value), z.value.copy(), v.value.copy())
+        return Truth(prob.status, np.inf, None, None)
+
+
+@dataclass
+class Tally:
+    compared: int = 0
+    feasible: int = 0
+    infeasible: int = 0
+    degenerate: int = 0
+    refined: int = 0
+    mismatches: int = 0
+    max_dv0: float = 0.0
+    max_dz0: float = 0.0
+    max_dcost: float = 0.0
+    active_start: int = 0
+    active_middle: int = 0
+    active_terminal: int = 0
+    active_tube: int = 0
+
+    def summary(self) -> str:
+        return (
+            f"compared={self.compared} feasible={self.feasible} infeasible={self.infeasible} "
+            f"degenerate={self.degenerate} refined-truth={self.refined} mismatches={self.mismatches} "
+            f"max|dv0|={self.max_dv0:.2e} max|dz0|={self.max_dz0:.2e} max dJ/max(1,|J|)={self.max_dcost:.2e} "
+            f"active(start/middle/terminal/tube)="
+            f"{self.active_start}/{self.active_middle}/{self.active_terminal}/{self.active_tube}"
+        )
+
+
+def _active_stages(qp: AxisQP, x: np.ndarray, z: np.ndarray, v: np.ndarray) -> tuple[set[int], bool]:
+    """Stages j < N with an active state or input bound, and whether a tube row is active."""
+    N = v.shape[0]
+    near = (np.abs(z[:N] - qp.z_hi) < ACTIVE_TOL) | (np.abs(z[:N] - qp.z_lo) < ACTIVE_TOL)
+    near_v = (np.abs(v - qp.v_hi) < ACTIVE_TOL) | (np.abs(v - qp.v_lo) < ACTIVE_TOL)
+    stages = set(np.flatnonzero(near.any(1) | near_v.any(1)).tolist())
+    tube = bool(np.any(np.abs(qp.E_H @ (x - z[0]) - qp.E_h) < ACTIVE_TOL))
+    return stages, tube
+
+
+def compare(qp, sol, truth_solver: SparseClarabel, x, r, tally: Tally) -> None:
+    """Compare one FastSolver HorizonSolution with the truth; asserts on disagreement."""
+    N = sol.N
+    tr = truth_solver.solve(x, r, N)
+    tally.compared += 1
+    assert np.isfinite(sol.cost) or not sol.feasible
+    if tr.status not in ("optimal", "infeasible"):
+        tally.degenerate += 1
+        return
+    if sol.feasible != (tr.status == "optimal"):
+        # near-degenerate iff Clarabel's verdict flips when the bounds move by DEGENERATE_SHIFT
+        probe = truth_solver.solve(x, r, N, shift=DEGENERATE_SHIFT if not sol.feasible else -DEGENERATE_SHIFT)
+        flips = (probe.status == "optimal") == sol.feasible
+        if flips:
+            tally.degenerate += 1
+            return
+        tally.mismatches += 1
+        pytest.fail(f"axis {qp.name} N={N}: fast {sol.status}, Clarabel {tr.status}; x={x.tolist()}")
+    if not sol.feasible:
+        tally.infeasible += 1
+        assert sol.z is None and sol.v is None and sol.cost == np.inf and sol.status == "infeasible"
+        return
+    tally.feasible += 1
+    assert sol.z.shape == (N + 1, qp.n) and sol.v.shape == (N, qp.m)
+    assert np.all(np.isfinite(sol.z)) and np.all(np.isfinite(sol.v))
+
+    def deviations(tr: Truth) -> tuple[float, float, float]:
+        return (
+            float(np.max(np.abs(sol.v[0] - tr.v[0]))),
+            float(np.max(np.abs(sol.z[0] - tr.z[0]))),
+            abs(sol.cost - tr.cost) / max(1.0, abs(tr.cost)),
+        )
+
+    dv0, dz0, dJ = deviations(tr)
+    if max(dv0, dz0, dJ) > TOL_AGREE:
+        tr2 = truth_solver.solve(x, r, N, refined=True)
+        if tr2.status == "optimal":
+            tally.refined += 1
+            dv0, dz0, dJ = deviations(tr2)
+    tally.max_dv0, tally.max_dz0, tally.max_dcost = max(tally.max_dv0, dv0), max(tally.max_dz0, dz0), max(
+        tally.max_dcost, dJ
+    )
+    assert dv0 <= TOL_AGREE and dz0 <= TOL_AGREE and dJ <= TOL_AGREE, (
+        f"axis {qp.name} N={N} ({sol.status}): dv0={dv0:.2e} dz0={dz0:.2e} dJ={dJ:.2e}"
+    )
+    # the fast plan itself is feasible and consistent (dynamics, terminal equality, tube)
+    assert np.allclose(sol.z[1:], sol.z[:-1] @ qp.A.T + sol.v @ qp.B.T, atol=1e-9)
+    assert np.allclose(sol.z[N], r[N], atol=1e-9)
+    assert np.all(qp.E_H @ (x - sol.z[0]) <= qp.E_h + 1e-8)
+    assert np.all(sol.z[:N] <= qp.z_hi + 1e-8) and np.all(sol.z[:N] >= qp.z_lo - 1e-8)
+    assert np.all(sol.v <= qp.v_hi + 1e-8) and np.all(sol.v >= qp.v_lo - 1e-8)
+    stages, tube = _active_stages(qp, x, sol.z, sol.v)
+    tally.active_start += 0 in stages
+    tally.active_middle += any(0 < j < N - 1 for j in stages)
+    tally.active_terminal += (N - 1) in stages and N > 1
+    tally.active_tube += tube
+
+
+def run_random(axis: str, n_instances: int, per_instance: int, seed: int) -> Tally:
+    """Random (x, r): fast solves all 30 horizons (warm starts carried across instances), a random subset
+    of ``per_instance`` horizons is compared with the truth."""
+    qp = make_axis(axis)
+    fast, truth = FastSolver(qp), SparseClarabel(qp)
+    rng = np.random.default_rng(seed)
+    tally = Tally()
+    all_h = list(range(1, N_MAX + 1))
+    for _ in range(n_instances):
+        x, r = random_instance(qp, rng)
+        sols = fast.solve(x, r, all_h)
+        for N in rng.choice(all_h, size=per_instance, replace=False):
+            compare(qp, sols[N - 1], truth, x, r, tally)
+    logger.info("axis %s: %s; fast paths %s", axis, tally.summary(), dict(fast.counts))
+    return tally
+
+
+# ---------------------------------------------------------------------------------------------- tests
+@pytest.fixture(scope="module")
+def qp_x() -> AxisQP:
+    return make_axis("x")
+
+
+@pytest.fixture(scope="module")
+def qp_z() -> AxisQP:
+    return make_axis("z")
+
+
+def test_condensed_matches_simulation_and_cost(qp_x):
+    """Phi_j reproduces the dynamics; 1/2 y'H_N y + f_N'y + c_N equals the sparse cost."""
+    c = condense(qp_x)
+    rng = np.random.default_rng(0)
+    N = 17
+    d = c.d(N)
+    y = rng.normal(size=d)
+    z = [y[: qp_x.n]]
+    for i in range(N):
+        z.append(qp_x.A @ z[-1] + qp_x.B @ y[qp_x.n + i : qp_x.n + i + 1])
+    z = np.array(z)
+    for j in range(N + 1):
+        np.testing.assert_allclose(c.Phi[j][:, :d] @ y, z[j], atol=1e-12)
+    r = rng.normal(size=(N_MAX + 1, qp_x.n))
+    J = sum((z[j] - r[j]) @ qp_x.Q @ (z[j] - r[j]) for j in range(N + 1)) + sum(
+        y[qp_x.n + i] ** 2 * qp_x.R[0, 0] for i in range(N)
+    )
+    f = -2.0 * c.PhiQ[:d, : (N + 1) * qp_x.n] @ r[: N + 1].ravel()
+    const = sum(r[j] @ qp_x.Q @ r[j] for j in range(N + 1))
+    assert abs(0.5 * y @ c.H[N - 1, :d, :d] @ y + f @ y + const - J) <= 1e-9 * max(1.0, J)
+
+
+def test_condensed_equality_optimum_satisfies_kkt(qp_z):
+    """G_N r is the minimiser of the cost subject to z_N = r_N only (KKT via the null space of C_N)."""
+    c = condense(qp_z)
+    rng = np.random.default_rng(1)
+    r = rng.normal(size=(N_MAX + 1, qp_z.n))
+    for N in (1, 2, 7, 30):
+        d = c.d(N)
+        y0 = (c.G[N - 1] @ r.ravel())[:d]
+        assert np.all(c.G[N - 1][d:] == 0.0)
+        C = c.Phi[N][:, :d]
+        np.testing.assert_allclose(C @ y0, r[N], atol=1e-10)
+        grad = c.H[N - 1, :d, :d] @ y0 - 2.0 * c.PhiQ[:d, : (N + 1) * qp_z.n] @ r[: N + 1].ravel()
+        Zn = sla.null_space(C)
+        assert np.max(np.abs(Zn.T @ grad)) <= 1e-8 * max(1.0, np.max(np.abs(grad)))
+
+
+@pytest.mark.parametrize("axis", ["x", "z"])
+def test_random_instances_agree_with_sparse_clarabel(axis):
+    """Default-size random comparison (feasible, infeasible, active start/middle/terminal constraints)."""
+    tally = run_random(axis, n_instances=35, per_instance=4, seed={"x": 11, "z": 12}[axis])
+    assert tally.mismatches == 0
+    assert tally.feasible >= 20 and tally.infeasible >= 10, tally.summary()
+    assert tally.active_start and tally.active_middle, tally.summary()
+    assert tally.active_terminal and tally.active_tube, tally.summary()
+    assert tally.degenerate <= 0.05 * tally.compared, tally.summary()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("axis", ["x", "y", "z"])
+def test_random_instances_agree_with_sparse_clarabel_thousands(axis):
+    """Thousands of (x, r, N) per axis over all N in 1..30."""
+    tally = run_random(axis, n_instances=500, per_instance=5, seed={"x": 21, "y": 22, "z": 23}[axis])
+    print(f"[axis {axis}] {tally.summary()}")  # noqa: T201  (pytest -s report of the statistics)
+    assert tally.compared == 2500 and tally.mismatches == 0
+    assert tally.degenerate <= 0.02 * tally.compared, tally.summary()
+    assert tally.active_start and tally.active_middle and tally.active_terminal and tally.active_tube
+
+
+def _closed_loop_sequence(qp: AxisQP, steps: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(x, r) along a closed loop on this axis driven by the fast solver over all horizons."""
+    fast = FastSolver(qp)
+    rng = np.random.default_rng(seed)
+    t = DT * np.arange(qp.N_max + 1 + steps)
+    if qp.n == 3:  # 1.2 m behind a deck moving at 0.4 m/s, pitch target 0.1 rad
+        x, r_long = np.array([-1.2, 0.0, 0.0]), np.c_[0.4 * t, np.full_like(t, 0.4), np.full_like(t, 0.1)]
+    else:  # 1.3 m above a deck rising at 0.1 m/s, touchdown at -0.35 m/s relative
+        x, r_long = np.array([1.3, 0.0]), np.c_[0.1 * t, np.full_like(t, 0.1 - 0.35)]
+    out = []
+    for k in range(steps):
+        r = r_long[k : k + qp.N_max + 1]
+        out.append((x.copy(), r.copy()))
+        feas = [s for s in fast.solve(x, r, range(1, qp.N_max + 1)) if s.feasible]
+        if not feas:
+            break
+        best = min(feas, key=lambda s: s.cost + 0.5 * s.N)
+        if best.N <= 1:
+            break
+        u = best.v[0] + qp.K @ (x - best.z[0])
+        x = qp.A @ x + qp.B @ u + rng.uniform(-1, 1, size=qp.n) * 1e-3
+    return out
+
+
+@pytest.mark.parametrize("axis", ["x", "z"])
+def test_warm_started_sequence_equals_cold_and_truth(axis):
+    """Along a closed loop the warm-started solver (verified active sets, certificates, DAQP warm starts)
+    returns what a cold solver returns, and agrees with the truth."""
+    qp = make_axis(axis)
+    seq = _closed_loop_sequence(qp, 30, seed=5)
+    assert len(seq) >= 10
+    truth = SparseClarabel(qp)
+    tally = Tally()
+    replay = FastSolver(qp)
+    for k, (x, r) in enumerate(seq):
+        hs = list(range(1, N_MAX + 1))
+        a = replay.solve(x, r, hs)
+        cold = FastSolver(qp, FastSolverSettings(certificates=False))
+        b = cold.solve(x, r, hs)
+        for sa, sb in zip(a, b):
+            assert sa.feasible == sb.feasible and sa.N == sb.N
+            if sa.feasible:
+                assert abs(sa.cost - sb.cost) <= 1e-8 * max(1.0, sb.cost)
+                np.testing.assert_allclose(sa.v, sb.v, atol=1e-7)
+        if k % 6 == 0:
+            for N in (1, 5, 12, 20, 30):
+                compare(qp, a[N - 1], truth, x, r, tally)
+    # the warm paths were exercised
+    assert replay.counts["verified"] > 0 and replay.counts["certificate"] > 0, dict(replay.counts)
+    assert tally.mismatches == 0
+
+
+def test_unconstrained_optimal_status(qp_z):
+    """If x is the equality-constrained optimum's z_0 and no bound binds, the plan is returned as
+    'unconstrained-optimal' and equals the truth."""
+    inf2 = np.full(2, np.inf)
+    qp = replace(qp_z, z_lo=-inf2, z_hi=inf2, v_lo=np.array([-1e3]), v_hi=np.array([1e3]))
+    fast, truth = FastSolver(qp), SparseClarabel(qp)
+    t = DT * np.arange(N_MAX + 1)
+    r = np.c_[0.3 + 0.2 * t, np.full_like(t, 0.2)]
+    c = fast.cond
+    x = (c.G[7] @ r.ravel())[:2]  # z_0 of the N = 8 optimum
+    tally = Tally()
+    for hs in ([3, 8, 15, 30], [2, 3, 8, 15, 22, 30]):  # direct DAQP path, batched path
+        for _ in range(2):
+            sols = fast.solve(x, r, hs)
+            assert sols[hs.index(8)].status == "unconstrained-optimal"
+        for s in sols:
+            compare(qp, s, truth, x, r, tally)
+    assert fast.counts["verified"] > 0
+
+
+def test_certificate_proves_infeasibility_again(qp_x):
+    """An infeasible horizon gets a Farkas certificate after two DAQP verdicts; later calls are settled by it;
+    the certificate satisfies lambda >= 0 and lambda' G + nu' C = rho with tiny rho."""
+    fast = FastSolver(qp_x)
+    t = DT * np.arange(N_MAX + 1)
+    x = np.array([2.5, 0.0, 0.0])
+    r = np.c_[np.zeros_like(t), np.zeros_like(t), np.zeros_like(t)]
+    for _ in range(4):
+        sols = fast.solve(x, r, [2, 3])
+        assert [s.status for s in sols] == ["infeasible", "infeasible"]
+    assert fast.counts["daqp-infeasible"] == 4 and fast.counts["certificate"] == 4
+    up, dn, Gt, *_ = fast._cert_model(2)
+    w = fast._cert_w[2]
+    p = qp_x.E_H.shape[0]
+    assert np.all(w[1 : 1 + p] <= 0.0)  # -lambda on the tube rows
+    assert np.all(w[1 + p + qp_x.n :] <= 1e-9)  # |rho| on z_0: the Farkas identity holds to rounding
+    assert Gt.shape[0] == qp_x.n + 3
+    # a state for which horizon 3 is feasible is not declared infeasible by the stale certificate
+    sols = fast.solve(np.array([0.02, 0.0, 0.0]), r, [3])
+    assert sols[0].feasible
+
+
+def test_daqp_failure_falls_back_cold_then_reports_solver_error(qp_z, monkeypatch):
+    """A non-standard DAQP exit flag triggers a cold retry; a second failure gives 'solver-error'."""
+    fast = FastSolver(qp_z, FastSolverSettings(certificates=False))
+    x, r = np.array([0.6, 0.0]), np.c_[np.zeros(N_MAX + 1), np.full(N_MAX + 1, -0.35)]
+    good = fast.solve(x, r, [20])[0]
+    assert good.feasible
+
+    class Failing:
+        def __init__(self, inner, fails):
+            self.inner, self.fails = inner, fails
+
+        def update(self, **kw):
+            return self.inner.update(**kw)
+
+        def solve(self):
+            y, fval, flag, info = self.inner.solve()
+            if self.fails > 0:
+                self.fails -= 1
+                return y * np.nan, fval, -2, info  # cycling
+            return y, fval, flag, info
+
+    dq = fast._daqp[19]
+    monkeypatch.setattr(dq, "model", Failing(dq.model, 1))
+    fast.reset_warm_start()
+    sol = fast.solve(x, r, [20])[0]
+    assert sol.feasible and abs(sol.cost - good.cost) <= 1e-9 * good.cost
+    assert fast.counts["daqp-cold"] == 1
+    monkeypatch.setattr(dq, "model", Failing(dq.model.inner, 2))
+    fast.reset_warm_start()
+    sol = fast.solve(x, r, [20])[0]
+    assert (sol.feasible, sol.status, sol.cost, sol.z, sol.v) == (False, "solver-error", np.inf, None, None)
+
+
+def test_order_duplicates_and_validation(qp_z):
+    fast = FastSolver(qp_z)
+    x, r = np.array([0.4, -0.2]), np.c_[np.zeros(N_MAX + 1), np.full(N_MAX + 1, -0.35)]
+    sols = fast.solve(x, r, [12, 3, 12, 30])
+    assert [s.N for s in sols] == [12, 3, 12, 30]
+    assert sols[0].cost == sols[2].cost
+    ref = FastSolver(qp_z).solve(x, r, [3])[0]
+    assert sols[1].feasible == ref.feasible and (not ref.feasible or abs(sols[1].cost - ref.cost) < 1e-9)
+    assert fast.solve(x, r, []) == []
+    with pytest.raises(ValueError, match="horizons"):
+        fast.solve(x, r, [0])
+    with pytest.raises(ValueError, match="horizons"):
+        fast.solve(x, r, [N_MAX + 1])
+    with pytest.raises(ValueError, match="x"):
+        fast.solve(np.array([np.nan, 0.0]), r, [3])
+    with pytest.raises(ValueError, match="r"):
+        fast.solve(x, r[:5], [3])
+    with pytest.raises(ValueError):
+        fast.solve(x, np.where(np.arange(N_MAX + 1)[:, None] == 4, np.inf, r), [3])
+
+
+def test_results_are_independent_of_later_calls(qp_z):
+    """Returned arrays are not overwritten by the next call (no aliasing of internal buffers)."""
+    fast = FastSolver(qp_z)
+    r = np.c_[np.zeros(N_MAX + 1), np.full(N_MAX + 1, -0.35)]
+    a = fast.solve(np.array([0.5, 0.0]), r, range(10, 30))
+    z_copy = [s.z.copy() for s in a if s.feasible]
+    fast.solve(np.array([1.0, 0.3]), r, range(10, 30))
+    for s, zc in zip([s for s in a if s.feasible], z_copy):
+        np.testing.assert_array_equal(s.z, zc)
+
+
+def test_agrees_with_reference_solver_if_available(qp_x):
+    """Cross-check against the project's ReferenceSolver (skipped if that module is absent)."""
+    reference = pytest.importorskip("rvhmpc.mpc.reference")
+    ref = reference.ReferenceSolver(qp_x)
+    fast = FastSolver(qp_x)
+    rng = np.random.default_rng(3)
+    checked = 0
+    for _ in range(10):
+        x, r = random_instance(qp_x, rng)
+        hs = sorted(rng.choice(np.arange(1, N_MAX + 1), size=4, replace=False).tolist())
+        for sa, sb in zip(fast.solve(x, r, hs), ref.solve(x, r, hs)):
+            if sb.status not in ("optimal", "infeasible"):
+                continue
+            assert sa.feasible == sb.feasible, (sa.N, sa.status, sb.status)
+            if sa.feasible:
+                checked += 1
+                assert abs(sa.cost - sb.cost) <= TOL_AGREE * max(1.0, abs(sb.cost))
+                np.testing.assert_allclose(sa.v[0], sb.v[0], atol=TOL_AGREE)
+                np.testing.assert_allclose(sa.z[0], sb.z[0], atol=TOL_AGREE)
+    assert checked > 0
+
+
+def test_offline_memory_is_reported(qp_x):
+    fast = FastSolver(qp_x)
+    assert 1e5 < fast.nbytes() < 2e7
