@@ -12,6 +12,7 @@ Per replayed step (all three axes) it prints the median and p99 wall time of the
 the baseline (one cvxpy Parameter problem per axis and horizon, built once, OSQP warm-started; timed on a
 subsample of the steps because it is slow), the ratio, where the fast solver's time goes and its offline
 memory. Run:  python benchmarks/bench_fast_solver.py [--episodes 10] [--baseline-steps 40] [--repeats 3]
+[--backend numba|daqp] (the closed loop is always recorded with the default solver).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import time
 import numpy as np
 import scipy.linalg as sla
 
-from rvhmpc.mpc.fast import FastSolver
+from rvhmpc.mpc.fast import FastSolver, FastSolverSettings
 from rvhmpc.mpc.types import AxisQP
 
 logger = logging.getLogger("bench_fast_solver")
@@ -149,12 +150,18 @@ class OsqpBaseline:
         return out
 
 
-def replay_fast(axes, steps, mode: str, repeats: int) -> tuple[np.ndarray, dict[str, FastSolver]]:
+def replay_fast(
+    axes, steps, mode: str, repeats: int, backend: str
+) -> tuple[np.ndarray, dict[str, FastSolver]]:
     """Per-step wall times [s] of the fast solver (fresh solvers per repeat, replayed in order)."""
     times = []
     all_h = list(range(1, N_MAX + 1))
+    settings = FastSolverSettings(backend=backend)
+    warm = {a: FastSolver(q, settings) for a, q in axes.items()}  # compile / load the numba cache once
+    for a in axes:
+        warm[a].solve(steps[0][0][a], steps[0][1][a], all_h)
     for _ in range(repeats):
-        solvers = {a: FastSolver(q) for a, q in axes.items()}
+        solvers = {a: FastSolver(q, settings) for a, q in axes.items()}
         gc.collect()
         for x, r, hs in steps:
             h = all_h if mode == "all" else hs
@@ -186,6 +193,7 @@ def main() -> None:
     ap.add_argument("--baseline-steps", type=int, default=40)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--backend", choices=("numba", "daqp"), default="numba")
     args = ap.parse_args()
     logging.basicConfig(level=logging.WARNING)
 
@@ -196,12 +204,12 @@ def main() -> None:
     print(f"offline memory, 3 axes x 30 horizons: {mem} bytes ({mem / 2**20:.2f} MiB, w/o DAQP internals)")
 
     for mode, label in (("all", "30 horizons x 3 axes"), ("3", "3 horizons x 3 axes")):
-        tf, solvers = replay_fast(axes, steps, mode, args.repeats)
-        tb = replay_baseline(axes, steps, mode, args.baseline_steps)
+        tf, solvers = replay_fast(axes, steps, mode, args.repeats, args.backend)
+        tb = replay_baseline(axes, steps, mode, args.baseline_steps) if args.baseline_steps else np.array([np.nan])
         med, p99 = np.median(tf) * 1e3, np.percentile(tf, 99) * 1e3
         bmed, bp99 = np.median(tb) * 1e3, np.percentile(tb, 99) * 1e3
         tmed, tp99 = TARGETS_MS[mode]
-        print(f"\n== {label} (per step) ==")
+        print(f"\n== {label} (per step, backend {next(iter(solvers.values())).backend}) ==")
         print(f"  fast      median {med:8.3f} ms   p99 {p99:8.3f} ms   mean {tf.mean() * 1e3:8.3f} ms")
         print(f"  cvxpy+OSQP median {bmed:8.3f} ms   p99 {bp99:8.3f} ms   ({tb.size} steps)")
         print(f"  speed-up (median) {bmed / med:8.1f}x   (target >= {SPEEDUP_TARGET:.0f}x)")
@@ -215,6 +223,9 @@ def main() -> None:
             total = sum(s.counts.values())
             paths = "  ".join(f"{k}={v / total:.1%}" for k, v in sorted(s.counts.items()))
             print(f"       settled by: {paths}")
+            if s._kstate is not None:
+                n_h = len(steps) * (N_MAX if mode == "all" else 3)
+                print(f"       dual iterations per horizon solve: {s._kstate.iters[0] / n_h:.2f}")
 
 
 if __name__ == "__main__":

@@ -196,9 +196,14 @@ class TestLinearPlantStep:
         s = plant.step(_hold((u1, u2, u3), r=r), DT)
         assert s.position[0] == pytest.approx(G * DT**3 / 6 * u1, abs=EXACT)
         assert s.velocity[0] == pytest.approx(G * DT**2 / 2 * u1, abs=EXACT)
-        assert s.pitch == pytest.approx(DT * u1, abs=EXACT)
+        x1, x2, _ = plant.axis_states()
+        assert x1[2] == pytest.approx(DT * u1, abs=EXACT)
         assert s.position[1] == pytest.approx(-G * DT**3 / 6 * u2, abs=EXACT)
-        assert s.roll == pytest.approx(DT * u2, abs=EXACT)
+        assert x2[2] == pytest.approx(DT * u2, abs=EXACT)
+        # The reported attitude is the one the flat tilt states stand for: b3 ~ [theta, -phi, 1].
+        b3 = s.rotation[:, 2]
+        assert b3[0] / b3[2] == pytest.approx(DT * u1, abs=EXACT)
+        assert -b3[1] / b3[2] == pytest.approx(DT * u2, abs=EXACT)
         assert s.position[2] == pytest.approx(DT**2 / 2 * u3, abs=EXACT)
         assert s.velocity[2] == pytest.approx(DT * u3, abs=EXACT)
         assert s.yaw == pytest.approx(DT * r, abs=EXACT)
@@ -220,8 +225,9 @@ class TestLinearPlantStep:
     def test_axis_states_layout(self) -> None:
         start = VehicleState.from_euler(0.0, [1, 2, 3], [4, 5, 6], [0.1, 0.2, 0.3])
         x1, x2, x3 = LinearPlant(DT, initial_state=start).axis_states()
-        np.testing.assert_allclose(x1, [1, 4, 0.2])
-        np.testing.assert_allclose(x2, [2, 5, 0.1])
+        b3 = start.rotation[:, 2]
+        np.testing.assert_allclose(x1, [1, 4, b3[0] / b3[2]])
+        np.testing.assert_allclose(x2, [2, 5, -b3[1] / b3[2]])
         np.testing.assert_allclose(x3, [3, 6])
 
     def test_duration_must_equal_dt(self) -> None:

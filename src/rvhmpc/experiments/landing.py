@@ -67,6 +67,7 @@ __all__ = [
     "LandingResult",
     "StepLog",
     "check_reachable",
+    "command_segments",
     "make_deck",
     "run_landing",
     "run_landing_cli",
@@ -293,6 +294,15 @@ def _delay(cfg: Config, measured: float) -> float:
     return min(float(d), cfg.mpc.dt)
 
 
+def command_segments(prev: Command | None, cmd: Command, delay: float, dt: float) -> list[tuple[Command, float]]:
+    """How a period is applied with a computation delay: the previous command for ``delay`` seconds,
+    then the new one for the rest (the first command, with no predecessor, applies at once)."""
+    if prev is None or delay <= 0.0:
+        return [(cmd, dt)]
+    delay = min(delay, dt)
+    return [(prev, delay), (cmd, dt - delay)] if delay < dt else [(prev, dt)]
+
+
 def run_landing(
     cfg: Config,
     tubes: Mapping[str, AxisTube] | None = None,
@@ -313,6 +323,11 @@ def run_landing(
         Overrides ``cfg.scenario.initial_offset`` [m].
     """
     tubes = dict(tubes) if tubes is not None else cached_tubes(cfg)
+    if cfg.scenario.plant == "linear" and cfg.scenario.delay != "none":
+        raise ConfigError(
+            "scenario.delay: computation delays are simulated on the rotorpy plant only (the linear plant "
+            "steps whole periods); set scenario.plant = 'rotorpy' or delay = 'none'"
+        )
     deck = make_deck(cfg)
     check_reachable(cfg, tubes, deck)
     rng = np.random.default_rng(cfg.scenario.seed)
@@ -346,6 +361,9 @@ def run_landing(
     if n_hover:
         start = VehicleState.hover(start.position, yaw=float(d0.euler[2]), t=-n_hover * dt)
     plant = _make_plant(cfg, tubes, start, rng)
+    # RotorPy: touchdown is a landing-gear foot on the deck plane. The linear plant is the paper's
+    # analytical model (a point, no gear): its landing is the arrival of the plan (N* = 1 executed),
+    # scored with the same figures at that state.
     detector = TouchdownDetector.from_params(params)
     tol = TouchdownTolerances(
         position=cfg.touchdown.position,
@@ -413,8 +431,7 @@ def run_landing(
             )
         )
         # Apply: with a delay the previous command is held first.
-        delay = _delay(cfg, res.solve_time) if prev_cmd is not None else 0.0
-        segments = [(prev_cmd, delay), (cmd, dt - delay)] if delay > 0 else [(cmd, dt)]
+        segments = command_segments(prev_cmd, cmd, _delay(cfg, res.solve_time), dt)
         prev_cmd = cmd
         for c, dur in segments:
             if linear:
@@ -433,7 +450,8 @@ def run_landing(
         if linear:
             deck_now = deck.state(vehicle.t)
             traj.append([vehicle.t, *vehicle.position, *deck_now.position])
-            td = detector.check(vehicle, deck_now)
+            if res.N == 1 and res.status is StepStatus.OPTIMAL:
+                td = detector.report(vehicle, deck_now)
         if progress:
             sys.stderr.write(f"\r  t = {vehicle.t:5.2f} s  N* = {res.N:2d}  height = {vehicle.position[2] - deck.state(vehicle.t).position[2]:5.2f} m ")
             sys.stderr.flush()

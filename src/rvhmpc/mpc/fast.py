@@ -80,6 +80,12 @@ class FastSolverSettings:
 
     Attributes
     ----------
+    backend : {"numba", "daqp"}
+        "numba": every requested horizon of the axis is solved in one call of the compiled Goldfarb-Idnani
+        kernel :func:`rvhmpc.mpc.kernels.solve_axis` (warm-started from each horizon's last active set,
+        KKT-verified, infeasibility proven by a Farkas certificate); a horizon it cannot settle is solved
+        by the DAQP path. Falls back to "daqp" (with a warning) if numba cannot be imported. "daqp": the
+        numpy/DAQP path described in the module docstring.
     direct_max : int
         With at most this many horizons to solve (after certificates), skip the batched check and warm
         start DAQP directly (from its own last working set).
@@ -92,6 +98,7 @@ class FastSolverSettings:
         DAQP ``iter_limit``.
     """
 
+    backend: str = "daqp"
     direct_max: int = 4
     certificates: bool = True
     daqp_primal_tol: float = 1e-10
@@ -189,13 +196,68 @@ class FastSolver:
         self._phi = np.ones((Nm, 1 + c.p + 2 * n))
         self._cert_data: dict[int, list] = {}
 
-        self._daqp = [self._setup_daqp(N) for N in range(1, Nm + 1)]
+        self._kern = None
+        self._kdata = self._kstate = None
+        if self.settings.backend == "numba":
+            self._init_kernel()
+        elif self.settings.backend != "daqp":
+            raise ValueError(f"settings.backend: expected 'numba' or 'daqp', got {self.settings.backend!r}")
+        # DAQP workspaces: all built up front for the DAQP backend, on first use as the kernel's fallback
+        self._daqp: list[_DaqpHorizon | None] = [
+            None if self._kern is not None else self._setup_daqp(N) for N in range(1, Nm + 1)
+        ]
         self._hcache: dict[tuple, tuple] = {}
-        self.counts: Counter = Counter()
+        self._counts: Counter = Counter()
         self.times: dict[str, float] = {}
         self.reset_stats()
 
+    @property
+    def backend(self) -> str:
+        """The backend in use ("numba" or "daqp"; "daqp" also when numba was requested but unavailable)."""
+        return "daqp" if self._kern is None else "numba"
+
+    @property
+    def counts(self) -> Counter:
+        """How horizons were settled since the last :meth:`reset_stats` (a fresh Counter).
+
+        DAQP backend: "certificate" (stored Farkas certificate), "verified" (stored active set passed the
+        KKT check), "daqp", "daqp-infeasible", "daqp-cold", "solver-error". Numba backend: "verified"
+        (last active set passed the KKT check without dual iterations), "dual-active-set" (KKT point after
+        Goldfarb-Idnani iterations), "certificate" (infeasibility proven by the dual ray's Farkas
+        certificate), "kernel-cold-retry" and "kernel-fallback" (events, not settlements), and the DAQP
+        counts of the horizons handed to DAQP.
+        """
+        out = Counter(self._counts)
+        if self._kstate is not None:
+            for name, v in zip(self._kmod.COUNT_NAMES, self._kstate.counts.tolist()):
+                if v:
+                    out[name] += v
+        return out
+
     # ------------------------------------------------------------------ offline helpers
+    def _init_kernel(self) -> None:
+        """Import the numba kernels lazily and build their offline data (no compilation happens here)."""
+        try:
+            from rvhmpc.mpc import kernels
+        except ImportError as exc:  # numba missing or broken
+            logger.warning("axis %s: numba backend unavailable (%s); using the DAQP backend", self.qp.name, exc)
+            return
+        qp = self.qp
+        self._kmod = kernels
+        self._kdata = kernels.build_kernel_data(
+            self.cond, self._EH, self._Eh, qp.Q, qp.R, self._ebox, self._vmax
+        )
+        self._kstate = kernels.new_state(self._kdata)
+        self._kargs = self._kdata.args() + self._kstate.args()
+        self._kern = kernels.solve_axis
+
+    def _dq(self, h: int) -> _DaqpHorizon:
+        """DAQP workspace of horizon index h (built on first use)."""
+        dq = self._daqp[h]
+        if dq is None:
+            dq = self._daqp[h] = self._setup_daqp(h + 1)
+        return dq
+
     def _tube_halfwidths(self) -> NDArray[np.float64]:
         """max |e_i| over E = {E_H e <= E_h}, per component (by 2n LPs); inf if E is unbounded."""
         n = self._n
@@ -273,16 +335,22 @@ class FastSolver:
             for a in (self._lo, self._hi, self._bnd2, self._zmask, self._umask, self._w_idx, self._w_side,
                       self._w_bidx, self._K, self._PAt, self._cert_w, self._phi)
         )
-        dq = sum(h.bu.nbytes + h.bl.nbytes + h.sense.nbytes + h.to_vals.nbytes for h in self._daqp)
-        dq += sum(8 * self.cond.d(N) ** 2 for N in range(1, self._Nm + 1))  # DAQP's copies of H_N
+        built = [(N, h) for N, h in enumerate(self._daqp, start=1) if h is not None]
+        dq = sum(h.bu.nbytes + h.bl.nbytes + h.sense.nbytes + h.to_vals.nbytes for _, h in built)
+        dq += sum(8 * self.cond.d(N) ** 2 for N, _ in built)  # DAQP's copies of H_N
+        if self._kdata is not None:
+            dq += self._kdata.nbytes() + self._kstate.nbytes()
         return int(self.cond.nbytes() + own + dq)
 
     def reset_stats(self) -> None:
         """Zero :attr:`counts` and :attr:`times`."""
-        self.counts.clear()
-        self.times = dict.fromkeys(
-            ("prep", "certificate", "build", "verify", "daqp", "certgen", "output"), 0.0
-        )
+        self._counts.clear()
+        if self._kstate is not None:
+            self._kstate.counts[:] = 0
+            self._kstate.iters[:] = 0
+        stages = ("prep", "kernel", "daqp", "certgen", "output") if self._kern is not None else (
+            "prep", "certificate", "build", "verify", "daqp", "certgen", "output")
+        self.times = dict.fromkeys(stages, 0.0)
 
     def reset_warm_start(self) -> None:
         """Forget active sets, certificates and DAQP working sets (results do not change)."""
@@ -298,7 +366,10 @@ class FastSolver:
         self._ext[:] = 0
         self._cert_ok[:] = False
         for h in self._daqp:
-            h.model.update(sense=h.sense)
+            if h is not None:
+                h.model.update(sense=h.sense)
+        if self._kstate is not None:
+            self._kstate.reset(self._kdata)
 
     # ------------------------------------------------------------------ online
     def _select(self, horizons: Sequence[int]) -> tuple[NDArray[np.intp], slice | NDArray[np.intp]]:
@@ -365,6 +436,8 @@ class FastSolver:
         if not math.isfinite(float(x.sum()) + float(rf.sum())):
             raise ValueError("x, r: inputs must be finite")
 
+        if self._kern is not None:
+            return self._solve_kernel(hs, x, rr, rf, t0)
         tb = self._EH @ x - self._Eh
         status = np.zeros(Hn, dtype=np.int8)
         Y = np.empty((Hn, self._D))
@@ -380,7 +453,7 @@ class FastSolver:
                 proven = cok & (margin < -TOL_CERT * (1.0 + scale))
                 status[proven] = _ST_INFEASIBLE
                 nproven = int(np.count_nonzero(proven))
-                self.counts["certificate"] += nproven
+                self._counts["certificate"] += nproven
                 npend -= nproven
             t2 = perf_counter()
             tm["certificate"] += t2 - t1
@@ -408,6 +481,50 @@ class FastSolver:
 
         out = self._outputs(hs, sel, rf, Y, status, t0, own_time)
         tm["output"] += perf_counter() - t1
+        return out
+
+    def _solve_kernel(self, hs, x, rr, rf, t0) -> list[HorizonSolution]:
+        """Numba backend: one kernel call for all horizons, DAQP for any horizon the kernel hands back."""
+        tm = self.times
+        t1 = perf_counter()
+        tm["prep"] += t1 - t0
+        status, cost, Y, Z, U = self._kern(hs, x, rf, *self._kargs)
+        t2 = perf_counter()
+        tm["kernel"] += t2 - t1
+        own_time = None
+        if status.min() == _ST_PENDING:  # rare: DAQP settles what the kernel could not
+            tb = self._EH @ x - self._Eh
+            own_time = [0.0] * hs.size
+            kd = self._kdata
+            for i in np.flatnonzero(status == _ST_PENDING).tolist():
+                ta = perf_counter()
+                h = int(hs[i])
+                st = self._solve_daqp(h, rf, tb, rr, x, Y, i, False)
+                if st <= _ST_DAQP:
+                    cost[i] = self._kmod.plan_from_y(Y[i], h + 1, kd.Mv, kd.rows_s, kd.rows_e, rf, kd.Q, kd.R,
+                                                     Z, U, i)
+                    if not math.isfinite(cost[i]):
+                        st = _ST_ERROR
+                        self._counts["solver-error"] += 1
+                status[i] = st
+                own_time[i] = perf_counter() - ta
+            tm["daqp"] += sum(own_time)
+            t2 = perf_counter()
+        Hn = hs.size
+        total = t2 - t0
+        if own_time is None:
+            share = [total / Hn] * Hn
+        else:
+            base = (total - sum(own_time)) / Hn
+            share = [base + t for t in own_time]
+        out = []
+        HS = HorizonSolution
+        for i, (N, s, J) in enumerate(zip((hs + 1).tolist(), status.tolist(), cost.tolist())):
+            if s <= _ST_DAQP:
+                out.append(HS(N, True, J, Z[i, : N + 1], U[i, :N], _STATUS_TEXT[s], share[i]))
+            else:
+                out.append(HS(N, False, math.inf, None, None, _STATUS_TEXT[s], share[i]))
+        tm["output"] += perf_counter() - t2
         return out
 
     def _batched(self, hs, sel, rf, tb, status, Y) -> None:
@@ -440,7 +557,7 @@ class FastSolver:
             good = np.flatnonzero(ok) if pos is None else pos[ok]
             Y[good] = Yv[ok]
             status[good] = np.where(self._w_cnt[hidx[ok]] == 0, _ST_UNCONSTRAINED, _ST_VERIFIED)
-            self.counts["verified"] += nok
+            self._counts["verified"] += nok
         tm["verify"] += perf_counter() - t1
 
     def _cert_margin(self, sel, hs, x, tb, rr) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -546,7 +663,7 @@ class FastSolver:
         """
         N = h + 1
         d = self._n + N * self._m
-        dq = self._daqp[h]
+        dq = self._dq(h)
         dq.bl[dq.tube_sl] = tb
         dq.bu[dq.eq_sl] = rr[N]
         dq.bl[dq.eq_sl] = rr[N]
@@ -556,7 +673,7 @@ class FastSolver:
         y, _, flag, info = dq.model.solve()
         if flag != DAQP_OPTIMAL and flag != DAQP_INFEASIBLE:
             logger.debug("axis %s N=%d: DAQP exit flag %d, retrying cold", self.qp.name, N, flag)
-            self.counts["daqp-cold"] += 1
+            self._counts["daqp-cold"] += 1
             dq.model.update(sense=dq.sense)
             y, _, flag, info = dq.model.solve()
         if flag == DAQP_OPTIMAL and math.isfinite(float(y.sum())):
@@ -565,10 +682,10 @@ class FastSolver:
             lam = info["lam"]
             if record:
                 self._set_active_set(h, lam, dq)
-            self.counts["daqp"] += 1
+            self._counts["daqp"] += 1
             return _ST_DAQP if lam[: dq.n_ineq].any() else _ST_UNCONSTRAINED
         if flag == DAQP_INFEASIBLE:
-            self.counts["daqp-infeasible"] += 1
+            self._counts["daqp-infeasible"] += 1
             dq.model.update(sense=dq.sense)  # a stale working set is a poor start for the next solve
             if self.settings.certificates and self._last_infeasible[h]:
                 ta = perf_counter()
@@ -576,7 +693,7 @@ class FastSolver:
                 self.times["certgen"] += perf_counter() - ta
             return _ST_INFEASIBLE
         logger.warning("axis %s N=%d: DAQP failed with exit flag %d (cold retry too)", self.qp.name, N, flag)
-        self.counts["solver-error"] += 1
+        self._counts["solver-error"] += 1
         dq.model.update(sense=dq.sense)
         return _ST_ERROR
 
@@ -676,7 +793,7 @@ class FastSolver:
         if bad is not None:
             logger.warning("axis %s: non-finite plan for horizons %s", self.qp.name, (hs[bad] + 1).tolist())
             status[bad] = _ST_ERROR
-            self.counts["solver-error"] += int(bad.sum())
+            self._counts["solver-error"] += int(bad.sum())
         Z = Zf.reshape(Hn, Nm + 1, n)
         U = U.reshape(Hn, Nm, m)
         total = perf_counter() - t0

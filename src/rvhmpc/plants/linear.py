@@ -42,6 +42,7 @@ __all__ = [
     "DisturbanceFn",
     "LinearPlant",
     "UniformBoxDisturbance",
+    "flat_tilt_attitude",
 ]
 
 logger = logging.getLogger(__name__)
@@ -87,6 +88,23 @@ class UniformBoxDisturbance:
     def __call__(self, t: float) -> tuple[NDArray[np.float64], ...]:
         """Draw ``(w1, w2, w3)`` for the step starting at ``t`` [s] (``t`` is not used)."""
         return tuple(self._rng.uniform(-b, b) for b in self.bounds)
+
+
+def flat_tilt_attitude(theta: float, phi: float, psi: float) -> tuple[float, float, float]:
+    """Euler angles (roll, pitch, yaw) of the attitude the model's tilt states stand for.
+
+    Eq. (11) says v_x_dot = g theta, v_y_dot = -g phi: the tilt states are horizontal accelerations over
+    g (the flat sense of :mod:`rvhmpc.control.architecture`). At zero vertical acceleration the thrust
+    axis is then b3 = [theta, -phi, 1] / |.| in the world frame; with heading psi the Euler angles are the
+    tilt of Rz(-psi) b3. For small angles this is (phi, theta, psi).
+    """
+    b3 = np.array([theta, -phi, 1.0])
+    b3 /= np.linalg.norm(b3)
+    c, s_ = math.cos(psi), math.sin(psi)
+    bx, by = c * b3[0] + s_ * b3[1], -s_ * b3[0] + c * b3[1]  # Rz(-psi) b3
+    pitch = math.atan2(bx, b3[2])
+    roll = math.asin(float(np.clip(-by, -1.0, 1.0)))
+    return roll, pitch, psi
 
 
 def _axis_vector(name: str, value: ArrayLike, size: int) -> NDArray[np.float64]:
@@ -179,8 +197,11 @@ class LinearPlant:
 
     # ------------------------------------------------------------------ Plant protocol
     def reset(self, state: VehicleState) -> None:
-        """Set the axis states from ``state`` (its Euler roll and pitch enter x2 and x1)."""
-        p, v, (phi, theta, psi) = state.position, state.velocity, state.euler
+        """Set the axis states from ``state``; the tilt states are its thrust axis in the flat sense,
+        theta = b3_x / b3_z and phi = -b3_y / b3_z (see :func:`flat_tilt_attitude`)."""
+        p, v, psi = state.position, state.velocity, float(state.euler[2])
+        b3 = state.rotation[:, 2]
+        theta, phi = float(b3[0] / b3[2]), float(-b3[1] / b3[2])
         self._x = [
             np.array([p[0], v[0], theta]),
             np.array([p[1], v[1], phi]),
@@ -227,7 +248,7 @@ class LinearPlant:
             self._t,
             (x1[0], x2[0], x3[0]),
             (x1[1], x2[1], x3[1]),
-            (x2[2], x1[2], self._psi),
+            flat_tilt_attitude(x1[2], x2[2], self._psi),
             (u[1], u[0], r),
         )
         return self._state

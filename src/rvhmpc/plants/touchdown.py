@@ -257,6 +257,13 @@ class TouchdownDetector:
         )
         return report
 
+    def report(self, vehicle: VehicleState, deck: DeckState) -> TouchdownReport:
+        """The touchdown figures of ``vehicle`` against ``deck`` whether or not a foot touches (used to
+        score the arrival state of the analytical model, which has no landing gear)."""
+        d = self.clearances(vehicle, deck)
+        foot = int(np.argmin(d))
+        return self._report(vehicle, deck, float(d[foot]), foot)
+
     @staticmethod
     def _report(vehicle: VehicleState, deck: DeckState, clearance: float, foot: int) -> TouchdownReport:
         rot_deck = deck.rotation

@@ -1,0 +1,136 @@
+"""UAV landing (Sec. IV-V): the grid of the paper's initial states on the linear plant, the RotorPy
+default scenario, computation delay, and bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+from rvhmpc.config import load_config
+from rvhmpc.errors import ConfigError
+from rvhmpc.experiments.landing import LandingOutcome, command_segments, run_landing
+from rvhmpc.plants import Command
+
+
+def _static_deck_cfg(cfg):
+    deck = dataclasses.replace(cfg.deck, kind="static", roll_deg=15.0, pitch_deg=30.0)
+    return dataclasses.replace(cfg, deck=deck, scenario=dataclasses.replace(cfg.scenario, plant="linear"))
+
+
+#: Deck normal of the Sec. V-A target (roll 15 deg, pitch 30 deg).
+_N = np.array([math.cos(math.radians(15)) * math.sin(math.radians(30)), -math.sin(math.radians(15)),
+               math.cos(math.radians(15)) * math.cos(math.radians(30))])
+#: Sec. V-A: 1.0 +- 0.5 m above the target, 1.0 +- 0.5 m horizontal offset (in 8 directions). A start
+#: must be above the tilted deck's plane (a vehicle below it would be under the deck): we keep the
+#: points at least 0.4 m above the plane along its normal.
+GRID = [
+    (r * math.cos(a), r * math.sin(a), dz)
+    for dz in (0.5, 1.0, 1.5)
+    for r in (0.5, 1.0, 1.5)
+    for a in np.radians([0, 45, 90, 135, 180, 225, 270, 315])
+    if _N @ np.array([r * math.cos(a), r * math.sin(a), dz]) >= 0.4
+]
+
+
+def test_grid_covers_the_paper_ranges():
+    assert len(GRID) >= 40  # of 72 grid points, those above the deck plane
+
+
+@pytest.mark.parametrize("offset", GRID)
+def test_linear_plant_lands_from_the_paper_grid(cfg, tubes, offset):
+    """Sec. V-A: 1.0 +- 0.5 m above, 1.0 +- 0.5 m horizontal, deck roll 15 deg, pitch 30 deg, w in W."""
+    c = _static_deck_cfg(cfg)
+    res = run_landing(c, tubes, initial_offset=np.array(offset))
+    # The analytical model lands when its plan arrives (N* = 1 executed): it always does, with every
+    # step feasible in the nominal window (Proposition 1) and the true state in z_k(0) + E.
+    assert res.touchdown is not None, res.message
+    assert res.outcome in (LandingOutcome.LANDED, LandingOutcome.TOUCHDOWN_OUT_OF_TOLERANCE)
+    for s in res.steps:
+        assert s.status == "optimal"
+        for a, t in tubes.items():
+            e = s.x[a] - s.z[a][0]
+            assert np.all(t.E.A @ e <= t.E.b + 1e-7), f"t={s.t}: axis {a} left its tube"
+    # At arrival x is in r + E: the position error is bounded by the tube's position extent.
+    bound = np.linalg.norm([tubes["x"].E_bounds()[1][0], tubes["y"].E_bounds()[1][0], tubes["z"].E_bounds()[1][0]])
+    td = res.touchdown
+    assert td.position_error <= bound
+    assert math.degrees(td.attitude_error) < 10 and abs(td.normal_velocity + 0.35) < 0.25
+
+
+def test_reference_at_touchdown_is_the_deck_with_landing_velocity(cfg, tubes):
+    c = _static_deck_cfg(cfg)
+    c = dataclasses.replace(c, deck=dataclasses.replace(c.deck, use_ekf=False))  # the true deck, exactly
+    res = run_landing(c, tubes, initial_offset=np.array([1.0, 0.0, 1.0]))
+    last = res.steps[-1]
+    n = np.array([math.cos(math.radians(15)) * math.sin(math.radians(30)), -math.sin(math.radians(15)),
+                  math.cos(math.radians(15)) * math.cos(math.radians(30))])
+    r0 = np.array([last.ref["x"][0, 1], last.ref["y"][0, 1], last.ref["z"][0, 1]])
+    np.testing.assert_allclose(r0, -0.35 * n, atol=1e-9)  # static deck: velocity = v_z_land n
+    p0 = np.array([last.ref["x"][0, 0], last.ref["y"][0, 0], last.ref["z"][0, 0]])
+    np.testing.assert_allclose(p0, 0.2 * n, atol=1e-9)  # deck centre + gear height along n
+    np.testing.assert_allclose(last.ref["x"][0, 2], n[0] / n[2], atol=1e-9)  # flat tilt of the deck
+
+
+def test_rotorpy_default_scenario_lands(cfg, tubes):
+    pytest.importorskip("rotorpy")
+    res = run_landing(cfg, tubes)
+    assert res.success, (res.message, res.reasons)
+    assert res.touchdown.position_error < cfg.touchdown.position
+    assert res.touchdown.time < 5.0
+
+
+def test_land_cli_writes_report(tmp_path, capsys):
+    pytest.importorskip("rotorpy")
+    from rvhmpc.cli import main
+
+    rc = main(["land", "--out", str(tmp_path)])
+    assert rc == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["success"] and summary["touchdown"]["position_error_m"] < 0.25
+    for f in ("fig7_trajectory_3d.png", "fig8_states.png", "fig9_cost_per_horizon.png", "summary.txt"):
+        assert (tmp_path / f).stat().st_size > 300
+
+
+def test_command_segments_apply_the_delay():
+    a = Command(20.0, np.zeros(3), np.zeros(3))
+    b = Command(21.0, np.ones(3), np.ones(3))
+    assert command_segments(None, b, 0.02, 0.05) == [(b, 0.05)]
+    seg = command_segments(a, b, 0.02, 0.05)
+    assert seg[0] == (a, 0.02) and seg[1][0] is b and seg[1][1] == pytest.approx(0.03)
+    assert command_segments(a, b, 0.08, 0.05) == [(a, 0.05)]
+
+
+def test_delay_changes_the_rotorpy_run(cfg, tubes):
+    pytest.importorskip("rotorpy")
+    c = dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, delay="0.03"))
+    res = run_landing(c, tubes)
+    base = run_landing(cfg, tubes)
+    assert res.touchdown is not None
+    assert not np.allclose(res.trajectory[-1, 1:4], base.trajectory[-1, 1:4])
+
+
+def test_unreachable_deck_amplitude_is_refused(cfg, tubes):
+    c = dataclasses.replace(cfg, deck=dataclasses.replace(cfg.deck, amplitude_scale=2.0))  # 40 deg pitch
+    with pytest.raises(ConfigError, match=r"deck\.amplitude_scale.*pitch"):
+        run_landing(c, tubes)
+
+
+def test_infeasible_initial_state_is_reported(cfg, tubes):
+    c = dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, plant="linear"))
+    res = run_landing(c, tubes, initial_offset=np.array([8.0, 0.0, 2.5]))
+    assert res.outcome is LandingOutcome.INFEASIBLE_START and not res.success
+    assert "initial state infeasible" in res.message and "'x'" in res.message
+
+
+def test_unknown_plant_and_delay_on_linear(cfg, tubes, tmp_path):
+    from rvhmpc.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["land", "--plant", "gazebo", "--out", str(tmp_path)])
+    c = dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, plant="linear", delay="measured"))
+    with pytest.raises(ConfigError, match="scenario.delay"):
+        run_landing(c, tubes)
