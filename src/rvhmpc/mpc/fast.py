@@ -245,7 +245,7 @@ class FastSolver:
         qp = self.qp
         self._kmod = kernels
         self._kdata = kernels.build_kernel_data(
-            self.cond, self._EH, self._Eh, qp.Q, qp.R, self._ebox, self._vmax
+            self.cond, qp.A, qp.B, self._EH, self._Eh, qp.Q, qp.R, self._ebox, self._vmax
         )
         self._kstate = kernels.new_state(self._kdata)
         self._kargs = self._kdata.args() + self._kstate.args()
@@ -501,8 +501,7 @@ class FastSolver:
                 h = int(hs[i])
                 st = self._solve_daqp(h, rf, tb, rr, x, Y, i, False)
                 if st <= _ST_DAQP:
-                    cost[i] = self._kmod.plan_from_y(Y[i], h + 1, kd.Mv, kd.rows_s, kd.rows_e, rf, kd.Q, kd.R,
-                                                     Z, U, i)
+                    cost[i] = self._kmod.plan_from_y(Y[i], h + 1, kd.A, kd.B, rf, kd.Q, kd.R, Z, U, i)
                     if not math.isfinite(cost[i]):
                         st = _ST_ERROR
                         self._counts["solver-error"] += 1

@@ -84,8 +84,15 @@ ITER_MIN = 20
 #: Status codes (shared with :mod:`rvhmpc.mpc.fast`: 0 = pending/fallback to DAQP).
 ST_FALLBACK, ST_UNCONSTRAINED, ST_OPTIMAL, ST_INFEASIBLE = 0, 1, 2, 4
 #: Names of the counters of :class:`KernelState` ``counts``.
-COUNT_NAMES = ("verified", "dual-active-set", "certificate", "kernel-fallback", "kernel-cold-retry")
-_C_VERIFIED, _C_DUAL, _C_CERT, _C_FALLBACK, _C_COLD = range(5)
+COUNT_NAMES = (
+    "verified", "dual-active-set", "dual-infeasible", "certificate", "kernel-fallback", "kernel-cold-retry",
+    "kernel-iter-limit", "kernel-verify-failed", "kernel-cert-inconclusive",
+)
+_C_VERIFIED, _C_DUAL, _C_DINF, _C_CERT, _C_FALLBACK, _C_COLD, _C_ITER, _C_VERFAIL, _C_CERTFAIL = range(9)
+#: LLVM fast-math flags of the kernels: reassociation (vectorised dot products) and FMA contraction only;
+#: no finite-math assumptions (the bounds use +-inf).
+FASTMATH = {"reassoc", "contract"}
+_jit = njit(cache=True, fastmath=FASTMATH)
 
 
 # ------------------------------------------------------------------------------------------ offline data
@@ -106,6 +113,7 @@ class KernelData:
     Q, R : (n, n), (m, m)         weights.
     ebox : (n,)                   max |e_i| over E (inf if unbounded).
     vmax : (N_max m,)             max |v| allowed by the input box (inf if unbounded).
+    A, B : (n, n), (n, m)         dynamics (plans are rebuilt by z_{j+1} = A z_j + B v_j).
     toff : int                    offset of the tube rows in the value vector.
     """
 
@@ -126,12 +134,15 @@ class KernelData:
     R: NDArray[np.float64]
     ebox: NDArray[np.float64]
     vmax: NDArray[np.float64]
+    A: NDArray[np.float64]
+    B: NDArray[np.float64]
     toff: int
 
     def args(self) -> tuple:
         """Positional arguments of :func:`solve_axis` after (hs, x, rf)."""
         return (self.G, self.P, self.J0t, self.Cp, self.Mv, self.rows_s, self.rows_e, self.crow, self.ncr,
-                self.lo, self.hi, self.EH, self.Eh, self.Q, self.R, self.ebox, self.vmax, self.toff)
+                self.lo, self.hi, self.EH, self.Eh, self.Q, self.R, self.ebox, self.vmax, self.A, self.B,
+                self.toff)
 
     def nbytes(self) -> int:
         return int(sum(a.nbytes for a in self.args() if isinstance(a, np.ndarray)))
@@ -148,6 +159,9 @@ class KernelState:
     W : (N_max, N_max m)       active rows as ids 2 i + side (i: index into ``crow[h]``; side 1 = upper).
     wq : (N_max,)              active-set sizes q.
     nupd : (N_max,)            add/drop updates since the last fresh factorisation.
+    cok : (N_max,)             horizon has a stored Farkas certificate of infeasibility.
+    cw : (N_max, 1 + p + 2 n)  its margin as weights on [1, E_H x - E_h, r_N, |x|].
+    cabs : (N_max,)            sum of the magnitudes of its constant terms (rounding scale).
     counts : (len(COUNT_NAMES),)   cumulative path counters.
     iters : (1,)               cumulative dual iterations.
     """
@@ -157,11 +171,15 @@ class KernelState:
     W: NDArray[np.int64]
     wq: NDArray[np.int64]
     nupd: NDArray[np.int64]
+    cok: NDArray[np.bool_]
+    cw: NDArray[np.float64]
+    cabs: NDArray[np.float64]
     counts: NDArray[np.int64]
     iters: NDArray[np.int64]
 
     def args(self) -> tuple:
-        return (self.Jt, self.Rm, self.W, self.wq, self.nupd, self.counts, self.iters)
+        return (self.Jt, self.Rm, self.W, self.wq, self.nupd, self.cok, self.cw, self.cabs, self.counts,
+                self.iters)
 
     def reset(self, data: KernelData) -> None:
         """Cold start for every horizon (empty active sets)."""
@@ -170,6 +188,7 @@ class KernelState:
         self.W[:] = 0
         self.wq[:] = 0
         self.nupd[:] = 0
+        self.cok[:] = False
 
     def nbytes(self) -> int:
         return int(sum(a.nbytes for a in self.args()))
@@ -177,6 +196,8 @@ class KernelState:
 
 def build_kernel_data(
     c: CondensedAxis,
+    A: NDArray[np.float64],
+    B: NDArray[np.float64],
     EH: NDArray[np.float64],
     Eh: NDArray[np.float64],
     Q: NDArray[np.float64],
@@ -189,6 +210,7 @@ def build_kernel_data(
     Parameters
     ----------
     c : CondensedAxis
+    A, B : dynamics of the axis.
     EH, Eh : tube E = {e : EH e <= Eh}.
     Q, R : stage weights of eq. (6).
     ebox : (n,) ndarray
@@ -239,22 +261,24 @@ def build_kernel_data(
         EH=np.ascontiguousarray(EH, dtype=float), Eh=np.ascontiguousarray(Eh, dtype=float).reshape(-1),
         Q=np.ascontiguousarray(Q, dtype=float), R=np.ascontiguousarray(R, dtype=float),
         ebox=np.ascontiguousarray(ebox, dtype=float), vmax=np.ascontiguousarray(vmax, dtype=float),
-        toff=int(c.toff),
+        A=np.ascontiguousarray(A, dtype=float), B=np.ascontiguousarray(B, dtype=float), toff=int(c.toff),
     )
 
 
 def new_state(data: KernelData) -> KernelState:
     """Cold warm-start state for ``data``."""
     Nm, nzm, D = data.J0t.shape
+    nw = 1 + data.Eh.shape[0] + 2 * data.Q.shape[0]
     return KernelState(
         Jt=data.J0t.copy(), Rm=np.zeros((Nm, nzm, nzm)), W=np.zeros((Nm, nzm), dtype=np.int64),
         wq=np.zeros(Nm, dtype=np.int64), nupd=np.zeros(Nm, dtype=np.int64),
+        cok=np.zeros(Nm, dtype=np.bool_), cw=np.zeros((Nm, nw)), cabs=np.zeros(Nm),
         counts=np.zeros(len(COUNT_NAMES), dtype=np.int64), iters=np.zeros(1, dtype=np.int64),
     )
 
 
 # ------------------------------------------------------------------------------------------ kernels
-@njit(cache=True)
+@_jit
 def _row_dot(Mv, rs, re, k, v):
     """a_k' v over the support of value row k."""
     s = 0.0
@@ -263,7 +287,7 @@ def _row_dot(Mv, rs, re, k, v):
     return s
 
 
-@njit(cache=True)
+@_jit
 def _bound(c, k, lo, hi, tb, toff, p):
     """(sign, b) of one-sided row id c on value row k: sign * a_k' y >= b."""
     if c & 1 == 0:
@@ -273,7 +297,7 @@ def _bound(c, k, lo, hi, tb, toff, p):
     return -1.0, -hi[k]
 
 
-@njit(cache=True)
+@_jit
 def _add_factor(Jt, Rm, h, q, dv, nz, d):
     """Append a row with transformed normal dv = J'n to the factorisation (Givens on dv[q:], J).
 
@@ -307,7 +331,7 @@ def _add_factor(Jt, Rm, h, q, dv, nz, d):
     return True
 
 
-@njit(cache=True)
+@_jit
 def _drop_factor(Jt, Rm, W, h, q, j, d, mu):
     """Remove active row j (of q) from W, mu and the factorisation (Givens restoring R triangular)."""
     for col in range(j, q - 1):
@@ -338,7 +362,7 @@ def _drop_factor(Jt, Rm, W, h, q, j, d, mu):
             Jt[h, col + 1, c2] = -sn * ja + cs * jb
 
 
-@njit(cache=True)
+@_jit
 def _transform(Jt, h, nz, Mv, rs, re, k, sg, dv):
     """dv = J' n for the normal n = sg * a_k."""
     for i in range(nz):
@@ -348,7 +372,7 @@ def _transform(Jt, h, nz, Mv, rs, re, k, sg, dv):
         dv[i] = sg * s
 
 
-@njit(cache=True)
+@_jit
 def _multipliers(Rm, h, q, e, u, mu):
     """mu = (R'R)^{-1} e by two triangular solves (u = R^{-T} e)."""
     for j in range(q):
@@ -363,7 +387,7 @@ def _multipliers(Rm, h, q, e, u, mu):
         mu[j] = s / Rm[h, j, j]
 
 
-@njit(cache=True)
+@_jit
 def _refactor(Jt, Rm, W, wq, nupd, J0t, h, nz, d, Mv, rs, re, crow, dv):
     """Fresh factorisation of the current active set (rows found dependent are dropped)."""
     q_old = wq[h]
@@ -383,7 +407,7 @@ def _refactor(Jt, Rm, W, wq, nupd, J0t, h, nz, d, Mv, rs, re, crow, dv):
     nupd[h] = 0
 
 
-@njit(cache=True)
+@_jit
 def _cold(Jt, Rm, wq, nupd, J0t, h, nz, d):
     for i in range(nz):
         for col in range(d):
@@ -392,7 +416,7 @@ def _cold(Jt, Rm, wq, nupd, J0t, h, nz, d):
     nupd[h] = 0
 
 
-@njit(cache=True)
+@_jit
 def _kkt_point(h, q, d, n, W, y0, P, Mv, rs, re, crow, lo, hi, tb, toff, p, Rm, e, u, mu, g, y, drop_ok,
                Jt, nupd):
     """Multipliers of W at y0 (dropping negative ones if ``drop_ok``), then y = y0 + P N_W mu.
@@ -438,17 +462,52 @@ def _kkt_point(h, q, d, n, W, y0, P, Mv, rs, re, crow, lo, hi, tb, toff, p, Rm, 
     return q
 
 
-@njit(cache=True)
+@_jit
+def _cert_eval(h, cw, cabs, tb, rf, N, x):
+    """(margin, scale) of the stored certificate of horizon index h at (x, r)."""
+    n = x.shape[0]
+    p = tb.shape[0]
+    margin = cw[h, 0]
+    scale = cabs[h]
+    for k in range(p):
+        t = cw[h, 1 + k] * tb[k]
+        margin += t
+        scale += abs(t)
+    for a in range(n):
+        t = cw[h, 1 + p + a] * rf[N * n + a]
+        margin += t
+        scale += abs(t)
+        t = cw[h, 1 + p + n + a] * abs(x[a])
+        margin += t
+        scale += abs(t)
+    return margin, scale
+
+
+@_jit
 def _certificate(h, q, d, n, N, W, r, pc, pk, Mv, rs, re, crow, lo, hi, tb, toff, p, Cp, rf, x, ebox,
-                 vmax, g):
-    """True iff the dual ray (r, row pc) proves infeasibility rigorously (see the module docstring)."""
+                 vmax, g, cok, cw, cabs):
+    """Farkas certificate from the dual ray (r, row pc); stored and True iff it proves infeasibility.
+
+    With r~ = min(r, 0) and g = n_p - N_W r~ = C'nu + rho (nu = C^+' g), every feasible y satisfies
+    n_p'y <= r~'b_W + nu'r_N + |rho|'ybound, so b_p - r~'b_W - nu'r_N - |rho|'ybound > 0 proves that
+    n_p'y >= b_p cannot hold. The margin is affine in (E_H x - E_h, r_N, |x|) and is stored as weights, so
+    a later call re-checks it in O(p + n) (see :func:`_cert_eval`).
+    """
+    cok[h] = False
+    for a in range(cw.shape[1]):
+        cw[h, a] = 0.0
+    c0 = 0.0
+    ca = 0.0
     sgp, bp = _bound(pc, pk, lo, hi, tb, toff, p)
+    if toff <= pk < toff + p:
+        cw[h, 1 + pk - toff] += 1.0
+    else:
+        c0 += bp
+        ca += abs(bp)
     for a in range(d):
         g[a] = 0.0
     for col in range(rs[pk], re[pk]):
         g[col] += sgp * Mv[pk, col]
-    lhs = 0.0
-    scale = abs(bp)
     for jj in range(q):
         rj = min(r[jj], 0.0)
         if rj == 0.0:
@@ -456,19 +515,19 @@ def _certificate(h, q, d, n, N, W, r, pc, pk, Mv, rs, re, crow, lo, hi, tb, toff
         c = W[h, jj]
         k = crow[h, c >> 1]
         sg, b = _bound(c, k, lo, hi, tb, toff, p)
-        lhs += rj * b
-        scale += abs(rj * b)
+        if toff <= k < toff + p:
+            cw[h, 1 + k - toff] -= rj
+        else:
+            c0 -= rj * b
+            ca += abs(rj * b)
         for col in range(rs[k], re[k]):
             g[col] -= rj * sg * Mv[k, col]
     # nu = Cp' g, rho = g - C' nu (C rows: the z_N rows of the value vector)
-    bound = 0.0
     for a in range(n):
         nu = 0.0
         for b2 in range(d):
             nu += Cp[h, b2, a] * g[b2]
-        rN = rf[N * n + a]
-        lhs += nu * rN
-        scale += abs(nu * rN)
+        cw[h, 1 + p + a] = -nu
         kr = N * n + a
         for col in range(rs[kr], re[kr]):
             g[col] -= nu * Mv[kr, col]
@@ -476,31 +535,45 @@ def _certificate(h, q, d, n, N, W, r, pc, pk, Mv, rs, re, crow, lo, hi, tb, toff
         ra = abs(g[a])
         if ra == 0.0:
             continue
-        yb = abs(x[a]) + ebox[a] if a < n else vmax[a - n]
+        yb = ebox[a] if a < n else vmax[a - n]
         if not np.isfinite(yb):
             return False
-        bound += ra * yb
-    scale += bound
-    margin = bp - lhs - bound
-    return margin > TOL_CERT * (1.0 + scale)
+        if a < n:
+            cw[h, 1 + p + n + a] = -ra
+        c0 -= ra * yb
+        ca += ra * yb
+    cw[h, 0] = c0
+    cabs[h] = ca
+    margin, scale = _cert_eval(h, cw, cabs, tb, rf, N, x)
+    ok = margin > TOL_CERT * (1.0 + scale)
+    cok[h] = ok
+    return ok
 
 
-@njit(cache=True)
-def _plan(h, n, m, N, d, y, Mv, rs, re, rf, Q, R, Z, U, i_out):
-    """z_j = Phi_j y (j <= N), v, and the cost of eq. (6) (without gamma N) into Z[i_out], U[i_out]."""
-    J = 0.0
-    for j in range(N + 1):
-        for a in range(n):
-            Z[i_out, j, a] = _row_dot(Mv, rs, re, j * n + a, y)
-        for a in range(n):
-            ea = Z[i_out, j, a] - rf[j * n + a]
-            s = 0.0
-            for b in range(n):
-                s += Q[a, b] * (Z[i_out, j, b] - rf[j * n + b])
-            J += ea * s
+@_jit
+def _plan(n, m, N, y, A, B, rf, Q, R, Z, U, i_out):
+    """z_0 = y[:n], z_{j+1} = A z_j + B v_j (j < N), v into Z[i_out], U[i_out]; returns the cost of eq. (6)
+    without gamma N, sum_{j<=N} ||z_j - r_j||_Q^2 + sum_{j<N} ||v_j||_R^2."""
+    for a in range(n):
+        Z[i_out, 0, a] = y[a]
     for j in range(N):
         for a in range(m):
             U[i_out, j, a] = y[n + j * m + a]
+        for a in range(n):
+            s = 0.0
+            for b in range(n):
+                s += A[a, b] * Z[i_out, j, b]
+            for b in range(m):
+                s += B[a, b] * y[n + j * m + b]
+            Z[i_out, j + 1, a] = s
+    J = 0.0
+    for j in range(N + 1):
+        for a in range(n):
+            s = 0.0
+            for b in range(n):
+                s += Q[a, b] * (Z[i_out, j, b] - rf[j * n + b])
+            J += (Z[i_out, j, a] - rf[j * n + a]) * s
+    for j in range(N):
         for a in range(m):
             s = 0.0
             for b in range(m):
@@ -509,22 +582,27 @@ def _plan(h, n, m, N, d, y, Mv, rs, re, rf, Q, R, Z, U, i_out):
     return J
 
 
-@njit(cache=True)
-def plan_from_y(y, N, Mv, rows_s, rows_e, rf, Q, R, Z, U, i_out):
+@_jit
+def plan_from_y(y, N, A, B, rf, Q, R, Z, U, i_out):
     """Fill Z[i_out], U[i_out] from a plan y of horizon N (used for DAQP fallbacks); returns the cost."""
-    n = Q.shape[0]
-    m = R.shape[0]
-    return _plan(N - 1, n, m, N, n + N * m, y, Mv, rows_s, rows_e, rf, Q, R, Z, U, i_out)
+    return _plan(Q.shape[0], R.shape[0], N, y, A, B, rf, Q, R, Z, U, i_out)
 
 
-@njit(cache=True)
+@_jit
 def _solve_horizon(h, x, rf, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q, R, ebox, vmax, toff,
-                   Jt, Rm, W, wq, nupd, counts, iters, y0, y, V, dV, zdir, dv, r, mu, e, u, g, inw, warm):
+                   Jt, Rm, W, wq, nupd, cok, cw, cabs, counts, iters, y0, y, V, zdir, dv, r, mu, e, u, g, inw,
+                   warm):
     """Solve horizon index h; returns a status code (plan in ``y``)."""
     n = x.shape[0]
     m = R.shape[0]
     p = tb.shape[0]
     N = h + 1
+    if cok[h]:
+        margin, scale = _cert_eval(h, cw, cabs, tb, rf, N, x)
+        if margin > TOL_CERT * (1.0 + scale):
+            counts[_C_CERT] += 1
+            return ST_INFEASIBLE
+        cok[h] = False
     d = n + N * m
     nz = N * m
     nrow = ncr[h]
@@ -592,6 +670,7 @@ def _solve_horizon(h, x, rf, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q
             iters[0] += gi_steps
             return ST_UNCONSTRAINED if q == 0 else ST_OPTIMAL
         if not ok:
+            counts[_C_VERFAIL] += 1
             break
         # --- dual iteration from the S-pair (y, W, mu >= 0)
         for jj in range(q):
@@ -626,6 +705,7 @@ def _solve_horizon(h, x, rf, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q
                 it += 1
                 gi_steps += 1
                 if it > maxit:
+                    counts[_C_ITER] += 1
                     failed = True
                     break
                 _transform(Jt, h, nz, Mv, rs, re, pk, sgp, dv)
@@ -702,9 +782,10 @@ def _solve_horizon(h, x, rf, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q
         gi_steps = 0
         if infeasible:
             if _certificate(h, q, d, n, N, W, r, pc, pk, Mv, rs, re, crow, lo, hi, tb, toff, p, Cp, rf, x,
-                            ebox, vmax, g):
-                counts[_C_CERT] += 1
+                            ebox, vmax, g, cok, cw, cabs):
+                counts[_C_DINF] += 1
                 return ST_INFEASIBLE
+            counts[_C_CERTFAIL] += 1
             break
         if failed:
             break
@@ -712,9 +793,9 @@ def _solve_horizon(h, x, rf, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q
     return ST_FALLBACK
 
 
-@njit(cache=True)
-def solve_axis(hs, x, rf, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, EH, Eh, Q, R, ebox, vmax, toff,
-               Jt, Rm, W, wq, nupd, counts, iters):
+@_jit
+def solve_axis(hs, x, rf, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, EH, Eh, Q, R, ebox, vmax, A, B,
+               toff, Jt, Rm, W, wq, nupd, cok, cw, cabs, counts, iters):
     """Solve every horizon index in ``hs`` (N - 1) of one axis at (x, r) in one call.
 
     Parameters
@@ -762,7 +843,6 @@ def solve_axis(hs, x, rf, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, EH, Eh, 
     Cr = crow.shape[1]
     y0 = np.empty(D)
     V = np.empty(Cr)
-    dV = np.empty(Cr)
     zdir = np.empty(D)
     dv = np.empty(nzm)
     r = np.empty(nzm + 1)
@@ -775,20 +855,20 @@ def solve_axis(hs, x, rf, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, EH, Eh, 
         h = hs[ih]
         y = Y[ih]
         st = _solve_horizon(h, x, rf, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q, R, ebox, vmax,
-                            toff, Jt, Rm, W, wq, nupd, counts, iters, y0, y, V, dV, zdir, dv, r, mu, e, u,
-                            g, inw, True)
+                            toff, Jt, Rm, W, wq, nupd, cok, cw, cabs, counts, iters, y0, y, V, zdir, dv, r,
+                            mu, e, u, g, inw, True)
         if st == ST_FALLBACK:
             counts[_C_COLD] += 1
             st = _solve_horizon(h, x, rf, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q, R, ebox,
-                                vmax, toff, Jt, Rm, W, wq, nupd, counts, iters, y0, y, V, dV, zdir, dv, r,
-                                mu, e, u, g, inw, False)
+                                vmax, toff, Jt, Rm, W, wq, nupd, cok, cw, cabs, counts, iters, y0, y, V, zdir,
+                                dv, r, mu, e, u, g, inw, False)
         if st == ST_FALLBACK:
             counts[_C_FALLBACK] += 1
             _cold(Jt, Rm, wq, nupd, J0t, h, (h + 1) * m, n + (h + 1) * m)
         status[ih] = st
         if st == ST_OPTIMAL or st == ST_UNCONSTRAINED:
             N = h + 1
-            cost[ih] = _plan(h, n, m, N, n + N * m, y, Mv, rs, re, rf, Q, R, Z, U, ih)
+            cost[ih] = _plan(n, m, N, y, A, B, rf, Q, R, Z, U, ih)
         else:
             for a in range(D):
                 y[a] = 0.0
