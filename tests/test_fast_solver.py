@@ -8,6 +8,9 @@ Solution comparison: when v_0, z_0 or the cost differ by more than TOL_AGREE, th
 Clarabel tolerances of 1e-13 (ill-conditioned instances with multipliers ~1e4, where a 1e-12 violation
 by the interior-point solution moves v_0 by ~1e-6) and the comparison is repeated; such cases are counted.
 
+Both backends of the fast layer are tested: "numba" (the compiled Goldfarb-Idnani kernel of
+rvhmpc.mpc.kernels) and "daqp" (numpy verification + DAQP); they are also compared with each other.
+
 Verdict comparison: an instance counts as near-degenerate -- and is left out of the feasibility-verdict
 comparison only -- when Clarabel's status is inaccurate, or when the two verdicts differ and Clarabel's own
 verdict flips after moving every inequality bound by DEGENERATE_SHIFT (i.e. the instance is within that
@@ -46,6 +49,13 @@ CLARABEL = dict(
 #: Refined truth for ill-conditioned instances (large multipliers: a 1e-12 constraint violation by the
 #: interior-point solution can move v_0 by ~1e-6); used only when the first comparison is off.
 CLARABEL_REFINED = dict(CLARABEL, tol_gap_abs=1e-13, tol_gap_rel=1e-13, tol_feas=1e-13)
+BACKENDS = ("numba", "daqp")
+
+
+def solver(qp: AxisQP, backend: str, **kw) -> FastSolver:
+    fast = FastSolver(qp, FastSolverSettings(backend=backend, **kw))
+    assert fast.backend == backend
+    return fast
 
 
 # ---------------------------------------------------------------------------------------------- instances
@@ -251,11 +261,11 @@ def compare(qp, sol, truth_solver: SparseClarabel, x, r, tally: Tally) -> None:
     tally.active_tube += tube
 
 
-def run_random(axis: str, n_instances: int, per_instance: int, seed: int) -> Tally:
+def run_random(axis: str, n_instances: int, per_instance: int, seed: int, backend: str = "numba") -> Tally:
     """Random (x, r): fast solves all 30 horizons (warm starts carried across instances), a random subset
     of ``per_instance`` horizons is compared with the truth."""
     qp = make_axis(axis)
-    fast, truth = FastSolver(qp), SparseClarabel(qp)
+    fast, truth = solver(qp, backend), SparseClarabel(qp)
     rng = np.random.default_rng(seed)
     tally = Tally()
     all_h = list(range(1, N_MAX + 1))
@@ -317,10 +327,14 @@ def test_condensed_equality_optimum_satisfies_kkt(qp_z):
         assert np.max(np.abs(Zn.T @ grad)) <= 1e-8 * max(1.0, np.max(np.abs(grad)))
 
 
-@pytest.mark.parametrize("axis", ["x", "z"])
-def test_random_instances_agree_with_sparse_clarabel(axis):
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("axis", ["x", "y", "z"])
+def test_random_instances_agree_with_sparse_clarabel(axis, backend):
     """Default-size random comparison (feasible, infeasible, active start/middle/terminal constraints)."""
-    tally = run_random(axis, n_instances=35, per_instance=4, seed={"x": 11, "z": 12}[axis])
+    if backend == "daqp" and axis == "y":
+        pytest.skip("the y axis mirrors x; covered for the default backend")
+    tally = run_random(axis, n_instances=35, per_instance=4, seed={"x": 11, "y": 13, "z": 12}[axis],
+                       backend=backend)
     assert tally.mismatches == 0
     assert tally.feasible >= 20 and tally.infeasible >= 10, tally.summary()
     assert tally.active_start and tally.active_middle, tally.summary()
@@ -329,11 +343,13 @@ def test_random_instances_agree_with_sparse_clarabel(axis):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("axis", ["x", "y", "z"])
-def test_random_instances_agree_with_sparse_clarabel_thousands(axis):
+def test_random_instances_agree_with_sparse_clarabel_thousands(axis, backend):
     """Thousands of (x, r, N) per axis over all N in 1..30."""
-    tally = run_random(axis, n_instances=500, per_instance=5, seed={"x": 21, "y": 22, "z": 23}[axis])
-    print(f"[axis {axis}] {tally.summary()}")  # noqa: T201  (pytest -s report of the statistics)
+    tally = run_random(axis, n_instances=500, per_instance=5, seed={"x": 21, "y": 22, "z": 23}[axis],
+                       backend=backend)
+    print(f"[axis {axis}, {backend}] {tally.summary()}")  # noqa: T201  (pytest -s report of the statistics)
     assert tally.compared == 2500 and tally.mismatches == 0
     assert tally.degenerate <= 0.02 * tally.compared, tally.summary()
     assert tally.active_start and tally.active_middle and tally.active_terminal and tally.active_tube
@@ -363,20 +379,21 @@ def _closed_loop_sequence(qp: AxisQP, steps: int, seed: int) -> list[tuple[np.nd
     return out
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("axis", ["x", "z"])
-def test_warm_started_sequence_equals_cold_and_truth(axis):
-    """Along a closed loop the warm-started solver (verified active sets, certificates, DAQP warm starts)
-    returns what a cold solver returns, and agrees with the truth."""
+def test_warm_started_sequence_equals_cold_and_truth(axis, backend):
+    """Along a closed loop the warm-started solver (verified active sets, certificates, DAQP / dual active-set
+    warm starts) returns what a cold solver returns, and agrees with the truth."""
     qp = make_axis(axis)
     seq = _closed_loop_sequence(qp, 30, seed=5)
     assert len(seq) >= 10
     truth = SparseClarabel(qp)
     tally = Tally()
-    replay = FastSolver(qp)
+    replay = solver(qp, backend)
     for k, (x, r) in enumerate(seq):
         hs = list(range(1, N_MAX + 1))
         a = replay.solve(x, r, hs)
-        cold = FastSolver(qp, FastSolverSettings(certificates=False))
+        cold = solver(qp, backend, certificates=False)
         b = cold.solve(x, r, hs)
         for sa, sb in zip(a, b):
             assert sa.feasible == sb.feasible and sa.N == sb.N
@@ -391,12 +408,13 @@ def test_warm_started_sequence_equals_cold_and_truth(axis):
     assert tally.mismatches == 0
 
 
-def test_unconstrained_optimal_status(qp_z):
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_unconstrained_optimal_status(qp_z, backend):
     """If x is the equality-constrained optimum's z_0 and no bound binds, the plan is returned as
     'unconstrained-optimal' and equals the truth."""
     inf2 = np.full(2, np.inf)
     qp = replace(qp_z, z_lo=-inf2, z_hi=inf2, v_lo=np.array([-1e3]), v_hi=np.array([1e3]))
-    fast, truth = FastSolver(qp), SparseClarabel(qp)
+    fast, truth = solver(qp, backend), SparseClarabel(qp)
     t = DT * np.arange(N_MAX + 1)
     r = np.c_[0.3 + 0.2 * t, np.full_like(t, 0.2)]
     c = fast.cond
@@ -414,7 +432,7 @@ def test_unconstrained_optimal_status(qp_z):
 def test_certificate_proves_infeasibility_again(qp_x):
     """An infeasible horizon gets a Farkas certificate after two DAQP verdicts; later calls are settled by it;
     the certificate satisfies lambda >= 0 and lambda' G + nu' C = rho with tiny rho."""
-    fast = FastSolver(qp_x)
+    fast = solver(qp_x, "daqp")
     t = DT * np.arange(N_MAX + 1)
     x = np.array([2.5, 0.0, 0.0])
     r = np.c_[np.zeros_like(t), np.zeros_like(t), np.zeros_like(t)]
@@ -435,7 +453,7 @@ def test_certificate_proves_infeasibility_again(qp_x):
 
 def test_daqp_failure_falls_back_cold_then_reports_solver_error(qp_z, monkeypatch):
     """A non-standard DAQP exit flag triggers a cold retry; a second failure gives 'solver-error'."""
-    fast = FastSolver(qp_z, FastSolverSettings(certificates=False))
+    fast = solver(qp_z, "daqp", certificates=False)
     x, r = np.array([0.6, 0.0]), np.c_[np.zeros(N_MAX + 1), np.full(N_MAX + 1, -0.35)]
     good = fast.solve(x, r, [20])[0]
     assert good.feasible
@@ -466,13 +484,14 @@ def test_daqp_failure_falls_back_cold_then_reports_solver_error(qp_z, monkeypatc
     assert (sol.feasible, sol.status, sol.cost, sol.z, sol.v) == (False, "solver-error", np.inf, None, None)
 
 
-def test_order_duplicates_and_validation(qp_z):
-    fast = FastSolver(qp_z)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_order_duplicates_and_validation(qp_z, backend):
+    fast = solver(qp_z, backend)
     x, r = np.array([0.4, -0.2]), np.c_[np.zeros(N_MAX + 1), np.full(N_MAX + 1, -0.35)]
     sols = fast.solve(x, r, [12, 3, 12, 30])
     assert [s.N for s in sols] == [12, 3, 12, 30]
     assert sols[0].cost == sols[2].cost
-    ref = FastSolver(qp_z).solve(x, r, [3])[0]
+    ref = solver(qp_z, backend).solve(x, r, [3])[0]
     assert sols[1].feasible == ref.feasible and (not ref.feasible or abs(sols[1].cost - ref.cost) < 1e-9)
     assert fast.solve(x, r, []) == []
     with pytest.raises(ValueError, match="horizons"):
@@ -487,9 +506,10 @@ def test_order_duplicates_and_validation(qp_z):
         fast.solve(x, np.where(np.arange(N_MAX + 1)[:, None] == 4, np.inf, r), [3])
 
 
-def test_results_are_independent_of_later_calls(qp_z):
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_results_are_independent_of_later_calls(qp_z, backend):
     """Returned arrays are not overwritten by the next call (no aliasing of internal buffers)."""
-    fast = FastSolver(qp_z)
+    fast = solver(qp_z, backend)
     r = np.c_[np.zeros(N_MAX + 1), np.full(N_MAX + 1, -0.35)]
     a = fast.solve(np.array([0.5, 0.0]), r, range(10, 30))
     z_copy = [s.z.copy() for s in a if s.feasible]
@@ -498,11 +518,12 @@ def test_results_are_independent_of_later_calls(qp_z):
         np.testing.assert_array_equal(s.z, zc)
 
 
-def test_agrees_with_reference_solver_if_available(qp_x):
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_agrees_with_reference_solver_if_available(qp_x, backend):
     """Cross-check against the project's ReferenceSolver (skipped if that module is absent)."""
     reference = pytest.importorskip("rvhmpc.mpc.reference")
     ref = reference.ReferenceSolver(qp_x)
-    fast = FastSolver(qp_x)
+    fast = solver(qp_x, backend)
     rng = np.random.default_rng(3)
     checked = 0
     for _ in range(10):
@@ -520,6 +541,99 @@ def test_agrees_with_reference_solver_if_available(qp_x):
     assert checked > 0
 
 
-def test_offline_memory_is_reported(qp_x):
-    fast = FastSolver(qp_x)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_offline_memory_is_reported(qp_x, backend):
+    fast = solver(qp_x, backend)
     assert 1e5 < fast.nbytes() < 2e7
+
+
+# ---------------------------------------------------------------------------------------------- numba backend
+@pytest.mark.parametrize("axis", ["x", "y", "z"])
+def test_numba_backend_equals_daqp_backend(axis):
+    """Many random instances, all 30 horizons, warm starts carried across instances (so the kernel's warm
+    active sets, dual iterations, new and stored certificates are all exercised): identical verdicts and
+    plans/costs within 1e-8."""
+    qp = make_axis(axis)
+    a, b = solver(qp, "numba"), solver(qp, "daqp")
+    rng = np.random.default_rng({"x": 31, "y": 32, "z": 33}[axis])
+    hs = list(range(1, N_MAX + 1))
+    n_feas = n_inf = 0
+    max_dv = max_dJ = 0.0
+    for k in range(80):
+        x, r = random_instance(qp, rng)
+        if k % 2:  # a nearby second instance: the warm-start paths (verified / stored certificate)
+            x = x + rng.normal(size=qp.n) * 1e-3
+        for sa, sb in zip(a.solve(x, r, hs), b.solve(x, r, hs)):
+            assert sa.feasible == sb.feasible, (axis, sa.N, sa.status, sb.status, x.tolist())
+            if sa.feasible:
+                n_feas += 1
+                max_dv = max(max_dv, float(np.max(np.abs(sa.v - sb.v))))
+                max_dJ = max(max_dJ, abs(sa.cost - sb.cost) / max(1.0, abs(sb.cost)))
+                assert sa.status == sb.status or {sa.status, sb.status} <= {"optimal", "unconstrained-optimal"}
+            else:
+                n_inf += 1
+                assert sa.status == "infeasible" and sa.cost == np.inf and sa.z is None
+    logger.info("axis %s: numba vs daqp feasible=%d infeasible=%d max|dv|=%.1e max dJ=%.1e; paths %s",
+                axis, n_feas, n_inf, max_dv, max_dJ, dict(a.counts))
+    assert max_dv <= 1e-8 and max_dJ <= 1e-8
+    assert n_feas >= 300 and n_inf >= 300
+    c = a.counts
+    assert c["verified"] and c["dual-active-set"] and c["dual-infeasible"] and c["certificate"], dict(c)
+    assert c["daqp"] == 0 and c["solver-error"] == 0, dict(c)
+
+
+def test_numba_kernel_failure_falls_back_to_daqp(qp_x):
+    """A horizon the kernel hands back (status 0: iteration limit, failed verification, inconclusive
+    certificate) is solved by DAQP; the results equal those of the DAQP backend."""
+    fast, ref = solver(qp_x, "numba"), solver(qp_x, "daqp")
+    inner = fast._kern
+
+    def failing(hs, *args):
+        status, cost, Y, Z, U = inner(hs, *args)
+        status[::2] = 0  # pretend every other horizon failed
+        cost[::2] = np.inf
+        Y[::2] = 0.0
+        return status, cost, Y, Z, U
+
+    fast._kern = failing
+    rng = np.random.default_rng(7)
+    hs = list(range(1, N_MAX + 1))
+    for _ in range(5):
+        x, r = random_instance(qp_x, rng)
+        for sa, sb in zip(fast.solve(x, r, hs), ref.solve(x, r, hs)):
+            assert sa.feasible == sb.feasible
+            if sa.feasible:
+                assert abs(sa.cost - sb.cost) <= 1e-8 * max(1.0, sb.cost)
+                np.testing.assert_allclose(sa.z, sb.z, atol=1e-8)
+                np.testing.assert_allclose(sa.v, sb.v, atol=1e-8)
+    assert fast.counts["daqp"] + fast.counts["daqp-infeasible"] == 5 * 15
+
+
+def test_numba_unavailable_falls_back_to_daqp_backend(qp_z, monkeypatch, caplog):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "rvhmpc.mpc.kernels", None)  # import raises ImportError
+    with caplog.at_level(logging.WARNING):
+        fast = FastSolver(qp_z, FastSolverSettings(backend="numba"))
+    assert fast.backend == "daqp" and "numba backend unavailable" in caplog.text
+    x, r = np.array([0.6, 0.0]), np.c_[np.zeros(N_MAX + 1), np.full(N_MAX + 1, -0.35)]
+    assert fast.solve(x, r, [20])[0].feasible
+
+
+def test_numba_refactorisation_and_reset_keep_results(qp_x, monkeypatch):
+    """Forcing a fresh factorisation of every warm active set, or a full warm-start reset, does not change
+    the results."""
+    fast, ref = solver(qp_x, "numba"), solver(qp_x, "daqp")
+    rng = np.random.default_rng(9)
+    hs = list(range(1, N_MAX + 1))
+    for k in range(12):
+        x, r = random_instance(qp_x, rng)
+        if k % 3 == 1:
+            fast._kstate.nupd[:] = 10**6  # next call refactorises J, R from scratch
+        elif k % 3 == 2:
+            fast.reset_warm_start()
+        for sa, sb in zip(fast.solve(x, r, hs), ref.solve(x, r, hs)):
+            assert sa.feasible == sb.feasible
+            if sa.feasible:
+                assert abs(sa.cost - sb.cost) <= 1e-8 * max(1.0, sb.cost)
+    assert fast._kstate.nupd.max() < 10**6

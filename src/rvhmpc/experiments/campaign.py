@@ -20,7 +20,7 @@ from rvhmpc.config import Config
 from rvhmpc.experiments.landing import LandingOutcome, run_landing
 from rvhmpc.tube.design import AxisTube
 
-__all__ = ["CampaignResult", "RunSummary", "run_campaign", "table_iii_offsets"]
+__all__ = ["CampaignResult", "RunSummary", "run_campaign", "sec5a_offsets", "table_iii_offsets"]
 
 log = logging.getLogger(__name__)
 
@@ -73,6 +73,19 @@ def table_iii_offsets(seed: int, n: int) -> list[tuple[float, float, float]]:
     for child in np.random.SeedSequence(seed).spawn(n):
         rng = np.random.default_rng(child)
         out.append((float(rng.uniform(*TABLE_III_X)), float(rng.uniform(*TABLE_III_Y)), TABLE_III_Z))
+    return out
+
+
+def sec5a_offsets(seed: int, n: int, normal: np.ndarray, min_clearance: float = 0.4) -> list[tuple[float, float, float]]:
+    """``n`` initial offsets of Sec. V-A: 1.0 +- 0.5 m above the target, 1.0 +- 0.5 m horizontal offset
+    in a uniform direction, kept only when at least ``min_clearance`` above the (tilted) deck plane."""
+    out: list[tuple[float, float, float]] = []
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    while len(out) < n:
+        r, a, h = rng.uniform(0.5, 1.5), rng.uniform(0, 2 * np.pi), rng.uniform(0.5, 1.5)
+        p = np.array([r * np.cos(a), r * np.sin(a), h])
+        if float(normal @ p) >= min_clearance:
+            out.append((float(p[0]), float(p[1]), float(p[2])))
     return out
 
 

@@ -90,7 +90,8 @@ class FastSolverSettings:
         With at most this many horizons to solve (after certificates), skip the batched check and warm
         start DAQP directly (from its own last working set).
     certificates : bool
-        Keep and re-check Farkas certificates of infeasible horizons. A certificate is computed when DAQP
+        Keep and re-check Farkas certificates of infeasible horizons (numba backend: certificates found by
+        the dual method are re-checked at later calls only if True). A certificate is computed when DAQP
         finds a horizon infeasible that was already infeasible at the previous call.
     daqp_primal_tol : float
         DAQP ``primal_tol`` (its default 1e-6 is too loose for 1e-9 agreement).
@@ -488,6 +489,8 @@ class FastSolver:
         tm = self.times
         t1 = perf_counter()
         tm["prep"] += t1 - t0
+        if not self.settings.certificates:
+            self._kstate.cok[:] = False
         status, cost, Y, Z, U = self._kern(hs, x, rf, *self._kargs)
         t2 = perf_counter()
         tm["kernel"] += t2 - t1

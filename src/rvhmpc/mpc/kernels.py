@@ -288,6 +288,29 @@ def _row_dot(Mv, rs, re, k, v):
 
 
 @_jit
+def _values(y, N, n, m, voff, toff, A, B, EH, out):
+    """Value-vector entries of horizon N at the plan (or direction) y: z_j (j < N) by the dynamics
+    recursion z_{j+1} = A z_j + B v_j, v_j, and E_H z_0 -- the rows a_k'y of the module docstring."""
+    for a in range(n):
+        out[a] = y[a]
+    for j in range(N - 1):
+        for a in range(n):
+            s = 0.0
+            for b in range(n):
+                s += A[a, b] * out[j * n + b]
+            for b in range(m):
+                s += B[a, b] * y[n + j * m + b]
+            out[(j + 1) * n + a] = s
+    for i in range(N * m):
+        out[voff + i] = y[n + i]
+    for k in range(EH.shape[0]):
+        s = 0.0
+        for a in range(n):
+            s += EH[k, a] * y[a]
+        out[toff + k] = s
+
+
+@_jit
 def _bound(c, k, lo, hi, tb, toff, p):
     """(sign, b) of one-sided row id c on value row k: sign * a_k' y >= b."""
     if c & 1 == 0:
@@ -298,10 +321,12 @@ def _bound(c, k, lo, hi, tb, toff, p):
 
 
 @_jit
-def _add_factor(Jt, Rm, h, q, dv, nz, d):
-    """Append a row with transformed normal dv = J'n to the factorisation (Givens on dv[q:], J).
+def _add_factor(Jt, Rm, h, q, dv, nz, d, w):
+    """Append a row with transformed normal dv = J'n to the factorisation.
 
-    Returns False (and changes nothing in R) if the row is linearly dependent on the active rows.
+    One Householder reflection of rows q..nz-1 of J' maps dv[q:] to (alpha, 0, ..., 0); R gains the column
+    dv[:q+1]. Returns False (changing nothing) if the row is linearly dependent on the active rows
+    (||dv[q:]|| <= TOL_DEP ||dv||). ``w``: (D,) workspace.
     """
     dn = 0.0
     for k in range(nz):
@@ -311,21 +336,27 @@ def _add_factor(Jt, Rm, h, q, dv, nz, d):
         d2 += dv[k] * dv[k]
     if q >= nz or d2 <= (TOL_DEP * TOL_DEP) * dn:
         return False
-    for k in range(nz - 1, q, -1):
-        b = dv[k]
-        if b == 0.0:
-            continue
-        a = dv[k - 1]
-        hyp = np.hypot(a, b)
-        cs = a / hyp
-        sn = b / hyp
-        dv[k - 1] = hyp
-        dv[k] = 0.0
+    if q + 1 < nz:
+        nrm = np.sqrt(d2)
+        alpha = -nrm if dv[q] >= 0.0 else nrm
+        dv[q] -= alpha  # u = dv[q:] - alpha e_1, u'u = 2 (d2 - alpha dv[q]_old)
+        uu = 0.0
+        for k in range(q, nz):
+            uu += dv[k] * dv[k]
+        beta = 2.0 / uu
         for col in range(d):
-            ja = Jt[h, k - 1, col]
-            jb = Jt[h, k, col]
-            Jt[h, k - 1, col] = cs * ja + sn * jb
-            Jt[h, k, col] = -sn * ja + cs * jb
+            w[col] = 0.0
+        for k in range(q, nz):
+            uk = dv[k]
+            for col in range(d):
+                w[col] += uk * Jt[h, k, col]
+        for k in range(q, nz):
+            bk = beta * dv[k]
+            for col in range(d):
+                Jt[h, k, col] -= bk * w[col]
+        dv[q] = alpha
+        for k in range(q + 1, nz):
+            dv[k] = 0.0
     for i in range(q + 1):
         Rm[h, i, q] = dv[i]
     return True
@@ -346,7 +377,7 @@ def _drop_factor(Jt, Rm, W, h, q, j, d, mu):
         b = Rm[h, col + 1, col]
         if b == 0.0:
             continue
-        hyp = np.hypot(a, b)
+        hyp = np.sqrt(a * a + b * b)
         cs = a / hyp
         sn = b / hyp
         for l2 in range(col, q - 1):
@@ -388,7 +419,7 @@ def _multipliers(Rm, h, q, e, u, mu):
 
 
 @_jit
-def _refactor(Jt, Rm, W, wq, nupd, J0t, h, nz, d, Mv, rs, re, crow, dv):
+def _refactor(Jt, Rm, W, wq, nupd, J0t, h, nz, d, Mv, rs, re, crow, dv, g):
     """Fresh factorisation of the current active set (rows found dependent are dropped)."""
     q_old = wq[h]
     for i in range(nz):
@@ -400,7 +431,7 @@ def _refactor(Jt, Rm, W, wq, nupd, J0t, h, nz, d, Mv, rs, re, crow, dv):
         k = crow[h, c >> 1]
         sg = 1.0 if c & 1 == 0 else -1.0
         _transform(Jt, h, nz, Mv, rs, re, k, sg, dv)
-        if _add_factor(Jt, Rm, h, q, dv, nz, d):
+        if _add_factor(Jt, Rm, h, q, dv, nz, d, g):
             W[h, q] = c
             q += 1
     wq[h] = q
@@ -589,14 +620,15 @@ def plan_from_y(y, N, A, B, rf, Q, R, Z, U, i_out):
 
 
 @_jit
-def _solve_horizon(h, x, rf, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q, R, ebox, vmax, toff,
-                   Jt, Rm, W, wq, nupd, cok, cw, cabs, counts, iters, y0, y, V, zdir, dv, r, mu, e, u, g, inw,
-                   warm):
+def _solve_horizon(h, x, rf, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q, R, ebox, vmax, A, B, EH,
+                   toff, Jt, Rm, W, wq, nupd, cok, cw, cabs, counts, iters, y0, y, V, dV, zdir, dv, r, mu, e,
+                   u, g, inw, warm):
     """Solve horizon index h; returns a status code (plan in ``y``)."""
     n = x.shape[0]
     m = R.shape[0]
     p = tb.shape[0]
     N = h + 1
+    voff = (G.shape[0] + 1) * n
     if cok[h]:
         margin, scale = _cert_eval(h, cw, cabs, tb, rf, N, x)
         if margin > TOL_CERT * (1.0 + scale):
@@ -615,7 +647,7 @@ def _solve_horizon(h, x, rf, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q
     if not warm:
         _cold(Jt, Rm, wq, nupd, J0t, h, nz, d)
     elif nupd[h] > REFACTOR_EVERY:
-        _refactor(Jt, Rm, W, wq, nupd, J0t, h, nz, d, Mv, rs, re, crow, dv)
+        _refactor(Jt, Rm, W, wq, nupd, J0t, h, nz, d, Mv, rs, re, crow, dv, g)
     q = wq[h]
     maxit = ITER_FACTOR * (2 * nrow + d) + ITER_MIN
     it = 0
@@ -633,10 +665,10 @@ def _solve_horizon(h, x, rf, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q
         worst = 0.0
         wc = -1
         ok = True
+        _values(y, N, n, m, voff, toff, A, B, EH, V)
         for i in range(nrow):
             k = crow[h, i]
-            vk = _row_dot(Mv, rs, re, k, y)
-            V[i] = vk
+            vk = V[k]
             if toff <= k < toff + p:
                 lk = tb[k - toff]
             else:
@@ -686,12 +718,12 @@ def _solve_horizon(h, x, rf, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q
                 k = crow[h, i]
                 if not inw[2 * i]:
                     lk = tb[k - toff] if toff <= k < toff + p else lo[k]
-                    sl = V[i] - lk
+                    sl = V[k] - lk
                     if sl < worst:
                         worst = sl
                         pc = 2 * i
                 if not inw[2 * i + 1]:
-                    su = hi[k] - V[i]
+                    su = hi[k] - V[k]
                     if su < worst:
                         worst = su
                         pc = 2 * i + 1
@@ -755,14 +787,16 @@ def _solve_horizon(h, x, rf, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q
                         zdir[a] += w * Jt[h, k2, a]
                 for a in range(d):
                     y[a] += t * zdir[a]
+                _values(zdir, N, n, m, voff, toff, A, B, EH, dV)
                 for i in range(nrow):
-                    V[i] += t * _row_dot(Mv, rs, re, crow[h, i], zdir)
+                    k = crow[h, i]
+                    V[k] += t * dV[k]
                 sp += t * d2
                 for j in range(q):
                     mu[j] -= t * r[j]
                 mup += t
                 if t2 <= t1:
-                    if not _add_factor(Jt, Rm, h, q, dv, nz, d):
+                    if not _add_factor(Jt, Rm, h, q, dv, nz, d, g):
                         failed = True
                         break
                     W[h, q] = pc
@@ -842,7 +876,8 @@ def solve_axis(hs, x, rf, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, EH, Eh, 
     U = np.zeros((H, Nm, m))
     Cr = crow.shape[1]
     y0 = np.empty(D)
-    V = np.empty(Cr)
+    V = np.empty(Mv.shape[0])
+    dV = np.empty(Mv.shape[0])
     zdir = np.empty(D)
     dv = np.empty(nzm)
     r = np.empty(nzm + 1)
@@ -855,13 +890,13 @@ def solve_axis(hs, x, rf, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, EH, Eh, 
         h = hs[ih]
         y = Y[ih]
         st = _solve_horizon(h, x, rf, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q, R, ebox, vmax,
-                            toff, Jt, Rm, W, wq, nupd, cok, cw, cabs, counts, iters, y0, y, V, zdir, dv, r,
-                            mu, e, u, g, inw, True)
+                            A, B, EH, toff, Jt, Rm, W, wq, nupd, cok, cw, cabs, counts, iters, y0, y, V, dV,
+                            zdir, dv, r, mu, e, u, g, inw, True)
         if st == ST_FALLBACK:
             counts[_C_COLD] += 1
             st = _solve_horizon(h, x, rf, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q, R, ebox,
-                                vmax, toff, Jt, Rm, W, wq, nupd, cok, cw, cabs, counts, iters, y0, y, V, zdir,
-                                dv, r, mu, e, u, g, inw, False)
+                                vmax, A, B, EH, toff, Jt, Rm, W, wq, nupd, cok, cw, cabs, counts, iters, y0, y,
+                                V, dV, zdir, dv, r, mu, e, u, g, inw, False)
         if st == ST_FALLBACK:
             counts[_C_FALLBACK] += 1
             _cold(Jt, Rm, wq, nupd, J0t, h, (h + 1) * m, n + (h + 1) * m)
