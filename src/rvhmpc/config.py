@@ -174,6 +174,9 @@ class VehicleConfig:
     """Known linear horizontal drag rate c [1/s] (a_drag = -c v), compensated by feed-forward (0 = none)."""
     drag_rate_z: float = 0.3
     """Known linear vertical drag rate [1/s], compensated by feed-forward (0 = none)."""
+    tilt_model: str = "hover"
+    """Sense of the tilt states of eq. (11): "flat" (horizontal acceleration over g with the held
+    vertical acceleration, exact) or "hover" (the paper's: b3_x / b3_z, the a_z tan(tilt) term left to W)."""
     disturbance_observer_tau: float = 1.5
     """Time constant of the unknown-acceleration (wind) estimator [s]; 0 turns it off."""
 
@@ -182,6 +185,8 @@ class VehicleConfig:
             v = getattr(self, name)
             if not (v > 0 and math.isfinite(v)):
                 raise ConfigError(f"{name}: must be a positive finite number")
+        if self.tilt_model not in ("flat", "hover"):
+            raise ConfigError(f"tilt_model: must be 'flat' or 'hover', got {self.tilt_model!r}")
         if not (self.disturbance_observer_tau == 0 or 0.05 <= self.disturbance_observer_tau <= 10):
             raise ConfigError("disturbance_observer_tau: must be 0 (off) or in [0.05, 10] s")
         if not (0 <= self.drag_rate < 5 and 0 <= self.drag_rate_z < 5):

@@ -2,17 +2,16 @@
 
 Per step:
 1. the vehicle state is split into the axis states of eq. (11): x1 = (p_x, v_x, theta),
-   x2 = (p_y, v_y, phi), x3 = (p_z, v_z). The model's tilt states are taken in the *flat* sense of
-   differential flatness: eq. (11) says v_x_dot = g theta and v_y_dot = -g phi, so we define
-   theta := a_x / g and phi := -a_y / g, the horizontal accelerations the held thrust produces. With
-   thrust T along the thrust axis b3 (third column of R) and T b3_z / m = g + a_z,
-   a_x = (g + a_z) b3_x / b3_z, so theta = (1 + a_z / g) b3_x / b3_z and phi = -(1 + a_z / g) b3_y / b3_z,
-   with a_z the vertical acceleration currently commanded. At hover (a_z = 0, small angles) these are the
-   pitch and roll; away from hover they keep eq. (11) exact for the translational dynamics, so the
-   (1 + a_z/g) tan(tilt) effect is not left to the disturbance set. A known linear drag
-   a_drag = -c v (rotor drag, ``vehicle.drag_rate``) is folded in the same way: the horizontal
-   acceleration is (g + a_z) b3_x / b3_z - c v_x, so theta = ((g + a_z) b3_x / b3_z - c v_x) / g, and the
-   thrust command adds c v back (a feed-forward that keeps eq. (11) exact for the drag it knows);
+   x2 = (p_y, v_y, phi), x3 = (p_z, v_z). Eq. (11) says v_x_dot = g theta and v_y_dot = -g phi; with
+   thrust T along the thrust axis b3 (third column of R) and T b3_z / m = g + a_z, the true horizontal
+   acceleration is a_x = (g + a_z) b3_x / b3_z - c v_x (c: a known linear drag rate,
+   ``vehicle.drag_rate``). Two senses of the tilt states (``vehicle.tilt_model``):
+   - "hover" (default, the paper's): theta = b3_x / b3_z - c v_x / g, phi = -(b3_y / b3_z - c v_y / g);
+     the a_z tan(tilt) term is left to the disturbance set, as the paper's remark on linearisation says;
+   - "flat": theta = a_x / g, phi = -a_y / g, with a_z the vertical acceleration currently held; exact
+     for the translational dynamics, but at low thrust it asks for large rotations that the rate limit
+     can clip (in our RotorPy campaign 18/20 landings against 20/20 for "hover").
+   The drag term makes eq. (11) exact for the drag the controller knows (a feed-forward);
    Optionally (``vehicle.disturbance_observer_tau`` > 0) an unknown, slowly varying acceleration d
    (steady wind, a payload, thrust-model error) is estimated from the velocity change over each period,
    d_k = (1 - alpha) d_{k-1} + alpha ((v_k - v_{k-1}) / dt - a_model), alpha = dt / tau, while the
@@ -22,12 +21,12 @@ Per step:
    paper leaves wind to W);
 2. the robust VH-MPC (:class:`rvhmpc.mpc.vhmpc.RobustVHMPC`) solves every axis for every candidate N
    and picks N* = argmin gamma N + sum_i J_i (eq. 13). The reference tilt (the deck normal n) is
-   mapped the same way at a_z = 0: theta_ref = n_x / n_z, phi_ref = -n_y / n_z;
+   mapped the same way: theta_ref = n_x / n_z, phi_ref = -n_y / n_z;
 3. the axis inputs (theta_dot, phi_dot, a_z) become a collective thrust and body rates:
    - thrust T = m (g + a_z + c_z v_z) / b3_z, so the vertical acceleration is exactly a_z, clipped to
      [0, T_max];
    - the thrust axis that realises the tilt states at the end of the period,
-     b3_end ~ [g theta_end + c v_x, -g phi_end + c v_y, g + a_z + c_z v_z] with
+     b3_end ~ [g theta_end + c v_x, -g phi_end + c v_y, g] ("hover"; g + a_z + c_z v_z for "flat") with
      theta_end = theta + theta_dot dt, is reached by
      rotating at b3_dot = (b3_end - b3) / dt (world frame); since b3_dot = R (omega x e3) =
      R [q, -p, 0]', the body rates are p = -(R' b3_dot)_y, q = (R' b3_dot)_x. At hover this is
@@ -70,6 +69,7 @@ def axis_states(
     a_z: float = 0.0,
     drag_rate: float = 0.0,
     d_hat: NDArray[np.float64] | None = None,
+    flat: bool = True,
     g: float = GRAVITY,
 ) -> dict[str, NDArray[np.float64]]:
     """The axis states of eq. (11), tilt states in the flat sense (module docstring, step 1).
@@ -83,13 +83,18 @@ def axis_states(
         Known linear horizontal drag rate c (a_drag = -c v).
     d_hat : (3,) ndarray  [m/s^2], optional
         Estimated unknown acceleration (world frame).
+    flat : bool
+        True: the full flat sense, with the held vertical acceleration (1 + a_z / g). False: the hover
+        sense of the paper, theta = b3_x / b3_z (+ drag and estimate terms), the (a_z / g) tan(tilt)
+        effect being left to the disturbance set.
     """
     d = np.zeros(3) if d_hat is None else np.asarray(d_hat, float)
     b3 = vehicle.rotation[:, 2]
     bz = max(float(b3[2]), MIN_B3Z)
     p, v = np.asarray(vehicle.position), np.asarray(vehicle.velocity)
-    ax = (g + a_z) * b3[0] / bz - drag_rate * v[0] + d[0]
-    ay = (g + a_z) * b3[1] / bz - drag_rate * v[1] + d[1]
+    lift = (g + a_z) if flat else g
+    ax = lift * b3[0] / bz - drag_rate * v[0] + d[0]
+    ay = lift * b3[1] / bz - drag_rate * v[1] + d[1]
     return {
         "x": np.array([p[0], v[0], ax / g]),
         "y": np.array([p[1], v[1], -ay / g]),
@@ -118,6 +123,7 @@ def axis_inputs_to_command(
     drag_rate: float = 0.0,
     drag_rate_z: float = 0.0,
     d_hat: NDArray[np.float64] | None = None,
+    flat: bool = True,
     g: float = GRAVITY,
 ) -> Command:
     """Collective thrust and body rates from (theta_dot, phi_dot, a_z) (module docstring, step 3).
@@ -139,6 +145,8 @@ def axis_inputs_to_command(
         Known linear drag rates (horizontal, vertical) compensated by feed-forward.
     d_hat : (3,) ndarray  [m/s^2], optional
         Estimated unknown acceleration, compensated by feed-forward.
+    flat : bool
+        The tilt-state sense, as in :func:`axis_states`.
     """
     d = np.zeros(3) if d_hat is None else np.asarray(d_hat, float)
     theta_dot, phi_dot, a_z = (float(v) for v in u)
@@ -148,7 +156,7 @@ def axis_inputs_to_command(
     phi_end = float(x["y"][2]) + phi_dot * dt
     vel = np.asarray(vehicle.velocity, float)
     fz = max(g + a_z + drag_rate_z * vel[2] - d[2], 0.1 * g)
-    f = np.array([g * theta_end + drag_rate * vel[0] - d[0], -g * phi_end + drag_rate * vel[1] - d[1], fz])
+    f = np.array([g * theta_end + drag_rate * vel[0] - d[0], -g * phi_end + drag_rate * vel[1] - d[1], fz if flat else g])
     b3_end = f / np.linalg.norm(f)
     body = R.T @ (b3_end - b3)  # rotation needed over the period, as a small body-frame rotation
     delta = np.array([-body[1], body[0]])  # (p, q) integrated over dt
@@ -194,6 +202,7 @@ class UAVController:
     def __init__(self, cfg: Config, tubes: Mapping[str, AxisTube], rate_tau: float | None = None) -> None:
         self.cfg = cfg
         self.rate_tau = cfg.vehicle.rate_time_constant if rate_tau is None else float(rate_tau)
+        self.flat = cfg.vehicle.tilt_model == "flat"
         self.tubes = dict(tubes)
         qps: dict[str, AxisQP] = {a: t.to_axis_qp(cfg.mpc.N_max) for a, t in self.tubes.items()}
         dN = None if cfg.mpc.dN < 0 else cfg.mpc.dN
@@ -240,7 +249,7 @@ class UAVController:
         """
         v = self.cfg.vehicle
         self._observe(vehicle)
-        x = axis_states(vehicle, self._a_z, v.drag_rate, self.d_hat)
+        x = axis_states(vehicle, self._a_z, v.drag_rate, self.d_hat, self.flat)
         e = np.asarray(vehicle.position, float) - np.asarray(p_hold, float)
         vel = np.asarray(vehicle.velocity, float)
         a_des = -HOVER_KP * e - HOVER_KD * vel
@@ -256,7 +265,7 @@ class UAVController:
         yaw_cmd = self.yaw_rate(vehicle, yaw, 0.0)
         cmd = axis_inputs_to_command(
             u, x, vehicle, yaw_cmd, v.mass, v.max_thrust, self.cfg.mpc.dt, self.rate_tau, v.drag_rate,
-            v.drag_rate_z, self.d_hat,
+            v.drag_rate_z, self.d_hat, self.flat,
         )
         self._a_z = float(u[2])
         return cmd
@@ -294,7 +303,7 @@ class UAVController:
         """
         v = self.cfg.vehicle
         if x is None:
-            x = axis_states(vehicle, self._a_z, v.drag_rate, self.d_hat)  # d_hat frozen while landing
+            x = axis_states(vehicle, self._a_z, v.drag_rate, self.d_hat, self.flat)  # d_hat frozen while landing
         else:
             x = dict(x)
         rx, ry = flat_tilt_reference(ref)
@@ -303,7 +312,7 @@ class UAVController:
         yaw_cmd = self.yaw_rate(vehicle, float(deck_now.euler[2]), float(deck_now.euler_rate[2]))
         cmd = axis_inputs_to_command(
             u, x, vehicle, yaw_cmd, v.mass, v.max_thrust, self.cfg.mpc.dt, self.rate_tau, v.drag_rate, v.drag_rate_z,
-            self.d_hat,
+            self.d_hat, self.flat,
         )
         self._a_z = float(u[2])
         return ControlOutput(command=cmd, mpc=res, x=x, yaw_rate_cmd=yaw_cmd, ref={"x": rx, "y": ry, "z": ref.z})

@@ -19,6 +19,7 @@ import dataclasses
 import json
 import logging
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -87,7 +88,9 @@ class CvxpySolver:
             xp.value, rp.value = x, r[: N + 1]
             t0 = time.perf_counter()
             try:
-                prob.solve(solver=self.solver, warm_start=True)
+                with warnings.catch_warnings():  # OSQP's "inaccurate" is part of what this baseline is
+                    warnings.simplefilter("ignore", UserWarning)
+                    prob.solve(solver=self.solver, warm_start=True)
                 status = prob.status
             except Exception as exc:  # a naive user's code would see this as a failure
                 status = f"error: {exc}"

@@ -5,7 +5,19 @@ Implements :class:`rvhmpc.mpc.types.HorizonSolver` for the condensed problem of
 optimum of the convex QP, certified by its KKT conditions or by DAQP, and every "infeasible" is proven
 (DAQP's infeasible exit flag or a Farkas certificate); nothing is approximated or guessed.
 
-Algorithm of one call (candidate horizons stacked along a leading axis):
+Two backends (``FastSolverSettings.backend``):
+
+* **"numba" (default).** All requested horizons of the axis are solved in ONE call of the compiled kernel
+  :func:`rvhmpc.mpc.kernels.solve_axis`: a Goldfarb-Idnani dual active-set method on the condensed QP with
+  the terminal equality (eq. 7f) eliminated by a null-space basis, warm-started from each horizon's last
+  active set and factorisation, every optimum KKT-verified and every infeasibility proven by a Farkas
+  certificate built from the dual ray (certificates are stored and re-checked at later calls). A horizon
+  the kernel cannot settle (iteration limit, failed verification, inconclusive certificate -- after a cold
+  retry) is solved by the DAQP path below (step 3), so no verdict ever rests on an unverified iterate.
+  numba is imported lazily; the kernels compile on first use and are cached on disk (``cache=True``).
+* **"daqp".** The numpy/DAQP algorithm below (also used when numba cannot be imported).
+
+Algorithm of one call of the "daqp" backend (candidate horizons stacked along a leading axis):
 
 1. **Infeasibility certificates.** A horizon that DAQP found infeasible at two consecutive calls gets a
    Farkas certificate (lambda >= 0, nu) with lambda' G + nu' C = rho ~ 0 (G: one-sided inequality rows,
@@ -33,6 +45,7 @@ one-step time-shifted active set were tried and measured slower on the replayed 
 
 from __future__ import annotations
 
+import importlib
 import logging
 import math
 from collections import Counter
@@ -99,7 +112,7 @@ class FastSolverSettings:
         DAQP ``iter_limit``.
     """
 
-    backend: str = "daqp"
+    backend: str = "numba"
     direct_max: int = 4
     certificates: bool = True
     daqp_primal_tol: float = 1e-10
@@ -134,12 +147,13 @@ class FastSolver:
     cond : rvhmpc.mpc.condensed.CondensedAxis
         Offline condensed data.
     counts : collections.Counter
-        How horizons were settled since the last :meth:`reset_stats` ("certificate", "verified",
-        "daqp", "daqp-infeasible", "solver-error", "daqp-cold").
+        How horizons were settled since the last :meth:`reset_stats` (see the property's docstring).
     times : dict[str, float]
         Cumulative wall time [s] per stage since the last :meth:`reset_stats`: "prep" (input checks),
         "certificate" (certificate checks), "build" (y0 and new K, P A_W'), "verify", "daqp" (DAQP solves,
         including "certgen", the computation of new certificates) and "output" (costs, result objects).
+        Numba backend: "prep", "kernel" (the compiled call: all horizons, plans and costs), "daqp"
+        (fallback horizons), "certgen" (unused) and "output" (result objects).
 
     Notes
     -----
@@ -239,7 +253,7 @@ class FastSolver:
     def _init_kernel(self) -> None:
         """Import the numba kernels lazily and build their offline data (no compilation happens here)."""
         try:
-            from rvhmpc.mpc import kernels
+            kernels = importlib.import_module("rvhmpc.mpc.kernels")
         except ImportError as exc:  # numba missing or broken
             logger.warning("axis %s: numba backend unavailable (%s); using the DAQP backend", self.qp.name, exc)
             return
@@ -340,7 +354,8 @@ class FastSolver:
         dq = sum(h.bu.nbytes + h.bl.nbytes + h.sense.nbytes + h.to_vals.nbytes for _, h in built)
         dq += sum(8 * self.cond.d(N) ** 2 for N, _ in built)  # DAQP's copies of H_N
         if self._kdata is not None:
-            dq += self._kdata.nbytes() + self._kstate.nbytes()
+            c = self.cond
+            dq += self._kdata.nbytes(shared=(c.G, c.P, c.Mv)) + self._kstate.nbytes()
         return int(self.cond.nbytes() + own + dq)
 
     def reset_stats(self) -> None:

@@ -144,8 +144,11 @@ class KernelData:
                 self.lo, self.hi, self.EH, self.Eh, self.Q, self.R, self.ebox, self.vmax, self.A, self.B,
                 self.toff)
 
-    def nbytes(self) -> int:
-        return int(sum(a.nbytes for a in self.args() if isinstance(a, np.ndarray)))
+    def nbytes(self, shared: tuple = ()) -> int:
+        """Bytes of the arrays, not counting those in ``shared`` (e.g. the condensed axis' own arrays)."""
+        return int(sum(
+            a.nbytes for a in self.args() if isinstance(a, np.ndarray) and not any(a is b for b in shared)
+        ))
 
 
 @dataclass
@@ -663,7 +666,6 @@ def _solve_horizon(h, x, rf, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q
         for jj in range(q):
             inw[W[h, jj]] = True
         worst = 0.0
-        wc = -1
         ok = True
         _values(y, N, n, m, voff, toff, A, B, EH, V)
         for i in range(nrow):
@@ -679,14 +681,12 @@ def _solve_horizon(h, x, rf, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q
                     ok = False
             elif sl < worst:
                 worst = sl
-                wc = 2 * i
             su = hi[k] - vk
             if inw[2 * i + 1]:
                 if abs(su) > TOL_PRIMAL:
                     ok = False
             elif su < worst:
                 worst = su
-                wc = 2 * i + 1
         mabs = 0.0
         mmin = 0.0
         for jj in range(q):
