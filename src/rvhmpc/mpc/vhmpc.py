@@ -227,7 +227,8 @@ class RobustVHMPC:
         sols = self._solve(xm, rm, window)
         evaluated = list(window)
         fallback = False
-        best = self._pick(sols)
+        tables = self._tables(sols)
+        best = self._pick(tables)
         lo, hi = window[0], window[-1]
         while best is None and (lo > 1 or hi < self.N_max):
             fallback = True
@@ -237,12 +238,14 @@ class RobustVHMPC:
             for name in sols:
                 sols[name].extend(more[name])
             evaluated.extend(new)
-            best = self._pick(sols)
-        costs, axis_cost, feas, sstat = self._tables(sols)
+            tables = self._tables(sols)
+            best = self._pick(tables)
+        costs, axis_cost, feas, sstat = tables
         if best is not None:
             N = best
-            z = {a: next(s for s in sols[a] if s.N == N).z for a in self.qps}
-            v = {a: next(s for s in sols[a] if s.N == N).v for a in self.qps}
+            chosen = {a: next(s for s in sols[a] if s.N == N) for a in self.qps}
+            z = {a: chosen[a].z for a in self.qps}
+            v = {a: chosen[a].v for a in self.qps}
             u = {}
             for a, qp in self.qps.items():
                 ua = v[a][0] + qp.K @ (xm[a] - z[a][0])
@@ -277,20 +280,23 @@ class RobustVHMPC:
             solve_time=time.perf_counter() - t0,
         )
 
-    def _pick(self, sols: dict[str, list[HorizonSolution]]) -> int | None:
-        costs, _, feas, _ = self._tables(sols)
+    def _pick(self, tables: tuple) -> int | None:
+        """The feasible N of least gamma N + sum_i J_i (ties: the shorter horizon)."""
+        costs, _, feas, _ = tables
         ok = [N for N, f in feas.items() if f]
         if not ok:
             return None
         return min(ok, key=lambda N: (costs[N], N))
 
-    def _tables(self, sols):
-        Ns = sorted({s.N for lst in sols.values() for s in lst})
-        axis_cost = {a: {s.N: s.cost for s in lst} for a, lst in sols.items()}
-        sstat = {a: {s.N: s.status for s in lst} for a, lst in sols.items()}
-        feas = {N: all(next(s for s in sols[a] if s.N == N).feasible for a in sols) for N in Ns}
+    def _tables(self, sols: dict[str, list[HorizonSolution]]) -> tuple:
+        """Per-N tables: total cost, per-axis cost, joint feasibility, per-axis solver status."""
+        by_n = {a: {s.N: s for s in lst} for a, lst in sols.items()}
+        Ns = sorted(next(iter(by_n.values())))
+        axis_cost = {a: {N: d[N].cost for N in Ns} for a, d in by_n.items()}
+        sstat = {a: {N: d[N].status for N in Ns} for a, d in by_n.items()}
+        feas = {N: all(d[N].feasible for d in by_n.values()) for N in Ns}
         costs = {
-            N: (self.gamma * N + sum(axis_cost[a][N] for a in sols)) if feas[N] else float("inf") for N in Ns
+            N: (self.gamma * N + sum(axis_cost[a][N] for a in by_n)) if feas[N] else float("inf") for N in Ns
         }
         return costs, axis_cost, feas, sstat
 
