@@ -66,8 +66,8 @@ def test_reference_matches_cvxpy(axis_qps, axis):
         n_feasible += 1
         scale = max(1.0, abs(prob.value))
         assert abs(sol.cost - prob.value) <= TOL * scale
-        np.testing.assert_allclose(sol.v[0], v.value[0], atol=TOL * 10)
-        np.testing.assert_allclose(sol.z[0], z.value[0], atol=TOL * 10)
+        np.testing.assert_allclose(sol.v[0], v.value[0], atol=TOL)
+        np.testing.assert_allclose(sol.z[0], z.value[0], atol=TOL)
         active = np.sum(np.abs(sol.v) >= qp.v_hi - 1e-6) + np.sum(
             np.abs(sol.z[:-1, 1:]) >= qp.z_hi[1:] - 1e-6
         )
