@@ -98,10 +98,22 @@ def test_land_cli_writes_report(tmp_path, capsys):
 def test_command_segments_apply_the_delay():
     a = Command(20.0, np.zeros(3), np.zeros(3))
     b = Command(21.0, np.ones(3), np.ones(3))
-    assert command_segments(None, b, 0.02, 0.05) == [(b, 0.05)]
-    seg = command_segments(a, b, 0.02, 0.05)
-    assert seg[0] == (a, 0.02) and seg[1][0] is b and seg[1][1] == pytest.approx(0.03)
-    assert command_segments(a, b, 0.08, 0.05) == [(a, 0.05)]
+    c = Command(22.0, np.ones(3), np.ones(3))
+    # no command yet: the first applies at once
+    seg, act = command_segments(None, [(0.0, b)], 0.0, 0.05)
+    assert seg == [(b, 0.05)] and act is b
+    # 20 ms delay: the previous command for 20 ms, then the new one
+    pending = [(0.07, b)]
+    seg, act = command_segments(a, pending, 0.05, 0.05)
+    assert seg[0][0] is a and seg[0][1] == pytest.approx(0.02) and seg[1][0] is b and act is b and not pending
+    # 120 ms delay (longer than a period): nothing new for two periods, then the command at t + 0.12
+    pending = [(0.12, b), (0.17, c)]
+    seg, act = command_segments(a, pending, 0.0, 0.05)
+    assert seg == [(a, 0.05)] and act is a and len(pending) == 2
+    seg, act = command_segments(a, pending, 0.05, 0.05)
+    assert len(seg) == 1 and seg[0][0] is a and seg[0][1] == pytest.approx(0.05)
+    seg, act = command_segments(a, pending, 0.10, 0.05)
+    assert seg[0][0] is a and seg[0][1] == pytest.approx(0.02) and seg[1][0] is b and pending == [(0.17, c)]
 
 
 def test_delay_changes_the_rotorpy_run(cfg, tubes):

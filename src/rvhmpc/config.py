@@ -271,7 +271,7 @@ class ScenarioConfig:
                     "delay: must be 'none', 'measured' or a number of seconds such as '0.02'"
                 ) from None
             if not (0 <= d < 1):
-                raise ConfigError("delay: a fixed delay must be in [0, 1) s")
+                raise ConfigError("delay: a fixed delay must be in [0, 1) s (it may exceed the period)")
         if any(not math.isfinite(v) for v in self.initial_offset):
             raise ConfigError("initial_offset: must be finite")
 

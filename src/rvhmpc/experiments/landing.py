@@ -6,9 +6,10 @@ The loop at the control rate (dt = 0.05 s):
 2. :func:`landing_reference` turns the prediction into r(k + j) (deck + h_gear n, deck velocity +
    v_z_land n, tilt of the deck normal);
 3. :class:`UAVController` solves the axis problems and returns thrust and body rates;
-4. the plant holds the command for one period. With a computation delay (``scenario.delay``), the
-   previous command is held for the delay (the measured solve time, or a fixed value) and the new one
-   for the rest of the period, as an onboard computer would apply it (the paper's Table IV effect);
+4. the plant holds the command for one period. With a computation delay (``scenario.delay``: the
+   measured solve time, or a fixed value, possibly longer than a period), a command computed at t_k
+   takes effect at t_k + delay and the previous one stays in force until then, as on an onboard computer
+   (the paper's Table IV effect, where 147 ms for all horizons meant 0 % success);
 5. touchdown (a landing-gear foot on the moving deck plane) ends the run.
 
 Before the landing starts the EKF observes the deck for ``OBSERVE_TIME`` seconds, and the vehicle
@@ -79,6 +80,8 @@ log = logging.getLogger(__name__)
 OBSERVE_TIME = 20.0
 #: Deck pose measurement noise (std) [m], [rad].
 POSITION_NOISE, ANGLE_NOISE = 0.01, 0.01
+#: Times closer than this are the same instant [s].
+TIME_EPS = 1e-9
 #: Plant sub-steps between touchdown checks (RotorPy) [s].
 TOUCHDOWN_CHECK_DT = 0.01
 
@@ -290,17 +293,38 @@ def _delay(cfg: Config, measured: float) -> float:
     if d == "none":
         return 0.0
     if d == "measured":
-        return min(measured, cfg.mpc.dt)
-    return min(float(d), cfg.mpc.dt)
+        return measured
+    return float(d)
 
 
-def command_segments(prev: Command | None, cmd: Command, delay: float, dt: float) -> list[tuple[Command, float]]:
-    """How a period is applied with a computation delay: the previous command for ``delay`` seconds,
-    then the new one for the rest (the first command, with no predecessor, applies at once)."""
-    if prev is None or delay <= 0.0:
-        return [(cmd, dt)]
-    delay = min(delay, dt)
-    return [(prev, delay), (cmd, dt - delay)] if delay < dt else [(prev, dt)]
+def command_segments(
+    active: Command | None, pending: list[tuple[float, Command]], t: float, dt: float
+) -> tuple[list[tuple[Command, float]], Command | None]:
+    """How the period [t, t + dt] is applied with computation delays (which may exceed dt).
+
+    ``pending`` holds (t_apply, command) in time order: each command computed at some t_k takes effect
+    at t_k + delay, and stays until the next one takes effect, as on an onboard computer whose result
+    reaches the autopilot when it is done (the paper's Table IV effect). The commands taking effect in
+    the period are removed from ``pending``.
+
+    Returns
+    -------
+    segments : list of (Command, duration [s])
+    active : Command
+        The command in force at the end of the period.
+    """
+    segments: list[tuple[Command, float]] = []
+    cur, end = t, t + dt
+    while pending and pending[0][0] <= end - TIME_EPS:
+        t_apply, cmd = pending.pop(0)
+        if active is not None and t_apply > cur + TIME_EPS:
+            segments.append((active, t_apply - cur))
+            cur = t_apply
+        active = cmd
+    if active is None:  # pragma: no cover - the first command always applies within its period
+        raise RuntimeError("no command in force")
+    segments.append((active, end - cur))
+    return segments, active
 
 
 def run_landing(
@@ -373,12 +397,15 @@ def run_landing(
     )
     ctl = UAVController(cfg, tubes)
     vehicle = plant.state
+    hover_cmd: Command | None = None
     for _ in range(n_hover):  # position hold before the landing is enabled
-        vehicle = plant.step(ctl.hover_command(vehicle, start.position, float(d0.euler[2])), dt)
+        hover_cmd = ctl.hover_command(vehicle, start.position, float(d0.euler[2]))
+        vehicle = plant.step(hover_cmd, dt)
     steps: list[StepLog] = []
     traj: list[list[float]] = []
     total_cost = 0.0
-    prev_cmd: Command | None = None
+    active_cmd: Command | None = hover_cmd
+    pending: list[tuple[float, Command]] = []
     td: TouchdownReport | None = None
     k_max = int(math.ceil(cfg.scenario.t_max / dt))
     for k in range(k_max):
@@ -431,8 +458,9 @@ def run_landing(
             )
         )
         # Apply: with a delay the previous command is held first.
-        segments = command_segments(prev_cmd, cmd, _delay(cfg, res.solve_time), dt)
-        prev_cmd = cmd
+        delay = _delay(cfg, res.solve_time) if active_cmd is not None else 0.0
+        pending.append((t + delay, cmd))
+        segments, active_cmd = command_segments(active_cmd, pending, t, dt)
         for c, dur in segments:
             if linear:
                 vehicle = plant.step(c, dt)  # the linear plant steps exactly one period
