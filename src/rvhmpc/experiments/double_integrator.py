@@ -211,9 +211,6 @@ def cost_map(gamma: float, dN: int = 2, seed: int = 0, k_max: int = 60) -> list[
 
 def plot_fig2(ex: DIExample, runs: dict[str, DIRun], path: Path) -> Path:
     """Fig. 2: trajectories in the (p, v) plane with X, X - E and the tube along the robust run."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.patches import Polygon, Rectangle
 
@@ -253,9 +250,6 @@ def plot_fig2(ex: DIExample, runs: dict[str, DIRun], path: Path) -> Path:
 
 def plot_cost_maps(maps: dict[float, list[StepResult]], path: Path) -> Path:
     """Fig. 3 analogue: cost of each evaluated horizon per step; chosen (red dots), infeasible (magenta x)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, len(maps), figsize=(5 * len(maps), 4), sharey=True)

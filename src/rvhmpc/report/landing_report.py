@@ -203,9 +203,6 @@ def plot_trajectory_3d(result: LandingResult) -> Figure:
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
@@ -366,9 +363,6 @@ def plot_states(result: LandingResult) -> Figure:
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     steps = result.steps
@@ -477,9 +471,6 @@ def plot_cost_per_horizon(result: LandingResult) -> Figure:
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     steps = result.steps
@@ -692,9 +683,6 @@ def write_landing_report(result: LandingResult, out_dir: str | Path) -> list[Pat
     list of Path
         The written files, in the order Fig. 7, Fig. 8, Fig. 9, summary.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     out = Path(out_dir)
