@@ -10,7 +10,6 @@ import math
 import numpy as np
 import pytest
 
-from rvhmpc.config import load_config
 from rvhmpc.errors import ConfigError
 from rvhmpc.experiments.landing import LandingOutcome, command_segments, run_landing
 from rvhmpc.plants import Command

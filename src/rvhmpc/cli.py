@@ -14,7 +14,6 @@ import logging
 import os
 import sys
 from importlib import resources
-from pathlib import Path
 
 from rvhmpc.errors import RvhmpcError
 

@@ -41,7 +41,6 @@ from rvhmpc.mpc.vhmpc import StepStatus
 from rvhmpc.platform import (
     DeckEKF,
     DeckMotion,
-    DeckState,
     EKFConfig,
     landing_reference,
     motion_bounds,
@@ -421,8 +420,7 @@ def run_landing(
         res = out.mpc
         if k == 0 and res.status is StepStatus.SAFE_INPUT:
             infeasible_axes = [
-                a for a in ("x", "y", "z") if not any(s != "infeasible" for s in [res.solver_status[a].get(N, "infeasible") for N in res.evaluated])
-                or all(res.axis_cost[a][N] == math.inf for N in res.evaluated)
+                a for a in ("x", "y", "z") if all(math.isinf(res.axis_cost[a][N]) for N in res.evaluated)
             ]
             msg = (
                 f"initial state infeasible: no horizon N <= {N_max} ({N_max * dt:.2f} s) reaches the deck within "

@@ -29,7 +29,7 @@ import enum
 import logging
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Mapping
 
 import numpy as np
 from numpy.typing import NDArray
