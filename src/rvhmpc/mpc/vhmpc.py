@@ -301,11 +301,13 @@ class RobustVHMPC:
         return costs, axis_cost, feas, sstat
 
     def _clip(self, axis: str, u: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The input clipped to U; a non-finite input (never expected from the solvers) becomes 0."""
         um = self.u_max[axis]
-        if not np.all(np.isfinite(u)):
-            raise FloatingPointError(f"axis {axis}: non-finite input from the solver")  # pragma: no cover
-        clipped = np.clip(u, -um, um)
-        if np.max(np.abs(clipped - u)) > INPUT_TOL:
+        if not np.isfinite(u).all():  # pragma: no cover - a last line of defence: never emit NaN
+            log.error("axis %s: non-finite input %s replaced by 0", axis, u)
+            u = np.zeros_like(u)
+        clipped = np.minimum(np.maximum(u, -um), um)
+        if log.isEnabledFor(logging.DEBUG) and np.max(np.abs(clipped - u)) > INPUT_TOL:
             log.debug("axis %s: input clipped to U by %.2e", axis, float(np.max(np.abs(clipped - u))))
         return clipped
 
