@@ -165,3 +165,21 @@ def test_bad_step_input(axis_qps):
     multi = RobustVHMPC(axis_qps, solver="reference")
     with pytest.raises(ValueError, match="missing axes"):
         multi.step({"x": np.zeros(3)}, {"x": r})
+
+
+def test_a_nan_plan_never_reaches_the_output(axis_qps):
+    """Last line of defence: a (buggy) solver returning NaN gives a finite, bounded input."""
+    from rvhmpc.mpc.types import HorizonSolution
+
+    class NaNSolver:
+        def __init__(self, qp):
+            self.qp = qp
+
+        def solve(self, x, r, horizons):
+            n = self.qp.n
+            return [HorizonSolution(N, True, 1.0, np.full((N + 1, n), np.nan), np.full((N, 1), np.nan), "optimal")
+                    for N in horizons]
+
+    ctl = RobustVHMPC(axis_qps["x"], solver=NaNSolver, u_max={"x": [3.8]})
+    res = ctl.step(np.zeros(3), np.zeros((31, 3)))
+    assert np.all(np.isfinite(res.u["x"])) and abs(res.u["x"][0]) <= 3.8

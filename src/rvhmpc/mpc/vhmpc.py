@@ -303,7 +303,7 @@ class RobustVHMPC:
     def _clip(self, axis: str, u: NDArray[np.float64]) -> NDArray[np.float64]:
         """The input clipped to U; a non-finite input (never expected from the solvers) becomes 0."""
         um = self.u_max[axis]
-        if not np.isfinite(u).all():  # pragma: no cover - a last line of defence: never emit NaN
+        if not np.isfinite(u).all():  # a last line of defence: never emit NaN
             log.error("axis %s: non-finite input %s replaced by 0", axis, u)
             u = np.zeros_like(u)
         clipped = np.minimum(np.maximum(u, -um), um)
