@@ -32,12 +32,8 @@ from rvhmpc.mpc.types import AxisQP
 from rvhmpc.mpc.vhmpc import RobustVHMPC, StepResult, StepStatus
 from rvhmpc.models import ContinuousLTI, dlqr
 from rvhmpc.sets import Polytope
-from rvhmpc.tube.certificate import certify_rpi
-from rvhmpc.tube.design import tighten
+from rvhmpc.tube.design import design_rpi_set, tighten
 from rvhmpc.tube.disturbance import BoxImage
-from rvhmpc.tube.ellipsoid import invariant_ellipsoid
-from rvhmpc.tube.normals import ellipsoid_normals
-from rvhmpc.tube.rpi import one_step_rpi
 
 __all__ = ["DIExample", "DIRun", "cost_map", "double_integrator_example", "run_example_cli"]
 
@@ -89,24 +85,13 @@ class DIRun:
     infeasible_at: int | None = None
 
 
-def _tube(A: NDArray, B: NDArray, K: NDArray, W: BoxImage) -> Polytope:
-    A_cl = A + B @ K
-    P = invariant_ellipsoid(A_cl, W.vertices()).P
-    H = ellipsoid_normals(P, TubeConfig().n_rotations)
-    h = one_step_rpi(A_cl, H, np.asarray(W.support(H))).h * (1 + TubeConfig().rpi_inflation)
-    E = Polytope(H, h)
-    if not certify_rpi(E, A_cl, W.support, TubeConfig().certificate_tol).ok:  # pragma: no cover
-        raise RuntimeError("double-integrator tube failed its certificate")
-    return E
-
-
 def double_integrator_example() -> DIExample:
     """Build the Fig. 2 problem (see the module docstring for the numbers)."""
     sys_d = ContinuousLTI(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]])).discretize(DT)
     Q, R = np.eye(2), np.eye(1)
     K, _ = dlqr(sys_d.A, sys_d.B, Q, R)
     W = BoxImage(np.eye(2), W_MAX)
-    E = _tube(sys_d.A, sys_d.B, K, W)
+    E = design_rpi_set(sys_d.A + sys_d.B @ K, W, TubeConfig(), name="double integrator").E
     # X is not symmetric in p: shift p by its centre to use the symmetric-box tightening.
     centre = 0.5 * (P_MIN + P_MAX)
     half = np.array([0.5 * (P_MAX - P_MIN), V_MAX])

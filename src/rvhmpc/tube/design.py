@@ -38,7 +38,7 @@ from rvhmpc.tube.mrpi import MRPIOuter, mrpi_outer
 from rvhmpc.tube.normals import ellipsoid_normals
 from rvhmpc.tube.rpi import one_step_rpi
 
-__all__ = ["AxisTube", "design_axis_tube", "design_tubes", "tighten"]
+__all__ = ["AxisTube", "RPISet", "design_axis_tube", "design_rpi_set", "design_tubes", "tighten"]
 
 log = logging.getLogger(__name__)
 
@@ -180,6 +180,55 @@ def tighten(
     return z_lo, z_hi, v_lo, v_hi
 
 
+@dataclass(frozen=True)
+class RPISet:
+    """A certified RPI set of e+ = A_cl e + w (steps 3-6 of the module docstring)."""
+
+    E: Polytope
+    ellipsoid_P: NDArray[np.float64] | None
+    lp_time: float
+    certificate: RPICertificate
+
+
+def design_rpi_set(A_cl: NDArray[np.float64], W: BoxImage, tube: TubeConfig, name: str = "tube") -> RPISet:
+    """Steps 3-6: invariant ellipsoid, its facet normals, Trodden's one-step LP, the certificate.
+
+    Parameters
+    ----------
+    A_cl : (n, n) ndarray
+        Schur-stable A + BK.
+    W : BoxImage
+        Discrete disturbance set.
+    tube : TubeConfig
+    name : str
+        Used in the error message.
+
+    Raises
+    ------
+    TubeCertificateError
+        When the certificate fails (the set is not returned).
+    """
+    n = A_cl.shape[0]
+    if np.max(W.w_max) == 0.0:
+        # No disturbance: the tube collapses to the origin, E = {0}.
+        E = Polytope(np.vstack([np.eye(n), -np.eye(n)]), np.zeros(2 * n))
+        P = None
+        lp_time = 0.0
+    else:
+        P = invariant_ellipsoid(A_cl, W.vertices()).P
+        H = ellipsoid_normals(P, tube.n_rotations)
+        res = one_step_rpi(A_cl, H, np.asarray(W.support(H)))
+        lp_time = res.lp_time
+        E = Polytope(H, (1.0 + tube.rpi_inflation) * res.h)
+    cert = certify_rpi(E, A_cl, W.support, tube.certificate_tol)
+    if not cert.ok:
+        raise TubeCertificateError(
+            f"{name}: tube failed its RPI certificate (min margin {cert.min_margin:.3e} < "
+            f"-{tube.certificate_tol:.1e})"
+        )
+    return RPISet(E, P, lp_time, cert)
+
+
 def design_axis_tube(axis: str, ax: AxisConfig, mpc: MPCConfig, tube: TubeConfig) -> AxisTube:
     """Design and certify the tube of one axis (steps 1-8 of the module docstring).
 
@@ -200,25 +249,8 @@ def design_axis_tube(axis: str, ax: AxisConfig, mpc: MPCConfig, tube: TubeConfig
     A_cl = d.A + d.B @ K
     G = disturbance_map(model.A, mpc.dt, tube.disturbance_model)
     W = BoxImage(G, tube.disturbance_scale * np.asarray(ax.w_max, float))
-    n = d.n
-    if np.max(W.w_max) == 0.0:
-        # No disturbance: the tube collapses to the origin, E = {0}.
-        E = Polytope(np.vstack([np.eye(n), -np.eye(n)]), np.zeros(2 * n))
-        P = None
-        lp_time = 0.0
-    else:
-        ell = invariant_ellipsoid(A_cl, W.vertices())
-        P = ell.P
-        H = ellipsoid_normals(P, tube.n_rotations)
-        res = one_step_rpi(A_cl, H, np.asarray(W.support(H)))
-        lp_time = res.lp_time
-        E = Polytope(H, (1.0 + tube.rpi_inflation) * res.h)
-    cert = certify_rpi(E, A_cl, W.support, tube.certificate_tol)
-    if not cert.ok:
-        raise TubeCertificateError(
-            f"axis {axis}: tube failed its RPI certificate (min margin {cert.min_margin:.3e} < "
-            f"-{tube.certificate_tol:.1e})"
-        )
+    rpi = design_rpi_set(A_cl, W, tube, name=f"axis {axis}")
+    E, P, lp_time, cert = rpi.E, rpi.ellipsoid_P, rpi.lp_time, rpi.certificate
     x_max = np.asarray(ax.x_max, float)
     u_max = np.asarray(ax.u_max, float)
     z_lo, z_hi, v_lo, v_hi = tighten(E, K, x_max, u_max, axis)
