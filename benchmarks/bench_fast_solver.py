@@ -23,8 +23,8 @@ import logging
 import time
 
 import numpy as np
-import scipy.linalg as sla
 
+from rvhmpc.models import axis_model, dlqr
 from rvhmpc.mpc.fast import FastSolver, FastSolverSettings
 from rvhmpc.mpc.types import AxisQP
 
@@ -39,29 +39,17 @@ TARGETS_MS = {"all": (0.5, 1.5), "3": (0.1, None)}  # median, p99 per step (3 ax
 SPEEDUP_TARGET = 100.0
 
 
-def zoh(Ac: np.ndarray, Bc: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    n, m = Bc.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n], M[:n, n:] = Ac, Bc
-    E = sla.expm(M * dt)
-    return E[:n, :n], E[:n, n:]
-
-
 def make_axis(name: str) -> AxisQP:
     """UAV axis of eq. (11), LQR tube gain, box tube E, bounds tightened by E and K E."""
     if name == "z":
-        Ac, Bc = np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]])
         Q, R, eh = np.diag([30.0, 10.0]), np.array([[2.0]]), np.array([0.1, 0.05])
         z_max, u_max = np.array([np.inf, 1.5]), np.array([4.0])
     else:
-        g = G0 if name == "x" else -G0
-        Ac = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, g], [0.0, 0.0, 0.0]])
-        Bc = np.array([[0.0], [0.0], [1.0]])
         Q, R, eh = np.diag([2.0, 2.0, 0.8]), np.array([[6.0]]), np.array([0.1, 0.05, 0.03])
         z_max, u_max = np.array([np.inf, 2.0, 0.6]), np.array([2.0])
-    A, B = zoh(Ac, Bc, DT)
-    P = sla.solve_discrete_are(A, B, Q, R)
-    K = -np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    d = axis_model(name, G0).discretize(DT)
+    A, B = d.A, d.B
+    K, _ = dlqr(A, B, Q, R)
     n = A.shape[0]
     zt, ut = z_max - eh, u_max - np.abs(K) @ eh
     E_H, E_h = np.vstack([np.eye(n), -np.eye(n)]), np.r_[eh, eh]
