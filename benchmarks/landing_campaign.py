@@ -53,7 +53,7 @@ def main() -> None:
                 cfg.scenario, plant="rotorpy", wind=wind, wind_speed=WIND_SPEED if wind != "none" else (0.0, 0.0, 0.0),
                 delay=args.delay,
             )
-            mpc = dataclasses.replace(cfg.mpc, dN=-1 if dN == "all" else int(dN))
+            mpc = dataclasses.replace(cfg.mpc, dN=None if dN == "all" else int(dN))
             c = dataclasses.replace(cfg, scenario=sc, mpc=mpc)
             offsets = None
             if args.sec5a:

@@ -27,4 +27,6 @@ def tubes(cfg, tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def axis_qps(cfg, tubes):
-    return {a: t.to_axis_qp(cfg.mpc.N_max) for a, t in tubes.items()}
+    from rvhmpc.mpc.types import AxisQP
+
+    return {a: AxisQP.from_tube(t, cfg.mpc.N_max) for a, t in tubes.items()}

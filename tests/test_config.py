@@ -36,6 +36,9 @@ def test_default_config_has_table_i(cfg):
     [
         ("mpc", "gamma", -1.0, r"mpc\.gamma"),
         ("mpc", "dN", -3, r"mpc\.dN"),
+        ("mpc", "dN", "some", r"mpc\.dN: expected an integer or 'all'"),
+        ("mpc", "N_max", 10000, r"mpc\.N_max: must be in \[1, 60\]"),
+        ("mpc", "deadline_ms", -1.0, r"mpc\.deadline_ms"),
         ("mpc", "N_max", 2.5, r"mpc\.N_max: expected an integer"),
         ("mpc", "solver", "osqp", r"mpc\.solver"),
         ("tube", "disturbance_model", "rk4", r"tube\.disturbance_model"),
@@ -49,6 +52,15 @@ def test_bad_fields_are_named(section, key, value, match):
     data[section][key] = value
     with pytest.raises(ConfigError, match=match):
         parse_config(data)
+
+
+def test_dn_all_and_deadline_none():
+    data = _default_data()
+    data["mpc"]["dN"] = "all"
+    data["mpc"]["deadline_ms"] = 2.5
+    cfg = parse_config(data)
+    assert cfg.mpc.dN is None and cfg.mpc.deadline_ms == 2.5
+    assert _default_data()["mpc"]["deadline_ms"] == "none" and parse_config(_default_data()).mpc.deadline_ms is None
 
 
 def test_bad_axis_fields_are_named():

@@ -49,6 +49,8 @@ SOLVERS = ("fast", "reference")
 DECK_KINDS = ("table_iii", "stewart_pitch", "sea_state", "static")
 PLANTS = ("rotorpy", "linear")
 WIND_KINDS = ("none", "constant", "sinusoid")
+#: Largest accepted ``mpc.N_max`` (see :class:`MPCConfig`).
+MAX_N_MAX = 60
 
 
 @dataclass(frozen=True)
@@ -95,22 +97,31 @@ class MPCConfig:
     """Control period [s]."""
     N_max: int = 30
     """Maximum horizon."""
-    dN: int = 1
-    """Horizon search half-width Delta N (eq. 7g); 0 = shrinking horizon; -1 = all horizons."""
+    dN: int | None = field(default=1, metadata={"none": "all"})
+    """Horizon search half-width Delta N (eq. 7g): an integer >= 0 (0 = shrinking horizon), or None
+    (``"all"`` in TOML and on the command line) to search every horizon in [1, N_max] at every step."""
     gamma: float = 0.5
     """Weight of the horizon length in J + gamma N."""
     v_z_land: float = -0.35
     """Landing speed along the deck normal [m/s]; negative = towards the deck."""
     solver: str = "fast"
     """Per-horizon QP solver: "fast" (exact condensed layer) or "reference" (Clarabel, sparse)."""
+    deadline_ms: float | None = field(default=None, metadata={"none": "none"})
+    """Wall-time budget of one controller step [ms]; when it is reached the best feasible horizon found
+    so far is applied and the step reports it. None (``"none"`` in TOML) = no deadline (exact search)."""
 
     def __post_init__(self) -> None:
         if not (self.dt > 0 and math.isfinite(self.dt)):
             raise ConfigError("dt: must be a positive finite number of seconds")
-        if self.N_max < 1:
-            raise ConfigError("N_max: must be >= 1")
-        if self.dN < -1:
-            raise ConfigError("dN: must be >= 0 (or -1 for 'all horizons')")
+        if not 1 <= self.N_max <= MAX_N_MAX:
+            raise ConfigError(
+                f"N_max: must be in [1, {MAX_N_MAX}] (the offline data of the fast solver grows as N_max^3: "
+                f"{MAX_N_MAX} steps is {MAX_N_MAX * 0.05:g} s of prediction at 20 Hz and ~65 MB), got {self.N_max}"
+            )
+        if self.dN is not None and self.dN < 0:
+            raise ConfigError(f"dN: must be an integer >= 0 or 'all', got {self.dN}")
+        if self.deadline_ms is not None and not (self.deadline_ms > 0 and math.isfinite(self.deadline_ms)):
+            raise ConfigError(f"deadline_ms: must be a positive number of milliseconds or 'none', got {self.deadline_ms}")
         if not (self.gamma >= 0 and math.isfinite(self.gamma)):
             raise ConfigError("gamma: must be >= 0")
         if not math.isfinite(self.v_z_land) or self.v_z_land > 0:
@@ -312,8 +323,17 @@ class Config:
                 raise ConfigError(f"axes.{name}: Q needs {n} entries and R {m} (eq. 11)")
 
 
-def _coerce(value: Any, typ: Any, where: str) -> Any:
+def _coerce(value: Any, typ: Any, where: str, none: str | None = None) -> Any:
     origin = get_origin(typ)
+    args = get_args(typ)
+    if none is not None and type(None) in args:  # Optional field: TOML spells None as a keyword
+        if isinstance(value, str) and value.strip().lower() == none:
+            return None
+        inner = next(a for a in args if a is not type(None))
+        try:
+            return _coerce(value, inner, where)
+        except ConfigError:
+            raise ConfigError(f"{where}: expected {_type_word(inner)} or {none!r}, got {value!r}") from None
     if typ is float:
         if isinstance(value, bool) or not isinstance(value, (int, float, str)):
             raise ConfigError(f"{where}: expected a number, got {value!r}")
@@ -347,6 +367,10 @@ def _coerce(value: Any, typ: Any, where: str) -> Any:
     raise TypeError(f"unsupported config type {typ!r}")  # pragma: no cover
 
 
+def _type_word(typ: Any) -> str:
+    return {float: "a number", int: "an integer", bool: "true or false", str: "a string"}.get(typ, str(typ))
+
+
 def _build(cls: type, table: Any, where: str) -> Any:
     if not isinstance(table, Mapping):
         raise ConfigError(f"{where}: expected a table")
@@ -361,7 +385,7 @@ def _build(cls: type, table: Any, where: str) -> Any:
             if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
                 raise ConfigError(f"{where}.{f.name}: missing (required)")
             continue
-        kwargs[f.name] = _coerce(table[f.name], hints[f.name], f"{where}.{f.name}")
+        kwargs[f.name] = _coerce(table[f.name], hints[f.name], f"{where}.{f.name}", f.metadata.get("none"))
     try:
         return cls(**kwargs)
     except ConfigError as exc:

@@ -47,7 +47,6 @@ from numpy.typing import NDArray
 
 from rvhmpc.config import Config
 from rvhmpc.models import GRAVITY
-from rvhmpc.mpc.types import AxisQP
 from rvhmpc.mpc.vhmpc import RobustVHMPC, StepResult
 from rvhmpc.platform.reference import LandingReference, axis_from_tilt
 from rvhmpc.platform.state import DeckState
@@ -204,11 +203,7 @@ class UAVController:
         self.rate_tau = cfg.vehicle.rate_time_constant if rate_tau is None else float(rate_tau)
         self.flat = cfg.vehicle.tilt_model == "flat"
         self.tubes = dict(tubes)
-        qps: dict[str, AxisQP] = {a: t.to_axis_qp(cfg.mpc.N_max) for a, t in self.tubes.items()}
-        dN = None if cfg.mpc.dN < 0 else cfg.mpc.dN
-        self.mpc = RobustVHMPC(
-            qps, gamma=cfg.mpc.gamma, dN=dN, solver=cfg.mpc.solver, u_max={a: t.u_max for a, t in self.tubes.items()}
-        )
+        self.mpc = RobustVHMPC.from_tubes(self.tubes, cfg.mpc)
 
         self.reset()
 

@@ -152,7 +152,7 @@ def run_bench(
     repeats: int = 2,
 ) -> tuple[list[BenchRow], dict]:
     """Time the three solver paths on ``replay`` for each dN; returns the rows and extra figures."""
-    qps = {a: t.to_axis_qp(cfg.mpc.N_max) for a, t in tubes.items()}
+    qps = {a: AxisQP.from_tube(t, cfg.mpc.N_max) for a, t in tubes.items()}
     u_max = {a: t.u_max for a, t in tubes.items()}
     rows: list[BenchRow] = []
     slow_idx = np.unique(np.linspace(0, len(replay) - 1, min(max_slow_steps, len(replay))).astype(int))

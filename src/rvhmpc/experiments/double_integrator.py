@@ -178,7 +178,7 @@ def cost_map(gamma: float, dN: int = 2, seed: int = 0, k_max: int = 60) -> list[
 
     ax = AxisConfig(Q=(2.0, 2.0, 0.8), R=(6.0,), x_max=(np.inf, 3.0, 0.6), u_max=(3.0,), w_max=(0.0, 0.0, 0.1))
     t = design_axis_tube("x", ax, MPCConfig(), TubeConfig())
-    qp = t.to_axis_qp(30)
+    qp = AxisQP.from_tube(t, 30)
     ctl = RobustVHMPC(qp, gamma=gamma, dN=dN, solver="reference", u_max={"x": t.u_max})
     rng = np.random.default_rng(seed)
     Wv = t.W.vertices()

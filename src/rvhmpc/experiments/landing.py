@@ -512,7 +512,7 @@ def run_landing_cli(args: argparse.Namespace) -> int:
         scen = dataclasses.replace(scen, seed=args.seed)
     mpc = cfg.mpc
     if args.dN is not None:
-        mpc = dataclasses.replace(mpc, dN=-1 if args.dN == "all" else int(args.dN))
+        mpc = dataclasses.replace(mpc, dN=None if args.dN == "all" else int(args.dN))
     cfg = dataclasses.replace(cfg, scenario=scen, mpc=mpc)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -16,10 +16,13 @@ solver excludes the gamma * N term, which the horizon search adds.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol, Sequence
+from typing import TYPE_CHECKING, Protocol, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rvhmpc.tube.design import AxisTube
 
 __all__ = ["AxisQP", "HorizonSolution", "HorizonSolver"]
 
@@ -67,6 +70,25 @@ class AxisQP:
     @property
     def m(self) -> int:
         return self.B.shape[1]
+
+    @classmethod
+    def from_tube(cls, tube: AxisTube, N_max: int) -> AxisQP:
+        """The online problem data of eq. (7) for one axis of a certified tube."""
+        return cls(
+            name=tube.axis,
+            A=tube.A,
+            B=tube.B,
+            K=tube.K,
+            E_H=np.asarray(tube.E.A),
+            E_h=np.asarray(tube.E.b),
+            z_lo=tube.z_lo,
+            z_hi=tube.z_hi,
+            v_lo=tube.v_lo,
+            v_hi=tube.v_hi,
+            Q=tube.Q,
+            R=tube.R,
+            N_max=int(N_max),
+        )
 
 
 @dataclass(frozen=True)

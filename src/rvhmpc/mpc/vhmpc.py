@@ -11,7 +11,8 @@ u_i = v_i(0) + K_i (x_i - z_i(0)) (eq. 3).
 
 Rules the paper leaves open, and ours:
 - **First step** (no N*_{k-1}): every horizon in [1, N_max] is searched.
-- **All-horizons mode**: ``dN=None`` (or -1 in the config) searches [1, N_max] at every step.
+- **All-horizons mode**: ``dN=None`` (``"all"`` in the config and on the command line) searches
+  [1, N_max] at every step.
 - **Fallback** (the paper's practical extension): when every candidate is infeasible, the window is
   widened by one on each side, step by step, until a feasible horizon is found or it covers
   [1, N_max]. The result then reports ``fallback_used`` and ``guarantee=False``.
@@ -29,13 +30,17 @@ import enum
 import logging
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Mapping
+from typing import TYPE_CHECKING, Callable, Mapping
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rvhmpc.mpc.reference import ReferenceSolver
 from rvhmpc.mpc.types import AxisQP, HorizonSolution, HorizonSolver
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rvhmpc.config import MPCConfig
+    from rvhmpc.tube.design import AxisTube
 
 __all__ = ["RobustVHMPC", "StepResult", "StepStatus", "candidate_horizons", "make_solver"]
 
@@ -69,7 +74,7 @@ def candidate_horizons(N_prev: int | None, dN: int | None, N_max: int) -> tuple[
     return tuple(range(lo, hi + 1))
 
 
-def make_solver(qp: AxisQP, kind: str | Callable[[AxisQP], HorizonSolver] = "reference") -> HorizonSolver:
+def make_solver(qp: AxisQP, kind: str | Callable[[AxisQP], HorizonSolver] = "fast") -> HorizonSolver:
     """A per-horizon solver for ``qp``: "reference" (Clarabel), "fast" (exact condensed layer) or a factory."""
     if callable(kind):
         return kind(qp)
@@ -147,8 +152,9 @@ class RobustVHMPC:
         Weight of N in the objective (Table I: 0.5).
     dN : int or None
         Window half-width; 0 = shrinking horizon; None = all horizons.
-    solver : "reference", "fast" or callable
-        Per-horizon solver kind or factory (AxisQP -> HorizonSolver).
+    solver : "fast", "reference" or callable
+        Per-horizon solver kind or factory (AxisQP -> HorizonSolver); "fast" (the default, as in the
+        config) is the exact condensed layer, "reference" Clarabel on the sparse problem.
     u_max : mapping of str -> (m,) array, optional
         Original input bounds U per axis, for clipping the applied input; default: +-inf.
     """
@@ -158,7 +164,7 @@ class RobustVHMPC:
         qps: AxisQP | Mapping[str, AxisQP],
         gamma: float = 0.5,
         dN: int | None = 1,
-        solver: str | Callable[[AxisQP], HorizonSolver] = "reference",
+        solver: str | Callable[[AxisQP], HorizonSolver] = "fast",
         u_max: Mapping[str, NDArray[np.float64]] | None = None,
     ) -> None:
         if isinstance(qps, AxisQP):
@@ -182,6 +188,28 @@ class RobustVHMPC:
             for name, qp in self.qps.items()
         }
         self.reset()
+
+    @classmethod
+    def from_tubes(cls, tubes: Mapping[str, AxisTube], mpc: MPCConfig) -> RobustVHMPC:
+        """The controller of ``mpc`` (Table I: gamma, dN, N_max, solver) over certified tubes.
+
+        Parameters
+        ----------
+        tubes : mapping of str -> AxisTube
+            One certified tube per axis (e.g. :func:`rvhmpc.tube.design_tubes`); the inputs are clipped
+            to each tube's original bound U.
+        mpc : MPCConfig
+
+        Examples
+        --------
+        >>> from rvhmpc import load_config, design_tubes, RobustVHMPC
+        >>> cfg = load_config()
+        >>> ctl = RobustVHMPC.from_tubes(design_tubes(cfg), cfg.mpc)  # doctest: +SKIP
+        """
+        from rvhmpc.mpc.types import AxisQP
+
+        qps = {a: AxisQP.from_tube(t, mpc.N_max) for a, t in tubes.items()}
+        return cls(qps, gamma=mpc.gamma, dN=mpc.dN, solver=mpc.solver, u_max={a: t.u_max for a, t in tubes.items()})
 
     @property
     def single(self) -> bool:

@@ -29,7 +29,6 @@ from numpy.typing import NDArray
 from rvhmpc.config import AxisConfig, Config, MPCConfig, TubeConfig
 from rvhmpc.errors import InfeasibleSetError, TubeCertificateError
 from rvhmpc.models import STATE_NAMES, axis_model, disturbance_map, dlqr
-from rvhmpc.mpc.types import AxisQP
 from rvhmpc.sets import Polytope
 from rvhmpc.tube.certificate import RPICertificate, certify_rpi
 from rvhmpc.tube.disturbance import BoxImage
@@ -118,24 +117,6 @@ class AxisTube:
         scale = np.linalg.norm(H, axis=1)
         ratio = (h / scale) / np.maximum(self.mrpi.h, 1e-300)
         return float(np.mean(ratio))
-
-    def to_axis_qp(self, N_max: int) -> AxisQP:
-        """The online problem data of eq. (7) for this axis."""
-        return AxisQP(
-            name=self.axis,
-            A=self.A,
-            B=self.B,
-            K=self.K,
-            E_H=np.asarray(self.E.A),
-            E_h=np.asarray(self.E.b),
-            z_lo=self.z_lo,
-            z_hi=self.z_hi,
-            v_lo=self.v_lo,
-            v_hi=self.v_hi,
-            Q=self.Q,
-            R=self.R,
-            N_max=N_max,
-        )
 
 
 def tighten(
