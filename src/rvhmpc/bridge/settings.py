@@ -187,10 +187,16 @@ class StandInSettings:
     """[s, simulated] Keep publishing this long after the post-touchdown disarm, then stop."""
     deck_system: int = 2
     """MAVLink system id of the simulated motion-capture system that publishes the deck pose."""
+    deck_time_offset: float = 0.0
+    """[s] Deck-motion time at simulated time 0. ``rvhmpc land`` starts its landing at deck time 0; the
+    bridge starts landing after observe_time + stream_lead_time + hover_time (+ two ACK periods in
+    lockstep: 25.6 s), so -25.6 replays ``rvhmpc land``'s deck phase."""
 
     def __post_init__(self) -> None:
         _positive(self, "com_of_loss_t", "land_speed", "state_rate", "deck_rate", "physics_dt",
                   "lockstep_timeout", "connect_timeout", "duration")
+        if not math.isfinite(self.deck_time_offset):
+            raise ConfigError(f"deck_time_offset: must be a finite number of seconds, got {self.deck_time_offset!r}")
         for name in ("auto_disarm_time", "deck_position_noise", "deck_angle_noise", "linger_after_disarm"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):

@@ -54,6 +54,13 @@ class AbortReason(str, enum.Enum):
     BODY_RATE = "body-rate"
     INFEASIBLE = "infeasible"
     BAD_SETPOINT = "bad-setpoint"
+    # Raised by the bridge's flight sequence, not by a supervisor rule:
+    REFUSED = "refused"
+    """The vehicle refused OFFBOARD or arming (COMMAND_ACK not ACCEPTED, or none)."""
+    LANDING_TIMEOUT = "landing-timeout"
+    """No touchdown within ``scenario.t_max`` of the first landing step."""
+    MODE_CHANGED = "mode-changed"
+    """The vehicle left OFFBOARD or disarmed by itself (an operator or a PX4 failsafe took over)."""
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,502 @@
+"""``rvhmpc fly``: the PX4 offboard bridge.
+
+The sequence (one phase per row; every step is checked by the supervisor before anything is sent):
+
+=============  =================================================================================
+phase          what the bridge does
+=============  =================================================================================
+``observe``    receive the vehicle state and the deck pose; feed the deck EKF for ``observe_time``
+``stream``     stream setpoints (a position hold where the vehicle is) for ``stream_lead_time``:
+               PX4 refuses OFFBOARD without a recent setpoint
+``offboard``   keep streaming; request OFFBOARD (MAV_CMD_DO_SET_MODE) until its COMMAND_ACK
+``arm``        only with ``--arm``: request arming (MAV_CMD_COMPONENT_ARM_DISARM), keep streaming
+``fly``        the pilot has the vehicle: hold ``hover_time``, then robust VH-MPC landing steps
+``touchdown``  the vehicle reports it landed (or a foot reached the deck estimate): zero thrust for
+               ``touchdown_idle_time``, then a disarm request
+``abort``      a supervisor rule broke: no more setpoints; command ``abort_mode`` (Hold or Land)
+               until the vehicle's HEARTBEAT shows it, for at most ``abort_timeout``
+=============  =================================================================================
+
+If the vehicle leaves OFFBOARD or disarms on its own during ``fly`` (a pilot took over, a PX4
+failsafe), the bridge stops streaming and does not command anything: the operator has the vehicle.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import logging
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rvhmpc.bridge.clock import LinkTimeout, Tick, TimingStats
+from rvhmpc.bridge.commands import (
+    MAV_CMD_COMPONENT_ARM_DISARM,
+    MAV_CMD_DO_SET_MODE,
+    CommandRequest,
+    RequestStatus,
+)
+from rvhmpc.bridge.pilot import ControllerPilot, PilotPhase
+from rvhmpc.bridge.px4 import MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, Px4Mode
+from rvhmpc.bridge.setpoint import RateSetpoint, rate_setpoint
+from rvhmpc.bridge.settings import FlyConfig
+from rvhmpc.bridge.supervisor import AbortReason, Supervisor, Verdict, Violation, check_setpoint
+from rvhmpc.bridge.telemetry import MAV_LANDED_STATE_IN_AIR, MAV_LANDED_STATE_ON_GROUND, Telemetry
+from rvhmpc.errors import RvhmpcError
+from rvhmpc.models import GRAVITY
+from rvhmpc.plants.touchdown import TouchdownDetector, TouchdownReport, TouchdownTolerances
+from rvhmpc.plants.vehicle import VehicleParams
+
+__all__ = ["Bridge", "BridgeInputError", "FlyOutcome", "FlyResult", "Phase"]
+
+logger = logging.getLogger(__name__)
+
+#: Seconds after the OFFBOARD ACK within which a HEARTBEAT must show OFFBOARD.
+OFFBOARD_CONFIRM_TIME = 3.0
+#: Bridge HEARTBEAT period [s] (a companion computer's 1 Hz).
+HEARTBEAT_PERIOD = 1.0
+
+
+class BridgeInputError(RvhmpcError, ValueError):
+    """The vehicle or the options do not allow a flight (exit code 2: fix the input)."""
+
+
+class Phase(str, enum.Enum):
+    OBSERVE = "observe"
+    STREAM = "stream"
+    OFFBOARD = "offboard"
+    ARM = "arm"
+    FLY = "fly"
+    TOUCHDOWN = "touchdown"
+    ABORT = "abort"
+    DONE = "done"
+
+
+class FlyOutcome(str, enum.Enum):
+    LANDED = "landed"
+    """Touchdown with every [touchdown] criterion met (by the bridge's own estimate)."""
+    TOUCHDOWN_OUT_OF_TOLERANCE = "touchdown-out-of-tolerance"
+    ABORTED = "aborted"
+    """The supervisor aborted, the vehicle refused a request, or the operator took over."""
+
+
+@dataclass(frozen=True)
+class FlyResult:
+    """How a flight ended.
+
+    Attributes
+    ----------
+    outcome : FlyOutcome
+    message : str
+    abort : Violation or None
+        The reason of an abort.
+    safe_mode_confirmed : bool or None
+        After an abort that commanded a mode: whether the vehicle's HEARTBEAT showed it.
+    touchdown : TouchdownReport or None
+        The bridge's estimate: the last state before contact against the deck estimate at its time.
+    failed_criteria : tuple of str
+    timing : dict
+        :meth:`TimingStats.summary`.
+    """
+
+    outcome: FlyOutcome
+    message: str
+    abort: Violation | None = None
+    safe_mode_confirmed: bool | None = None
+    touchdown: TouchdownReport | None = None
+    failed_criteria: tuple[str, ...] = ()
+    timing: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    @property
+    def exit_code(self) -> int:
+        """0 landed, 1 anything else."""
+        return 0 if self.outcome is FlyOutcome.LANDED else 1
+
+    def as_dict(self) -> dict[str, Any]:
+        td = self.touchdown
+        return {
+            "outcome": self.outcome.value, "message": self.message, "exit_code": self.exit_code,
+            "abort": None if self.abort is None else self.abort.as_dict(),
+            "safe_mode_confirmed": self.safe_mode_confirmed, "failed_criteria": list(self.failed_criteria),
+            "touchdown": None if td is None else {
+                "time_s": td.time, "position_error_m": td.position_error, "normal_speed_mps": td.normal_speed,
+                "tangential_speed_mps": td.tangential_speed, "attitude_error_deg": math.degrees(td.attitude_error)},
+            "timing": self.timing,
+        }
+
+
+class Bridge:
+    """Runs one flight (module docstring); :func:`rvhmpc.bridge.runner.run_fly` builds one.
+
+    Parameters
+    ----------
+    fly : FlyConfig
+    pilot : ControllerPilot
+        Anything with ``observe``, ``engage``, ``step``, ``deck_estimate`` (the mission layer's pilot).
+    link : MavlinkLink
+        The vehicle link.
+    telemetry : Telemetry
+        Decoder of ``link`` (shares the clock's ``stamp``). Deck poses from other sources are appended
+        to :attr:`pending_deck` (and their non-finite notes to :attr:`pending_notes`) by the clock's pump.
+    clock : RealTimeClock or LockstepClock
+    log : FlightLogWriter
+    arm : bool
+        Arm the vehicle if it is disarmed (``--arm``).
+    """
+
+    def __init__(self, fly: FlyConfig, pilot: ControllerPilot, link: Any, telemetry: Telemetry, clock: Any,
+                 log: Any, arm: bool) -> None:
+        self.fly, self.cfg, self.bs = fly, fly.config, fly.bridge
+        self.pilot, self.link, self.tel = pilot, link, telemetry
+        self.pending_deck: list[Any] = []
+        self.pending_notes: list[str] = []
+        self.clock, self.log, self.arm = clock, log, arm
+        self.supervisor = Supervisor(fly.supervisor)
+        params = VehicleParams()
+        self.detector = TouchdownDetector.from_params(params)
+        self.rate_limits = np.asarray(self.bs.rate_limits or params.max_body_rates, float)
+        v = self.cfg.vehicle
+        self.hover_thrust = self.bs.hover_thrust or v.mass * GRAVITY / v.max_thrust
+        td = self.cfg.touchdown
+        self.tolerances = TouchdownTolerances(td.position, td.normal_speed, td.tangential_speed,
+                                              math.radians(td.attitude_deg))
+        deadline = self.bs.deadline or self.cfg.mpc.dt
+        self.timing = TimingStats(self.cfg.mpc.dt, deadline)
+        self.phase = Phase.OBSERVE
+        self.request: CommandRequest | None = None
+        self.result: FlyResult | None = None
+        self._t_phase = 0.0
+        self._t_first_input: float | None = None
+        self._deck_time: float | None = None
+        self._hb_sent = -math.inf
+        self._took_control = False
+        self._offboard_seen = False
+        self._in_air_seen = False
+        self._last_airborne: tuple[Any, Any] | None = None
+        self._touchdown: TouchdownReport | None = None
+        self._abort: Violation | None = None
+        self._last_mode: str | None = None
+        self._disarm: CommandRequest | None = None
+        self._t_land: float | None = None
+
+    # ------------------------------------------------------------------ input
+    def pump(self, timeout: float) -> None:
+        """Wait up to ``timeout`` [s] for vehicle input, then consume everything that arrived."""
+        if timeout > 0:
+            self.link.wait(timeout)
+        for msg in self.link.messages():
+            self.tel.handle(msg)
+
+    def _ingest(self) -> tuple[str, ...]:
+        measurements = [*self.tel.deck, *self.pending_deck]
+        notes = [*self.tel.take_non_finite(), *self.pending_notes]
+        self.tel.deck.clear()
+        self.pending_deck.clear()
+        self.pending_notes.clear()
+        for m in measurements:
+            if m.finite:
+                self.pilot.observe(m)
+                self._deck_time = m.t if self._deck_time is None else max(self._deck_time, m.t)
+        return tuple(notes)
+
+    # ------------------------------------------------------------------ connection
+    def connect(self) -> None:
+        """Wait for the vehicle's HEARTBEAT (sending ours) and check it is a PX4 multicopter.
+
+        Raises
+        ------
+        BridgeInputError
+            No vehicle, not PX4, or disarmed without ``--arm``.
+        """
+        t_end = time.perf_counter() + self.bs.heartbeat_timeout
+        while self.tel.heartbeat is None:
+            if time.perf_counter() > t_end:
+                raise BridgeInputError(
+                    f"--connect: no HEARTBEAT from a vehicle on {self.link.url} within "
+                    f"{self.bs.heartbeat_timeout:.0f} s; check the URL, the cable or PX4's MAVLink instance")
+            self._send_heartbeat()
+            self.pump(0.2)
+        hb = self.tel.heartbeat
+        self.log.event(self.clock.now(), "vehicle", f"vehicle found: {hb.describe()}", system=hb.system,
+                       component=hb.component, autopilot=hb.autopilot, type=hb.vehicle_type, armed=hb.armed,
+                       mode=hb.mode_name)
+        if not hb.is_px4:
+            raise BridgeInputError(f"--connect: the vehicle on {self.link.url} is not PX4 (HEARTBEAT autopilot "
+                                   f"{hb.autopilot}, PX4 is 12); rvhmpc fly speaks PX4's offboard protocol only")
+        if not hb.armed and not self.arm:
+            raise BridgeInputError("--arm: the vehicle is disarmed; pass --arm to let rvhmpc fly arm it in "
+                                   "OFFBOARD, or arm it and fly it to the start point first")
+
+    def _send_heartbeat(self) -> None:
+        m = self.link.mavlink
+        self.link.mav.heartbeat_send(m.MAV_TYPE_ONBOARD_CONTROLLER, m.MAV_AUTOPILOT_INVALID, 0, 0, m.MAV_STATE_ACTIVE)
+
+    # ------------------------------------------------------------------ main loop
+    def run(self) -> FlyResult:
+        """Fly: :meth:`connect`, then one step per clock tick until done. Returns the result."""
+        self.connect()
+        while self.phase is not Phase.DONE:
+            try:
+                tick = self.clock.next_tick()
+            except LinkTimeout as exc:
+                self._finish_unreachable(str(exc))
+                break
+            self._step(tick)
+            self.clock.end_step(tick)
+        assert self.result is not None
+        self.log.summary({**self.result.as_dict(), "timing": self.timing.summary(getattr(self.clock, "skipped", 0))})
+        return dataclasses.replace(self.result, timing=self.timing.summary(getattr(self.clock, "skipped", 0)))
+
+    def _step(self, tick: Tick) -> None:
+        t = tick.t
+        notes = self._ingest()
+        if t - self._hb_sent >= HEARTBEAT_PERIOD:
+            self._send_heartbeat()
+            self._hb_sent = t
+        self._watch_vehicle(t)
+        phase = self.phase
+        record, sp, verdict = None, None, Verdict()
+        if phase in (Phase.OBSERVE, Phase.STREAM, Phase.OFFBOARD, Phase.ARM, Phase.FLY):
+            record, sp, verdict = self._control_step(t, notes)
+            if self.phase is Phase.TOUCHDOWN:
+                sp = RateSetpoint(0.0, np.zeros(3))  # the contact step already gets zero thrust
+        elif phase is Phase.TOUCHDOWN:
+            sp = self._touchdown_step(t)
+        elif phase is Phase.ABORT:
+            self._abort_step(t)
+        sent = False
+        if sp is not None and self.phase in (Phase.STREAM, Phase.OFFBOARD, Phase.ARM, Phase.FLY, Phase.TOUCHDOWN):
+            sent = self._send(t, sp)
+        end = time.perf_counter()
+        solve = None if record is None else record.get("solve_time")
+        self.log.step({
+            "k": tick.k, "t": t, "phase": phase.value,
+            "pilot": None if record is None else record["record"],
+            "setpoint": None if sp is None else {**sp.as_dict(), "sent": sent},
+            "timing": self.timing.record(tick, end, solve),
+            "link": self._link_record(t),
+            "supervisor": {"ok": verdict.ok, "violations": [v.as_dict() for v in verdict.violations]},
+        })
+
+    def _link_record(self, t: float) -> dict[str, Any]:
+        hb = self.tel.heartbeat
+
+        def age(x: float | None) -> float | None:
+            return None if x is None else t - x
+
+        return {"state_age": age(self.tel.state_time), "deck_age": age(self._deck_time),
+                "heartbeat_age": age(self.tel.heartbeat_time), "mode": None if hb is None else hb.mode_name,
+                "armed": None if hb is None else hb.armed, "landed_state": self.tel.landed_state}
+
+    def _watch_vehicle(self, t: float) -> None:
+        hb = self.tel.heartbeat
+        if hb is not None and hb.mode_name != self._last_mode:
+            self.log.event(t, "mode", f"vehicle mode {hb.mode_name}, {'armed' if hb.armed else 'disarmed'}",
+                           mode=hb.mode_name, armed=hb.armed)
+            self._last_mode = hb.mode_name
+        while self.tel.texts:
+            self.log.event(t, "statustext", self.tel.texts.popleft())
+        if self.tel.landed_state == MAV_LANDED_STATE_IN_AIR and self._took_control:
+            self._in_air_seen = True
+
+    # ------------------------------------------------------------------ phases
+    def _control_step(self, t: float, notes: tuple[str, ...]) -> tuple[dict | None, RateSetpoint | None, Verdict]:
+        st = self.tel.state
+        if st is None or self._deck_time is None:
+            if t - self._t_phase > self.bs.heartbeat_timeout:
+                what = "vehicle state (ODOMETRY)" if st is None else "deck pose"
+                self._abort_now(t, Violation(AbortReason.STATE_STALE if st is None else AbortReason.DECK_STALE,
+                                             f"no {what} within {self.bs.heartbeat_timeout:.0f} s of connecting"))
+            return None, None, Verdict()
+        if self._t_first_input is None:
+            self._t_first_input = t
+            self.log.event(t, "inputs", "vehicle state and deck pose received; observing the deck")
+        step = None
+        if self.phase is not Phase.OBSERVE:
+            step = self.pilot.step(t, st)
+            if step.phase is PilotPhase.LAND:
+                self.supervisor.record_step(step.feasible)
+        verdict = self.supervisor.check(t, st, self.tel.state_time, self._deck_time, self.tel.heartbeat_time, notes)
+        if not verdict.ok:
+            self._abort_now(t, verdict.primary)
+            return (None if step is None else {"record": step.record, "solve_time": step.solve_time}), None, verdict
+        sp = None if step is None else rate_setpoint(step.command, self.cfg.vehicle.mass, self.hover_thrust,
+                                                     self.rate_limits, GRAVITY)
+        self._advance_phase(t, step)
+        rec = None if step is None else {"record": step.record, "solve_time": step.solve_time}
+        return rec, sp, verdict
+
+    def _advance_phase(self, t: float, step: Any) -> None:
+        ph, dt_phase = self.phase, t - self._t_phase
+        if ph is Phase.OBSERVE and t - self._t_first_input >= self.bs.observe_time:
+            self._enter(t, Phase.STREAM)
+        elif ph is Phase.STREAM and dt_phase >= self.bs.stream_lead_time:
+            self._took_control = True
+            self.request = self._mode_request(t, Px4Mode.OFFBOARD)
+            self._enter(t, Phase.OFFBOARD)
+        elif ph is Phase.OFFBOARD:
+            self._poll_offboard(t)
+        elif ph is Phase.ARM:
+            status = self.request.poll(t)
+            if status is RequestStatus.ACCEPTED:
+                self._engage(t)
+            elif status is RequestStatus.FAILED:
+                self._abort_now(t, Violation(AbortReason.REFUSED, "arming refused: " + self.request.describe()))
+        elif ph is Phase.FLY:
+            self._fly_checks(t, step)
+
+    def _poll_offboard(self, t: float) -> None:
+        status = self.request.poll(t)
+        if status is RequestStatus.FAILED:
+            self._abort_now(t, Violation(AbortReason.REFUSED, "OFFBOARD refused: " + self.request.describe()))
+        elif status is RequestStatus.ACCEPTED:
+            if self.tel.heartbeat is not None and self.tel.heartbeat.armed:
+                self._engage(t)
+            else:
+                self.request = CommandRequest(self.link, self.tel.acks, self.tel.target, MAV_CMD_COMPONENT_ARM_DISARM,
+                                              (1.0,), t, self.bs.command_timeout, self.bs.command_retries, "arm")
+                self._enter(t, Phase.ARM)
+
+    def _engage(self, t: float) -> None:
+        self.pilot.engage(t, self.tel.state)
+        self._enter(t, Phase.FLY)
+
+    def _fly_checks(self, t: float, step: Any) -> None:
+        hb = self.tel.heartbeat
+        # PX4 sends HEARTBEAT at 1 Hz: the first ones after the ACKs may predate the switch, so a mode or
+        # arming state counts as lost only once it was seen, or OFFBOARD_CONFIRM_TIME after engaging.
+        confirmed = self.tel.heartbeat_time > self._t_phase
+        if hb.mode is Px4Mode.OFFBOARD and hb.armed and confirmed:
+            self._offboard_seen = True
+        elif (self._offboard_seen and confirmed) or t - self._t_phase > OFFBOARD_CONFIRM_TIME:
+            what = f"left OFFBOARD (now {hb.mode_name})" if hb.mode is not Px4Mode.OFFBOARD else "disarmed"
+            self._stop(t, Violation(AbortReason.MODE_CHANGED, f"the vehicle {what}: the operator or a PX4 "
+                                    "failsafe has it; streaming stopped"))
+            return
+        if step.phase is not PilotPhase.LAND:
+            return
+        if self._t_land is None:
+            self._t_land = t
+            self.log.event(t, "land", "landing enabled: robust VH-MPC steps from now on")
+        deck = self.pilot.deck_estimate(t)
+        st = self.tel.state
+        landed = self.tel.landed_state == MAV_LANDED_STATE_ON_GROUND and self._in_air_seen
+        contact = float(np.min(self.detector.clearances(st, deck))) <= 0.0
+        if (landed or contact) and self._last_airborne is not None:
+            self._on_touchdown(t, "vehicle reports ON_GROUND" if landed else "a foot reached the deck estimate")
+        elif t - self._t_land > self.cfg.scenario.t_max:
+            self._abort_now(t, Violation(AbortReason.LANDING_TIMEOUT,
+                                         f"no touchdown within scenario.t_max = {self.cfg.scenario.t_max} s"))
+        else:
+            self._last_airborne = (st, deck)
+
+    def _on_touchdown(self, t: float, how: str) -> None:
+        st, deck = self._last_airborne
+        td = self.detector.report(st, deck)
+        self._touchdown = td
+        failed = tuple(c.value for c in td.reasons(self.tolerances))
+        self.log.event(t, "touchdown", f"touchdown ({how}): position error {td.position_error:.3f} m, normal speed "
+                       f"{td.normal_speed:.2f} m/s, attitude error {math.degrees(td.attitude_error):.1f} deg",
+                       position_error=td.position_error, normal_speed=td.normal_speed,
+                       tangential_speed=td.tangential_speed, attitude_error_deg=math.degrees(td.attitude_error),
+                       failed=list(failed))
+        self._enter(t, Phase.TOUCHDOWN)
+
+    def _touchdown_step(self, t: float) -> RateSetpoint | None:
+        idle = RateSetpoint(0.0, np.zeros(3))
+        if t - self._t_phase < self.bs.touchdown_idle_time:
+            return idle
+        if not self.bs.disarm_after_touchdown:
+            self._finish_landed(t)
+            return None
+        if self._disarm is None:
+            self._disarm = CommandRequest(self.link, self.tel.acks, self.tel.target, MAV_CMD_COMPONENT_ARM_DISARM,
+                                          (0.0,), t, self.bs.command_timeout, self.bs.command_retries, "disarm")
+            return idle
+        status = self._disarm.poll(t)
+        hb = self.tel.heartbeat
+        disarmed = hb is not None and not hb.armed
+        if status is not RequestStatus.PENDING or disarmed:
+            self.log.event(t, "disarm", self._disarm.describe(), disarmed=disarmed)
+            self._finish_landed(t)
+            return None
+        return idle
+
+    def _finish_landed(self, t: float) -> None:
+        td = self._touchdown
+        failed = tuple(c.value for c in td.reasons(self.tolerances))
+        outcome = FlyOutcome.LANDED if not failed else FlyOutcome.TOUCHDOWN_OUT_OF_TOLERANCE
+        msg = f"touchdown: position error {td.position_error:.3f} m, normal speed {td.normal_speed:.2f} m/s"
+        if failed:
+            msg += f"; out of tolerance: {', '.join(failed)}"
+        self.result = FlyResult(outcome, msg, touchdown=td, failed_criteria=failed)
+        self._enter(t, Phase.DONE)
+
+    # ------------------------------------------------------------------ abort
+    def _mode_request(self, t: float, mode: Px4Mode, retries: int | None = None) -> CommandRequest:
+        return CommandRequest(self.link, self.tel.acks, self.tel.target, MAV_CMD_DO_SET_MODE,
+                              (MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode.main, mode.sub), t, self.bs.command_timeout,
+                              self.bs.command_retries if retries is None else retries, mode.name)
+
+    def _abort_now(self, t: float, why: Violation) -> None:
+        """Stop streaming now; command the abort mode if the bridge ever asked for control."""
+        self._abort = why
+        mode = Px4Mode.HOLD if self.fly.supervisor.abort_mode == "hold" else Px4Mode.LAND
+        self.log.event(t, "abort", f"{why.reason.value}: {why.message}", reason=why.reason.value,
+                       commanding=mode.name if self._took_control else None)
+        if not self._took_control:
+            self.result = FlyResult(FlyOutcome.ABORTED, f"aborted before taking control: {why.message}", abort=why)
+            self._enter(t, Phase.DONE)
+            return
+        retries = max(1, math.ceil(self.bs.abort_timeout / self.bs.command_timeout))
+        self._abort_mode = mode
+        self.request = self._mode_request(t, mode, retries)
+        self._enter(t, Phase.ABORT)
+
+    def _abort_step(self, t: float) -> None:
+        hb = self.tel.heartbeat
+        confirmed = hb is not None and hb.mode is self._abort_mode and self.tel.heartbeat_time >= self._t_phase
+        status = self.request.poll(t) if not confirmed else RequestStatus.ACCEPTED
+        if confirmed or status is RequestStatus.FAILED or t - self._t_phase > self.bs.abort_timeout:
+            tail = (f"vehicle in {self._abort_mode.name}" if confirmed else
+                    f"{self._abort_mode.name} not confirmed ({self.request.describe()}); PX4's offboard-loss "
+                    "failsafe (COM_OF_LOSS_T) applies")
+            self.log.event(t, "safe-mode", tail, confirmed=confirmed)
+            self.result = FlyResult(FlyOutcome.ABORTED, f"aborted ({self._abort.reason.value}): {self._abort.message}; "
+                                    f"{tail}", abort=self._abort, safe_mode_confirmed=confirmed)
+            self._enter(t, Phase.DONE)
+
+    def _stop(self, t: float, why: Violation) -> None:
+        self.log.event(t, "stop", why.message, reason=why.reason.value)
+        self.result = FlyResult(FlyOutcome.ABORTED, why.message, abort=why)
+        self._enter(t, Phase.DONE)
+
+    def _finish_unreachable(self, message: str) -> None:
+        t = self.clock.now()
+        why = Violation(AbortReason.LINK_LOST, message)
+        self.log.event(t, "abort", f"link-lost: {message}", reason=why.reason.value)
+        self.result = FlyResult(FlyOutcome.ABORTED, f"aborted (link-lost): {message}", abort=why,
+                                safe_mode_confirmed=False if self._took_control else None)
+        self.phase = Phase.DONE
+
+    # ------------------------------------------------------------------ output
+    def _enter(self, t: float, phase: Phase) -> None:
+        if phase is not self.phase:
+            self.log.event(t, "phase", f"{self.phase.value} -> {phase.value}", phase=phase.value)
+        self.phase, self._t_phase = phase, t
+
+    def _send(self, t: float, sp: RateSetpoint) -> bool:
+        """Send ``sp`` if it passes the pre-send check; otherwise abort (it is never sent)."""
+        bad = check_setpoint(sp, self.rate_limits)
+        if bad is not None:
+            self._abort_now(t, bad)
+            return False
+        tgt = self.tel.target
+        self.link.mav.set_attitude_target_send(round(t * 1000) & 0xFFFFFFFF, tgt[0], tgt[1], 128,
+                                               [1.0, 0.0, 0.0, 0.0], *(float(r) for r in sp.rates_frd),
+                                               float(sp.thrust))
+        return True

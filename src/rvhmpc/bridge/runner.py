@@ -1,0 +1,152 @@
+"""Composition of the bridge and of the stand-in from typed arguments (the CLI's ``fly`` and ``vehicle``)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import select
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from rvhmpc.bridge.clock import LockstepClock, RealTimeClock
+from rvhmpc.bridge.flightlog import FlightLogWriter
+from rvhmpc.bridge.fly import Bridge, FlyResult
+from rvhmpc.bridge.link import open_link
+from rvhmpc.bridge.pilot import ControllerPilot
+from rvhmpc.bridge.settings import FlyConfig
+from rvhmpc.bridge.sources import JsonUdpDeckSource, MavlinkDeckSource, parse_deck_source
+from rvhmpc.bridge.standin import Fault, StandIn, parse_deck_output
+from rvhmpc.bridge.telemetry import Telemetry
+from rvhmpc.config import config_to_dict
+from rvhmpc.tube.design import AxisTube
+
+__all__ = ["run_fly", "run_vehicle"]
+
+logger = logging.getLogger(__name__)
+
+
+class _Pump:
+    """Waits on the vehicle link and the deck sources together, then drains the link."""
+
+    def __init__(self, bridge: Bridge, sources: Sequence[Any]) -> None:
+        self.bridge, self.sources = bridge, list(sources)
+
+    def __call__(self, timeout: float) -> None:
+        if timeout > 0:
+            fds = [self.bridge.link.conn.fd, *(s.fileno() for s in self.sources)]
+            try:
+                select.select(fds, [], [], timeout)
+            except (OSError, ValueError):  # pragma: no cover - a closed descriptor
+                pass
+        self.bridge.pump(0.0)
+        for s in self.sources:
+            self.bridge.pending_deck.extend(s.poll())
+            self.bridge.pending_notes.extend(s.take_non_finite())
+
+
+def run_fly(
+    fly: FlyConfig,
+    connect: str,
+    deck: str = "mavlink:2",
+    *,
+    arm: bool = False,
+    log_path: str | Path | None = None,
+    lockstep: bool = False,
+    tubes: Mapping[str, AxisTube] | None = None,
+) -> FlyResult:
+    """Fly one landing through the vehicle at ``connect`` (see :mod:`rvhmpc.bridge.fly`).
+
+    Parameters
+    ----------
+    fly : FlyConfig
+    connect : str
+        MAVLink URL of the vehicle (``--connect``).
+    deck : str
+        Deck source (``--deck``, :mod:`rvhmpc.bridge.sources`).
+    arm : bool
+        Arm the vehicle if needed (``--arm``).
+    log_path : str or Path, optional
+        Flight log (JSON lines, docs/flight-log.md); None keeps it in memory only.
+    lockstep : bool
+        Step with the loopback stand-in's simulated clock instead of the wall clock.
+    tubes : mapping, optional
+        Pre-designed tubes (default: the cache of ``fly.config``).
+
+    Raises
+    ------
+    ConfigError, BridgeInputError
+        Bad options or a vehicle that cannot be flown (the CLI's exit code 2).
+    """
+    bs = fly.bridge
+    spec = parse_deck_source(deck, bs.allow_remote)
+    pilot = ControllerPilot.from_config(fly.config, tubes)
+    warm = pilot.warm_up()
+    logger.info("controller ready (first step %.2f s)", warm)
+    link = open_link(connect, bs.source_system, bs.source_component, option="--connect", allow_remote=bs.allow_remote)
+    holder: dict[str, Any] = {}
+
+    def stamp(msg_time: float | None) -> float:
+        return holder["clock"].stamp(msg_time)
+
+    same_link = spec.kind == "mavlink" and spec.url is None
+    tel = Telemetry(stamp, deck_system=spec.system if same_link else None, lockstep=lockstep)
+    sources: list[Any] = []
+    header = {"url": connect, "deck_source": deck, "lockstep": lockstep, "arm": arm, "warm_up_s": warm,
+              "config": config_to_dict(fly.config),
+              "settings": {"bridge": dataclasses.asdict(bs), "supervisor": dataclasses.asdict(fly.supervisor)}}
+    try:
+        if spec.kind == "udp-json":
+            sources.append(JsonUdpDeckSource(spec.host, spec.port, stamp))
+        elif not same_link:
+            sources.append(MavlinkDeckSource(spec, stamp, bs.source_system, bs.source_component, bs.allow_remote))
+        with FlightLogWriter(log_path, header) as log:
+            bridge = Bridge(fly, pilot, link, tel, None, log, arm)
+            pump = _Pump(bridge, sources)
+            if lockstep:
+                def reply(t: float) -> None:
+                    link.mav.system_time_send(0, round(t * 1000))
+
+                clock: Any = LockstepClock(tel.ticks, pump, reply, bs.lockstep_timeout)
+            else:
+                clock = RealTimeClock(fly.config.mpc.dt, pump)
+            holder["clock"] = bridge.clock = clock
+            result = bridge.run()
+    finally:
+        for s in sources:
+            s.close()
+        link.close()
+    logger.info("%s: %s", result.outcome.value, result.message)
+    return result
+
+
+def run_vehicle(
+    fly: FlyConfig,
+    listen: str,
+    deck: str = "mocap",
+    *,
+    lockstep: bool = False,
+    faults: Sequence[Fault] = (),
+    result_path: str | Path | None = None,
+) -> dict[str, Any]:
+    """Run the loopback PX4 stand-in on ``listen`` until the flight ends (see :mod:`rvhmpc.bridge.standin`).
+
+    Returns
+    -------
+    dict
+        :meth:`StandIn.result`, also written to ``result_path`` as JSON when given.
+    """
+    out = parse_deck_output(deck)
+    link = open_link(listen, 1, 1, option="--listen", allow_remote=fly.bridge.allow_remote)
+    try:
+        result = StandIn(fly, link, out, lockstep=lockstep, faults=tuple(faults)).run()
+    finally:
+        link.close()
+    if result_path is not None:
+        p = Path(result_path)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(json.dumps(result, indent=1, default=float))
+    logger.info("stand-in: %s after %.1f s simulated (%.1f s wall)", result["outcome"], result["sim_time"],
+                result["wall_time"])
+    return result

@@ -1,0 +1,475 @@
+"""``rvhmpc vehicle``: a loopback stand-in for PX4 with the simulated X500 and the moving deck.
+
+It is not PX4 (``docs/px4-standin.md`` lists what it emulates and what it does not). It speaks the
+subset of PX4's MAVLink behaviour the bridge relies on: HEARTBEAT with PX4 custom modes, COMMAND_LONG
+mode changes and arming answered by COMMAND_ACK, PX4's offboard rules (:mod:`~rvhmpc.bridge.px4_emulation`),
+SET_ATTITUDE_TARGET body rates + normalised thrust, ODOMETRY (NED, FRD body velocity, as PX4 streams
+it), EXTENDED_SYS_STATE landed state and STATUSTEXT. The vehicle is :class:`RotorPyPlant` (the X500 of
+``rvhmpc land``), the deck is ``cfg.deck`` and its pose is published as motion capture would: ATT_POS_MOCAP
+or LANDING_TARGET from MAVLink system ``standin.deck_system`` on the same link, or ``udp-json`` lines.
+
+The vehicle starts at ``scenario.initial_offset`` above the deck centre, disarmed and held there (the
+stand-in does not simulate a take-off; physics starts when it is armed, rotors at hover speed), or armed
+in Hold with ``standin.start_armed``. Normalised thrust u maps to ``u * max_thrust`` (a linear thrust
+curve). After touchdown the vehicle stays attached to the deck (no contact dynamics).
+
+Time runs in real time (100 Hz physics, ODOMETRY and deck pose at ``state_rate``/``deck_rate``), or in
+lockstep with the bridge (:mod:`~rvhmpc.bridge.clock`): one control period per tick, SYSTEM_TIME ticks
+exempt from the simulated link faults. If the bridge stops answering for ``lockstep_timeout`` wall
+seconds the stand-in runs on without waiting, so PX4's offboard-loss rule can be exercised.
+
+Faults for tests (``--fault KIND@T[+D]``, T seconds after the vehicle first entered OFFBOARD, for D
+seconds, default: to the end; ``deck-nan`` default: one sample): ``state-stop`` (no ODOMETRY),
+``deck-stop`` (no deck pose), ``deck-nan`` (NaN deck pose), ``link-drop`` (nothing in either direction).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import logging
+import math
+import socket
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from rvhmpc.bridge import frames
+from rvhmpc.bridge.link import MavlinkLink
+from rvhmpc.bridge.px4 import Px4Mode, TypeMask, encode_custom_mode
+from rvhmpc.bridge.px4_emulation import ModeMachine, PositionController
+from rvhmpc.bridge.settings import FlyConfig
+from rvhmpc.bridge.sources import deck_json_line
+from rvhmpc.config import Config
+from rvhmpc.errors import ConfigError
+from rvhmpc.plants.base import Command, VehicleState
+from rvhmpc.plants.touchdown import (
+    TouchdownDetector,
+    TouchdownReport,
+    TouchdownTolerances,
+    deck_angular_velocity,
+)
+from rvhmpc.plants.vehicle import VehicleParams
+from rvhmpc.platform.deck import sea_state_deck, static_deck, stewart_pitch_deck, table_iii_deck
+from rvhmpc.platform.state import DeckMotion, DeckState
+
+__all__ = ["DeckOutput", "Fault", "FaultKind", "StandIn", "deck_from_config", "parse_deck_output", "parse_fault"]
+
+logger = logging.getLogger(__name__)
+
+_NAN_COV = [math.nan] + [0.0] * 20
+_LANDED_ON_GROUND, _LANDED_IN_AIR = 1, 2
+_RATES_NEEDED = TypeMask.BODY_ROLL_RATE_IGNORE | TypeMask.BODY_PITCH_RATE_IGNORE | TypeMask.THROTTLE_IGNORE
+
+
+class FaultKind(str, enum.Enum):
+    STATE_STOP = "state-stop"
+    DECK_STOP = "deck-stop"
+    DECK_NAN = "deck-nan"
+    LINK_DROP = "link-drop"
+
+
+@dataclass(frozen=True)
+class Fault:
+    """A simulated fault: ``kind`` from ``at`` seconds after the first OFFBOARD entry, for ``duration`` s
+    (``inf``: to the end; 0: one sample)."""
+
+    kind: FaultKind
+    at: float
+    duration: float = math.inf
+
+    def active(self, t_rel: float | None, fired: bool = False) -> bool:
+        if t_rel is None or t_rel < self.at:
+            return False
+        return (not fired) if self.duration == 0 else t_rel < self.at + self.duration
+
+
+def parse_fault(spec: str) -> Fault:
+    """``KIND@T[+D]`` -> :class:`Fault` (e.g. ``deck-nan@6.5``, ``link-drop@6+2``)."""
+    kind, _, when = spec.partition("@")
+    at, _, dur = when.partition("+")
+    try:
+        k = FaultKind(kind)
+        t = float(at)
+        d = float(dur) if dur else (0.0 if k is FaultKind.DECK_NAN else math.inf)
+    except ValueError:
+        kinds = ", ".join(f.value for f in FaultKind)
+        raise ConfigError(f"--fault: {spec!r} is not KIND@T[+D] with KIND in {kinds} (e.g. link-drop@6+2)") from None
+    if not (math.isfinite(t) and t >= 0 and d >= 0):
+        raise ConfigError(f"--fault: {spec!r}: T and D must be >= 0 seconds")
+    return Fault(k, t, d)
+
+
+@dataclass(frozen=True)
+class DeckOutput:
+    """Where the stand-in publishes the deck pose: "mocap", "landing-target" (MAVLink) or "udp-json"."""
+
+    kind: str = "mocap"
+    host: str | None = None
+    port: int | None = None
+
+
+def parse_deck_output(spec: str) -> DeckOutput:
+    """``mocap``, ``landing-target`` or ``udp-json:HOST:PORT`` (``rvhmpc vehicle --deck``)."""
+    if spec in ("mocap", "landing-target"):
+        return DeckOutput(spec)
+    if spec.startswith("udp-json:"):
+        host, _, port = spec[len("udp-json:"):].rpartition(":")
+        if host and port.isdigit() and 0 < int(port) < 65536:
+            return DeckOutput("udp-json", host, int(port))
+    raise ConfigError(f"--deck: {spec!r}; use mocap, landing-target or udp-json:HOST:PORT")
+
+
+def deck_from_config(cfg: Config) -> DeckMotion:
+    """The true deck motion of ``cfg.deck`` (the same construction as ``rvhmpc land``'s)."""
+    d = cfg.deck
+    if d.kind == "table_iii":
+        deck = table_iii_deck()
+    elif d.kind == "stewart_pitch":
+        deck = stewart_pitch_deck()
+    elif d.kind == "sea_state":
+        deck = sea_state_deck(d.significant_height, d.peak_period, seed=d.seed)
+    else:
+        deck = static_deck(np.radians([d.roll_deg, d.pitch_deg, 0.0]))
+    return deck.scaled(d.amplitude_scale) if d.amplitude_scale != 1.0 else deck
+
+
+@dataclass(frozen=True)
+class ShiftedDeck:
+    """A deck motion read ``offset`` seconds later than the simulation clock (states keep the clock's t)."""
+
+    motion: DeckMotion
+    offset: float
+
+    def state(self, t: float) -> DeckState:
+        s = self.motion.state(t + self.offset)
+        return s if self.offset == 0.0 else dataclasses.replace(s, t=t)
+
+
+def _touchdown_dict(td: TouchdownReport | None) -> dict[str, Any] | None:
+    if td is None:
+        return None
+    return {"time_s": td.time, "position_error_m": td.position_error, "normal_speed_mps": td.normal_speed,
+            "tangential_speed_mps": td.tangential_speed, "attitude_error_deg": math.degrees(td.attitude_error),
+            "clearance_m": td.clearance}
+
+
+class StandIn:
+    """The loopback vehicle (module docstring).
+
+    Parameters
+    ----------
+    fly : FlyConfig
+        ``config`` (vehicle, deck, scenario, touchdown, mpc.dt) and ``standin``.
+    link : MavlinkLink
+    deck_out : DeckOutput
+    lockstep : bool
+    faults : sequence of Fault
+    """
+
+    def __init__(self, fly: FlyConfig, link: MavlinkLink, deck_out: DeckOutput = DeckOutput(), *,
+                 lockstep: bool = False, faults: tuple[Fault, ...] = ()) -> None:
+        from rvhmpc.plants.rotorpy_plant import RotorPyPlant
+
+        self.cfg, self.s = fly.config, fly.standin
+        self.link, self.deck_out, self.lockstep, self.faults = link, deck_out, lockstep, tuple(faults)
+        self.params = VehicleParams()
+        self.deck = ShiftedDeck(deck_from_config(self.cfg), self.s.deck_time_offset)
+        d0 = self.deck.state(0.0)
+        start = VehicleState.hover(np.asarray(d0.position) + np.asarray(self.cfg.scenario.initial_offset),
+                                   yaw=float(d0.euler[2]), t=0.0)
+        self.state = start
+        self.plant = RotorPyPlant(self.params, seed=self.cfg.scenario.seed, initial_state=start)
+        self.rng = np.random.default_rng([self.cfg.scenario.seed, 1])
+        self.detector = TouchdownDetector.from_params(self.params)
+        td = self.cfg.touchdown
+        self.tolerances = TouchdownTolerances(td.position, td.normal_speed, td.tangential_speed,
+                                              math.radians(td.attitude_deg))
+        self.modes = ModeMachine(self.s, armed=self.s.start_armed)
+        self.position_loop = PositionController(self.params.mass, self.params.max_thrust, self.params.max_body_rates)
+        self._loop_mode: Px4Mode | None = None
+        self.flying = self.s.start_armed
+        self.tick_dt = self.cfg.mpc.dt if lockstep else self.s.physics_dt
+        self.deck_enc = link.encoder(self.s.deck_system, 1)
+        self._json_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM) if deck_out.kind == "udp-json" else None
+        self.setpoint: tuple[float, np.ndarray] | None = None
+        self.sp_stats = {"received": 0, "invalid": 0, "invalid_examples": [], "max_thrust": 0.0,
+                         "max_abs_rates_frd": [0.0, 0.0, 0.0]}
+        self.touchdown: TouchdownReport | None = None
+        self._attached: tuple[np.ndarray, np.ndarray] | None = None
+        self._hold_sp: tuple[np.ndarray, float] | None = (start.position.copy(), start.yaw) if self.flying else None
+        self._texts: list[str] = []
+        self._last_pub: dict[str, float] = {}
+        self._landed_reported: int | None = None
+        self._fired: set[int] = set()
+        self._replied: float | None = None
+        self.partner_lost_t: float | None = None
+        self._waiting = True
+        self._disarmed_t: float | None = None
+
+    # ------------------------------------------------------------------ faults and timing
+    def _t_rel(self, t: float) -> float | None:
+        t0 = self.modes.offboard_entered_t
+        return None if t0 is None else t - t0
+
+    def _fault(self, kind: FaultKind, t: float, consume: bool = False) -> bool:
+        for i, f in enumerate(self.faults):
+            if f.kind is kind and f.active(self._t_rel(t), i in self._fired):
+                if consume and f.duration == 0:
+                    self._fired.add(i)
+                return True
+        return False
+
+    def _due(self, name: str, t: float, rate: float | None) -> bool:
+        last = self._last_pub.get(name)
+        if last is not None and rate is not None and t - last < 1.0 / rate - 1e-9:
+            return False
+        self._last_pub[name] = t
+        return True
+
+    # ------------------------------------------------------------------ input
+    def _drain(self, t: float) -> None:
+        dropped = self._fault(FaultKind.LINK_DROP, t)
+        for msg in self.link.messages():
+            kind = msg.get_type()
+            if kind == "SYSTEM_TIME":
+                self._replied = msg.time_boot_ms * 1e-3
+                continue
+            if dropped:
+                continue
+            if kind == "SET_ATTITUDE_TARGET":
+                self._on_setpoint(msg, t)
+            elif kind == "COMMAND_LONG" and msg.target_system in (0, 1):
+                params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
+                result = self.modes.command(t, msg.command, params)
+                self.link.mav.command_ack_send(msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
+                self._after_command(t)
+
+    def _after_command(self, t: float) -> None:
+        if self.modes.armed and not self.flying and not self.modes.landed:
+            self.flying = True
+            self.plant.reset(dataclasses.replace(self.state, t=t))
+            self._texts.append("Armed")
+        if self.modes.mode in (Px4Mode.HOLD, Px4Mode.LAND) and self._hold_sp is None:
+            self._hold_sp = (np.asarray(self.state.position, float).copy(), self.state.yaw)
+        if self.modes.mode is Px4Mode.OFFBOARD:
+            self._hold_sp = None
+
+    def _on_setpoint(self, msg: Any, t: float) -> None:
+        if msg.target_system not in (0, 1):
+            return
+        u = float(msg.thrust)
+        rates = np.array([msg.body_roll_rate, msg.body_pitch_rate, msg.body_yaw_rate], dtype=float)
+        problem = None
+        if not (msg.type_mask & TypeMask.ATTITUDE_IGNORE) or (msg.type_mask & _RATES_NEEDED):
+            problem = f"type_mask {msg.type_mask}: expected body rates + thrust with the attitude ignored"
+        elif not (math.isfinite(u) and np.all(np.isfinite(rates))):
+            problem = f"non-finite setpoint (thrust {u}, rates {rates.tolist()})"
+        elif not 0.0 <= u <= 1.0:
+            problem = f"thrust {u} outside [0, 1]"
+        st = self.sp_stats
+        st["received"] += 1
+        if problem is not None:
+            st["invalid"] += 1
+            if len(st["invalid_examples"]) < 5:
+                st["invalid_examples"].append(f"t={t:.2f}: {problem}")
+            logger.warning("stand-in: invalid setpoint ignored: %s", problem)
+            return
+        st["max_thrust"] = max(st["max_thrust"], u)
+        st["max_abs_rates_frd"] = np.maximum(st["max_abs_rates_frd"], np.abs(rates)).tolist()
+        self.setpoint = (u, rates)
+        self.modes.setpoint_received(t)
+
+    # ------------------------------------------------------------------ physics
+    def _command(self, h: float) -> Command:
+        mode, p = self.modes.mode, self.params
+        if mode is Px4Mode.OFFBOARD and self.setpoint is not None:
+            self._loop_mode = None
+            u, rates = self.setpoint
+            return Command(u * p.max_thrust, frames.body_from_frd(rates), np.zeros(3))
+        if self._hold_sp is None:
+            self._hold_sp = (np.asarray(self.state.position, float).copy(), self.state.yaw)
+        if mode is not self._loop_mode:
+            self.position_loop.reset()
+            self._loop_mode = mode
+        v_z = -self.s.land_speed if mode is Px4Mode.LAND else None
+        return self.position_loop.command(self.state, self._hold_sp[0], self._hold_sp[1], h, v_z_sp=v_z)
+
+    def _advance(self, t: float) -> None:
+        """Physics from ``t`` to ``t + tick_dt`` (sub-steps of ``physics_dt`` with touchdown checks)."""
+        n = max(1, round(self.tick_dt / self.s.physics_dt))
+        h = self.tick_dt / n
+        for i in range(n):
+            t_i = t + (i + 1) * h
+            if self._attached is not None:
+                self.state = self._attached_state(t_i)
+            elif not self.flying:
+                self.state = dataclasses.replace(self.state, t=t_i)
+            else:
+                cmd = self._command(h) if self.modes.armed else Command(0.0, np.zeros(3), np.zeros(3))
+                self.state = self.plant.step(cmd, h)
+                deck = self.deck.state(self.state.t)
+                td = self.detector.check(self.state, deck)
+                if td is not None:
+                    self._on_touchdown(td, deck)
+
+    def _on_touchdown(self, td: TouchdownReport, deck: DeckState) -> None:
+        self.touchdown = td
+        self.modes.on_touchdown(td.time)
+        r_d = deck.rotation
+        self._attached = (r_d.T @ self.state.rotation, r_d.T @ (np.asarray(self.state.position) - deck.position))
+        self.state = self._attached_state(td.time)
+        failed = [c.value for c in td.reasons(self.tolerances)]
+        self._texts.append(f"Touchdown: err {td.position_error:.2f} m, vn {td.normal_speed:.2f} m/s")
+        logger.info("stand-in: touchdown at t=%.2f s, position error %.3f m, normal speed %.2f m/s%s", td.time,
+                    td.position_error, td.normal_speed, f", failed: {failed}" if failed else "")
+
+    def _attached_state(self, t: float) -> VehicleState:
+        r_rel, p_rel = self._attached
+        d = self.deck.state(t)
+        r = d.rotation @ r_rel
+        offset = d.rotation @ p_rel
+        omega = deck_angular_velocity(d)
+        return VehicleState.from_quaternion(t, d.position + offset, d.velocity + np.cross(omega, offset),
+                                            Rotation.from_matrix(r).as_quat(), r.T @ omega)
+
+    # ------------------------------------------------------------------ output
+    def _publish(self, t: float) -> None:
+        if self._fault(FaultKind.LINK_DROP, t):
+            return
+        mav, lock = self.link.mav, self.lockstep
+        if self._due("heartbeat", t, 1.0):
+            base = 1 | (128 if self.modes.armed else 0)
+            mav.heartbeat_send(2, 12, base, encode_custom_mode(self.modes.mode), 4 if self.modes.armed else 3)
+        if not self._fault(FaultKind.STATE_STOP, t) and self._due("state", t, None if lock else self.s.state_rate):
+            self._send_odometry(t)
+        landed = _LANDED_IN_AIR if self.flying and not self.modes.landed else _LANDED_ON_GROUND
+        if landed != self._landed_reported or self._due("ess", t, 5.0):
+            mav.extended_sys_state_send(0, landed)
+            self._landed_reported = landed
+        if not self._fault(FaultKind.DECK_STOP, t) and self._due("deck", t, None if lock else self.s.deck_rate):
+            self._send_deck(t)
+        for text in self._texts:
+            mav.statustext_send(6, text.encode()[:50])
+        self._texts.clear()
+
+    def _send_odometry(self, t: float) -> None:
+        p, v, q, w = frames.vehicle_state_to_ned(self.state)
+        v_body = Rotation.from_quat(frames.quat_wxyz_to_xyzw(q)).as_matrix().T @ v  # PX4 sends FRD body velocity
+        self.link.mav.odometry_send(round(t * 1e6), 1, 12, *p, q, *v_body, *w, _NAN_COV, _NAN_COV, 0, 8, 100)
+
+    def _send_deck(self, t: float) -> None:
+        d = self.deck.state(t)
+        p = np.asarray(d.position) + self.rng.normal(0.0, self.s.deck_position_noise, 3)
+        eul = np.asarray(d.euler) + self.rng.normal(0.0, self.s.deck_angle_noise, 3)
+        q_enu = Rotation.from_euler("xyz", eul).as_quat()
+        if self._fault(FaultKind.DECK_NAN, t, consume=True):
+            p, q_enu = np.full(3, math.nan), np.full(4, math.nan)
+        if self.deck_out.kind == "udp-json":
+            self._json_sock.sendto(deck_json_line(t, p, q_enu).encode(), (self.deck_out.host, self.deck_out.port))
+            return
+        q_ned = frames.attitude_to_mavlink(q_enu) if np.all(np.isfinite(q_enu)) else q_enu[[3, 0, 1, 2]]
+        p_ned = frames.world_to_ned(p)
+        usec = round(t * 1e6)
+        if self.deck_out.kind == "landing-target":
+            self.deck_enc.landing_target_send(usec, 0, 1, 0.0, 0.0, 0.0, 0.0, 0.0, *p_ned, q_ned, 0, 1)
+        else:
+            self.deck_enc.att_pos_mocap_send(usec, q_ned, *p_ned, _NAN_COV)
+
+    # ------------------------------------------------------------------ main loop
+    def _wait_partner(self) -> bool:
+        """Wait (wall clock) for the first message of a bridge; True when one arrived."""
+        t_end = time.perf_counter() + self.s.connect_timeout
+        while time.perf_counter() < t_end:
+            if self.link.wait(0.2) and any(True for _ in self.link.messages()):
+                return True
+        return False
+
+    def _wait_reply(self, t: float) -> None:
+        """Lockstep: wait for the bridge's echo of the tick of time ``t`` (module docstring)."""
+        want = round(t * 1000) * 1e-3
+        t_end = time.perf_counter() + self.s.lockstep_timeout
+        while True:
+            self._drain(t)
+            if self._replied is not None and abs(self._replied - want) < 5e-4:
+                if self.partner_lost_t is not None:
+                    logger.info("stand-in: the bridge answers again at t=%.2f s", t)
+                self.partner_lost_t = None
+                return
+            if not self._waiting or self.partner_lost_t is not None:
+                return
+            remaining = t_end - time.perf_counter()
+            if remaining <= 0:
+                self.partner_lost_t = t
+                logger.warning("stand-in: no lockstep reply for %.1f s at t=%.2f s; running on without waiting",
+                               self.s.lockstep_timeout, t)
+                return
+            self.link.wait(min(remaining, 0.1))
+
+    def _idle_until(self, wall: float, t: float) -> None:
+        while (remaining := wall - time.perf_counter()) > 0:
+            if self.link.wait(remaining):
+                self._drain(t)
+
+    def _finished(self, t: float) -> bool:
+        if self.modes.landed and not self.modes.armed:
+            if self._disarmed_t is None:
+                self._disarmed_t = t
+                self._waiting = False  # nothing left to wait for: the bridge may go
+            return t - self._disarmed_t >= self.s.linger_after_disarm
+        return False
+
+    def run(self) -> dict[str, Any]:
+        """Simulate until ``standin.duration`` or the end of a landing; returns the result (:meth:`result`)."""
+        wall0 = time.perf_counter()
+        if not self._wait_partner():
+            logger.error("stand-in: no bridge connected within %.0f s", self.s.connect_timeout)
+            return self.result(0.0, time.perf_counter() - wall0, connected=False)
+        k, t = 0, 0.0
+        wall_start = time.perf_counter()
+        while t < self.s.duration - 1e-9 and not self._finished(t):
+            self._publish(t)
+            if self.lockstep:
+                self.link.mav.system_time_send(0, round(t * 1000))
+                self._wait_reply(t)
+            else:
+                self._drain(t)
+            text = self.modes.update(t)
+            if text is not None:
+                self._texts.append(text)
+            self._after_command(t)
+            self._advance(t)
+            k += 1
+            t = k * self.tick_dt
+            if not self.lockstep:
+                self._idle_until(wall_start + t, t)
+        return self.result(t, time.perf_counter() - wall0)
+
+    def result(self, t: float, wall: float, connected: bool = True) -> dict[str, Any]:
+        """JSON-ready result: outcome, touchdown (with the [touchdown] verdict), modes, setpoint statistics."""
+        td = self.touchdown
+        failed = [] if td is None else [c.value for c in td.reasons(self.tolerances)]
+        if not connected:
+            outcome = "no-bridge"
+        elif td is not None:
+            outcome = "landed" if not failed else "touchdown-out-of-tolerance"
+        else:
+            outcome = "airborne" if self.flying else "never-armed"
+        st = self.state
+        deck = self.deck.state(st.t)
+        lost = next((h.t for h in self.modes.history if h.why.startswith("offboard lost")), None)
+        return {
+            "outcome": outcome, "touchdown": _touchdown_dict(td), "failed_criteria": failed,
+            "modes": [dataclasses.asdict(h) for h in self.modes.history],
+            "offboard_entered_t": self.modes.offboard_entered_t, "offboard_lost_t": lost,
+            "last_setpoint_t": self.modes.last_setpoint_t if math.isfinite(self.modes.last_setpoint_t) else None,
+            "setpoints": dict(self.sp_stats), "partner_lost_t": self.partner_lost_t,
+            "final": {"t": st.t, "mode": self.modes.mode.name, "armed": self.modes.armed, "landed": self.modes.landed,
+                      "position": st.position.tolist(), "velocity": st.velocity.tolist(),
+                      "speed": float(np.linalg.norm(st.velocity)),
+                      "clearance_m": float(np.min(self.detector.clearances(st, deck)))},
+            "sim_time": t, "wall_time": wall, "lockstep": self.lockstep,
+        }
