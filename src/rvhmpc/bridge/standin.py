@@ -300,21 +300,24 @@ class StandIn:
 
     def _advance(self, t: float) -> None:
         """Physics from ``t`` to ``t + tick_dt`` (sub-steps of ``physics_dt`` with touchdown checks)."""
+        if self._attached is not None:  # on the deck: no dynamics to integrate
+            self.state = self._attached_state(t + self.tick_dt)
+            return
+        if not self.flying:  # held at the start point
+            self.state = dataclasses.replace(self.state, t=t + self.tick_dt)
+            return
         n = max(1, round(self.tick_dt / self.s.physics_dt))
         h = self.tick_dt / n
         for i in range(n):
-            t_i = t + (i + 1) * h
             if self._attached is not None:
-                self.state = self._attached_state(t_i)
-            elif not self.flying:
-                self.state = dataclasses.replace(self.state, t=t_i)
-            else:
-                cmd = self._command(h) if self.modes.armed else Command(0.0, np.zeros(3), np.zeros(3))
-                self.state = self.plant.step(cmd, h)
-                deck = self.deck.state(self.state.t)
-                td = self.detector.check(self.state, deck)
-                if td is not None:
-                    self._on_touchdown(td, deck)
+                self.state = self._attached_state(t + (i + 1) * h)
+                continue
+            cmd = self._command(h) if self.modes.armed else Command(0.0, np.zeros(3), np.zeros(3))
+            self.state = self.plant.step(cmd, h)
+            deck = self.deck.state(self.state.t)
+            td = self.detector.check(self.state, deck)
+            if td is not None:
+                self._on_touchdown(td, deck)
 
     def _on_touchdown(self, td: TouchdownReport, deck: DeckState) -> None:
         self.touchdown = td

@@ -40,6 +40,8 @@ logger = logging.getLogger(__name__)
 
 #: Relative slack on the setpoint bounds (float32 rounding on the wire is ~6e-8).
 SETPOINT_BOUND_TOL = 1e-6
+#: Ages within this of their limit [s] are not beyond it (clock arithmetic rounding: 26.65 - 26.45 > 0.2).
+AGE_TOL = 1e-9
 
 
 class AbortReason(str, enum.Enum):
@@ -94,7 +96,7 @@ def _age_violation(reason: AbortReason, what: str, t: float, stamp: float | None
     if stamp is None:
         return Violation(reason, f"no {what} received yet")
     age = t - stamp
-    if age > limit:
+    if age > limit + AGE_TOL:
         return Violation(reason, f"{what} is {age:.3f} s old (limit {limit:.3f} s)")
     return None
 

@@ -1,0 +1,312 @@
+"""Flights through MAVLink on 127.0.0.1: the bridge and the PX4 stand-in, lockstep (deterministic, fast).
+
+* ``rvhmpc fly --arm`` and ``rvhmpc vehicle`` as separate processes land on the Table III deck with
+  ``rvhmpc land``'s criteria (``[touchdown]``), close to ``rvhmpc land``'s own touchdown;
+* faults mid-descent, each ending in the documented safe state within its configured time, with the
+  reason in the flight log and no bad setpoint on the wire: the bridge killed (the stand-in falls back to
+  Hold after COM_OF_LOSS_T), the deck stream stopping, the state stream stopping, a NaN deck pose, the
+  link dropping for 2 s, a geofence breach, and an unreachable start (no feasible horizon).
+
+Timeline in lockstep (default config): the bridge observes the deck for 20 s, streams 0.5 s, OFFBOARD is
+entered at t = 20.5 s, arming is ACKed one tick later, the hold lasts 5 s and the landing starts at
+t = 25.6 s (5.1 s after OFFBOARD); it takes about 2.1 s. The fault flights observe 10 s and hold 1 s
+(no wind to estimate) to stay short: OFFBOARD at 10.5 s, landing from 11.6 s, the fault 0.9 s into the
+descent. Fault times count from OFFBOARD.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pymavlink")
+pytest.importorskip("rotorpy")
+
+import rvhmpc
+from rvhmpc.bridge.flightlog import read_flight_log
+from rvhmpc.bridge.runner import run_fly, run_vehicle
+from rvhmpc.bridge.settings import BridgeSettings, FlyConfig, StandInSettings, SupervisorSettings
+from rvhmpc.bridge.standin import parse_fault
+from rvhmpc.plants.vehicle import VehicleParams
+
+DT = 0.05
+OFFBOARD_T, LAND_T = 20.5, 25.6  # default config
+F_OBSERVE, F_HOVER = 10.0, 1.0  # fault flights
+F_OFFBOARD_T = F_OBSERVE + 0.5
+F_LAND_T = F_OFFBOARD_T + 2 * DT + F_HOVER
+MID_DESCENT = round(F_LAND_T + 0.9 - F_OFFBOARD_T, 6)  # fault time after OFFBOARD: 0.9 s into the descent
+T_FAULT = F_OFFBOARD_T + MID_DESCENT
+RATE_LIMITS = np.asarray(VehicleParams().max_body_rates)
+SUP = SupervisorSettings()
+STANDIN = StandInSettings()
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _fly_pair(fly: FlyConfig, tubes, tmp_path: Path, faults=(), deck_out="mocap", deck_src="mavlink:2"):
+    """Stand-in in a thread, bridge in this one, lockstep over UDP on 127.0.0.1.
+
+    The two threads hand the GIL to each other at every message; Python's default 5 ms switch interval
+    would make each hand-over cost 5 ms, so it is shortened for the flight (restored after).
+    """
+    switch = sys.getswitchinterval()
+    sys.setswitchinterval(1e-4)
+    try:
+        return _fly_pair_threads(fly, tubes, tmp_path, faults, deck_out, deck_src)
+    finally:
+        sys.setswitchinterval(switch)
+
+
+def _fly_pair_threads(fly, tubes, tmp_path, faults, deck_out, deck_src):
+    port = _free_udp_port()
+    out: dict = {}
+    th = threading.Thread(
+        target=lambda: out.update(v=run_vehicle(fly, f"udpin:127.0.0.1:{port}", deck_out, lockstep=True,
+                                                faults=[parse_fault(f) for f in faults])),
+        daemon=True)
+    th.start()
+    log_path = tmp_path / "fly.jsonl"
+    result = run_fly(fly, f"udpout:127.0.0.1:{port}", deck_src, arm=True, log_path=log_path, lockstep=True,
+                     tubes=tubes)
+    th.join(timeout=120)
+    assert not th.is_alive()
+    return result, out["v"], read_flight_log(log_path)
+
+
+def _fault_config(cfg, **supervisor) -> FlyConfig:
+    st = dataclasses.replace(STANDIN, duration=T_FAULT + 5.0, lockstep_timeout=0.5)
+    c = dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, hover_time=F_HOVER))
+    bridge = dataclasses.replace(BridgeSettings(), observe_time=F_OBSERVE)
+    return FlyConfig(c, bridge=bridge, supervisor=dataclasses.replace(SUP, **supervisor), standin=st)
+
+
+def _assert_no_bad_setpoint(log, vehicle):
+    """Every setpoint sent was finite and within bounds, the stand-in saw none invalid, none after an abort."""
+    assert vehicle["setpoints"]["invalid"] == 0, vehicle["setpoints"]["invalid_examples"]
+    aborts = [e["t"] for e in log.events_of("abort")]
+    for s in log.steps:
+        sp = s["setpoint"]
+        if sp is None or not sp["sent"]:
+            continue
+        values = [sp["thrust"], *sp["rates_frd"]]
+        assert all(math.isfinite(v) for v in values), s["k"]
+        assert 0.0 <= sp["thrust"] <= 1.0 and np.all(np.abs(sp["rates_frd"]) <= RATE_LIMITS + 1e-9), s["k"]
+        assert not aborts or s["t"] < aborts[0], f"setpoint sent after the abort at step {s['k']}"
+
+
+def _abort(log):
+    (ev,) = log.events_of("abort")
+    return ev
+
+
+def _hold_entered(vehicle, after: float = F_OFFBOARD_T) -> float:
+    return next(m["t"] for m in vehicle["modes"] if m["mode"] == "HOLD" and m["t"] > after)
+
+
+def _check_commanded_hold(result, vehicle, log, reason, lo, hi):
+    ev = _abort(log)
+    assert ev["data"]["reason"] == reason and ev["data"]["commanding"] == "HOLD"
+    assert lo - 1e-6 <= ev["t"] - T_FAULT <= hi + 1e-6, ev
+    assert result.exit_code == 1 and result.abort.reason.value == reason and result.safe_mode_confirmed
+    assert _hold_entered(vehicle) <= ev["t"] + 2 * DT + 1e-9  # the ACK and the switch: the next tick
+    assert vehicle["final"]["mode"] == "HOLD" and vehicle["final"]["armed"] and not vehicle["final"]["landed"]
+    assert vehicle["final"]["clearance_m"] > 0.1  # holding above the deck, not on it
+    assert log.summary["outcome"] == "aborted"
+    _assert_no_bad_setpoint(log, vehicle)
+
+
+def test_deck_stream_stops_mid_descent(cfg, tubes, tmp_path):
+    r, v, log = _fly_pair(_fault_config(cfg), tubes, tmp_path, faults=[f"deck-stop@{MID_DESCENT}"])
+    _check_commanded_hold(r, v, log, "deck-stale", SUP.deck_max_age, SUP.deck_max_age + 2 * DT)
+
+
+def test_state_stream_stops_mid_descent(cfg, tubes, tmp_path):
+    r, v, log = _fly_pair(_fault_config(cfg), tubes, tmp_path, faults=[f"state-stop@{MID_DESCENT}"])
+    _check_commanded_hold(r, v, log, "state-stale", SUP.state_max_age, SUP.state_max_age + 2 * DT)
+
+
+def test_nan_in_the_deck_stream(cfg, tubes, tmp_path):
+    r, v, log = _fly_pair(_fault_config(cfg), tubes, tmp_path, faults=[f"deck-nan@{MID_DESCENT}"])
+    _check_commanded_hold(r, v, log, "non-finite", 0.0, DT + 1e-9)
+    assert "deck pose" in _abort(log)["message"]
+
+
+def test_vehicle_leaves_the_geofence(cfg, tubes, tmp_path):
+    # The landing runs from x = 2.5 m towards the deck at x = 0: a fence at x >= 1.8 m is left mid-descent.
+    fly = _fault_config(cfg, geofence_min=(1.8, -6.0, -0.5))
+    r, v, log = _fly_pair(fly, tubes, tmp_path)
+    ev = _abort(log)
+    assert ev["data"]["reason"] == "geofence" and r.safe_mode_confirmed and ev["t"] > F_LAND_T
+    step = next(s for s in log.steps if s["t"] == ev["t"])
+    x = step["pilot"]["vehicle"]["position"][0]
+    assert 1.8 - 0.2 < x < 1.8  # caught within one step of crossing (at most ~4 m/s * 0.05 s)
+    prev = [s for s in log.steps if s["pilot"] and s["t"] < ev["t"]][-1]
+    assert prev["pilot"]["vehicle"]["position"][0] >= 1.8
+    assert _hold_entered(v) <= ev["t"] + 2 * DT + 1e-9 and v["final"]["mode"] == "HOLD"
+    _assert_no_bad_setpoint(log, v)
+
+
+@pytest.mark.parametrize("com_of_loss_t", [STANDIN.com_of_loss_t, 0.3])
+def test_link_drops_for_two_seconds(cfg, tubes, tmp_path, com_of_loss_t):
+    """Both sides act: the bridge aborts on the stale state, the stand-in leaves OFFBOARD after
+    COM_OF_LOSS_T and the bridge confirms Hold once the link is back.
+
+    What the vehicle does meanwhile is PX4's: it flies the last rate setpoint for COM_OF_LOSS_T. With
+    PX4's default 1 s, 0.9 s into a descent at ~1 m/s, it reaches the deck before Hold can stop it (an
+    uncontrolled touchdown: the hazard docs/flying.md warns about); with the 0.3 s it recommends, Hold
+    stops it above the deck.
+    """
+    fly = _fault_config(cfg)
+    fly = dataclasses.replace(fly, standin=dataclasses.replace(fly.standin, com_of_loss_t=com_of_loss_t))
+    r, v, log = _fly_pair(fly, tubes, tmp_path, faults=[f"link-drop@{MID_DESCENT}+2"])
+    ev = _abort(log)
+    assert ev["data"]["reason"] == "state-stale"
+    assert SUP.state_max_age - 1e-6 <= ev["t"] - T_FAULT <= SUP.state_max_age + 2 * DT
+    assert v["last_setpoint_t"] < T_FAULT
+    assert v["offboard_lost_t"] - v["last_setpoint_t"] == pytest.approx(com_of_loss_t, abs=DT + 1e-9)
+    assert _hold_entered(v) == v["offboard_lost_t"]
+    (safe,) = log.events_of("safe-mode")
+    assert safe["data"]["confirmed"] and T_FAULT + 2.0 <= safe["t"] <= T_FAULT + 2.0 + 1.5  # next HEARTBEAT
+    assert r.safe_mode_confirmed and v["final"]["mode"] == "HOLD"
+    if com_of_loss_t == STANDIN.com_of_loss_t:
+        assert v["touchdown"] is not None and v["failed_criteria"]  # an uncontrolled touchdown
+    else:
+        assert v["touchdown"] is None and v["final"]["armed"] and v["final"]["clearance_m"] > 0.0
+    _assert_no_bad_setpoint(log, v)
+
+
+def test_unreachable_start_aborts_after_m_infeasible_steps(cfg, tubes, tmp_path):
+    fly = _fault_config(cfg)
+    far = dataclasses.replace(cfg.scenario, initial_offset=(4.5, -0.5, 2.5))  # beyond the 2.93 m of Sec. V-B
+    fly = dataclasses.replace(fly, config=dataclasses.replace(cfg, scenario=far))
+    r, v, log = _fly_pair(fly, tubes, tmp_path)
+    ev = _abort(log)
+    assert ev["data"]["reason"] == "infeasible"
+    land_steps = [s for s in log.steps if s["pilot"] and s["pilot"]["phase"] == "land"]
+    assert [s["pilot"]["mpc"]["status"] for s in land_steps] == ["safe-input"] * (SUP.max_infeasible_steps + 1)
+    assert land_steps[-1]["setpoint"] is None  # the step that broke the rule sent nothing
+    assert r.safe_mode_confirmed and v["final"]["mode"] == "HOLD"
+    _assert_no_bad_setpoint(log, v)
+
+
+# ---------------------------------------------------------------------------------------- processes
+@pytest.fixture
+def proc_env(tubes, tmp_path_factory):
+    """Environment for ``python -m rvhmpc.cli`` subprocesses: this source tree, the session's tube cache."""
+    cache = os.environ.get("RVHMPC_CACHE_DIR") or str(tmp_path_factory.getbasetemp().parent / "rvhmpc-cache")
+    src = str(Path(rvhmpc.__file__).resolve().parents[1])
+    return {**os.environ, "PYTHONPATH": src, "RVHMPC_CACHE_DIR": cache, "MPLBACKEND": "Agg"}
+
+
+def _config_file(tmp_path: Path, extra: str) -> Path:
+    from importlib import resources
+
+    p = tmp_path / "fly.toml"
+    p.write_text(resources.files("rvhmpc").joinpath("data/default.toml").read_text() + "\n" + extra)
+    return p
+
+
+def _cli(*args: str) -> list[str]:
+    return [sys.executable, "-m", "rvhmpc.cli", *args]
+
+
+def test_fly_and_vehicle_processes_land_on_the_table_iii_deck(cfg, tubes, tmp_path, proc_env):
+    """Separate processes, lockstep; the deck runs from -25.6 s so the landing starts at its phase 0, as in
+    ``rvhmpc land``: the same criteria pass, and the touchdown is close to ``rvhmpc land``'s own."""
+    from rvhmpc.experiments.landing import run_landing
+
+    conf = _config_file(tmp_path, "[standin]\ndeck_time_offset = -25.6\nduration = 40\n")
+    port = _free_udp_port()
+    res, log_path = tmp_path / "vehicle.json", tmp_path / "fly.jsonl"
+    vehicle = subprocess.Popen(_cli("vehicle", "--listen", f"udpin:127.0.0.1:{port}", "--lockstep", "--config",
+                                    str(conf), "--result", str(res)), env=proc_env, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    try:
+        fly = subprocess.run(_cli("fly", "--connect", f"udpout:127.0.0.1:{port}", "--arm", "--lockstep", "--config",
+                                  str(conf), "--log", str(log_path)), env=proc_env, capture_output=True, text=True, check=False,
+                             timeout=240)
+        vout, verr = vehicle.communicate(timeout=120)
+    finally:
+        vehicle.kill()
+    assert fly.returncode == 0, fly.stderr[-3000:]
+    assert fly.stdout.startswith("landed: touchdown"), fly.stdout
+    assert vehicle.returncode == 0 and vout.strip() == "landed", verr[-2000:]
+    v = json.loads(res.read_text())
+    td, tol = v["touchdown"], cfg.touchdown
+    assert v["outcome"] == "landed" and v["failed_criteria"] == []
+    assert td["position_error_m"] <= tol.position and abs(td["normal_speed_mps"]) <= tol.normal_speed
+    assert td["tangential_speed_mps"] <= tol.tangential_speed and td["attitude_error_deg"] <= tol.attitude_deg
+    assert [m["mode"] for m in v["modes"]][:3] == ["HOLD", "OFFBOARD", "OFFBOARD"] and v["modes"][2]["armed"]
+    log = read_flight_log(log_path)
+    (land,) = log.events_of("land")
+    assert land["t"] == pytest.approx(LAND_T)
+    ref = run_landing(cfg, tubes).touchdown
+    assert td["time_s"] - LAND_T == pytest.approx(ref.time, abs=0.15)
+    assert td["position_error_m"] == pytest.approx(ref.position_error, abs=0.05)
+    assert td["normal_speed_mps"] == pytest.approx(ref.normal_speed, abs=0.1)
+    # the bridge's own estimate (the last state before contact, against its deck EKF) agrees with the truth
+    ours = log.summary["touchdown"]
+    assert ours["position_error_m"] == pytest.approx(td["position_error_m"], abs=0.03)
+    assert log.summary["outcome"] == "landed" and log.summary["exit_code"] == 0
+    assert all(s["supervisor"]["ok"] for s in log.steps)
+    assert log.summary["timing"]["steps"] == len(log.steps) and log.summary["timing"]["solve_time"]["max"] < DT
+    _assert_no_bad_setpoint(log, v)
+
+
+def test_bridge_killed_mid_descent_standin_falls_back_to_hold(tmp_path, proc_env):
+    """SIGKILL 0.9 s into the descent: the stand-in (PX4's rule) is in Hold COM_OF_LOSS_T after the last
+    setpoint. (Until then it flies that setpoint, as PX4 does; see test_link_drops_for_two_seconds.)"""
+    conf = _config_file(tmp_path, "[standin]\nlockstep_timeout = 1.0\nduration = 36\n")
+    port = _free_udp_port()
+    res, log_path = tmp_path / "vehicle.json", tmp_path / "fly.jsonl"
+    vehicle = subprocess.Popen(_cli("vehicle", "--listen", f"udpin:127.0.0.1:{port}", "--lockstep", "--config",
+                                    str(conf), "--result", str(res)), env=proc_env, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    fly = subprocess.Popen(_cli("fly", "--connect", f"udpout:127.0.0.1:{port}", "--arm", "--lockstep", "--config",
+                                str(conf), "--log", str(log_path)), env=proc_env, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL)
+    try:
+        t_end = time.monotonic() + 180
+        while time.monotonic() < t_end and fly.poll() is None:
+            if log_path.exists() and _descending_for(log_path, 0.9):
+                break
+            time.sleep(0.05)
+        assert fly.poll() is None, "the bridge ended before it could be killed"
+        fly.kill()  # SIGKILL: no cleanup, no last message
+        fly.wait(timeout=10)
+        vehicle.communicate(timeout=120)
+    finally:
+        fly.kill()
+        vehicle.kill()
+    v = json.loads(res.read_text())
+    assert v["partner_lost_t"] is not None and v["last_setpoint_t"] >= LAND_T + 0.9 - 1e-6
+    assert v["offboard_lost_t"] - v["last_setpoint_t"] == pytest.approx(STANDIN.com_of_loss_t, abs=DT + 1e-9)
+    assert _hold_entered(v, after=OFFBOARD_T) == v["offboard_lost_t"] and v["final"]["mode"] == "HOLD"
+    assert v["setpoints"]["invalid"] == 0
+    log = read_flight_log(log_path)
+    assert log.summary is None  # killed: no summary line, the log is readable up to the last step
+
+
+def _descending_for(path: Path, seconds: float) -> bool:
+    text = path.read_text()
+    lines = text.splitlines()[-3:] if text.endswith("\n") else text.splitlines()[-4:-1]
+    for line in reversed(lines):
+        d = json.loads(line)
+        if d.get("type") == "step":
+            return d["t"] >= LAND_T + seconds
+    return False
