@@ -76,13 +76,22 @@ def _fly_pair_threads(fly, tubes, tmp_path, faults, deck_out, deck_src):
     port = _free_udp_port()
     out: dict = {}
     th = threading.Thread(
-        target=lambda: out.update(v=run_vehicle(fly, f"udpin:127.0.0.1:{port}", deck_out, lockstep=True,
-                                                faults=[parse_fault(f) for f in faults])),
-        daemon=True)
+        target=lambda: out.update(
+            v=run_vehicle(
+                fly,
+                f"udpin:127.0.0.1:{port}",
+                deck_out,
+                lockstep=True,
+                faults=[parse_fault(f) for f in faults],
+            )
+        ),
+        daemon=True,
+    )
     th.start()
     log_path = tmp_path / "fly.jsonl"
-    result = run_fly(fly, f"udpout:127.0.0.1:{port}", deck_src, arm=True, log_path=log_path, lockstep=True,
-                     tubes=tubes)
+    result = run_fly(
+        fly, f"udpout:127.0.0.1:{port}", deck_src, arm=True, log_path=log_path, lockstep=True, tubes=tubes
+    )
     th.join(timeout=120)
     assert not th.is_alive()
     return result, out["v"], read_flight_log(log_path)
@@ -96,7 +105,7 @@ def _fault_config(cfg, **supervisor) -> FlyConfig:
 
 
 def _assert_no_bad_setpoint(log, vehicle):
-    """Every setpoint sent was finite and within bounds, the stand-in saw none invalid, none after an abort."""
+    """Every setpoint sent was finite and in bounds, the stand-in saw none invalid, none after an abort."""
     assert vehicle["setpoints"]["invalid"] == 0, vehicle["setpoints"]["invalid_examples"]
     aborts = [e["t"] for e in log.events_of("abort")]
     for s in log.steps:
@@ -198,7 +207,9 @@ def test_unreachable_start_aborts_after_m_infeasible_steps(cfg, tubes, tmp_path)
     ev = _abort(log)
     assert ev["data"]["reason"] == "infeasible"
     land_steps = [s for s in log.steps if s["pilot"] and s["pilot"]["phase"] == "land"]
-    assert [s["pilot"]["mpc"]["status"] for s in land_steps] == ["safe-input"] * (SUP.max_infeasible_steps + 1)
+    assert [s["pilot"]["mpc"]["status"] for s in land_steps] == ["safe-input"] * (
+        SUP.max_infeasible_steps + 1
+    )
     assert land_steps[-1]["setpoint"] is None  # the step that broke the rule sent nothing
     assert r.safe_mode_confirmed and v["final"]["mode"] == "HOLD"
     _assert_no_bad_setpoint(log, v)
@@ -233,13 +244,41 @@ def test_fly_and_vehicle_processes_land_on_the_table_iii_deck(cfg, tubes, tmp_pa
     conf = _config_file(tmp_path, "[standin]\ndeck_time_offset = -25.6\nduration = 40\n")
     port = _free_udp_port()
     res, log_path = tmp_path / "vehicle.json", tmp_path / "fly.jsonl"
-    vehicle = subprocess.Popen(_cli("vehicle", "--listen", f"udpin:127.0.0.1:{port}", "--lockstep", "--config",
-                                    str(conf), "--result", str(res)), env=proc_env, stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True)
+    vehicle = subprocess.Popen(
+        _cli(
+            "vehicle",
+            "--listen",
+            f"udpin:127.0.0.1:{port}",
+            "--lockstep",
+            "--config",
+            str(conf),
+            "--result",
+            str(res),
+        ),
+        env=proc_env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
-        fly = subprocess.run(_cli("fly", "--connect", f"udpout:127.0.0.1:{port}", "--arm", "--lockstep", "--config",
-                                  str(conf), "--log", str(log_path)), env=proc_env, capture_output=True, text=True, check=False,
-                             timeout=240)
+        fly = subprocess.run(
+            _cli(
+                "fly",
+                "--connect",
+                f"udpout:127.0.0.1:{port}",
+                "--arm",
+                "--lockstep",
+                "--config",
+                str(conf),
+                "--log",
+                str(log_path),
+            ),
+            env=proc_env,
+            capture_output=True,
+            text=True,
+            check=False,
+            timeout=240,
+        )
         vout, verr = vehicle.communicate(timeout=120)
     finally:
         vehicle.kill()
@@ -264,7 +303,9 @@ def test_fly_and_vehicle_processes_land_on_the_table_iii_deck(cfg, tubes, tmp_pa
     assert ours["position_error_m"] == pytest.approx(td["position_error_m"], abs=0.03)
     assert log.summary["outcome"] == "landed" and log.summary["exit_code"] == 0
     assert all(s["supervisor"]["ok"] for s in log.steps)
-    assert log.summary["timing"]["steps"] == len(log.steps) and log.summary["timing"]["solve_time"]["max"] < DT
+    assert (
+        log.summary["timing"]["steps"] == len(log.steps) and log.summary["timing"]["solve_time"]["max"] < DT
+    )
     _assert_no_bad_setpoint(log, v)
 
 
@@ -274,12 +315,38 @@ def test_bridge_killed_mid_descent_standin_falls_back_to_hold(tmp_path, proc_env
     conf = _config_file(tmp_path, "[standin]\nlockstep_timeout = 1.0\nduration = 36\n")
     port = _free_udp_port()
     res, log_path = tmp_path / "vehicle.json", tmp_path / "fly.jsonl"
-    vehicle = subprocess.Popen(_cli("vehicle", "--listen", f"udpin:127.0.0.1:{port}", "--lockstep", "--config",
-                                    str(conf), "--result", str(res)), env=proc_env, stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True)
-    fly = subprocess.Popen(_cli("fly", "--connect", f"udpout:127.0.0.1:{port}", "--arm", "--lockstep", "--config",
-                                str(conf), "--log", str(log_path)), env=proc_env, stdout=subprocess.DEVNULL,
-                           stderr=subprocess.DEVNULL)
+    vehicle = subprocess.Popen(
+        _cli(
+            "vehicle",
+            "--listen",
+            f"udpin:127.0.0.1:{port}",
+            "--lockstep",
+            "--config",
+            str(conf),
+            "--result",
+            str(res),
+        ),
+        env=proc_env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    fly = subprocess.Popen(
+        _cli(
+            "fly",
+            "--connect",
+            f"udpout:127.0.0.1:{port}",
+            "--arm",
+            "--lockstep",
+            "--config",
+            str(conf),
+            "--log",
+            str(log_path),
+        ),
+        env=proc_env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         t_end = time.monotonic() + 180
         while time.monotonic() < t_end and fly.poll() is None:

@@ -19,7 +19,9 @@ class _Colour(enum.Enum):
 def test_round_trip_with_numpy_enums_and_non_finite(tmp_path):
     path = tmp_path / "sub" / "f.jsonl"
     with FlightLogWriter(path, {"url": "udpout:127.0.0.1:14580", "bound": [1.0, math.inf]}) as w:
-        w.step({"k": 0, "t": 0.05, "pilot": {"x": np.array([1.0, np.nan]), "n": np.int64(3)}, "c": _Colour.RED})
+        w.step(
+            {"k": 0, "t": 0.05, "pilot": {"x": np.array([1.0, np.nan]), "n": np.int64(3)}, "c": _Colour.RED}
+        )
         w.step({"k": 1, "t": 0.10, "pilot": None})
         w.event(0.1, "abort", "deck pose is NaN", reason="non-finite", value=float("nan"))
         w.summary({"outcome": "aborted", "exit_code": 1})

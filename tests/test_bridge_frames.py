@@ -18,12 +18,14 @@ def _q_mul(a, b):
     """Hamilton product of scalar-first quaternions (written out, independent of scipy)."""
     w1, x1, y1, z1 = a
     w2, x2, y2, z2 = b
-    return np.array([
-        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-    ])
+    return np.array(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
 
 
 def _same_rotation(q1, q2, atol=1e-12):
@@ -75,14 +77,16 @@ def test_roll_keeps_its_sign():
     # Nose north, right side down by 15 deg: FLU roll +15 (left side up) and FRD roll +15 (right side down).
     st = VehicleState.from_euler(0.0, np.zeros(3), np.zeros(3), np.radians([15.0, 0.0, 90.0]))
     h = math.radians(15.0) / 2
-    np.testing.assert_allclose(fr.attitude_to_mavlink(st.quaternion), [math.cos(h), math.sin(h), 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(
+        fr.attitude_to_mavlink(st.quaternion), [math.cos(h), math.sin(h), 0.0, 0.0], atol=1e-12
+    )
     assert st.rotation[2, 1] > 0  # body +y (left) goes up in ENU
     r_ned = Rotation.from_quat(fr.quat_wxyz_to_xyzw(fr.attitude_to_mavlink(st.quaternion))).as_matrix()
     assert r_ned[2, 1] > 0  # body +y (right) goes down in NED
 
 
 def test_attitude_map_equals_the_quaternion_product_of_the_two_frame_rotations():
-    # T = 180 deg about (1, 1, 0)/sqrt 2; D = 180 deg about x. q_ned = q_T * q_enu * q_D (Hamilton, scalar-first).
+    # T = 180 deg about (1, 1, 0)/sqrt 2; D = 180 deg about x. q_ned = q_T q_enu q_D (Hamilton, scalar-first).
     q_t = np.array([0.0, S45, S45, 0.0])
     q_d = np.array([0.0, 1.0, 0.0, 0.0])
     rng = np.random.default_rng(3)

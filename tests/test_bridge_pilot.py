@@ -1,4 +1,4 @@
-"""The bridge's pilot adapter: it flies like ``rvhmpc land`` (same horizons, same touchdown) and records steps."""
+"""The bridge's pilot adapter: flies like ``rvhmpc land`` (same horizons and touchdown), records its steps."""
 
 from __future__ import annotations
 
@@ -58,12 +58,16 @@ def test_the_pilot_lands_like_rvhmpc_land(cfg, tubes):
 
     def measure(t):
         s = deck.state(t)
-        pilot.observe(DeckMeasurement(t, s.position + rng.normal(0, 0.01, 3), s.euler + rng.normal(0, 0.01, 3)))
+        pilot.observe(
+            DeckMeasurement(t, s.position + rng.normal(0, 0.01, 3), s.euler + rng.normal(0, 0.01, 3))
+        )
 
     for i in range(-400, 0):
         measure(i * dt)
     d0 = deck.state(0.0)
-    start = VehicleState.hover(d0.position + np.array(cfg.scenario.initial_offset), yaw=float(d0.euler[2]), t=-5.0)
+    start = VehicleState.hover(
+        d0.position + np.array(cfg.scenario.initial_offset), yaw=float(d0.euler[2]), t=-5.0
+    )
     plant = RotorPyPlant(VehicleParams(), seed=cfg.scenario.seed, initial_state=start)
     v = plant.state
     pilot.engage(-5.0, v)

@@ -43,9 +43,12 @@ def _write(tmp_path, extra: str):
 
 
 def test_toml_tables_are_read_and_auto_means_none(tmp_path):
-    p = _write(tmp_path, '[bridge]\nhover_thrust = "auto"\nobserve_time = 12\n'
-                         '[supervisor]\nabort_mode = "land"\ngeofence_min = [-3, -3, 0]\n'
-                         '[standin]\nstart_armed = true\n')
+    p = _write(
+        tmp_path,
+        '[bridge]\nhover_thrust = "auto"\nobserve_time = 12\n'
+        '[supervisor]\nabort_mode = "land"\ngeofence_min = [-3, -3, 0]\n'
+        "[standin]\nstart_armed = true\n",
+    )
     fc = load_fly_config(p)
     assert fc.bridge.hover_thrust is None and fc.bridge.observe_time == 12.0
     assert fc.supervisor.abort_mode == "land" and fc.supervisor.geofence_min == (-3.0, -3.0, 0.0)
@@ -58,7 +61,7 @@ def test_toml_tables_are_read_and_auto_means_none(tmp_path):
     ("extra", "match"),
     [
         ("[bridge]\nhover_thrst = 0.5\n", r"bridge: unknown field\(s\) \['hover_thrst'\]"),
-        ("[bridge]\nhover_thrust = \"lots\"\n", r"bridge.hover_thrust: expected a number or 'auto'"),
+        ('[bridge]\nhover_thrust = "lots"\n', r"bridge.hover_thrust: expected a number or 'auto'"),
         ("[supervisor]\nstate_max_age = 0\n", r"supervisor.state_max_age: must be a positive"),
         ("[supervisor]\ngeofence_min = [1, 2]\n", r"supervisor.geofence_min: expected a list of 3"),
         ("[standin]\nstart_armed = 1\n", r"standin.start_armed: expected true or false"),
@@ -80,9 +83,20 @@ def test_custom_modes_round_trip_and_agree_with_pymavlink():
         cm = px4.encode_custom_mode(mode)
         assert px4.decode_custom_mode(cm) is mode
     # pymavlink's own PX4 table: the same (main, sub) pairs and the same decoding of custom_mode
-    names = {"HOLD": "LOITER", "FOLLOW_TARGET": "FOLLOWME", "OFFBOARD": "OFFBOARD", "LAND": "LAND",
-             "POSCTL": "POSCTL", "MISSION": "MISSION", "RTL": "RTL", "TAKEOFF": "TAKEOFF", "MANUAL": "MANUAL",
-             "ALTCTL": "ALTCTL", "ACRO": "ACRO", "STABILIZED": "STABILIZED"}
+    names = {
+        "HOLD": "LOITER",
+        "FOLLOW_TARGET": "FOLLOWME",
+        "OFFBOARD": "OFFBOARD",
+        "LAND": "LAND",
+        "POSCTL": "POSCTL",
+        "MISSION": "MISSION",
+        "RTL": "RTL",
+        "TAKEOFF": "TAKEOFF",
+        "MANUAL": "MANUAL",
+        "ALTCTL": "ALTCTL",
+        "ACRO": "ACRO",
+        "STABILIZED": "STABILIZED",
+    }
     for ours, theirs in names.items():
         mode = px4.Px4Mode[ours]
         _, main, sub = mavutil.px4_map[theirs]

@@ -56,7 +56,9 @@ def test_arming_and_disarming_rules():
     mm2 = ModeMachine(S, armed=False)
     mm2.setpoint_received(0.0)
     mm2.command(0.1, MAV_CMD_DO_SET_MODE, OFFBOARD)
-    assert mm2.command(5.0, MAV_CMD_COMPONENT_ARM_DISARM, (1,)) == MAV_RESULT_TEMPORARILY_REJECTED  # stream stale
+    assert (
+        mm2.command(5.0, MAV_CMD_COMPONENT_ARM_DISARM, (1,)) == MAV_RESULT_TEMPORARILY_REJECTED
+    )  # stream stale
     mm3 = ModeMachine(S, armed=True)
     assert mm3.command(1.0, MAV_CMD_COMPONENT_ARM_DISARM, (0, ARM_FORCE_MAGIC)) == MAV_RESULT_ACCEPTED
 
@@ -128,7 +130,9 @@ def test_standin_refuses_offboard_without_a_stream_over_mavlink(cfg):
     port = _free_udp_port()
     fly = FlyConfig(cfg, standin=dataclasses.replace(S, duration=5.0, start_armed=True))
     out = {}
-    th = threading.Thread(target=lambda: out.update(r=run_vehicle(fly, f"udpin:127.0.0.1:{port}")), daemon=True)
+    th = threading.Thread(
+        target=lambda: out.update(r=run_vehicle(fly, f"udpin:127.0.0.1:{port}")), daemon=True
+    )
     th.start()
     client = open_link(f"udpout:127.0.0.1:{port}", 1, 191)
     acks, modes = [], []

@@ -1,4 +1,4 @@
-"""The safety supervisor, the pre-send setpoint check and the thrust/rate map, rule by rule at their limits."""
+"""The safety supervisor, the pre-send setpoint check and the thrust/rate map, each rule at its limit."""
 
 from __future__ import annotations
 
@@ -76,15 +76,18 @@ def test_tilt_and_rate_limits():
     assert _check(Supervisor(S), state=ok).ok
     assert _reasons(_check(Supervisor(S), state=bad)) == [AbortReason.TILT]
     half = math.acos(math.sqrt(math.cos(lim + 1e-3)))  # cos(a)^2 = cos(lim): a combined tilt just past it
-    assert _reasons(_check(Supervisor(S), state=VehicleState.from_euler(0, [0, 0, 2], np.zeros(3), [half, half, 0]))) == [
-        AbortReason.TILT]
+    assert _reasons(
+        _check(Supervisor(S), state=VehicleState.from_euler(0, [0, 0, 2], np.zeros(3), [half, half, 0]))
+    ) == [AbortReason.TILT]
     for axis in range(3):
         w = np.zeros(3)
         w[axis] = -(S.max_body_rate + 1e-3)
         st = VehicleState.from_euler(0.0, [0, 0, 2], np.zeros(3), np.zeros(3), w)
         assert _reasons(_check(Supervisor(S), state=st)) == [AbortReason.BODY_RATE]
         w[axis] = S.max_body_rate - 1e-3
-        assert _check(Supervisor(S), state=VehicleState.from_euler(0.0, [0, 0, 2], np.zeros(3), np.zeros(3), w)).ok
+        assert _check(
+            Supervisor(S), state=VehicleState.from_euler(0.0, [0, 0, 2], np.zeros(3), np.zeros(3), w)
+        ).ok
 
 
 def test_more_than_m_infeasible_steps_abort_and_a_feasible_step_resets():
@@ -106,7 +109,12 @@ def test_non_finite_inputs_are_named():
 def test_several_violations_keep_the_table_order():
     st = VehicleState.from_euler(0.0, [20.0, 0, 2], np.zeros(3), [1.2, 0, 0], [9.0, 0, 0])
     v = _check(Supervisor(S), state=st, age=1.0)
-    assert _reasons(v) == [AbortReason.STATE_STALE, AbortReason.GEOFENCE, AbortReason.TILT, AbortReason.BODY_RATE]
+    assert _reasons(v) == [
+        AbortReason.STATE_STALE,
+        AbortReason.GEOFENCE,
+        AbortReason.TILT,
+        AbortReason.BODY_RATE,
+    ]
     assert v.primary.reason is AbortReason.STATE_STALE
 
 
@@ -137,8 +145,12 @@ def test_thrust_map_is_the_hover_model_and_saturates():
     hover = Command(m * GRAVITY, np.zeros(3), np.zeros(3))
     sp = rate_setpoint(hover, m, u_h, LIMITS, GRAVITY)
     assert sp.thrust == pytest.approx(u_h, abs=1e-12) and not sp.saturated
-    assert thrust_from_normalised(thrust_to_normalised(13.0, m, u_h, GRAVITY), m, u_h, GRAVITY) == pytest.approx(13.0)
-    big = rate_setpoint(Command(2.5 * m * GRAVITY, np.array([0.1, 7.0, -0.2]), np.zeros(3)), m, u_h, LIMITS, GRAVITY)
+    assert thrust_from_normalised(
+        thrust_to_normalised(13.0, m, u_h, GRAVITY), m, u_h, GRAVITY
+    ) == pytest.approx(13.0)
+    big = rate_setpoint(
+        Command(2.5 * m * GRAVITY, np.array([0.1, 7.0, -0.2]), np.zeros(3)), m, u_h, LIMITS, GRAVITY
+    )
     assert big.thrust == 1.0 and big.saturated
     np.testing.assert_allclose(big.rates_frd, [0.1, -3.8, 0.2])  # FLU (p, q, r) -> FRD (p, -q, -r), clipped
     np.testing.assert_allclose(big.rates_flu, [0.1, 3.8, -0.2])

@@ -39,9 +39,14 @@ def test_mavlink_numbers_used_by_the_decoder_agree_with_pymavlink():
 
     m = mavlink_module()
     assert (tm.MAV_AUTOPILOT_PX4, tm.MAV_FRAME_LOCAL_NED, tm.MAV_FRAME_BODY_FRD) == (
-        m.MAV_AUTOPILOT_PX4, m.MAV_FRAME_LOCAL_NED, m.MAV_FRAME_BODY_FRD)
+        m.MAV_AUTOPILOT_PX4,
+        m.MAV_FRAME_LOCAL_NED,
+        m.MAV_FRAME_BODY_FRD,
+    )
     assert (tm.MAV_LANDED_STATE_ON_GROUND, tm.MAV_LANDED_STATE_IN_AIR) == (
-        m.MAV_LANDED_STATE_ON_GROUND, m.MAV_LANDED_STATE_IN_AIR)
+        m.MAV_LANDED_STATE_ON_GROUND,
+        m.MAV_LANDED_STATE_IN_AIR,
+    )
     assert tm.MAV_MODE_FLAG_SAFETY_ARMED == m.MAV_MODE_FLAG_SAFETY_ARMED
 
 
@@ -61,8 +66,13 @@ def test_odometry_body_velocity_hand_worked():
     # right, clockwise seen from above) = -0.2 rad/s in FLU.
     tel = _telemetry()
     q = [S45, 0.0, 0.0, S45]
-    tel.handle(_wire(lambda e: e.odometry_encode(1_500_000, 1, 12, 2.0, 1.0, -3.0, q, 1.0, 0.0, 0.0, 0.0, 0.0,
-                                                 0.2, NAN_COV, NAN_COV, 0, 8)))
+    tel.handle(
+        _wire(
+            lambda e: e.odometry_encode(
+                1_500_000, 1, 12, 2.0, 1.0, -3.0, q, 1.0, 0.0, 0.0, 0.0, 0.0, 0.2, NAN_COV, NAN_COV, 0, 8
+            )
+        )
+    )
     st = tel.state
     assert tel.state_time == pytest.approx(1.5) and st.t == pytest.approx(1.5)
     np.testing.assert_allclose(st.position, [1.0, 2.0, 3.0], atol=1e-6)
@@ -74,18 +84,31 @@ def test_odometry_body_velocity_hand_worked():
 
 def test_odometry_with_a_world_velocity_and_bad_frames():
     tel = _telemetry()
-    tel.handle(_wire(lambda e: e.odometry_encode(0, 1, 1, 0, 0, -1, [1, 0, 0, 0], 1.0, 2.0, -0.5, 0, 0, 0,
-                                                 NAN_COV, NAN_COV)))
+    tel.handle(
+        _wire(
+            lambda e: e.odometry_encode(
+                0, 1, 1, 0, 0, -1, [1, 0, 0, 0], 1.0, 2.0, -0.5, 0, 0, 0, NAN_COV, NAN_COV
+            )
+        )
+    )
     np.testing.assert_allclose(tel.state.velocity, [2.0, 1.0, 0.5], atol=1e-6)  # NED (1, 2, -0.5) -> ENU
-    tel.handle(_wire(lambda e: e.odometry_encode(0, 20, 12, 0, 0, 0, [1, 0, 0, 0], 0, 0, 0, 0, 0, 0,
-                                                 NAN_COV, NAN_COV)))
+    tel.handle(
+        _wire(
+            lambda e: e.odometry_encode(0, 20, 12, 0, 0, 0, [1, 0, 0, 0], 0, 0, 0, 0, 0, 0, NAN_COV, NAN_COV)
+        )
+    )
     assert "frame_id 20" in tel.take_non_finite()[0]
 
 
 def test_nan_odometry_never_becomes_a_state():
     tel = _telemetry()
-    tel.handle(_wire(lambda e: e.odometry_encode(0, 1, 12, math.nan, 0, 0, [1, 0, 0, 0], 0, 0, 0, 0, 0, 0,
-                                                 NAN_COV, NAN_COV)))
+    tel.handle(
+        _wire(
+            lambda e: e.odometry_encode(
+                0, 1, 12, math.nan, 0, 0, [1, 0, 0, 0], 0, 0, 0, 0, 0, 0, NAN_COV, NAN_COV
+            )
+        )
+    )
     assert tel.state is None and "NaN" in tel.take_non_finite()[0]
 
 
@@ -107,9 +130,15 @@ def test_deck_messages_from_the_deck_system():
     assert m.t == pytest.approx(2.0)
     np.testing.assert_allclose(m.position, [2.0, 1.0, 0.3], atol=1e-6)
     np.testing.assert_allclose(m.euler, [0.0, 0.0, 0.1], atol=1e-6)
-    tel.handle(_wire(lambda e: e.landing_target_encode(0, 0, 1, 0, 0, 0, 0, 0, 1, 2, 3, q_ned, 0, 0), system=2))
+    tel.handle(
+        _wire(lambda e: e.landing_target_encode(0, 0, 1, 0, 0, 0, 0, 0, 1, 2, 3, q_ned, 0, 0), system=2)
+    )
     assert not tel.deck  # position_valid = 0: not a pose
-    tel.handle(_wire(lambda e: e.landing_target_encode(3_000_000, 0, 1, 0, 0, 0, 0, 0, 1, 2, 3, q_ned, 0, 1), system=2))
+    tel.handle(
+        _wire(
+            lambda e: e.landing_target_encode(3_000_000, 0, 1, 0, 0, 0, 0, 0, 1, 2, 3, q_ned, 0, 1), system=2
+        )
+    )
     np.testing.assert_allclose(tel.deck.popleft().position, [2.0, 1.0, -3.0], atol=1e-6)
     tel.handle(_wire(lambda e: e.att_pos_mocap_encode(0, [math.nan, 0, 0, 0], 0, 0, 0, NAN_COV), system=2))
     assert not tel.deck.popleft().finite and "deck pose" in tel.take_non_finite()[0]
@@ -121,8 +150,12 @@ def test_deck_source_specs():
     assert (s.system, s.url) == (7, "udpin:127.0.0.1:14600")
     j = parse_deck_source("udp-json:127.0.0.1:14660")
     assert (j.kind, j.host, j.port) == ("udp-json", "127.0.0.1", 14660)
-    for bad, match in (("mocap", "not a deck source"), ("mavlink:0", "system id"), ("udp-json:1.2.3.4", "HOST:PORT"),
-                       ("udp-json:0.0.0.0:14660", "reachable from the network")):
+    for bad, match in (
+        ("mocap", "not a deck source"),
+        ("mavlink:0", "system id"),
+        ("udp-json:1.2.3.4", "HOST:PORT"),
+        ("udp-json:0.0.0.0:14660", "reachable from the network"),
+    ):
         with pytest.raises(ConfigError, match=f"--deck: .*{match}"):
             parse_deck_source(bad)
     assert parse_deck_source("udp-json:0.0.0.0:14660", allow_remote=True).host == "0.0.0.0"
@@ -146,8 +179,11 @@ def test_json_deck_source_parses_orders_and_flags_nan():
     port = src.sock.getsockname()[1]
     tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
-        lines = (deck_json_line(1.0, [1, 2, 3], [0, 0, 0, 1]) + deck_json_line(0.5, [0, 0, 0], [0, 0, 0, 1]) +
-                 deck_json_line(2.0, [math.nan, 0, 0], [0, 0, 0, 1]))
+        lines = (
+            deck_json_line(1.0, [1, 2, 3], [0, 0, 0, 1])
+            + deck_json_line(0.5, [0, 0, 0], [0, 0, 0, 1])
+            + deck_json_line(2.0, [math.nan, 0, 0], [0, 0, 0, 1])
+        )
         tx.sendto(lines.encode(), ("127.0.0.1", port))
         tx.sendto(b'{"t": 3.0, "p": [1, 2]}\n', ("127.0.0.1", port))
         import time
@@ -184,7 +220,9 @@ def test_command_request_resends_and_gives_up():
     req.poll(1.0)
     assert req.poll(1.5) is RequestStatus.FAILED and len(link.sent) == 3
     assert "no COMMAND_ACK after 3 attempt(s)" in req.describe()
-    req2 = CommandRequest(link, acks, (1, 1), 176, (1, 6, 0), now=0.0, timeout=0.5, retries=2, name="OFFBOARD")
+    req2 = CommandRequest(
+        link, acks, (1, 1), 176, (1, 6, 0), now=0.0, timeout=0.5, retries=2, name="OFFBOARD"
+    )
     acks[176] = 5  # IN_PROGRESS: keep waiting
     assert req2.poll(0.4) is RequestStatus.PENDING
     acks[176] = 1

@@ -73,14 +73,20 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 def _add_fly(sub) -> None:
     p = sub.add_parser("fly", help="land a PX4 vehicle through the MAVLink offboard bridge")
-    p.add_argument("--connect", required=True, help="MAVLink URL of the vehicle, e.g. udpout:127.0.0.1:14580, "
-                   "udpin:127.0.0.1:14540 or serial:/dev/ttyAMA0:921600")
-    p.add_argument("--deck", default="mavlink:2", help="deck pose source: mavlink:SYSID (on the vehicle link), "
-                   "mavlink:SYSID@URL or udp-json:HOST:PORT (default: mavlink:2)")
+    p.add_argument(
+        "--connect", required=True,
+        help="MAVLink URL of the vehicle: udpout:127.0.0.1:14580, udpin:127.0.0.1:14540, "
+        "serial:/dev/ttyAMA0:921600",
+    )
+    p.add_argument(
+        "--deck", default="mavlink:2",
+        help="deck pose source: mavlink:SYSID (on the vehicle link), mavlink:SYSID@URL or udp-json:HOST:PORT "
+        "(default: mavlink:2)",
+    )
     p.add_argument("--config", help="TOML config, with optional [bridge] and [supervisor] tables")
     p.add_argument("--arm", action="store_true", help="arm the vehicle (in OFFBOARD) if it is disarmed")
     p.add_argument("--log", help="flight log file (JSON lines, docs/flight-log.md)")
-    p.add_argument("--lockstep", action="store_true", help="step with the loopback stand-in's simulated clock")
+    p.add_argument("--lockstep", action="store_true", help="step with the loopback stand-in's clock")
     p.set_defaults(func=_cmd_fly)
 
 
@@ -88,21 +94,25 @@ def _cmd_fly(args: argparse.Namespace) -> int:
     from rvhmpc.bridge.runner import run_fly
     from rvhmpc.bridge.settings import load_fly_config
 
-    result = run_fly(load_fly_config(args.config), args.connect, args.deck, arm=args.arm, log_path=args.log,
-                     lockstep=args.lockstep)
+    fly = load_fly_config(args.config)
+    result = run_fly(fly, args.connect, args.deck, arm=args.arm, log_path=args.log, lockstep=args.lockstep)
     sys.stdout.write(f"{result.outcome.value}: {result.message}\n")
     return result.exit_code
 
 
 def _add_vehicle(sub) -> None:
     p = sub.add_parser("vehicle", help="loopback PX4 stand-in: simulated X500 and deck speaking MAVLink")
-    p.add_argument("--listen", default="udpin:127.0.0.1:14580", help="MAVLink URL (default udpin:127.0.0.1:14580)")
-    p.add_argument("--deck", default="mocap", help="deck pose output: mocap (ATT_POS_MOCAP), landing-target or "
-                   "udp-json:HOST:PORT (default mocap)")
+    p.add_argument("--listen", default="udpin:127.0.0.1:14580", help="MAVLink URL (default: %(default)s)")
+    p.add_argument(
+        "--deck", default="mocap",
+        help="deck pose output: mocap (ATT_POS_MOCAP), landing-target or udp-json:HOST:PORT (default mocap)",
+    )
     p.add_argument("--config", help="TOML config, with an optional [standin] table")
-    p.add_argument("--lockstep", action="store_true", help="advance only when the bridge has answered each tick")
-    p.add_argument("--fault", action="append", default=[], metavar="KIND@T[+D]",
-                   help="simulate a fault T s after OFFBOARD for D s: state-stop, deck-stop, deck-nan, link-drop")
+    p.add_argument("--lockstep", action="store_true", help="advance when the bridge has answered each tick")
+    p.add_argument(
+        "--fault", action="append", default=[], metavar="KIND@T[+D]",
+        help="simulate a fault T s after OFFBOARD for D s: state-stop, deck-stop, deck-nan or link-drop",
+    )
     p.add_argument("--duration", type=float, help="override standin.duration [s, simulated]")
     p.add_argument("--result", help="write the outcome (touchdown, modes, setpoints) to this JSON file")
     p.set_defaults(func=_cmd_vehicle)
@@ -119,7 +129,9 @@ def _cmd_vehicle(args: argparse.Namespace) -> int:
     if args.duration is not None:
         fly = dataclasses.replace(fly, standin=dataclasses.replace(fly.standin, duration=args.duration))
     faults = [parse_fault(f) for f in args.fault]
-    result = run_vehicle(fly, args.listen, args.deck, lockstep=args.lockstep, faults=faults, result_path=args.result)
+    result = run_vehicle(
+        fly, args.listen, args.deck, lockstep=args.lockstep, faults=faults, result_path=args.result
+    )
     sys.stdout.write(f"{result['outcome']}\n")
     return 0 if result["outcome"] != "no-bridge" else 1
 

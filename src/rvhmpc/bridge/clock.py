@@ -122,8 +122,9 @@ class LockstepClock:
 
     lockstep = True
 
-    def __init__(self, ticks: Any, pump: Callable[[float], None], reply: Callable[[float], None],
-                 timeout: float) -> None:
+    def __init__(
+        self, ticks: Any, pump: Callable[[float], None], reply: Callable[[float], None], timeout: float
+    ) -> None:
         self.ticks = ticks
         self.pump = pump
         self.reply = reply
@@ -168,8 +169,12 @@ def _stats(values: list[float]) -> dict[str, float | None]:
     if not values:
         return {"mean": None, "median": None, "p99": None, "max": None}
     a = np.asarray(values, dtype=float)
-    return {"mean": float(a.mean()), "median": float(np.median(a)), "p99": float(np.percentile(a, 99)),
-            "max": float(a.max())}
+    return {
+        "mean": float(a.mean()),
+        "median": float(np.median(a)),
+        "p99": float(np.percentile(a, 99)),
+        "max": float(a.max()),
+    }
 
 
 @dataclass
@@ -206,8 +211,13 @@ class TimingStats:
         self.step_times.append(step_time)
         if solve_time is not None:
             self.solve_times.append(solve_time)
-        return {"period": period, "lateness": tick.lateness, "step_time": step_time, "solve_time": solve_time,
-                "deadline_miss": bool(miss)}
+        return {
+            "period": period,
+            "lateness": tick.lateness,
+            "step_time": step_time,
+            "solve_time": solve_time,
+            "deadline_miss": bool(miss),
+        }
 
     def summary(self, skipped: int = 0) -> dict[str, Any]:
         """Statistics: period (and its jitter, the deviation from nominal), lateness, step and solve times."""

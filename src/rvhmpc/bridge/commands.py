@@ -11,7 +11,13 @@ import enum
 import logging
 from typing import Any
 
-__all__ = ["MAV_CMD_COMPONENT_ARM_DISARM", "MAV_CMD_DO_SET_MODE", "CommandRequest", "RequestStatus", "result_name"]
+__all__ = [
+    "MAV_CMD_COMPONENT_ARM_DISARM",
+    "MAV_CMD_DO_SET_MODE",
+    "CommandRequest",
+    "RequestStatus",
+    "result_name",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -19,8 +25,15 @@ MAV_CMD_DO_SET_MODE = 176
 MAV_CMD_COMPONENT_ARM_DISARM = 400
 MAV_RESULT_ACCEPTED = 0
 MAV_RESULT_IN_PROGRESS = 5
-_RESULTS = {0: "ACCEPTED", 1: "TEMPORARILY_REJECTED", 2: "DENIED", 3: "UNSUPPORTED", 4: "FAILED",
-            5: "IN_PROGRESS", 6: "CANCELLED"}
+_RESULTS = {
+    0: "ACCEPTED",
+    1: "TEMPORARILY_REJECTED",
+    2: "DENIED",
+    3: "UNSUPPORTED",
+    4: "FAILED",
+    5: "IN_PROGRESS",
+    6: "CANCELLED",
+}
 
 
 def result_name(result: int) -> str:
@@ -58,8 +71,18 @@ class CommandRequest:
         For messages ("OFFBOARD", "arm", ...).
     """
 
-    def __init__(self, link: Any, acks: dict[int, int], target: tuple[int, int], command: int,
-                 params: tuple[float, ...], now: float, timeout: float, retries: int, name: str) -> None:
+    def __init__(
+        self,
+        link: Any,
+        acks: dict[int, int],
+        target: tuple[int, int],
+        command: int,
+        params: tuple[float, ...],
+        now: float,
+        timeout: float,
+        retries: int,
+        name: str,
+    ) -> None:
         self.link, self.acks, self.target, self.command = link, acks, target, int(command)
         self.params = tuple(float(p) for p in params) + (0.0,) * (7 - len(params))
         self.timeout, self.retries, self.name = float(timeout), int(retries), name
@@ -70,7 +93,9 @@ class CommandRequest:
         self._send(now)
 
     def _send(self, now: float) -> None:
-        self.link.mav.command_long_send(self.target[0], self.target[1], self.command, self.attempts, *self.params)
+        self.link.mav.command_long_send(
+            self.target[0], self.target[1], self.command, self.attempts, *self.params
+        )
         self.attempts += 1
         self._sent_at = now
         logger.debug("COMMAND_LONG %s (%d) attempt %d", self.name, self.command, self.attempts)
@@ -85,7 +110,9 @@ class CommandRequest:
             if result == MAV_RESULT_IN_PROGRESS:
                 self._sent_at = now
             else:
-                self.status = RequestStatus.ACCEPTED if result == MAV_RESULT_ACCEPTED else RequestStatus.FAILED
+                self.status = (
+                    RequestStatus.ACCEPTED if result == MAV_RESULT_ACCEPTED else RequestStatus.FAILED
+                )
                 return self.status
         if now - self._sent_at >= self.timeout:
             if self.attempts > self.retries:

@@ -176,8 +176,12 @@ def read_flight_log(path: str | Path) -> FlightLog:
     if not parsed or parsed[0].get("type") != "header" or parsed[0].get("format") != FORMAT:
         raise ValueError(f"{p}: not an rvhmpc flight log (no '{FORMAT}' header line)")
     if int(parsed[0].get("version", 0)) > VERSION:
-        raise ValueError(f"{p}: flight log version {parsed[0]['version']} is newer than this reader ({VERSION})")
-    body = [{k: v for k, v in line.items() if k != "type"} | {"_type": line.get("type")} for line in parsed[1:]]
+        raise ValueError(
+            f"{p}: flight log version {parsed[0]['version']} is newer than this reader ({VERSION})"
+        )
+    body = [
+        {k: v for k, v in line.items() if k != "type"} | {"_type": line.get("type")} for line in parsed[1:]
+    ]
     steps = tuple(_strip(b) for b in body if b["_type"] == "step")
     events = tuple(_strip(b) for b in body if b["_type"] == "event")
     summaries = [_strip(b) for b in body if b["_type"] == "summary"]

@@ -119,12 +119,21 @@ class FlyResult:
     def as_dict(self) -> dict[str, Any]:
         td = self.touchdown
         return {
-            "outcome": self.outcome.value, "message": self.message, "exit_code": self.exit_code,
+            "outcome": self.outcome.value,
+            "message": self.message,
+            "exit_code": self.exit_code,
             "abort": None if self.abort is None else self.abort.as_dict(),
-            "safe_mode_confirmed": self.safe_mode_confirmed, "failed_criteria": list(self.failed_criteria),
-            "touchdown": None if td is None else {
-                "time_s": td.time, "position_error_m": td.position_error, "normal_speed_mps": td.normal_speed,
-                "tangential_speed_mps": td.tangential_speed, "attitude_error_deg": math.degrees(td.attitude_error)},
+            "safe_mode_confirmed": self.safe_mode_confirmed,
+            "failed_criteria": list(self.failed_criteria),
+            "touchdown": None
+            if td is None
+            else {
+                "time_s": td.time,
+                "position_error_m": td.position_error,
+                "normal_speed_mps": td.normal_speed,
+                "tangential_speed_mps": td.tangential_speed,
+                "attitude_error_deg": math.degrees(td.attitude_error),
+            },
             "timing": self.timing,
         }
 
@@ -148,8 +157,16 @@ class Bridge:
         Arm the vehicle if it is disarmed (``--arm``).
     """
 
-    def __init__(self, fly: FlyConfig, pilot: ControllerPilot, link: Any, telemetry: Telemetry, clock: Any,
-                 log: Any, arm: bool) -> None:
+    def __init__(
+        self,
+        fly: FlyConfig,
+        pilot: ControllerPilot,
+        link: Any,
+        telemetry: Telemetry,
+        clock: Any,
+        log: Any,
+        arm: bool,
+    ) -> None:
         self.fly, self.cfg, self.bs = fly, fly.config, fly.bridge
         self.pilot, self.link, self.tel = pilot, link, telemetry
         self.pending_deck: list[Any] = []
@@ -162,8 +179,9 @@ class Bridge:
         v = self.cfg.vehicle
         self.hover_thrust = self.bs.hover_thrust or v.mass * GRAVITY / v.max_thrust
         td = self.cfg.touchdown
-        self.tolerances = TouchdownTolerances(td.position, td.normal_speed, td.tangential_speed,
-                                              math.radians(td.attitude_deg))
+        self.tolerances = TouchdownTolerances(
+            td.position, td.normal_speed, td.tangential_speed, math.radians(td.attitude_deg)
+        )
         deadline = self.bs.deadline or self.cfg.mpc.dt
         self.timing = TimingStats(self.cfg.mpc.dt, deadline)
         self.phase = Phase.OBSERVE
@@ -217,23 +235,38 @@ class Bridge:
             if time.perf_counter() > t_end:
                 raise BridgeInputError(
                     f"--connect: no HEARTBEAT from a vehicle on {self.link.url} within "
-                    f"{self.bs.heartbeat_timeout:.0f} s; check the URL, the cable or PX4's MAVLink instance")
+                    f"{self.bs.heartbeat_timeout:.0f} s; check the URL, the cable or PX4's MAVLink instance"
+                )
             self._send_heartbeat()
             self.pump(0.2)
         hb = self.tel.heartbeat
-        self.log.event(self.clock.now(), "vehicle", f"vehicle found: {hb.describe()}", system=hb.system,
-                       component=hb.component, autopilot=hb.autopilot, type=hb.vehicle_type, armed=hb.armed,
-                       mode=hb.mode_name)
+        self.log.event(
+            self.clock.now(),
+            "vehicle",
+            f"vehicle found: {hb.describe()}",
+            system=hb.system,
+            component=hb.component,
+            autopilot=hb.autopilot,
+            type=hb.vehicle_type,
+            armed=hb.armed,
+            mode=hb.mode_name,
+        )
         if not hb.is_px4:
-            raise BridgeInputError(f"--connect: the vehicle on {self.link.url} is not PX4 (HEARTBEAT autopilot "
-                                   f"{hb.autopilot}, PX4 is 12); rvhmpc fly speaks PX4's offboard protocol only")
+            raise BridgeInputError(
+                f"--connect: the vehicle on {self.link.url} is not PX4 (HEARTBEAT autopilot "
+                f"{hb.autopilot}, PX4 is 12); rvhmpc fly speaks PX4's offboard protocol only"
+            )
         if not hb.armed and not self.arm:
-            raise BridgeInputError("--arm: the vehicle is disarmed; pass --arm to let rvhmpc fly arm it in "
-                                   "OFFBOARD, or arm it and fly it to the start point first")
+            raise BridgeInputError(
+                "--arm: the vehicle is disarmed; pass --arm to let rvhmpc fly arm it in "
+                "OFFBOARD, or arm it and fly it to the start point first"
+            )
 
     def _send_heartbeat(self) -> None:
         m = self.link.mavlink
-        self.link.mav.heartbeat_send(m.MAV_TYPE_ONBOARD_CONTROLLER, m.MAV_AUTOPILOT_INVALID, 0, 0, m.MAV_STATE_ACTIVE)
+        self.link.mav.heartbeat_send(
+            m.MAV_TYPE_ONBOARD_CONTROLLER, m.MAV_AUTOPILOT_INVALID, 0, 0, m.MAV_STATE_ACTIVE
+        )
 
     # ------------------------------------------------------------------ main loop
     def run(self) -> FlyResult:
@@ -248,7 +281,9 @@ class Bridge:
             self._step(tick)
             self.clock.end_step(tick)
         assert self.result is not None
-        self.log.summary({**self.result.as_dict(), "timing": self.timing.summary(getattr(self.clock, "skipped", 0))})
+        self.log.summary(
+            {**self.result.as_dict(), "timing": self.timing.summary(getattr(self.clock, "skipped", 0))}
+        )
         return dataclasses.replace(self.result, timing=self.timing.summary(getattr(self.clock, "skipped", 0)))
 
     def _step(self, tick: Tick) -> None:
@@ -269,18 +304,28 @@ class Bridge:
         elif phase is Phase.ABORT:
             self._abort_step(t)
         sent = False
-        if sp is not None and self.phase in (Phase.STREAM, Phase.OFFBOARD, Phase.ARM, Phase.FLY, Phase.TOUCHDOWN):
+        if sp is not None and self.phase in (
+            Phase.STREAM,
+            Phase.OFFBOARD,
+            Phase.ARM,
+            Phase.FLY,
+            Phase.TOUCHDOWN,
+        ):
             sent = self._send(t, sp)
         end = time.perf_counter()
         solve = None if record is None else record.get("solve_time")
-        self.log.step({
-            "k": tick.k, "t": t, "phase": phase.value,
-            "pilot": None if record is None else record["record"],
-            "setpoint": None if sp is None else {**sp.as_dict(), "sent": sent},
-            "timing": self.timing.record(tick, end, solve),
-            "link": self._link_record(t),
-            "supervisor": {"ok": verdict.ok, "violations": [v.as_dict() for v in verdict.violations]},
-        })
+        self.log.step(
+            {
+                "k": tick.k,
+                "t": t,
+                "phase": phase.value,
+                "pilot": None if record is None else record["record"],
+                "setpoint": None if sp is None else {**sp.as_dict(), "sent": sent},
+                "timing": self.timing.record(tick, end, solve),
+                "link": self._link_record(t),
+                "supervisor": {"ok": verdict.ok, "violations": [v.as_dict() for v in verdict.violations]},
+            }
+        )
 
     def _link_record(self, t: float) -> dict[str, Any]:
         hb = self.tel.heartbeat
@@ -288,15 +333,25 @@ class Bridge:
         def age(x: float | None) -> float | None:
             return None if x is None else t - x
 
-        return {"state_age": age(self.tel.state_time), "deck_age": age(self._deck_time),
-                "heartbeat_age": age(self.tel.heartbeat_time), "mode": None if hb is None else hb.mode_name,
-                "armed": None if hb is None else hb.armed, "landed_state": self.tel.landed_state}
+        return {
+            "state_age": age(self.tel.state_time),
+            "deck_age": age(self._deck_time),
+            "heartbeat_age": age(self.tel.heartbeat_time),
+            "mode": None if hb is None else hb.mode_name,
+            "armed": None if hb is None else hb.armed,
+            "landed_state": self.tel.landed_state,
+        }
 
     def _watch_vehicle(self, t: float) -> None:
         hb = self.tel.heartbeat
         if hb is not None and hb.mode_name != self._last_mode:
-            self.log.event(t, "mode", f"vehicle mode {hb.mode_name}, {'armed' if hb.armed else 'disarmed'}",
-                           mode=hb.mode_name, armed=hb.armed)
+            self.log.event(
+                t,
+                "mode",
+                f"vehicle mode {hb.mode_name}, {'armed' if hb.armed else 'disarmed'}",
+                mode=hb.mode_name,
+                armed=hb.armed,
+            )
             self._last_mode = hb.mode_name
         while self.tel.texts:
             self.log.event(t, "statustext", self.tel.texts.popleft())
@@ -304,13 +359,20 @@ class Bridge:
             self._in_air_seen = True
 
     # ------------------------------------------------------------------ phases
-    def _control_step(self, t: float, notes: tuple[str, ...]) -> tuple[dict | None, RateSetpoint | None, Verdict]:
+    def _control_step(
+        self, t: float, notes: tuple[str, ...]
+    ) -> tuple[dict | None, RateSetpoint | None, Verdict]:
         st = self.tel.state
         if st is None or self._deck_time is None:
             if t - self._t_phase > self.bs.heartbeat_timeout:
                 what = "vehicle state (ODOMETRY)" if st is None else "deck pose"
-                self._abort_now(t, Violation(AbortReason.STATE_STALE if st is None else AbortReason.DECK_STALE,
-                                             f"no {what} within {self.bs.heartbeat_timeout:.0f} s of connecting"))
+                self._abort_now(
+                    t,
+                    Violation(
+                        AbortReason.STATE_STALE if st is None else AbortReason.DECK_STALE,
+                        f"no {what} within {self.bs.heartbeat_timeout:.0f} s of connecting",
+                    ),
+                )
             return None, None, Verdict()
         if self._t_first_input is None:
             self._t_first_input = t
@@ -320,12 +382,23 @@ class Bridge:
             step = self.pilot.step(t, st)
             if step.phase is PilotPhase.LAND:
                 self.supervisor.record_step(step.feasible)
-        verdict = self.supervisor.check(t, st, self.tel.state_time, self._deck_time, self.tel.heartbeat_time, notes)
+        verdict = self.supervisor.check(
+            t, st, self.tel.state_time, self._deck_time, self.tel.heartbeat_time, notes
+        )
         if not verdict.ok:
             self._abort_now(t, verdict.primary)
-            return (None if step is None else {"record": step.record, "solve_time": step.solve_time}), None, verdict
-        sp = None if step is None else rate_setpoint(step.command, self.cfg.vehicle.mass, self.hover_thrust,
-                                                     self.rate_limits, GRAVITY)
+            return (
+                (None if step is None else {"record": step.record, "solve_time": step.solve_time}),
+                None,
+                verdict,
+            )
+        sp = (
+            None
+            if step is None
+            else rate_setpoint(
+                step.command, self.cfg.vehicle.mass, self.hover_thrust, self.rate_limits, GRAVITY
+            )
+        )
         self._advance_phase(t, step)
         rec = None if step is None else {"record": step.record, "solve_time": step.solve_time}
         return rec, sp, verdict
@@ -345,7 +418,9 @@ class Bridge:
             if status is RequestStatus.ACCEPTED:
                 self._engage(t)
             elif status is RequestStatus.FAILED:
-                self._abort_now(t, Violation(AbortReason.REFUSED, "arming refused: " + self.request.describe()))
+                self._abort_now(
+                    t, Violation(AbortReason.REFUSED, "arming refused: " + self.request.describe())
+                )
         elif ph is Phase.FLY:
             self._fly_checks(t, step)
 
@@ -357,8 +432,17 @@ class Bridge:
             if self.tel.heartbeat is not None and self.tel.heartbeat.armed:
                 self._engage(t)
             else:
-                self.request = CommandRequest(self.link, self.tel.acks, self.tel.target, MAV_CMD_COMPONENT_ARM_DISARM,
-                                              (1.0,), t, self.bs.command_timeout, self.bs.command_retries, "arm")
+                self.request = CommandRequest(
+                    self.link,
+                    self.tel.acks,
+                    self.tel.target,
+                    MAV_CMD_COMPONENT_ARM_DISARM,
+                    (1.0,),
+                    t,
+                    self.bs.command_timeout,
+                    self.bs.command_retries,
+                    "arm",
+                )
                 self._enter(t, Phase.ARM)
 
     def _engage(self, t: float) -> None:
@@ -374,8 +458,13 @@ class Bridge:
             self._offboard_seen = True
         elif (self._offboard_seen and confirmed) or t - self._t_phase > OFFBOARD_CONFIRM_TIME:
             what = f"left OFFBOARD (now {hb.mode_name})" if hb.mode is not Px4Mode.OFFBOARD else "disarmed"
-            self._stop(t, Violation(AbortReason.MODE_CHANGED, f"the vehicle {what}: the operator or a PX4 "
-                                    "failsafe has it; streaming stopped"))
+            self._stop(
+                t,
+                Violation(
+                    AbortReason.MODE_CHANGED,
+                    f"the vehicle {what}: the operator or a PX4 failsafe has it; streaming stopped",
+                ),
+            )
             return
         if step.phase is not PilotPhase.LAND:
             return
@@ -387,10 +476,17 @@ class Bridge:
         landed = self.tel.landed_state == MAV_LANDED_STATE_ON_GROUND and self._in_air_seen
         contact = float(np.min(self.detector.clearances(st, deck))) <= 0.0
         if (landed or contact) and self._last_airborne is not None:
-            self._on_touchdown(t, "vehicle reports ON_GROUND" if landed else "a foot reached the deck estimate")
+            self._on_touchdown(
+                t, "vehicle reports ON_GROUND" if landed else "a foot reached the deck estimate"
+            )
         elif t - self._t_land > self.cfg.scenario.t_max:
-            self._abort_now(t, Violation(AbortReason.LANDING_TIMEOUT,
-                                         f"no touchdown within scenario.t_max = {self.cfg.scenario.t_max} s"))
+            self._abort_now(
+                t,
+                Violation(
+                    AbortReason.LANDING_TIMEOUT,
+                    f"no touchdown within scenario.t_max = {self.cfg.scenario.t_max} s",
+                ),
+            )
         else:
             self._last_airborne = (st, deck)
 
@@ -399,11 +495,17 @@ class Bridge:
         td = self.detector.report(st, deck)
         self._touchdown = td
         failed = tuple(c.value for c in td.reasons(self.tolerances))
-        self.log.event(t, "touchdown", f"touchdown ({how}): position error {td.position_error:.3f} m, normal speed "
-                       f"{td.normal_speed:.2f} m/s, attitude error {math.degrees(td.attitude_error):.1f} deg",
-                       position_error=td.position_error, normal_speed=td.normal_speed,
-                       tangential_speed=td.tangential_speed, attitude_error_deg=math.degrees(td.attitude_error),
-                       failed=list(failed))
+        self.log.event(
+            t,
+            "touchdown",
+            f"touchdown ({how}): position error {td.position_error:.3f} m, normal speed "
+            f"{td.normal_speed:.2f} m/s, attitude error {math.degrees(td.attitude_error):.1f} deg",
+            position_error=td.position_error,
+            normal_speed=td.normal_speed,
+            tangential_speed=td.tangential_speed,
+            attitude_error_deg=math.degrees(td.attitude_error),
+            failed=list(failed),
+        )
         self._enter(t, Phase.TOUCHDOWN)
 
     def _touchdown_step(self, t: float) -> RateSetpoint | None:
@@ -414,8 +516,17 @@ class Bridge:
             self._finish_landed(t)
             return None
         if self._disarm is None:
-            self._disarm = CommandRequest(self.link, self.tel.acks, self.tel.target, MAV_CMD_COMPONENT_ARM_DISARM,
-                                          (0.0,), t, self.bs.command_timeout, self.bs.command_retries, "disarm")
+            self._disarm = CommandRequest(
+                self.link,
+                self.tel.acks,
+                self.tel.target,
+                MAV_CMD_COMPONENT_ARM_DISARM,
+                (0.0,),
+                t,
+                self.bs.command_timeout,
+                self.bs.command_retries,
+                "disarm",
+            )
             return idle
         status = self._disarm.poll(t)
         hb = self.tel.heartbeat
@@ -438,18 +549,33 @@ class Bridge:
 
     # ------------------------------------------------------------------ abort
     def _mode_request(self, t: float, mode: Px4Mode, retries: int | None = None) -> CommandRequest:
-        return CommandRequest(self.link, self.tel.acks, self.tel.target, MAV_CMD_DO_SET_MODE,
-                              (MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode.main, mode.sub), t, self.bs.command_timeout,
-                              self.bs.command_retries if retries is None else retries, mode.name)
+        return CommandRequest(
+            self.link,
+            self.tel.acks,
+            self.tel.target,
+            MAV_CMD_DO_SET_MODE,
+            (MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode.main, mode.sub),
+            t,
+            self.bs.command_timeout,
+            self.bs.command_retries if retries is None else retries,
+            mode.name,
+        )
 
     def _abort_now(self, t: float, why: Violation) -> None:
         """Stop streaming now; command the abort mode if the bridge ever asked for control."""
         self._abort = why
         mode = Px4Mode.HOLD if self.fly.supervisor.abort_mode == "hold" else Px4Mode.LAND
-        self.log.event(t, "abort", f"{why.reason.value}: {why.message}", reason=why.reason.value,
-                       commanding=mode.name if self._took_control else None)
+        self.log.event(
+            t,
+            "abort",
+            f"{why.reason.value}: {why.message}",
+            reason=why.reason.value,
+            commanding=mode.name if self._took_control else None,
+        )
         if not self._took_control:
-            self.result = FlyResult(FlyOutcome.ABORTED, f"aborted before taking control: {why.message}", abort=why)
+            self.result = FlyResult(
+                FlyOutcome.ABORTED, f"aborted before taking control: {why.message}", abort=why
+            )
             self._enter(t, Phase.DONE)
             return
         retries = max(1, math.ceil(self.bs.abort_timeout / self.bs.command_timeout))
@@ -459,15 +585,25 @@ class Bridge:
 
     def _abort_step(self, t: float) -> None:
         hb = self.tel.heartbeat
-        confirmed = hb is not None and hb.mode is self._abort_mode and self.tel.heartbeat_time >= self._t_phase
+        confirmed = (
+            hb is not None and hb.mode is self._abort_mode and self.tel.heartbeat_time >= self._t_phase
+        )
         status = self.request.poll(t) if not confirmed else RequestStatus.ACCEPTED
         if confirmed or status is RequestStatus.FAILED or t - self._t_phase > self.bs.abort_timeout:
-            tail = (f"vehicle in {self._abort_mode.name}" if confirmed else
-                    f"{self._abort_mode.name} not confirmed ({self.request.describe()}); PX4's offboard-loss "
-                    "failsafe (COM_OF_LOSS_T) applies")
+            tail = (
+                f"vehicle in {self._abort_mode.name}"
+                if confirmed
+                else f"{self._abort_mode.name} not confirmed ({self.request.describe()}); "
+                f"PX4's offboard-loss "
+                "failsafe (COM_OF_LOSS_T) applies"
+            )
             self.log.event(t, "safe-mode", tail, confirmed=confirmed)
-            self.result = FlyResult(FlyOutcome.ABORTED, f"aborted ({self._abort.reason.value}): {self._abort.message}; "
-                                    f"{tail}", abort=self._abort, safe_mode_confirmed=confirmed)
+            self.result = FlyResult(
+                FlyOutcome.ABORTED,
+                f"aborted ({self._abort.reason.value}): {self._abort.message}; {tail}",
+                abort=self._abort,
+                safe_mode_confirmed=confirmed,
+            )
             self._enter(t, Phase.DONE)
 
     def _stop(self, t: float, why: Violation) -> None:
@@ -479,8 +615,12 @@ class Bridge:
         t = self.clock.now()
         why = Violation(AbortReason.LINK_LOST, message)
         self.log.event(t, "abort", f"link-lost: {message}", reason=why.reason.value)
-        self.result = FlyResult(FlyOutcome.ABORTED, f"aborted (link-lost): {message}", abort=why,
-                                safe_mode_confirmed=False if self._took_control else None)
+        self.result = FlyResult(
+            FlyOutcome.ABORTED,
+            f"aborted (link-lost): {message}",
+            abort=why,
+            safe_mode_confirmed=False if self._took_control else None,
+        )
         self.phase = Phase.DONE
 
     # ------------------------------------------------------------------ output
@@ -496,7 +636,13 @@ class Bridge:
             self._abort_now(t, bad)
             return False
         tgt = self.tel.target
-        self.link.mav.set_attitude_target_send(round(t * 1000) & 0xFFFFFFFF, tgt[0], tgt[1], 128,
-                                               [1.0, 0.0, 0.0, 0.0], *(float(r) for r in sp.rates_frd),
-                                               float(sp.thrust))
+        self.link.mav.set_attitude_target_send(
+            round(t * 1000) & 0xFFFFFFFF,
+            tgt[0],
+            tgt[1],
+            128,
+            [1.0, 0.0, 0.0, 0.0],
+            *(float(r) for r in sp.rates_frd),
+            float(sp.thrust),
+        )
         return True

@@ -101,7 +101,7 @@ def _quat(name: str, q: ArrayLike) -> NDArray[np.float64]:
 
 
 def quat_xyzw_to_wxyz(q: ArrayLike) -> NDArray[np.float64]:
-    """Scalar-last ``[x, y, z, w]`` (rvhmpc, scipy) -> scalar-first ``[w, x, y, z]`` (MAVLink); no frame change."""
+    """Scalar-last ``[x, y, z, w]`` (rvhmpc, scipy) -> scalar-first ``[w, x, y, z]`` (MAVLink); same frame."""
     a = np.asarray(q, dtype=float).reshape(4)
     return np.array([a[3], a[0], a[1], a[2]])
 
@@ -168,7 +168,7 @@ def euler_to_ned(euler: ArrayLike) -> NDArray[np.float64]:
 
 
 def euler_from_ned(euler_ned: ArrayLike) -> NDArray[np.float64]:
-    """PX4's (roll, pitch, yaw) [rad] -> the project's (phi, theta, psi) [rad]; inverse of :func:`euler_to_ned`."""
+    """PX4's (roll, pitch, yaw) [rad] -> the project's (phi, theta, psi) [rad]; see :func:`euler_to_ned`."""
     phi, theta, psi = (float(a) for a in np.asarray(euler_ned, dtype=float).reshape(3))
     return np.array([phi, -theta, _wrap(0.5 * math.pi - psi)])
 
@@ -202,7 +202,7 @@ def vehicle_state_from_ned(
     q_wxyz: ArrayLike,
     rates_frd: ArrayLike,
 ) -> VehicleState:
-    """Build a :class:`VehicleState` (project frames) from PX4's NED position/velocity, FRD attitude and rates.
+    """A :class:`VehicleState` (project frames) from PX4's NED position/velocity, FRD attitude and rates.
 
     Parameters
     ----------

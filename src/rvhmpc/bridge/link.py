@@ -46,7 +46,10 @@ def _mavutil() -> Any:
         from pymavlink import mavutil
     except ImportError as exc:  # pragma: no cover - the extra is installed in CI
         raise MissingDependencyError(_INSTALL_HINT) from exc
-    if getattr(mavutil, "current_dialect", None) != "common" or mavutil.mavlink.WIRE_PROTOCOL_VERSION != "2.0":
+    if (
+        getattr(mavutil, "current_dialect", None) != "common"
+        or mavutil.mavlink.WIRE_PROTOCOL_VERSION != "2.0"
+    ):
         mavutil.set_dialect("common")
     return mavutil
 
@@ -81,7 +84,9 @@ def check_listen_url(url: str, option: str, allow_remote: bool) -> None:
     rest = url.split(":", 1)[1]
     host, _, port = rest.rpartition(":")
     if not host or not port.isdigit() or not 0 < int(port) < 65536:
-        raise ConfigError(f"{option}: {url!r} needs HOST:PORT with a port in 1-65535, e.g. udpin:127.0.0.1:14540")
+        raise ConfigError(
+            f"{option}: {url!r} needs HOST:PORT with a port in 1-65535, e.g. udpin:127.0.0.1:14540"
+        )
     if url.startswith(_LISTENING) and not allow_remote and not _is_loopback(host):
         raise ConfigError(
             f"{option}: {url!r} would listen on {host}, reachable from the network; listen on 127.0.0.1, or "
@@ -160,14 +165,24 @@ def open_link(
     mavutil = _mavutil()
     try:
         if url.startswith("serial:"):
-            device, _, baud = url[len("serial:"):].partition(":")
+            device, _, baud = url[len("serial:") :].partition(":")
             if baud and not baud.isdigit():
-                raise ConfigError(f"{option}: baud rate {baud!r} is not a number (serial:/dev/ttyAMA0:921600)")
-            conn = mavutil.mavlink_connection(device, baud=int(baud or 921600), source_system=source_system,
-                                              source_component=source_component)
+                raise ConfigError(
+                    f"{option}: baud rate {baud!r} is not a number (serial:/dev/ttyAMA0:921600)"
+                )
+            conn = mavutil.mavlink_connection(
+                device,
+                baud=int(baud or 921600),
+                source_system=source_system,
+                source_component=source_component,
+            )
         else:
-            conn = mavutil.mavlink_connection(url, source_system=source_system, source_component=source_component)
+            conn = mavutil.mavlink_connection(
+                url, source_system=source_system, source_component=source_component
+            )
     except OSError as exc:
         raise ConfigError(f"{option}: cannot open {url!r}: {exc}") from None
-    logger.info("MAVLink link %s open (MAVLink 2, system %d component %d)", url, source_system, source_component)
+    logger.info(
+        "MAVLink link %s open (MAVLink 2, system %d component %d)", url, source_system, source_component
+    )
     return MavlinkLink(conn, url)

@@ -84,7 +84,9 @@ class DeckMeasurement:
     @property
     def finite(self) -> bool:
         """True when time, position and angles are all finite."""
-        return bool(math.isfinite(self.t) and np.all(np.isfinite(self.position)) and np.all(np.isfinite(self.euler)))
+        return bool(
+            math.isfinite(self.t) and np.all(np.isfinite(self.position)) and np.all(np.isfinite(self.euler))
+        )
 
 
 class PilotPhase(str, enum.Enum):
@@ -129,8 +131,13 @@ def _vec(a: Any) -> list[float]:
 def _deck_dict(d: DeckState | None) -> dict | None:
     if d is None:
         return None
-    return {"t": float(d.t), "position": _vec(d.position), "velocity": _vec(d.velocity),
-            "euler": _vec(d.euler), "euler_rate": _vec(d.euler_rate)}
+    return {
+        "t": float(d.t),
+        "position": _vec(d.position),
+        "velocity": _vec(d.velocity),
+        "euler": _vec(d.euler),
+        "euler_rate": _vec(d.euler_rate),
+    }
 
 
 def _mpc_dict(out: ControlOutput) -> dict:
@@ -160,7 +167,9 @@ class ControllerPilot:
 
     def __init__(self, cfg: Config, tubes: Mapping[str, AxisTube], hover_time: float | None = None) -> None:
         if not cfg.deck.use_ekf:
-            raise ConfigError("deck.use_ekf: a flight has no true deck motion to read; set deck.use_ekf = true")
+            raise ConfigError(
+                "deck.use_ekf: a flight has no true deck motion to read; set deck.use_ekf = true"
+            )
         self.cfg = cfg
         self.controller = UAVController(cfg, tubes)
         self.ekf = DeckEKF(EKFConfig(dt=cfg.mpc.dt, horizon=cfg.mpc.N_max))
@@ -201,7 +210,12 @@ class ControllerPilot:
         yaw = float(deck.euler[2]) if deck is not None else vehicle.yaw
         self._hold = (np.asarray(vehicle.position, float).copy(), yaw)
         self._engaged_at = float(t)
-        logger.info("pilot engaged at t = %.2f s: hold at %s for %.1f s", t, np.round(self._hold[0], 2), self.hover_time)
+        logger.info(
+            "pilot engaged at t = %.2f s: hold at %s for %.1f s",
+            t,
+            np.round(self._hold[0], 2),
+            self.hover_time,
+        )
 
     def deck_estimate(self, t: float) -> DeckState | None:
         """The EKF's deck state brought to time ``t`` [s] (None before the first deck pose)."""
@@ -244,16 +258,24 @@ class ControllerPilot:
         return PilotStep(t, PilotPhase.LAND, out.command, feasible, solve, rec)
 
     @staticmethod
-    def _record(t: float, phase: PilotPhase, v: VehicleState, deck: DeckState | None, cmd: Command,
-                mpc: dict | None) -> dict[str, Any]:
+    def _record(
+        t: float, phase: PilotPhase, v: VehicleState, deck: DeckState | None, cmd: Command, mpc: dict | None
+    ) -> dict[str, Any]:
         return {
             "t": float(t),
             "phase": phase.value,
-            "vehicle": {"position": _vec(v.position), "velocity": _vec(v.velocity), "euler": _vec(v.euler),
-                        "body_rates": _vec(v.body_rates)},
+            "vehicle": {
+                "position": _vec(v.position),
+                "velocity": _vec(v.velocity),
+                "euler": _vec(v.euler),
+                "body_rates": _vec(v.body_rates),
+            },
             "deck": _deck_dict(deck),
-            "command": {"thrust": float(cmd.thrust), "body_rates": _vec(cmd.body_rates),
-                        "axis_inputs": _vec(cmd.axis_inputs)},
+            "command": {
+                "thrust": float(cmd.thrust),
+                "body_rates": _vec(cmd.body_rates),
+                "axis_inputs": _vec(cmd.axis_inputs),
+            },
             "mpc": mpc,
         }
 

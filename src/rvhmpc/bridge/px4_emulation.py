@@ -84,7 +84,9 @@ class ModeMachine:
         if self.mode is Px4Mode.OFFBOARD and self.offboard_entered_t is None:
             self.offboard_entered_t = t
         self.history.append(ModeChange(t, self.mode.name, self.armed, why))
-        logger.info("stand-in t=%.2f s: %s, %s (%s)", t, self.mode.name, "armed" if self.armed else "disarmed", why)
+        logger.info(
+            "stand-in t=%.2f s: %s, %s (%s)", t, self.mode.name, "armed" if self.armed else "disarmed", why
+        )
 
     def setpoint_received(self, t: float) -> None:
         """A valid offboard setpoint arrived at ``t`` [s] (refreshes PX4's offboard signal)."""
@@ -122,7 +124,9 @@ class ModeMachine:
         if arm == self.armed:
             return MAV_RESULT_ACCEPTED
         if arm:
-            ok = force or self.mode is Px4Mode.HOLD or (self.mode is Px4Mode.OFFBOARD and self.signal_fresh(t))
+            ok = (
+                force or self.mode is Px4Mode.HOLD or (self.mode is Px4Mode.OFFBOARD and self.signal_fresh(t))
+            )
             if not ok:
                 return MAV_RESULT_TEMPORARILY_REJECTED
             self._set(t, armed=True, why="MAV_CMD_COMPONENT_ARM_DISARM")
@@ -136,9 +140,16 @@ class ModeMachine:
         """Apply the time-driven rules at ``t`` [s]; returns a STATUSTEXT for what changed, if anything."""
         s = self.settings
         if self.mode is Px4Mode.OFFBOARD and not self.signal_fresh(t):
-            self._set(t, mode=Px4Mode.HOLD, why=f"offboard lost: no setpoint for {t - self.last_setpoint_t:.2f} s")
+            self._set(
+                t, mode=Px4Mode.HOLD, why=f"offboard lost: no setpoint for {t - self.last_setpoint_t:.2f} s"
+            )
             return "Failsafe: offboard lost, Hold"
-        if self.armed and self.landed and self.touchdown_t is not None and t - self.touchdown_t >= s.auto_disarm_time:
+        if (
+            self.armed
+            and self.landed
+            and self.touchdown_t is not None
+            and t - self.touchdown_t >= s.auto_disarm_time
+        ):
             self._set(t, armed=False, why="landed: auto disarm (COM_DISARM_LAND)")
             return "Disarmed by landing"
         return None
@@ -172,8 +183,9 @@ class PositionController:
         """Forget the integrator (on every mode change, as PX4 does when the loop is re-enabled)."""
         self._i = np.zeros(3)
 
-    def command(self, state: VehicleState, p_sp: ArrayLike, yaw_sp: float, dt: float,
-                v_z_sp: float | None = None) -> Command:
+    def command(
+        self, state: VehicleState, p_sp: ArrayLike, yaw_sp: float, dt: float, v_z_sp: float | None = None
+    ) -> Command:
         """Thrust [N] and FLU body rates [rad/s] for one control step of ``dt`` [s].
 
         Parameters
@@ -194,8 +206,9 @@ class PositionController:
             v_sp[:2] *= MPC_XY_VEL_MAX / vxy
         v_sp[2] = float(np.clip(v_sp[2], -MPC_Z_VEL_MAX_DN, MPC_Z_VEL_MAX_UP))
         ev = v_sp - v
-        self._i = np.clip(self._i + np.array([MPC_XY_VEL_I_ACC, MPC_XY_VEL_I_ACC, MPC_Z_VEL_I_ACC]) * ev * dt,
-                          -3.0, 3.0)
+        self._i = np.clip(
+            self._i + np.array([MPC_XY_VEL_I_ACC, MPC_XY_VEL_I_ACC, MPC_Z_VEL_I_ACC]) * ev * dt, -3.0, 3.0
+        )
         a_sp = np.array([MPC_XY_VEL_P_ACC, MPC_XY_VEL_P_ACC, MPC_Z_VEL_P_ACC]) * ev + self._i
         f = self.mass * (a_sp + np.array([0.0, 0.0, GRAVITY]))
         f[2] = max(f[2], 0.1 * self.mass * GRAVITY)
@@ -205,7 +218,10 @@ class PositionController:
         b3_sp = f / np.linalg.norm(f)
         R = state.rotation
         axis_body = R.T @ np.cross(R[:, 2], b3_sp)  # rotation that brings b3 onto b3_sp, in the body frame
-        rates = np.array([MC_ATT_P * axis_body[0], MC_ATT_P * axis_body[1], MC_YAW_P * _wrap(yaw_sp - state.yaw)])
+        rates = np.array(
+            [MC_ATT_P * axis_body[0], MC_ATT_P * axis_body[1], MC_YAW_P * _wrap(yaw_sp - state.yaw)]
+        )
         thrust = float(np.clip(np.linalg.norm(f), 0.0, self.max_thrust))
-        return Command(thrust=thrust, body_rates=np.clip(rates, -self.max_rates, self.max_rates),
-                       axis_inputs=np.zeros(3))
+        return Command(
+            thrust=thrust, body_rates=np.clip(rates, -self.max_rates, self.max_rates), axis_inputs=np.zeros(3)
+        )

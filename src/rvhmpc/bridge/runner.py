@@ -84,7 +84,9 @@ def run_fly(
     pilot = ControllerPilot.from_config(fly.config, tubes)
     warm = pilot.warm_up()
     logger.info("controller ready (first step %.2f s)", warm)
-    link = open_link(connect, bs.source_system, bs.source_component, option="--connect", allow_remote=bs.allow_remote)
+    link = open_link(
+        connect, bs.source_system, bs.source_component, option="--connect", allow_remote=bs.allow_remote
+    )
     holder: dict[str, Any] = {}
 
     def stamp(msg_time: float | None) -> float:
@@ -93,18 +95,27 @@ def run_fly(
     same_link = spec.kind == "mavlink" and spec.url is None
     tel = Telemetry(stamp, deck_system=spec.system if same_link else None, lockstep=lockstep)
     sources: list[Any] = []
-    header = {"url": connect, "deck_source": deck, "lockstep": lockstep, "arm": arm, "warm_up_s": warm,
-              "config": config_to_dict(fly.config),
-              "settings": {"bridge": dataclasses.asdict(bs), "supervisor": dataclasses.asdict(fly.supervisor)}}
+    header = {
+        "url": connect,
+        "deck_source": deck,
+        "lockstep": lockstep,
+        "arm": arm,
+        "warm_up_s": warm,
+        "config": config_to_dict(fly.config),
+        "settings": {"bridge": dataclasses.asdict(bs), "supervisor": dataclasses.asdict(fly.supervisor)},
+    }
     try:
         if spec.kind == "udp-json":
             sources.append(JsonUdpDeckSource(spec.host, spec.port, stamp))
         elif not same_link:
-            sources.append(MavlinkDeckSource(spec, stamp, bs.source_system, bs.source_component, bs.allow_remote))
+            sources.append(
+                MavlinkDeckSource(spec, stamp, bs.source_system, bs.source_component, bs.allow_remote)
+            )
         with FlightLogWriter(log_path, header) as log:
             bridge = Bridge(fly, pilot, link, tel, None, log, arm)
             pump = _Pump(bridge, sources)
             if lockstep:
+
                 def reply(t: float) -> None:
                     link.mav.system_time_send(0, round(t * 1000))
 
@@ -147,6 +158,10 @@ def run_vehicle(
         p = Path(result_path)
         p.parent.mkdir(parents=True, exist_ok=True)
         p.write_text(json.dumps(result, indent=1, default=float))
-    logger.info("stand-in: %s after %.1f s simulated (%.1f s wall)", result["outcome"], result["sim_time"],
-                result["wall_time"])
+    logger.info(
+        "stand-in: %s after %.1f s simulated (%.1f s wall)",
+        result["outcome"],
+        result["sim_time"],
+        result["wall_time"],
+    )
     return result

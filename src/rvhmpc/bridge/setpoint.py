@@ -47,8 +47,11 @@ class RateSetpoint:
 
     def as_dict(self) -> dict:
         """JSON-ready view (for the flight log)."""
-        return {"thrust": float(self.thrust), "rates_frd": [float(v) for v in self.rates_frd],
-                "saturated": bool(self.saturated)}
+        return {
+            "thrust": float(self.thrust),
+            "rates_frd": [float(v) for v in self.rates_frd],
+            "saturated": bool(self.saturated),
+        }
 
 
 def thrust_to_normalised(thrust: float, mass: float, hover_thrust: float, gravity: float) -> float:

@@ -74,7 +74,9 @@ class BridgeSettings:
     """[s] Zero-thrust setpoints after touchdown, before the disarm request."""
     disarm_after_touchdown: bool = True
     """Request a disarm once the vehicle reports it has landed (PX4 accepts it only when landed)."""
-    rate_limits: tuple[float, float, float] | None = dataclasses.field(default=None, metadata={"none": "auto"})
+    rate_limits: tuple[float, float, float] | None = dataclasses.field(
+        default=None, metadata={"none": "auto"}
+    )
     """[rad/s] Saturation of the body-rate setpoint (roll, pitch, yaw). ``"auto"`` (None) uses the vehicle
     model's limits, PX4's defaults MC_ROLLRATE_MAX = MC_PITCHRATE_MAX = 220 deg/s, MC_YAWRATE_MAX = 200
     deg/s: PX4 clamps to these anyway, and ``rvhmpc land``'s simulated vehicle clips the same way."""
@@ -92,8 +94,15 @@ class BridgeSettings:
     Off: anything on the network could otherwise inject a deck pose or vehicle state."""
 
     def __post_init__(self) -> None:
-        _positive(self, "observe_time", "stream_lead_time", "heartbeat_timeout", "command_timeout",
-                  "abort_timeout", "lockstep_timeout")
+        _positive(
+            self,
+            "observe_time",
+            "stream_lead_time",
+            "heartbeat_timeout",
+            "command_timeout",
+            "abort_timeout",
+            "lockstep_timeout",
+        )
         if self.hover_thrust is not None and not (0.0 < self.hover_thrust < 1.0):
             raise ConfigError(f"hover_thrust: must be in (0, 1) or 'auto', got {self.hover_thrust!r}")
         if not (0 <= self.touchdown_idle_time <= 10):
@@ -102,9 +111,13 @@ class BridgeSettings:
             raise ConfigError(f"command_retries: must be an integer in [0, 20], got {self.command_retries!r}")
         rl = self.rate_limits
         if rl is not None and (len(rl) != 3 or not all(math.isfinite(r) and r > 0 for r in rl)):
-            raise ConfigError(f"rate_limits: need three positive finite rates [rad/s] or 'auto', got {self.rate_limits!r}")
+            raise ConfigError(
+                f"rate_limits: need three positive finite rates [rad/s] or 'auto', got {self.rate_limits!r}"
+            )
         if self.deadline is not None and not (math.isfinite(self.deadline) and self.deadline > 0):
-            raise ConfigError(f"deadline: must be a positive number of seconds or 'period', got {self.deadline!r}")
+            raise ConfigError(
+                f"deadline: must be a positive number of seconds or 'period', got {self.deadline!r}"
+            )
         for name in ("source_system", "source_component"):
             v = getattr(self, name)
             if not (isinstance(v, int) and 1 <= v <= 255):
@@ -149,14 +162,16 @@ class SupervisorSettings:
         if not all(a < b for a, b in zip(lo, hi)):
             raise ConfigError(f"geofence_max: every coordinate must exceed geofence_min {lo}, got {hi}")
         if not (isinstance(self.max_infeasible_steps, int) and 0 <= self.max_infeasible_steps <= 100):
-            raise ConfigError(f"max_infeasible_steps: must be an integer in [0, 100], got {self.max_infeasible_steps!r}")
+            raise ConfigError(
+                f"max_infeasible_steps: must be an integer in [0, 100], got {self.max_infeasible_steps!r}"
+            )
         if self.abort_mode not in ABORT_MODES:
             raise ConfigError(f"abort_mode: must be one of {ABORT_MODES}, got {self.abort_mode!r}")
 
 
 @dataclass(frozen=True)
 class StandInSettings:
-    """``[standin]``: the loopback PX4 stand-in of ``rvhmpc vehicle`` (what it emulates: docs/px4-standin.md)."""
+    """``[standin]``: the loopback PX4 stand-in of ``rvhmpc vehicle`` (emulation: docs/px4-standin.md)."""
 
     com_of_loss_t: float = COM_OF_LOSS_T_DEFAULT
     """[s] PX4's COM_OF_LOSS_T (default 1.0 s): OFFBOARD needs a setpoint this recent, and falls back
@@ -193,18 +208,33 @@ class StandInSettings:
     lockstep: 25.6 s), so -25.6 replays ``rvhmpc land``'s deck phase."""
 
     def __post_init__(self) -> None:
-        _positive(self, "com_of_loss_t", "land_speed", "state_rate", "deck_rate", "physics_dt",
-                  "lockstep_timeout", "connect_timeout", "duration")
+        _positive(
+            self,
+            "com_of_loss_t",
+            "land_speed",
+            "state_rate",
+            "deck_rate",
+            "physics_dt",
+            "lockstep_timeout",
+            "connect_timeout",
+            "duration",
+        )
         if not math.isfinite(self.deck_time_offset):
-            raise ConfigError(f"deck_time_offset: must be a finite number of seconds, got {self.deck_time_offset!r}")
+            raise ConfigError(
+                f"deck_time_offset: must be a finite number of seconds, got {self.deck_time_offset!r}"
+            )
         for name in ("auto_disarm_time", "deck_position_noise", "deck_angle_noise", "linger_after_disarm"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ConfigError(f"{name}: must be a finite number >= 0, got {v!r}")
         if self.physics_dt > 0.05:
-            raise ConfigError(f"physics_dt: must be at most 0.05 s (one control period), got {self.physics_dt!r}")
+            raise ConfigError(
+                f"physics_dt: must be at most 0.05 s (one control period), got {self.physics_dt!r}"
+            )
         if not (isinstance(self.deck_system, int) and 2 <= self.deck_system <= 255):
-            raise ConfigError(f"deck_system: must be a MAVLink id in [2, 255] (1 is the vehicle), got {self.deck_system!r}")
+            raise ConfigError(
+                f"deck_system: must be a MAVLink id in [2, 255] (1 is the vehicle), got {self.deck_system!r}"
+            )
 
 
 @dataclass(frozen=True)

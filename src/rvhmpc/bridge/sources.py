@@ -61,14 +61,14 @@ def parse_deck_source(spec: str, allow_remote: bool = False) -> DeckSourceSpec:
     """
     forms = "mavlink:SYSID, mavlink:SYSID@URL or udp-json:HOST:PORT"
     if spec.startswith("mavlink:"):
-        sysid, _, url = spec[len("mavlink:"):].partition("@")
+        sysid, _, url = spec[len("mavlink:") :].partition("@")
         if not sysid.isdigit() or not 1 <= int(sysid) <= 255:
             raise ConfigError(f"--deck: {spec!r}: the system id must be in 1-255 ({forms})")
         if url:
             check_listen_url(url, "--deck", allow_remote)
         return DeckSourceSpec("mavlink", system=int(sysid), url=url or None)
     if spec.startswith("udp-json:"):
-        host, _, port = spec[len("udp-json:"):].rpartition(":")
+        host, _, port = spec[len("udp-json:") :].rpartition(":")
         if not host or not port.isdigit() or not 0 < int(port) < 65536:
             raise ConfigError(f"--deck: {spec!r} needs HOST:PORT, e.g. udp-json:127.0.0.1:14660")
         check_listen_url(f"udpin:{host}:{port}", "--deck", allow_remote)
@@ -78,7 +78,9 @@ def parse_deck_source(spec: str, allow_remote: bool = False) -> DeckSourceSpec:
 
 def deck_json_line(t: float, position: Any, q_xyzw: Any) -> str:
     """One line of the ``udp-json`` format (non-finite values as JSON's NaN token, which the reader takes)."""
-    return json.dumps({"t": float(t), "p": [float(v) for v in position], "q": [float(v) for v in q_xyzw]}) + "\n"
+    return (
+        json.dumps({"t": float(t), "p": [float(v) for v in position], "q": [float(v) for v in q_xyzw]}) + "\n"
+    )
 
 
 class JsonUdpDeckSource:
@@ -151,13 +153,20 @@ class JsonUdpDeckSource:
 class MavlinkDeckSource:
     """Deck poses from a separate MAVLink link (``mavlink:SYSID@URL``); decoding as on the vehicle link."""
 
-    def __init__(self, spec: DeckSourceSpec, stamp: Callable[[float | None], float], source_system: int,
-                 source_component: int, allow_remote: bool) -> None:
+    def __init__(
+        self,
+        spec: DeckSourceSpec,
+        stamp: Callable[[float | None], float],
+        source_system: int,
+        source_component: int,
+        allow_remote: bool,
+    ) -> None:
         from rvhmpc.bridge.telemetry import Telemetry
 
         assert spec.url is not None and spec.system is not None
-        self.link: MavlinkLink = open_link(spec.url, source_system, source_component, option="--deck",
-                                           allow_remote=allow_remote)
+        self.link: MavlinkLink = open_link(
+            spec.url, source_system, source_component, option="--deck", allow_remote=allow_remote
+        )
         self.telemetry = Telemetry(stamp, deck_system=spec.system)
 
     def fileno(self) -> int:

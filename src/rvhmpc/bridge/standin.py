@@ -56,7 +56,15 @@ from rvhmpc.plants.vehicle import VehicleParams
 from rvhmpc.platform.deck import sea_state_deck, static_deck, stewart_pitch_deck, table_iii_deck
 from rvhmpc.platform.state import DeckMotion, DeckState
 
-__all__ = ["DeckOutput", "Fault", "FaultKind", "StandIn", "deck_from_config", "parse_deck_output", "parse_fault"]
+__all__ = [
+    "DeckOutput",
+    "Fault",
+    "FaultKind",
+    "StandIn",
+    "deck_from_config",
+    "parse_deck_output",
+    "parse_fault",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -97,7 +105,9 @@ def parse_fault(spec: str) -> Fault:
         d = float(dur) if dur else (0.0 if k is FaultKind.DECK_NAN else math.inf)
     except ValueError:
         kinds = ", ".join(f.value for f in FaultKind)
-        raise ConfigError(f"--fault: {spec!r} is not KIND@T[+D] with KIND in {kinds} (e.g. link-drop@6+2)") from None
+        raise ConfigError(
+            f"--fault: {spec!r} is not KIND@T[+D] with KIND in {kinds} (e.g. link-drop@6+2)"
+        ) from None
     if not (math.isfinite(t) and t >= 0 and d >= 0):
         raise ConfigError(f"--fault: {spec!r}: T and D must be >= 0 seconds")
     return Fault(k, t, d)
@@ -117,7 +127,7 @@ def parse_deck_output(spec: str) -> DeckOutput:
     if spec in ("mocap", "landing-target"):
         return DeckOutput(spec)
     if spec.startswith("udp-json:"):
-        host, _, port = spec[len("udp-json:"):].rpartition(":")
+        host, _, port = spec[len("udp-json:") :].rpartition(":")
         if host and port.isdigit() and 0 < int(port) < 65536:
             return DeckOutput("udp-json", host, int(port))
     raise ConfigError(f"--deck: {spec!r}; use mocap, landing-target or udp-json:HOST:PORT")
@@ -152,9 +162,14 @@ class ShiftedDeck:
 def _touchdown_dict(td: TouchdownReport | None) -> dict[str, Any] | None:
     if td is None:
         return None
-    return {"time_s": td.time, "position_error_m": td.position_error, "normal_speed_mps": td.normal_speed,
-            "tangential_speed_mps": td.tangential_speed, "attitude_error_deg": math.degrees(td.attitude_error),
-            "clearance_m": td.clearance}
+    return {
+        "time_s": td.time,
+        "position_error_m": td.position_error,
+        "normal_speed_mps": td.normal_speed,
+        "tangential_speed_mps": td.tangential_speed,
+        "attitude_error_deg": math.degrees(td.attitude_error),
+        "clearance_m": td.clearance,
+    }
 
 
 class StandIn:
@@ -170,8 +185,15 @@ class StandIn:
     faults : sequence of Fault
     """
 
-    def __init__(self, fly: FlyConfig, link: MavlinkLink, deck_out: DeckOutput = DeckOutput(), *,
-                 lockstep: bool = False, faults: tuple[Fault, ...] = ()) -> None:
+    def __init__(
+        self,
+        fly: FlyConfig,
+        link: MavlinkLink,
+        deck_out: DeckOutput = DeckOutput(),
+        *,
+        lockstep: bool = False,
+        faults: tuple[Fault, ...] = (),
+    ) -> None:
         from rvhmpc.plants.rotorpy_plant import RotorPyPlant
 
         self.cfg, self.s = fly.config, fly.standin
@@ -179,28 +201,43 @@ class StandIn:
         self.params = VehicleParams()
         self.deck = ShiftedDeck(deck_from_config(self.cfg), self.s.deck_time_offset)
         d0 = self.deck.state(0.0)
-        start = VehicleState.hover(np.asarray(d0.position) + np.asarray(self.cfg.scenario.initial_offset),
-                                   yaw=float(d0.euler[2]), t=0.0)
+        start = VehicleState.hover(
+            np.asarray(d0.position) + np.asarray(self.cfg.scenario.initial_offset),
+            yaw=float(d0.euler[2]),
+            t=0.0,
+        )
         self.state = start
         self.plant = RotorPyPlant(self.params, seed=self.cfg.scenario.seed, initial_state=start)
         self.rng = np.random.default_rng([self.cfg.scenario.seed, 1])
         self.detector = TouchdownDetector.from_params(self.params)
         td = self.cfg.touchdown
-        self.tolerances = TouchdownTolerances(td.position, td.normal_speed, td.tangential_speed,
-                                              math.radians(td.attitude_deg))
+        self.tolerances = TouchdownTolerances(
+            td.position, td.normal_speed, td.tangential_speed, math.radians(td.attitude_deg)
+        )
         self.modes = ModeMachine(self.s, armed=self.s.start_armed)
-        self.position_loop = PositionController(self.params.mass, self.params.max_thrust, self.params.max_body_rates)
+        self.position_loop = PositionController(
+            self.params.mass, self.params.max_thrust, self.params.max_body_rates
+        )
         self._loop_mode: Px4Mode | None = None
         self.flying = self.s.start_armed
         self.tick_dt = self.cfg.mpc.dt if lockstep else self.s.physics_dt
         self.deck_enc = link.encoder(self.s.deck_system, 1)
-        self._json_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM) if deck_out.kind == "udp-json" else None
+        self._json_sock = (
+            socket.socket(socket.AF_INET, socket.SOCK_DGRAM) if deck_out.kind == "udp-json" else None
+        )
         self.setpoint: tuple[float, np.ndarray] | None = None
-        self.sp_stats = {"received": 0, "invalid": 0, "invalid_examples": [], "max_thrust": 0.0,
-                         "max_abs_rates_frd": [0.0, 0.0, 0.0]}
+        self.sp_stats = {
+            "received": 0,
+            "invalid": 0,
+            "invalid_examples": [],
+            "max_thrust": 0.0,
+            "max_abs_rates_frd": [0.0, 0.0, 0.0],
+        }
         self.touchdown: TouchdownReport | None = None
         self._attached: tuple[np.ndarray, np.ndarray] | None = None
-        self._hold_sp: tuple[np.ndarray, float] | None = (start.position.copy(), start.yaw) if self.flying else None
+        self._hold_sp: tuple[np.ndarray, float] | None = (
+            (start.position.copy(), start.yaw) if self.flying else None
+        )
         self._texts: list[str] = []
         self._last_pub: dict[str, float] = {}
         self._landed_reported: int | None = None
@@ -245,7 +282,9 @@ class StandIn:
             elif kind == "COMMAND_LONG" and msg.target_system in (0, 1):
                 params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
                 result = self.modes.command(t, msg.command, params)
-                self.link.mav.command_ack_send(msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
+                self.link.mav.command_ack_send(
+                    msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
+                )
                 self._after_command(t)
 
     def _after_command(self, t: float) -> None:
@@ -323,12 +362,20 @@ class StandIn:
         self.touchdown = td
         self.modes.on_touchdown(td.time)
         r_d = deck.rotation
-        self._attached = (r_d.T @ self.state.rotation, r_d.T @ (np.asarray(self.state.position) - deck.position))
+        self._attached = (
+            r_d.T @ self.state.rotation,
+            r_d.T @ (np.asarray(self.state.position) - deck.position),
+        )
         self.state = self._attached_state(td.time)
         failed = [c.value for c in td.reasons(self.tolerances)]
         self._texts.append(f"Touchdown: err {td.position_error:.2f} m, vn {td.normal_speed:.2f} m/s")
-        logger.info("stand-in: touchdown at t=%.2f s, position error %.3f m, normal speed %.2f m/s%s", td.time,
-                    td.position_error, td.normal_speed, f", failed: {failed}" if failed else "")
+        logger.info(
+            "stand-in: touchdown at t=%.2f s, position error %.3f m, normal speed %.2f m/s%s",
+            td.time,
+            td.position_error,
+            td.normal_speed,
+            f", failed: {failed}" if failed else "",
+        )
 
     def _attached_state(self, t: float) -> VehicleState:
         r_rel, p_rel = self._attached
@@ -336,8 +383,13 @@ class StandIn:
         r = d.rotation @ r_rel
         offset = d.rotation @ p_rel
         omega = deck_angular_velocity(d)
-        return VehicleState.from_quaternion(t, d.position + offset, d.velocity + np.cross(omega, offset),
-                                            Rotation.from_matrix(r).as_quat(), r.T @ omega)
+        return VehicleState.from_quaternion(
+            t,
+            d.position + offset,
+            d.velocity + np.cross(omega, offset),
+            Rotation.from_matrix(r).as_quat(),
+            r.T @ omega,
+        )
 
     # ------------------------------------------------------------------ output
     def _publish(self, t: float) -> None:
@@ -347,13 +399,17 @@ class StandIn:
         if self._due("heartbeat", t, 1.0):
             base = 1 | (128 if self.modes.armed else 0)
             mav.heartbeat_send(2, 12, base, encode_custom_mode(self.modes.mode), 4 if self.modes.armed else 3)
-        if not self._fault(FaultKind.STATE_STOP, t) and self._due("state", t, None if lock else self.s.state_rate):
+        if not self._fault(FaultKind.STATE_STOP, t) and self._due(
+            "state", t, None if lock else self.s.state_rate
+        ):
             self._send_odometry(t)
         landed = _LANDED_IN_AIR if self.flying and not self.modes.landed else _LANDED_ON_GROUND
         if landed != self._landed_reported or self._due("ess", t, 5.0):
             mav.extended_sys_state_send(0, landed)
             self._landed_reported = landed
-        if not self._fault(FaultKind.DECK_STOP, t) and self._due("deck", t, None if lock else self.s.deck_rate):
+        if not self._fault(FaultKind.DECK_STOP, t) and self._due(
+            "deck", t, None if lock else self.s.deck_rate
+        ):
             self._send_deck(t)
         for text in self._texts:
             mav.statustext_send(6, text.encode()[:50])
@@ -361,7 +417,9 @@ class StandIn:
 
     def _send_odometry(self, t: float) -> None:
         p, v, q, w = frames.vehicle_state_to_ned(self.state)
-        v_body = Rotation.from_quat(frames.quat_wxyz_to_xyzw(q)).as_matrix().T @ v  # PX4 sends FRD body velocity
+        v_body = (
+            Rotation.from_quat(frames.quat_wxyz_to_xyzw(q)).as_matrix().T @ v
+        )  # PX4 sends FRD body velocity
         self.link.mav.odometry_send(round(t * 1e6), 1, 12, *p, q, *v_body, *w, _NAN_COV, _NAN_COV, 0, 8, 100)
 
     def _send_deck(self, t: float) -> None:
@@ -372,7 +430,9 @@ class StandIn:
         if self._fault(FaultKind.DECK_NAN, t, consume=True):
             p, q_enu = np.full(3, math.nan), np.full(4, math.nan)
         if self.deck_out.kind == "udp-json":
-            self._json_sock.sendto(deck_json_line(t, p, q_enu).encode(), (self.deck_out.host, self.deck_out.port))
+            self._json_sock.sendto(
+                deck_json_line(t, p, q_enu).encode(), (self.deck_out.host, self.deck_out.port)
+            )
             return
         q_ned = frames.attitude_to_mavlink(q_enu) if np.all(np.isfinite(q_enu)) else q_enu[[3, 0, 1, 2]]
         p_ned = frames.world_to_ned(p)
@@ -407,8 +467,11 @@ class StandIn:
             remaining = t_end - time.perf_counter()
             if remaining <= 0:
                 self.partner_lost_t = t
-                logger.warning("stand-in: no lockstep reply for %.1f s at t=%.2f s; running on without waiting",
-                               self.s.lockstep_timeout, t)
+                logger.warning(
+                    "stand-in: no lockstep reply for %.1f s at t=%.2f s; running on without waiting",
+                    self.s.lockstep_timeout,
+                    t,
+                )
                 return
             self.link.wait(min(remaining, 0.1))
 
@@ -426,7 +489,7 @@ class StandIn:
         return False
 
     def run(self) -> dict[str, Any]:
-        """Simulate until ``standin.duration`` or the end of a landing; returns the result (:meth:`result`)."""
+        """Simulate until ``standin.duration`` or the end of a landing; returns :meth:`result`."""
         wall0 = time.perf_counter()
         if not self._wait_partner():
             logger.error("stand-in: no bridge connected within %.0f s", self.s.connect_timeout)
@@ -452,7 +515,7 @@ class StandIn:
         return self.result(t, time.perf_counter() - wall0)
 
     def result(self, t: float, wall: float, connected: bool = True) -> dict[str, Any]:
-        """JSON-ready result: outcome, touchdown (with the [touchdown] verdict), modes, setpoint statistics."""
+        """JSON-ready result: outcome, touchdown (and the [touchdown] verdict), modes, setpoint figures."""
         td = self.touchdown
         failed = [] if td is None else [c.value for c in td.reasons(self.tolerances)]
         if not connected:
@@ -465,14 +528,28 @@ class StandIn:
         deck = self.deck.state(st.t)
         lost = next((h.t for h in self.modes.history if h.why.startswith("offboard lost")), None)
         return {
-            "outcome": outcome, "touchdown": _touchdown_dict(td), "failed_criteria": failed,
+            "outcome": outcome,
+            "touchdown": _touchdown_dict(td),
+            "failed_criteria": failed,
             "modes": [dataclasses.asdict(h) for h in self.modes.history],
-            "offboard_entered_t": self.modes.offboard_entered_t, "offboard_lost_t": lost,
-            "last_setpoint_t": self.modes.last_setpoint_t if math.isfinite(self.modes.last_setpoint_t) else None,
-            "setpoints": dict(self.sp_stats), "partner_lost_t": self.partner_lost_t,
-            "final": {"t": st.t, "mode": self.modes.mode.name, "armed": self.modes.armed, "landed": self.modes.landed,
-                      "position": st.position.tolist(), "velocity": st.velocity.tolist(),
-                      "speed": float(np.linalg.norm(st.velocity)),
-                      "clearance_m": float(np.min(self.detector.clearances(st, deck)))},
-            "sim_time": t, "wall_time": wall, "lockstep": self.lockstep,
+            "offboard_entered_t": self.modes.offboard_entered_t,
+            "offboard_lost_t": lost,
+            "last_setpoint_t": self.modes.last_setpoint_t
+            if math.isfinite(self.modes.last_setpoint_t)
+            else None,
+            "setpoints": dict(self.sp_stats),
+            "partner_lost_t": self.partner_lost_t,
+            "final": {
+                "t": st.t,
+                "mode": self.modes.mode.name,
+                "armed": self.modes.armed,
+                "landed": self.modes.landed,
+                "position": st.position.tolist(),
+                "velocity": st.velocity.tolist(),
+                "speed": float(np.linalg.norm(st.velocity)),
+                "clearance_m": float(np.min(self.detector.clearances(st, deck))),
+            },
+            "sim_time": t,
+            "wall_time": wall,
+            "lockstep": self.lockstep,
         }

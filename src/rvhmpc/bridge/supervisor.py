@@ -92,7 +92,9 @@ class Verdict:
         return self.violations[0] if self.violations else None
 
 
-def _age_violation(reason: AbortReason, what: str, t: float, stamp: float | None, limit: float) -> Violation | None:
+def _age_violation(
+    reason: AbortReason, what: str, t: float, stamp: float | None, limit: float
+) -> Violation | None:
     if stamp is None:
         return Violation(reason, f"no {what} received yet")
     age = t - stamp
@@ -127,7 +129,9 @@ def check_setpoint(sp: RateSetpoint, rate_limits: ArrayLike) -> Violation | None
     limits = np.asarray(rate_limits, float).reshape(3)
     for name, v, lim in zip(names[1:], values[1:], limits):
         if abs(v) > lim * (1.0 + SETPOINT_BOUND_TOL):
-            return Violation(AbortReason.BAD_SETPOINT, f"setpoint {name} {v:.3f} rad/s beyond +-{lim:.3f} rad/s")
+            return Violation(
+                AbortReason.BAD_SETPOINT, f"setpoint {name} {v:.3f} rad/s beyond +-{lim:.3f} rad/s"
+            )
     return None
 
 
@@ -177,17 +181,22 @@ class Supervisor:
         v: list[Violation | None] = [
             _age_violation(AbortReason.LINK_LOST, "vehicle HEARTBEAT", t, heartbeat_time, s.link_timeout),
             _age_violation(AbortReason.STATE_STALE, "vehicle state", t, state_time, s.state_max_age),
-            _age_violation(AbortReason.DECK_STALE, "deck pose", t, deck_time, s.deck_max_age) if require_deck else None,
+            _age_violation(AbortReason.DECK_STALE, "deck pose", t, deck_time, s.deck_max_age)
+            if require_deck
+            else None,
         ]
         if non_finite:
             v.append(Violation(AbortReason.NON_FINITE, "non-finite input: " + "; ".join(non_finite)))
         if state is not None:
             v.extend(self._state_rules(state))
         if self.infeasible_streak > s.max_infeasible_steps:
-            v.append(Violation(
-                AbortReason.INFEASIBLE,
-                f"{self.infeasible_streak} consecutive steps with no feasible horizon (limit {s.max_infeasible_steps})",
-            ))
+            v.append(
+                Violation(
+                    AbortReason.INFEASIBLE,
+                    f"{self.infeasible_streak} consecutive steps with no feasible horizon "
+                    f"(limit {s.max_infeasible_steps})",
+                )
+            )
         return Verdict(tuple(x for x in v if x is not None))
 
     def _state_rules(self, state: VehicleState) -> list[Violation]:
@@ -195,15 +204,22 @@ class Supervisor:
         out = []
         p = np.asarray(state.position, float)
         if np.any(p < self._lo) or np.any(p > self._hi):
-            out.append(Violation(
-                AbortReason.GEOFENCE,
-                f"position {np.round(p, 3).tolist()} m outside the geofence {self._lo.tolist()} .. {self._hi.tolist()}",
-            ))
+            out.append(
+                Violation(
+                    AbortReason.GEOFENCE,
+                    f"position {np.round(p, 3).tolist()} m outside the geofence "
+                    f"{self._lo.tolist()} .. {self._hi.tolist()}",
+                )
+            )
         b3z = float(np.clip(state.thrust_axis[2], -1.0, 1.0))
         tilt = math.degrees(math.acos(b3z))
         if tilt > s.max_tilt_deg:
             out.append(Violation(AbortReason.TILT, f"tilt {tilt:.1f} deg beyond {s.max_tilt_deg:.1f} deg"))
         rate = float(np.max(np.abs(state.body_rates)))
         if rate > s.max_body_rate:
-            out.append(Violation(AbortReason.BODY_RATE, f"body rate {rate:.2f} rad/s beyond {s.max_body_rate:.2f} rad/s"))
+            out.append(
+                Violation(
+                    AbortReason.BODY_RATE, f"body rate {rate:.2f} rad/s beyond {s.max_body_rate:.2f} rad/s"
+                )
+            )
         return out

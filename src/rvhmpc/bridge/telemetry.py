@@ -74,9 +74,11 @@ class Heartbeat:
 
     def describe(self) -> str:
         kind = "multicopter" if self.vehicle_type in MULTICOPTER_TYPES else f"MAV_TYPE {self.vehicle_type}"
-        return (f"system {self.system}/{self.component}, autopilot {self.autopilot}"
-                f"{' (PX4)' if self.is_px4 else ''}, {kind}, {'armed' if self.armed else 'disarmed'}, "
-                f"mode {self.mode_name}")
+        return (
+            f"system {self.system}/{self.component}, autopilot {self.autopilot}"
+            f"{' (PX4)' if self.is_px4 else ''}, {kind}, {'armed' if self.armed else 'disarmed'}, "
+            f"mode {self.mode_name}"
+        )
 
 
 def _finite(*values: Any) -> bool:
@@ -96,8 +98,9 @@ class Telemetry:
         Treat the vehicle's SYSTEM_TIME as the lockstep tick.
     """
 
-    def __init__(self, stamp: Callable[[float | None], float], deck_system: int | None = None,
-                 lockstep: bool = False) -> None:
+    def __init__(
+        self, stamp: Callable[[float | None], float], deck_system: int | None = None, lockstep: bool = False
+    ) -> None:
         self.stamp = stamp
         self.deck_system = deck_system
         self.lockstep = lockstep
@@ -154,9 +157,15 @@ class Telemetry:
             self.target = src
         if src != self.target:
             return
-        self.heartbeat = Heartbeat(src[0], src[1], int(msg.autopilot), int(msg.type),
-                                   bool(msg.base_mode & MAV_MODE_FLAG_SAFETY_ARMED), int(msg.custom_mode),
-                                   int(msg.system_status))
+        self.heartbeat = Heartbeat(
+            src[0],
+            src[1],
+            int(msg.autopilot),
+            int(msg.type),
+            bool(msg.base_mode & MAV_MODE_FLAG_SAFETY_ARMED),
+            int(msg.custom_mode),
+            int(msg.system_status),
+        )
         self.heartbeat_time = self.stamp(None)
 
     def _set_state(self, t_msg: float, p, v, q, w, what: str) -> None:
@@ -176,15 +185,23 @@ class Telemetry:
             self.non_finite.append(f"vehicle state (ODOMETRY frame_id {msg.frame_id} is not LOCAL_NED)")
             return
         if msg.child_frame_id not in (MAV_FRAME_BODY_FRD, MAV_FRAME_LOCAL_NED):
-            self.non_finite.append(f"vehicle state (ODOMETRY child_frame_id {msg.child_frame_id} unsupported)")
+            self.non_finite.append(
+                f"vehicle state (ODOMETRY child_frame_id {msg.child_frame_id} unsupported)"
+            )
             return
         self._odometry_seen = True
         q = np.asarray(msg.q, dtype=float)
         v = np.array([msg.vx, msg.vy, msg.vz], dtype=float)
         if msg.child_frame_id == MAV_FRAME_BODY_FRD and _finite(q, v) and np.linalg.norm(q) > 1e-9:
             v = _rotation_wxyz(q) @ v  # PX4 sends the velocity in the body frame: FRD -> NED
-        self._set_state(msg.time_usec * 1e-6, [msg.x, msg.y, msg.z], v, q,
-                        [msg.rollspeed, msg.pitchspeed, msg.yawspeed], "ODOMETRY")
+        self._set_state(
+            msg.time_usec * 1e-6,
+            [msg.x, msg.y, msg.z],
+            v,
+            q,
+            [msg.rollspeed, msg.pitchspeed, msg.yawspeed],
+            "ODOMETRY",
+        )
 
     def _attitude_quaternion(self, msg: Any) -> None:
         self._attitude = (msg.time_boot_ms * 1e-3, msg)
@@ -196,8 +213,14 @@ class Telemetry:
         t = msg.time_boot_ms * 1e-3
         if abs(t - t_att) > ATTITUDE_MATCH:
             return
-        self._set_state(t, [msg.x, msg.y, msg.z], [msg.vx, msg.vy, msg.vz], [att.q1, att.q2, att.q3, att.q4],
-                        [att.rollspeed, att.pitchspeed, att.yawspeed], "LOCAL_POSITION_NED")
+        self._set_state(
+            t,
+            [msg.x, msg.y, msg.z],
+            [msg.vx, msg.vy, msg.vz],
+            [att.q1, att.q2, att.q3, att.q4],
+            [att.rollspeed, att.pitchspeed, att.yawspeed],
+            "LOCAL_POSITION_NED",
+        )
 
     def _extended_sys_state(self, msg: Any) -> None:
         self.landed_state = int(msg.landed_state)
@@ -215,7 +238,9 @@ class Telemetry:
 
     # ------------------------------------------------------------------ deck
     def _deck(self, kind: str, msg: Any) -> None:
-        if kind == "LANDING_TARGET" and (not getattr(msg, "position_valid", 0) or msg.frame != MAV_FRAME_LOCAL_NED):
+        if kind == "LANDING_TARGET" and (
+            not getattr(msg, "position_valid", 0) or msg.frame != MAV_FRAME_LOCAL_NED
+        ):
             return
         p = np.array([msg.x, msg.y, msg.z], dtype=float)
         q = np.asarray(msg.q, dtype=float)
@@ -224,7 +249,9 @@ class Telemetry:
             self.non_finite.append(f"deck pose ({kind} has NaN/inf or a zero quaternion)")
             self.deck.append(DeckMeasurement(t, np.full(3, np.nan), np.full(3, np.nan)))
             return
-        self.deck.append(DeckMeasurement.from_quaternion(t, frames.world_from_ned(p), frames.attitude_from_mavlink(q)))
+        self.deck.append(
+            DeckMeasurement.from_quaternion(t, frames.world_from_ned(p), frames.attitude_from_mavlink(q))
+        )
 
 
 def _rotation_wxyz(q: Any) -> np.ndarray:
