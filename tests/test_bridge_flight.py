@@ -37,7 +37,7 @@ import rvhmpc
 from rvhmpc.bridge.flightlog import read_flight_log
 from rvhmpc.bridge.runner import run_fly, run_vehicle
 from rvhmpc.bridge.settings import BridgeSettings, FlyConfig, StandInSettings, SupervisorSettings
-from rvhmpc.bridge.standin import parse_fault
+from rvhmpc.bridge.standin_setup import parse_fault
 from rvhmpc.plants.vehicle import VehicleParams
 
 DT = 0.05
@@ -149,8 +149,16 @@ def test_state_stream_stops_mid_descent(cfg, tubes, tmp_path):
     _check_commanded_hold(r, v, log, "state-stale", SUP.state_max_age, SUP.state_max_age + 2 * DT)
 
 
-def test_nan_in_the_deck_stream(cfg, tubes, tmp_path):
-    r, v, log = _fly_pair(_fault_config(cfg), tubes, tmp_path, faults=[f"deck-nan@{MID_DESCENT}"])
+@pytest.mark.parametrize("deck", ["mocap", "udp-json"])
+def test_nan_in_the_deck_stream(cfg, tubes, tmp_path, deck):
+    """Through ATT_POS_MOCAP on the vehicle link, and through the udp-json stream on its own socket."""
+    if deck == "udp-json":
+        port = _free_udp_port()
+        out, src = f"udp-json:127.0.0.1:{port}", f"udp-json:127.0.0.1:{port}"
+    else:
+        out, src = "mocap", "mavlink:2"
+    faults = [f"deck-nan@{MID_DESCENT}"]
+    r, v, log = _fly_pair(_fault_config(cfg), tubes, tmp_path, faults=faults, deck_out=out, deck_src=src)
     _check_commanded_hold(r, v, log, "non-finite", 0.0, DT + 1e-9)
     assert "deck pose" in _abort(log)["message"]
 
@@ -158,7 +166,7 @@ def test_nan_in_the_deck_stream(cfg, tubes, tmp_path):
 def test_vehicle_leaves_the_geofence(cfg, tubes, tmp_path):
     # The landing runs from x = 2.5 m towards the deck at x = 0: a fence at x >= 1.8 m is left mid-descent.
     fly = _fault_config(cfg, geofence_min=(1.8, -6.0, -0.5))
-    r, v, log = _fly_pair(fly, tubes, tmp_path)
+    r, v, log = _fly_pair(fly, tubes, tmp_path, deck_out="landing-target")  # the deck as LANDING_TARGET
     ev = _abort(log)
     assert ev["data"]["reason"] == "geofence" and r.safe_mode_confirmed and ev["t"] > F_LAND_T
     step = next(s for s in log.steps if s["t"] == ev["t"])

@@ -21,7 +21,7 @@ from rvhmpc.bridge.px4_emulation import (
     PositionController,
 )
 from rvhmpc.bridge.settings import StandInSettings
-from rvhmpc.bridge.standin import FaultKind, parse_deck_output, parse_fault
+from rvhmpc.bridge.standin_setup import FaultKind, parse_deck_output, parse_fault
 from rvhmpc.errors import ConfigError
 from rvhmpc.plants.base import VehicleState
 

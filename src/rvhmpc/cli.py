@@ -123,7 +123,7 @@ def _cmd_vehicle(args: argparse.Namespace) -> int:
 
     from rvhmpc.bridge.runner import run_vehicle
     from rvhmpc.bridge.settings import load_fly_config
-    from rvhmpc.bridge.standin import parse_fault
+    from rvhmpc.bridge.standin_setup import parse_fault
 
     fly = load_fly_config(args.config)
     if args.duration is not None:

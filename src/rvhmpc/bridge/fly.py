@@ -24,34 +24,29 @@ failsafe), the bridge stops streaming and does not command anything: the operato
 from __future__ import annotations
 
 import dataclasses
-import enum
 import logging
 import math
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from rvhmpc.bridge.abort import SafeModeRequest, mode_request
 from rvhmpc.bridge.clock import LinkTimeout, Tick, TimingStats
-from rvhmpc.bridge.commands import (
-    MAV_CMD_COMPONENT_ARM_DISARM,
-    MAV_CMD_DO_SET_MODE,
-    CommandRequest,
-    RequestStatus,
-)
+from rvhmpc.bridge.commands import MAV_CMD_COMPONENT_ARM_DISARM, CommandRequest, RequestStatus
+from rvhmpc.bridge.handshake import connect_vehicle, send_heartbeat
+from rvhmpc.bridge.outcome import BridgeInputError, FlyOutcome, FlyResult, Phase
 from rvhmpc.bridge.pilot import ControllerPilot, PilotPhase
-from rvhmpc.bridge.px4 import MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, Px4Mode
+from rvhmpc.bridge.px4 import Px4Mode
 from rvhmpc.bridge.setpoint import RateSetpoint, rate_setpoint
 from rvhmpc.bridge.settings import FlyConfig
 from rvhmpc.bridge.supervisor import AbortReason, Supervisor, Verdict, Violation, check_setpoint
 from rvhmpc.bridge.telemetry import MAV_LANDED_STATE_IN_AIR, MAV_LANDED_STATE_ON_GROUND, Telemetry
-from rvhmpc.errors import RvhmpcError
 from rvhmpc.models import GRAVITY
 from rvhmpc.plants.touchdown import TouchdownDetector, TouchdownReport, TouchdownTolerances
 from rvhmpc.plants.vehicle import VehicleParams
 
-__all__ = ["Bridge", "BridgeInputError", "FlyOutcome", "FlyResult", "Phase"]
+__all__ = ["Bridge", "BridgeInputError", "FlyOutcome", "FlyResult", "Phase"]  # the last four from .outcome
 
 logger = logging.getLogger(__name__)
 
@@ -59,83 +54,6 @@ logger = logging.getLogger(__name__)
 OFFBOARD_CONFIRM_TIME = 3.0
 #: Bridge HEARTBEAT period [s] (a companion computer's 1 Hz).
 HEARTBEAT_PERIOD = 1.0
-
-
-class BridgeInputError(RvhmpcError, ValueError):
-    """The vehicle or the options do not allow a flight (exit code 2: fix the input)."""
-
-
-class Phase(str, enum.Enum):
-    OBSERVE = "observe"
-    STREAM = "stream"
-    OFFBOARD = "offboard"
-    ARM = "arm"
-    FLY = "fly"
-    TOUCHDOWN = "touchdown"
-    ABORT = "abort"
-    DONE = "done"
-
-
-class FlyOutcome(str, enum.Enum):
-    LANDED = "landed"
-    """Touchdown with every [touchdown] criterion met (by the bridge's own estimate)."""
-    TOUCHDOWN_OUT_OF_TOLERANCE = "touchdown-out-of-tolerance"
-    ABORTED = "aborted"
-    """The supervisor aborted, the vehicle refused a request, or the operator took over."""
-
-
-@dataclass(frozen=True)
-class FlyResult:
-    """How a flight ended.
-
-    Attributes
-    ----------
-    outcome : FlyOutcome
-    message : str
-    abort : Violation or None
-        The reason of an abort.
-    safe_mode_confirmed : bool or None
-        After an abort that commanded a mode: whether the vehicle's HEARTBEAT showed it.
-    touchdown : TouchdownReport or None
-        The bridge's estimate: the last state before contact against the deck estimate at its time.
-    failed_criteria : tuple of str
-    timing : dict
-        :meth:`TimingStats.summary`.
-    """
-
-    outcome: FlyOutcome
-    message: str
-    abort: Violation | None = None
-    safe_mode_confirmed: bool | None = None
-    touchdown: TouchdownReport | None = None
-    failed_criteria: tuple[str, ...] = ()
-    timing: dict[str, Any] = dataclasses.field(default_factory=dict)
-
-    @property
-    def exit_code(self) -> int:
-        """0 landed, 1 anything else."""
-        return 0 if self.outcome is FlyOutcome.LANDED else 1
-
-    def as_dict(self) -> dict[str, Any]:
-        td = self.touchdown
-        return {
-            "outcome": self.outcome.value,
-            "message": self.message,
-            "exit_code": self.exit_code,
-            "abort": None if self.abort is None else self.abort.as_dict(),
-            "safe_mode_confirmed": self.safe_mode_confirmed,
-            "failed_criteria": list(self.failed_criteria),
-            "touchdown": None
-            if td is None
-            else {
-                "time_s": td.time,
-                "position_error_m": td.position_error,
-                "normal_speed_mps": td.normal_speed,
-                "tangential_speed_mps": td.tangential_speed,
-                "attitude_error_deg": math.degrees(td.attitude_error),
-            },
-            "timing": self.timing,
-        }
 
 
 class Bridge:
@@ -186,6 +104,7 @@ class Bridge:
         self.timing = TimingStats(self.cfg.mpc.dt, deadline)
         self.phase = Phase.OBSERVE
         self.request: CommandRequest | None = None
+        self.safe_mode: SafeModeRequest | None = None
         self.result: FlyResult | None = None
         self._t_phase = 0.0
         self._t_first_input: float | None = None
@@ -223,23 +142,8 @@ class Bridge:
 
     # ------------------------------------------------------------------ connection
     def connect(self) -> None:
-        """Wait for the vehicle's HEARTBEAT (sending ours) and check it is a PX4 multicopter.
-
-        Raises
-        ------
-        BridgeInputError
-            No vehicle, not PX4, or disarmed without ``--arm``.
-        """
-        t_end = time.perf_counter() + self.bs.heartbeat_timeout
-        while self.tel.heartbeat is None:
-            if time.perf_counter() > t_end:
-                raise BridgeInputError(
-                    f"--connect: no HEARTBEAT from a vehicle on {self.link.url} within "
-                    f"{self.bs.heartbeat_timeout:.0f} s; check the URL, the cable or PX4's MAVLink instance"
-                )
-            self._send_heartbeat()
-            self.pump(0.2)
-        hb = self.tel.heartbeat
+        """Find the vehicle and check it can be flown (:func:`~rvhmpc.bridge.handshake.connect_vehicle`)."""
+        hb = connect_vehicle(self.link, self.tel, self.pump, self.bs.heartbeat_timeout, self.arm)
         self.log.event(
             self.clock.now(),
             "vehicle",
@@ -250,22 +154,6 @@ class Bridge:
             type=hb.vehicle_type,
             armed=hb.armed,
             mode=hb.mode_name,
-        )
-        if not hb.is_px4:
-            raise BridgeInputError(
-                f"--connect: the vehicle on {self.link.url} is not PX4 (HEARTBEAT autopilot "
-                f"{hb.autopilot}, PX4 is 12); rvhmpc fly speaks PX4's offboard protocol only"
-            )
-        if not hb.armed and not self.arm:
-            raise BridgeInputError(
-                "--arm: the vehicle is disarmed; pass --arm to let rvhmpc fly arm it in "
-                "OFFBOARD, or arm it and fly it to the start point first"
-            )
-
-    def _send_heartbeat(self) -> None:
-        m = self.link.mavlink
-        self.link.mav.heartbeat_send(
-            m.MAV_TYPE_ONBOARD_CONTROLLER, m.MAV_AUTOPILOT_INVALID, 0, 0, m.MAV_STATE_ACTIVE
         )
 
     # ------------------------------------------------------------------ main loop
@@ -290,7 +178,7 @@ class Bridge:
         t = tick.t
         notes = self._ingest()
         if t - self._hb_sent >= HEARTBEAT_PERIOD:
-            self._send_heartbeat()
+            send_heartbeat(self.link)
             self._hb_sent = t
         self._watch_vehicle(t)
         phase = self.phase
@@ -409,7 +297,7 @@ class Bridge:
             self._enter(t, Phase.STREAM)
         elif ph is Phase.STREAM and dt_phase >= self.bs.stream_lead_time:
             self._took_control = True
-            self.request = self._mode_request(t, Px4Mode.OFFBOARD)
+            self.request = mode_request(self.link, self.tel, Px4Mode.OFFBOARD, t, self.bs)
             self._enter(t, Phase.OFFBOARD)
         elif ph is Phase.OFFBOARD:
             self._poll_offboard(t)
@@ -548,29 +436,13 @@ class Bridge:
         self._enter(t, Phase.DONE)
 
     # ------------------------------------------------------------------ abort
-    def _mode_request(self, t: float, mode: Px4Mode, retries: int | None = None) -> CommandRequest:
-        return CommandRequest(
-            self.link,
-            self.tel.acks,
-            self.tel.target,
-            MAV_CMD_DO_SET_MODE,
-            (MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode.main, mode.sub),
-            t,
-            self.bs.command_timeout,
-            self.bs.command_retries if retries is None else retries,
-            mode.name,
-        )
-
     def _abort_now(self, t: float, why: Violation) -> None:
         """Stop streaming now; command the abort mode if the bridge ever asked for control."""
         self._abort = why
         mode = Px4Mode.HOLD if self.fly.supervisor.abort_mode == "hold" else Px4Mode.LAND
+        commanding = mode.name if self._took_control else None
         self.log.event(
-            t,
-            "abort",
-            f"{why.reason.value}: {why.message}",
-            reason=why.reason.value,
-            commanding=mode.name if self._took_control else None,
+            t, "abort", f"{why.reason.value}: {why.message}", reason=why.reason.value, commanding=commanding
         )
         if not self._took_control:
             self.result = FlyResult(
@@ -578,33 +450,21 @@ class Bridge:
             )
             self._enter(t, Phase.DONE)
             return
-        retries = max(1, math.ceil(self.bs.abort_timeout / self.bs.command_timeout))
-        self._abort_mode = mode
-        self.request = self._mode_request(t, mode, retries)
+        self.safe_mode = SafeModeRequest(self.link, self.tel, mode, t, self.bs)
         self._enter(t, Phase.ABORT)
 
     def _abort_step(self, t: float) -> None:
-        hb = self.tel.heartbeat
-        confirmed = (
-            hb is not None and hb.mode is self._abort_mode and self.tel.heartbeat_time >= self._t_phase
+        if not self.safe_mode.step(t):
+            return
+        sm = self.safe_mode
+        self.log.event(t, "safe-mode", sm.message, confirmed=sm.confirmed)
+        self.result = FlyResult(
+            FlyOutcome.ABORTED,
+            f"aborted ({self._abort.reason.value}): {self._abort.message}; {sm.message}",
+            abort=self._abort,
+            safe_mode_confirmed=sm.confirmed,
         )
-        status = self.request.poll(t) if not confirmed else RequestStatus.ACCEPTED
-        if confirmed or status is RequestStatus.FAILED or t - self._t_phase > self.bs.abort_timeout:
-            tail = (
-                f"vehicle in {self._abort_mode.name}"
-                if confirmed
-                else f"{self._abort_mode.name} not confirmed ({self.request.describe()}); "
-                f"PX4's offboard-loss "
-                "failsafe (COM_OF_LOSS_T) applies"
-            )
-            self.log.event(t, "safe-mode", tail, confirmed=confirmed)
-            self.result = FlyResult(
-                FlyOutcome.ABORTED,
-                f"aborted ({self._abort.reason.value}): {self._abort.message}; {tail}",
-                abort=self._abort,
-                safe_mode_confirmed=confirmed,
-            )
-            self._enter(t, Phase.DONE)
+        self._enter(t, Phase.DONE)
 
     def _stop(self, t: float, why: Violation) -> None:
         self.log.event(t, "stop", why.message, reason=why.reason.value)

@@ -17,7 +17,8 @@ from rvhmpc.bridge.link import open_link
 from rvhmpc.bridge.pilot import ControllerPilot
 from rvhmpc.bridge.settings import FlyConfig
 from rvhmpc.bridge.sources import JsonUdpDeckSource, MavlinkDeckSource, parse_deck_source
-from rvhmpc.bridge.standin import Fault, StandIn, parse_deck_output
+from rvhmpc.bridge.standin import StandIn
+from rvhmpc.bridge.standin_setup import Fault, parse_deck_output
 from rvhmpc.bridge.telemetry import Telemetry
 from rvhmpc.config import config_to_dict
 from rvhmpc.tube.design import AxisTube
@@ -94,7 +95,6 @@ def run_fly(
 
     same_link = spec.kind == "mavlink" and spec.url is None
     tel = Telemetry(stamp, deck_system=spec.system if same_link else None, lockstep=lockstep)
-    sources: list[Any] = []
     header = {
         "url": connect,
         "deck_source": deck,
@@ -104,25 +104,12 @@ def run_fly(
         "config": config_to_dict(fly.config),
         "settings": {"bridge": dataclasses.asdict(bs), "supervisor": dataclasses.asdict(fly.supervisor)},
     }
+    sources: list[Any] = []
     try:
-        if spec.kind == "udp-json":
-            sources.append(JsonUdpDeckSource(spec.host, spec.port, stamp))
-        elif not same_link:
-            sources.append(
-                MavlinkDeckSource(spec, stamp, bs.source_system, bs.source_component, bs.allow_remote)
-            )
+        sources.extend(_deck_sources(spec, stamp, bs, same_link))
         with FlightLogWriter(log_path, header) as log:
             bridge = Bridge(fly, pilot, link, tel, None, log, arm)
-            pump = _Pump(bridge, sources)
-            if lockstep:
-
-                def reply(t: float) -> None:
-                    link.mav.system_time_send(0, round(t * 1000))
-
-                clock: Any = LockstepClock(tel.ticks, pump, reply, bs.lockstep_timeout)
-            else:
-                clock = RealTimeClock(fly.config.mpc.dt, pump)
-            holder["clock"] = bridge.clock = clock
+            holder["clock"] = bridge.clock = _clock(fly, link, tel, _Pump(bridge, sources), lockstep)
             result = bridge.run()
     finally:
         for s in sources:
@@ -130,6 +117,24 @@ def run_fly(
         link.close()
     logger.info("%s: %s", result.outcome.value, result.message)
     return result
+
+
+def _deck_sources(spec: Any, stamp: Any, bs: Any, same_link: bool) -> list[Any]:
+    if spec.kind == "udp-json":
+        return [JsonUdpDeckSource(spec.host, spec.port, stamp)]
+    if not same_link:
+        return [MavlinkDeckSource(spec, stamp, bs.source_system, bs.source_component, bs.allow_remote)]
+    return []
+
+
+def _clock(fly: FlyConfig, link: Any, tel: Telemetry, pump: _Pump, lockstep: bool) -> Any:
+    if not lockstep:
+        return RealTimeClock(fly.config.mpc.dt, pump)
+
+    def reply(t: float) -> None:
+        link.mav.system_time_send(0, round(t * 1000))
+
+    return LockstepClock(tel.ticks, pump, reply, fly.bridge.lockstep_timeout)
 
 
 def run_vehicle(

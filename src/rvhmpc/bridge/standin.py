@@ -18,20 +18,16 @@ lockstep with the bridge (:mod:`~rvhmpc.bridge.clock`): one control period per t
 exempt from the simulated link faults. If the bridge stops answering for ``lockstep_timeout`` wall
 seconds the stand-in runs on without waiting, so PX4's offboard-loss rule can be exercised.
 
-Faults for tests (``--fault KIND@T[+D]``, T seconds after the vehicle first entered OFFBOARD, for D
-seconds, default: to the end; ``deck-nan`` default: one sample): ``state-stop`` (no ODOMETRY),
-``deck-stop`` (no deck pose), ``deck-nan`` (NaN deck pose), ``link-drop`` (nothing in either direction).
+Faults for tests: :mod:`~rvhmpc.bridge.standin_setup`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import enum
 import logging
 import math
 import socket
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -43,8 +39,7 @@ from rvhmpc.bridge.px4 import Px4Mode, TypeMask, encode_custom_mode
 from rvhmpc.bridge.px4_emulation import ModeMachine, PositionController
 from rvhmpc.bridge.settings import FlyConfig
 from rvhmpc.bridge.sources import deck_json_line
-from rvhmpc.config import Config
-from rvhmpc.errors import ConfigError
+from rvhmpc.bridge.standin_setup import DeckOutput, Fault, FaultKind, ShiftedDeck, deck_from_config
 from rvhmpc.plants.base import Command, VehicleState
 from rvhmpc.plants.touchdown import (
     TouchdownDetector,
@@ -53,110 +48,15 @@ from rvhmpc.plants.touchdown import (
     deck_angular_velocity,
 )
 from rvhmpc.plants.vehicle import VehicleParams
-from rvhmpc.platform.deck import sea_state_deck, static_deck, stewart_pitch_deck, table_iii_deck
-from rvhmpc.platform.state import DeckMotion, DeckState
+from rvhmpc.platform.state import DeckState
 
-__all__ = [
-    "DeckOutput",
-    "Fault",
-    "FaultKind",
-    "StandIn",
-    "deck_from_config",
-    "parse_deck_output",
-    "parse_fault",
-]
+__all__ = ["StandIn"]
 
 logger = logging.getLogger(__name__)
 
 _NAN_COV = [math.nan] + [0.0] * 20
 _LANDED_ON_GROUND, _LANDED_IN_AIR = 1, 2
 _RATES_NEEDED = TypeMask.BODY_ROLL_RATE_IGNORE | TypeMask.BODY_PITCH_RATE_IGNORE | TypeMask.THROTTLE_IGNORE
-
-
-class FaultKind(str, enum.Enum):
-    STATE_STOP = "state-stop"
-    DECK_STOP = "deck-stop"
-    DECK_NAN = "deck-nan"
-    LINK_DROP = "link-drop"
-
-
-@dataclass(frozen=True)
-class Fault:
-    """A simulated fault: ``kind`` from ``at`` seconds after the first OFFBOARD entry, for ``duration`` s
-    (``inf``: to the end; 0: one sample)."""
-
-    kind: FaultKind
-    at: float
-    duration: float = math.inf
-
-    def active(self, t_rel: float | None, fired: bool = False) -> bool:
-        if t_rel is None or t_rel < self.at:
-            return False
-        return (not fired) if self.duration == 0 else t_rel < self.at + self.duration
-
-
-def parse_fault(spec: str) -> Fault:
-    """``KIND@T[+D]`` -> :class:`Fault` (e.g. ``deck-nan@6.5``, ``link-drop@6+2``)."""
-    kind, _, when = spec.partition("@")
-    at, _, dur = when.partition("+")
-    try:
-        k = FaultKind(kind)
-        t = float(at)
-        d = float(dur) if dur else (0.0 if k is FaultKind.DECK_NAN else math.inf)
-    except ValueError:
-        kinds = ", ".join(f.value for f in FaultKind)
-        raise ConfigError(
-            f"--fault: {spec!r} is not KIND@T[+D] with KIND in {kinds} (e.g. link-drop@6+2)"
-        ) from None
-    if not (math.isfinite(t) and t >= 0 and d >= 0):
-        raise ConfigError(f"--fault: {spec!r}: T and D must be >= 0 seconds")
-    return Fault(k, t, d)
-
-
-@dataclass(frozen=True)
-class DeckOutput:
-    """Where the stand-in publishes the deck pose: "mocap", "landing-target" (MAVLink) or "udp-json"."""
-
-    kind: str = "mocap"
-    host: str | None = None
-    port: int | None = None
-
-
-def parse_deck_output(spec: str) -> DeckOutput:
-    """``mocap``, ``landing-target`` or ``udp-json:HOST:PORT`` (``rvhmpc vehicle --deck``)."""
-    if spec in ("mocap", "landing-target"):
-        return DeckOutput(spec)
-    if spec.startswith("udp-json:"):
-        host, _, port = spec[len("udp-json:") :].rpartition(":")
-        if host and port.isdigit() and 0 < int(port) < 65536:
-            return DeckOutput("udp-json", host, int(port))
-    raise ConfigError(f"--deck: {spec!r}; use mocap, landing-target or udp-json:HOST:PORT")
-
-
-def deck_from_config(cfg: Config) -> DeckMotion:
-    """The true deck motion of ``cfg.deck`` (the same construction as ``rvhmpc land``'s)."""
-    d = cfg.deck
-    if d.kind == "table_iii":
-        deck = table_iii_deck()
-    elif d.kind == "stewart_pitch":
-        deck = stewart_pitch_deck()
-    elif d.kind == "sea_state":
-        deck = sea_state_deck(d.significant_height, d.peak_period, seed=d.seed)
-    else:
-        deck = static_deck(np.radians([d.roll_deg, d.pitch_deg, 0.0]))
-    return deck.scaled(d.amplitude_scale) if d.amplitude_scale != 1.0 else deck
-
-
-@dataclass(frozen=True)
-class ShiftedDeck:
-    """A deck motion read ``offset`` seconds later than the simulation clock (states keep the clock's t)."""
-
-    motion: DeckMotion
-    offset: float
-
-    def state(self, t: float) -> DeckState:
-        s = self.motion.state(t + self.offset)
-        return s if self.offset == 0.0 else dataclasses.replace(s, t=t)
 
 
 def _touchdown_dict(td: TouchdownReport | None) -> dict[str, Any] | None:
@@ -189,7 +89,7 @@ class StandIn:
         self,
         fly: FlyConfig,
         link: MavlinkLink,
-        deck_out: DeckOutput = DeckOutput(),
+        deck_out: DeckOutput | None = None,
         *,
         lockstep: bool = False,
         faults: tuple[Fault, ...] = (),
@@ -197,7 +97,8 @@ class StandIn:
         from rvhmpc.plants.rotorpy_plant import RotorPyPlant
 
         self.cfg, self.s = fly.config, fly.standin
-        self.link, self.deck_out, self.lockstep, self.faults = link, deck_out, lockstep, tuple(faults)
+        self.link, self.lockstep, self.faults = link, lockstep, tuple(faults)
+        self.deck_out = deck_out if deck_out is not None else DeckOutput()
         self.params = VehicleParams()
         self.deck = ShiftedDeck(deck_from_config(self.cfg), self.s.deck_time_offset)
         d0 = self.deck.state(0.0)
@@ -223,7 +124,7 @@ class StandIn:
         self.tick_dt = self.cfg.mpc.dt if lockstep else self.s.physics_dt
         self.deck_enc = link.encoder(self.s.deck_system, 1)
         self._json_sock = (
-            socket.socket(socket.AF_INET, socket.SOCK_DGRAM) if deck_out.kind == "udp-json" else None
+            socket.socket(socket.AF_INET, socket.SOCK_DGRAM) if self.deck_out.kind == "udp-json" else None
         )
         self.setpoint: tuple[float, np.ndarray] | None = None
         self.sp_stats = {
