@@ -26,6 +26,9 @@ import numpy as np
 
 __all__ = ["LinkTimeout", "LockstepClock", "RealTimeClock", "Tick", "TimingStats"]
 
+WAIT_RESOLUTION = 1e-6
+"""[s] A step is not delayed for less than this (the OS cannot wait that precisely anyway)."""
+
 
 class LinkTimeout(RuntimeError):
     """No lockstep tick from the vehicle within the timeout."""
@@ -66,20 +69,24 @@ class RealTimeClock:
     period : float  [s]
     pump : callable
         ``pump(timeout)``: wait up to ``timeout`` [s] for input and process what arrived.
+    wall : callable
+        The monotonic wall clock [s] (``time.perf_counter``; replaceable in tests).
     """
 
     lockstep = False
 
-    def __init__(self, period: float, pump: Callable[[float], None]) -> None:
+    def __init__(self, period: float, pump: Callable[[float], None],
+                 wall: Callable[[], float] = time.perf_counter) -> None:
         self.period = float(period)
         self.pump = pump
-        self._t0 = time.perf_counter()
+        self.wall = wall
+        self._t0 = wall()
         self._k = 0
         self.skipped = 0
 
     def now(self) -> float:
         """[s] Time since the clock started."""
-        return time.perf_counter() - self._t0
+        return self.wall() - self._t0
 
     def stamp(self, message_time: float | None) -> float:
         """Arrival time of an input: now (the sender's clock is not trusted in real time)."""
@@ -88,7 +95,7 @@ class RealTimeClock:
     def next_tick(self) -> Tick:
         """Wait for the next slot, receiving meanwhile, and start it."""
         target = self._k * self.period
-        while (remaining := target - self.now()) > 0:
+        while (remaining := target - self.now()) > WAIT_RESOLUTION:
             self.pump(remaining)
         late = self.now() - target
         if late >= self.period:
@@ -97,7 +104,7 @@ class RealTimeClock:
             self.skipped += missed
             target = self._k * self.period
         self.pump(0.0)
-        wall = time.perf_counter()
+        wall = self.wall()
         tick = Tick(self._k, wall - self._t0, wall, self._t0 + target)
         self._k += 1
         return tick

@@ -13,7 +13,7 @@ from typing import Any
 from rvhmpc.bridge.clock import LockstepClock, RealTimeClock
 from rvhmpc.bridge.flightlog import FlightLogWriter
 from rvhmpc.bridge.fly import Bridge, FlyResult
-from rvhmpc.bridge.link import open_link
+from rvhmpc.bridge.link import check_listen_url, open_link
 from rvhmpc.bridge.pilot import ControllerPilot
 from rvhmpc.bridge.settings import FlyConfig
 from rvhmpc.bridge.sources import JsonUdpDeckSource, MavlinkDeckSource, parse_deck_source
@@ -82,6 +82,7 @@ def run_fly(
     """
     bs = fly.bridge
     spec = parse_deck_source(deck, bs.allow_remote)
+    check_listen_url(connect, "--connect", bs.allow_remote)  # bad input fails before the slow set-up
     pilot = ControllerPilot.from_config(fly.config, tubes)
     warm = pilot.warm_up()
     logger.info("controller ready (first step %.2f s)", warm)
