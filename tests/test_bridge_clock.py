@@ -37,6 +37,9 @@ def test_ticks_follow_the_schedule_and_skip_missed_slots():
     assert late.lateness == pytest.approx(0.22 - 0.20)
     nxt = clock.next_tick()
     assert nxt.k == 5 and nxt.t == pytest.approx(0.25)
+    wall.t += 1.0  # a long set-up pause before the loop proper starts: not counted as missed slots
+    clock.start()
+    assert clock.skipped == 0 and clock.next_tick().k == 25
 
 
 def test_timing_stats_count_deadline_misses_against_the_scheduled_start():

@@ -16,6 +16,8 @@ Lockstep (:class:`LockstepClock`)
 
 from __future__ import annotations
 
+import gc
+import logging
 import math
 import time
 from collections.abc import Callable
@@ -24,10 +26,33 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["LinkTimeout", "LockstepClock", "RealTimeClock", "Tick", "TimingStats"]
+__all__ = ["LinkTimeout", "LockstepClock", "RealTimeClock", "Tick", "TimingStats", "freeze_heap"]
+
+logger = logging.getLogger(__name__)
 
 WAIT_RESOLUTION = 1e-6
 """[s] A step is not delayed for less than this (the OS cannot wait that precisely anyway)."""
+
+
+def freeze_heap() -> float:
+    """Collect garbage once, then exempt every live object from future collections (``gc.freeze``).
+
+    After start-up (numba, scipy, the controller's offline data) the heap holds millions of objects;
+    a full collection of them stops the loop for ~0.3 s, measured on the VM of the tests, which is six
+    control periods of the last command held (enough to tip the vehicle past the supervisor's tilt
+    limit). Frozen, they are never traversed again; collections then scan only what the loop allocates.
+
+    Returns
+    -------
+    float  [s]
+        Wall time of the collection.
+    """
+    t0 = time.perf_counter()
+    gc.collect()
+    gc.freeze()
+    dt = time.perf_counter() - t0
+    logger.debug("heap frozen: %d objects, collection %.0f ms", gc.get_freeze_count(), 1e3 * dt)
+    return dt
 
 
 class LinkTimeout(RuntimeError):
@@ -91,6 +116,11 @@ class RealTimeClock:
     def stamp(self, message_time: float | None) -> float:
         """Arrival time of an input: now (the sender's clock is not trusted in real time)."""
         return self.now()
+
+    def start(self) -> None:
+        """Schedule the next step at the next slot from now (set-up time is not a run of missed slots)."""
+        self._k = max(self._k, math.ceil(self.now() / self.period - 1e-9))
+        self.skipped = 0
 
     def next_tick(self) -> Tick:
         """Wait for the next slot, receiving meanwhile, and start it."""
@@ -166,6 +196,9 @@ class LockstepClock:
         tick = Tick(self._k, self._t, wall, wall)
         self._k += 1
         return tick
+
+    def start(self) -> None:
+        """Nothing to schedule: the vehicle's ticks are the schedule."""
 
     def end_step(self, tick: Tick) -> None:
         """Echo the tick: the vehicle may advance."""

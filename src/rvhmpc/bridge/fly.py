@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from rvhmpc.bridge.abort import SafeModeRequest, mode_request
-from rvhmpc.bridge.clock import LinkTimeout, Tick, TimingStats
+from rvhmpc.bridge.clock import LinkTimeout, Tick, TimingStats, freeze_heap
 from rvhmpc.bridge.commands import MAV_CMD_COMPONENT_ARM_DISARM, CommandRequest, RequestStatus
 from rvhmpc.bridge.handshake import connect_vehicle, send_heartbeat
 from rvhmpc.bridge.outcome import BridgeInputError, FlyOutcome, FlyResult, Phase
@@ -160,6 +160,8 @@ class Bridge:
     def run(self) -> FlyResult:
         """Fly: :meth:`connect`, then one step per clock tick until done. Returns the result."""
         self.connect()
+        freeze_heap()  # no full garbage collection in flight (see freeze_heap)
+        self.clock.start()
         while self.phase is not Phase.DONE:
             try:
                 tick = self.clock.next_tick()

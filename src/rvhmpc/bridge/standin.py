@@ -34,6 +34,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from rvhmpc.bridge import frames
+from rvhmpc.bridge.clock import freeze_heap
 from rvhmpc.bridge.link import MavlinkLink
 from rvhmpc.bridge.px4 import Px4Mode, TypeMask, encode_custom_mode
 from rvhmpc.bridge.px4_emulation import ModeMachine, PositionController
@@ -395,6 +396,7 @@ class StandIn:
         if not self._wait_partner():
             logger.error("stand-in: no bridge connected within %.0f s", self.s.connect_timeout)
             return self.result(0.0, time.perf_counter() - wall0, connected=False)
+        freeze_heap()
         k, t = 0, 0.0
         wall_start = time.perf_counter()
         while t < self.s.duration - 1e-9 and not self._finished(t):
