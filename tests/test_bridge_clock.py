@@ -76,3 +76,16 @@ def test_lockstep_clock_takes_the_vehicle_time_and_echoes_it():
     short = LockstepClock(deque(), lambda timeout: None, replies.append, timeout=0.05)
     with pytest.raises(LinkTimeout, match="no lockstep tick"):
         short.next_tick()
+
+
+def test_freeze_heap_exempts_live_objects_from_collection():
+    import gc
+
+    from rvhmpc.bridge.clock import freeze_heap
+
+    before = gc.get_freeze_count()
+    try:
+        assert freeze_heap() >= 0.0
+        assert gc.get_freeze_count() > before
+    finally:
+        gc.unfreeze()

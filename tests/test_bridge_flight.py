@@ -17,6 +17,7 @@ descent. Fault times count from OFFBOARD.
 from __future__ import annotations
 
 import dataclasses
+import gc
 import json
 import math
 import os
@@ -70,6 +71,7 @@ def _fly_pair(fly: FlyConfig, tubes, tmp_path: Path, faults=(), deck_out="mocap"
         return _fly_pair_threads(fly, tubes, tmp_path, faults, deck_out, deck_src)
     finally:
         sys.setswitchinterval(switch)
+        gc.unfreeze()  # the stand-in froze this process's heap (freeze_heap): give it back to the collector
 
 
 def _fly_pair_threads(fly, tubes, tmp_path, faults, deck_out, deck_src):
@@ -139,8 +141,13 @@ def _check_commanded_hold(result, vehicle, log, reason, lo, hi):
     _assert_no_bad_setpoint(log, vehicle)
 
 
-def test_deck_stream_stops_mid_descent(cfg, tubes, tmp_path):
+def test_deck_stream_stops_mid_descent(cfg, tubes, tmp_path, monkeypatch):
+    import rvhmpc.bridge.fly as fly_module
+
+    frozen = []
+    monkeypatch.setattr(fly_module, "freeze_heap", lambda: frozen.append(1) or 0.0)  # no GC pause in flight
     r, v, log = _fly_pair(_fault_config(cfg), tubes, tmp_path, faults=[f"deck-stop@{MID_DESCENT}"])
+    assert frozen == [1]
     _check_commanded_hold(r, v, log, "deck-stale", SUP.deck_max_age, SUP.deck_max_age + 2 * DT)
 
 
