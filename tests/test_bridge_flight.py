@@ -190,10 +190,10 @@ def test_link_drops_for_two_seconds(cfg, tubes, tmp_path, com_of_loss_t):
     """Both sides act: the bridge aborts on the stale state, the stand-in leaves OFFBOARD after
     COM_OF_LOSS_T and the bridge confirms Hold once the link is back.
 
-    What the vehicle does meanwhile is PX4's: it flies the last rate setpoint for COM_OF_LOSS_T. With
-    PX4's default 1 s, 0.9 s into a descent at ~1 m/s, it reaches the deck before Hold can stop it (an
-    uncontrolled touchdown: the hazard docs/flying.md warns about); with the 0.3 s it recommends, Hold
-    stops it above the deck.
+    What the vehicle does meanwhile is PX4's: it flies the last rate setpoint for COM_OF_LOSS_T. 0.9 s into
+    a descent at ~1 m/s, with PX4's default 1 s it comes within 6 cm of the deck before Hold stops it (at
+    another deck phase it hit the deck: the hazard docs/flying.md warns about); with the 0.3 s it
+    recommends it stays ~0.5 m above.
     """
     fly = _fault_config(cfg)
     fly = dataclasses.replace(fly, standin=dataclasses.replace(fly.standin, com_of_loss_t=com_of_loss_t))
@@ -207,10 +207,12 @@ def test_link_drops_for_two_seconds(cfg, tubes, tmp_path, com_of_loss_t):
     (safe,) = log.events_of("safe-mode")
     assert safe["data"]["confirmed"] and T_FAULT + 2.0 <= safe["t"] <= T_FAULT + 2.0 + 1.5  # next HEARTBEAT
     assert r.safe_mode_confirmed and v["final"]["mode"] == "HOLD"
+    closest = v["final"]["min_clearance_since_last_setpoint_m"]
+    assert v["touchdown"] is None and v["final"]["armed"]
     if com_of_loss_t == STANDIN.com_of_loss_t:
-        assert v["touchdown"] is not None and v["failed_criteria"]  # an uncontrolled touchdown
+        assert 0.0 < closest < 0.15
     else:
-        assert v["touchdown"] is None and v["final"]["armed"] and v["final"]["clearance_m"] > 0.0
+        assert closest > 0.3
     _assert_no_bad_setpoint(log, v)
 
 
@@ -256,7 +258,7 @@ def test_fly_and_vehicle_processes_land_on_the_table_iii_deck(cfg, tubes, tmp_pa
     ``rvhmpc land``: the same criteria pass, and the touchdown is close to ``rvhmpc land``'s own."""
     from rvhmpc.experiments.landing import run_landing
 
-    conf = _config_file(tmp_path, "[standin]\ndeck_time_offset = -25.6\nduration = 40\n")
+    conf = _config_file(tmp_path, "[standin]\nduration = 40\n")  # deck_time_offset "auto": -25.6 s
     port = _free_udp_port()
     res, log_path = tmp_path / "vehicle.json", tmp_path / "fly.jsonl"
     vehicle = subprocess.Popen(

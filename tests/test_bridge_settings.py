@@ -53,6 +53,7 @@ def test_toml_tables_are_read_and_auto_means_none(tmp_path):
     assert fc.bridge.hover_thrust is None and fc.bridge.observe_time == 12.0
     assert fc.supervisor.abort_mode == "land" and fc.supervisor.geofence_min == (-3.0, -3.0, 0.0)
     assert fc.standin.start_armed is True
+    assert fc.deck_time_offset == -(12.0 + 0.5 + 0.1 + fc.config.scenario.hover_time)  # "auto"
     assert fc.config.mpc.N_max == 30
     assert load_fly_config().bridge == BridgeSettings()
 

@@ -100,8 +100,9 @@ class RealTimeClock:
 
     lockstep = False
 
-    def __init__(self, period: float, pump: Callable[[float], None],
-                 wall: Callable[[], float] = time.perf_counter) -> None:
+    def __init__(
+        self, period: float, pump: Callable[[float], None], wall: Callable[[], float] = time.perf_counter
+    ) -> None:
         self.period = float(period)
         self.pump = pump
         self.wall = wall

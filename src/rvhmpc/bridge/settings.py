@@ -202,10 +202,11 @@ class StandInSettings:
     """[s, simulated] Keep publishing this long after the post-touchdown disarm, then stop."""
     deck_system: int = 2
     """MAVLink system id of the simulated motion-capture system that publishes the deck pose."""
-    deck_time_offset: float = 0.0
-    """[s] Deck-motion time at simulated time 0. ``rvhmpc land`` starts its landing at deck time 0; the
-    bridge starts landing after observe_time + stream_lead_time + hover_time (+ two ACK periods in
-    lockstep: 25.6 s), so -25.6 replays ``rvhmpc land``'s deck phase."""
+    deck_time_offset: float | None = dataclasses.field(default=None, metadata={"none": "auto"})
+    """[s] Deck-motion time at simulated time 0. ``"auto"`` (None): the deck reaches its ``rvhmpc land``
+    phase when the bridge starts landing, at bridge.observe_time + bridge.stream_lead_time + two ACK
+    periods + scenario.hover_time = 25.6 s by default, so the loopback flight replays ``rvhmpc land``'s
+    scenario (the landing is sensitive to the deck's phase: docs/px4-standin.md)."""
 
     def __post_init__(self) -> None:
         _positive(
@@ -219,10 +220,8 @@ class StandInSettings:
             "connect_timeout",
             "duration",
         )
-        if not math.isfinite(self.deck_time_offset):
-            raise ConfigError(
-                f"deck_time_offset: must be a finite number of seconds, got {self.deck_time_offset!r}"
-            )
+        if self.deck_time_offset is not None and not math.isfinite(self.deck_time_offset):
+            raise ConfigError(f"deck_time_offset: must be seconds or 'auto', got {self.deck_time_offset!r}")
         for name in ("auto_disarm_time", "deck_position_noise", "deck_angle_noise", "linger_after_disarm"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
@@ -245,6 +244,14 @@ class FlyConfig:
     bridge: BridgeSettings = dataclasses.field(default_factory=BridgeSettings)
     supervisor: SupervisorSettings = dataclasses.field(default_factory=SupervisorSettings)
     standin: StandInSettings = dataclasses.field(default_factory=StandInSettings)
+
+    @property
+    def deck_time_offset(self) -> float:
+        """[s] ``standin.deck_time_offset`` with "auto" resolved (see :class:`StandInSettings`)."""
+        if self.standin.deck_time_offset is not None:
+            return self.standin.deck_time_offset
+        b, c = self.bridge, self.config
+        return -(b.observe_time + b.stream_lead_time + 2 * c.mpc.dt + c.scenario.hover_time)
 
 
 _TABLES = {"bridge": BridgeSettings, "supervisor": SupervisorSettings, "standin": StandInSettings}

@@ -101,7 +101,7 @@ class StandIn:
         self.link, self.lockstep, self.faults = link, lockstep, tuple(faults)
         self.deck_out = deck_out if deck_out is not None else DeckOutput()
         self.params = VehicleParams()
-        self.deck = ShiftedDeck(deck_from_config(self.cfg), self.s.deck_time_offset)
+        self.deck = ShiftedDeck(deck_from_config(self.cfg), fly.deck_time_offset)
         d0 = self.deck.state(0.0)
         start = VehicleState.hover(
             np.asarray(d0.position) + np.asarray(self.cfg.scenario.initial_offset),
@@ -136,6 +136,7 @@ class StandIn:
             "max_abs_rates_frd": [0.0, 0.0, 0.0],
         }
         self.touchdown: TouchdownReport | None = None
+        self.min_clearance_since_setpoint = math.inf
         self._attached: tuple[np.ndarray, np.ndarray] | None = None
         self._hold_sp: tuple[np.ndarray, float] | None = (
             (start.position.copy(), start.yaw) if self.flying else None
@@ -223,6 +224,7 @@ class StandIn:
         st["max_abs_rates_frd"] = np.maximum(st["max_abs_rates_frd"], np.abs(rates)).tolist()
         self.setpoint = (u, rates)
         self.modes.setpoint_received(t)
+        self.min_clearance_since_setpoint = math.inf
 
     # ------------------------------------------------------------------ physics
     def _command(self, h: float) -> Command:
@@ -256,7 +258,9 @@ class StandIn:
             cmd = self._command(h) if self.modes.armed else Command(0.0, np.zeros(3), np.zeros(3))
             self.state = self.plant.step(cmd, h)
             deck = self.deck.state(self.state.t)
-            td = self.detector.check(self.state, deck)
+            clearance = float(np.min(self.detector.clearances(self.state, deck)))
+            self.min_clearance_since_setpoint = min(self.min_clearance_since_setpoint, clearance)
+            td = self.detector.check(self.state, deck) if clearance <= 0.0 else None
             if td is not None:
                 self._on_touchdown(td, deck)
 
@@ -451,6 +455,7 @@ class StandIn:
                 "velocity": st.velocity.tolist(),
                 "speed": float(np.linalg.norm(st.velocity)),
                 "clearance_m": float(np.min(self.detector.clearances(st, deck))),
+                "min_clearance_since_last_setpoint_m": self.min_clearance_since_setpoint,
             },
             "sim_time": t,
             "wall_time": wall,
