@@ -324,6 +324,20 @@ def test_fly_and_vehicle_processes_land_on_the_table_iii_deck(cfg, tubes, tmp_pa
         log.summary["timing"]["steps"] == len(log.steps) and log.summary["timing"]["solve_time"]["max"] < DT
     )
     _assert_no_bad_setpoint(log, v)
+    # rvhmpc report: Figs. 7-9 and the summary from the flight log
+    report = subprocess.run(
+        _cli("report", str(log_path), "--out", str(tmp_path / "report")),
+        env=proc_env,
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=120,
+    )
+    assert report.returncode == 0, report.stderr[-2000:]
+    names = sorted(p.name for p in (tmp_path / "report").iterdir())
+    assert names == ["fig7_trajectory_3d.png", "fig8_states.png", "fig9_cost_per_horizon.png", "summary.txt"]
+    text = (tmp_path / "report" / "summary.txt").read_text()
+    assert "outcome      : landed (SUCCESS)" in text and "tube         : x(k) - z_k(0) in E" in text
 
 
 def test_bridge_killed_mid_descent_standin_falls_back_to_hold(tmp_path, proc_env):

@@ -116,3 +116,20 @@ def test_protocol_numbers_agree_with_pymavlink():
     assert px4.TypeMask.BODY_PITCH_RATE_IGNORE == m.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
     assert px4.TypeMask.BODY_YAW_RATE_IGNORE == m.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
     assert px4.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED == m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+
+
+def test_importing_the_bridge_has_no_side_effects():
+    """No pymavlink or RotorPy import and no environment change until a link or a stand-in is made."""
+    import subprocess
+    import sys
+
+    code = (
+        "import os, sys, pkgutil, importlib, rvhmpc.bridge as b\n"
+        "env = dict(os.environ)\n"
+        "for m in pkgutil.iter_modules(b.__path__): importlib.import_module('rvhmpc.bridge.' + m.name)\n"
+        "importlib.import_module('rvhmpc.report.flight_report')\n"
+        "bad = [m for m in ('pymavlink', 'rotorpy', 'matplotlib.pyplot') if m in sys.modules]\n"
+        "assert not bad and dict(os.environ) == env, (bad, set(os.environ) ^ set(env))\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert r.returncode == 0, r.stderr

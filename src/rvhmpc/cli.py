@@ -7,6 +7,7 @@
 ``rvhmpc config``    print the default configuration
 ``rvhmpc fly``       land a PX4 vehicle through the MAVLink offboard bridge
 ``rvhmpc vehicle``   the loopback PX4 stand-in (simulated X500 and deck) for ``rvhmpc fly``
+``rvhmpc report``    Figs. 7-9 and a summary from a flight log
 """
 
 from __future__ import annotations
@@ -136,6 +137,21 @@ def _cmd_vehicle(args: argparse.Namespace) -> int:
     return 0 if result["outcome"] != "no-bridge" else 1
 
 
+def _add_report(sub) -> None:
+    p = sub.add_parser("report", help="Figs. 7-9 and a summary of a flight, from its flight log")
+    p.add_argument("log", help="flight log (rvhmpc fly --log)")
+    p.add_argument("--out", default="out/flight", help="report directory (default: %(default)s)")
+    p.set_defaults(func=_cmd_report)
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from rvhmpc.report.flight_report import write_flight_report
+
+    files = write_flight_report(args.log, args.out)
+    sys.stdout.write("".join(f"{f}\n" for f in files))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="rvhmpc", description=__doc__.splitlines()[0])
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
@@ -149,6 +165,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_land(sub)
     _add_fly(sub)
     _add_vehicle(sub)
+    _add_report(sub)
 
     p = sub.add_parser("example", help="the paper's examples")
     p.add_argument("name", choices=["double-integrator"], help="which example")
