@@ -10,16 +10,15 @@ import sys
 from pathlib import Path
 
 from rvhmpc.experiments import double_integrator as di
+from rvhmpc.report.double_integrator_figures import write_example_report
 
 
 def main(out: Path) -> None:
-    out.mkdir(parents=True, exist_ok=True)
     ex = di.double_integrator_example()
-    runs = di.simulate(ex, seed=0)
+    runs = di.simulate_example(ex, seed=0)
     for name, run in runs.items():
         logging.info("%-14s reached=%s infeasible_at=%s", name, run.reached, run.infeasible_at)
-    di.plot_fig2(ex, runs, out / "fig2_double_integrator.png")
-    di.plot_cost_maps({g: di.cost_map(g) for g in (0.05, 0.5, 5.0)}, out / "fig3_cost_per_horizon.png")
+    write_example_report(ex, runs, {g: di.cost_map(g) for g in (0.05, 0.5, 5.0)}, out)
     logging.info("figures in %s", out)
 
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from rvhmpc.control.architecture import UAVController, axis_inputs_to_command, axis_states
-from rvhmpc.models import GRAVITY
-from rvhmpc.plants import VehicleState
+from rvhmpc.constants import GRAVITY
+from rvhmpc.control import UAVController, axis_inputs_to_command, axis_states
+from rvhmpc.types import VehicleState
 
 M, TMAX, DT = 2.064, 34.19, 0.05
 
@@ -59,7 +59,7 @@ def test_yaw_pd_turns_towards_the_deck(cfg, tubes):
     ctl = UAVController(cfg, tubes)
     v = VehicleState.hover([0, 0, 1], yaw=0.0)
     assert ctl.yaw_rate(v, 0.3, 0.0) > 0 and ctl.yaw_rate(v, -0.3, 0.0) < 0
-    assert abs(ctl.yaw_rate(v, 3.0, 0.0)) <= cfg.vehicle.max_yaw_rate
+    assert abs(ctl.yaw_rate(v, 3.0, 0.0)) <= cfg.control.max_yaw_rate
     # wrap-around: a deck yaw of +179 deg seen from -179 deg is 2 deg away, not 358
     v2 = VehicleState.hover([0, 0, 1], yaw=np.radians(-179.0))
     assert ctl.yaw_rate(v2, np.radians(179.0), 0.0) < 0

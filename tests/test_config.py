@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from rvhmpc.config import MPCConfig, load_config, parse_config
+from rvhmpc.config import load_config, parse_config
 from rvhmpc.errors import ConfigError
 
 try:
@@ -98,4 +98,4 @@ def test_frozen_and_replace(cfg):
         cfg.mpc.gamma = 1.0  # type: ignore[misc]
     assert dataclasses.replace(cfg.mpc, gamma=2.0).gamma == 2.0
     with pytest.raises(ConfigError, match="dt"):
-        MPCConfig(dt=float("nan"))
+        dataclasses.replace(cfg.mpc, dt=float("nan"))

@@ -16,7 +16,7 @@ def example():
 
 @pytest.mark.parametrize("seed", [0, 3])
 def test_fig2_outcomes(example, seed):
-    runs = di.simulate(example, seed=seed)
+    runs = di.simulate_example(example, seed=seed)
     rob, vh, nom = runs["robust VH-MPC"], runs["VH-MPC"], runs["nominal MPC"]
     # Robust VH-MPC reaches r: its last nominal plan ended at r and the state is in r + E.
     assert rob.reached and rob.infeasible_at is None

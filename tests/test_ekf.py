@@ -7,8 +7,16 @@ import dataclasses
 import numpy as np
 import pytest
 
+from rvhmpc.config import load_config
+from rvhmpc.errors import ConfigError
 from rvhmpc.platform.deck import PeriodicDeck, table_iii_deck
 from rvhmpc.platform.ekf import DeckEKF, EKFConfig, UpdateStatus, wrap_angle
+
+BASE = load_config().ekf  # the packaged default [ekf]
+
+
+def _ekf(config: EKFConfig = BASE) -> DeckEKF:
+    return DeckEKF(config, dt=0.05, horizon=30)
 
 DT = 0.05
 POS_STD = 0.01  # [m] simulated measurement noise (the EKFConfig default)
@@ -59,7 +67,7 @@ def _rate_error(state, truth):
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_converges_and_predicts_heave_pitch(seed):
     rng = np.random.default_rng(seed)
-    ekf = DeckEKF()
+    ekf = _ekf()
     n = 400  # 20 s
     statuses = _run(ekf, HEAVE_PITCH, rng, 0, n)
     assert statuses[0] == UpdateStatus.INITIALIZED
@@ -89,7 +97,7 @@ def test_converges_and_predicts_heave_pitch(seed):
 def test_table_iii_prediction_bounded():
     deck = table_iii_deck(phase=[0.3, 1.2, 2.0, 4.0, 5.0, 0.7])
     rng = np.random.default_rng(11)
-    ekf = DeckEKF()
+    ekf = _ekf()
     _run(ekf, deck, rng, 0, 400)
     # The DOFs completing at least one cycle in 20 s (x, y, z, roll) have converged frequencies.
     np.testing.assert_allclose(ekf.frequency[:4], deck.frequency[:4], rtol=FREQ_REL_TOL)
@@ -104,7 +112,7 @@ def test_table_iii_prediction_bounded():
 
 def test_prediction_grid_and_closed_form_consistency():
     rng = np.random.default_rng(3)
-    ekf = DeckEKF()
+    ekf = _ekf()
     _run(ekf, HEAVE_PITCH, rng, 0, 100)
     pred = ekf.predict(30)
     np.testing.assert_allclose([p.t for p in pred], ekf.time + DT * np.arange(31), atol=1e-12)
@@ -123,9 +131,9 @@ def test_prediction_grid_and_closed_form_consistency():
 
 def test_nan_measurement_rejected_and_state_stays_finite():
     rng = np.random.default_rng(4)
-    ekf = DeckEKF()
+    ekf = _ekf()
     _run(ekf, HEAVE_PITCH, rng, 0, 200)
-    twin = DeckEKF()
+    twin = _ekf()
     _run(twin, HEAVE_PITCH, np.random.default_rng(4), 0, 200)
     trace_before = np.trace(ekf.covariance, axis1=1, axis2=2)
     t = 200 * DT
@@ -151,7 +159,7 @@ def test_nan_measurement_rejected_and_state_stays_finite():
 
 
 def test_nan_before_initialisation():
-    ekf = DeckEKF()
+    ekf = _ekf()
     upd = ekf.update(0.0, [np.nan, 0.0, 0.0], [0.0, 0.0, 0.0])
     assert upd.reason == "nan"
     assert not ekf.initialized
@@ -165,7 +173,7 @@ def test_nan_before_initialisation():
 
 def test_outlier_gated_like_a_pure_prediction():
     rng = np.random.default_rng(5)
-    ekf, twin = DeckEKF(), DeckEKF()
+    ekf, twin = _ekf(), _ekf()
     for k in range(200):
         t = k * DT
         meas = _measure(HEAVE_PITCH, t, rng)
@@ -185,9 +193,9 @@ def test_outlier_gated_like_a_pure_prediction():
 
 
 def test_persistent_jump_reinitialises():
-    cfg = dataclasses.replace(EKFConfig(), max_consecutive_outliers=5)
+    cfg = dataclasses.replace(BASE, max_consecutive_outliers=5)
     rng = np.random.default_rng(6)
-    ekf = DeckEKF(cfg)
+    ekf = _ekf(cfg)
     _run(ekf, HEAVE_PITCH, rng, 0, 100)
     jumped = dataclasses.replace(HEAVE_PITCH, offset=HEAVE_PITCH.offset + np.array([2.0, 0.0, 0.0]))
     statuses = _run(ekf, jumped, rng, 100, 110)
@@ -205,7 +213,7 @@ def test_yaw_wrap_around():
         attitude_offset=[0.0, 0.0, np.pi - 0.02],
     )
     rng = np.random.default_rng(8)
-    ekf = DeckEKF()
+    ekf = _ekf()
     statuses = []
     for k in range(300):
         t = k * DT
@@ -223,7 +231,7 @@ def test_yaw_wrap_around():
 
 
 def test_stale_measurement_ignored():
-    ekf = DeckEKF()
+    ekf = _ekf()
     ekf.update(1.0, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
     before = ekf.state_vector
     upd = ekf.update(0.5, [1.0, 0.0, 0.0], [0.0, 0.0, 0.0])
@@ -234,7 +242,7 @@ def test_stale_measurement_ignored():
 
 def test_static_deck_exact():
     # Noise-free static pose: the estimate is the pose and the prediction stays there.
-    ekf = DeckEKF()
+    ekf = _ekf()
     for k in range(100):
         ekf.update(k * DT, [0.3, -0.2, 1.0], [0.05, -0.1, 2.0])
     for p in ekf.predict(30):
@@ -243,24 +251,24 @@ def test_static_deck_exact():
 
 
 def test_input_shapes_and_config_validation():
-    ekf = DeckEKF()
+    ekf = _ekf()
     with pytest.raises(ValueError, match="position"):
         ekf.update(0.0, [0.0, 0.0], [0.0, 0.0, 0.0])
     with pytest.raises(ValueError, match="euler"):
         ekf.update(0.0, [0.0, 0.0, 0.0], [[0.0, 0.0, 0.0]])
     with pytest.raises(ValueError, match="position_std"):
-        EKFConfig(position_std=0.0)
+        dataclasses.replace(BASE, position_std=0.0)
     with pytest.raises(ValueError, match="frequency_psd"):
-        EKFConfig(frequency_psd=-1.0)
+        dataclasses.replace(BASE, frequency_psd=-1.0)
     with pytest.raises(ValueError, match="initial_frequencies"):
-        EKFConfig(initial_frequencies=(10.0,))
+        dataclasses.replace(BASE, initial_frequencies=(10.0,))
     with pytest.raises(ValueError, match="max_frequency"):
-        EKFConfig(min_frequency=1.0, max_frequency=0.5, initial_frequencies=(0.7,))
+        dataclasses.replace(BASE, min_frequency=1.0, max_frequency=0.5, initial_frequencies=(0.7,))
     with pytest.raises(ValueError, match="gate_warmup"):
-        EKFConfig(gate_warmup=-1)
-    single = DeckEKF(EKFConfig(initial_frequencies=(0.5,)))
+        dataclasses.replace(BASE, gate_warmup=-1)
+    single = _ekf(dataclasses.replace(BASE, initial_frequencies=(0.5,)))
     assert single.n_models == 1
-    assert DeckEKF().n_models == 11
+    assert _ekf().n_models == 11
 
 
 def test_oscillator_jacobian_matches_finite_differences():

@@ -11,13 +11,16 @@ import numpy as np
 import pytest
 
 from rvhmpc.errors import ConfigError
-from rvhmpc.experiments.landing import LandingOutcome, command_segments, run_landing
-from rvhmpc.plants import Command
+from rvhmpc.experiments.landing import run_landing
+from rvhmpc.experiments.simulate import command_segments
+from rvhmpc.mission import LandingOutcome
+from rvhmpc.types import Command
 
 
 def _static_deck_cfg(cfg):
     deck = dataclasses.replace(cfg.deck, kind="static", roll_deg=15.0, pitch_deg=30.0)
-    return dataclasses.replace(cfg, deck=deck, scenario=dataclasses.replace(cfg.scenario, plant="linear"))
+    scen = dataclasses.replace(cfg.scenario, plant="linear", hover_time=0.0)
+    return dataclasses.replace(cfg, deck=deck, scenario=scen, touchdown=dataclasses.replace(cfg.touchdown, event="arrival"))
 
 
 #: Deck normal of the Sec. V-A target (roll 15 deg, pitch 30 deg).
@@ -137,11 +140,18 @@ def test_infeasible_initial_state_is_reported(cfg, tubes):
     assert "initial state infeasible" in res.message and "'x'" in res.message
 
 
-def test_unknown_plant_and_delay_on_linear(cfg, tubes, tmp_path):
+def test_unknown_plant_is_a_usage_error(tmp_path, capsys):
     from rvhmpc.cli import main
 
-    with pytest.raises(SystemExit):
-        main(["land", "--plant", "gazebo", "--out", str(tmp_path)])
-    c = dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, plant="linear", delay="measured"))
-    with pytest.raises(ConfigError, match="scenario.delay"):
-        run_landing(c, tubes)
+    assert main(["land", "--plant", "gazebo", "--out", str(tmp_path)]) == 2
+    assert "--plant" in capsys.readouterr().err
+
+
+def test_delay_on_the_linear_plant_is_simulated(cfg, tubes):
+    """The linear plant integrates any duration exactly, so a computation delay applies to it too."""
+    c = _static_deck_cfg(cfg)
+    base = run_landing(c, tubes, initial_offset=np.array([1.0, 0.0, 1.0]))
+    c = dataclasses.replace(c, scenario=dataclasses.replace(c.scenario, delay="0.03"))
+    late = run_landing(c, tubes, initial_offset=np.array([1.0, 0.0, 1.0]))
+    assert late.touchdown is not None and base.touchdown is not None
+    assert not np.allclose(late.trajectory[-1, 1:4], base.trajectory[-1, 1:4])

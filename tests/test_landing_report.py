@@ -60,7 +60,7 @@ def test_summary_text(landing, report):
 
 def _degenerate(landing, *, keep_steps: bool):
     """A timed-out run: no touchdown, no fine trajectory, every third step without a nominal plan."""
-    from rvhmpc.experiments.landing import LandingOutcome, LandingResult
+    from rvhmpc.mission import LandingOutcome, LandingResult
 
     steps = []
     if keep_steps:
@@ -79,13 +79,12 @@ def _degenerate(landing, *, keep_steps: bool):
         LandingOutcome.TIMEOUT,
         False,
         None,
-        ["no touchdown within t_max = 1.0 s"],
-        steps,
-        0.0,
+        ("no touchdown within t_max = 1.0 s",),
+        tuple(steps),
         "no touchdown within t_max = 1.0 s",
-        landing.tubes,
         landing.config,
-        np.zeros((0, 7)),
+        landing.tubes,
+        np.zeros((0, 10)),
     )
 
 

@@ -10,20 +10,23 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from rvhmpc.platform.state import euler_to_matrix
+from rvhmpc.config import load_config
+from rvhmpc.constants import GRAVITY
+from rvhmpc.errors import ConfigError
+from rvhmpc.models import zoh
 from rvhmpc.plants import (
-    GRAVITY,
-    Command,
     LinearPlant,
     Plant,
     UniformBoxDisturbance,
-    VehicleParams,
-    VehicleState,
-    body_rates_to_euler_rates,
-    euler_rates_to_body_rates,
+    rotorpy_params,
 )
+from rvhmpc.rotations import body_rates_to_euler_rates, euler_rates_to_body_rates, euler_to_matrix
+from rvhmpc.types import Command, VehicleState
 
+CFG = load_config()
+VEHICLE = CFG.vehicle
 DT = 0.05
+MASS = VEHICLE.mass
 EXACT = 1e-12  # tolerance for closed forms evaluated in floating point
 G = GRAVITY
 
@@ -112,19 +115,19 @@ class TestCommand:
 
 
 # ---------------------------------------------------------------------------------------------- vehicle
-class TestVehicleParams:
+class TestVehicleConfig:
     def test_x500_figures(self) -> None:
-        p = VehicleParams()
+        p = VEHICLE
         assert p.max_thrust == pytest.approx(4 * 8.54858e-6 * 1000.0**2)
         assert p.max_thrust == pytest.approx(34.19, abs=0.01)
         assert p.hover_rotor_speed == pytest.approx(math.sqrt(2.064 * G / (4 * 8.54858e-6)))
-        assert p.gear_height == pytest.approx(0.20)
+        assert -p.foot_points[:, 2].min() == pytest.approx(p.gear_height) == pytest.approx(0.20)
         np.testing.assert_allclose(np.linalg.norm(p.rotor_positions, axis=1), 0.174)
         assert p.rotor_directions.sum() == 0.0
-        assert hash(p) == hash(VehicleParams())
+        assert hash(p) == hash(load_config().vehicle)
 
     def test_rotorpy_dict_has_every_key(self) -> None:
-        d = VehicleParams().to_rotorpy_params()
+        d = rotorpy_params(VEHICLE)
         required = {
             "mass", "Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz", "num_rotors", "rotor_pos", "rotor_directions",
             "rotor_speed_min", "rotor_speed_max", "k_eta", "k_m", "tau_m", "c_Dx", "c_Dy", "c_Dz", "k_d",
@@ -135,12 +138,12 @@ class TestVehicleParams:
         assert d["k_m"] == pytest.approx(0.016 * d["k_eta"])
 
     def test_validation_names_the_field(self) -> None:
-        with pytest.raises(ValueError, match="mass"):
-            VehicleParams(mass=-1.0)
-        with pytest.raises(ValueError, match="k_w"):
-            VehicleParams(k_w=(1.0, 2.0))  # type: ignore[arg-type]
-        with pytest.raises(ValueError, match="hover thrust"):
-            VehicleParams(mass=5.0)
+        with pytest.raises(ConfigError, match="mass"):
+            dataclasses.replace(VEHICLE, mass=-1.0)
+        with pytest.raises(ConfigError, match="rate_gains"):
+            dataclasses.replace(VEHICLE, rate_gains=(1.0, 0.0, 2.0))
+        with pytest.raises(ConfigError, match="hover thrust"):
+            dataclasses.replace(VEHICLE, mass=5.0)
 
     def test_missing_rotorpy_gives_install_hint(self, monkeypatch: pytest.MonkeyPatch) -> None:
         from rvhmpc.plants import RotorPyPlant, make_wind
@@ -148,7 +151,7 @@ class TestVehicleParams:
         for name in ("rotorpy", "rotorpy.vehicles", "rotorpy.vehicles.multirotor", "rotorpy.wind"):
             monkeypatch.setitem(sys.modules, name, None)
         with pytest.raises(ImportError, match=r"rvhmpc\[sim\]"):
-            RotorPyPlant()
+            RotorPyPlant(VEHICLE)
         with pytest.raises(ImportError, match="pip install"):
             make_wind("none")
 
@@ -160,16 +163,20 @@ class TestVehicleParams:
 
 
 # ---------------------------------------------------------------------------------------------- linear plant
+def _plant(**kw) -> LinearPlant:
+    return LinearPlant(DT, mass=MASS, **kw)
+
+
 class TestLinearPlantMatrices:
     def test_double_integrator_closed_form(self) -> None:
-        z = LinearPlant(DT).models[2]
+        z = _plant().models[2].discretize(DT)
         np.testing.assert_allclose(z.A, [[1.0, DT], [0.0, 1.0]], atol=EXACT)
         np.testing.assert_allclose(z.B, [[DT**2 / 2], [DT]], atol=EXACT)
 
     @pytest.mark.parametrize(("axis", "sign"), [(0, 1.0), (1, -1.0)])
     def test_tilt_chain_closed_form(self, axis: int, sign: float) -> None:
         """A^3 = 0, so Ad = I + A dt + A^2 dt^2 / 2 and Bd = (I dt + A dt^2/2 + A^2 dt^3/6) B."""
-        m = LinearPlant(DT).models[axis]
+        m = _plant().models[axis].discretize(DT)
         sg = sign * G
         ad = [[1.0, DT, sg * DT**2 / 2], [0.0, 1.0, sg * DT], [0.0, 0.0, 1.0]]
         bd = [[sg * DT**3 / 6], [sg * DT**2 / 2], [DT]]
@@ -179,10 +186,10 @@ class TestLinearPlantMatrices:
 
 class TestLinearPlantStep:
     def test_conforms_to_protocol(self) -> None:
-        assert isinstance(LinearPlant(), Plant)
+        assert isinstance(_plant(), Plant)
 
     def test_hover_stays(self) -> None:
-        plant = LinearPlant(DT, initial_state=VehicleState.hover([1.0, -2.0, 3.0], yaw=0.4))
+        plant = _plant(initial_state=VehicleState.hover([1.0, -2.0, 3.0], yaw=0.4))
         for _ in range(100):
             s = plant.step(_hold((0.0, 0.0, 0.0)), DT)
         np.testing.assert_array_equal(s.position, [1.0, -2.0, 3.0])
@@ -191,15 +198,15 @@ class TestLinearPlantStep:
         assert s.t == pytest.approx(100 * DT)
 
     def test_one_step_matches_closed_form(self) -> None:
-        plant = LinearPlant(DT)
+        plant = _plant()
         u1, u2, u3, r = 0.4, -0.3, 1.2, 0.5
         s = plant.step(_hold((u1, u2, u3), r=r), DT)
         assert s.position[0] == pytest.approx(G * DT**3 / 6 * u1, abs=EXACT)
         assert s.velocity[0] == pytest.approx(G * DT**2 / 2 * u1, abs=EXACT)
-        x1, x2, _ = plant.axis_states()
-        assert x1[2] == pytest.approx(DT * u1, abs=EXACT)
+        x = plant.exact_axis_states()
+        assert x["x"][2] == pytest.approx(DT * u1, abs=EXACT)
         assert s.position[1] == pytest.approx(-G * DT**3 / 6 * u2, abs=EXACT)
-        assert x2[2] == pytest.approx(DT * u2, abs=EXACT)
+        assert x["y"][2] == pytest.approx(DT * u2, abs=EXACT)
         # The reported attitude is the one the flat tilt states stand for: b3 ~ [theta, -phi, 1].
         b3 = s.rotation[:, 2]
         assert b3[0] / b3[2] == pytest.approx(DT * u1, abs=EXACT)
@@ -209,38 +216,62 @@ class TestLinearPlantStep:
         assert s.yaw == pytest.approx(DT * r, abs=EXACT)
         np.testing.assert_allclose(s.body_rates, [u2, u1, r])
 
-    def test_disturbance_added_exactly(self) -> None:
-        w = (np.array([0.01, -0.02, 0.03]), np.array([-0.04, 0.05, -0.06]), np.array([0.07, -0.08]))
+    def test_disturbance_rate_enters_through_the_zoh_map(self) -> None:
+        """A rate d held over the period adds Gd d, Gd = int_0^dt e^{As} ds (closed form for A^3 = 0)."""
+        d = (np.array([0.01, -0.02, 0.03]), np.array([-0.04, 0.05, -0.06]), np.array([0.07, -0.08]))
         start = VehicleState.from_euler(0.0, [0.5, -0.5, 1.0], [0.1, 0.2, -0.3], [0.02, -0.01, 0.0])
-        plain, disturbed = LinearPlant(DT, initial_state=start), LinearPlant(DT, disturbance=lambda t: w,
-                                                                             initial_state=start)
+        plain, disturbed = _plant(initial_state=start), _plant(disturbance=lambda t: d, initial_state=start)
         cmd = _hold((0.2, 0.1, -0.5))
         plain.step(cmd, DT)
         disturbed.step(cmd, DT)
-        for x_plain, x_dist, wi in zip(plain.axis_states(), disturbed.axis_states(), w):
-            np.testing.assert_allclose(x_dist - x_plain, wi, atol=EXACT)
-        for got, wi in zip(disturbed.last_disturbance, w):
-            np.testing.assert_array_equal(got, wi)
+        for axis, di, model in zip("xyz", d, plain.models):
+            A = model.A
+            n = A.shape[0]
+            Gd = DT * np.eye(n) + A * DT**2 / 2 + A @ A * DT**3 / 6
+            diff = disturbed.exact_axis_states()[axis] - plain.exact_axis_states()[axis]
+            np.testing.assert_allclose(diff, Gd @ di, atol=EXACT)
+        for got, di in zip(disturbed.disturbance_rates, d):
+            np.testing.assert_array_equal(got, di)
+
+    def test_split_steps_equal_one_step(self) -> None:
+        """Any duration is integrated exactly: 0.02 s + 0.03 s = 0.05 s, the disturbance drawn once."""
+        calls = []
+
+        def dist(t):
+            calls.append(t)
+            return (np.array([0.0, 0.1, 0.2]), np.array([0.0, -0.1, 0.1]), np.array([0.0, 0.3]))
+
+        start = VehicleState.from_euler(0.0, [0.5, -0.5, 1.0], [0.1, 0.2, -0.3], [0.02, -0.01, 0.0])
+        one, two = _plant(initial_state=start, disturbance=dist), _plant(initial_state=start, disturbance=dist)
+        cmd = _hold((0.2, 0.1, -0.5))
+        one.step(cmd, DT)
+        two.step(cmd, 0.02)
+        two.step(cmd, 0.03)
+        for a in "xyz":
+            np.testing.assert_allclose(two.exact_axis_states()[a], one.exact_axis_states()[a], atol=1e-14)
+        assert len(calls) == 2  # one draw per period per plant
+        two.step(cmd, 0.06)  # crosses a period boundary: a new draw at t = 0.05 + k dt
+        assert len(calls) == 4 and calls[-1] == pytest.approx(0.10)
 
     def test_axis_states_layout(self) -> None:
         start = VehicleState.from_euler(0.0, [1, 2, 3], [4, 5, 6], [0.1, 0.2, 0.3])
-        x1, x2, x3 = LinearPlant(DT, initial_state=start).axis_states()
+        x = _plant(initial_state=start).exact_axis_states()
         b3 = start.rotation[:, 2]
-        np.testing.assert_allclose(x1, [1, 4, b3[0] / b3[2]])
-        np.testing.assert_allclose(x2, [2, 5, -b3[1] / b3[2]])
-        np.testing.assert_allclose(x3, [3, 6])
+        np.testing.assert_allclose(x["x"], [1, 4, b3[0] / b3[2]])
+        np.testing.assert_allclose(x["y"], [2, 5, -b3[1] / b3[2]])
+        np.testing.assert_allclose(x["z"], [3, 6])
 
-    def test_duration_must_equal_dt(self) -> None:
-        with pytest.raises(ValueError, match="dt"):
-            LinearPlant(DT).step(_hold((0.0, 0.0, 0.0)), 0.01)
+    def test_duration_must_be_positive(self) -> None:
+        with pytest.raises(ValueError, match="duration"):
+            _plant().step(_hold((0.0, 0.0, 0.0)), 0.0)
 
     def test_nan_input_raises(self) -> None:
         with pytest.raises(ValueError, match="axis_inputs"):
-            LinearPlant(DT).step(Command(20.0, np.zeros(3), (np.nan, 0.0, 0.0)), DT)
+            _plant().step(Command(20.0, np.zeros(3), (np.nan, 0.0, 0.0)), DT)
 
     def test_bad_disturbance_shape_raises(self) -> None:
-        plant = LinearPlant(DT, disturbance=lambda t: (np.zeros(3), np.zeros(3), np.zeros(3)))
-        with pytest.raises(ValueError, match="w3"):
+        plant = _plant(disturbance=lambda t: (np.zeros(3), np.zeros(3), np.zeros(3)))
+        with pytest.raises(ValueError, match="d3"):
             plant.step(_hold((0.0, 0.0, 0.0)), DT)
 
 
@@ -258,14 +289,14 @@ class TestUniformBoxDisturbance:
     def test_drives_the_linear_plant_reproducibly(self) -> None:
         runs = []
         for _ in range(2):
-            plant = LinearPlant(DT, disturbance=UniformBoxDisturbance(seed=3))
+            plant = _plant(disturbance=UniformBoxDisturbance(((0, 0, 0.1), (0, 0, 0.1), (0, 0.15)), seed=3))
             for _ in range(20):
                 plant.step(_hold((0.0, 0.0, 0.0)), DT)
-            runs.append(plant.axis_states())
-        for xa, xb in zip(*runs):
-            np.testing.assert_array_equal(xa, xb)
-        assert np.any(runs[0][0] != 0.0)
+            runs.append(plant.exact_axis_states())
+        for a in "xyz":
+            np.testing.assert_array_equal(runs[0][a], runs[1][a])
+        assert np.any(runs[0]["x"] != 0.0)
 
     def test_rejects_negative_bounds(self) -> None:
         with pytest.raises(ValueError, match="bounds"):
-            UniformBoxDisturbance(((0, 0, -1), (0, 0, 0), (0, 0)))
+            UniformBoxDisturbance(((0, 0, -1), (0, 0, 0), (0, 0)), seed=0)

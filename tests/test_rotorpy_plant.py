@@ -15,21 +15,20 @@ pytest.importorskip("rotorpy")
 
 from rotorpy.vehicles.multirotor import Multirotor  # noqa: E402
 
-from rvhmpc.platform.state import euler_to_matrix  # noqa: E402
+from rvhmpc.config import load_config  # noqa: E402
 from rvhmpc.plants import (  # noqa: E402
-    Command,
     Integrator,
     Plant,
     RotorPyPlant,
-    VehicleParams,
-    VehicleState,
     make_wind,
 )
+from rvhmpc.rotations import euler_to_matrix  # noqa: E402
+from rvhmpc.types import Command, VehicleState  # noqa: E402
 
 logger = logging.getLogger(__name__)
 
 DT = 0.05  # control period [s]
-PARAMS = VehicleParams()
+PARAMS = load_config().vehicle
 HOVER_DRIFT_TOL = 1e-6  # [m]; hover from the exact equilibrium (rotors at hover speed)
 START = VehicleState.hover([0.0, 0.0, 2.0])
 
@@ -54,12 +53,12 @@ def _rise_time(t: np.ndarray, y: np.ndarray, level: float) -> float:
 # ---------------------------------------------------------------------------------------------- conventions
 class TestConventions:
     def test_conforms_to_protocol(self) -> None:
-        assert isinstance(RotorPyPlant(), Plant)
+        assert isinstance(RotorPyPlant(PARAMS), Plant)
 
     def test_quaternion_euler_round_trip_through_rotorpy(self) -> None:
         """RotorPy's 'q' is scalar-last like scipy: its body z axis (rotate_k) is our R[:, 2]."""
         euler = np.array([0.2, -0.35, 1.3])
-        plant = RotorPyPlant(initial_state=VehicleState.from_euler(0.0, [1, 2, 3], np.zeros(3), euler))
+        plant = RotorPyPlant(PARAMS, initial_state=VehicleState.from_euler(0.0, [1, 2, 3], np.zeros(3), euler))
         q = plant.rotorpy_state()["q"]
         np.testing.assert_allclose(Multirotor.rotate_k(q), euler_to_matrix(euler)[:, 2], atol=1e-12)
         np.testing.assert_allclose(Rotation.from_quat(q).as_euler("xyz"), euler, atol=1e-12)
@@ -71,20 +70,20 @@ class TestConventions:
 
     def test_positive_pitch_rate_tilts_thrust_to_plus_x(self) -> None:
         """q > 0 (body y, FLU) pitches the nose down: theta grows, b3 leans to +x, the vehicle goes +x."""
-        plant = RotorPyPlant(initial_state=START)
+        plant = RotorPyPlant(PARAMS, initial_state=START)
         s = _run(plant, _cmd(rates=(0.0, 0.5, 0.0)), 0.3)
         assert s.pitch > 0.1 and s.thrust_axis[0] > 0.1
         assert s.velocity[0] > 0.0 and s.position[0] > 0.0
         assert abs(s.roll) < 1e-3 and abs(s.velocity[1]) < 1e-3
 
     def test_positive_roll_rate_tilts_thrust_to_minus_y(self) -> None:
-        plant = RotorPyPlant(initial_state=START)
+        plant = RotorPyPlant(PARAMS, initial_state=START)
         s = _run(plant, _cmd(rates=(0.5, 0.0, 0.0)), 0.3)
         assert s.roll > 0.1 and s.thrust_axis[1] < -0.1
         assert s.velocity[1] < 0.0 and s.position[1] < 0.0
 
     def test_positive_yaw_rate_turns_counter_clockwise(self) -> None:
-        plant = RotorPyPlant(initial_state=START)
+        plant = RotorPyPlant(PARAMS, initial_state=START)
         s = _run(plant, _cmd(rates=(0.0, 0.0, 0.5)), 0.5)
         assert s.yaw > 0.1
         assert np.linalg.norm(s.position - START.position) < 0.05
@@ -93,7 +92,7 @@ class TestConventions:
 # ---------------------------------------------------------------------------------------------- dynamics
 class TestDynamics:
     def test_hover_stays(self) -> None:
-        plant = RotorPyPlant(initial_state=START)
+        plant = RotorPyPlant(PARAMS, initial_state=START)
         s = _run(plant, _cmd(), 2.0)
         drift = float(np.linalg.norm(s.position - START.position))
         logger.info("hover drift after 2 s: %.3g m", drift)
@@ -102,20 +101,20 @@ class TestDynamics:
         assert s.t == pytest.approx(2.0)
 
     def test_hover_from_default_state_uses_hover_rotor_speeds(self) -> None:
-        plant = RotorPyPlant()
+        plant = RotorPyPlant(PARAMS)
         np.testing.assert_allclose(plant.rotor_speeds, PARAMS.hover_rotor_speed)
 
     def test_pitch_rate_command_gives_expected_pitch(self) -> None:
         """theta(T) ~ q (T - lag): the rate loop lags the step by ~2 zeta / omega_n ~ 25 ms."""
         rate, duration = 0.5, 0.5
-        s = _run(RotorPyPlant(initial_state=START), _cmd(rates=(0.0, rate, 0.0)), duration)
+        s = _run(RotorPyPlant(PARAMS, initial_state=START), _cmd(rates=(0.0, rate, 0.0)), duration)
         assert s.pitch == pytest.approx(rate * (duration - 0.025), abs=rate * 0.015)
         assert s.pitch < rate * duration
 
     def test_rate_tracking_time_constant(self) -> None:
         """63 % rise of a 1 rad/s pitch-rate step within 35 ms, >= 90 % within one control period."""
         dt = 0.004
-        plant = RotorPyPlant(physics_dt=dt, initial_state=START)
+        plant = RotorPyPlant(PARAMS, physics_dt=dt, initial_state=START)
         t, q = [0.0], [0.0]
         for _ in range(50):
             s = plant.step(_cmd(rates=(0.0, 1.0, 0.0)), dt)
@@ -130,7 +129,7 @@ class TestDynamics:
 
     def test_constant_wind_pushes_downwind(self) -> None:
         wind = np.array([3.0, -2.0, 0.0])
-        plant = RotorPyPlant(wind=make_wind("constant", velocity=wind), initial_state=START)
+        plant = RotorPyPlant(PARAMS, wind=make_wind("constant", velocity=wind), initial_state=START)
         s = _run(plant, _cmd(), 2.0)
         shift = s.position - START.position
         direction = wind / np.linalg.norm(wind)
@@ -149,7 +148,7 @@ class TestDynamics:
     def test_rk4_agrees_with_rotorpy_solve_ivp(self) -> None:
         final = []
         for integrator in (Integrator.RK4, Integrator.SOLVE_IVP):
-            plant = RotorPyPlant(integrator=integrator, initial_state=START,
+            plant = RotorPyPlant(PARAMS, integrator=integrator, initial_state=START,
                                  wind=make_wind("sinusoid", amplitudes=(2.0, 1.0, 0.5)))
             for k in range(20):
                 plant.step(_cmd(1.05 * PARAMS.hover_thrust, (0.5 * math.sin(0.3 * k), 0.8, 0.1)), DT)
@@ -178,7 +177,7 @@ class TestCommands:
         ],
     )
     def test_non_finite_command_raises_and_leaves_state(self, cmd: Command, field: str) -> None:
-        plant = RotorPyPlant(initial_state=START)
+        plant = RotorPyPlant(PARAMS, initial_state=START)
         with pytest.raises(ValueError, match=field):
             plant.step(cmd, DT)
         assert plant.state is START
@@ -186,10 +185,10 @@ class TestCommands:
 
     def test_bad_duration_raises(self) -> None:
         with pytest.raises(ValueError, match="duration"):
-            RotorPyPlant().step(_cmd(), float("nan"))
+            RotorPyPlant(PARAMS).step(_cmd(), float("nan"))
 
     def test_commands_are_clipped(self) -> None:
-        plant = RotorPyPlant(initial_state=START)
+        plant = RotorPyPlant(PARAMS, initial_state=START)
         plant.step(_cmd(1e3, (10.0, -10.0, 10.0)), DT)
         thrust, rates = plant.last_applied
         assert thrust == pytest.approx(PARAMS.max_thrust)
@@ -198,7 +197,7 @@ class TestCommands:
         assert plant.last_applied[0] == 0.0
 
     def test_time_advances_by_duration(self) -> None:
-        plant = RotorPyPlant(initial_state=VehicleState.hover([0, 0, 1], t=3.0))
+        plant = RotorPyPlant(PARAMS, initial_state=VehicleState.hover([0, 0, 1], t=3.0))
         assert plant.step(_cmd(), DT).t == pytest.approx(3.0 + DT)
         assert plant.step(_cmd(), 0.013).t == pytest.approx(3.0 + DT + 0.013)
 
@@ -225,7 +224,7 @@ class TestMakeWind:
 @pytest.mark.slow
 def test_simulation_speed() -> None:
     """Wall time of 10 s simulated (200 control periods at 4 ms physics steps)."""
-    plant = RotorPyPlant(initial_state=START, wind=make_wind("sinusoid"))
+    plant = RotorPyPlant(PARAMS, initial_state=START, wind=make_wind("sinusoid"))
     start = time.perf_counter()
     _run(plant, _cmd(rates=(0.1, -0.1, 0.0)), 10.0)
     wall = time.perf_counter() - start

@@ -7,19 +7,22 @@ import math
 import numpy as np
 import pytest
 
-from rvhmpc.platform.state import DeckState, euler_to_matrix
+import dataclasses
+
+from rvhmpc.config import load_config
 from rvhmpc.plants import (
     TouchdownCriterion,
     TouchdownDetector,
     TouchdownReport,
-    TouchdownTolerances,
-    VehicleParams,
-    VehicleState,
     deck_angular_velocity,
 )
+from rvhmpc.rotations import euler_to_matrix
+from rvhmpc.types import DeckState, VehicleState
 
 EXACT = 1e-12
-FEET = VehicleParams().foot_points_body  # (+-0.15, +-0.15, -0.20)
+CFG = load_config()
+TOL = CFG.touchdown  # the packaged [touchdown]
+FEET = CFG.vehicle.foot_points  # (+-0.15, +-0.15, -0.20)
 
 
 def _deck(position=(0.0, 0.0, 0.0), velocity=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0),
@@ -34,7 +37,7 @@ def _vehicle(position, velocity=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0), t: float
 
 @pytest.fixture
 def detector() -> TouchdownDetector:
-    return TouchdownDetector.from_params(VehicleParams())
+    return TouchdownDetector.from_config(CFG)
 
 
 class TestDetection:
@@ -152,13 +155,12 @@ class TestTolerances:
         )
 
     def test_defaults(self) -> None:
-        tol = TouchdownTolerances()
-        assert (tol.position, tol.normal_speed, tol.tangential_speed) == (0.25, 1.0, 0.5)
-        assert tol.attitude == pytest.approx(math.radians(10.0))
+        assert (TOL.position, TOL.normal_speed, TOL.tangential_speed) == (0.25, 1.0, 0.5)
+        assert TOL.attitude == pytest.approx(math.radians(10.0))
 
     def test_pass_and_each_failure(self) -> None:
-        assert self._report().evaluate()
-        assert self._report().reasons() == []
+        assert self._report().evaluate(TOL)
+        assert self._report().reasons(TOL) == []
         cases = {
             TouchdownCriterion.POSITION: self._report(position=0.3),
             TouchdownCriterion.NORMAL_SPEED: self._report(v_n=-1.2),
@@ -166,15 +168,18 @@ class TestTolerances:
             TouchdownCriterion.ATTITUDE: self._report(attitude=math.radians(11.0)),
         }
         for criterion, report in cases.items():
-            assert report.reasons() == [criterion]
-            assert not report.evaluate()
+            assert report.reasons(TOL) == [criterion]
+            assert not report.evaluate(TOL)
 
     def test_limits_are_inclusive_and_custom(self) -> None:
         report = self._report(position=0.25, v_n=-1.0, v_t=(0.5, 0.0, 0.0), attitude=0.1)
-        assert report.evaluate(TouchdownTolerances(attitude=0.1))
-        strict = TouchdownTolerances(position=0.05, normal_speed=0.3, tangential_speed=0.1, attitude=0.01)
+        assert report.evaluate(dataclasses.replace(TOL, attitude_deg=math.degrees(0.1)))
+        strict = dataclasses.replace(TOL, position=0.05, normal_speed=0.3, tangential_speed=0.1,
+                                     attitude_deg=math.degrees(0.01))
         assert report.reasons(strict) == list(TouchdownCriterion)
 
     def test_validation(self) -> None:
         with pytest.raises(ValueError, match="normal_speed"):
-            TouchdownTolerances(normal_speed=-1.0)
+            dataclasses.replace(TOL, normal_speed=-1.0)
+        with pytest.raises(ValueError, match="event"):
+            dataclasses.replace(TOL, event="bump")

@@ -1,107 +1,247 @@
-"""Command-line interface: thin wrappers around the library.
+"""The ``rvhmpc`` command: thin wrappers around the library (the only place that parses arguments).
 
-``rvhmpc tube``      design the three certified tubes and write them to a JSON file
 ``rvhmpc land``      one landing simulation with its report (the main job)
+``rvhmpc tube``      design the three certified tubes and write them to a JSON file
 ``rvhmpc example``   the paper's double-integrator example (Fig. 2 and Fig. 3)
 ``rvhmpc bench``     solver benchmark on a replayed landing
-``rvhmpc config``    print the default configuration
+``rvhmpc config``    print the default configuration, or a resolved one
+
+Exit codes: 0 success (``land``: landed), 1 landing failed, 2 bad input (one line naming the option or
+config field and the fix, no traceback), 3 the landing never became feasible.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
 import logging
 import os
 import sys
-from importlib import resources
+import time
+from pathlib import Path
+from typing import Any, Callable
 
 from rvhmpc.errors import RvhmpcError
 
-__all__ = ["main"]
+__all__ = ["EXIT_BAD_INPUT", "EXIT_FAILED", "EXIT_NEVER_FEASIBLE", "EXIT_OK", "build_parser", "main"]
 
 log = logging.getLogger("rvhmpc")
 
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_NEVER_FEASIBLE = 0, 1, 2, 3
 
-def _cmd_tube(args: argparse.Namespace) -> int:
+EPILOG = """exit codes: 0 success (land: landed), 1 landing failed, 2 bad input (the message names the
+option or config field and the fix), 3 the landing never became feasible"""
+
+
+class UsageError(RvhmpcError):
+    """A command-line option is wrong (exit 2)."""
+
+
+# ------------------------------------------------------------------------------------------ helpers
+def _dn(text: str) -> int | None:
+    """``--dN``: an integer >= 0, or "all" (every horizon)."""
+    if text.strip().lower() == "all":
+        return None
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0 or 'all', got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0 or 'all', got {value}")
+    return value
+
+
+def _out_dir(path: str, option: str = "--out") -> Path:
+    """An output directory: refused before any work when it exists as something else."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise UsageError(f"{option}: {str(p)!r} exists and is not a directory; give a directory path")
+    return p
+
+
+def _out_file(path: str, option: str) -> Path:
+    """An output file: refused before any work when it is a directory or its folder cannot be made."""
+    p = Path(path)
+    if p.is_dir():
+        raise UsageError(f"{option}: {str(p)!r} is a directory; give a file path")
+    parent = p.parent
+    if parent.exists() and not parent.is_dir():
+        raise UsageError(f"{option}: {str(parent)!r} is not a directory")
+    return p
+
+
+def _config(args: argparse.Namespace):
     from rvhmpc.config import load_config
-    from rvhmpc.report.tube_report import format_tube_report
-    from rvhmpc.tube import design_tubes, save_tubes
 
-    cfg = load_config(args.config)
-    tubes = design_tubes(cfg)
-    sys.stdout.write(format_tube_report(tubes))
-    path = save_tubes(tubes, cfg, args.out)
-    sys.stdout.write(f"tubes written to {path}\n")
-    return 0
+    return load_config(getattr(args, "config", None))
 
 
-def _cmd_config(args: argparse.Namespace) -> int:
-    sys.stdout.write(resources.files("rvhmpc").joinpath("data/default.toml").read_text())
-    return 0
-
-
+# ------------------------------------------------------------------------------------------ land
 def _add_land(sub) -> None:
-    p = sub.add_parser("land", help="run one landing simulation and write its report")
-    p.add_argument("--config", help="TOML config file (default: the packaged one)")
+    p = sub.add_parser("land", help="run one landing simulation and write its report", epilog=EPILOG)
+    p.add_argument("--config", help="TOML config file, read over the packaged default")
     p.add_argument("--plant", choices=["rotorpy", "linear"], help="override scenario.plant")
-    p.add_argument("--dN", help="override mpc.dN (an integer, or 'all')")
+    p.add_argument("--dN", type=_dn, default=argparse.SUPPRESS, help="override mpc.dN: an integer >= 0, or 'all'")
     p.add_argument("--seed", type=int, help="override scenario.seed")
     p.add_argument("--out", default="out/land", help="report directory (default: out/land)")
     p.add_argument("--no-figures", action="store_true", help="write only the summary")
     p.set_defaults(func=_cmd_land)
 
 
+def _progress(every: float = 0.5) -> Callable[[Any, Any], None]:
+    """A progress line on a terminal (rewritten in place), periodic log lines otherwise."""
+    tty = sys.stderr.isatty()
+    last = [-1e9]
+
+    def show(step, vehicle) -> None:
+        height = vehicle.position[2] - step.record.deck_position[2]
+        text = f"t = {vehicle.t:5.2f} s  {step.phase.value:8s} N* = {step.record.N:2d}  height = {height:5.2f} m"
+        if tty:
+            sys.stderr.write("\r  " + text + " ")
+            sys.stderr.flush()
+        elif vehicle.t - last[0] >= every:
+            last[0] = vehicle.t
+            log.info("%s", text)
+
+    return show
+
+
 def _cmd_land(args: argparse.Namespace) -> int:
-    from rvhmpc.experiments.landing import run_landing_cli
+    from rvhmpc.experiments.landing import run_landing
+    from rvhmpc.tube import cached_tubes
 
-    return run_landing_cli(args)
+    out = _out_dir(args.out)
+    cfg = _config(args)
+    scen, mpc = cfg.scenario, cfg.mpc
+    if args.plant:
+        scen = dataclasses.replace(scen, plant=args.plant)
+    if args.seed is not None:
+        scen = dataclasses.replace(scen, seed=args.seed)
+    if "dN" in vars(args):
+        mpc = dataclasses.replace(mpc, dN=args.dN)
+    cfg = dataclasses.replace(cfg, scenario=scen, mpc=mpc)
+    t0 = time.perf_counter()
+    log.info("designing (or loading cached) tubes ...")
+    tubes = cached_tubes(cfg)
+    log.info("landing: plant=%s deck=%s dN=%s solver=%s", scen.plant, cfg.deck.kind,
+             "all" if mpc.dN is None else mpc.dN, mpc.solver)
+    result = run_landing(cfg, tubes, on_step=_progress())
+    if sys.stderr.isatty():
+        sys.stderr.write("\n")
+    out.mkdir(parents=True, exist_ok=True)
+    summary = result.summary()
+    summary["wall_time_s"] = time.perf_counter() - t0
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    if not args.no_figures and result.steps:
+        from rvhmpc.report.landing_report import write_landing_report
+
+        files = write_landing_report(result, out)
+        log.info("figures: %s", ", ".join(str(f) for f in files))
+    log.info("%s: %s", result.outcome.value, result.message)
+    log.info("report written to %s (%.1f s)", out, time.perf_counter() - t0)
+    return EXIT_OK if result.success else EXIT_FAILED
 
 
-def _cmd_example(args: argparse.Namespace) -> int:
-    from rvhmpc.experiments.double_integrator import run_example_cli
-
-    return run_example_cli(args)
-
-
-def _cmd_bench(args: argparse.Namespace) -> int:
-    from rvhmpc.experiments.bench import run_bench_cli
-
-    return run_bench_cli(args)
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="rvhmpc", description=__doc__.splitlines()[0])
-    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
-    sub = parser.add_subparsers(dest="command", required=True)
-
-    p = sub.add_parser("tube", help="design the certified RPI tubes and write them to JSON")
-    p.add_argument("--config", help="TOML config file (default: the packaged one)")
+# ------------------------------------------------------------------------------------------ tube
+def _add_tube(sub) -> None:
+    p = sub.add_parser("tube", help="design the certified RPI tubes and write them to JSON", epilog=EPILOG)
+    p.add_argument("--config", help="TOML config file, read over the packaged default")
     p.add_argument("--out", default="tube.json", help="output JSON file (default: tube.json)")
     p.set_defaults(func=_cmd_tube)
 
-    _add_land(sub)
 
-    p = sub.add_parser("example", help="the paper's examples")
+def _cmd_tube(args: argparse.Namespace) -> int:
+    from rvhmpc.report.tube_report import format_tube_report
+    from rvhmpc.tube import design_tubes, save_tubes
+
+    out = _out_file(args.out, "--out")
+    cfg = _config(args)
+    tubes = design_tubes(cfg)
+    sys.stdout.write(format_tube_report(tubes))
+    path = save_tubes(tubes, cfg, out)
+    sys.stdout.write(f"tubes written to {path}\n")
+    return EXIT_OK
+
+
+# ------------------------------------------------------------------------------------------ example
+def _add_example(sub) -> None:
+    p = sub.add_parser("example", help="the paper's examples", epilog=EPILOG)
     p.add_argument("name", choices=["double-integrator"], help="which example")
     p.add_argument("--out", default="out/double-integrator", help="output directory")
     p.add_argument("--seed", type=int, default=0, help="disturbance seed")
     p.set_defaults(func=_cmd_example)
 
-    p = sub.add_parser("bench", help="benchmark the solver layers on a replayed landing")
+
+def _cmd_example(args: argparse.Namespace) -> int:
+    from rvhmpc.experiments.double_integrator import cost_map, double_integrator_example, simulate_example
+    from rvhmpc.report.double_integrator_figures import write_example_report
+
+    out = _out_dir(args.out)
+    ex = double_integrator_example()
+    runs = simulate_example(ex, seed=args.seed)
+    maps = {g: cost_map(g) for g in (0.05, 0.5, 5.0)}
+    files = write_example_report(ex, runs, maps, out)
+    log.info("figures: %s", ", ".join(str(f) for f in files))
+    return EXIT_OK
+
+
+# ------------------------------------------------------------------------------------------ bench
+def _add_bench(sub) -> None:
+    p = sub.add_parser("bench", help="benchmark the solver layers on a replayed landing", epilog=EPILOG)
     p.add_argument("--json", help="write the rows to this JSON file")
-    p.add_argument("--config", help="TOML config file (default: the packaged one)")
+    p.add_argument("--config", help="TOML config file, read over the packaged default")
     p.add_argument("--quick", action="store_true", help="fewer steps (a smoke run)")
     p.set_defaults(func=_cmd_bench)
 
-    p = sub.add_parser("config", help="print the default configuration (TOML)")
-    p.add_argument("--dump", action="store_true", help="(default) print the packaged config")
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from rvhmpc.experiments.bench import run_bench_cli
+
+    if args.json:
+        _out_file(args.json, "--json")
+    return run_bench_cli(args)
+
+
+# ------------------------------------------------------------------------------------------ config
+def _add_config(sub) -> None:
+    p = sub.add_parser(
+        "config",
+        help="print the packaged default configuration (with its comments), or a resolved one",
+        epilog=EPILOG,
+    )
+    p.add_argument("--config", help="print this file read over the default, every field resolved")
     p.set_defaults(func=_cmd_config)
+
+
+def _cmd_config(args: argparse.Namespace) -> int:
+    from rvhmpc.config import default_config_text, dump_config
+
+    text = dump_config(_config(args)) if args.config else default_config_text()
+    sys.stdout.write(text if text.endswith("\n") else text + "\n")
+    return EXIT_OK
+
+
+# ------------------------------------------------------------------------------------------ main
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="rvhmpc", description=__doc__.splitlines()[0], epilog=EPILOG)
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    sub = parser.add_subparsers(dest="command", required=True)
+    _add_land(sub)
+    _add_tube(sub)
+    _add_example(sub)
+    _add_bench(sub)
+    _add_config(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``rvhmpc`` command."""
-    args = build_parser().parse_args(argv)
+    """Entry point of the ``rvhmpc`` command; returns the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse: --help (0) or a usage error (2), already printed
+        return int(exc.code or 0)
     os.environ.setdefault("MPLBACKEND", "Agg")  # the commands write figures to files, never to a screen
     logging.basicConfig(
         level=logging.DEBUG if args.verbose else logging.INFO, format="%(levelname)s %(name)s: %(message)s"
@@ -109,9 +249,9 @@ def main(argv: list[str] | None = None) -> int:
     logging.getLogger("matplotlib").setLevel(logging.WARNING)
     try:
         return int(args.func(args) or 0)
-    except (RvhmpcError, ValueError, FileNotFoundError) as exc:
+    except RvhmpcError as exc:
         sys.stderr.write(f"rvhmpc {args.command}: error: {exc}\n")
-        return 2
+        return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,5 +1,5 @@
-"""Experiments: one landing, seeded campaigns, the paper's double-integrator example, the benchmark.
+"""Experiments: the closed-loop simulation, one landing, campaigns, the paper's examples, the benchmark.
 
-Import the submodules directly (:mod:`rvhmpc.experiments.landing`, ``.campaign``,
+Import the submodules directly (:mod:`rvhmpc.experiments.simulate`, ``.landing``, ``.campaign``,
 ``.double_integrator``, ``.bench``); nothing is imported here so the package stays light.
 """

@@ -17,16 +17,13 @@ U = {|u| <= 1}, W = {|w| <= [0.002, 0.01]} per step, Q = diag(1, 1), R = 1, gamm
 
 from __future__ import annotations
 
-import argparse
-import json
 import logging
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
-from rvhmpc.config import AxisConfig, MPCConfig, TubeConfig
+from rvhmpc.config import AxisConfig, load_config
 from rvhmpc.mpc.reference import ReferenceSolver
 from rvhmpc.mpc.types import AxisQP
 from rvhmpc.mpc.vhmpc import RobustVHMPC, StepResult, StepStatus
@@ -35,7 +32,8 @@ from rvhmpc.sets import Polytope
 from rvhmpc.tube.design import design_rpi_set, tighten
 from rvhmpc.tube.disturbance import BoxImage
 
-__all__ = ["DIExample", "DIRun", "cost_map", "double_integrator_example", "run_example_cli"]
+__all__ = ["DIExample", "DIRun", "P_MAX", "P_MIN", "TARGET", "U_MAX", "V_MAX", "X0", "cost_map",
+           "double_integrator_example", "simulate_example"]
 
 log = logging.getLogger(__name__)
 
@@ -91,7 +89,7 @@ def double_integrator_example() -> DIExample:
     Q, R = np.eye(2), np.eye(1)
     K, _ = dlqr(sys_d.A, sys_d.B, Q, R)
     W = BoxImage(np.eye(2), W_MAX)
-    E = design_rpi_set(sys_d.A + sys_d.B @ K, W, TubeConfig(), name="double integrator").E
+    E = design_rpi_set(sys_d.A + sys_d.B @ K, W, load_config().tube, name="double integrator").E
     # X is not symmetric in p: shift p by its centre to use the symmetric-box tightening.
     centre = 0.5 * (P_MIN + P_MAX)
     half = np.array([0.5 * (P_MAX - P_MIN), V_MAX])
@@ -122,7 +120,7 @@ def _disturbances(seed: int, n: int) -> NDArray[np.float64]:
     return w * W_MAX
 
 
-def simulate(ex: DIExample, seed: int = 0, gamma: float = 0.5, dN: int = 2, k_max: int = 80) -> dict[str, DIRun]:
+def simulate_example(ex: DIExample, seed: int = 0, gamma: float = 0.5, dN: int = 2, k_max: int = 80) -> dict[str, DIRun]:
     """Run the three controllers of Fig. 2 on the same disturbance sequence."""
     w = _disturbances(seed, k_max)
     r = np.tile(TARGET, (N_MAX + 1, 1))
@@ -177,7 +175,8 @@ def cost_map(gamma: float, dN: int = 2, seed: int = 0, k_max: int = 60) -> list[
     from rvhmpc.tube.design import design_axis_tube
 
     ax = AxisConfig(Q=(2.0, 2.0, 0.8), R=(6.0,), x_max=(np.inf, 3.0, 0.6), u_max=(3.0,), w_max=(0.0, 0.0, 0.1))
-    t = design_axis_tube("x", ax, MPCConfig(), TubeConfig())
+    cfg = load_config()
+    t = design_axis_tube("x", ax, cfg.mpc, cfg.tube)
     qp = AxisQP.from_tube(t, 30)
     ctl = RobustVHMPC(qp, gamma=gamma, dN=dN, solver="reference", u_max={"x": t.u_max})
     rng = np.random.default_rng(seed)
@@ -192,98 +191,3 @@ def cost_map(gamma: float, dN: int = 2, seed: int = 0, k_max: int = 60) -> list[
             break
         x = t.A @ x + t.B @ res.u["x"] + Wv[rng.integers(len(Wv))] * rng.uniform(0, 1)
     return out
-
-
-def plot_fig2(ex: DIExample, runs: dict[str, DIRun], path: Path) -> Path:
-    """Fig. 2: trajectories in the (p, v) plane with X, X - E and the tube along the robust run."""
-    import matplotlib.pyplot as plt
-    from matplotlib.patches import Polygon, Rectangle
-
-    fig, ax = plt.subplots(figsize=(8, 5))
-    lo, hi = ex.X.bounding_box()
-    ax.add_patch(Rectangle(lo, *(hi - lo), color="#f4b6b6", alpha=0.5, label=r"$\mathcal{X}$"))
-    q = ex.qp_robust
-    ax.add_patch(
-        Rectangle(q.z_lo, *(q.z_hi - q.z_lo), color="#f7e26b", alpha=0.6, label=r"$\mathcal{X}\ominus\mathcal{E}$")
-    )
-    Ev = ex.E.vertices()
-    rob = runs["robust VH-MPC"]
-    for i, z0 in enumerate(rob.z0):
-        ax.add_patch(
-            Polygon(Ev + z0, closed=True, color="#7fb3e6", alpha=0.35, lw=0, label=r"tube $z_k(0)\oplus\mathcal{E}$" if i == 0 else None)
-        )
-    styles = {"robust VH-MPC": ("C0", "o"), "VH-MPC": ("C3", "s"), "nominal MPC": ("C2", "^")}
-    for name, run in runs.items():
-        c, m = styles[name]
-        ax.plot(run.x[:, 0], run.x[:, 1], "-", color=c, marker=m, ms=3, lw=1.2, label=name)
-        if run.infeasible_at is not None:
-            p = run.x[-1]
-            ax.plot(p[0], p[1], "x", color="magenta", ms=12, mew=3, label=f"{name} infeasible")
-    ax.plot(*TARGET, "x", color="green", ms=14, mew=3, label="target $r$")
-    ax.plot(*X0, "k*", ms=10, label="$x_0$")
-    ax.set_xlabel("position $p$ [m]")
-    ax.set_ylabel("velocity $v$ [m/s]")
-    ax.set_xlim(lo[0] - 0.3, hi[0] + 0.3)
-    ax.set_ylim(lo[1] - 0.3, hi[1] + 0.3)
-    ax.set_title("Double integrator to a non-equilibrium target under bounded disturbances (Fig. 2)")
-    ax.legend(loc="upper right", fontsize=7, ncol=2)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
-
-
-def plot_cost_maps(maps: dict[float, list[StepResult]], path: Path) -> Path:
-    """Fig. 3 analogue: cost of each evaluated horizon per step; chosen (red dots), infeasible (magenta x)."""
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, len(maps), figsize=(5 * len(maps), 4), sharey=True)
-    axes = np.atleast_1d(axes)
-    for ax, (gamma, steps) in zip(axes, maps.items()):
-        ks, Ns, Js, bad = [], [], [], []
-        for k, s in enumerate(steps):
-            for N, J in s.cost.items():
-                if np.isfinite(J):
-                    ks.append(k), Ns.append(N), Js.append(J)
-                else:
-                    bad.append((k, N))
-        sc = ax.scatter(ks, Ns, c=np.log10(np.maximum(Js, 1e-3)), cmap="viridis", s=14)
-        ax.plot(range(len(steps)), [s.N for s in steps], "r.", ms=7, label="chosen $N_k$")
-        if bad:
-            b = np.array(bad)
-            ax.plot(b[:, 0], b[:, 1], "x", color="magenta", ms=6, label="infeasible")
-        ax.set_title(f"gamma = {gamma}")
-        ax.set_xlabel("step k")
-        fig.colorbar(sc, ax=ax, label=r"$\log_{10}(J + \gamma N)$")
-    axes[0].set_ylabel("horizon N")
-    axes[0].legend(loc="upper right", fontsize=8)
-    fig.suptitle("Cost of every evaluated horizon (Fig. 3 analogue, UAV x axis, constant reference)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
-
-
-def run_example_cli(args: argparse.Namespace) -> int:
-    """``rvhmpc example double-integrator --out DIR``."""
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    ex = double_integrator_example()
-    runs = simulate(ex, seed=args.seed)
-    fig2 = plot_fig2(ex, runs, out / "fig2_double_integrator.png")
-    maps = {g: cost_map(g) for g in (0.05, 0.5, 5.0)}
-    fig3 = plot_cost_maps(maps, out / "fig3_cost_per_horizon.png")
-    summary = {
-        name: {
-            "reached_target": run.reached,
-            "infeasible_at_step": run.infeasible_at,
-            "final_state": run.x[-1].tolist(),
-            "steps": int(len(run.x) - 1),
-        }
-        for name, run in runs.items()
-    }
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
-    for name, s in summary.items():
-        log.info("%-14s reached=%s infeasible_at=%s final=%s", name, s["reached_target"], s["infeasible_at_step"], np.round(s["final_state"], 3))
-    log.info("figures: %s, %s", fig2, fig3)
-    return 0

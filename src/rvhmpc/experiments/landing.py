@@ -1,220 +1,41 @@
-"""One landing on a moving deck: config -> tubes -> controller -> plant, with the deck EKF (Sec. IV-V).
+"""One landing, composed from the configuration: ``run_landing(cfg) -> LandingResult``.
 
-The loop at the control rate (dt = 0.05 s):
-1. the deck pose is measured (seeded Gaussian noise) and filtered by :class:`DeckEKF`, which predicts
-   N_max steps ahead; ``deck.use_ekf = false`` uses the true future motion instead;
-2. :func:`landing_reference` turns the prediction into r(k + j) (deck + h_gear n, deck velocity +
-   v_z_land n, tilt of the deck normal);
-3. :class:`UAVController` solves the axis problems and returns thrust and body rates;
-4. the plant holds the command for one period. With a computation delay (``scenario.delay``: the
-   measured solve time, or a fixed value, possibly longer than a period), a command computed at t_k
-   takes effect at t_k + delay and the previous one stays in force until then, as on an onboard computer
-   (the paper's Table IV effect, where 147 ms for all horizons meant 0 % success);
-5. touchdown (a landing-gear foot on the moving deck plane) ends the run.
-
-Before the landing starts the EKF observes the deck for ``OBSERVE_TIME`` seconds, and the vehicle
-(RotorPy) holds its hover position for ``scenario.hover_time`` seconds with a PD law while the
-disturbance (wind) estimate converges, as in the paper's experiments, where the vehicle is flown to a
-hover above the platform and then the controller is enabled. The landing starts at t = 0.
+config -> tubes (cached) -> :class:`~rvhmpc.mission.LandingPilot` -> plant (linear or RotorPy, from
+``cfg.vehicle``) -> :func:`~rvhmpc.experiments.simulate.simulate`. The vehicle starts hovering at
+``scenario.initial_offset`` from the deck centre at t = 0, with the deck's heading, and holds that point
+for ``scenario.hover_time`` before the landing is engaged at t = 0.
 """
 
 from __future__ import annotations
 
-import argparse
-import dataclasses
-import enum
 import logging
 import math
-import sys
-import time
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Mapping
+from typing import Callable, Mapping
 
 import numpy as np
 from numpy.typing import NDArray
 
-from rvhmpc.config import Config, load_config
-from rvhmpc.control.architecture import UAVController
+from rvhmpc.config import Config
 from rvhmpc.errors import ConfigError
-from rvhmpc.mpc.vhmpc import StepStatus
+from rvhmpc.experiments.simulate import simulate
+from rvhmpc.mission import LandingPilot, LandingResult, PilotStep
+from rvhmpc.plants import LinearPlant, Plant, UniformBoxDisturbance
 from rvhmpc.platform import (
-    DeckEKF,
     DeckMotion,
-    EKFConfig,
-    landing_reference,
     motion_bounds,
-    sample_states,
     sea_state_deck,
     static_deck,
     stewart_pitch_deck,
     table_iii_deck,
 )
-from rvhmpc.plants import (
-    Command,
-    LinearPlant,
-    TouchdownDetector,
-    TouchdownReport,
-    TouchdownTolerances,
-    VehicleParams,
-    VehicleState,
-)
+from rvhmpc.platform.sensing import DeckSensor
 from rvhmpc.tube import cached_tubes
 from rvhmpc.tube.design import AxisTube
+from rvhmpc.types import VehicleState
 
-__all__ = [
-    "LandingOutcome",
-    "LandingResult",
-    "StepLog",
-    "check_reachable",
-    "command_segments",
-    "make_deck",
-    "run_landing",
-    "run_landing_cli",
-]
+__all__ = ["check_reachable", "delay_model", "make_deck", "make_plant", "run_landing", "start_state"]
 
 log = logging.getLogger(__name__)
-
-#: Seconds of deck observation by the EKF before the landing starts.
-OBSERVE_TIME = 20.0
-#: Deck pose measurement noise (std) [m], [rad].
-POSITION_NOISE, ANGLE_NOISE = 0.01, 0.01
-#: Times closer than this are the same instant [s].
-TIME_EPS = 1e-9
-#: Plant sub-steps between touchdown checks (RotorPy) [s].
-TOUCHDOWN_CHECK_DT = 0.01
-
-
-class LandingOutcome(str, enum.Enum):
-    """How a landing run ended."""
-
-    LANDED = "landed"
-    """Touchdown within every tolerance of ``[touchdown]``."""
-    TOUCHDOWN_OUT_OF_TOLERANCE = "touchdown-out-of-tolerance"
-    """Touched the deck, but an error exceeded its tolerance (see ``reasons``)."""
-    TIMEOUT = "timeout"
-    """No touchdown within ``scenario.t_max``."""
-    INFEASIBLE_START = "infeasible-start"
-    """No horizon N <= N_max was feasible from the initial state (see ``message``)."""
-
-
-@dataclass(frozen=True)
-class StepLog:
-    """What happened at one control step (for reports and replays).
-
-    Attributes
-    ----------
-    t : float  [s]
-    x : dict of str -> ndarray
-        Axis states (eq. 11) at t.
-    ref : dict of str -> ndarray
-        Reference r(k + j), j = 0..N_max, per axis.
-    z : dict of str -> ndarray or None
-        Nominal plan of the chosen N per axis.
-    u : (3,) ndarray
-        Axis inputs (theta_dot, phi_dot, a_z).
-    thrust : float  [N]
-    body_rates : (3,) ndarray  [rad/s]
-    N : int
-    status : str
-    candidates : tuple of int
-    cost : dict of int -> float
-    solve_time : float  [s]
-    position, euler : (3,) ndarray
-        Vehicle position [m] and Euler angles [rad].
-    deck_position, deck_euler : (3,) ndarray
-        True deck pose.
-    """
-
-    t: float
-    x: dict[str, NDArray[np.float64]]
-    ref: dict[str, NDArray[np.float64]]
-    z: dict[str, NDArray[np.float64] | None]
-    u: NDArray[np.float64]
-    thrust: float
-    body_rates: NDArray[np.float64]
-    N: int
-    status: str
-    candidates: tuple[int, ...]
-    cost: dict[int, float]
-    solve_time: float
-    position: NDArray[np.float64]
-    euler: NDArray[np.float64]
-    deck_position: NDArray[np.float64]
-    deck_euler: NDArray[np.float64]
-
-
-@dataclass
-class LandingResult:
-    """One landing run.
-
-    Attributes
-    ----------
-    outcome : LandingOutcome
-    success : bool
-    touchdown : TouchdownReport or None
-    reasons : list of str
-        Failed tolerance criteria, or why the run could not start.
-    steps : list of StepLog
-    cumulative_cost : float
-        Sum over steps of gamma N* + sum_i J_i at the chosen horizon (the paper's "total cost").
-    message : str
-    tubes : mapping of str -> AxisTube
-    config : Config
-    trajectory : (k, 7) ndarray
-        Fine-grained [t, position (3), deck position (3)] samples.
-    """
-
-    outcome: LandingOutcome
-    success: bool
-    touchdown: TouchdownReport | None
-    reasons: list[str]
-    steps: list[StepLog]
-    cumulative_cost: float
-    message: str
-    tubes: Mapping[str, AxisTube]
-    config: Config
-    trajectory: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 7)))
-
-    @property
-    def solve_times(self) -> NDArray[np.float64]:
-        return np.array([s.solve_time for s in self.steps])
-
-    @property
-    def horizons(self) -> NDArray[np.int64]:
-        return np.array([s.N for s in self.steps], dtype=int)
-
-    def summary(self) -> dict:
-        """JSON-ready summary."""
-        st = self.solve_times * 1e3
-        td = self.touchdown
-        return {
-            "outcome": self.outcome.value,
-            "success": self.success,
-            "reasons": self.reasons,
-            "message": self.message,
-            "plant": self.config.scenario.plant,
-            "dN": self.config.mpc.dN,
-            "solver": self.config.mpc.solver,
-            "touchdown": None
-            if td is None
-            else {
-                "time_s": td.time,
-                "position_error_m": td.position_error,
-                "normal_speed_mps": td.normal_speed,
-                "tangential_speed_mps": td.tangential_speed,
-                "attitude_error_deg": math.degrees(td.attitude_error),
-            },
-            "cumulative_cost": self.cumulative_cost,
-            "steps": len(self.steps),
-            "horizons": self.horizons.tolist(),
-            "fallback_steps": sum(s.status != StepStatus.OPTIMAL.value for s in self.steps),
-            "solve_time_ms": {
-                "median": float(np.median(st)) if len(st) else None,
-                "p99": float(np.percentile(st, 99)) if len(st) else None,
-                "max": float(np.max(st)) if len(st) else None,
-            },
-        }
 
 
 def make_deck(cfg: Config) -> DeckMotion:
@@ -264,18 +85,26 @@ def check_reachable(cfg: Config, tubes: Mapping[str, AxisTube], deck: DeckMotion
             )
 
 
-def _make_plant(cfg: Config, tubes: Mapping[str, AxisTube], start: VehicleState, rng: np.random.Generator):
+def start_state(cfg: Config, deck: DeckMotion, initial_offset: NDArray[np.float64] | None = None) -> VehicleState:
+    """The initial hover: ``initial_offset`` (default ``scenario.initial_offset``) from the deck centre at
+    t = 0, with the deck's heading, at time -``scenario.hover_time``."""
+    offset = np.asarray(cfg.scenario.initial_offset if initial_offset is None else initial_offset, float)
+    d0 = deck.state(0.0)
+    n_hold = int(round(cfg.scenario.hover_time / cfg.mpc.dt))
+    return VehicleState.hover(np.asarray(d0.position) + offset, yaw=float(d0.euler[2]), t=-n_hold * cfg.mpc.dt)
+
+
+def make_plant(cfg: Config, start: VehicleState, rng: np.random.Generator) -> Plant:
+    """The plant of ``scenario.plant``, from ``cfg.vehicle``.
+
+    "linear": eq. (11) with disturbance rates drawn uniformly from Box(w_max * tube.disturbance_scale) of
+    every axis, once per period (``rng``); "rotorpy": the X500 of ``cfg.vehicle`` with the wind of
+    ``scenario.wind``.
+    """
     s = cfg.scenario
     if s.plant == "linear":
-        def disturbance(_t: float) -> tuple[NDArray[np.float64], ...]:
-            out = []
-            for a in ("x", "y", "z"):
-                W = tubes[a].W
-                d = rng.uniform(-1.0, 1.0, size=W.dim) * W.w_max
-                out.append(W.G @ d)
-            return tuple(out)
-
-        return LinearPlant(cfg.mpc.dt, mass=cfg.vehicle.mass, disturbance=disturbance, initial_state=start)
+        bounds = [cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float) for a in ("x", "y", "z")]
+        return LinearPlant.from_config(cfg, disturbance=UniformBoxDisturbance(bounds, rng), initial_state=start)
     from rvhmpc.plants import RotorPyPlant, make_wind
 
     if s.wind == "constant":
@@ -284,251 +113,55 @@ def _make_plant(cfg: Config, tubes: Mapping[str, AxisTube], start: VehicleState,
         wind = make_wind("sinusoid", amplitudes=s.wind_speed, frequencies=(s.wind_frequency,) * 3)
     else:
         wind = None
-    return RotorPyPlant(VehicleParams(), wind=wind, seed=s.seed, initial_state=start)
+    return RotorPyPlant.from_config(cfg, wind=wind, seed=s.seed, initial_state=start)
 
 
-def _delay(cfg: Config, measured: float) -> float:
+def delay_model(cfg: Config) -> Callable[[float], float] | None:
+    """``scenario.delay`` as a function of the measured solve time: None, the solve time, or a constant."""
     d = cfg.scenario.delay
     if d == "none":
-        return 0.0
+        return None
     if d == "measured":
-        return measured
-    return float(d)
-
-
-def command_segments(
-    active: Command | None, pending: list[tuple[float, Command]], t: float, dt: float
-) -> tuple[list[tuple[Command, float]], Command | None]:
-    """How the period [t, t + dt] is applied with computation delays (which may exceed dt).
-
-    ``pending`` holds (t_apply, command) in time order: each command computed at some t_k takes effect
-    at t_k + delay, and stays until the next one takes effect, as on an onboard computer whose result
-    reaches the autopilot when it is done (the paper's Table IV effect). The commands taking effect in
-    the period are removed from ``pending``.
-
-    Returns
-    -------
-    segments : list of (Command, duration [s])
-    active : Command
-        The command in force at the end of the period.
-    """
-    segments: list[tuple[Command, float]] = []
-    cur, end = t, t + dt
-    while pending and pending[0][0] <= end - TIME_EPS:
-        t_apply, cmd = pending.pop(0)
-        if active is not None and t_apply > cur + TIME_EPS:
-            segments.append((active, t_apply - cur))
-            cur = t_apply
-        active = cmd
-    if active is None:  # pragma: no cover - the first command always applies within its period
-        raise RuntimeError("no command in force")
-    segments.append((active, end - cur))
-    return segments, active
+        return lambda solve_time: solve_time
+    fixed = float(d)
+    return lambda _solve_time: fixed
 
 
 def run_landing(
     cfg: Config,
     tubes: Mapping[str, AxisTube] | None = None,
     *,
-    progress: bool = False,
     initial_offset: NDArray[np.float64] | None = None,
+    pilot: LandingPilot | None = None,
+    on_step: Callable[[PilotStep, VehicleState], None] | None = None,
 ) -> LandingResult:
-    """Simulate one landing (see the module docstring).
+    """Simulate one landing of ``cfg`` (see the module docstring).
 
     Parameters
     ----------
     cfg : Config
     tubes : mapping, optional
         Pre-designed tubes; default: :func:`cached_tubes` of ``cfg``.
-    progress : bool
-        Write a one-line progress indicator to stderr.
     initial_offset : (3,) ndarray, optional
         Overrides ``cfg.scenario.initial_offset`` [m].
+    pilot : LandingPilot, optional
+        A pilot built from ``cfg`` to reuse (it is reset); default: a new one.
+    on_step : callable, optional
+        Passed to :func:`simulate` (progress display).
+
+    Returns
+    -------
+    LandingResult
     """
     tubes = dict(tubes) if tubes is not None else cached_tubes(cfg)
-    if cfg.scenario.plant == "linear" and cfg.scenario.delay != "none":
-        raise ConfigError(
-            "scenario.delay: computation delays are simulated on the rotorpy plant only (the linear plant "
-            "steps whole periods); set scenario.plant = 'rotorpy' or delay = 'none'"
-        )
     deck = make_deck(cfg)
     check_reachable(cfg, tubes, deck)
-    rng = np.random.default_rng(cfg.scenario.seed)
-    dt, N_max = cfg.mpc.dt, cfg.mpc.N_max
-    params = VehicleParams()
-    h_gear = params.gear_height
-
-    # EKF warm-up: observe the deck before the landing starts (t < 0).
-    ekf = DeckEKF(EKFConfig(dt=dt, horizon=N_max)) if cfg.deck.use_ekf else None
-
-    def measure(t: float) -> None:
-        if ekf is None:
-            return
-        s = deck.state(t)
-        ekf.update(
-            t,
-            np.asarray(s.position) + rng.normal(0, POSITION_NOISE, 3),
-            np.asarray(s.euler) + rng.normal(0, ANGLE_NOISE, 3),
-        )
-
-    n_obs = int(round(OBSERVE_TIME / dt))
-    for i in range(-n_obs, 0):
-        measure(i * dt)
-
-    offset = np.asarray(cfg.scenario.initial_offset if initial_offset is None else initial_offset, float)
-    d0 = deck.state(0.0)
-    start = VehicleState.hover(np.asarray(d0.position) + offset, yaw=float(d0.euler[2]), t=0.0)
-    linear = cfg.scenario.plant == "linear"
-    hover_time = 0.0 if linear else cfg.scenario.hover_time
-    n_hover = int(round(hover_time / dt))
-    if n_hover:
-        start = VehicleState.hover(start.position, yaw=float(d0.euler[2]), t=-n_hover * dt)
-    plant = _make_plant(cfg, tubes, start, rng)
-    # RotorPy: touchdown is a landing-gear foot on the deck plane. The linear plant is the paper's
-    # analytical model (a point, no gear): its landing is the arrival of the plan (N* = 1 executed),
-    # scored with the same figures at that state.
-    detector = TouchdownDetector.from_params(params)
-    tol = TouchdownTolerances(
-        position=cfg.touchdown.position,
-        normal_speed=cfg.touchdown.normal_speed,
-        tangential_speed=cfg.touchdown.tangential_speed,
-        attitude=math.radians(cfg.touchdown.attitude_deg),
-    )
-    ctl = UAVController(cfg, tubes)
-    vehicle = plant.state
-    hover_cmd: Command | None = None
-    for _ in range(n_hover):  # position hold before the landing is enabled
-        hover_cmd = ctl.hover_command(vehicle, start.position, float(d0.euler[2]))
-        vehicle = plant.step(hover_cmd, dt)
-    steps: list[StepLog] = []
-    traj: list[list[float]] = []
-    total_cost = 0.0
-    active_cmd: Command | None = hover_cmd
-    pending: list[tuple[float, Command]] = []
-    td: TouchdownReport | None = None
-    k_max = int(math.ceil(cfg.scenario.t_max / dt))
-    for k in range(k_max):
-        t = k * dt
-        measure(t)
-        predicted = ekf.predict(N_max) if ekf is not None else sample_states(deck, t, dt, N_max)
-        if ekf is not None:
-            # The EKF's clock is the measurement time; re-stamp to the control time (same instant).
-            predicted = [dataclasses.replace(s, t=t + j * dt) for j, s in enumerate(predicted)]
-        ref = landing_reference(predicted, cfg.mpc.v_z_land, h_gear)
-        x_lin = dict(zip(("x", "y", "z"), plant.axis_states())) if linear else None
-        out = ctl.step(vehicle, ref, predicted[0], x=x_lin)
-        res = out.mpc
-        if k == 0 and res.status is StepStatus.SAFE_INPUT:
-            infeasible_axes = [
-                a for a in ("x", "y", "z") if all(math.isinf(res.axis_cost[a][N]) for N in res.evaluated)
-            ]
-            msg = (
-                f"initial state infeasible: no horizon N <= {N_max} ({N_max * dt:.2f} s) reaches the deck within "
-                f"the tightened constraints; infeasible for every N on axes {infeasible_axes}. Start closer to "
-                "the deck (paper Sec. V-B gives the feasible initial region) or raise N_max"
-            )
-            log.error(msg)
-            return LandingResult(
-                LandingOutcome.INFEASIBLE_START, False, None, [msg], steps, 0.0, msg, tubes, cfg
-            )
-        if math.isfinite(res.J):
-            total_cost += res.J
-        cmd = out.command
-        true_deck = deck.state(t)
-        steps.append(
-            StepLog(
-                t=t,
-                x=out.x,
-                ref=out.ref,
-                z=res.z,
-                u=cmd.axis_inputs,
-                thrust=cmd.thrust,
-                body_rates=cmd.body_rates,
-                N=res.N,
-                status=res.status.value,
-                candidates=res.candidates,
-                cost=res.cost,
-                solve_time=res.solve_time,
-                position=np.asarray(vehicle.position),
-                euler=np.asarray(vehicle.euler),
-                deck_position=np.asarray(true_deck.position),
-                deck_euler=np.asarray(true_deck.euler),
-            )
-        )
-        # Apply: with a delay the previous command is held first.
-        delay = _delay(cfg, res.solve_time) if active_cmd is not None else 0.0
-        pending.append((t + delay, cmd))
-        segments, active_cmd = command_segments(active_cmd, pending, t, dt)
-        for c, dur in segments:
-            if linear:
-                vehicle = plant.step(c, dt)  # the linear plant steps exactly one period
-                break
-            n_sub = max(1, int(round(dur / TOUCHDOWN_CHECK_DT)))
-            for _ in range(n_sub):
-                vehicle = plant.step(c, dur / n_sub)
-                deck_now = deck.state(vehicle.t)
-                traj.append([vehicle.t, *vehicle.position, *deck_now.position])
-                td = detector.check(vehicle, deck_now)
-                if td is not None:
-                    break
-            if td is not None:
-                break
-        if linear:
-            deck_now = deck.state(vehicle.t)
-            traj.append([vehicle.t, *vehicle.position, *deck_now.position])
-            if res.N == 1 and res.status is StepStatus.OPTIMAL:
-                td = detector.report(vehicle, deck_now)
-        if progress:
-            sys.stderr.write(f"\r  t = {vehicle.t:5.2f} s  N* = {res.N:2d}  height = {vehicle.position[2] - deck.state(vehicle.t).position[2]:5.2f} m ")
-            sys.stderr.flush()
-        if td is not None:
-            break
-    if progress:
-        sys.stderr.write("\n")
-    traj_arr = np.array(traj) if traj else np.zeros((0, 7))
-    if td is None:
-        msg = f"no touchdown within t_max = {cfg.scenario.t_max} s"
-        return LandingResult(LandingOutcome.TIMEOUT, False, None, [msg], steps, total_cost, msg, tubes, cfg, traj_arr)
-    reasons = [r.value for r in td.reasons(tol)]
-    ok = not reasons
-    outcome = LandingOutcome.LANDED if ok else LandingOutcome.TOUCHDOWN_OUT_OF_TOLERANCE
-    msg = (
-        f"touchdown at t = {td.time:.2f} s: position error {td.position_error:.3f} m, normal speed "
-        f"{td.normal_speed:.2f} m/s, tangential {td.tangential_speed:.2f} m/s, attitude error "
-        f"{math.degrees(td.attitude_error):.1f} deg"
-    )
-    return LandingResult(outcome, ok, td, reasons, steps, total_cost, msg, tubes, cfg, traj_arr)
-
-
-def run_landing_cli(args: argparse.Namespace) -> int:
-    """``rvhmpc land``: one landing and its report."""
-    import json
-
-    cfg = load_config(args.config)
-    scen = cfg.scenario
-    if args.plant:
-        scen = dataclasses.replace(scen, plant=args.plant)
-    if args.seed is not None:
-        scen = dataclasses.replace(scen, seed=args.seed)
-    mpc = cfg.mpc
-    if args.dN is not None:
-        mpc = dataclasses.replace(mpc, dN=None if args.dN == "all" else int(args.dN))
-    cfg = dataclasses.replace(cfg, scenario=scen, mpc=mpc)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
-    log.info("designing (or loading cached) tubes ...")
-    tubes = cached_tubes(cfg)
-    log.info("landing: plant=%s deck=%s dN=%s solver=%s", scen.plant, cfg.deck.kind, mpc.dN, mpc.solver)
-    result = run_landing(cfg, tubes, progress=True)
-    summary = result.summary()
-    summary["wall_time_s"] = time.perf_counter() - t0
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
-    if not args.no_figures and result.steps:
-        from rvhmpc.report.landing_report import write_landing_report
-
-        files = write_landing_report(result, out)
-        log.info("figures: %s", ", ".join(str(f) for f in files))
-    log.info("%s: %s", result.outcome.value, result.message)
-    log.info("report written to %s (%.1f s)", out, time.perf_counter() - t0)
-    return 0 if result.success else 1
+    seeds = np.random.SeedSequence(cfg.scenario.seed).spawn(1)
+    sensor = DeckSensor.from_config(cfg, deck, np.random.default_rng(cfg.scenario.seed))
+    start = start_state(cfg, deck, initial_offset)
+    plant = make_plant(cfg, start, np.random.default_rng(seeds[0]))
+    if pilot is None:
+        pilot = LandingPilot.from_config(cfg, tubes, deck)
+    else:
+        pilot.reset(deck)
+    return simulate(pilot, plant, deck, sensor, delay=delay_model(cfg), on_step=on_step)

@@ -16,12 +16,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from rvhmpc.constants import GRAVITY
 from rvhmpc.models.lti import ContinuousLTI
 
 __all__ = ["AXES", "GRAVITY", "STATE_NAMES", "INPUT_NAMES", "axis_model"]
 
-#: Standard gravity [m/s^2].
-GRAVITY = 9.81
 AXES = ("x", "y", "z")
 STATE_NAMES = {"x": ("p_x", "v_x", "theta"), "y": ("p_y", "v_y", "phi"), "z": ("p_z", "v_z")}
 INPUT_NAMES = {"x": ("theta_dot",), "y": ("phi_dot",), "z": ("a_z",)}

@@ -1,12 +1,14 @@
 """Plants: the simulated vehicles the controller drives, and touchdown detection on the moving deck.
 
-* :class:`Plant` -- the protocol (``reset``, ``step(cmd, duration)``, ``state``, ``mass``) with the
-  shared types :class:`VehicleState` and :class:`Command` (:mod:`rvhmpc.plants.base`).
+* :class:`Plant` -- the protocol (``reset``, ``step(cmd, duration)``, ``state``, ``mass``,
+  ``exact_axis_states``) (:mod:`rvhmpc.plants.base`); the value types :class:`VehicleState` and
+  :class:`Command` come from :mod:`rvhmpc.types`.
 * :class:`LinearPlant` -- the exactly discretised decoupled model of eq. (11) with additive
   disturbances (:mod:`rvhmpc.plants.linear`).
 * :class:`RotorPyPlant` -- the nonlinear RotorPy multirotor with wind (:mod:`rvhmpc.plants.rotorpy_plant`;
   needs the ``sim`` extra, imported only when used).
-* :class:`VehicleParams` -- the X500-like vehicle (:mod:`rvhmpc.plants.vehicle`).
+* :func:`rotorpy_params` -- the configured vehicle (``cfg.vehicle``) as RotorPy parameters
+  (:mod:`rvhmpc.plants.vehicle`).
 * :class:`TouchdownDetector` and its :class:`TouchdownReport` (:mod:`rvhmpc.plants.touchdown`).
 """
 
@@ -23,13 +25,11 @@ from rvhmpc.plants.touchdown import (
     TouchdownCriterion,
     TouchdownDetector,
     TouchdownReport,
-    TouchdownTolerances,
     deck_angular_velocity,
 )
-from rvhmpc.plants.vehicle import GRAVITY, VehicleParams
+from rvhmpc.plants.vehicle import rotorpy_params
 
 __all__ = [
-    "GRAVITY",
     "Command",
     "Integrator",
     "LinearPlant",
@@ -38,13 +38,12 @@ __all__ = [
     "TouchdownCriterion",
     "TouchdownDetector",
     "TouchdownReport",
-    "TouchdownTolerances",
     "UniformBoxDisturbance",
-    "VehicleParams",
     "VehicleState",
     "WindKind",
     "body_rates_to_euler_rates",
     "deck_angular_velocity",
     "euler_rates_to_body_rates",
     "make_wind",
+    "rotorpy_params",
 ]

@@ -1,31 +1,18 @@
-"""Types shared by every plant: the vehicle state, the command and the :class:`Plant` protocol.
+"""The :class:`Plant` protocol: what the simulation loop (and a real vehicle) offers the controller.
 
-Frames and conventions
-----------------------
-* World frame: ENU-like, z up. Body frame: FLU (x forward, y left, z up). These are RotorPy's frames
-  too, so positions, velocities and body rates pass between RotorPy and this package unchanged.
-* Attitude: Euler triple ``(phi, theta, psi)`` = (roll, pitch, yaw) with
-  ``R = Rz(psi) @ Ry(theta) @ Rx(phi)`` mapping body vectors into the world frame -- the convention of
-  :mod:`rvhmpc.platform.state` (scipy ``Rotation.from_euler("xyz", [phi, theta, psi])``, extrinsic).
-  A positive pitch tilts the thrust axis towards +x, a positive roll towards -y (eq. (11) of the paper).
-* Quaternions are scalar-last ``[x, y, z, w]``, the order of both RotorPy's state ``'q'`` and scipy's
-  ``Rotation.from_quat`` / ``as_quat``; no reordering is needed between the two.
-* Body rates ``(p, q, r)`` are the angular velocity in the body frame [rad/s] (RotorPy's ``'w'``).
-  For small angles ``p ~ phi_dot`` and ``q ~ theta_dot``; a positive ``q`` therefore pitches the nose
-  down and tilts the thrust towards +x. The exact map is :func:`euler_rates_to_body_rates`.
+The value types :class:`~rvhmpc.types.VehicleState` and :class:`~rvhmpc.types.Command` live in
+:mod:`rvhmpc.types` (shared by every layer) and are re-exported here.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
+from numpy.typing import NDArray
 
-from rvhmpc.plants.vehicle import GRAVITY
+from rvhmpc.rotations import body_rates_to_euler_rates, euler_rates_to_body_rates
+from rvhmpc.types import Command, VehicleState
 
 __all__ = [
     "Command",
@@ -35,284 +22,13 @@ __all__ = [
     "euler_rates_to_body_rates",
 ]
 
-QUATERNION_NORM_TOL = 1e-6
-"""Allowed deviation of a quaternion's norm from 1 before :class:`VehicleState` rejects it."""
-
-ATTITUDE_CONSISTENCY_TOL = 1e-6
-"""Max. entry-wise difference of the rotation matrices from ``euler`` and ``quaternion`` [-]."""
-
-_EULER_SEQ = "xyz"  # scipy extrinsic x-y-z, i.e. R = Rz(psi) Ry(theta) Rx(phi)
-
-
-def _vector(owner: str, name: str, value: ArrayLike, size: int) -> NDArray[np.float64]:
-    """Copy ``value`` into a read-only float vector of length ``size`` or raise naming the field."""
-    arr = np.array(value, dtype=float).reshape(-1)
-    if arr.shape != (size,):
-        raise ValueError(f"{owner}.{name} must have shape ({size},), got {np.shape(value)}")
-    arr.flags.writeable = False
-    return arr
-
-
-def euler_rates_to_body_rates(euler: ArrayLike, euler_rates: ArrayLike) -> NDArray[np.float64]:
-    """Body angular velocity from Euler angles and their rates (exact, for R = Rz Ry Rx).
-
-    With ``R = Rz(psi) Ry(theta) Rx(phi)`` the body-frame angular velocity is
-
-    .. math::
-        p = \\dot\\phi - \\sin\\theta\\,\\dot\\psi, \\quad
-        q = \\cos\\phi\\,\\dot\\theta + \\sin\\phi\\cos\\theta\\,\\dot\\psi, \\quad
-        r = -\\sin\\phi\\,\\dot\\theta + \\cos\\phi\\cos\\theta\\,\\dot\\psi.
-
-    Parameters
-    ----------
-    euler : (3,) array_like  [rad]
-        (phi, theta, psi).
-    euler_rates : (3,) array_like  [rad/s]
-        (phi_dot, theta_dot, psi_dot).
-
-    Returns
-    -------
-    (3,) ndarray  [rad/s]
-        (p, q, r) in the body frame (FLU).
-    """
-    phi, theta, _ = (float(a) for a in np.asarray(euler, dtype=float).reshape(3))
-    dphi, dtheta, dpsi = (float(a) for a in np.asarray(euler_rates, dtype=float).reshape(3))
-    sf, cf = math.sin(phi), math.cos(phi)
-    st, ct = math.sin(theta), math.cos(theta)
-    return np.array(
-        [
-            dphi - st * dpsi,
-            cf * dtheta + sf * ct * dpsi,
-            -sf * dtheta + cf * ct * dpsi,
-        ]
-    )
-
-
-def body_rates_to_euler_rates(euler: ArrayLike, body_rates: ArrayLike) -> NDArray[np.float64]:
-    """Inverse of :func:`euler_rates_to_body_rates` (singular at theta = +-pi/2).
-
-    Parameters
-    ----------
-    euler : (3,) array_like  [rad]
-        (phi, theta, psi).
-    body_rates : (3,) array_like  [rad/s]
-        (p, q, r).
-
-    Returns
-    -------
-    (3,) ndarray  [rad/s]
-        (phi_dot, theta_dot, psi_dot).
-
-    Raises
-    ------
-    ValueError
-        At the gimbal-lock singularity ``cos(theta) = 0``.
-    """
-    phi, theta, _ = (float(a) for a in np.asarray(euler, dtype=float).reshape(3))
-    p, q, r = (float(a) for a in np.asarray(body_rates, dtype=float).reshape(3))
-    sf, cf = math.sin(phi), math.cos(phi)
-    ct, tt = math.cos(theta), math.tan(theta)
-    if abs(ct) < 1e-9:
-        raise ValueError("body_rates_to_euler_rates: pitch at +-90 deg (gimbal lock)")
-    return np.array(
-        [
-            p + sf * tt * q + cf * tt * r,
-            cf * q - sf * r,
-            (sf * q + cf * r) / ct,
-        ]
-    )
-
-
-@dataclass(frozen=True, eq=False)
-class VehicleState:
-    """Full rigid-body state of the multirotor at time ``t``.
-
-    The arrays are copied on construction and made read-only; equality is identity (``eq=False``)
-    because element-wise array comparison has no single truth value. ``euler`` and ``quaternion`` describe the
-    same attitude (checked to :data:`ATTITUDE_CONSISTENCY_TOL`); build a state from one of them with
-    :meth:`from_euler` or :meth:`from_quaternion`.
-
-    Attributes
-    ----------
-    t : float  [s]
-    position : (3,) ndarray  [m]
-        Centre of mass in the world frame.
-    velocity : (3,) ndarray  [m/s]
-        Centre-of-mass velocity in the world frame.
-    euler : (3,) ndarray  [rad]
-        (roll phi, pitch theta, yaw psi), ``R = Rz(psi) Ry(theta) Rx(phi)``.
-    body_rates : (3,) ndarray  [rad/s]
-        (p, q, r), angular velocity in the body frame (FLU).
-    quaternion : (4,) ndarray
-        Unit quaternion of the same attitude, scalar-last ``[x, y, z, w]``.
-    """
-
-    t: float
-    position: NDArray[np.float64]
-    velocity: NDArray[np.float64]
-    euler: NDArray[np.float64]
-    body_rates: NDArray[np.float64]
-    quaternion: NDArray[np.float64]
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "t", float(self.t))
-        if not math.isfinite(self.t):
-            raise ValueError(f"VehicleState.t must be finite, got {self.t!r}")
-        sizes = (("position", 3), ("velocity", 3), ("euler", 3), ("body_rates", 3), ("quaternion", 4))
-        for name, size in sizes:
-            arr = _vector("VehicleState", name, getattr(self, name), size)
-            if not np.all(np.isfinite(arr)):
-                raise ValueError(f"VehicleState.{name} must be finite, got {arr}")
-            object.__setattr__(self, name, arr)
-        norm = float(np.linalg.norm(self.quaternion))
-        if abs(norm - 1.0) > QUATERNION_NORM_TOL:
-            raise ValueError(f"VehicleState.quaternion must have unit norm, got norm {norm:.9f}")
-        r_euler = Rotation.from_euler(_EULER_SEQ, self.euler).as_matrix()
-        r_quat = Rotation.from_quat(self.quaternion).as_matrix()
-        if np.max(np.abs(r_euler - r_quat)) > ATTITUDE_CONSISTENCY_TOL:
-            raise ValueError("VehicleState.euler and VehicleState.quaternion describe different attitudes")
-
-    # ------------------------------------------------------------------ constructors
-    @classmethod
-    def from_euler(
-        cls,
-        t: float,
-        position: ArrayLike,
-        velocity: ArrayLike,
-        euler: ArrayLike,
-        body_rates: ArrayLike = (0.0, 0.0, 0.0),
-    ) -> VehicleState:
-        """State whose quaternion is computed from ``euler`` (phi, theta, psi) [rad]."""
-        euler_arr = np.asarray(euler, dtype=float).reshape(-1)
-        quat = Rotation.from_euler(_EULER_SEQ, euler_arr).as_quat()
-        return cls(t, position, velocity, euler_arr, body_rates, quat)
-
-    @classmethod
-    def from_quaternion(
-        cls,
-        t: float,
-        position: ArrayLike,
-        velocity: ArrayLike,
-        quaternion: ArrayLike,
-        body_rates: ArrayLike = (0.0, 0.0, 0.0),
-    ) -> VehicleState:
-        """State whose Euler angles are computed from a scalar-last quaternion ``[x, y, z, w]``.
-
-        The quaternion is normalised first. Euler angles are returned in scipy's principal ranges
-        (phi, psi in [-pi, pi], theta in [-pi/2, pi/2]).
-        """
-        quat = np.asarray(quaternion, dtype=float).reshape(-1)
-        if quat.shape != (4,) or not np.all(np.isfinite(quat)) or np.linalg.norm(quat) == 0.0:
-            raise ValueError(f"VehicleState.quaternion must be a finite non-zero (4,) vector, got {quat}")
-        rot = Rotation.from_quat(quat)
-        return cls(t, position, velocity, rot.as_euler(_EULER_SEQ), body_rates, rot.as_quat())
-
-    @classmethod
-    def hover(cls, position: ArrayLike, yaw: float = 0.0, t: float = 0.0) -> VehicleState:
-        """Level, motionless state at ``position`` [m] with heading ``yaw`` [rad]."""
-        return cls.from_euler(t, position, np.zeros(3), (0.0, 0.0, yaw))
-
-    # ------------------------------------------------------------------ derived quantities
-    @property
-    def rotation(self) -> NDArray[np.float64]:
-        """(3, 3) ndarray -- body-to-world rotation R = Rz(psi) Ry(theta) Rx(phi)."""
-        return Rotation.from_quat(self.quaternion).as_matrix()
-
-    @property
-    def thrust_axis(self) -> NDArray[np.float64]:
-        """(3,) ndarray -- body z axis b3 = R[:, 2] in the world frame."""
-        return self.rotation[:, 2]
-
-    @property
-    def roll(self) -> float:
-        """phi [rad]."""
-        return float(self.euler[0])
-
-    @property
-    def pitch(self) -> float:
-        """theta [rad]."""
-        return float(self.euler[1])
-
-    @property
-    def yaw(self) -> float:
-        """psi [rad]."""
-        return float(self.euler[2])
-
-
-@dataclass(frozen=True, eq=False)
-class Command:
-    """One control command, held by the plant for a control period.
-
-    Both representations are carried because the plants consume different ones: the
-    :class:`~rvhmpc.plants.LinearPlant` integrates eq. (11) with ``axis_inputs``; the
-    :class:`~rvhmpc.plants.RotorPyPlant` (and a real vehicle) take ``thrust`` and ``body_rates``.
-    Use :meth:`from_axis_inputs` to build a consistent pair.
-
-    Attributes
-    ----------
-    thrust : float  [N]
-        Collective thrust along body +z.
-    body_rates : (3,) ndarray  [rad/s]
-        Commanded (p, q, r) in the body frame (FLU).
-    axis_inputs : (3,) ndarray  [rad/s, rad/s, m/s^2]
-        Inputs of the decoupled linear model, eq. (11): (theta_dot, phi_dot, a_z) with
-        ``a_z = thrust / m - g``. Note the order: the x-axis input (pitch rate) comes first.
-    """
-
-    thrust: float
-    body_rates: NDArray[np.float64]
-    axis_inputs: NDArray[np.float64]
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "thrust", float(self.thrust))
-        object.__setattr__(self, "body_rates", _vector("Command", "body_rates", self.body_rates, 3))
-        object.__setattr__(self, "axis_inputs", _vector("Command", "axis_inputs", self.axis_inputs, 3))
-
-    @classmethod
-    def from_axis_inputs(
-        cls,
-        axis_inputs: ArrayLike,
-        mass: float,
-        *,
-        yaw_rate: float = 0.0,
-        euler: ArrayLike | None = None,
-        gravity: float = GRAVITY,
-    ) -> Command:
-        """Command from the linear-model inputs of eq. (11).
-
-        Parameters
-        ----------
-        axis_inputs : (3,) array_like  [rad/s, rad/s, m/s^2]
-            (theta_dot, phi_dot, a_z).
-        mass : float  [kg]
-        yaw_rate : float  [rad/s]
-            psi_dot (from the separate yaw controller).
-        euler : (3,) array_like  [rad], optional
-            Current attitude. If given, the Euler rates (phi_dot, theta_dot, psi_dot) are mapped to body
-            rates exactly with :func:`euler_rates_to_body_rates`; otherwise the hover approximation
-            ``(p, q, r) = (phi_dot, theta_dot, psi_dot)`` of eq. (11) is used.
-        gravity : float  [m/s^2]
-
-        Returns
-        -------
-        Command
-            ``thrust = mass * (gravity + a_z)`` (hover linearisation, no tilt compensation).
-        """
-        u = np.asarray(axis_inputs, dtype=float).reshape(-1)
-        if u.shape != (3,):
-            raise ValueError(f"Command.axis_inputs must have shape (3,), got {np.shape(axis_inputs)}")
-        theta_dot, phi_dot, a_z = (float(v) for v in u)
-        euler_rates = np.array([phi_dot, theta_dot, float(yaw_rate)])
-        rates = euler_rates if euler is None else euler_rates_to_body_rates(euler, euler_rates)
-        return cls(thrust=mass * (gravity + a_z), body_rates=rates, axis_inputs=u)
-
 
 @runtime_checkable
 class Plant(Protocol):
     """A simulated (or real) vehicle driven by :class:`Command` at the control rate.
 
-    ``step`` holds the command for ``duration`` seconds (the control period, 0.05 s in the paper) and
-    returns the state at the end of it.
+    ``step`` holds the command for ``duration`` seconds (the control period, 0.05 s in the paper, or a
+    part of it when a computation delay applies) and returns the state at the end of it.
     """
 
     @property
@@ -330,5 +46,10 @@ class Plant(Protocol):
         ...
 
     def step(self, cmd: Command, duration: float) -> VehicleState:
-        """Apply ``cmd`` for ``duration`` [s] and return the new state."""
+        """Apply ``cmd`` for ``duration`` [s] (any positive duration) and return the new state."""
+        ...
+
+    def exact_axis_states(self) -> dict[str, NDArray[np.float64]] | None:
+        """The exact axis states of eq. (11) when the plant *is* that model (the linear plant), else None
+        (a physical plant: the controller derives the axis states from :attr:`state`)."""
         ...

@@ -8,9 +8,10 @@ Continuous dynamics (eq. (11) of the paper), each axis with its own input:
   ``p_y' = v_y, v_y' = -g phi, phi' = u2``;
 * z-axis, ``x3 = (p_z, v_z)``, input ``u3 = a_z = T / m - g``: ``p_z' = v_z, v_z' = u3``.
 
-With the input held over a step of length ``dt`` (zero-order hold) the exact discrete model is
-``x+ = Ad x + Bd u + w`` with ``[[Ad, Bd], [0, I]] = expm([[A, B], [0, 0]] dt)``. Because every A is
-nilpotent the closed forms are (x-axis; the y-axis has -g in place of g)::
+With the input and a disturbance rate d held over a step of length ``h`` (zero-order hold) the exact
+discrete model is ``x+ = Ad x + Gd (B u + d)`` with ``Ad = e^{A h}`` and ``Gd = int_0^h e^{A s} ds``, so
+``Bd = Gd B``. Because every A is nilpotent the closed forms are, for h = dt (x-axis; the y-axis has -g in
+place of g)::
 
     Ad = [[1, dt, g dt^2 / 2],      Bd = [g dt^3 / 6,
           [0,  1, g dt      ],            g dt^2 / 2,
@@ -19,9 +20,12 @@ nilpotent the closed forms are (x-axis; the y-axis has -g in place of g)::
 and for the z-axis double integrator ``Ad = [[1, dt], [0, 1]]``, ``Bd = [dt^2 / 2, dt]``.
 
 The continuous models and their ZOH discretisation come from :mod:`rvhmpc.models` (``axis_model``,
-``zoh``), so the plant and the controller share one definition of eq. (11). The additive disturbances
-``w = (w1, w2, w3)`` are the discrete-time ones of the tube MPC, eq. (1), drawn once per step from a
-:data:`DisturbanceFn`, e.g. :class:`UniformBoxDisturbance`.
+``zoh``), so the plant and the controller share one definition of eq. (11). The disturbances
+``d = (d1, d2, d3)`` are continuous-time rates added to x_dot (the paper's w_i of eq. 11), drawn at the
+start of every period of length ``dt`` from a :data:`DisturbanceFn` (e.g. :class:`UniformBoxDisturbance`)
+and held over it; over a whole period they enter the discrete model as ``w = Gd d``, which is exactly the
+tube's W_d = Gd Box(w_max) of ``tube.disturbance_model = "zoh"``. A step may last any duration (a
+computation delay splits a period in two): the integration stays exact.
 """
 
 from __future__ import annotations
@@ -33,9 +37,10 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rvhmpc.models import AXES, DiscreteLTI, axis_model
-from rvhmpc.plants.base import Command, VehicleState
-from rvhmpc.plants.vehicle import GRAVITY, VehicleParams
+from rvhmpc.config import Config
+from rvhmpc.constants import GRAVITY
+from rvhmpc.models import AXES, ContinuousLTI, axis_model, zoh
+from rvhmpc.types import Command, VehicleState
 
 __all__ = [
     "AXIS_DIMENSIONS",
@@ -50,29 +55,29 @@ logger = logging.getLogger(__name__)
 AXIS_DIMENSIONS: tuple[int, int, int] = (3, 3, 2)
 """State dimensions of the x, y and z subsystems of eq. (11)."""
 
-DURATION_TOL = 1e-9
-"""Allowed |duration - dt| [s] in :meth:`LinearPlant.step`."""
+TIME_EPS = 1e-9
+"""Times closer than this are the same instant [s] (period boundaries of the disturbance)."""
 
 DisturbanceFn = Callable[[float], Sequence[ArrayLike]]
-"""``w(t) -> (w1 (3,), w2 (3,), w3 (2,))``: additive disturbance of the step starting at ``t`` [s]."""
+"""``d(t) -> (d1 (3,), d2 (3,), d3 (2,))``: disturbance rates of the period starting at ``t`` [s]."""
 
 
 class UniformBoxDisturbance:
-    """Seeded sampler of ``w_i`` uniform in the boxes ``|w_i| <= bound_i`` (the paper's W, Sec. V-D).
+    """Seeded sampler of disturbance rates ``d_i`` uniform in the boxes ``|d_i| <= bound_i`` (the paper's
+    W, Sec. V-D).
 
     Parameters
     ----------
     bounds : sequence of three array_like, shapes (3,), (3,), (2,)
-        Half-widths of the boxes for the x, y and z axes, in the units of the axis states
-        ([m, m/s, rad] and [m, m/s]). Default: the bounds of the hardware experiment,
-        ``|w1| <= (0, 0, 0.10)``, ``|w2| <= (0, 0, 0.10)``, ``|w3| <= (0, 0, 0.15)``.
+        Half-widths of the boxes for the x, y and z axes, in the units of the axis state rates
+        ([m/s, m/s^2, rad/s] and [m/s, m/s^2]), e.g. ``axes.*.w_max`` of the config.
     seed : int or numpy.random.SeedSequence or numpy.random.Generator, optional
         Seed of the generator; the same seed reproduces the same sequence.
     """
 
     def __init__(
         self,
-        bounds: Sequence[ArrayLike] = ((0.0, 0.0, 0.10), (0.0, 0.0, 0.10), (0.0, 0.15)),
+        bounds: Sequence[ArrayLike],
         seed: int | np.random.SeedSequence | np.random.Generator | None = None,
     ) -> None:
         if len(bounds) != 3:
@@ -86,7 +91,7 @@ class UniformBoxDisturbance:
         self._rng = np.random.default_rng(seed)
 
     def __call__(self, t: float) -> tuple[NDArray[np.float64], ...]:
-        """Draw ``(w1, w2, w3)`` for the step starting at ``t`` [s] (``t`` is not used)."""
+        """Draw ``(d1, d2, d3)`` for the period starting at ``t`` [s] (``t`` is not used)."""
         return tuple(self._rng.uniform(-b, b) for b in self.bounds)
 
 
@@ -115,23 +120,22 @@ def _axis_vector(name: str, value: ArrayLike, size: int) -> NDArray[np.float64]:
 
 
 class LinearPlant:
-    """Plant that propagates the exact discretisation of eq. (11) with additive disturbances.
+    """Plant that integrates eq. (11) exactly, with disturbance rates held over each period.
 
-    Each :meth:`step` applies ``x_i+ = Ad_i x_i + Bd_i u_i + w_i`` per axis with
-    ``u = cmd.axis_inputs = (theta_dot, phi_dot, a_z)``; the yaw integrates the commanded body rate
-    ``r = cmd.body_rates[2]`` (``psi+ = psi + r dt``), which is exact for the hover model where
-    ``psi_dot = r``.
+    Each :meth:`step` holds ``u = cmd.axis_inputs = (theta_dot, phi_dot, a_z)`` and integrates
+    ``x_i_dot = A_i x_i + B_i u_i + d_i`` exactly (module docstring); the yaw integrates the commanded body
+    rate ``r = cmd.body_rates[2]`` (``psi_dot = r``, exact for the hover model).
 
     Parameters
     ----------
     dt : float  [s]
-        Discretisation step; every ``step`` must last exactly ``dt``.
-    mass : float  [kg], optional
-        Reported by :attr:`mass` (the model itself is mass-normalised). Default: the X500 mass of
-        :class:`~rvhmpc.plants.vehicle.VehicleParams`.
+        Period of the disturbance (the control period): a new ``d`` is drawn at every multiple of ``dt``
+        after the reset time.
+    mass : float  [kg]
+        Reported by :attr:`mass` (the model itself is mass-normalised).
     gravity : float  [m/s^2]
     disturbance : DisturbanceFn, optional
-        Called once per step with the step's start time; returns ``(w1 (3,), w2 (3,), w3 (2,))``.
+        Called at the start of every period with its start time; returns ``(d1 (3,), d2 (3,), d3 (2,))``.
         ``None`` means no disturbance.
     initial_state : VehicleState, optional
         Default: hover at the origin at t = 0.
@@ -139,15 +143,13 @@ class LinearPlant:
 
     def __init__(
         self,
-        dt: float = 0.05,
+        dt: float,
         *,
-        mass: float | None = None,
+        mass: float,
         gravity: float = GRAVITY,
         disturbance: DisturbanceFn | None = None,
         initial_state: VehicleState | None = None,
     ) -> None:
-        if mass is None:
-            mass = VehicleParams().mass
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"LinearPlant.dt must be finite and > 0, got {dt!r}")
         if not (math.isfinite(mass) and mass > 0.0):
@@ -156,14 +158,22 @@ class LinearPlant:
         self._mass = float(mass)
         self._gravity = float(gravity)
         self._disturbance = disturbance
-        self._models = tuple(axis_model(axis, self._gravity).discretize(self._dt) for axis in AXES)
-        self._last_w: tuple[NDArray[np.float64], ...] = tuple(np.zeros(n) for n in AXIS_DIMENSIONS)
+        self._models = tuple(axis_model(axis, self._gravity) for axis in AXES)
+        self._maps: dict[float, tuple[tuple[NDArray[np.float64], NDArray[np.float64]], ...]] = {}
+        self._d: tuple[NDArray[np.float64], ...] = tuple(np.zeros(n) for n in AXIS_DIMENSIONS)
         self.reset(initial_state if initial_state is not None else VehicleState.hover(np.zeros(3)))
+
+    @classmethod
+    def from_config(
+        cls, cfg: Config, *, disturbance: DisturbanceFn | None = None, initial_state: VehicleState | None = None
+    ) -> LinearPlant:
+        """The plant of ``cfg`` (period ``mpc.dt``, mass ``vehicle.mass``)."""
+        return cls(cfg.mpc.dt, mass=cfg.vehicle.mass, disturbance=disturbance, initial_state=initial_state)
 
     # ------------------------------------------------------------------ properties
     @property
     def dt(self) -> float:
-        """Step length [s]."""
+        """Disturbance period [s]."""
         return self._dt
 
     @property
@@ -177,28 +187,29 @@ class LinearPlant:
         return self._gravity
 
     @property
-    def models(self) -> tuple[DiscreteLTI, DiscreteLTI, DiscreteLTI]:
-        """Discrete models (``A``, ``B``, ``dt``) of the x, y and z axes, in that order."""
+    def models(self) -> tuple[ContinuousLTI, ContinuousLTI, ContinuousLTI]:
+        """Continuous models of the x, y and z axes (eq. 11), in that order."""
         return self._models  # type: ignore[return-value]
 
     @property
-    def last_disturbance(self) -> tuple[NDArray[np.float64], ...]:
-        """``(w1, w2, w3)`` added in the most recent step (zeros before the first step)."""
-        return tuple(w.copy() for w in self._last_w)
+    def disturbance_rates(self) -> tuple[NDArray[np.float64], ...]:
+        """``(d1, d2, d3)`` held in the current period (zeros before the first step)."""
+        return tuple(d.copy() for d in self._d)
 
     @property
     def state(self) -> VehicleState:
         """Current state; body rates are the last applied ``(phi_dot, theta_dot, r)``."""
         return self._state
 
-    def axis_states(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Copies of ``x1 = (p_x, v_x, theta)``, ``x2 = (p_y, v_y, phi)``, ``x3 = (p_z, v_z)``."""
-        return self._x[0].copy(), self._x[1].copy(), self._x[2].copy()
+    def exact_axis_states(self) -> dict[str, NDArray[np.float64]]:
+        """Copies of ``x1 = (p_x, v_x, theta)``, ``x2 = (p_y, v_y, phi)``, ``x3 = (p_z, v_z)`` (eq. 11)."""
+        return {a: x.copy() for a, x in zip(AXES, self._x)}
 
     # ------------------------------------------------------------------ Plant protocol
     def reset(self, state: VehicleState) -> None:
         """Set the axis states from ``state``; the tilt states are its thrust axis in the flat sense,
-        theta = b3_x / b3_z and phi = -b3_y / b3_z (see :func:`flat_tilt_attitude`)."""
+        theta = b3_x / b3_z and phi = -b3_y / b3_z (see :func:`flat_tilt_attitude`). The next step
+        starts a disturbance period."""
         p, v, psi = state.position, state.velocity, float(state.euler[2])
         b3 = state.rotation[:, 2]
         theta, phi = float(b3[0] / b3[2]), float(-b3[1] / b3[2])
@@ -209,16 +220,17 @@ class LinearPlant:
         ]
         self._psi = float(psi)
         self._t = state.t
+        self._next_draw = state.t
         self._state = state
 
     def step(self, cmd: Command, duration: float) -> VehicleState:
-        """Advance one step of length ``dt`` holding ``cmd.axis_inputs``.
+        """Hold ``cmd.axis_inputs`` for ``duration`` seconds (exact integration).
 
         Parameters
         ----------
         cmd : Command
         duration : float  [s]
-            Must equal :attr:`dt` (to :data:`DURATION_TOL`).
+            Any positive duration; the disturbance is redrawn at every period boundary crossed.
 
         Returns
         -------
@@ -227,22 +239,27 @@ class LinearPlant:
         Raises
         ------
         ValueError
-            If ``duration != dt``, the inputs are not finite or the disturbance has a wrong shape.
+            If ``duration <= 0``, the inputs are not finite or the disturbance has a wrong shape.
         """
-        if not abs(duration - self._dt) <= DURATION_TOL:
-            raise ValueError(f"LinearPlant.step: duration {duration!r} s must equal dt = {self._dt} s")
+        if not (math.isfinite(duration) and duration > 0.0):
+            raise ValueError(f"LinearPlant.step: duration must be finite and > 0, got {duration!r}")
         u = cmd.axis_inputs
         if not np.all(np.isfinite(u)):
             raise ValueError(f"LinearPlant.step: Command.axis_inputs must be finite, got {u}")
         r = float(cmd.body_rates[2])
         if not math.isfinite(r):
             raise ValueError(f"LinearPlant.step: Command.body_rates[2] (yaw rate) must be finite, got {r}")
-        w = self._draw_disturbance()
-        for i, model in enumerate(self._models):
-            self._x[i] = model.A @ self._x[i] + model.B[:, 0] * u[i] + w[i]
-        self._last_w = w
-        self._psi += r * self._dt
-        self._t += self._dt
+        end = self._t + duration
+        while self._t < end - TIME_EPS:
+            if self._t >= self._next_draw - TIME_EPS:
+                self._d = self._draw_disturbance()
+                self._next_draw += self._dt
+            h = min(end, self._next_draw) - self._t
+            for i, (Ad, Gd) in enumerate(self._map(h)):
+                self._x[i] = Ad @ self._x[i] + Gd @ (self._models[i].B[:, 0] * u[i] + self._d[i])
+            self._t += h
+        self._t = end
+        self._psi += r * duration
         x1, x2, x3 = self._x
         self._state = VehicleState.from_euler(
             self._t,
@@ -253,16 +270,27 @@ class LinearPlant:
         )
         return self._state
 
+    def _map(self, h: float) -> tuple[tuple[NDArray[np.float64], NDArray[np.float64]], ...]:
+        """(e^{A h}, int_0^h e^{A s} ds) per axis, cached by duration."""
+        key = round(h, 12)
+        got = self._maps.get(key)
+        if got is None:
+            got = tuple(zoh(m.A, np.eye(m.n), h) for m in self._models)
+            if len(self._maps) > 64:
+                self._maps.clear()
+            self._maps[key] = got
+        return got
+
     def _draw_disturbance(self) -> tuple[NDArray[np.float64], ...]:
         if self._disturbance is None:
             return tuple(np.zeros(n) for n in AXIS_DIMENSIONS)
         w = self._disturbance(self._t)
         if len(w) != 3:
-            raise ValueError(f"LinearPlant: the disturbance must return (w1, w2, w3), got {len(w)} items")
+            raise ValueError(f"LinearPlant: the disturbance must return (d1, d2, d3), got {len(w)} items")
         out = tuple(
-            _axis_vector(f"disturbance w{i + 1}", wi, n) for i, (wi, n) in enumerate(zip(w, AXIS_DIMENSIONS))
+            _axis_vector(f"disturbance d{i + 1}", wi, n) for i, (wi, n) in enumerate(zip(w, AXIS_DIMENSIONS))
         )
         for i, wi in enumerate(out):
             if not np.all(np.isfinite(wi)):
-                raise ValueError(f"LinearPlant: disturbance w{i + 1} must be finite, got {wi}")
+                raise ValueError(f"LinearPlant: disturbance d{i + 1} must be finite, got {wi}")
         return out

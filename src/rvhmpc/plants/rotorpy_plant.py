@@ -42,8 +42,9 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rvhmpc.plants.base import Command, VehicleState
-from rvhmpc.plants.vehicle import VehicleParams
+from rvhmpc.config import Config, VehicleConfig
+from rvhmpc.plants.vehicle import rotorpy_params
+from rvhmpc.types import Command, VehicleState
 
 __all__ = ["Integrator", "RotorPyPlant", "WindKind", "WindProfile", "make_wind"]
 
@@ -160,8 +161,8 @@ class RotorPyPlant:
 
     Parameters
     ----------
-    params : VehicleParams, optional
-        Vehicle; default the X500-like :class:`~rvhmpc.plants.vehicle.VehicleParams`.
+    vehicle : VehicleConfig
+        The vehicle (``cfg.vehicle``; see :meth:`from_config`).
     physics_dt : float  [s]
         Largest physics (and inner-loop) step. A control period of length ``d`` is split into
         ``ceil(d / physics_dt)`` equal steps, e.g. 13 steps of 3.85 ms for d = 0.05 s and the default.
@@ -169,7 +170,7 @@ class RotorPyPlant:
         Any RotorPy wind object (see :func:`make_wind`), sampled at the start of every physics step at
         the vehicle position; ``None`` means no wind.
     seed : int or numpy.random.SeedSequence, optional
-        Seed of the generator for the rotor-speed noise (``params.motor_noise_std``); RotorPy's own noise
+        Seed of the generator for the rotor-speed noise (``vehicle.motor_noise_std``); RotorPy's own noise
         (drawn from the global ``numpy.random`` state) is disabled, so results do not depend on it.
     initial_state : VehicleState, optional
         Default: hover at the origin at t = 0.
@@ -178,8 +179,8 @@ class RotorPyPlant:
 
     Notes
     -----
-    Thrust commands are clipped to ``[0, params.max_thrust]`` and body-rate commands to
-    ``+-params.max_body_rates`` before they reach RotorPy (logged at DEBUG level); RotorPy then clips
+    Thrust commands are clipped to ``[0, vehicle.max_thrust]`` and body-rate commands to
+    ``+-vehicle.max_body_rates`` before they reach RotorPy (logged at DEBUG level); RotorPy then clips
     the rotor-speed commands of its mixer to ``[rotor_speed_min, rotor_speed_max]``, so near full
     thrust the rate authority shrinks. Ground contact is disabled in RotorPy: touchdown is detected by
     :class:`~rvhmpc.plants.touchdown.TouchdownDetector` against the moving deck.
@@ -187,7 +188,7 @@ class RotorPyPlant:
 
     def __init__(
         self,
-        params: VehicleParams | None = None,
+        vehicle: VehicleConfig,
         physics_dt: float = 0.004,
         wind: WindProfile | None = None,
         seed: int | np.random.SeedSequence | None = None,
@@ -198,13 +199,13 @@ class RotorPyPlant:
         multirotor_cls, winds = _import_rotorpy()
         if not (math.isfinite(physics_dt) and physics_dt > 0.0):
             raise ValueError(f"RotorPyPlant.physics_dt must be finite and > 0, got {physics_dt!r}")
-        self._params = params if params is not None else VehicleParams()
+        self._params = vehicle
         self._physics_dt = float(physics_dt)
         self._wind: WindProfile = wind if wind is not None else winds.NoWind()
         self._rng = np.random.default_rng(seed)
         self._integrator = Integrator(integrator)
         self._vehicle = multirotor_cls(
-            self._params.to_rotorpy_params(),
+            rotorpy_params(self._params),
             initial_state=self._rotorpy_dict(VehicleState.hover(np.zeros(3)), None),
             control_abstraction="cmd_ctbr",
             aero=self._params.aero,
@@ -219,10 +220,22 @@ class RotorPyPlant:
         self._last_applied: tuple[float, NDArray[np.float64]] = (self._params.hover_thrust, np.zeros(3))
         self.reset(initial_state if initial_state is not None else VehicleState.hover(np.zeros(3)))
 
+    @classmethod
+    def from_config(
+        cls,
+        cfg: Config,
+        *,
+        initial_state: VehicleState | None = None,
+        wind: WindProfile | None = None,
+        seed: int | np.random.SeedSequence | None = None,
+    ) -> RotorPyPlant:
+        """The plant of ``cfg.vehicle`` (mass, inertia, rotors, drag, rate loop, feet all from the config)."""
+        return cls(cfg.vehicle, wind=wind, seed=seed, initial_state=initial_state)
+
     # ------------------------------------------------------------------ properties
     @property
-    def params(self) -> VehicleParams:
-        """Vehicle parameters."""
+    def vehicle(self) -> VehicleConfig:
+        """The simulated vehicle."""
         return self._params
 
     @property
@@ -272,7 +285,7 @@ class RotorPyPlant:
         ----------
         state : VehicleState
         rotor_speeds : (4,) array_like  [rad/s], optional
-            Default: all rotors at :attr:`VehicleParams.hover_rotor_speed`, so a level vehicle commanded
+            Default: all rotors at :attr:`VehicleConfig.hover_rotor_speed`, so a level vehicle commanded
             ``thrust = m g`` starts in equilibrium.
         """
         self._s = np.asarray(self._pack(self._rotorpy_dict(state, rotor_speeds)), dtype=float)
@@ -331,6 +344,10 @@ class RotorPyPlant:
         self._t += duration
         self._state = self._to_vehicle_state()
         return self._state
+
+    def exact_axis_states(self) -> None:
+        """A physical plant has no exact axis states of eq. (11): the controller derives them (None)."""
+        return None
 
     # ------------------------------------------------------------------ internals
     def _rk4_step(self, control: dict[str, Any], h: float) -> None:

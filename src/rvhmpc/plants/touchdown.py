@@ -34,15 +34,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rvhmpc.platform.state import DeckState
-from rvhmpc.plants.base import VehicleState
-from rvhmpc.plants.vehicle import VehicleParams
+from rvhmpc.config import Config, TouchdownConfig
+from rvhmpc.types import DeckState, VehicleState
 
 __all__ = [
     "TouchdownCriterion",
     "TouchdownDetector",
     "TouchdownReport",
-    "TouchdownTolerances",
     "deck_angular_velocity",
 ]
 
@@ -78,45 +76,16 @@ def deck_angular_velocity(deck: DeckState) -> NDArray[np.float64]:
 
 
 class TouchdownCriterion(str, enum.Enum):
-    """Touchdown criteria of :class:`TouchdownTolerances`; listed by :meth:`TouchdownReport.reasons`."""
+    """Touchdown criteria of the config's ``[touchdown]``; listed by :meth:`TouchdownReport.reasons`."""
 
     POSITION = "position"
-    """Position error above ``TouchdownTolerances.position``."""
+    """Position error above ``touchdown.position``."""
     NORMAL_SPEED = "normal_speed"
-    """|normal relative velocity| above ``TouchdownTolerances.normal_speed``."""
+    """|normal relative velocity| above ``touchdown.normal_speed``."""
     TANGENTIAL_SPEED = "tangential_speed"
-    """Tangential relative speed above ``TouchdownTolerances.tangential_speed``."""
+    """Tangential relative speed above ``touchdown.tangential_speed``."""
     ATTITUDE = "attitude"
-    """Attitude error above ``TouchdownTolerances.attitude``."""
-
-
-@dataclass(frozen=True)
-class TouchdownTolerances:
-    """Limits for a successful touchdown (each criterion passes when the value is <= its limit).
-
-    Attributes
-    ----------
-    position : float  [m]
-        Largest in-plane offset of the CoM from the deck centre.
-    normal_speed : float  [m/s]
-        Largest |normal relative velocity| (impact speed).
-    tangential_speed : float  [m/s]
-        Largest relative speed along the deck plane (sliding).
-    attitude : float  [rad]
-        Largest angle between the vehicle body z axis and the deck normal (default 10 deg).
-    """
-
-    position: float = 0.25
-    normal_speed: float = 1.0
-    tangential_speed: float = 0.5
-    attitude: float = math.radians(10.0)
-
-    def __post_init__(self) -> None:
-        for name in ("position", "normal_speed", "tangential_speed", "attitude"):
-            value = float(getattr(self, name))
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"TouchdownTolerances.{name} must be finite and >= 0, got {value!r}")
-            object.__setattr__(self, name, value)
+    """Attitude error above ``touchdown.attitude_deg``."""
 
 
 def _readonly(value: ArrayLike) -> NDArray[np.float64]:
@@ -171,15 +140,14 @@ class TouchdownReport:
         """|tangential_velocity| [m/s]."""
         return float(np.linalg.norm(self.tangential_velocity))
 
-    def reasons(self, tolerances: TouchdownTolerances | None = None) -> list[TouchdownCriterion]:
+    def reasons(self, tol: TouchdownConfig) -> list[TouchdownCriterion]:
         """Criteria that the touchdown fails (empty when it succeeds).
 
         Parameters
         ----------
-        tolerances : TouchdownTolerances, optional
-            Default :class:`TouchdownTolerances` ().
+        tol : TouchdownConfig
+            The success criteria (``cfg.touchdown``).
         """
-        tol = tolerances if tolerances is not None else TouchdownTolerances()
         checks = (
             (TouchdownCriterion.POSITION, self.position_error, tol.position),
             (TouchdownCriterion.NORMAL_SPEED, self.normal_speed, tol.normal_speed),
@@ -188,9 +156,9 @@ class TouchdownReport:
         )
         return [criterion for criterion, value, limit in checks if value > limit]
 
-    def evaluate(self, tolerances: TouchdownTolerances | None = None) -> bool:
-        """True when every criterion of ``tolerances`` passes (see :meth:`reasons`)."""
-        return not self.reasons(tolerances)
+    def evaluate(self, tol: TouchdownConfig) -> bool:
+        """True when every criterion of ``tol`` passes (see :meth:`reasons`)."""
+        return not self.reasons(tol)
 
 
 class TouchdownDetector:
@@ -212,9 +180,9 @@ class TouchdownDetector:
         self._feet = feet
 
     @classmethod
-    def from_params(cls, params: VehicleParams) -> TouchdownDetector:
-        """Detector for the foot points of ``params``."""
-        return cls(params.foot_points_body)
+    def from_config(cls, cfg: Config) -> TouchdownDetector:
+        """Detector for the landing-gear feet of ``cfg.vehicle``."""
+        return cls(cfg.vehicle.foot_points)
 
     @property
     def foot_points_body(self) -> NDArray[np.float64]:

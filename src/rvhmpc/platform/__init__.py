@@ -20,7 +20,6 @@ from rvhmpc.platform.deck import (
 )
 from rvhmpc.platform.ekf import DeckEKF, EKFConfig, EKFUpdate, UpdateStatus, wrap_angle
 from rvhmpc.platform.reference import (
-    V_Z_LAND,
     LandingReference,
     axis_from_tilt,
     landing_reference,
@@ -32,7 +31,6 @@ from rvhmpc.platform.state import DeckMotion, DeckState, euler_to_matrix
 
 __all__ = [
     "DOF_NAMES",
-    "V_Z_LAND",
     "DeckEKF",
     "DeckMotion",
     "DeckState",

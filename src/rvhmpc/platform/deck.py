@@ -29,6 +29,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rvhmpc.constants import GRAVITY
 from rvhmpc.platform.state import DeckMotion, DeckState
 
 __all__ = [
@@ -51,8 +52,6 @@ DOF_NAMES: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
 """Order of the six deck degrees of freedom used by every per-DOF array in this package."""
 
 N_DOF = 6
-GRAVITY = 9.81
-"""Gravitational acceleration [m/s^2] used by the deep-water dispersion relation k = w^2 / g."""
 
 STEWART_PITCH_AMPLITUDE_DEG = 15.0
 STEWART_PITCH_PERIOD_S = 7.0

@@ -53,7 +53,8 @@ from enum import Enum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rvhmpc.platform.state import DeckState
+from rvhmpc.config import Config, EKFConfig
+from rvhmpc.types import DeckState
 
 __all__ = ["DeckEKF", "EKFConfig", "EKFUpdate", "UpdateStatus", "wrap_angle"]
 
@@ -72,10 +73,6 @@ SMALL_FREQUENCY_H = 1e-6
 
 TIME_TOL = 1e-9
 """Measurements older than the filter time by more than this [s] are rejected as ``stale``."""
-
-DEFAULT_FREQUENCY_BANK: tuple[float, ...] = tuple(float(0.1 * 2.0 ** (i / 2.0)) for i in range(11))
-"""Initial frequencies [rad/s] of the EKF bank: 0.1 * sqrt(2)^i, i = 0..10 (0.1 ... 3.2 rad/s)."""
-
 
 def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
     """Wrap angles to (-pi, pi].
@@ -145,121 +142,9 @@ class EKFUpdate:
         return None if self.accepted else self.status.value
 
 
-@dataclass(frozen=True)
-class EKFConfig:
-    """Tuning of :class:`DeckEKF`. Position entries apply to x, y, z; angle entries to roll, pitch, yaw.
-
-    Attributes
-    ----------
-    dt : float  [s]
-        Prediction step (the control period, Table I: 0.05 s).
-    horizon : int
-        Default number of prediction steps N_max (Table I: 30).
-    position_std : float  [m]
-        Measurement noise standard deviation of each position coordinate.
-    angle_std : float  [rad]
-        Measurement noise standard deviation of each Euler angle.
-    position_accel_psd : float  [m^2/s^3]
-        Spectral density of the white acceleration noise on the position oscillators: the model error
-        of a non-sinusoidal motion. Larger values track irregular (sea-state) motion better and
-        predict pure sinusoids worse.
-    angle_accel_psd : float  [rad^2/s^3]
-        Same for the attitude oscillators.
-    position_mean_psd : float  [m^2/s]
-        Random-walk density of the position means c (drift of the vessel's mean position).
-    angle_mean_psd : float  [rad^2/s]
-        Random-walk density of the attitude means (heading changes).
-    frequency_psd : float  [rad^2/s^3]
-        Random-walk density of the oscillation frequencies omega.
-    initial_frequencies : tuple of float  [rad/s]
-        Prior means of omega, one per bank member (a single value gives a plain EKF).
-    initial_frequency_rel_std : float  [-]
-        Prior standard deviation of each member's omega, relative to its prior mean.
-    initial_position_amplitude : float  [m]
-        Prior standard deviation of the position mean and oscillation (splits the first measurement
-        into c and y).
-    initial_angle_amplitude : float  [rad]
-        Same for the angles.
-    min_frequency, max_frequency : float  [rad/s]
-        Clip range of the omega estimates (0 < min < max; contains ``initial_frequencies``).
-    likelihood_time_constant : float  [s]
-        Forgetting time constant tau of the member scores.
-    gate_chi2 : float  [-]
-        Mahalanobis gate on the 6-DOF innovation; 38.3 is the 1 - 1e-6 quantile of chi2(6).
-    gate_warmup : int
-        Accepted updates before the gate is armed (the prior is crude at start-up).
-    max_consecutive_outliers : int
-        Consecutive outliers after which the pose is re-initialised at the measurement (>= 1).
-    """
-
-    dt: float = 0.05
-    horizon: int = 30
-    position_std: float = 0.01
-    angle_std: float = 0.01
-    position_accel_psd: float = 1e-4
-    angle_accel_psd: float = 1e-4
-    position_mean_psd: float = 1e-5
-    angle_mean_psd: float = 1e-5
-    frequency_psd: float = 1e-4
-    initial_frequencies: tuple[float, ...] = DEFAULT_FREQUENCY_BANK
-    initial_frequency_rel_std: float = 0.3
-    initial_position_amplitude: float = 0.5
-    initial_angle_amplitude: float = 0.3
-    min_frequency: float = 0.02
-    max_frequency: float = 5.0
-    likelihood_time_constant: float = 5.0
-    gate_chi2: float = 38.3
-    gate_warmup: int = 20
-    max_consecutive_outliers: int = 20
-
-    def __post_init__(self) -> None:
-        positive = (
-            "dt",
-            "position_std",
-            "angle_std",
-            "initial_frequency_rel_std",
-            "initial_position_amplitude",
-            "initial_angle_amplitude",
-            "min_frequency",
-            "max_frequency",
-            "likelihood_time_constant",
-            "gate_chi2",
-        )
-        nonnegative = (
-            "position_accel_psd",
-            "angle_accel_psd",
-            "position_mean_psd",
-            "angle_mean_psd",
-            "frequency_psd",
-        )
-        for name in positive:
-            val = getattr(self, name)
-            if not (math.isfinite(val) and val > 0.0):
-                raise ValueError(f"{name}: must be finite and > 0, got {val!r}")
-        for name in nonnegative:
-            val = getattr(self, name)
-            if not (math.isfinite(val) and val >= 0.0):
-                raise ValueError(f"{name}: must be finite and >= 0, got {val!r}")
-        for name, low in (("horizon", 0), ("gate_warmup", 0), ("max_consecutive_outliers", 1)):
-            val = getattr(self, name)
-            if isinstance(val, bool) or int(val) != val or val < low:
-                raise ValueError(f"{name}: must be an integer >= {low}, got {val!r}")
-        if self.min_frequency >= self.max_frequency:
-            raise ValueError(
-                f"max_frequency: must exceed min_frequency ({self.min_frequency}), got {self.max_frequency}"
-            )
-        freqs = tuple(float(f) for f in self.initial_frequencies)
-        if len(freqs) == 0:
-            raise ValueError("initial_frequencies: needs at least one frequency")
-        if not all(math.isfinite(f) and self.min_frequency <= f <= self.max_frequency for f in freqs):
-            raise ValueError(
-                f"initial_frequencies: each must lie in [min_frequency, max_frequency], got {freqs}"
-            )
-        object.__setattr__(self, "initial_frequencies", freqs)
-
-    def per_dof(self, position: float, angle: float) -> NDArray[np.float64]:
-        """(6,) vector with ``position`` for x, y, z and ``angle`` for roll, pitch, yaw."""
-        return np.array([position] * 3 + [angle] * 3, dtype=float)
+def _per_dof(position: float, angle: float) -> NDArray[np.float64]:
+    """(6,) vector with ``position`` for x, y, z and ``angle`` for roll, pitch, yaw."""
+    return np.array([position] * 3 + [angle] * 3, dtype=float)
 
 
 def _oscillator(
@@ -291,17 +176,25 @@ class DeckEKF:
 
     Parameters
     ----------
-    config : EKFConfig, optional
-        Tuning (defaults: 20 Hz, 1 cm / 0.01 rad measurement noise, 11 bank members 0.1-3.2 rad/s).
+    config : EKFConfig
+        Tuning (``cfg.ekf``; the default: 1 cm / 0.01 rad measurement noise, 11 bank members
+        0.1-3.2 rad/s).
+    dt : float  [s]
+        Prediction step (the control period ``mpc.dt``).
+    horizon : int
+        Default number of prediction steps (``mpc.N_max``).
 
     Attributes
     ----------
     config : EKFConfig
+    dt : float
+    horizon : int
 
     Examples
     --------
+    >>> from rvhmpc.config import load_config
     >>> from rvhmpc.platform.deck import stewart_pitch_deck
-    >>> deck, ekf = stewart_pitch_deck(), DeckEKF()
+    >>> deck, ekf = stewart_pitch_deck(), DeckEKF.from_config(load_config())
     >>> for k in range(400):
     ...     s = deck.state(0.05 * k)
     ...     _ = ekf.update(s.t, s.position, s.euler)
@@ -310,15 +203,26 @@ class DeckEKF:
     31
     """
 
-    def __init__(self, config: EKFConfig | None = None) -> None:
-        self.config = config if config is not None else EKFConfig()
+    def __init__(self, config: EKFConfig, dt: float, horizon: int) -> None:
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt: must be finite and > 0, got {dt!r}")
+        if isinstance(horizon, bool) or int(horizon) != horizon or horizon < 0:
+            raise ValueError(f"horizon: must be an integer >= 0, got {horizon!r}")
+        self.config = config
+        self.dt = float(dt)
+        self.horizon = int(horizon)
         cfg = self.config
-        self._r = cfg.per_dof(cfg.position_std, cfg.angle_std) ** 2
-        self._q_accel = cfg.per_dof(cfg.position_accel_psd, cfg.angle_accel_psd)
-        self._q_mean = cfg.per_dof(cfg.position_mean_psd, cfg.angle_mean_psd)
-        self._amp0 = cfg.per_dof(cfg.initial_position_amplitude, cfg.initial_angle_amplitude)
+        self._r = _per_dof(cfg.position_std, cfg.angle_std) ** 2
+        self._q_accel = _per_dof(cfg.position_accel_psd, cfg.angle_accel_psd)
+        self._q_mean = _per_dof(cfg.position_mean_psd, cfg.angle_mean_psd)
+        self._amp0 = _per_dof(cfg.initial_position_amplitude, cfg.initial_angle_amplitude)
         self._w0 = np.array(cfg.initial_frequencies, dtype=float)
         self.reset()
+
+    @classmethod
+    def from_config(cls, cfg: Config) -> DeckEKF:
+        """The EKF of ``cfg.ekf``, predicting ``mpc.N_max`` steps of ``mpc.dt``."""
+        return cls(cfg.ekf, cfg.mpc.dt, cfg.mpc.N_max)
 
     # ------------------------------------------------------------------ state access
     def reset(self) -> None:
@@ -522,6 +426,20 @@ class DeckEKF:
         if not self._initialized:
             raise RuntimeError("DeckEKF has no estimate yet: call update() with a finite measurement first")
 
+    def predict_at(self, offsets: NDArray[np.float64], t0: float | None = None) -> list[DeckState]:
+        """Closed-form prediction at :attr:`time` + ``offsets`` [s] (any non-negative offsets).
+
+        ``t0``: if given, the returned states are stamped ``t0 + offsets - offsets[0]`` (the caller's clock;
+        e.g. the control time when the last measurement is older).
+        """
+        self._require_initialized()
+        out = self._states_at(np.asarray(offsets, dtype=float))
+        if t0 is not None:
+            base = float(offsets[0])
+            out = [DeckState(t0 + float(o) - base, s.position, s.velocity, s.euler, s.euler_rate)
+                   for o, s in zip(offsets, out)]
+        return out
+
     def _states_at(self, offsets: NDArray[np.float64]) -> list[DeckState]:
         x = self._x[self._sel, _DOF]  # (6, 4)
         h = offsets[None, :]  # (1, M)
@@ -556,12 +474,12 @@ class DeckEKF:
         return self._states_at(np.zeros(1))[0]
 
     def predict(self, n_steps: int | None = None) -> list[DeckState]:
-        """Closed-form prediction at t, t + dt, ..., t + n_steps dt (t = :attr:`time`, dt = ``config.dt``).
+        """Closed-form prediction at t, t + dt, ..., t + n_steps dt (t = :attr:`time`, dt = :attr:`dt`).
 
         Parameters
         ----------
         n_steps : int, optional
-            Number of steps (default ``config.horizon``, the paper's N_max = 30).
+            Number of steps (default :attr:`horizon`, ``mpc.N_max``).
 
         Returns
         -------
@@ -575,7 +493,7 @@ class DeckEKF:
             Before the first finite measurement.
         """
         self._require_initialized()
-        n = self.config.horizon if n_steps is None else n_steps
+        n = self.horizon if n_steps is None else n_steps
         if isinstance(n, bool) or int(n) != n or n < 0:
             raise ValueError(f"n_steps: must be an integer >= 0, got {n_steps!r}")
-        return self._states_at(self.config.dt * np.arange(int(n) + 1, dtype=float))
+        return self._states_at(self.dt * np.arange(int(n) + 1, dtype=float))

@@ -27,17 +27,16 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
 
 from rvhmpc.platform.deck import sample_states
-from rvhmpc.platform.state import DeckMotion, DeckState
+from rvhmpc.platform.state import DeckMotion
+from rvhmpc.rotations import axis_from_tilt, normal_rate, tilt_from_axis
+from rvhmpc.types import DeckState, LandingReference
 
 __all__ = [
-    "V_Z_LAND",
     "LandingReference",
     "axis_from_tilt",
     "landing_reference",
@@ -48,148 +47,14 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
-V_Z_LAND = -0.35
-"""Landing speed along the deck normal [m/s] (Table I; negative = towards the deck)."""
-
-AXIS_NORM_TOL = 1e-12
-"""Axes shorter than this cannot be normalised in :func:`tilt_from_axis`."""
-
 TIME_STEP_TOL = 1e-12
 """Predicted deck states must have strictly increasing times by more than this [s]."""
 
 
-def axis_from_tilt(theta: float, phi: float) -> NDArray[np.float64]:
-    """Thrust axis b_3 of the yaw-free tilt (theta, phi): the third column of Ry(theta) Rx(phi).
-
-    Parameters
-    ----------
-    theta : float  [rad]
-        Pitch (tilts b_3 towards +x).
-    phi : float  [rad]
-        Roll (tilts b_3 towards -y).
-
-    Returns
-    -------
-    (3,) ndarray  [-]
-        Unit vector [cos(phi) sin(theta), -sin(phi), cos(phi) cos(theta)].
-    """
-    cf = math.cos(phi)
-    return np.array([cf * math.sin(theta), -math.sin(phi), cf * math.cos(theta)])
-
-
-def tilt_from_axis(b3: ArrayLike) -> tuple[float, float]:
-    """Yaw-free tilt (theta, phi) whose thrust axis is ``b3`` (inverse of :func:`axis_from_tilt`).
-
-    Parameters
-    ----------
-    b3 : (3,) array_like  [-]
-        Axis direction (normalised internally).
-
-    Returns
-    -------
-    theta : float  [rad]
-        atan2(n_x, n_z), in (-pi, pi].
-    phi : float  [rad]
-        asin(-n_y), in [-pi/2, pi/2].
-
-    Raises
-    ------
-    ValueError
-        Wrong shape, non-finite or (near-)zero axis.
-    """
-    n = np.asarray(b3, dtype=float)
-    if n.shape != (3,) or not np.all(np.isfinite(n)):
-        raise ValueError(f"b3: expected a finite (3,) vector, got {n!r}")
-    norm = float(np.linalg.norm(n))
-    if norm < AXIS_NORM_TOL:
-        raise ValueError("b3: zero-length axis has no tilt")
-    n = n / norm
-    theta = math.atan2(n[0], n[2])
-    phi = math.asin(float(np.clip(-n[1], -1.0, 1.0)))
-    return theta, phi
-
-
-def normal_rate(euler: ArrayLike, euler_rate: ArrayLike) -> NDArray[np.float64]:
-    """Time derivative of the deck normal n = Rz(psi) [cos(phi) sin(theta), -sin(phi), cos(phi) cos(theta)].
-
-    Parameters
-    ----------
-    euler : (3,) array_like  [rad]
-        (roll, pitch, yaw).
-    euler_rate : (3,) array_like  [rad/s]
-
-    Returns
-    -------
-    (3,) ndarray  [1/s]
-    """
-    phi, theta, psi = (float(a) for a in euler)
-    dphi, dtheta, dpsi = (float(a) for a in euler_rate)
-    cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
-    b = np.array([cf * st, -sf, cf * ct])
-    db = np.array([-sf * st, -cf, -sf * ct]) * dphi + np.array([cf * ct, 0.0, -cf * st]) * dtheta
-    rz = np.array([[cp, -sp, 0.0], [sp, cp, 0.0], [0.0, 0.0, 1.0]])
-    drz = np.array([[-sp, -cp, 0.0], [cp, -sp, 0.0], [0.0, 0.0, 0.0]]) * dpsi
-    return rz @ db + drz @ b
-
-
-@dataclass(frozen=True, eq=False)
-class LandingReference:
-    """Reference trajectory r(k + j), j = 0..N, of the three decoupled axis models.
-
-    Attributes
-    ----------
-    t : (N+1,) ndarray  [s]
-        Times of the predicted deck states.
-    x : (N+1, 3) ndarray  [m, m/s, rad]
-        [p_x, v_x, theta_ref] for axis model 1 (eq. 9a).
-    y : (N+1, 3) ndarray  [m, m/s, rad]
-        [p_y, v_y, phi_ref] for axis model 2 (eq. 9b).
-    z : (N+1, 2) ndarray  [m, m/s]
-        [p_z, v_z] for axis model 3 (eq. 9c).
-    yaw : (N+1,) ndarray  [rad]
-        Deck yaw for the separate yaw controller, unwrapped along the horizon (first value as given).
-    normal : (N+1, 3) ndarray  [-]
-        Deck normal n of each sample.
-    v_z_land : float  [m/s]
-        Landing speed along n used.
-    h_gear : float  [m]
-        Centre-of-mass height above the deck along n used.
-    """
-
-    t: NDArray[np.float64]
-    x: NDArray[np.float64]
-    y: NDArray[np.float64]
-    z: NDArray[np.float64]
-    yaw: NDArray[np.float64]
-    normal: NDArray[np.float64]
-    v_z_land: float
-    h_gear: float
-
-    @property
-    def n_max(self) -> int:
-        """Longest horizon N the reference covers (number of samples - 1)."""
-        return int(self.t.size - 1)
-
-    @property
-    def position(self) -> NDArray[np.float64]:
-        """(N+1, 3) reference positions [m]."""
-        return np.column_stack([self.x[:, 0], self.y[:, 0], self.z[:, 0]])
-
-    @property
-    def velocity(self) -> NDArray[np.float64]:
-        """(N+1, 3) reference velocities [m/s]."""
-        return np.column_stack([self.x[:, 1], self.y[:, 1], self.z[:, 1]])
-
-    def axes(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """The per-axis references (x, y, z) in the order of the axis models 1, 2, 3."""
-        return self.x, self.y, self.z
-
-
 def landing_reference(
     predicted: Sequence[DeckState],
-    v_z_land: float = V_Z_LAND,
-    h_gear: float = 0.0,
+    v_z_land: float,
+    h_gear: float,
     *,
     include_rotation: bool = False,
 ) -> LandingReference:
@@ -201,10 +66,10 @@ def landing_reference(
         Deck states at t_k, t_k + dt, ... (e.g. :meth:`DeckEKF.predict` or :func:`sample_states`);
         strictly increasing times.
     v_z_land : float  [m/s]
-        Landing speed along the deck normal, <= 0 (default -0.35 m/s, Table I).
+        Landing speed along the deck normal, <= 0 (``mpc.v_z_land``; Table I: -0.35 m/s).
     h_gear : float  [m]
         Distance from the vehicle's centre of mass to the deck plane at touchdown, along the normal,
-        >= 0 (default 0: the reference is the deck point itself, as in the paper).
+        >= 0 (``vehicle.gear_height``; 0: the reference is the deck point itself, as in the paper).
     include_rotation : bool
         If True, add the lever-arm term h_gear dn/dt to the reference velocity so that it is the exact
         derivative of the reference position minus the landing speed (default False, the paper's
@@ -251,6 +116,7 @@ def landing_reference(
         y=np.column_stack([p_ref[:, 1], v_ref[:, 1], tilt[:, 1]]),
         z=np.column_stack([p_ref[:, 2], v_ref[:, 2]]),
         yaw=yaw,
+        yaw_rate=rate[:, 2].copy(),
         normal=normal,
         v_z_land=float(v_z_land),
         h_gear=float(h_gear),
@@ -260,10 +126,10 @@ def landing_reference(
 def reference_from_deck(
     deck: DeckMotion,
     t0: float,
-    dt: float = 0.05,
-    N_max: int = 30,
-    v_z_land: float = V_Z_LAND,
-    h_gear: float = 0.0,
+    dt: float,
+    N_max: int,
+    v_z_land: float,
+    h_gear: float,
     *,
     include_rotation: bool = False,
 ) -> LandingReference:
@@ -275,9 +141,9 @@ def reference_from_deck(
     t0 : float  [s]
         Time of sample j = 0.
     dt : float  [s]
-        Sample spacing (the control period, 0.05 s).
+        Sample spacing (the control period ``mpc.dt``).
     N_max : int
-        Longest horizon (30); the reference has N_max + 1 samples.
+        Longest horizon (``mpc.N_max``); the reference has N_max + 1 samples.
     v_z_land, h_gear, include_rotation
         As in :func:`landing_reference`.
 

@@ -30,13 +30,15 @@ from typing import TYPE_CHECKING, Any, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from rvhmpc.platform.state import euler_to_matrix
+from rvhmpc.constants import GRAVITY
+from rvhmpc.rotations import euler_to_matrix
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from rvhmpc.experiments.landing import LandingResult, StepLog
+    from rvhmpc.mission import LandingResult
+    from rvhmpc.mission import StepRecord as StepLog
 
 __all__ = [
     "DECK_SIZE",
@@ -57,8 +59,6 @@ DECK_SIZE = 0.6
 DPI = 120
 #: Approximate number of tube boxes drawn along the 3D trajectory.
 N_TUBE_BOXES = 14
-#: Standard gravity [m/s^2] (hover thrust line of Fig. 8).
-_G = 9.81
 
 _AXES = ("x", "y", "z")
 _C_MEAS, _C_NOM, _C_REF, _C_TERM, _C_DECK, _C_BOUND = (
@@ -126,41 +126,27 @@ def _series(steps: Sequence[StepLog], axis: str, n: int, dt: float) -> dict[str,
 
 
 def _touchdown_pose(result: LandingResult) -> tuple[float, NDArray[np.float64], NDArray[np.float64]] | None:
-    """(time, deck centre, deck Euler angles) at touchdown, or at the end of the run without one."""
-    steps = result.steps
-    traj = _trajectory(result)
-    td = result.touchdown
-    if td is not None:
-        t_end = float(td.time)
-    elif len(traj):
-        t_end = float(traj[-1, 0])
-    elif steps:
-        t_end = float(steps[-1].t)
-    else:
-        return None
-    # The deck motion is a pure function of the config: evaluate it at the exact touchdown time.
-    try:
-        from rvhmpc.experiments.landing import make_deck
+    """(time, deck centre, deck Euler angles) at touchdown, or at the end of the run without one.
 
-        st = make_deck(result.config).state(t_end)
-        return t_end, np.asarray(st.position, dtype=float), np.asarray(st.euler, dtype=float)
-    except Exception as exc:  # noqa: BLE001 - a report falls back to the logged pose
-        log.debug("deck pose from the config unavailable (%s); using the logged pose", exc)
+    From the last trajectory sample (a touchdown ends the run at a sample), else from the last step's
+    deck estimate.
+    """
+    traj = _trajectory(result)
+    steps = result.steps
     if len(traj):
-        pos = traj[-1, 4:7]
-    elif steps:
-        pos = np.asarray(steps[-1].deck_position, dtype=float)
-    else:
-        return None
-    eul = np.asarray(steps[-1].deck_euler, dtype=float) if steps else np.zeros(3)
-    return t_end, pos, eul
+        last = traj[-1]
+        return float(last[0]), last[4:7].copy(), last[7:10].copy()
+    if steps:
+        last_step = steps[-1]
+        return float(last_step.t), np.asarray(last_step.deck_position, float), np.asarray(last_step.deck_euler, float)
+    return None
 
 
 def _trajectory(result: LandingResult) -> NDArray[np.float64]:
-    """The fine trajectory as a (k, 7) array (possibly empty)."""
+    """The fine trajectory as a (k, 10) array [t, p (3), deck p (3), deck Euler (3)] (possibly empty)."""
     if result.trajectory is None:
-        return np.zeros((0, 7))
-    return np.asarray(result.trajectory, dtype=float).reshape(-1, 7)
+        return np.zeros((0, 10))
+    return np.asarray(result.trajectory, dtype=float).reshape(-1, 10)
 
 
 def _box_edges(lo: NDArray[np.float64], hi: NDArray[np.float64]) -> list[NDArray[np.float64]]:
@@ -212,6 +198,8 @@ def plot_trajectory_3d(result: LandingResult) -> Figure:
     pts: list[NDArray[np.float64]] = []  # everything drawn, for the limits
 
     traj = _trajectory(result)
+    if len(traj) and steps:  # the landing only (not the hold before it)
+        traj = traj[traj[:, 0] > steps[0].t - 1e-9]
     step_pos = np.array([s.position for s in steps], dtype=float).reshape(-1, 3)
     if len(traj):
         path = traj[:, 1:4]
@@ -413,7 +401,7 @@ def plot_states(result: LandingResult) -> Figure:
         ax.step(t, thrust, where="post", color=_C_MEAS, lw=1.5, label="commanded thrust")
         try:
             mass = float(result.config.vehicle.mass)
-            ax.axhline(mass * _G, color="0.5", ls=":", lw=1.0, label=f"hover thrust m g = {mass * _G:.1f} N")
+            ax.axhline(mass * GRAVITY, color="0.5", ls=":", lw=1.0, label=f"hover thrust m g = {mass * GRAVITY:.1f} N")
             t_max = float(result.config.vehicle.max_thrust)
         except AttributeError:
             t_max = math.inf

@@ -1,0 +1,58 @@
+"""Frozen configuration of rvhmpc, loaded from TOML and validated field by field.
+
+Every parameter of the paper's Table I has a field here, plus the bounds the paper leaves open, the
+vehicle, the controller's extensions, the deck and its estimator, the scenario and the success criteria:
+every component is built *from* a :class:`Config`. The packaged default ``rvhmpc/data/default.toml``
+explains each chosen value; a user file holds only what it changes. Every error names the dotted field
+(``axes.x.u_max``) and what would fix it.
+
+Examples
+--------
+>>> from rvhmpc.config import load_config
+>>> cfg = load_config()                    # the packaged default
+>>> cfg.mpc.N_max, cfg.mpc.gamma, cfg.mpc.dN
+(30, 0.5, 1)
+"""
+
+from rvhmpc.config.design import DISTURBANCE_MODES, MAX_N_MAX, SOLVERS, AxisConfig, MPCConfig, TubeConfig
+from rvhmpc.config.loader import config_to_dict, default_config_text, dump_config, load_config, parse_config
+from rvhmpc.config.root import AXIS_DIMENSIONS, SECTIONS, Config
+from rvhmpc.config.scenario import (
+    DECK_KINDS,
+    PLANTS,
+    TOUCHDOWN_EVENTS,
+    WIND_KINDS,
+    DeckConfig,
+    EKFConfig,
+    ScenarioConfig,
+    TouchdownConfig,
+)
+from rvhmpc.config.vehicle import TILT_MODELS, ControlConfig, VehicleConfig
+
+__all__ = [
+    "AXIS_DIMENSIONS",
+    "DECK_KINDS",
+    "DISTURBANCE_MODES",
+    "MAX_N_MAX",
+    "PLANTS",
+    "SECTIONS",
+    "SOLVERS",
+    "TILT_MODELS",
+    "TOUCHDOWN_EVENTS",
+    "WIND_KINDS",
+    "AxisConfig",
+    "Config",
+    "ControlConfig",
+    "DeckConfig",
+    "EKFConfig",
+    "MPCConfig",
+    "ScenarioConfig",
+    "TouchdownConfig",
+    "TubeConfig",
+    "VehicleConfig",
+    "config_to_dict",
+    "default_config_text",
+    "dump_config",
+    "load_config",
+    "parse_config",
+]

@@ -1,0 +1,128 @@
+"""Configuration of the controller design: the MPC of Table I, the tube design and the axes of eq. (11)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from rvhmpc.errors import ConfigError
+
+__all__ = ["DISTURBANCE_MODES", "MAX_N_MAX", "SOLVERS", "AxisConfig", "MPCConfig", "TubeConfig"]
+
+DISTURBANCE_MODES = ("zoh", "euler", "discrete")
+SOLVERS = ("fast", "reference")
+#: Largest accepted ``mpc.N_max`` (see :class:`MPCConfig`).
+MAX_N_MAX = 60
+
+
+@dataclass(frozen=True)
+class AxisConfig:
+    """One decoupled axis of eq. (11): weights, box bounds and disturbance bound.
+
+    Bounds are symmetric boxes ``|x_i| <= x_max[i]`` and ``|u| <= u_max``; ``inf`` means unbounded.
+    """
+
+    Q: tuple[float, ...]
+    """Diagonal of the state weight Q_i (Table I)."""
+    R: tuple[float, ...]
+    """Diagonal of the input weight R_i (Table I)."""
+    x_max: tuple[float, ...]
+    """State bound |x_j| <= x_max[j]  [m, m/s, rad]; inf for unbounded positions."""
+    u_max: tuple[float, ...]
+    """Input bound |u| <= u_max  [rad/s] (tilt rates) or [m/s^2] (vertical acceleration)."""
+    w_max: tuple[float, ...]
+    """Disturbance bound |w_j| <= w_max[j]; see ``TubeConfig.disturbance_model`` for its units."""
+
+    def __post_init__(self) -> None:
+        for name in ("Q", "R", "x_max", "u_max", "w_max"):
+            vals = getattr(self, name)
+            if any(math.isnan(v) for v in vals):
+                raise ConfigError(f"{name}: NaN is not allowed")
+        if any(not q > 0 for q in self.Q):
+            raise ConfigError(
+                f"Q: every weight must be > 0, got {list(self.Q)} (Q must be positive definite: the LQR tube "
+                "gain K needs every state weighted, else A + BK is not Schur stable, and the QP needs H > 0)"
+            )
+        if any(r <= 0 for r in self.R):
+            raise ConfigError("R: weights must be > 0 (R must be positive definite)")
+        if len(self.x_max) != len(self.Q) or len(self.w_max) != len(self.Q):
+            raise ConfigError("x_max/w_max: need one entry per state (as many as Q)")
+        if len(self.u_max) != len(self.R):
+            raise ConfigError("u_max: need one entry per input (as many as R)")
+        for name in ("x_max", "u_max", "w_max"):
+            if any(v < 0 for v in getattr(self, name)):
+                raise ConfigError(f"{name}: bounds are magnitudes and must be >= 0")
+
+
+@dataclass(frozen=True)
+class MPCConfig:
+    """Online robust VH-MPC parameters (Table I)."""
+
+    dt: float
+    """Control period [s]."""
+    N_max: int
+    """Maximum horizon."""
+    dN: int | None = field(metadata={"none": "all"})
+    """Horizon search half-width Delta N (eq. 7g): an integer >= 0 (0 = shrinking horizon), or None
+    (``"all"`` in TOML and on the command line) to search every horizon in [1, N_max] at every step."""
+    gamma: float
+    """Weight of the horizon length in J + gamma N."""
+    v_z_land: float
+    """Landing speed along the deck normal [m/s]; negative = towards the deck."""
+    solver: str
+    """Per-horizon QP solver: "fast" (exact condensed layer) or "reference" (Clarabel, sparse)."""
+    deadline_ms: float | None = field(metadata={"none": "none"})
+    """Wall-time budget of one controller step [ms]; when it is reached the best feasible horizon found
+    so far is applied and the step reports it. None (``"none"`` in TOML) = no deadline (exact search)."""
+
+    def __post_init__(self) -> None:
+        if not (self.dt > 0 and math.isfinite(self.dt)):
+            raise ConfigError("dt: must be a positive finite number of seconds")
+        if not 1 <= self.N_max <= MAX_N_MAX:
+            raise ConfigError(
+                f"N_max: must be in [1, {MAX_N_MAX}] (the offline data of the fast solver grows as N_max^3: "
+                f"{MAX_N_MAX} steps is {MAX_N_MAX * 0.05:g} s of prediction at 20 Hz and ~65 MB), got {self.N_max}"
+            )
+        if self.dN is not None and self.dN < 0:
+            raise ConfigError(f"dN: must be an integer >= 0 or 'all', got {self.dN}")
+        if self.deadline_ms is not None and not (self.deadline_ms > 0 and math.isfinite(self.deadline_ms)):
+            raise ConfigError(f"deadline_ms: must be a positive number of milliseconds or 'none', got {self.deadline_ms}")
+        if not (self.gamma >= 0 and math.isfinite(self.gamma)):
+            raise ConfigError("gamma: must be >= 0")
+        if not math.isfinite(self.v_z_land) or self.v_z_land > 0:
+            raise ConfigError("v_z_land: must be <= 0 (a speed towards the deck)")
+        if self.solver not in SOLVERS:
+            raise ConfigError(f"solver: must be one of {SOLVERS}, got {self.solver!r}")
+
+
+@dataclass(frozen=True)
+class TubeConfig:
+    """Offline tube design (Sec. IV-B)."""
+
+    n_rotations: int
+    """Facet normals sampled per coordinate plane (over a full turn)."""
+    disturbance_model: str
+    """How ``w_max`` enters x+ = A x + B u + w: "zoh" = continuous-time rate held over a step
+    (W_d = Gamma W, Gamma = int_0^dt e^{A s} ds), "euler" = W_d = dt W, "discrete" = already per step."""
+    disturbance_scale: float
+    """Multiplier on every ``w_max`` (robustness studies)."""
+    rpi_inflation: float
+    """Relative inflation of the one-step LP offsets, giving the certificate a strict margin."""
+    certificate_tol: float
+    """Absolute tolerance of the RPI certificate LP, with unit-norm facet normals."""
+    mrpi_epsilon: float
+    """Accuracy alpha of the Rakovic et al. (2005) outer approximation of the minimal RPI set."""
+
+    def __post_init__(self) -> None:
+        if self.n_rotations < 4:
+            raise ConfigError("n_rotations: need at least 4 samples per coordinate plane")
+        if self.disturbance_model not in DISTURBANCE_MODES:
+            raise ConfigError(f"disturbance_model: must be one of {DISTURBANCE_MODES}")
+        if not (self.disturbance_scale >= 0 and math.isfinite(self.disturbance_scale)):
+            raise ConfigError("disturbance_scale: must be >= 0")
+        if not (0 <= self.rpi_inflation < 0.1):
+            raise ConfigError("rpi_inflation: must be in [0, 0.1)")
+        if not (0 < self.certificate_tol < 1e-3):
+            raise ConfigError("certificate_tol: must be in (0, 1e-3)")
+        if not (0 < self.mrpi_epsilon < 1):
+            raise ConfigError("mrpi_epsilon: must be in (0, 1)")

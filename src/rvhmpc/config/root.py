@@ -1,0 +1,55 @@
+"""The whole configuration, :class:`Config`: one frozen object, the only source of every parameter."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping
+
+from rvhmpc.config.design import AxisConfig, MPCConfig, TubeConfig
+from rvhmpc.config.scenario import DeckConfig, EKFConfig, ScenarioConfig, TouchdownConfig
+from rvhmpc.config.vehicle import ControlConfig, VehicleConfig
+from rvhmpc.errors import ConfigError
+
+__all__ = ["AXIS_DIMENSIONS", "SECTIONS", "Config"]
+
+#: (state, input) dimensions of the axes of eq. (11).
+AXIS_DIMENSIONS = {"x": (3, 1), "y": (3, 1), "z": (2, 1)}
+
+
+@dataclass(frozen=True)
+class Config:
+    """The whole configuration; ``axes`` maps "x", "y", "z" to the axis of eq. (11).
+
+    Change a field with :func:`dataclasses.replace` (``replace(cfg, mpc=replace(cfg.mpc, dN=2))``).
+    """
+
+    mpc: MPCConfig
+    tube: TubeConfig
+    axes: Mapping[str, AxisConfig]
+    vehicle: VehicleConfig
+    control: ControlConfig
+    deck: DeckConfig
+    ekf: EKFConfig
+    scenario: ScenarioConfig
+    touchdown: TouchdownConfig
+
+    def __post_init__(self) -> None:
+        if set(self.axes) != set(AXIS_DIMENSIONS):
+            raise ConfigError("axes: need exactly the tables [axes.x], [axes.y] and [axes.z]")
+        for name, ax in self.axes.items():
+            n, m = AXIS_DIMENSIONS[name]
+            if len(ax.Q) != n or len(ax.R) != m:
+                raise ConfigError(f"axes.{name}: Q needs {n} entries and R {m} (eq. 11)")
+
+
+#: TOML section name -> dataclass (the axes are handled separately).
+SECTIONS = {
+    "mpc": MPCConfig,
+    "tube": TubeConfig,
+    "vehicle": VehicleConfig,
+    "control": ControlConfig,
+    "deck": DeckConfig,
+    "ekf": EKFConfig,
+    "scenario": ScenarioConfig,
+    "touchdown": TouchdownConfig,
+}

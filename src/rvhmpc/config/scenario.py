@@ -1,0 +1,241 @@
+"""Configuration of a landing run: the deck and its estimator, the scenario, the success criteria."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from rvhmpc.errors import ConfigError
+
+__all__ = ["DECK_KINDS", "PLANTS", "TOUCHDOWN_EVENTS", "WIND_KINDS", "DeckConfig", "EKFConfig", "ScenarioConfig",
+           "TouchdownConfig"]
+
+DECK_KINDS = ("table_iii", "stewart_pitch", "sea_state", "static")
+PLANTS = ("rotorpy", "linear")
+WIND_KINDS = ("none", "constant", "sinusoid")
+TOUCHDOWN_EVENTS = ("contact", "arrival")
+
+@dataclass(frozen=True)
+class DeckConfig:
+    """Deck motion (Table III default)."""
+
+    kind: str
+    """"table_iii", "stewart_pitch" (hardware case), "sea_state" (multi-sine) or "static"."""
+    amplitude_scale: float
+    """Multiplier on every amplitude of the chosen motion."""
+    significant_height: float
+    """Sea state only: significant wave height [m]."""
+    peak_period: float
+    """Sea state only: spectral peak period [s]."""
+    roll_deg: float
+    """Static deck only: roll [deg]."""
+    pitch_deg: float
+    """Static deck only: pitch [deg]."""
+    seed: int
+    """Sea state only: seed of the random phases."""
+    use_ekf: bool
+    """Predict the deck with the EKF (True) or use the true future motion (False)."""
+    noise_position: float
+    """Standard deviation of the deck-position measurement noise [m] (motion capture: ~1 cm)."""
+    noise_angle: float
+    """Standard deviation of the deck-attitude measurement noise [rad]."""
+
+    def __post_init__(self) -> None:
+        if self.kind not in DECK_KINDS:
+            raise ConfigError(f"kind: must be one of {DECK_KINDS}, got {self.kind!r}")
+        if not (self.amplitude_scale >= 0 and math.isfinite(self.amplitude_scale)):
+            raise ConfigError("amplitude_scale: must be >= 0")
+        if not (self.noise_position >= 0 and self.noise_angle >= 0):
+            raise ConfigError("noise_position/noise_angle: standard deviations must be >= 0")
+        if self.significant_height < 0 or self.peak_period <= 0:
+            raise ConfigError("significant_height/peak_period: must be >= 0 / > 0")
+
+
+@dataclass(frozen=True)
+class EKFConfig:
+    """Tuning of the deck EKF (:class:`rvhmpc.platform.ekf.DeckEKF`). Position entries apply to x, y, z; angle entries to roll, pitch, yaw.
+
+    Attributes
+    ----------
+    position_std : float  [m]
+        Measurement noise standard deviation of each position coordinate.
+    angle_std : float  [rad]
+        Measurement noise standard deviation of each Euler angle.
+    position_accel_psd : float  [m^2/s^3]
+        Spectral density of the white acceleration noise on the position oscillators: the model error
+        of a non-sinusoidal motion. Larger values track irregular (sea-state) motion better and
+        predict pure sinusoids worse.
+    angle_accel_psd : float  [rad^2/s^3]
+        Same for the attitude oscillators.
+    position_mean_psd : float  [m^2/s]
+        Random-walk density of the position means c (drift of the vessel's mean position).
+    angle_mean_psd : float  [rad^2/s]
+        Random-walk density of the attitude means (heading changes).
+    frequency_psd : float  [rad^2/s^3]
+        Random-walk density of the oscillation frequencies omega.
+    initial_frequencies : tuple of float  [rad/s]
+        Prior means of omega, one per bank member (a single value gives a plain EKF).
+    initial_frequency_rel_std : float  [-]
+        Prior standard deviation of each member's omega, relative to its prior mean.
+    initial_position_amplitude : float  [m]
+        Prior standard deviation of the position mean and oscillation (splits the first measurement
+        into c and y).
+    initial_angle_amplitude : float  [rad]
+        Same for the angles.
+    min_frequency, max_frequency : float  [rad/s]
+        Clip range of the omega estimates (0 < min < max; contains ``initial_frequencies``).
+    likelihood_time_constant : float  [s]
+        Forgetting time constant tau of the member scores.
+    gate_chi2 : float  [-]
+        Mahalanobis gate on the 6-DOF innovation; 38.3 is the 1 - 1e-6 quantile of chi2(6).
+    gate_warmup : int
+        Accepted updates before the gate is armed (the prior is crude at start-up).
+    max_consecutive_outliers : int
+        Consecutive outliers after which the pose is re-initialised at the measurement (>= 1).
+    """
+
+    position_std: float
+    angle_std: float
+    position_accel_psd: float
+    angle_accel_psd: float
+    position_mean_psd: float
+    angle_mean_psd: float
+    frequency_psd: float
+    initial_frequencies: tuple[float, ...]
+    initial_frequency_rel_std: float
+    initial_position_amplitude: float
+    initial_angle_amplitude: float
+    min_frequency: float
+    max_frequency: float
+    likelihood_time_constant: float
+    gate_chi2: float
+    gate_warmup: int
+    max_consecutive_outliers: int
+
+    def __post_init__(self) -> None:
+        positive = (
+            "position_std",
+            "angle_std",
+            "initial_frequency_rel_std",
+            "initial_position_amplitude",
+            "initial_angle_amplitude",
+            "min_frequency",
+            "max_frequency",
+            "likelihood_time_constant",
+            "gate_chi2",
+        )
+        nonnegative = (
+            "position_accel_psd",
+            "angle_accel_psd",
+            "position_mean_psd",
+            "angle_mean_psd",
+            "frequency_psd",
+        )
+        for name in positive:
+            val = getattr(self, name)
+            if not (math.isfinite(val) and val > 0.0):
+                raise ConfigError(f"{name}: must be finite and > 0, got {val!r}")
+        for name in nonnegative:
+            val = getattr(self, name)
+            if not (math.isfinite(val) and val >= 0.0):
+                raise ConfigError(f"{name}: must be finite and >= 0, got {val!r}")
+        for name, low in (("gate_warmup", 0), ("max_consecutive_outliers", 1)):
+            val = getattr(self, name)
+            if isinstance(val, bool) or int(val) != val or val < low:
+                raise ConfigError(f"{name}: must be an integer >= {low}, got {val!r}")
+        if self.min_frequency >= self.max_frequency:
+            raise ConfigError(
+                f"max_frequency: must exceed min_frequency ({self.min_frequency}), got {self.max_frequency}"
+            )
+        freqs = tuple(float(f) for f in self.initial_frequencies)
+        if len(freqs) == 0:
+            raise ConfigError("initial_frequencies: needs at least one frequency")
+        if not all(math.isfinite(f) and self.min_frequency <= f <= self.max_frequency for f in freqs):
+            raise ConfigError(
+                f"initial_frequencies: each must lie in [min_frequency, max_frequency], got {freqs}"
+            )
+        object.__setattr__(self, "initial_frequencies", freqs)
+
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    """A landing run: where the vehicle starts, the plant, wind, limits."""
+
+    plant: str
+    """"rotorpy" (realistic quadrotor) or "linear" (the decoupled model with disturbances from W)."""
+    initial_offset: tuple[float, float, float]
+    """Initial hover position relative to the deck centre [m] (Table III: x in [2.5, 3], y in [-1, 0],
+    z = 2.5)."""
+    t_max: float
+    """Abort the run after this much simulated time [s]."""
+    wind: str
+    """"none", "constant" or "sinusoid" (RotorPy wind models)."""
+    wind_speed: tuple[float, float, float]
+    """Mean wind velocity (world) [m/s]; for "sinusoid" the amplitude per axis."""
+    wind_frequency: float
+    """Sinusoid wind frequency [Hz]."""
+    hover_time: float
+    """Position hold before the landing is enabled [s]: the disturbance estimate converges, as in the
+    paper's experiments where the vehicle is flown to a hover above the platform first."""
+    observe_time: float
+    """Deck observation by the EKF before the run starts [s] (the motion capture streams before the
+    vehicle is asked to land)."""
+    delay: str
+    """Computation delay: "none", "measured" (apply after the measured solve time) or a number of
+    seconds as a string, e.g. "0.02"."""
+    seed: int
+    """Seed of every random draw of the run."""
+
+    def __post_init__(self) -> None:
+        if self.plant not in PLANTS:
+            raise ConfigError(f"plant: must be one of {PLANTS}, got {self.plant!r}")
+        if self.wind not in WIND_KINDS:
+            raise ConfigError(f"wind: must be one of {WIND_KINDS}, got {self.wind!r}")
+        if not (0 <= self.hover_time <= 60):
+            raise ConfigError("hover_time: must be in [0, 60] s")
+        if not (0 <= self.observe_time <= 600):
+            raise ConfigError("observe_time: must be in [0, 600] s")
+        if not (self.t_max > 0 and math.isfinite(self.t_max)):
+            raise ConfigError("t_max: must be > 0")
+        if self.delay not in ("none", "measured"):
+            try:
+                d = float(self.delay)
+            except ValueError:
+                raise ConfigError(
+                    "delay: must be 'none', 'measured' or a number of seconds such as '0.02'"
+                ) from None
+            if not (0 <= d < 1):
+                raise ConfigError("delay: a fixed delay must be in [0, 1) s (it may exceed the period)")
+        if any(not math.isfinite(v) for v in self.initial_offset):
+            raise ConfigError("initial_offset: must be finite")
+
+
+@dataclass(frozen=True)
+class TouchdownConfig:
+    """Success criteria at touchdown (our definition; the paper reports accuracies of 0.14-0.17 m)."""
+
+    position: float
+    """Max horizontal offset of the centre of mass from the deck centre, in the deck plane [m]."""
+    normal_speed: float
+    """Max speed along the deck normal, relative to the deck [m/s]."""
+    tangential_speed: float
+    """Max speed along the deck plane, relative to the deck [m/s]."""
+    attitude_deg: float
+    """Max angle between the vehicle's thrust axis and the deck normal [deg]."""
+    event: str
+    """What ends a landing: "contact" (a landing-gear foot reaches the deck plane) or "arrival" (the
+    plan's arrival, N* = 1 executed: the paper's analytical simulations of Sec. V-A)."""
+
+    def __post_init__(self) -> None:
+        for name in ("position", "normal_speed", "tangential_speed", "attitude_deg"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ConfigError(f"{name}: a tolerance must be a positive finite number, got {v!r}")
+        if self.event not in TOUCHDOWN_EVENTS:
+            raise ConfigError(f"event: must be one of {TOUCHDOWN_EVENTS}, got {self.event!r}")
+
+    @property
+    def attitude(self) -> float:
+        """attitude_deg in [rad]."""
+        return math.radians(self.attitude_deg)

@@ -1,0 +1,248 @@
+"""What a landing leaves behind: one :class:`StepRecord` per control step, and the :class:`LandingResult`.
+
+Records are plain data (numbers, arrays, dicts), written by the pilot at every step, whether the run is a
+simulation (:func:`rvhmpc.experiments.simulate`) or a flight (:mod:`rvhmpc.bridge`), and they serialise to
+JSON (:meth:`StepRecord.to_dict`, :meth:`StepRecord.from_dict`) for flight logs and saved runs; the
+reports (:mod:`rvhmpc.report`) draw from them.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any, Mapping
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rvhmpc.config import Config, config_to_dict
+from rvhmpc.plants.touchdown import TouchdownReport
+from rvhmpc.tube.design import AxisTube
+
+__all__ = ["LandingOutcome", "LandingResult", "StepRecord"]
+
+
+class LandingOutcome(str, enum.Enum):
+    """How a landing run ended."""
+
+    LANDED = "landed"
+    """Touchdown within every tolerance of ``[touchdown]``."""
+    TOUCHDOWN_OUT_OF_TOLERANCE = "touchdown-out-of-tolerance"
+    """Touched the deck, but an error exceeded its tolerance (see ``reasons``)."""
+    TIMEOUT = "timeout"
+    """No touchdown within ``scenario.t_max``."""
+    INFEASIBLE_START = "infeasible-start"
+    """No horizon N <= N_max was feasible from the initial state (see ``message``)."""
+
+
+def _arr(v: Any) -> NDArray[np.float64]:
+    return np.asarray(v, dtype=float)
+
+
+@dataclass(frozen=True, eq=False)
+class StepRecord:
+    """What happened at one control step (for reports, logs and replays).
+
+    Attributes
+    ----------
+    t : float  [s]
+    phase : str
+        The pilot's phase ("hold", "landing", ...).
+    position, velocity, euler : (3,) ndarray  [m], [m/s], [rad]
+        The vehicle state the step saw.
+    x : dict of str -> ndarray
+        Axis states of eq. (11) used by the step.
+    ref : dict of str -> (N_max+1, n_i) ndarray
+        Reference r(k + j) per axis (empty when the MPC did not run).
+    z : dict of str -> (N+1, n_i) ndarray or None
+        Nominal plan of the chosen N per axis (None without a plan).
+    u : (3,) ndarray  [rad/s, rad/s, m/s^2]
+        Axis inputs (theta_dot, phi_dot, a_z).
+    thrust : float  [N]
+    body_rates : (3,) ndarray  [rad/s]
+    N : int
+        Chosen horizon (0 without a plan, or when the MPC did not run).
+    status : str
+        The MPC step's status ("optimal", "fallback-widened", "safe-input", ...) or the phase's ("hold").
+    guarantee : bool
+        Proposition 1 covers the step.
+    candidates : tuple of int
+    cost : dict of int -> float
+        gamma N + sum_i J_i per evaluated N (inf when infeasible).
+    solve_time : float  [s]
+    deck_position, deck_euler : (3,) ndarray
+        The pilot's deck estimate at t.
+    d_hat : (3,) ndarray  [m/s^2]
+        Disturbance estimate.
+    """
+
+    t: float
+    phase: str
+    position: NDArray[np.float64]
+    velocity: NDArray[np.float64]
+    euler: NDArray[np.float64]
+    x: dict[str, NDArray[np.float64]]
+    ref: dict[str, NDArray[np.float64]]
+    z: dict[str, NDArray[np.float64] | None]
+    u: NDArray[np.float64]
+    thrust: float
+    body_rates: NDArray[np.float64]
+    N: int
+    status: str
+    guarantee: bool
+    candidates: tuple[int, ...]
+    cost: dict[int, float]
+    solve_time: float
+    deck_position: NDArray[np.float64]
+    deck_euler: NDArray[np.float64]
+    d_hat: NDArray[np.float64]
+
+    @property
+    def J(self) -> float:
+        """gamma N* + sum_i J_i at the chosen horizon (inf without a plan)."""
+        return self.cost.get(self.N, math.inf)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form (arrays as lists, inf as the string "inf", dict keys as strings)."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            out[f.name] = _plain(getattr(self, f.name))
+        return out
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> StepRecord:
+        """Inverse of :meth:`to_dict`."""
+        return cls(
+            t=float(d["t"]),
+            phase=str(d["phase"]),
+            position=_arr(d["position"]),
+            velocity=_arr(d["velocity"]),
+            euler=_arr(d["euler"]),
+            x={k: _arr(v) for k, v in d["x"].items()},
+            ref={k: _arr(v) for k, v in d["ref"].items()},
+            z={k: None if v is None else _arr(v) for k, v in d["z"].items()},
+            u=_arr(d["u"]),
+            thrust=float(d["thrust"]),
+            body_rates=_arr(d["body_rates"]),
+            N=int(d["N"]),
+            status=str(d["status"]),
+            guarantee=bool(d["guarantee"]),
+            candidates=tuple(int(c) for c in d["candidates"]),
+            cost={int(k): _num(v) for k, v in d["cost"].items()},
+            solve_time=float(d["solve_time"]),
+            deck_position=_arr(d["deck_position"]),
+            deck_euler=_arr(d["deck_euler"]),
+            d_hat=_arr(d["d_hat"]),
+        )
+
+
+def _num(v: Any) -> float:
+    if v == "inf":
+        return math.inf
+    if v == "-inf":
+        return -math.inf
+    return float(v)
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, np.ndarray):
+        return _plain(v.tolist())
+    if isinstance(v, dict):
+        return {str(k): _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, (np.floating, np.integer, np.bool_)):
+        return _plain(v.item())
+    if isinstance(v, float) and math.isinf(v):
+        return "inf" if v > 0 else "-inf"
+    if isinstance(v, float) and math.isnan(v):
+        return None
+    return v
+
+
+@dataclass(frozen=True, eq=False)
+class LandingResult:
+    """One landing run (simulated or flown).
+
+    Attributes
+    ----------
+    outcome : LandingOutcome
+    success : bool
+    touchdown : TouchdownReport or None
+    reasons : tuple of str
+        Failed tolerance criteria, or why the run could not start.
+    records : tuple of StepRecord
+        Every control step the pilot made (the hold before the landing included).
+    message : str
+    config : Config
+    tubes : mapping of str -> AxisTube
+    trajectory : (k, 10) ndarray
+        Fine-grained samples [t, vehicle position (3), deck position (3), deck Euler angles (3)]; in a
+        simulation the deck is the true one, in a flight the estimate.
+    """
+
+    outcome: LandingOutcome
+    success: bool
+    touchdown: TouchdownReport | None
+    reasons: tuple[str, ...]
+    records: tuple[StepRecord, ...]
+    message: str
+    config: Config
+    tubes: Mapping[str, AxisTube]
+    trajectory: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 10)))
+
+    @property
+    def steps(self) -> tuple[StepRecord, ...]:
+        """The landing's control steps (the records after the hold)."""
+        return tuple(r for r in self.records if r.phase != "hold")
+
+    @property
+    def cumulative_cost(self) -> float:
+        """Sum over the landing's steps of gamma N* + sum_i J_i at the chosen horizon (the paper's "total
+        cost"); steps without a plan add nothing."""
+        return float(sum(r.J for r in self.steps if math.isfinite(r.J)))
+
+    @property
+    def solve_times(self) -> NDArray[np.float64]:
+        """(k,) solve time of every landing step [s]."""
+        return np.array([s.solve_time for s in self.steps])
+
+    @property
+    def horizons(self) -> NDArray[np.int64]:
+        """(k,) chosen horizon of every landing step."""
+        return np.array([s.N for s in self.steps], dtype=int)
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready summary."""
+        st = self.solve_times * 1e3
+        td = self.touchdown
+        steps = self.steps
+        return {
+            "outcome": self.outcome.value,
+            "success": self.success,
+            "reasons": list(self.reasons),
+            "message": self.message,
+            "plant": self.config.scenario.plant,
+            "dN": "all" if self.config.mpc.dN is None else self.config.mpc.dN,
+            "solver": self.config.mpc.solver,
+            "touchdown": None
+            if td is None
+            else {
+                "time_s": td.time,
+                "position_error_m": td.position_error,
+                "normal_speed_mps": td.normal_speed,
+                "tangential_speed_mps": td.tangential_speed,
+                "attitude_error_deg": math.degrees(td.attitude_error),
+            },
+            "cumulative_cost": self.cumulative_cost,
+            "steps": len(steps),
+            "horizons": self.horizons.tolist(),
+            "fallback_steps": sum(s.status != "optimal" for s in steps),
+            "solve_time_ms": {
+                "median": float(np.median(st)) if len(st) else None,
+                "p99": float(np.percentile(st, 99)) if len(st) else None,
+                "max": float(np.max(st)) if len(st) else None,
+            },
+            "config": _plain(config_to_dict(self.config)),
+        }
