@@ -36,7 +36,7 @@ def _rates(deck, t: float) -> np.ndarray:
 def _decks():
     rng = np.random.default_rng(7)
     yield table_iii_deck(phase=rng.uniform(0, 2 * np.pi, 6), offset=[1.0, -2.0, 0.5])
-    yield stewart_pitch_deck(phase=0.4)
+    yield stewart_pitch_deck(15.0, 7.0, phase=0.4)
     yield PeriodicDeck(
         amplitude=rng.uniform(0, 0.5, 6),
         frequency=rng.uniform(0, 2, 6),
@@ -90,7 +90,7 @@ def test_table_iii_values():
 
 
 def test_stewart_pitch_period_and_amplitude():
-    deck = stewart_pitch_deck()
+    deck = stewart_pitch_deck(15.0, 7.0)
     assert deck.period[4] == pytest.approx(7.0)
     for t in (0.0, 1.1, 3.3, 5.2):
         np.testing.assert_allclose(_pose(deck, t + 7.0), _pose(deck, t), atol=1e-12)

@@ -12,7 +12,7 @@ from rvhmpc.errors import ConfigError
 from rvhmpc.platform.deck import PeriodicDeck, table_iii_deck
 from rvhmpc.platform.ekf import DeckEKF, EKFConfig, UpdateStatus, wrap_angle
 
-BASE = load_config().ekf  # the packaged default [ekf]
+BASE = dataclasses.replace(load_config().ekf, position_std=0.01, angle_std=0.01)  # [ekf], noise resolved
 
 
 def _ekf(config: EKFConfig = BASE) -> DeckEKF:

@@ -133,11 +133,21 @@ def test_unreachable_deck_amplitude_is_refused(cfg, tubes):
         run_landing(c, tubes)
 
 
-def test_infeasible_initial_state_is_reported(cfg, tubes):
-    c = dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, plant="linear"))
+def test_never_feasible_is_its_own_outcome(cfg, tubes):
+    """From 8 m the approach (1.5 m/s) cannot bring the state into the feasible set before a 2 s t_max."""
+    c = dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, plant="linear", hover_time=0.0,
+                                                              t_max=2.0))
     res = run_landing(c, tubes, initial_offset=np.array([8.0, 0.0, 2.5]))
-    assert res.outcome is LandingOutcome.INFEASIBLE_START and not res.success
-    assert "initial state infeasible" in res.message and "'x'" in res.message
+    assert res.outcome is LandingOutcome.NEVER_FEASIBLE and not res.success and res.time_to_commit is None
+    assert "never feasible" in res.message and all(r.phase == "approach" for r in res.records)
+
+
+def test_approach_commits_from_far_away(cfg, tubes):
+    """From 3.5 m lateral (beyond the 2.93 m of Sec. V-B) the vehicle approaches, commits, and lands."""
+    c = dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, plant="linear", hover_time=0.0))
+    res = run_landing(c, tubes, initial_offset=np.array([3.5, 0.0, 2.0]))
+    assert res.records[0].phase == "approach" and res.time_to_commit > 0
+    assert res.success, res.message
 
 
 def test_unknown_plant_is_a_usage_error(tmp_path, capsys):

@@ -37,7 +37,33 @@ def _vehicle(position, velocity=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0), t: float
 
 @pytest.fixture
 def detector() -> TouchdownDetector:
-    return TouchdownDetector.from_config(CFG)
+    """The configured feet on an unbounded deck plane (the plane geometry; the surface is tested below)."""
+    return TouchdownDetector(CFG.vehicle.foot_points)
+
+
+class TestDeckSurface:
+    """A contact counts on the deck surface of ``deck.size``; on its edge it is a miss; beyond, none."""
+
+    def test_on_the_surface(self) -> None:
+        det = TouchdownDetector.from_config(CFG)  # 1.0 m x 1.0 m deck
+        report = det.check(_vehicle([0.2, -0.1, 0.19]), _deck())
+        assert report is not None and report.on_deck
+        assert TouchdownCriterion.OFF_DECK not in report.reasons(TOL)
+
+    def test_edge_strike_is_a_miss(self) -> None:
+        det = TouchdownDetector.from_config(CFG)
+        # feet at x = 0.65 and 0.95, 0.10 m below the plane: the inner ones 0.15 m beyond the edge (|x| <= 0.5),
+        # within the edge margin: the vehicle came down on the deck's edge
+        report = det.check(_vehicle([0.80, 0.0, 0.10]), _deck())
+        assert report is not None and not report.on_deck
+        assert report.reasons(TOL)[0] is TouchdownCriterion.OFF_DECK
+
+    def test_beside_the_deck_is_no_contact(self) -> None:
+        det = TouchdownDetector.from_config(CFG)
+        # 2 m beside a tilted deck, below the extension of its plane: no contact with the deck at all
+        assert det.check(_vehicle([-2.0, 0.0, 0.10]), _deck(euler=(0.0, math.radians(12.0), 0.0))) is None
+        assert TouchdownDetector(CFG.vehicle.foot_points).check(
+            _vehicle([-2.0, 0.0, 0.10]), _deck(euler=(0.0, math.radians(12.0), 0.0))) is not None
 
 
 class TestDetection:
@@ -176,7 +202,7 @@ class TestTolerances:
         assert report.evaluate(dataclasses.replace(TOL, attitude_deg=math.degrees(0.1)))
         strict = dataclasses.replace(TOL, position=0.05, normal_speed=0.3, tangential_speed=0.1,
                                      attitude_deg=math.degrees(0.01))
-        assert report.reasons(strict) == list(TouchdownCriterion)
+        assert report.reasons(strict) == [c for c in TouchdownCriterion if c is not TouchdownCriterion.OFF_DECK]
 
     def test_validation(self) -> None:
         with pytest.raises(ValueError, match="normal_speed"):

@@ -19,6 +19,7 @@ __all__ = [
     "axis_from_tilt",
     "body_rates_to_euler_rates",
     "euler_rates_to_body_rates",
+    "euler_from_thrust_axis",
     "euler_to_matrix",
     "normal_rate",
     "tilt_from_axis",
@@ -194,3 +195,24 @@ def normal_rate(euler: ArrayLike, euler_rate: ArrayLike) -> NDArray[np.float64]:
     rz = np.array([[cp, -sp, 0.0], [sp, cp, 0.0], [0.0, 0.0, 1.0]])
     drz = np.array([[-sp, -cp, 0.0], [cp, -sp, 0.0], [0.0, 0.0, 0.0]]) * dpsi
     return rz @ db + drz @ b
+
+
+def euler_from_thrust_axis(b3: ArrayLike, psi: float) -> tuple[float, float, float]:
+    """Euler angles (roll, pitch, yaw) of the attitude with thrust axis ``b3`` (world) and heading ``psi``.
+
+    With R = Rz(psi) Ry(theta) Rx(phi), the thrust axis seen in the yawed frame, Rz(-psi) b3, has the
+    yaw-free tilt of :func:`tilt_from_axis`: theta = atan2(b_x, b_z), phi = asin(-b_y).
+
+    Parameters
+    ----------
+    b3 : (3,) array_like  [-]
+        Thrust axis direction (normalised internally).
+    psi : float  [rad]
+    """
+    b = np.asarray(b3, dtype=float)
+    b = b / np.linalg.norm(b)
+    c, s_ = math.cos(psi), math.sin(psi)
+    bx, by = c * b[0] + s_ * b[1], -s_ * b[0] + c * b[1]  # Rz(-psi) b3
+    pitch = math.atan2(bx, b[2])
+    roll = math.asin(float(np.clip(-by, -1.0, 1.0)))
+    return roll, pitch, float(psi)

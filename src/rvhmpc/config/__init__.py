@@ -21,13 +21,13 @@ from rvhmpc.config.scenario import (
     DECK_KINDS,
     PLANTS,
     TOUCHDOWN_EVENTS,
-    WIND_KINDS,
     DeckConfig,
     EKFConfig,
     ScenarioConfig,
     TouchdownConfig,
+    WindConfig,
 )
-from rvhmpc.config.vehicle import TILT_MODELS, ControlConfig, VehicleConfig
+from rvhmpc.config.vehicle import TILT_MODELS, ControlConfig, MissionConfig, VehicleConfig
 
 __all__ = [
     "AXIS_DIMENSIONS",
@@ -39,17 +39,18 @@ __all__ = [
     "SOLVERS",
     "TILT_MODELS",
     "TOUCHDOWN_EVENTS",
-    "WIND_KINDS",
     "AxisConfig",
     "Config",
     "ControlConfig",
     "DeckConfig",
     "EKFConfig",
     "MPCConfig",
+    "MissionConfig",
     "ScenarioConfig",
     "TouchdownConfig",
     "TubeConfig",
     "VehicleConfig",
+    "WindConfig",
     "config_to_dict",
     "default_config_text",
     "dump_config",

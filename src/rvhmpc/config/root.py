@@ -6,8 +6,8 @@ from dataclasses import dataclass
 from typing import Mapping
 
 from rvhmpc.config.design import AxisConfig, MPCConfig, TubeConfig
-from rvhmpc.config.scenario import DeckConfig, EKFConfig, ScenarioConfig, TouchdownConfig
-from rvhmpc.config.vehicle import ControlConfig, VehicleConfig
+from rvhmpc.config.scenario import DeckConfig, EKFConfig, ScenarioConfig, TouchdownConfig, WindConfig
+from rvhmpc.config.vehicle import ControlConfig, MissionConfig, VehicleConfig
 from rvhmpc.errors import ConfigError
 
 __all__ = ["AXIS_DIMENSIONS", "SECTIONS", "Config"]
@@ -28,8 +28,10 @@ class Config:
     axes: Mapping[str, AxisConfig]
     vehicle: VehicleConfig
     control: ControlConfig
+    mission: MissionConfig
     deck: DeckConfig
     ekf: EKFConfig
+    wind: WindConfig
     scenario: ScenarioConfig
     touchdown: TouchdownConfig
 
@@ -48,8 +50,10 @@ SECTIONS = {
     "tube": TubeConfig,
     "vehicle": VehicleConfig,
     "control": ControlConfig,
+    "mission": MissionConfig,
     "deck": DeckConfig,
     "ekf": EKFConfig,
+    "wind": WindConfig,
     "scenario": ScenarioConfig,
     "touchdown": TouchdownConfig,
 }

@@ -3,26 +3,32 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from rvhmpc.errors import ConfigError
 
-__all__ = ["DECK_KINDS", "PLANTS", "TOUCHDOWN_EVENTS", "WIND_KINDS", "DeckConfig", "EKFConfig", "ScenarioConfig",
-           "TouchdownConfig"]
+__all__ = ["DECK_KINDS", "PLANTS", "TOUCHDOWN_EVENTS", "DeckConfig", "EKFConfig", "ScenarioConfig",
+           "TouchdownConfig", "WindConfig"]
 
 DECK_KINDS = ("table_iii", "stewart_pitch", "sea_state", "static")
 PLANTS = ("rotorpy", "linear")
-WIND_KINDS = ("none", "constant", "sinusoid")
 TOUCHDOWN_EVENTS = ("contact", "arrival")
 
 @dataclass(frozen=True)
 class DeckConfig:
-    """Deck motion (Table III default)."""
+    """The deck: its motion, its size and how it is measured (Table III by default)."""
 
     kind: str
-    """"table_iii", "stewart_pitch" (hardware case), "sea_state" (multi-sine) or "static"."""
+    """"table_iii" (Table III), "stewart_pitch" (the hardware case), "sea_state" (multi-sine) or "static"."""
     amplitude_scale: float
     """Multiplier on every amplitude of the chosen motion."""
+    phase: float | None = field(metadata={"none": "random"})
+    """Phase of the motion [rad], added to every degree of freedom's sinusoid; "random" draws each
+    degree of freedom's phase uniformly in [0, 2 pi) from the run's seed (``scenario.seed``)."""
+    stewart_pitch_deg: float
+    """Stewart platform: amplitude of the harmonic pitch [deg] (the paper's hardware: 15)."""
+    stewart_period: float
+    """Stewart platform: period of the pitch [s] (the paper's hardware: 7)."""
     significant_height: float
     """Sea state only: significant wave height [m]."""
     peak_period: float
@@ -32,7 +38,10 @@ class DeckConfig:
     pitch_deg: float
     """Static deck only: pitch [deg]."""
     seed: int
-    """Sea state only: seed of the random phases."""
+    """Sea state only: seed of the random wave components."""
+    size: tuple[float, float]
+    """Length and width of the deck surface [m] (deck x, y): a foot that reaches the deck plane outside
+    it is a miss, not a landing."""
     use_ekf: bool
     """Predict the deck with the EKF (True) or use the true future motion (False)."""
     noise_position: float
@@ -44,23 +53,79 @@ class DeckConfig:
         if self.kind not in DECK_KINDS:
             raise ConfigError(f"kind: must be one of {DECK_KINDS}, got {self.kind!r}")
         if not (self.amplitude_scale >= 0 and math.isfinite(self.amplitude_scale)):
-            raise ConfigError("amplitude_scale: must be >= 0")
+            raise ConfigError(f"amplitude_scale: must be >= 0, got {self.amplitude_scale}")
+        if self.phase is not None and not math.isfinite(self.phase):
+            raise ConfigError(f"phase: must be a finite angle in rad or 'random', got {self.phase}")
+        if not (0 <= self.stewart_pitch_deg < 60):
+            raise ConfigError(f"stewart_pitch_deg: must be in [0, 60) deg, got {self.stewart_pitch_deg}")
+        if not (self.stewart_period > 0 and math.isfinite(self.stewart_period)):
+            raise ConfigError(f"stewart_period: must be a positive number of seconds, got {self.stewart_period}")
+        if not all(math.isfinite(v) and 0.1 <= v <= 100 for v in self.size):
+            raise ConfigError(f"size: length and width must be in [0.1, 100] m, got {list(self.size)}")
         if not (self.noise_position >= 0 and self.noise_angle >= 0):
             raise ConfigError("noise_position/noise_angle: standard deviations must be >= 0")
+        if not (math.isfinite(self.noise_position) and math.isfinite(self.noise_angle)):
+            raise ConfigError("noise_position/noise_angle: must be finite")
         if self.significant_height < 0 or self.peak_period <= 0:
             raise ConfigError("significant_height/peak_period: must be >= 0 / > 0")
 
 
 @dataclass(frozen=True)
+class WindConfig:
+    """Wind (world frame, RotorPy plant): a mean, a sinusoid, a 1 - cos gust and Dryden-style turbulence.
+
+    w(t) = mean + A sin(2 pi f t + phase) + G (1 - cos(2 pi (t - t_g) / T)) / 2 on [t_g, t_g + T] + u(t),
+    with t_g = ``gust_start`` after the landing is committed and u a seeded first-order Gauss-Markov
+    process per axis (the Dryden spectrum's low-order form) of standard deviation ``turbulence``.
+    """
+
+    mean: tuple[float, float, float]
+    """Mean wind velocity [m/s]."""
+    sinusoid_amplitude: tuple[float, float, float]
+    """Amplitude of the sinusoidal part per axis [m/s]."""
+    sinusoid_frequency: float
+    """Frequency of the sinusoidal part [Hz]."""
+    gust_amplitude: tuple[float, float, float]
+    """Peak of the 1 - cos gust per axis [m/s] (0 = no gust)."""
+    gust_start: float
+    """Start of the gust, after the landing is committed [s]."""
+    gust_duration: float
+    """Duration of the gust [s]."""
+    turbulence: float
+    """Intensity (standard deviation) of the turbulence per axis [m/s]; 0 = off."""
+    turbulence_length: float
+    """Turbulence scale length [m]; with the mean wind speed (at least 1 m/s) it sets the correlation
+    time L / V (Dryden's low-altitude model)."""
+
+    def __post_init__(self) -> None:
+        for name in ("mean", "sinusoid_amplitude", "gust_amplitude"):
+            if not all(math.isfinite(v) and abs(v) <= 30 for v in getattr(self, name)):
+                raise ConfigError(f"{name}: three finite speeds of at most 30 m/s, got {list(getattr(self, name))}")
+        if not (0 <= self.sinusoid_frequency <= 20):
+            raise ConfigError(f"sinusoid_frequency: must be in [0, 20] Hz, got {self.sinusoid_frequency}")
+        if not (self.gust_start >= 0 and math.isfinite(self.gust_start)):
+            raise ConfigError(f"gust_start: must be >= 0 s, got {self.gust_start}")
+        if not (self.gust_duration > 0 and math.isfinite(self.gust_duration)):
+            raise ConfigError(f"gust_duration: must be > 0 s, got {self.gust_duration}")
+        if not (0 <= self.turbulence <= 10):
+            raise ConfigError(f"turbulence: must be in [0, 10] m/s, got {self.turbulence}")
+        if not (self.turbulence_length > 0 and math.isfinite(self.turbulence_length)):
+            raise ConfigError(f"turbulence_length: must be > 0 m, got {self.turbulence_length}")
+
+
+@dataclass(frozen=True)
 class EKFConfig:
-    """Tuning of the deck EKF (:class:`rvhmpc.platform.ekf.DeckEKF`). Position entries apply to x, y, z; angle entries to roll, pitch, yaw.
+    """Tuning of the deck EKF (:class:`rvhmpc.platform.ekf.DeckEKF`).
+
+    Position entries apply to x, y, z; angle entries to roll, pitch, yaw.
 
     Attributes
     ----------
-    position_std : float  [m]
-        Measurement noise standard deviation of each position coordinate.
-    angle_std : float  [rad]
-        Measurement noise standard deviation of each Euler angle.
+    position_std : float or None  [m]
+        Measurement noise standard deviation of each position coordinate; None ("auto" in TOML) takes
+        the deck sensor's ``deck.noise_position`` (at least ``MIN_NOISE_STD``), so the gate scales with it.
+    angle_std : float or None  [rad]
+        Measurement noise standard deviation of each Euler angle; None ("auto") takes ``deck.noise_angle``.
     position_accel_psd : float  [m^2/s^3]
         Spectral density of the white acceleration noise on the position oscillators: the model error
         of a non-sinusoidal motion. Larger values track irregular (sea-state) motion better and
@@ -94,8 +159,8 @@ class EKFConfig:
         Consecutive outliers after which the pose is re-initialised at the measurement (>= 1).
     """
 
-    position_std: float
-    angle_std: float
+    position_std: float | None = field(metadata={"none": "auto"})
+    angle_std: float | None = field(metadata={"none": "auto"})
     position_accel_psd: float
     angle_accel_psd: float
     position_mean_psd: float
@@ -113,9 +178,11 @@ class EKFConfig:
     max_consecutive_outliers: int
 
     def __post_init__(self) -> None:
+        for name in ("position_std", "angle_std"):
+            val = getattr(self, name)
+            if val is not None and not (math.isfinite(val) and val > 0.0):
+                raise ConfigError(f"{name}: must be finite and > 0, or 'auto' (the deck's noise), got {val!r}")
         positive = (
-            "position_std",
-            "angle_std",
             "initial_frequency_rel_std",
             "initial_position_amplitude",
             "initial_angle_amplitude",
@@ -160,7 +227,7 @@ class EKFConfig:
 
 @dataclass(frozen=True)
 class ScenarioConfig:
-    """A landing run: where the vehicle starts, the plant, wind, limits."""
+    """A landing run: where the vehicle starts, the plant, limits, delays, the seed."""
 
     plant: str
     """"rotorpy" (realistic quadrotor) or "linear" (the decoupled model with disturbances from W)."""
@@ -169,12 +236,6 @@ class ScenarioConfig:
     z = 2.5)."""
     t_max: float
     """Abort the run after this much simulated time [s]."""
-    wind: str
-    """"none", "constant" or "sinusoid" (RotorPy wind models)."""
-    wind_speed: tuple[float, float, float]
-    """Mean wind velocity (world) [m/s]; for "sinusoid" the amplitude per axis."""
-    wind_frequency: float
-    """Sinusoid wind frequency [Hz]."""
     hover_time: float
     """Position hold before the landing is enabled [s]: the disturbance estimate converges, as in the
     paper's experiments where the vehicle is flown to a hover above the platform first."""
@@ -190,8 +251,6 @@ class ScenarioConfig:
     def __post_init__(self) -> None:
         if self.plant not in PLANTS:
             raise ConfigError(f"plant: must be one of {PLANTS}, got {self.plant!r}")
-        if self.wind not in WIND_KINDS:
-            raise ConfigError(f"wind: must be one of {WIND_KINDS}, got {self.wind!r}")
         if not (0 <= self.hover_time <= 60):
             raise ConfigError("hover_time: must be in [0, 60] s")
         if not (0 <= self.observe_time <= 600):

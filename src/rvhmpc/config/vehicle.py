@@ -21,9 +21,10 @@ from numpy.typing import NDArray
 from rvhmpc.constants import GRAVITY
 from rvhmpc.errors import ConfigError
 
-__all__ = ["TILT_MODELS", "ControlConfig", "VehicleConfig"]
+__all__ = ["TILT_MODELS", "ControlConfig", "MissionConfig", "VehicleConfig"]
 
 TILT_MODELS = ("hover", "flat")
+DESCENTS = ("normal", "none")
 
 
 def _positive(name: str, *values: float, allow_zero: bool = False) -> None:
@@ -188,6 +189,14 @@ class ControlConfig:
     """Time constant of the unknown-acceleration (wind) estimator [s]; 0 = off."""
     disturbance_max: float
     """Bound on each component of the disturbance estimate [m/s^2]."""
+    estimate_while_landing: bool
+    """Keep estimating during the landing (True), or freeze the estimate made while holding (v0.1)."""
+    disturbance_rate_max: float
+    """Bound on the change rate of the estimate [m/s^3]: each period's change enters the tilt states as a
+    tilt-rate disturbance Delta d / (g dt), which the tube's W must cover (docs/parameters.md)."""
+    delay_compensation: float
+    """Latency from the state measurement to the command taking effect that the controller predicts
+    over [s] (0 = none): the MPC starts from the state predicted at the time its command applies."""
     hold_kp: float
     """Position-hold gain [1/s^2] of the PD law used before the landing is enabled."""
     hold_kd: float
@@ -209,4 +218,34 @@ class ControlConfig:
         if not (0 <= self.rate_time_constant < 0.05):
             raise ConfigError("rate_time_constant: must be in [0, 0.05) s (below the control period)")
         _positive("disturbance_max", self.disturbance_max)
+        _positive("disturbance_rate_max", self.disturbance_rate_max)
+        if not (0 <= self.delay_compensation < 1):
+            raise ConfigError(f"delay_compensation: must be in [0, 1) s, got {self.delay_compensation}")
         _positive("hold_kp/hold_kd/hold_tilt_tau", self.hold_kp, self.hold_kd, self.hold_tilt_tau)
+
+
+@dataclass(frozen=True)
+class MissionConfig:
+    """The landing pilot's phases (see :mod:`rvhmpc.mission`): approach, commit, go-around."""
+
+    approach_height: float
+    """Height above the predicted deck centre that the approach heads for [m] (world z)."""
+    approach_speed: float
+    """Largest horizontal speed of the approach [m/s]."""
+    go_around_steps: int
+    """Consecutive landing steps with no feasible horizon (safe input) after which the pilot goes
+    around (back to the approach, then commits again); 0 = never."""
+    descent: str
+    """Reference of the final descent: "normal" (every candidate plan closes on the deck along its normal
+    at the landing speed over its time to go, :func:`rvhmpc.platform.reference.descent_slope`) or "none"
+    (the paper's: the reference sits on the deck at every stage)."""
+
+    def __post_init__(self) -> None:
+        if not (0.2 <= self.approach_height <= 10):
+            raise ConfigError(f"approach_height: must be in [0.2, 10] m, got {self.approach_height}")
+        if not (0.1 <= self.approach_speed <= 10):
+            raise ConfigError(f"approach_speed: must be in [0.1, 10] m/s, got {self.approach_speed}")
+        if self.descent not in DESCENTS:
+            raise ConfigError(f"descent: must be one of {DESCENTS}, got {self.descent!r}")
+        if isinstance(self.go_around_steps, bool) or self.go_around_steps < 0:
+            raise ConfigError(f"go_around_steps: must be an integer >= 0, got {self.go_around_steps}")

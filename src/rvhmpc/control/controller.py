@@ -118,18 +118,27 @@ class UAVController:
         self._a_z = float(u[2])
         return cmd
 
+    def update_estimate(self, vehicle: VehicleState) -> NDArray[np.float64]:
+        """One period's update of the disturbance estimate from ``vehicle`` (call once per control step,
+        before the command is computed); returns the estimate [m/s^2]."""
+        return self.estimator.update(vehicle.velocity, self._thrust_acc(vehicle))
+
     def hold_command(
         self,
         vehicle: VehicleState,
         p_hold: NDArray[np.float64],
         yaw: float,
         axis_states: Mapping[str, NDArray[np.float64]] | None = None,
+        v_hold: NDArray[np.float64] | None = None,
+        speed_max: float = np.inf,
     ) -> Command:
-        """Position hold (a PD law through the same command mapping); the disturbance estimate updates.
+        """Position hold (a PD law through the same command mapping), or tracking of a moving point.
 
-        The vehicle hovers where the landing is enabled, as in the paper's experiments; meanwhile the
-        disturbance estimate converges. u = (theta_dot, phi_dot, a_z) with a_des = -k_p e - k_d v, the tilt
-        states driven to a_des / g with the time constant ``control.hold_tilt_tau``.
+        The vehicle hovers where the landing is enabled, as in the paper's experiments (meanwhile the
+        disturbance estimate converges), or follows a point moving at ``v_hold`` (the approach). u =
+        (theta_dot, phi_dot, a_z) with a_des = -k_p e - k_d (v - v_hold), the tilt states driven to a_des / g
+        with the time constant ``control.hold_tilt_tau``; the horizontal position error is capped at
+        ``speed_max k_d / k_p``, so the closing speed settles at ``speed_max`` at most.
 
         Parameters
         ----------
@@ -138,13 +147,22 @@ class UAVController:
         yaw : float  [rad]
         axis_states : mapping, optional
             Exact axis states (a plant that is eq. 11 itself) instead of those derived from ``vehicle``.
+        v_hold : (3,) array_like  [m/s], optional
+            Velocity of the held point (default 0).
+        speed_max : float  [m/s]
+            Largest horizontal closing speed.
         """
         c = self.cfg.control
-        self.estimator.update(vehicle.velocity, self._thrust_acc(vehicle))
         x = self.axis_states(vehicle) if axis_states is None else dict(axis_states)
         self.last_axis_states = x
         e = np.asarray(vehicle.position, float) - np.asarray(p_hold, float)
+        cap = speed_max * c.hold_kd / c.hold_kp
+        norm = float(np.hypot(e[0], e[1]))
+        if norm > cap:
+            e[:2] *= cap / norm
         vel = np.asarray(vehicle.velocity, float)
+        if v_hold is not None:
+            vel = vel - np.asarray(v_hold, float)
         a_des = -c.hold_kp * e - c.hold_kd * vel
         theta_dot = (a_des[0] / GRAVITY - x["x"][2]) / c.hold_tilt_tau
         phi_dot = (-a_des[1] / GRAVITY - x["y"][2]) / c.hold_tilt_tau
@@ -168,6 +186,7 @@ class UAVController:
         vehicle: VehicleState,
         ref: LandingReference,
         axis_states: Mapping[str, NDArray[np.float64]] | None = None,
+        slope: Mapping[str, NDArray[np.float64]] | None = None,
     ) -> ControlOutput:
         """Compute the command for the current vehicle state and landing reference (eq. 3, 6, 13).
 
@@ -178,12 +197,14 @@ class UAVController:
             r(k + j), j = 0..N_max, with the deck tilt and yaw.
         axis_states : mapping, optional
             Exact axis states (a plant that is eq. 11 itself) instead of those derived from ``vehicle``.
+        slope : mapping of str -> ndarray, optional
+            Time-to-go reference offset per axis (:meth:`RobustVHMPC.step`); None: the paper's problem.
         """
         x = self.axis_states(vehicle) if axis_states is None else dict(axis_states)
         self.last_axis_states = x
         rx, ry = flat_tilt_reference(ref)
         r = {"x": rx, "y": ry, "z": ref.z}
-        res = self.mpc.step(x, r)
+        res = self.mpc.step(x, r) if slope is None else self.mpc.step(x, r, slope=slope)
         u = np.array([res.u["x"][0], res.u["y"][0], res.u["z"][0]])
         yaw_cmd = self.yaw_rate(vehicle, float(ref.yaw[0]), float(ref.yaw_rate[0]))
         cmd = self._command(u, x, vehicle, yaw_cmd)

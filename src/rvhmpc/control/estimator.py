@@ -6,8 +6,10 @@ low-pass filtered,
 
     d_k = (1 - alpha) d_{k-1} + alpha ((v_k - v_{k-1}) / dt - a_model),   alpha = dt / tau,
 
-and clipped to ``control.disturbance_max`` per component. The controller folds it in like the known drag
-(a feed-forward; see :mod:`rvhmpc.control`).
+with each period's change limited to ``control.disturbance_rate_max`` dt (the change enters the tilt states
+as a tilt-rate disturbance, which the tube's W must cover) and the estimate clipped to
+``control.disturbance_max`` per component. The controller folds it in like the known drag (a
+feed-forward; see :mod:`rvhmpc.control`).
 """
 
 from __future__ import annotations
@@ -34,20 +36,24 @@ class DisturbanceEstimator:
         Known linear drag rates (x, y, z) the model already explains.
     bound : float  [m/s^2]
         Bound on each component of the estimate.
+    rate_max : float  [m/s^3]
+        Bound on the change of each component per second (inf: none).
     """
 
-    def __init__(self, dt: float, tau: float, drag_rates: NDArray[np.float64], bound: float) -> None:
+    def __init__(self, dt: float, tau: float, drag_rates: NDArray[np.float64], bound: float,
+                 rate_max: float = np.inf) -> None:
         self.dt = float(dt)
         self.tau = float(tau)
         self.drag_rates = np.asarray(drag_rates, dtype=float)
         self.bound = float(bound)
+        self.step_max = float(rate_max) * self.dt
         self.reset()
 
     @classmethod
     def from_config(cls, cfg: Config) -> DisturbanceEstimator:
         c = cfg.control
         return cls(cfg.mpc.dt, c.disturbance_observer_tau, np.array([c.drag_rate, c.drag_rate, c.drag_rate_z]),
-                   c.disturbance_max)
+                   c.disturbance_max, c.disturbance_rate_max)
 
     def reset(self) -> None:
         """Forget the estimate and the last sample."""
@@ -76,6 +82,7 @@ class DisturbanceEstimator:
             a_model = 0.5 * (thrust_acc + acc_prev) - drag - np.array([0.0, 0.0, GRAVITY])
             alpha = min(1.0, self.dt / self.tau)
             resid = (vel - vel_prev) / self.dt - a_model
-            self.d_hat = np.clip((1 - alpha) * self.d_hat + alpha * resid, -self.bound, self.bound)
+            step = np.clip(alpha * (resid - self.d_hat), -self.step_max, self.step_max)
+            self.d_hat = np.clip(self.d_hat + step, -self.bound, self.bound)
         self._prev = (vel, thrust_acc)
         return self.d_hat

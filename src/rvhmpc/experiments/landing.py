@@ -8,6 +8,7 @@ for ``scenario.hover_time`` before the landing is engaged at t = 0.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from typing import Callable, Mapping
@@ -19,7 +20,7 @@ from rvhmpc.config import Config
 from rvhmpc.errors import ConfigError
 from rvhmpc.experiments.simulate import simulate
 from rvhmpc.mission import LandingPilot, LandingResult, PilotStep
-from rvhmpc.plants import LinearPlant, Plant, UniformBoxDisturbance
+from rvhmpc.plants import LinearPlant, Plant, UniformBoxDisturbance, WindField
 from rvhmpc.platform import (
     DeckMotion,
     motion_bounds,
@@ -33,20 +34,32 @@ from rvhmpc.tube import cached_tubes
 from rvhmpc.tube.design import AxisTube
 from rvhmpc.types import VehicleState
 
-__all__ = ["check_reachable", "delay_model", "make_deck", "make_plant", "run_landing", "start_state"]
+__all__ = ["START_CLEARANCE", "check_reachable", "delay_model", "make_deck", "make_plant", "run_landing",
+           "start_state"]
 
 log = logging.getLogger(__name__)
 
 
-def make_deck(cfg: Config) -> DeckMotion:
-    """The true deck motion of ``cfg.deck`` (deck centre at the origin)."""
+def make_deck(cfg: Config, rng: np.random.Generator | None = None) -> DeckMotion:
+    """The true deck motion of ``cfg.deck`` (deck centre at the origin).
+
+    ``deck.phase`` is added to every degree of freedom's sinusoid; "random" draws the six phases from
+    ``rng`` (the run's seed; required then).
+    """
     d = cfg.deck
+    if d.phase is None:
+        if rng is None:
+            raise ValueError("rng: deck.phase = 'random' needs the run's generator")
+        phase = rng.uniform(0.0, 2.0 * np.pi, 6)
+    else:
+        phase = np.full(6, d.phase)
     if d.kind == "table_iii":
-        deck = table_iii_deck()
+        deck = table_iii_deck(phase=phase)
     elif d.kind == "stewart_pitch":
-        deck = stewart_pitch_deck()
+        deck = stewart_pitch_deck(d.stewart_pitch_deg, d.stewart_period, phase=float(phase[4]))
     elif d.kind == "sea_state":
         deck = sea_state_deck(d.significant_height, d.peak_period, seed=d.seed)
+        deck = dataclasses.replace(deck, phase=deck.phase + phase[:, None])
     else:
         deck = static_deck(np.radians([d.roll_deg, d.pitch_deg, 0.0]))
     return deck.scaled(d.amplitude_scale) if d.amplitude_scale != 1.0 else deck
@@ -85,35 +98,51 @@ def check_reachable(cfg: Config, tubes: Mapping[str, AxisTube], deck: DeckMotion
             )
 
 
+#: Smallest clearance of the feet above the deck plane at the start [m].
+START_CLEARANCE = 0.05
+
+
 def start_state(cfg: Config, deck: DeckMotion, initial_offset: NDArray[np.float64] | None = None) -> VehicleState:
     """The initial hover: ``initial_offset`` (default ``scenario.initial_offset``) from the deck centre at
-    t = 0, with the deck's heading, at time -``scenario.hover_time``."""
+    t = 0, with the deck's heading, at time -``scenario.hover_time``.
+
+    Raises
+    ------
+    ConfigError
+        When the start is below or inside the deck: a foot within ``START_CLEARANCE`` of the deck plane
+        over the deck surface (or below the plane there) at the start time.
+    """
     offset = np.asarray(cfg.scenario.initial_offset if initial_offset is None else initial_offset, float)
     d0 = deck.state(0.0)
     n_hold = int(round(cfg.scenario.hover_time / cfg.mpc.dt))
-    return VehicleState.hover(np.asarray(d0.position) + offset, yaw=float(d0.euler[2]), t=-n_hold * cfg.mpc.dt)
+    start = VehicleState.hover(np.asarray(d0.position) + offset, yaw=float(d0.euler[2]), t=-n_hold * cfg.mpc.dt)
+    ds = deck.state(start.t)
+    feet = start.position + cfg.vehicle.foot_points @ start.rotation.T
+    rel = feet - np.asarray(ds.position)
+    clearance = rel @ ds.normal
+    over = np.all(np.abs((rel @ ds.rotation)[:, :2]) <= 0.5 * np.asarray(cfg.deck.size) + 0.5, axis=1)
+    if np.any(over & (clearance < START_CLEARANCE)):
+        raise ConfigError(
+            f"scenario.initial_offset: the start {offset.tolist()} m is below or inside the deck (a foot "
+            f"{float(clearance.min()):.2f} m from the deck plane at t = {start.t:.2f} s); start at least "
+            f"{START_CLEARANCE} m above the deck surface"
+        )
+    return start
 
 
-def make_plant(cfg: Config, start: VehicleState, rng: np.random.Generator) -> Plant:
+def make_plant(cfg: Config, start: VehicleState, rng: np.random.Generator, wind: WindField | None = None) -> Plant:
     """The plant of ``scenario.plant``, from ``cfg.vehicle``.
 
     "linear": eq. (11) with disturbance rates drawn uniformly from Box(w_max * tube.disturbance_scale) of
-    every axis, once per period (``rng``); "rotorpy": the X500 of ``cfg.vehicle`` with the wind of
-    ``scenario.wind``.
+    every axis, once per period (``rng``); "rotorpy": the X500 of ``cfg.vehicle`` in ``wind``.
     """
-    s = cfg.scenario
-    if s.plant == "linear":
+    if cfg.scenario.plant == "linear":
         bounds = [cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float) for a in ("x", "y", "z")]
         return LinearPlant.from_config(cfg, disturbance=UniformBoxDisturbance(bounds, rng), initial_state=start)
-    from rvhmpc.plants import RotorPyPlant, make_wind
+    from rvhmpc.plants import RotorPyPlant
 
-    if s.wind == "constant":
-        wind = make_wind("constant", velocity=s.wind_speed)
-    elif s.wind == "sinusoid":
-        wind = make_wind("sinusoid", amplitudes=s.wind_speed, frequencies=(s.wind_frequency,) * 3)
-    else:
-        wind = None
-    return RotorPyPlant.from_config(cfg, wind=wind, seed=s.seed, initial_state=start)
+    calm = wind is None or wind.calm
+    return RotorPyPlant.from_config(cfg, wind=None if calm else wind, seed=cfg.scenario.seed, initial_state=start)
 
 
 def delay_model(cfg: Config) -> Callable[[float], float] | None:
@@ -154,14 +183,15 @@ def run_landing(
     LandingResult
     """
     tubes = dict(tubes) if tubes is not None else cached_tubes(cfg)
-    deck = make_deck(cfg)
+    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(cfg.scenario.seed).spawn(3)]
+    deck = make_deck(cfg, streams[1])
     check_reachable(cfg, tubes, deck)
-    seeds = np.random.SeedSequence(cfg.scenario.seed).spawn(1)
     sensor = DeckSensor.from_config(cfg, deck, np.random.default_rng(cfg.scenario.seed))
     start = start_state(cfg, deck, initial_offset)
-    plant = make_plant(cfg, start, np.random.default_rng(seeds[0]))
+    wind = WindField(cfg.wind, streams[2])
+    plant = make_plant(cfg, start, streams[0], wind)
     if pilot is None:
         pilot = LandingPilot.from_config(cfg, tubes, deck)
     else:
         pilot.reset(deck)
-    return simulate(pilot, plant, deck, sensor, delay=delay_model(cfg), on_step=on_step)
+    return simulate(pilot, plant, deck, sensor, delay=delay_model(cfg), on_step=on_step, on_commit=wind.start_gust)

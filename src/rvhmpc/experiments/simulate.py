@@ -12,9 +12,10 @@ In the spirit of python-control's ``input_output_response``: the loop knows noth
    time, or a fixed value, possibly longer than a period) a command computed at t_k takes effect at
    t_k + delay and the previous one stays in force until then, as on an onboard computer (the paper's
    Table IV effect);
-4. touchdown ends the run: a landing-gear foot on the moving deck plane (``touchdown.event =
-   "contact"``, checked every ``TOUCHDOWN_CHECK_DT``), or the plan's arrival (``"arrival"``: the paper's
-   analytical simulations score the state where the N = 1 plan arrives).
+4. touchdown ends the run: a landing-gear foot on the moving deck surface (``touchdown.event =
+   "contact"``, checked every ``TOUCHDOWN_CHECK_DT``; a foot on the deck's edge is a miss), or the plan's
+   arrival (``"arrival"``: the paper's analytical simulations score the state where the N = 1 plan
+   arrives). A run that is never committed within ``scenario.t_max`` never became feasible.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from typing import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from rvhmpc.mission import LandingOutcome, LandingPilot, LandingResult, PilotStep
+from rvhmpc.mission import LandingOutcome, LandingPilot, LandingResult, Phase, PilotStep
 from rvhmpc.mpc.vhmpc import StepStatus
 from rvhmpc.plants.base import Plant
 from rvhmpc.plants.touchdown import TouchdownDetector, TouchdownReport
@@ -91,6 +92,7 @@ def simulate(
     *,
     delay: Callable[[float], float] | None = None,
     on_step: Callable[[PilotStep, VehicleState], None] | None = None,
+    on_commit: Callable[[float], None] | None = None,
 ) -> LandingResult:
     """Run one landing in closed loop (module docstring). Everything else comes from ``pilot.cfg``.
 
@@ -108,6 +110,8 @@ def simulate(
         Computation delay [s] as a function of the measured solve time [s]; default none.
     on_step : callable, optional
         Called after every control step with the pilot's step and the vehicle state (e.g. progress).
+    on_commit : callable, optional
+        Called with the time of the (first) commit (e.g. :meth:`rvhmpc.plants.WindField.start_gust`).
 
     Returns
     -------
@@ -131,12 +135,12 @@ def simulate(
         if k < -n_hold:
             continue
         if k == 0:
-            pilot.engage()
+            pilot.engage(t)
         step = pilot.step(t, run.vehicle, plant.exact_axis_states())
         if on_step is not None:
             on_step(step, run.vehicle)
-        if k == 0 and step.status is StepStatus.SAFE_INPUT:
-            return _infeasible_start(pilot, step, traj)
+        if step.committed and on_commit is not None and pilot.go_arounds == 0:
+            on_commit(t)
         if k < 0:  # holding: the command applies at once, for the whole period
             run.vehicle = plant.step(step.command, dt)
             run.active = step.command
@@ -155,7 +159,8 @@ def simulate(
 
 def _arrives(step: PilotStep) -> bool:
     """The plan executed this period was the N = 1 plan of the nominal window: it arrives now."""
-    return step.mpc is not None and step.mpc.N == 1 and step.mpc.status is StepStatus.OPTIMAL
+    return (step.phase is Phase.LANDING and step.mpc is not None and step.mpc.N == 1
+            and step.mpc.status is StepStatus.OPTIMAL)
 
 
 def _sample(traj: list[list[float]], vehicle: VehicleState, deck: DeckMotion) -> None:
@@ -181,33 +186,42 @@ def _traj_array(traj: list[list[float]]) -> NDArray[np.float64]:
     return np.array(traj) if traj else np.zeros((0, 10))
 
 
-def _infeasible_start(pilot: LandingPilot, step: PilotStep, traj) -> LandingResult:
-    res = step.mpc
+def _never_feasible_message(pilot: LandingPilot) -> str:
     cfg = pilot.cfg
-    infeasible_axes = [a for a in ("x", "y", "z") if all(math.isinf(res.axis_cost[a][N]) for N in res.evaluated)]
-    msg = (
-        f"initial state infeasible: no horizon N <= {cfg.mpc.N_max} ({cfg.mpc.N_max * cfg.mpc.dt:.2f} s) reaches "
-        f"the deck within the tightened constraints; infeasible for every N on axes {infeasible_axes}. Start "
-        "closer to the deck (paper Sec. V-B gives the feasible initial region) or raise N_max"
+    last = next((r for r in reversed(pilot.records) if r.phase == "approach"), None)
+    where = "" if last is None else (
+        f"; last approach state {np.round(last.position - last.deck_position, 2).tolist()} m from the deck"
     )
-    log.error(msg)
-    return LandingResult(LandingOutcome.INFEASIBLE_START, False, None, (msg,), tuple(pilot.records), msg, cfg,
-                         pilot.tubes, _traj_array(traj))
+    return (
+        f"never feasible: no horizon N <= {cfg.mpc.N_max} ({cfg.mpc.N_max * cfg.mpc.dt:.2f} s) reached the deck "
+        f"within the tightened constraints before t_max = {cfg.scenario.t_max} s{where}. Start closer (Sec. "
+        "V-B gives the feasible initial region), raise mpc.N_max or t_max, or check mission.approach_height"
+    )
 
 
 def _result(pilot: LandingPilot, run: _Run, traj) -> LandingResult:
     cfg = pilot.cfg
-    records = tuple(pilot.records)
+    common = dict(records=tuple(pilot.records), config=cfg, tubes=pilot.tubes, trajectory=_traj_array(traj),
+                  time_to_commit=pilot.time_to_commit, go_arounds=pilot.go_arounds)
     td = run.touchdown
     if td is None:
+        if pilot.t_commit is None:
+            msg = _never_feasible_message(pilot)
+            log.error(msg)
+            return LandingResult(LandingOutcome.NEVER_FEASIBLE, False, None, (msg,), message=msg, **common)
         msg = f"no touchdown within t_max = {cfg.scenario.t_max} s"
-        return LandingResult(LandingOutcome.TIMEOUT, False, None, (msg,), records, msg, cfg, pilot.tubes,
-                             _traj_array(traj))
+        return LandingResult(LandingOutcome.TIMEOUT, False, None, (msg,), message=msg, **common)
     reasons = tuple(r.value for r in td.reasons(cfg.touchdown))
-    outcome = LandingOutcome.TOUCHDOWN_OUT_OF_TOLERANCE if reasons else LandingOutcome.LANDED
+    if not td.on_deck:
+        outcome = LandingOutcome.MISSED_DECK
+    elif reasons:
+        outcome = LandingOutcome.TOUCHDOWN_OUT_OF_TOLERANCE
+    else:
+        outcome = LandingOutcome.LANDED
+    where = "on the deck" if td.on_deck else "ON THE DECK'S EDGE (a miss)"
     msg = (
-        f"touchdown at t = {td.time:.2f} s: position error {td.position_error:.3f} m, normal speed "
+        f"touchdown {where} at t = {td.time:.2f} s: position error {td.position_error:.3f} m, normal speed "
         f"{td.normal_speed:.2f} m/s, tangential {td.tangential_speed:.2f} m/s, attitude error "
         f"{math.degrees(td.attitude_error):.1f} deg"
     )
-    return LandingResult(outcome, not reasons, td, reasons, records, msg, cfg, pilot.tubes, _traj_array(traj))
+    return LandingResult(outcome, not reasons, td, reasons, message=msg, **common)

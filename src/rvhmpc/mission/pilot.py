@@ -5,12 +5,21 @@ One object, built from the configuration (:meth:`LandingPilot.from_config`), ser
 
 * :meth:`LandingPilot.observe` feeds a deck measurement to the deck predictor (the EKF of ``[ekf]``, or
   the true motion when ``deck.use_ekf = false``);
-* :meth:`LandingPilot.step` returns the command for the vehicle state at time t. In the phase ``HOLD``
-  the vehicle holds a position (as in the paper's experiments, where the vehicle hovers above the
-  platform before the controller is enabled; the disturbance estimate converges meanwhile); after
-  :meth:`LandingPilot.engage`, in ``LANDING``, every step predicts the deck N_max steps ahead, builds the
-  reference r(k + j) (deck + h_gear n, deck velocity + v_z,land n, the deck's tilt) and runs the robust
-  VH-MPC controller;
+* :meth:`LandingPilot.step` returns the command for the vehicle state at time t, by phase:
+
+  - ``HOLD``: the vehicle holds a position, as in the paper's experiments, where the vehicle hovers
+    above the platform before the controller is enabled; the disturbance estimate converges meanwhile;
+  - after :meth:`LandingPilot.engage`, ``APPROACH``: every step predicts the deck N_max steps ahead,
+    builds the reference r(k + j) (deck + h_gear n, deck velocity + v_z,land n, the deck's tilt) and asks
+    the robust VH-MPC for a first step (every horizon in [1, N_max]). While no horizon is feasible the
+    vehicle flies towards a point ``mission.approach_height`` above the predicted deck, moving with it,
+    at most ``mission.approach_speed`` fast, which brings the state into the feasible set of Sec. V-B;
+  - ``LANDING``: committed at the first feasible step (the time to commit is recorded). From here the
+    horizon search of eq. (7g) runs, Proposition 1 keeping the problem feasible while the disturbance
+    stays in W; after ``mission.go_around_steps`` consecutive steps with no feasible horizon at all the
+    pilot goes around (back to ``APPROACH``);
+* with ``control.delay_compensation`` > 0 each step plans from the state predicted at the time its
+  command takes effect (:mod:`rvhmpc.mission.latency`);
 * every step is recorded (:attr:`LandingPilot.records`), as do-mpc's ``mpc.data``.
 """
 
@@ -27,10 +36,11 @@ from numpy.typing import NDArray
 
 from rvhmpc.config import Config
 from rvhmpc.control import ControlOutput, UAVController
+from rvhmpc.mission.latency import LatencyPredictor
 from rvhmpc.mission.records import StepRecord
 from rvhmpc.mpc.vhmpc import StepResult, StepStatus
 from rvhmpc.platform.ekf import EKFUpdate
-from rvhmpc.platform.reference import landing_reference
+from rvhmpc.platform.reference import descent_slope, landing_reference
 from rvhmpc.platform.sensing import DeckPredictor, make_predictor
 from rvhmpc.platform.state import DeckMotion
 from rvhmpc.tube.design import AxisTube
@@ -46,8 +56,10 @@ class Phase(str, enum.Enum):
 
     HOLD = "hold"
     """Holding a position; the landing is not enabled yet (:meth:`LandingPilot.engage`)."""
+    APPROACH = "approach"
+    """Enabled, but no horizon is feasible yet: flying towards the deck until the landing is feasible."""
     LANDING = "landing"
-    """Robust VH-MPC landing on the predicted deck."""
+    """Committed: robust VH-MPC landing on the predicted deck."""
 
 
 @dataclass(frozen=True)
@@ -58,10 +70,13 @@ class PilotStep:
     ----------
     command : Command
     phase : Phase
+        The phase the command was computed in.
     record : StepRecord
     mpc : StepResult or None
         The MPC step (None in ``HOLD``).
     control : ControlOutput or None
+    committed : bool
+        This step committed the landing.
     """
 
     command: Command
@@ -69,6 +84,7 @@ class PilotStep:
     record: StepRecord
     mpc: StepResult | None = None
     control: ControlOutput | None = None
+    committed: bool = False
 
     @property
     def status(self) -> StepStatus | None:
@@ -77,19 +93,28 @@ class PilotStep:
 
 
 class LandingPilot:
-    """Deck predictor + landing reference + :class:`UAVController`, with a hold phase and a step log.
+    """Deck predictor + landing reference + :class:`UAVController`, with its phases and a step log.
 
     Parameters
     ----------
     cfg : Config
     controller : UAVController
     predictor : DeckPredictor
+
+    Attributes
+    ----------
+    phase : Phase
+    records : list of StepRecord
+    t_engaged, t_commit : float or None  [s]
+        When the landing was enabled, and when it was (last) committed.
+    go_arounds : int
     """
 
     def __init__(self, cfg: Config, controller: UAVController, predictor: DeckPredictor) -> None:
         self.cfg = cfg
         self.controller = controller
         self.predictor = predictor
+        self.latency = LatencyPredictor(cfg)
         self.records: list[StepRecord] = []
         self.reset()
 
@@ -113,6 +138,13 @@ class LandingPilot:
     def tubes(self) -> dict[str, AxisTube]:
         return self.controller.tubes
 
+    @property
+    def time_to_commit(self) -> float | None:
+        """Seconds from :meth:`engage` to the (last) commit, None before."""
+        if self.t_commit is None or self.t_engaged is None:
+            return None
+        return self.t_commit - self.t_engaged
+
     def reset(self, deck: DeckMotion | None = None) -> None:
         """Back to ``HOLD`` with an empty log, a fresh controller and predictor (a reset pilot gives the same
         landing as a new one). ``deck``: the new true motion of an ideal predictor (``deck.use_ekf = false``)."""
@@ -120,9 +152,14 @@ class LandingPilot:
         if deck is not None and hasattr(self.predictor, "deck"):
             self.predictor.deck = deck
         self.predictor.reset()
+        self.latency.reset()
         self.records.clear()
         self.phase = Phase.HOLD
         self._hold: tuple[NDArray[np.float64], float] | None = None
+        self.t_engaged: float | None = None
+        self.t_commit: float | None = None
+        self.go_arounds = 0
+        self._infeasible_run = 0
 
     # ------------------------------------------------------------------ inputs
     def observe(self, meas: DeckMeasurement) -> EKFUpdate | None:
@@ -134,11 +171,14 @@ class LandingPilot:
         vehicle)."""
         self._hold = (np.asarray(position, dtype=float).copy(), float(yaw))
 
-    def engage(self) -> None:
-        """Enable the landing: the next step runs the robust VH-MPC (the first one searches [1, N_max])."""
+    def engage(self, t: float | None = None) -> None:
+        """Enable the landing (at time ``t`` [s], for the time to commit): the next step asks the MPC for a
+        first step over [1, N_max] and commits if it is feasible, else approaches."""
         if self.phase is Phase.HOLD:
             log.info("landing engaged")
-        self.phase = Phase.LANDING
+            self.phase = Phase.APPROACH
+            self.t_engaged = t
+            self.controller.mpc.reset()
 
     # ------------------------------------------------------------------ the step
     def step(
@@ -154,9 +194,14 @@ class LandingPilot:
             Exact axis states of eq. (11) (:meth:`rvhmpc.plants.Plant.exact_axis_states`), if the plant has
             them.
         """
+        if self.phase is Phase.HOLD or self.cfg.control.estimate_while_landing:
+            self.controller.update_estimate(vehicle)
         if self.phase is Phase.HOLD:
-            return self._hold_step(t, vehicle, axis_states)
-        return self._landing_step(t, vehicle, axis_states)
+            out = self._hold_step(t, vehicle, axis_states)
+        else:
+            out = self._mpc_step(t, vehicle, axis_states)
+        self.latency.issued(t, out.command)
+        return out
 
     def _hold_step(self, t, vehicle, axis_states) -> PilotStep:
         if self._hold is None:
@@ -167,14 +212,37 @@ class LandingPilot:
         rec = self._record(t, Phase.HOLD, vehicle, ctl.last_axis_states, {}, {}, cmd, None, self._deck_now(t))
         return PilotStep(cmd, Phase.HOLD, rec)
 
-    def _landing_step(self, t, vehicle, axis_states) -> PilotStep:
-        cfg = self.cfg
-        predicted = self.predictor.predict(t, cfg.mpc.N_max)
+    def _mpc_step(self, t, vehicle, axis_states) -> PilotStep:
+        cfg, ctl = self.cfg, self.controller
+        x = ctl.axis_states(vehicle) if axis_states is None else dict(axis_states)
+        t_plan, v_plan, x_plan = self.latency.predict(t, vehicle, x, ctl.d_hat)
+        predicted = self.predictor.predict(t_plan, cfg.mpc.N_max)
         ref = landing_reference(predicted, cfg.mpc.v_z_land, cfg.vehicle.gear_height)
-        out = self.controller.step(vehicle, ref, axis_states)
+        slope = descent_slope(ref, cfg.mpc.dt) if cfg.mission.descent == "normal" else None
+        out = ctl.step(v_plan, ref, x_plan, slope)
         res = out.mpc
+        infeasible = res.status is StepStatus.SAFE_INPUT
+        committed = False
+        if self.phase is Phase.APPROACH and not infeasible:
+            self.phase, committed, self.t_commit = Phase.LANDING, True, t
+            log.info("landing committed at t = %.2f s (N* = %d)", t, res.N)
+        elif self.phase is Phase.LANDING:
+            self._infeasible_run = self._infeasible_run + 1 if infeasible else 0
+            go = cfg.mission.go_around_steps
+            if go and self._infeasible_run >= go:
+                log.warning("no feasible horizon for %d steps: going around", self._infeasible_run)
+                self.phase, self._infeasible_run = Phase.APPROACH, 0
+                self.go_arounds += 1
+        if self.phase is Phase.APPROACH:  # not (or no longer) committed: fly the approach instead
+            ctl.mpc.reset()
+            deck = predicted[0]
+            target = np.asarray(deck.position) + np.array([0.0, 0.0, cfg.mission.approach_height])
+            cmd = ctl.hold_command(vehicle, target, float(ref.yaw[0]), axis_states, np.asarray(deck.velocity),
+                                   cfg.mission.approach_speed)
+            rec = self._record(t, Phase.APPROACH, vehicle, out.x, out.ref, res.z, cmd, res, deck)
+            return PilotStep(cmd, Phase.APPROACH, rec, res, out)
         rec = self._record(t, Phase.LANDING, vehicle, out.x, out.ref, res.z, out.command, res, predicted[0])
-        return PilotStep(out.command, Phase.LANDING, rec, res, out)
+        return PilotStep(out.command, Phase.LANDING, rec, res, out, committed)
 
     def _deck_now(self, t: float) -> DeckState | None:
         try:

@@ -32,8 +32,10 @@ class LandingOutcome(str, enum.Enum):
     """Touched the deck, but an error exceeded its tolerance (see ``reasons``)."""
     TIMEOUT = "timeout"
     """No touchdown within ``scenario.t_max``."""
-    INFEASIBLE_START = "infeasible-start"
-    """No horizon N <= N_max was feasible from the initial state (see ``message``)."""
+    MISSED_DECK = "missed-deck"
+    """A foot struck the deck outside its surface (``deck.size``): a miss."""
+    NEVER_FEASIBLE = "never-feasible"
+    """The approach never reached a state from which a landing was feasible within ``scenario.t_max``."""
 
 
 def _arr(v: Any) -> NDArray[np.float64]:
@@ -180,6 +182,10 @@ class LandingResult:
     trajectory : (k, 10) ndarray
         Fine-grained samples [t, vehicle position (3), deck position (3), deck Euler angles (3)]; in a
         simulation the deck is the true one, in a flight the estimate.
+    time_to_commit : float or None  [s]
+        From enabling the landing to committing to it (None: never committed).
+    go_arounds : int
+        Times the pilot went back to the approach after committing.
     """
 
     outcome: LandingOutcome
@@ -191,11 +197,13 @@ class LandingResult:
     config: Config
     tubes: Mapping[str, AxisTube]
     trajectory: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 10)))
+    time_to_commit: float | None = None
+    go_arounds: int = 0
 
     @property
     def steps(self) -> tuple[StepRecord, ...]:
-        """The landing's control steps (the records after the hold)."""
-        return tuple(r for r in self.records if r.phase != "hold")
+        """The landing's control steps (committed; the hold and the approach excluded)."""
+        return tuple(r for r in self.records if r.phase == "landing")
 
     @property
     def cumulative_cost(self) -> float:
@@ -236,6 +244,8 @@ class LandingResult:
                 "attitude_error_deg": math.degrees(td.attitude_error),
             },
             "cumulative_cost": self.cumulative_cost,
+            "time_to_commit_s": self.time_to_commit,
+            "go_arounds": self.go_arounds,
             "steps": len(steps),
             "horizons": self.horizons.tolist(),
             "fallback_steps": sum(s.status != "optimal" for s in steps),

@@ -231,10 +231,20 @@ class RobustVHMPC:
             return {next(iter(self.qps)): np.asarray(value, float)}
         raise ValueError(f"{what}: give a mapping axis -> array for a multi-axis controller")
 
-    def _solve(self, x, r, horizons) -> dict[str, list[HorizonSolution]]:
-        return {name: self.solvers[name].solve(x[name], r[name], horizons) for name in self.qps}
+    def _solve(self, x, r, horizons, slope=None) -> dict[str, list[HorizonSolution]]:
+        if slope is None:
+            return {name: self.solvers[name].solve(x[name], r[name], horizons) for name in self.qps}
+        # Time-to-go offset r^N_j = r_j + (N - j) s_j: one reference per horizon (interim path; the
+        # compiled step solves them together).
+        out: dict[str, list[HorizonSolution]] = {name: [] for name in self.qps}
+        for N in horizons:
+            w = np.maximum(N - np.arange(self.N_max + 1), 0)[:, None]
+            for name in self.qps:
+                rN = r[name][: self.N_max + 1] + w * slope[name][: self.N_max + 1]
+                out[name] += self.solvers[name].solve(x[name], rN, [N])
+        return out
 
-    def step(self, x, r) -> StepResult:
+    def step(self, x, r, slope=None) -> StepResult:
         """One control step.
 
         Parameters
@@ -252,7 +262,8 @@ class RobustVHMPC:
         xm, rm = self._as_map(x, "x"), self._as_map(r, "r")
         target_reached = self.N_prev == 1
         window = candidate_horizons(self.N_prev, self.dN, self.N_max)
-        sols = self._solve(xm, rm, window)
+        sm = None if slope is None else self._as_map(slope, "slope")
+        sols = self._solve(xm, rm, window, sm)
         evaluated = list(window)
         fallback = False
         tables = self._tables(sols)
@@ -262,7 +273,7 @@ class RobustVHMPC:
             fallback = True
             new = [N for N in (lo - 1, hi + 1) if 1 <= N <= self.N_max]
             lo, hi = max(1, lo - 1), min(self.N_max, hi + 1)
-            more = self._solve(xm, rm, new)
+            more = self._solve(xm, rm, new, sm)
             for name in sols:
                 sols[name].extend(more[name])
             evaluated.extend(new)

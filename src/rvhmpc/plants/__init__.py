@@ -28,6 +28,7 @@ from rvhmpc.plants.touchdown import (
     deck_angular_velocity,
 )
 from rvhmpc.plants.vehicle import rotorpy_params
+from rvhmpc.plants.wind import WindField
 
 __all__ = [
     "Command",
@@ -40,6 +41,7 @@ __all__ = [
     "TouchdownReport",
     "UniformBoxDisturbance",
     "VehicleState",
+    "WindField",
     "WindKind",
     "body_rates_to_euler_rates",
     "deck_angular_velocity",

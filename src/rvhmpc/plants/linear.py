@@ -40,6 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 from rvhmpc.config import Config
 from rvhmpc.constants import GRAVITY
 from rvhmpc.models import AXES, ContinuousLTI, axis_model, zoh
+from rvhmpc.rotations import euler_from_thrust_axis
 from rvhmpc.types import Command, VehicleState
 
 __all__ = [
@@ -99,17 +100,11 @@ def flat_tilt_attitude(theta: float, phi: float, psi: float) -> tuple[float, flo
     """Euler angles (roll, pitch, yaw) of the attitude the model's tilt states stand for.
 
     Eq. (11) says v_x_dot = g theta, v_y_dot = -g phi: the tilt states are horizontal accelerations over
-    g (the flat sense of :mod:`rvhmpc.control.architecture`). At zero vertical acceleration the thrust
-    axis is then b3 = [theta, -phi, 1] / |.| in the world frame; with heading psi the Euler angles are the
-    tilt of Rz(-psi) b3. For small angles this is (phi, theta, psi).
+    g (the flat sense of :mod:`rvhmpc.control`). At zero vertical acceleration the thrust axis is then
+    b3 = [theta, -phi, 1] / |.| in the world frame (:func:`rvhmpc.rotations.euler_from_thrust_axis`).
+    For small angles this is (phi, theta, psi).
     """
-    b3 = np.array([theta, -phi, 1.0])
-    b3 /= np.linalg.norm(b3)
-    c, s_ = math.cos(psi), math.sin(psi)
-    bx, by = c * b3[0] + s_ * b3[1], -s_ * b3[0] + c * b3[1]  # Rz(-psi) b3
-    pitch = math.atan2(bx, b3[2])
-    roll = math.asin(float(np.clip(-by, -1.0, 1.0)))
-    return roll, pitch, psi
+    return euler_from_thrust_axis(np.array([theta, -phi, 1.0]), psi)
 
 
 def _axis_vector(name: str, value: ArrayLike, size: int) -> NDArray[np.float64]:

@@ -4,10 +4,13 @@ Touchdown happens at the first sample at which any landing-gear foot point lies 
 plane. With the deck centre ``c``, unit normal ``n`` (deck body z axis) and vehicle pose ``(p, R)``, foot
 ``i`` at body position ``f_i`` has the signed clearance
 
-.. math::  d_i = n \\cdot (p + R f_i - c),
+.. math::  d_i = n \\cdot (p + R f_i - c).
 
-and touchdown is ``min_i d_i <= 0``. The deck plane is unbounded; whether the vehicle hit the deck
-surface is judged from the reported position error.
+The deck is a rectangle of ``deck.size`` (length, width along the deck's x and y) around ``c``. A foot
+with ``d_i <= 0`` whose position in the deck frame lies on the rectangle is a touchdown; one that lies
+just outside it (within ``EDGE_MARGIN`` of an edge) has struck the deck's edge: a miss
+(``TouchdownReport.on_deck`` False); one farther out is beside the deck, below the plane's extension,
+which is no contact at all.
 
 Detection is sampled: it fires at the first state passed to :meth:`TouchdownDetector.check` that has
 penetrated the plane, and the report carries that sample's time and the penetration depth
@@ -49,6 +52,9 @@ logger = logging.getLogger(__name__)
 TIME_MATCH_TOL = 1e-6
 """Largest allowed |vehicle.t - deck.t| [s] in :meth:`TouchdownDetector.check`."""
 
+EDGE_MARGIN = 0.2
+"""A foot below the deck plane within this distance outside the deck's edge has struck the edge [m]."""
+
 
 def deck_angular_velocity(deck: DeckState) -> NDArray[np.float64]:
     """World-frame angular velocity of the deck from its Euler angles and rates (exact).
@@ -86,6 +92,8 @@ class TouchdownCriterion(str, enum.Enum):
     """Tangential relative speed above ``touchdown.tangential_speed``."""
     ATTITUDE = "attitude"
     """Attitude error above ``touchdown.attitude_deg``."""
+    OFF_DECK = "off_deck"
+    """The contact was outside the deck surface (``deck.size``): a miss."""
 
 
 def _readonly(value: ArrayLike) -> NDArray[np.float64]:
@@ -118,6 +126,8 @@ class TouchdownReport:
         Smallest signed foot clearance (<= 0); ``-clearance`` is the penetration depth.
     contact_foot : int
         Index of the foot with the smallest clearance.
+    on_deck : bool
+        The contact lies on the deck surface (False: the deck's edge was struck, a miss).
     """
 
     time: float
@@ -129,6 +139,7 @@ class TouchdownReport:
     attitude_error: float
     clearance: float
     contact_foot: int
+    on_deck: bool = True
 
     @property
     def normal_speed(self) -> float:
@@ -154,7 +165,8 @@ class TouchdownReport:
             (TouchdownCriterion.TANGENTIAL_SPEED, self.tangential_speed, tol.tangential_speed),
             (TouchdownCriterion.ATTITUDE, self.attitude_error, tol.attitude),
         )
-        return [criterion for criterion, value, limit in checks if value > limit]
+        out = [criterion for criterion, value, limit in checks if value > limit]
+        return out if self.on_deck else [TouchdownCriterion.OFF_DECK, *out]
 
     def evaluate(self, tol: TouchdownConfig) -> bool:
         """True when every criterion of ``tol`` passes (see :meth:`reasons`)."""
@@ -168,9 +180,11 @@ class TouchdownDetector:
     ----------
     foot_points_body : (k, 3) array_like  [m]
         Landing-gear contact points in the vehicle body frame (FLU), relative to the CoM.
+    deck_size : (2,) array_like  [m], optional
+        Length and width of the deck surface; None: an unbounded plane (every contact is on the deck).
     """
 
-    def __init__(self, foot_points_body: ArrayLike) -> None:
+    def __init__(self, foot_points_body: ArrayLike, deck_size: ArrayLike | None = None) -> None:
         feet = np.array(foot_points_body, dtype=float)
         if feet.ndim != 2 or feet.shape[1] != 3 or feet.shape[0] == 0:
             raise ValueError(f"TouchdownDetector.foot_points_body must have shape (k, 3), got {feet.shape}")
@@ -178,11 +192,12 @@ class TouchdownDetector:
             raise ValueError("TouchdownDetector.foot_points_body must be finite")
         feet.flags.writeable = False
         self._feet = feet
+        self._half = None if deck_size is None else 0.5 * np.asarray(deck_size, dtype=float).reshape(2)
 
     @classmethod
     def from_config(cls, cfg: Config) -> TouchdownDetector:
-        """Detector for the landing-gear feet of ``cfg.vehicle``."""
-        return cls(cfg.vehicle.foot_points)
+        """Detector for the landing-gear feet of ``cfg.vehicle`` on the deck surface of ``cfg.deck.size``."""
+        return cls(cfg.vehicle.foot_points, cfg.deck.size)
 
     @property
     def foot_points_body(self) -> NDArray[np.float64]:
@@ -214,10 +229,22 @@ class TouchdownDetector:
         if abs(vehicle.t - deck.t) > TIME_MATCH_TOL:
             raise ValueError(f"TouchdownDetector.check: vehicle.t = {vehicle.t} s but deck.t = {deck.t} s")
         d = self.clearances(vehicle, deck)
-        foot = int(np.argmin(d))
-        if d[foot] > 0.0:
+        below = np.flatnonzero(d <= 0.0)
+        if below.size == 0:
             return None
-        report = self._report(vehicle, deck, float(d[foot]), foot)
+        on_deck = True
+        foot = int(below[np.argmin(d[below])])
+        if self._half is not None:
+            xy = ((self.foot_points_world(vehicle)[below] - deck.position) @ deck.rotation)[:, :2]
+            outside = np.max(np.abs(xy) - self._half, axis=1)  # > 0: beyond an edge, by that much
+            if np.any(outside <= 0.0):
+                foot = int(below[outside <= 0.0][np.argmin(d[below][outside <= 0.0])])
+            elif np.any(outside <= EDGE_MARGIN):
+                on_deck = False
+                foot = int(below[np.argmin(outside)])
+            else:
+                return None  # beside the deck, below the extension of its plane: no contact
+        report = self._report(vehicle, deck, float(d[foot]), foot, on_deck)
         logger.debug(
             "touchdown at t=%.3f s: position error %.3f m, v_n %.3f m/s, v_t %.3f m/s, attitude %.2f deg",
             report.time, report.position_error, report.normal_velocity, report.tangential_speed,
@@ -233,7 +260,8 @@ class TouchdownDetector:
         return self._report(vehicle, deck, float(d[foot]), foot)
 
     @staticmethod
-    def _report(vehicle: VehicleState, deck: DeckState, clearance: float, foot: int) -> TouchdownReport:
+    def _report(vehicle: VehicleState, deck: DeckState, clearance: float, foot: int,
+                on_deck: bool = True) -> TouchdownReport:
         rot_deck = deck.rotation
         n = rot_deck[:, 2]
         offset = vehicle.position - deck.position
@@ -252,4 +280,5 @@ class TouchdownDetector:
             attitude_error=math.atan2(float(np.linalg.norm(np.cross(b3, n))), float(b3 @ n)),
             clearance=clearance,
             contact_foot=foot,
+            on_deck=on_deck,
         )

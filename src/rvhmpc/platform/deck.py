@@ -53,8 +53,6 @@ DOF_NAMES: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
 
 N_DOF = 6
 
-STEWART_PITCH_AMPLITUDE_DEG = 15.0
-STEWART_PITCH_PERIOD_S = 7.0
 
 # Frequency band (in multiples of the spectral peak frequency) from which sea-state components are drawn.
 # The Bretschneider spectrum holds ~95 % of its variance in [0.6, 2.5] * w_p; the truncated variance is
@@ -376,13 +374,19 @@ def table_iii_deck(
 
 
 def stewart_pitch_deck(
+    pitch_deg: float,
+    period: float,
     phase: float = 0.0,
     offset: ArrayLike | None = None,
 ) -> PeriodicDeck:
-    """Hardware-experiment platform (Section V-D): harmonic pitch, 15 deg amplitude, 7 s period.
+    """Hardware-experiment platform (Section V-D): a harmonic pitch (the paper's: 15 deg, 7 s period).
 
     Parameters
     ----------
+    pitch_deg : float  [deg]
+        Pitch amplitude (``deck.stewart_pitch_deg``).
+    period : float  [s]
+        Pitch period (``deck.stewart_period``).
     phase : float  [rad]
         Pitch phase (default 0).
     offset : (3,) array_like  [m], optional
@@ -396,8 +400,8 @@ def stewart_pitch_deck(
     amplitude = np.zeros(N_DOF)
     frequency = np.zeros(N_DOF)
     phases = np.zeros(N_DOF)
-    amplitude[4] = np.deg2rad(STEWART_PITCH_AMPLITUDE_DEG)
-    frequency[4] = 2.0 * np.pi / STEWART_PITCH_PERIOD_S
+    amplitude[4] = np.deg2rad(pitch_deg)
+    frequency[4] = 2.0 * np.pi / period
     phases[4] = phase
     return PeriodicDeck(
         amplitude=amplitude,

@@ -45,6 +45,7 @@ prediction costs the same for every j.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from dataclasses import dataclass
@@ -70,6 +71,10 @@ _DOF = np.arange(N_DOF)
 
 SMALL_FREQUENCY_H = 1e-6
 """Below this value of omega * h [rad] the propagation uses the Taylor series of sin(wh)/w."""
+
+MIN_NOISE_STD = (1e-3, 1e-3)
+"""Floor of an "auto" measurement noise (position [m], angle [rad]): a noiseless simulated sensor still
+leaves the filter a finite measurement variance."""
 
 TIME_TOL = 1e-9
 """Measurements older than the filter time by more than this [s] are rejected as ``stale``."""
@@ -194,7 +199,7 @@ class DeckEKF:
     --------
     >>> from rvhmpc.config import load_config
     >>> from rvhmpc.platform.deck import stewart_pitch_deck
-    >>> deck, ekf = stewart_pitch_deck(), DeckEKF.from_config(load_config())
+    >>> deck, ekf = stewart_pitch_deck(15.0, 7.0), DeckEKF.from_config(load_config())
     >>> for k in range(400):
     ...     s = deck.state(0.05 * k)
     ...     _ = ekf.update(s.t, s.position, s.euler)
@@ -208,6 +213,8 @@ class DeckEKF:
             raise ValueError(f"dt: must be finite and > 0, got {dt!r}")
         if isinstance(horizon, bool) or int(horizon) != horizon or horizon < 0:
             raise ValueError(f"horizon: must be an integer >= 0, got {horizon!r}")
+        if config.position_std is None or config.angle_std is None:
+            raise ValueError("config: position_std/angle_std are 'auto'; resolve them with DeckEKF.from_config")
         self.config = config
         self.dt = float(dt)
         self.horizon = int(horizon)
@@ -221,8 +228,12 @@ class DeckEKF:
 
     @classmethod
     def from_config(cls, cfg: Config) -> DeckEKF:
-        """The EKF of ``cfg.ekf``, predicting ``mpc.N_max`` steps of ``mpc.dt``."""
-        return cls(cfg.ekf, cfg.mpc.dt, cfg.mpc.N_max)
+        """The EKF of ``cfg.ekf``, predicting ``mpc.N_max`` steps of ``mpc.dt``; an "auto" noise level is the
+        deck sensor's (``deck.noise_position`` / ``deck.noise_angle``, at least ``MIN_NOISE_STD``)."""
+        e = cfg.ekf
+        pos = e.position_std if e.position_std is not None else max(cfg.deck.noise_position, MIN_NOISE_STD[0])
+        ang = e.angle_std if e.angle_std is not None else max(cfg.deck.noise_angle, MIN_NOISE_STD[1])
+        return cls(dataclasses.replace(e, position_std=pos, angle_std=ang), cfg.mpc.dt, cfg.mpc.N_max)
 
     # ------------------------------------------------------------------ state access
     def reset(self) -> None:

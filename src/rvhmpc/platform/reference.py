@@ -39,6 +39,7 @@ from rvhmpc.types import DeckState, LandingReference
 __all__ = [
     "LandingReference",
     "axis_from_tilt",
+    "descent_slope",
     "landing_reference",
     "normal_rate",
     "reference_from_deck",
@@ -157,3 +158,36 @@ def reference_from_deck(
         h_gear=h_gear,
         include_rotation=include_rotation,
     )
+
+
+def descent_slope(ref: LandingReference, dt: float) -> dict[str, np.ndarray]:
+    """Per-axis slope s_j of the time-to-go reference offset r^N_j = r_j + (N - j) s_j (eq. 6).
+
+    s_j = |v_z,land| dt n_j on the position components: the reference of a plan with N - j steps to go
+    sits (N - j) dt |v_z,land| above the deck along its normal n_j, so every candidate plan approaches
+    the deck along the normal at the landing speed and reaches it only at its final step (the terminal
+    target r_N is unchanged). The offset is consistent with the reference velocity v_d + v_z,land n, which
+    already says "closing along n at |v_z,land|"; without it, the position reference sits on the deck for
+    the whole horizon and the plan descends to gear height early, so a tilted or heaving deck meets a foot
+    before the plan ends. Only the cost changes, not the constraints or the terminal equality: Proposition
+    1 is untouched.
+
+    Parameters
+    ----------
+    ref : LandingReference
+    dt : float  [s]
+        Control period.
+
+    Returns
+    -------
+    dict of str -> ndarray
+        "x": (N+1, 3), "y": (N+1, 3), "z": (N+1, 2) slopes in the axis-state units.
+    """
+    c = abs(ref.v_z_land) * dt
+    n = ref.normal
+    zeros = np.zeros(len(n))
+    return {
+        "x": np.column_stack([c * n[:, 0], zeros, zeros]),
+        "y": np.column_stack([c * n[:, 1], zeros, zeros]),
+        "z": np.column_stack([c * n[:, 2], zeros]),
+    }

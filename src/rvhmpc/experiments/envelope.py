@@ -1,0 +1,187 @@
+"""The realistic envelope (issue 9): deck phase, the pitching Stewart platform, changing wind, gusts,
+sensor noise and computation delay, each a scenario of seeded RotorPy landings.
+
+Every scenario starts from the default configuration and changes only what it is about; every run draws
+its own deck phase (``deck.phase = "random"``), start and wind direction from
+``numpy.random.SeedSequence(seed).spawn``, so a campaign re-runs to the same numbers and the runs are
+independent (they can go to worker processes). A scenario is data (:class:`Scenario`): a name, the
+config overrides as a TOML-like mapping, and the start region.
+
+Scenarios (the table of the issue):
+
+============== ===================================================================================
+table3         Table III deck and starts (x in [2.5, 3], y in [-1, 0], z = 2.5 m), random phase
+stewart        Stewart platform, pure pitch 15 deg, 7 s; starts +-1 m lateral, 0.75-1.4 m above
+wind           3 m/s mean + 1.5 m/s sinusoid at 0.3 Hz, horizontal, random direction
+sinusoid       1.5 m/s sinusoid at 0.3 Hz alone
+gust           a 4 m/s 1 - cos gust of 2 s that starts 0.8 s after the commit (mid-descent)
+noise5x        deck measurement noise 5x the default (5 cm, 0.05 rad), EKF on
+delay80        80 ms computation delay, compensated (``control.delay_compensation``)
+delay120       120 ms computation delay, compensated
+============== ===================================================================================
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from rvhmpc.config import Config
+from rvhmpc.experiments.landing import run_landing
+from rvhmpc.mission import LandingPilot, LandingResult
+from rvhmpc.tube.design import AxisTube
+
+__all__ = ["SCENARIOS", "EnvelopeRun", "Scenario", "run_scenario", "scenario_config"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One scenario of the envelope.
+
+    Attributes
+    ----------
+    name : str
+    description : str
+    overrides : mapping of section -> mapping of field -> value
+        Changes to the base configuration (TOML spelling, e.g. ``{"deck": {"kind": "stewart_pitch"}}``).
+    start_low, start_high : (3,) tuple of float  [m]
+        The start offset from the deck centre is drawn uniformly in [low, high] per coordinate.
+    wind_speed : tuple of (mean, sinusoid amplitude, gust peak) [m/s]
+        Horizontal wind parts, along a direction drawn per run (uniform in [0, 2 pi)).
+    """
+
+    name: str
+    description: str
+    overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    start_low: tuple[float, float, float] = (2.5, -1.0, 2.5)
+    start_high: tuple[float, float, float] = (3.0, 0.0, 2.5)
+    wind_speed: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+SCENARIOS: dict[str, Scenario] = {
+    s.name: s
+    for s in (
+        Scenario("table3", "Table III deck and starts, random deck phase"),
+        Scenario(
+            "stewart", "Stewart platform, pitch 15 deg / 7 s, starts +-1 m lateral, 0.75-1.4 m above",
+            {"deck": {"kind": "stewart_pitch"}}, (-1.0, -1.0, 0.75), (1.0, 1.0, 1.4),
+        ),
+        Scenario("wind", "3 m/s mean + 1.5 m/s sinusoid at 0.3 Hz", {"wind": {"sinusoid_frequency": 0.3}},
+                 wind_speed=(3.0, 1.5, 0.0)),
+        Scenario("sinusoid", "1.5 m/s sinusoid at 0.3 Hz", {"wind": {"sinusoid_frequency": 0.3}},
+                 wind_speed=(0.0, 1.5, 0.0)),
+        Scenario("gust", "4 m/s 1 - cos gust (2 s) starting 0.8 s after the commit",
+                 {"wind": {"gust_start": 0.8, "gust_duration": 2.0}}, wind_speed=(0.0, 0.0, 4.0)),
+        Scenario("noise5x", "deck measurement noise 5x (0.05 m, 0.05 rad), EKF on",
+                 {"deck": {"noise_position": 0.05, "noise_angle": 0.05}}),
+        Scenario("delay80", "80 ms computation delay (compensated)",
+                 {"scenario": {"delay": "0.08"}, "control": {"delay_compensation": 0.08}}),
+        Scenario("delay120", "120 ms computation delay (compensated)",
+                 {"scenario": {"delay": "0.12"}, "control": {"delay_compensation": 0.12}}),
+    )
+}
+
+
+def scenario_config(base: Config, scenario: Scenario, seed: int) -> tuple[Config, np.ndarray]:
+    """The configuration and start offset of run ``seed`` of ``scenario`` (deck phase random)."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    cfg = base
+    over = {k: dict(v) for k, v in scenario.overrides.items()}
+    over.setdefault("deck", {})["phase"] = None
+    over.setdefault("scenario", {})["seed"] = int(seed)
+    mean, amp, gust = scenario.wind_speed
+    if mean or amp or gust:
+        a = rng.uniform(0.0, 2.0 * math.pi)
+        u = (math.cos(a), math.sin(a), 0.0)
+        w = over.setdefault("wind", {})
+        w["mean"] = tuple(mean * c for c in u)
+        w["sinusoid_amplitude"] = tuple(amp * c for c in u)
+        w["gust_amplitude"] = tuple(gust * c for c in u)
+    for section, fields in over.items():
+        cfg = dataclasses.replace(cfg, **{section: dataclasses.replace(getattr(cfg, section), **fields)})
+    start = rng.uniform(scenario.start_low, scenario.start_high)
+    return cfg, start
+
+
+@dataclass(frozen=True)
+class EnvelopeRun:
+    """One run of a scenario: what the envelope table reports."""
+
+    scenario: str
+    seed: int
+    start: tuple[float, float, float]
+    outcome: str
+    success: bool
+    reasons: tuple[str, ...]
+    position_error: float
+    normal_speed: float
+    tangential_speed: float
+    attitude_error_deg: float
+    landing_time: float
+    time_to_commit: float
+    fallback_steps: int
+    go_arounds: int
+    message: str
+
+    @classmethod
+    def from_result(cls, scenario: str, seed: int, start: np.ndarray, res: LandingResult) -> EnvelopeRun:
+        td = res.touchdown
+        nan = math.nan
+        t_commit = res.time_to_commit
+        return cls(
+            scenario=scenario,
+            seed=seed,
+            start=tuple(float(v) for v in start),
+            outcome=res.outcome.value,
+            success=res.success,
+            reasons=tuple(res.reasons) if td is not None else (),
+            position_error=td.position_error if td else nan,
+            normal_speed=td.normal_speed if td else nan,
+            tangential_speed=td.tangential_speed if td else nan,
+            attitude_error_deg=math.degrees(td.attitude_error) if td else nan,
+            landing_time=(td.time - (t_commit or 0.0)) if td else nan,
+            time_to_commit=nan if t_commit is None else t_commit,
+            fallback_steps=sum(s.status != "optimal" for s in res.steps),
+            go_arounds=res.go_arounds,
+            message=res.message,
+        )
+
+
+_WORKER: dict[str, Any] = {}
+
+
+def _init(base: Config, tubes: Mapping[str, AxisTube]) -> None:
+    _WORKER.update(base=base, tubes=dict(tubes), pilot=None)
+
+
+def _one(job: tuple[str, int]) -> EnvelopeRun:
+    name, seed = job
+    base, tubes = _WORKER["base"], _WORKER["tubes"]
+    cfg, start = scenario_config(base, SCENARIOS[name], seed)
+    pilot = LandingPilot.from_config(cfg, tubes)  # a scenario may change the controller's settings
+    res = run_landing(cfg, tubes, initial_offset=start, pilot=pilot)
+    return EnvelopeRun.from_result(name, seed, start, res)
+
+
+def run_scenario(
+    base: Config,
+    tubes: Mapping[str, AxisTube],
+    name: str,
+    seeds: Sequence[int],
+    workers: int = 1,
+) -> list[EnvelopeRun]:
+    """Run ``scenario`` once per seed (in order), on ``workers`` processes."""
+    jobs = [(name, int(s)) for s in seeds]
+    if workers > 1:
+        with ProcessPoolExecutor(workers, initializer=_init, initargs=(base, dict(tubes))) as ex:
+            return list(ex.map(_one, jobs))
+    _init(base, tubes)
+    return [_one(j) for j in jobs]
