@@ -423,3 +423,198 @@ def test_immutable() -> None:
     with pytest.raises(ValueError):
         P.A[0, 0] = 2.0
     assert "Polytope" in repr(P) and "Polytope.box" in repr(Polytope.box([0.0], [1.0]))
+
+
+# ---------------------------------------------------------------- more exact answers (public API)
+def hexagon(r: float = 1.0) -> np.ndarray:
+    """Vertices of the regular hexagon of circumradius r, counter-clockwise from (r, 0)."""
+    t = np.arange(6) * np.pi / 3.0
+    return r * np.column_stack([np.cos(t), np.sin(t)])
+
+
+@pytest.fixture
+def octahedron() -> Polytope:
+    """{x : |x1| + |x2| + |x3| <= 1} from its 8 rows (not a box)."""
+    return Polytope(np.array(list(product([-1.0, 1.0], repeat=3))), np.ones(8))
+
+
+def test_regular_hexagon_exact_answers() -> None:
+    H = Polytope.from_vertices(hexagon(2.0))
+    assert H.n_constraints == 6 and not H.is_box
+    V = H.vertices()
+    assert same_points(V, hexagon(2.0))
+    area = 1.5 * np.sqrt(3.0) * 2.0**2  # 3 sqrt3 / 2 r^2
+    assert signed_area(V) == pytest.approx(area)
+    assert H.volume() == pytest.approx(area)
+    # support: a vertex direction gives r, a facet normal gives the apothem r sqrt3 / 2
+    assert H.support([1.0, 0.0]) == pytest.approx(2.0, abs=ATOL)
+    assert H.support([0.0, 1.0]) == pytest.approx(np.sqrt(3.0), abs=ATOL)
+    ball = H.chebyshev_ball()
+    assert ball.radius == pytest.approx(np.sqrt(3.0), abs=1e-8)
+    np.testing.assert_allclose(ball.center, [0.0, 0.0], atol=1e-8)
+
+
+def test_octahedron_vertices_support_volume(octahedron: Polytope) -> None:
+    assert not octahedron.is_box
+    assert same_points(octahedron.vertices(), np.vstack([np.eye(3), -np.eye(3)]))
+    assert octahedron.volume() == pytest.approx(4.0 / 3.0)
+    D = np.random.default_rng(4).normal(size=(7, 3))
+    np.testing.assert_allclose(octahedron.support(D), np.abs(D).max(axis=1), atol=1e-9)
+    assert octahedron.chebyshev_ball().radius == pytest.approx(1.0 / np.sqrt(3.0), abs=1e-9)
+
+
+def test_unit_simplex_volume_and_inradius() -> None:
+    S = Polytope(np.vstack([-np.eye(3), np.ones((1, 3))]), [0.0, 0.0, 0.0, 1.0])
+    assert same_points(S.vertices(), np.vstack([np.zeros(3), np.eye(3)]))
+    assert S.volume() == pytest.approx(1.0 / 6.0)
+    r = 1.0 / (3.0 + np.sqrt(3.0))  # distance r to each coordinate plane and (1 - 3 r) / sqrt3 to the slope
+    ball = S.chebyshev_ball()
+    assert ball.radius == pytest.approx(r, abs=1e-9)
+    np.testing.assert_allclose(ball.center, [r, r, r], atol=1e-8)
+
+
+def test_flat_non_box_triangle_by_enumeration() -> None:
+    # {z = 0, x >= 0, y >= 0, x + y <= 1}: lower-dimensional and not a box
+    F = Polytope([[0, 0, 1], [0, 0, -1], [-1, 0, 0], [0, -1, 0], [1, 1, 0]], [0, 0, 0, 0, 1])
+    assert not F.is_box
+    assert same_points(F.vertices(), [[0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    assert F.volume() == 0.0
+    assert F.chebyshev_ball().radius == pytest.approx(0.0, abs=1e-9)
+    assert F.support([1.0, 2.0, 3.0]) == pytest.approx(2.0, abs=ATOL)
+
+
+def test_negation_and_vector_minus_polytope(triangle: Polytope) -> None:
+    assert same_points((-triangle).vertices(), [[0, 0], [-2, 0], [0, -1]])
+    P = np.array([1.0, 1.0]) - triangle  # {x - p : p in triangle}
+    assert same_points(P.vertices(), [[1, 1], [-1, 1], [1, 0]])
+    with pytest.raises(ValueError, match=r"x must have shape \(2,\)"):
+        triangle + np.ones(3)
+    with pytest.raises(ValueError, match="x must be finite"):
+        triangle + np.array([np.nan, 0.0])
+
+
+def test_chebyshev_ball_of_unbounded_sets_raises() -> None:
+    with pytest.raises(ValueError, match="whole space"):
+        Polytope(np.zeros((0, 2)), np.zeros(0)).chebyshev_ball()
+    with pytest.raises(ValueError, match="every radius"):
+        Polytope([[1.0, 1.0]], [0.0]).chebyshev_ball()
+    assert Polytope.box([0.0, 0.0], [2.0, 0.0]).chebyshev_ball().radius == pytest.approx(0.0, abs=1e-12)
+
+
+def test_minkowski_sum_edge_cases(cube: Polytope, octahedron: Polytope) -> None:
+    half = Polytope([[1.0, 1.0, 1.0]], [0.0])
+    with pytest.raises(NotImplementedError, match="both operands bounded"):
+        half + octahedron
+    slab = Polytope.box([-np.inf, -1.0, 0.0], [np.inf, 1.0, 1.0]) + cube  # boxes: closed form, 3-D too
+    np.testing.assert_allclose(slab.bounding_box()[0], [-np.inf, -2.0, -1.0])
+    np.testing.assert_allclose(slab.bounding_box()[1], [np.inf, 2.0, 2.0])
+    assert (cube + Polytope.empty(3)).is_empty()
+    with pytest.raises(TypeError):
+        cube + Ellipsoid(np.eye(3))
+
+
+def test_pontryagin_difference_edge_cases(square: Polytope, rotated_square: Polytope) -> None:
+    assert (square - Polytope([[1.0, 0.0]], [0.0])).is_empty()  # Q unbounded along +x: nothing fits
+    whole = square - Polytope.empty(2)  # P - {} is every x
+    assert whole.n_constraints == 0 and not whole.is_bounded()
+    R = Polytope(np.zeros((0, 2)), np.zeros(0)) - square
+    assert R.n_constraints == 0
+    # a rotated square minus a disc of radius 1/2: every facet moves in by 1/2, the apothem 1 becomes 1/2
+    Z = rotated_square - Ellipsoid(4.0 * np.eye(2))
+    assert Z.support(np.array([1.0, 1.0]) / SQRT2) == pytest.approx(0.5, abs=ATOL)
+    assert Z.volume() == pytest.approx(1.0)
+
+
+def test_linear_image_edge_cases(square: Polytope, triangle: Polytope) -> None:
+    whole = Polytope(np.zeros((0, 2)), np.zeros(0))
+    assert (rot2(0.3) @ whole).n_constraints == 0
+    half = Polytope([[1.0, 1.0]], [0.0])  # x1 + x2 <= 0 maps under [1, 1] to (-inf, 0]
+    lo, hi = (np.array([[1.0, 1.0]]) @ half).bounding_box()
+    assert lo[0] == -np.inf and hi[0] == pytest.approx(0.0, abs=ATOL)
+    with pytest.raises(ValueError, match="needs a bounded polytope"):
+        np.ones((2, 2)) @ half
+    assert (np.ones((3, 2)) @ Polytope.empty(2)).is_empty()
+    lifted = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]]) @ triangle  # a flat triangle in R^3
+    assert same_points(lifted.vertices(), [[0, 0, 0], [2, 0, 2], [0, 1, 1]])
+    with pytest.raises(ValueError, match=r"M must have shape \(p, 2\)"):
+        np.ones((2, 3)) @ square
+    with pytest.raises(ValueError, match="M must be finite"):
+        np.array([[np.inf, 0.0], [0.0, 1.0]]) @ square
+
+
+def test_scaling_and_intersection_edge_cases(square: Polytope) -> None:
+    with pytest.raises(ValueError, match="alpha must be finite"):
+        np.inf * square
+    with pytest.raises(TypeError):
+        True * square
+    with pytest.raises(TypeError):
+        square & np.ones(2)
+    with pytest.raises(ValueError, match="intersection: dimensions differ"):
+        square & Polytope.box([0.0], [1.0])
+    assert (0.0 * Polytope.empty(2)).is_empty()
+    assert (square * 0.5).equals(Polytope.box([-0.5, -0.5], [0.5, 0.5]))
+
+
+def test_projection_edge_cases(W: Polytope, octahedron: Polytope) -> None:
+    with pytest.raises(ValueError, match=r"dims must be distinct indices in \[0, 3\)"):
+        W.project([0, 0])
+    with pytest.raises(ValueError, match="dims must be distinct"):
+        W.project([3])
+    with pytest.raises(ValueError, match="needs a bounded polytope"):
+        Polytope([[1.0, 1.0, 1.0]], [0.0]).project([0, 1])
+    strip = Polytope.box([-np.inf, 0.0, 1.0], [0.0, np.inf, 2.0]).project([2, 0])
+    np.testing.assert_allclose(strip.bounding_box()[0], [1.0, -np.inf])
+    np.testing.assert_allclose(strip.bounding_box()[1], [2.0, 0.0])
+    assert (Polytope([[1.0, 1.0, 0.0], [-1.0, -1.0, 0.0]], [0.0, -1.0])).project([0]).is_empty()
+    diamond = octahedron.project([0, 2])
+    assert same_points(diamond.vertices(), [[1, 0], [0, 1], [-1, 0], [0, -1]])
+
+
+def test_queries_of_empty_and_whole_sets() -> None:
+    E = Polytope([[1.0, 1.0], [-1.0, -1.0]], [0.0, -1.0])
+    assert E.is_bounded()
+    lo, hi = E.bounding_box()
+    np.testing.assert_array_equal(lo, [np.inf, np.inf])
+    np.testing.assert_array_equal(hi, [-np.inf, -np.inf])
+    assert E.minimal().is_empty() and E.minimal().n_constraints == 1
+    assert "empty" in repr(E)
+    R = Polytope(np.zeros((0, 2)), np.zeros(0))
+    assert R.contains(Polytope.box([0.0, 0.0], [1.0, 1.0])) and R.contains(np.array([1e9, -1e9]))
+    assert Polytope.box([0.0, 0.0], [1.0, 1.0]).contains(E)  # the empty set is in everything
+    assert Polytope.empty(3).volume() == 0.0 and Polytope.empty(3).vertices().shape == (0, 3)
+    with pytest.raises(ValueError, match="dim must be >= 1"):
+        Polytope.empty(0)
+    with pytest.raises(ValueError, match="other has dimension 3, expected 2"):
+        R.contains(Polytope.empty(3))
+    with pytest.raises(ValueError, match="single point"):
+        np.zeros((2, 2)) in R  # noqa: B015  (the `in` operator itself must raise)
+
+
+def test_box_detection_tolerates_rounding() -> None:
+    P = Polytope([[1.0], [-1.0]], [1.0, -1.0 - 1e-12])  # 1 + 1e-12 <= x <= 1: one point, not empty
+    assert P.is_box and not P.is_empty()
+    np.testing.assert_allclose(P.bounding_box()[0], P.bounding_box()[1])
+    assert Polytope([[1.0], [-1.0]], [1.0, -1.1]).is_empty()
+    assert Polytope([[0.0, 0.0]], [-1.0]).is_empty() and Polytope([[0.0, 0.0]], [1.0]).support([1.0, 0.0]) == np.inf
+    M = Polytope.box([0.0, -np.inf], [1.0, 2.0]).minimal()
+    assert M.is_box and M.n_constraints == 3
+
+
+def test_from_vertices_low_dimensional_hulls() -> None:
+    seg = Polytope.from_vertices([[3.0], [-1.0], [0.5]])
+    assert seg.is_box and seg.bounding_box()[0][0] == -1.0 and seg.bounding_box()[1][0] == 3.0
+    pt = Polytope.from_vertices([[1.0, 2.0], [1.0, 2.0]])
+    assert same_points(pt.vertices(), [[1.0, 2.0]])
+    line = Polytope.from_vertices([[0.0, 0.0, 0.0], [1.0, 2.0, 3.0], [0.5, 1.0, 1.5]])
+    assert same_points(line.vertices(), [[0, 0, 0], [1, 2, 3]])
+    assert line.support([1.0, 1.0, 1.0]) == pytest.approx(6.0, abs=1e-9)
+    with pytest.raises(ValueError, match=r"V must be a 2-D array"):
+        Polytope.from_vertices(np.zeros((0, 2)))
+
+
+def test_vertices_are_cached_and_read_only(rotated_square: Polytope) -> None:
+    V = rotated_square.vertices()
+    assert V is rotated_square.vertices()
+    assert not V.flags.writeable
+    lo, hi = rotated_square.bounding_box()
+    assert not lo.flags.writeable and not hi.flags.writeable
