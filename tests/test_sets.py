@@ -618,3 +618,228 @@ def test_vertices_are_cached_and_read_only(rotated_square: Polytope) -> None:
     assert not V.flags.writeable
     lo, hi = rotated_square.bounding_box()
     assert not lo.flags.writeable and not hi.flags.writeable
+
+
+# ---------------------------------------------------------------- the units behind Polytope
+def test_lp_maximize_outcomes() -> None:
+    from rvhmpc.sets.lp import LPStatus, maximize
+
+    A = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0], [1.0, 1.0]])
+    sol = maximize(np.array([1.0, 1.0]), A, np.array([1.0, 1.0, 0.0, 0.0, 1.5]))
+    assert sol.status is LPStatus.OPTIMAL and sol.value == pytest.approx(1.5)
+    assert sol.x is not None and sol.x.sum() == pytest.approx(1.5)
+    bad = maximize(np.array([1.0]), np.array([[1.0], [-1.0]]), np.array([0.0, -1.0]))
+    assert (bad.status, bad.value, bad.x) == (LPStatus.INFEASIBLE, -np.inf, None)
+    up = maximize(np.array([1.0]), np.array([[-1.0]]), np.array([0.0]))
+    assert (up.status, up.value, up.x) == (LPStatus.UNBOUNDED, np.inf, None)
+    free = maximize(np.zeros(2), np.zeros((0, 2)), np.zeros(0))
+    assert free.status is LPStatus.OPTIMAL and free.value == 0.0
+    assert maximize(np.ones(2), np.zeros((0, 2)), np.zeros(0)).status is LPStatus.UNBOUNDED
+    with pytest.raises(AttributeError):
+        sol.value = 0.0  # type: ignore[misc]  (a frozen result)
+
+
+def test_row_operations_exact() -> None:
+    from rvhmpc.sets.hrep import HRep, has_infeasible_zero_row, merge_rows, normalize_rows, snap_rows
+
+    A = np.array([[3.0, 4.0], [0.0, 0.0], [0.0, -2.0]])
+    H = normalize_rows(A, np.array([10.0, 1.0, 4.0]))
+    np.testing.assert_allclose(H.A, [[0.6, 0.8], [0.0, -1.0]])
+    np.testing.assert_allclose(H.b, [2.0, 2.0])
+    assert not has_infeasible_zero_row(A, np.array([10.0, 1.0, 4.0]))
+    assert has_infeasible_zero_row(A, np.array([10.0, -1.0, 4.0]))
+    S = snap_rows(np.array([[2.0, 1e-14]]), np.array([4.0]))
+    np.testing.assert_array_equal(S.A, [[1.0, 0.0]])
+    np.testing.assert_array_equal(S.b, [2.0])
+    An = np.array([[1.0, 0.0], [1.0, 1e-12], [0.0, 1.0]])
+    bn = np.array([1.0, 0.5, 2.0])
+    np.testing.assert_array_equal(merge_rows(An, bn, keep="min"), [1, 2])
+    np.testing.assert_array_equal(merge_rows(An, bn, keep="max"), [0, 2])
+    assert HRep.empty(3).A.shape == (1, 3) and HRep.empty(3).b[0] == -1.0
+    assert HRep.whole(2).A.shape == (0, 2) and HRep.whole(2).dim == 2
+
+
+def test_irredundant_rows_exact(square: Polytope) -> None:
+    from rvhmpc.sets.hrep import irredundant_rows, normalize_rows
+
+    # square rows, then a far row, a scaled duplicate, a row touching at a vertex, a cutting row and a
+    # row that cuts a corner off by only 0.045
+    A = np.vstack([square.A, [[1.0, 1.0], [2.0, 0.0], [1.0, 1.0], [1.0, -1.0], [1.0, 0.5]]])
+    b = np.concatenate([square.b, [5.0, 2.0, 2.0, 1.0, 1.45]])
+    H = normalize_rows(A, b)
+    np.testing.assert_array_equal(irredundant_rows(H.A, H.b), [0, 1, 2, 3, 7, 8])
+
+
+def test_box_closed_forms() -> None:
+    from rvhmpc.sets.box import box_hrep, box_support, box_vertices, box_volume, detect_box
+
+    assert detect_box(np.array([[1.0, 1.0]]), np.array([1.0])) is None
+    box = detect_box(np.array([[2.0, 0.0], [0.0, -3.0], [4.0, 0.0]]), np.array([4.0, 6.0, 12.0]))
+    assert box is not None and not box.empty
+    np.testing.assert_array_equal(box.lo, [-np.inf, -2.0])
+    np.testing.assert_array_equal(box.hi, [2.0, np.inf])
+    assert not box.lo.flags.writeable
+    D = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])
+    np.testing.assert_array_equal(box_support(box, D), [2.0, np.inf, 2.0, np.inf])
+    empty = detect_box(np.array([[0.0, 0.0]]), np.array([-1.0]))
+    assert empty is not None and empty.empty and box_volume(empty) == 0.0
+    flat = detect_box(*_rows(box_hrep(np.array([0.0, 1.0]), np.array([1.0, 1.0]))))
+    assert flat is not None
+    np.testing.assert_array_equal(box_vertices(flat), [[0.0, 1.0], [1.0, 1.0]])
+    assert box_volume(flat) == 0.0
+    H = box_hrep(np.array([-np.inf, -1.0]), np.array([3.0, np.inf]))
+    np.testing.assert_array_equal(H.A, [[1.0, 0.0], [0.0, -1.0]])
+    np.testing.assert_array_equal(H.b, [3.0, 1.0])
+    # a flat, unbounded box has measure 0 (not 0 * inf = NaN)
+    assert Polytope.box([0.0, -np.inf], [0.0, np.inf]).volume() == 0.0
+
+
+def _rows(H) -> tuple[np.ndarray, np.ndarray]:
+    return H.A, H.b
+
+
+def test_hull_units_exact() -> None:
+    from rvhmpc.sets.hull import affine_rank, hull_facets, hull_hrep, hull_volume
+
+    tetra = np.vstack([np.zeros(3), np.eye(3)])
+    assert [affine_rank(tetra[:k]) for k in (1, 2, 3, 4)] == [0, 1, 2, 3]
+    assert affine_rank(np.array([[1.0, 1.0], [2.0, 2.0], [3.0, 3.0]])) == 1
+    assert hull_volume(tetra) == pytest.approx(1.0 / 6.0)
+    assert hull_volume(tetra[:3]) == 0.0
+    grid = np.array(list(product([-1.0, 0.0, 1.0], repeat=2)))  # square with edge midpoints and center
+    H = hull_hrep(np.vstack([grid, grid]))
+    rows = sorted(zip(map(tuple, np.round(H.A, 12) + 0.0), np.round(H.b, 12)))
+    assert rows == [((-1.0, 0.0), 1.0), ((0.0, -1.0), 1.0), ((0.0, 1.0), 1.0), ((1.0, 0.0), 1.0)]
+    tri = hull_hrep(np.array([[0.0, 0.0, 2.0], [1.0, 0.0, 2.0], [0.0, 1.0, 2.0]]))  # flat: 3 edges + z = 2
+    assert tri.A.shape == (5, 3)
+    P = Polytope(tri.A, tri.b)
+    assert P.contains([0.25, 0.25, 2.0]) and not P.contains([0.25, 0.25, 2.01])
+    with pytest.raises(ValueError, match="V: qhull could not build the hull of 3 points"):
+        hull_facets(np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]))
+
+
+def test_vertex_units_exact(monkeypatch: pytest.MonkeyPatch) -> None:
+    from rvhmpc.sets import vertices
+    from rvhmpc.sets.chebyshev import ChebyshevBall
+    from rvhmpc.sets.hrep import HRep, normalize_rows
+
+    V = np.array([[0.0, 0.0], [1e-10, 0.0], [1.0, 0.0], [1.0, 0.0]])
+    np.testing.assert_array_equal(vertices.unique_points(V, 1e-9), [[0.0, 0.0], [1.0, 0.0]])
+    sq = np.array([[1.0, 1.0], [-1.0, -1.0], [1.0, -1.0], [-1.0, 1.0]])
+    np.testing.assert_array_equal(vertices.order_ccw(sq), [[-1, -1], [1, -1], [1, 1], [-1, 1]])
+    np.testing.assert_array_equal(vertices.order_ccw(sq[:2]), sq[:2])
+    box = HRep(np.vstack([np.eye(2), -np.eye(2)]), np.ones(4))
+    assert same_points(vertices.enumerate_vertices(box, 1.0), sq)
+    assert same_points(vertices.halfspace_vertices(box, np.zeros(2), 1.0), sq)
+    assert vertices.halfspace_vertices(box, np.array([3.0, 0.0]), 1.0) is None  # not an interior point
+    hexa = Polytope.from_vertices(hexagon())  # opposite-ish edges meet outside, >= 0.87 beyond an edge
+    assert same_points(vertices.enumerate_vertices(normalize_rows(hexa.A, hexa.b), 1.0), hexagon())
+    cut = normalize_rows(np.vstack([box.A, [[1.0, 1.0]]]), np.concatenate([box.b, [1.9]]))
+    corners = [[-1, -1], [1, -1], [1, 0.9], [0.9, 1], [-1, 1]]  # (1, 1) is basic but 0.07 outside
+    assert same_points(vertices.enumerate_vertices(cut, 1.0), corners)
+    slab = HRep(np.array([[1.0, 0.0], [-1.0, 0.0]]), np.ones(2))
+    assert vertices.enumerate_vertices(slab, 1.0).shape == (0, 2)  # no two independent rows
+    # the reduction path: too many row subsets, redundant rows dropped first (here every C(m, 3) > 1)
+    seg = rot_x(0.3) @ Polytope.box([0.0, 0.0, -0.1], [0.0, 0.0, 0.1])
+    extra = np.random.default_rng(6).normal(size=(5, 3))
+    H = normalize_rows(np.vstack([seg.A, extra]), np.concatenate([seg.b, seg.support(extra) + 0.3]))
+    calls = []
+    real = vertices.irredundant_rows
+    monkeypatch.setattr(vertices, "MAX_VERTEX_BASES", 1)
+    monkeypatch.setattr(vertices, "irredundant_rows", lambda A, b: calls.append(A.shape) or real(A, b))
+    got = vertices.polytope_vertices(H, ChebyshevBall(np.zeros(3), 0.0), 1.0)
+    assert calls == [(H.A.shape[0], 3)]
+    assert same_points(got, seg.vertices())
+
+
+def test_chebyshev_ball_lp_exact() -> None:
+    from rvhmpc.sets.chebyshev import chebyshev_ball
+    from rvhmpc.sets.hrep import HRep, normalize_rows
+
+    ball = chebyshev_ball(normalize_rows(np.vstack([np.eye(2), -np.eye(2)]), np.array([3.0, 3.0, 1.0, 1.0])))
+    assert ball.radius == pytest.approx(2.0)
+    np.testing.assert_allclose(ball.center, [1.0, 1.0], atol=1e-9)
+    assert not ball.center.flags.writeable
+    with pytest.raises(ValueError, match="whole space"):
+        chebyshev_ball(HRep.whole(2))
+    with pytest.raises(ValueError, match="every radius"):
+        chebyshev_ball(HRep(np.array([[1.0, 0.0]]), np.array([0.0])))
+    with pytest.raises(ValueError, match="empty"):
+        chebyshev_ball(HRep(np.array([[1.0], [-1.0]]), np.array([0.0, -1.0])))
+
+
+def test_chebyshev_ball_matches_an_independent_solver() -> None:
+    """The LP of Boyd & Vandenberghe Sec. 8.5.1 written in cvxpy and solved by Clarabel."""
+    cp = pytest.importorskip("cvxpy")
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        P = Polytope.from_vertices(rng.normal(size=(9, 3)))
+        c, r = cp.Variable(3), cp.Variable()
+        norms = np.linalg.norm(P.A, axis=1)
+        cp.Problem(cp.Maximize(r), [P.A @ c + r * norms <= P.b]).solve(solver="CLARABEL")
+        assert P.chebyshev_ball().radius == pytest.approx(float(r.value), abs=1e-7)
+        assert np.all(P.A @ P.chebyshev_center() + P.chebyshev_ball().radius * norms <= P.b + 1e-9)
+
+
+def test_pontryagin_difference_matches_its_definition() -> None:
+    """x in P - Q iff x + q in P for every vertex q of Q (Sec. II), checked on random points."""
+    rng = np.random.default_rng(8)
+    P = Polytope.from_vertices(rng.normal(size=(10, 3)) * 2.0)
+    Q = Polytope.from_vertices(rng.normal(size=(6, 3)) * 0.2)
+    Z = P - Q
+    X = rng.uniform(-2.0, 2.0, size=(400, 3))
+    by_rows = Z.contains(X, tol=0.0)
+    by_def = np.array([bool(np.all(P.contains(x + Q.vertices(), tol=0.0))) for x in X])
+    np.testing.assert_array_equal(by_rows, by_def)
+    assert 20 < by_rows.sum() < 380  # both answers occur
+
+
+def test_algebra_functions_return_rows_and_leave_operands_alone(square: Polytope) -> None:
+    from rvhmpc.sets import algebra
+
+    A0, b0 = square.A.copy(), square.b.copy()
+    H = algebra.translation(square, [2.0, -1.0])
+    np.testing.assert_array_equal(H.A, square.A)
+    np.testing.assert_array_equal(H.b, square.b + square.A @ np.array([2.0, -1.0]))
+    Hs = algebra.minkowski_sum(square, square)
+    assert Polytope(Hs.A, Hs.b).equals(Polytope.box([-2.0, -2.0], [2.0, 2.0]))
+    Hd = algebra.pontryagin_difference(square, Ellipsoid(np.eye(2) * 4.0))
+    np.testing.assert_allclose(Hd.b, square.b - 0.5)
+    np.testing.assert_array_equal(square.A, A0)
+    np.testing.assert_array_equal(square.b, b0)
+
+
+def test_point_validation_names_the_field(square: Polytope) -> None:
+    from rvhmpc.sets.checks import points
+
+    X, single = points([1.0, 2.0], 2, "x")
+    assert single and X.shape == (1, 2)
+    X, single = points(np.zeros((3, 2)), 2, "x")
+    assert not single and X.shape == (3, 2)
+    with pytest.raises(ValueError, match=r"x must have shape \(2,\) or \(k, 2\)"):
+        square.contains([1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match=r"x must be finite, but x\[0, 1\] is NaN"):
+        square.contains(np.array([[0.0, np.nan]]))
+    with pytest.raises(ValueError, match="A must be a numeric array"):
+        Polytope([["a"]], [1.0])
+
+
+def test_sets_modules_import_only_those_below_them() -> None:
+    """The order of the table in rvhmpc.sets' docstring is the import order (no cycle inside the package)."""
+    import ast
+    from pathlib import Path
+
+    from rvhmpc import sets
+
+    order = [line.split("``")[1] for line in (sets.__doc__ or "").splitlines() if line.startswith("``")]
+    assert order[0] == "polytope" and order[-1] == "ellipsoid"
+    root = Path(sets.__file__).parent
+    assert {p.stem for p in root.glob("*.py")} - {"__init__"} == set(order)
+    for k, name in enumerate(order):
+        tree = ast.parse((root / f"{name}.py").read_text())
+        used = {
+            node.module.rsplit(".", 1)[1]
+            for node in ast.walk(tree)
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("rvhmpc.sets.")
+        }
+        assert used <= set(order[k + 1 :]), f"{name} imports {sorted(used - set(order[k + 1:]))} from above it"

@@ -155,6 +155,6 @@ class Ellipsoid:
         return solve_triangular(self._L.T, U, lower=False).T
 
     def __repr__(self) -> str:
-        lo, hi = self.bounding_box()
+        hi = self.bounding_box()[1]
         fmt = {"float_kind": lambda v: f"{v:.4g}"}
         return f"Ellipsoid(dim={self.dim}, half_widths={np.array2string(hi, separator=', ', formatter=fmt)})"
