@@ -53,8 +53,6 @@ class VehicleConfig:
     """[rad/s] (PX4 ``maxRotVelocity``); the thrust limit is 4 k_eta omega_max^2 = 34.19 N."""
     tau_m: float
     """First-order motor time constant [s] (PX4 ``timeConstantUp``)."""
-    rotor_radius: float
-    """Propeller radius [m] (10 inch propellers; drawing only)."""
     drag_coefficients: tuple[float, float, float]
     """Quadratic parasitic drag along body x, y, z [N/(m/s)^2] (ours: 0.5 rho C_d A with C_d ~ 1 and
     frontal/top areas of about 0.05/0.10 m^2)."""
@@ -89,7 +87,6 @@ class VehicleConfig:
         _positive("k_eta", self.k_eta)
         _positive("rotor_speed_max", self.rotor_speed_max)
         _positive("tau_m", self.tau_m)
-        _positive("rotor_radius", self.rotor_radius)
         _positive("rate_gains", *self.rate_gains)
         _positive("max_body_rates_deg", *self.max_body_rates_deg)
         for name in ("moment_constant", "rotor_speed_min", "k_d", "k_z", "k_h", "k_flap", "motor_noise_std"):

@@ -49,7 +49,7 @@ def rotorpy_params(vehicle: VehicleConfig) -> dict[str, Any]:
     dict
         Every key RotorPy's ``Multirotor`` reads (checked against rotorpy 3.0): inertial (``mass``,
         ``Ixx`` .. ``Iyz``), geometric (``num_rotors``, ``rotor_pos`` as a dict ``r1``..``r4`` of (3,)
-        arrays [m], ``rotor_directions``, ``rotor_radius``, ``rI``), aerodynamic (``c_Dx/y/z``, ``k_d``,
+        arrays [m], ``rotor_directions``, ``rI``), aerodynamic (``c_Dx/y/z``, ``k_d``,
         ``k_z``, ``k_h``, ``k_flap``), rotor (``k_eta``, ``k_m``), motor (``tau_m``,
         ``rotor_speed_min/max``, ``motor_noise_std``) and the inner-loop gains (``k_w`` = the body-rate
         gains, a (3,) array RotorPy broadcasts; ``k_v``, ``kp_att``, ``kd_att`` are RotorPy's hummingbird
@@ -68,7 +68,6 @@ def rotorpy_params(vehicle: VehicleConfig) -> dict[str, Any]:
         "Iyz": 0.0,
         "Ixz": 0.0,
         "num_rotors": 4,
-        "rotor_radius": vehicle.rotor_radius,
         "rotor_pos": {f"r{i + 1}": positions[i].copy() for i in range(4)},
         "rotor_directions": vehicle.rotor_directions,
         "rI": np.zeros(3),

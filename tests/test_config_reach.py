@@ -1,0 +1,255 @@
+"""Every config field reaches the component it describes.
+
+For every field of every section, the field is changed (in a context where it matters: a sea-state
+parameter on a sea-state deck, a gust time with a gust blowing) and the component built *from the config*
+must behave differently: the simulated landing (its fine trajectory and its commands), the tube design, the
+deck EKF's prediction, or the run's scoring. A field that no component reads fails here. A new field
+without an entry in PERTURB fails ``test_every_field_has_a_probe``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import fields
+
+import numpy as np
+import pytest
+
+from rvhmpc.config import SECTIONS, load_config
+from rvhmpc.experiments.landing import make_deck, run_landing
+from rvhmpc.platform.ekf import DeckEKF
+from rvhmpc.platform.sensing import DeckSensor
+from rvhmpc.tube.design import design_axis_tube
+
+pytest.importorskip("rotorpy")
+
+#: A short run: 0.2 s hold, then 0.4 s of landing from 1 m beside and 1.2 m above the deck.
+SHORT = {"scenario": {"hover_time": 0.2, "observe_time": 1.0, "t_max": 0.4, "initial_offset": (1.0, -0.5, 1.2)}}
+
+# field -> (probe, perturbed value, context overrides). Probes: "run" (closed loop), "tube" (design of the
+# axis), "ekf" (the deck EKF on measured deck poses), "score" (the touchdown scoring of a landing).
+PERTURB: dict[str, tuple[str, object, dict]] = {
+    # [mpc]
+    "mpc.dt": ("run", 0.04, {}),
+    "mpc.N_max": ("run", 25, {}),
+    "mpc.dN": ("run", 0, {}),
+    "mpc.gamma": ("run", 5.0, {}),
+    "mpc.v_z_land": ("run", -0.6, {}),
+    "mpc.solver": ("solver", "reference", {}),
+    "mpc.deadline_ms": ("solver", 0.01, {}),
+    # [tube]
+    "tube.n_rotations": ("tube", 8, {}),
+    "tube.disturbance_model": ("tube", "euler", {}),
+    "tube.disturbance_scale": ("tube", 0.5, {}),
+    "tube.rpi_inflation": ("tube", 1e-3, {}),
+    "tube.certificate_tol": ("tube", 1e-6, {}),
+    "tube.mrpi_epsilon": ("tube", 1e-2, {}),
+    # [vehicle] (the simulated X500 and the controller's model of it)
+    "vehicle.mass": ("run", 2.5, {}),
+    "vehicle.inertia": ("run", (0.03, 0.03, 0.05), {}),
+    "vehicle.arm_length": ("run", 0.25, {}),
+    "vehicle.k_eta": ("run", 1.0e-5, {}),
+    "vehicle.moment_constant": ("run", 0.03, {}),
+    "vehicle.rotor_speed_min": ("run", 200.0, {}),
+    "vehicle.rotor_speed_max": ("run", 850.0, {}),
+    "vehicle.tau_m": ("run", 0.04, {}),
+    "vehicle.drag_coefficients": ("run", (0.5, 0.5, 0.5), {}),
+    "vehicle.k_d": ("run", 1e-3, {}),
+    "vehicle.k_z": ("run", 1e-3, {}),
+    "vehicle.k_h": ("run", 0.05, {"wind": {"mean": (3.0, 0.0, 0.0)}}),
+    "vehicle.k_flap": ("run", 1e-3, {"wind": {"mean": (3.0, 0.0, 0.0)}}),
+    "vehicle.motor_noise_std": ("run", 20.0, {}),
+    "vehicle.rate_gains": ("run", (10.0, 10.0, 5.0), {}),
+    "vehicle.max_body_rates_deg": ("run", (30.0, 30.0, 30.0), {}),
+    "vehicle.gear_height": ("run", 0.5, {}),
+    "vehicle.gear_half_width": ("score", 0.05, {}),
+    "vehicle.aero": ("run", False, {"wind": {"mean": (3.0, 0.0, 0.0)}}),
+    # [control]
+    "control.yaw_kp": ("run", 6.0, {}),
+    "control.yaw_kd": ("run", 1.0, {}),
+    "control.max_yaw_rate": ("run", 1e-4, {"deck": {"phase": 1.0}}),
+    "control.rate_time_constant": ("run", 0.0, {}),
+    "control.drag_rate": ("run", 0.0, {}),
+    "control.drag_rate_z": ("run", 0.0, {}),
+    "control.tilt_model": ("run", "flat", {}),
+    "control.disturbance_observer_tau": ("run", 0.2, {"wind": {"mean": (2.0, 0.0, 0.0)}}),
+    "control.disturbance_max": ("run", 0.05, {"wind": {"mean": (3.0, 0.0, 0.0)}}),
+    "control.estimate_while_landing": ("run", False, {"wind": {"sinusoid_amplitude": (2.0, 0.0, 0.0)}}),
+    "control.disturbance_rate_max": ("run", 0.01, {"wind": {"mean": (3.0, 0.0, 0.0)}}),
+    "control.delay_compensation": ("run", 0.06, {"scenario": {"delay": "0.06"}}),
+    "control.hold_kp": ("run", 6.0, {"scenario": {"hover_time": 0.5}, "wind": {"mean": (2.0, 0.0, 0.0)}}),
+    "control.hold_kd": ("run", 6.0, {"scenario": {"hover_time": 0.5}, "wind": {"mean": (2.0, 0.0, 0.0)}}),
+    "control.hold_tilt_tau": ("run", 0.5, {"scenario": {"hover_time": 0.5}, "wind": {"mean": (2.0, 0.0, 0.0)}}),
+    # [mission]
+    "mission.approach_height": ("run", 0.5, {"scenario": {"initial_offset": (4.0, 0.0, 2.0)}}),
+    "mission.approach_speed": ("run", 0.5, {"scenario": {"initial_offset": (4.0, 0.0, 2.0)}}),
+    "mission.go_around_steps": ("behaviour", 1, {}),
+    "mission.descent": ("run", "none", {}),
+    # [deck]
+    "deck.kind": ("run", "stewart_pitch", {}),
+    "deck.amplitude_scale": ("run", 0.5, {}),
+    "deck.phase": ("run", 1.0, {}),
+    "deck.stewart_pitch_deg": ("run", 5.0, {"deck": {"kind": "stewart_pitch"}}),
+    "deck.stewart_period": ("run", 4.0, {"deck": {"kind": "stewart_pitch"}}),
+    "deck.significant_height": ("run", 0.5, {"deck": {"kind": "sea_state"}}),
+    "deck.peak_period": ("run", 5.0, {"deck": {"kind": "sea_state"}}),
+    "deck.roll_deg": ("run", 10.0, {"deck": {"kind": "static"}}),
+    "deck.pitch_deg": ("run", 10.0, {"deck": {"kind": "static"}}),
+    "deck.seed": ("run", 7, {"deck": {"kind": "sea_state"}}),
+    "deck.size": ("score", (0.1, 0.1), {}),
+    "deck.use_ekf": ("run", False, {}),
+    "deck.noise_position": ("run", 0.05, {}),
+    "deck.noise_angle": ("run", 0.05, {}),
+    # [ekf]
+    "ekf.position_std": ("ekf", 0.2, {}),
+    "ekf.angle_std": ("ekf", 0.2, {}),
+    "ekf.position_accel_psd": ("ekf", 1e-1, {}),
+    "ekf.angle_accel_psd": ("ekf", 1e-1, {}),
+    "ekf.position_mean_psd": ("ekf", 1e-1, {}),
+    "ekf.angle_mean_psd": ("ekf", 1e-1, {}),
+    "ekf.frequency_psd": ("ekf", 1e-1, {}),
+    "ekf.initial_frequencies": ("ekf", (0.3, 0.6), {}),
+    "ekf.initial_frequency_rel_std": ("ekf", 0.05, {}),
+    "ekf.initial_position_amplitude": ("ekf", 0.05, {}),
+    "ekf.initial_angle_amplitude": ("ekf", 0.05, {}),
+    "ekf.min_frequency": ("ekf", 0.5, {"ekf": {"initial_frequencies": (0.6, 1.0)}}),
+    "ekf.max_frequency": ("ekf", 0.4, {"ekf": {"initial_frequencies": (0.1, 0.2)}}),
+    "ekf.likelihood_time_constant": ("ekf", 0.2, {}),
+    "ekf.gate_chi2": ("ekf", 1.0, {}),
+    "ekf.gate_warmup": ("ekf", 200, {"ekf": {"gate_chi2": 3.0}}),
+    "ekf.max_consecutive_outliers": ("ekf", 1, {"ekf": {"gate_chi2": 3.0}}),
+    # [wind]
+    "wind.mean": ("run", (2.0, 1.0, 0.0), {}),
+    "wind.sinusoid_amplitude": ("run", (2.0, 0.0, 0.0), {}),
+    "wind.sinusoid_frequency": ("run", 2.0, {"wind": {"sinusoid_amplitude": (2.0, 0.0, 0.0)}}),
+    "wind.gust_amplitude": ("run", (4.0, 0.0, 0.0), {"wind": {"gust_start": 0.0}}),
+    "wind.gust_start": ("run", 0.2, {"wind": {"gust_amplitude": (4.0, 0.0, 0.0), "gust_start": 0.0}}),
+    "wind.gust_duration": ("run", 0.4, {"wind": {"gust_amplitude": (4.0, 0.0, 0.0), "gust_start": 0.0}}),
+    "wind.turbulence": ("run", 1.0, {}),
+    "wind.turbulence_length": ("run", 2.0, {"wind": {"turbulence": 1.0}}),
+    # [scenario]
+    "scenario.plant": ("run", "linear", {}),
+    "scenario.initial_offset": ("run", (1.5, 0.5, 1.5), {}),
+    "scenario.t_max": ("run", 0.3, {}),
+    "scenario.hover_time": ("run", 0.6, {}),
+    "scenario.observe_time": ("run", 0.5, {}),
+    "scenario.delay": ("run", "0.03", {}),
+    "scenario.seed": ("run", 5, {}),
+    # [touchdown]
+    "touchdown.position": ("score", 0.01, {}),
+    "touchdown.normal_speed": ("score", 0.01, {}),
+    "touchdown.tangential_speed": ("score", 0.001, {}),
+    "touchdown.attitude_deg": ("score", 0.1, {}),
+    "touchdown.event": ("score", "arrival", {"scenario": {"plant": "linear"}}),
+}
+
+#: Fields whose effect a behaviour test shows (a short run cannot): field -> the test.
+BEHAVIOUR = {"mission.go_around_steps": "tests/test_mission.py::test_go_around_after_infeasible_steps"}
+
+
+def _apply(cfg, overrides: dict):
+    for section, values in overrides.items():
+        cfg = dataclasses.replace(cfg, **{section: dataclasses.replace(getattr(cfg, section), **values)})
+    return cfg
+
+
+def _with(cfg, field_name: str, value):
+    section, name = field_name.split(".")
+    return _apply(cfg, {section: {name: value}})
+
+
+def _all_fields() -> list[str]:
+    out = [f"{s}.{f.name}" for s, cls in SECTIONS.items() for f in fields(cls)]
+    return out
+
+
+def _run_fingerprint(cfg) -> np.ndarray:
+    res = run_landing(cfg)
+    parts = [res.trajectory.ravel(), np.ravel([r.u for r in res.records]), np.ravel([r.thrust for r in res.records]),
+             np.ravel([r.body_rates for r in res.records])]
+    return np.concatenate([np.asarray(p, float).ravel() for p in parts] + [[float(len(res.records))]])
+
+
+def _ekf_fingerprint(cfg) -> np.ndarray:
+    cfg = _apply(cfg, {"deck": {"noise_position": 0.03, "noise_angle": 0.03}})
+    deck = make_deck(cfg)
+    sensor = DeckSensor.from_config(cfg, deck, np.random.default_rng(3))
+    ekf = DeckEKF.from_config(cfg)
+    for k in range(300):
+        m = sensor.measure(0.05 * k)
+        if k in (150, 151, 152):  # a short jump: gated, then re-initialised or accepted
+            m = dataclasses.replace(m, position=m.position + 0.5)
+        ekf.update(m.t, m.position, m.euler)
+    return np.concatenate([np.r_[s.position, s.euler, s.velocity] for s in ekf.predict(20)])
+
+
+def _tube_fingerprint(cfg) -> np.ndarray:
+    parts = []
+    for a in ("x", "z"):
+        t = design_axis_tube(a, cfg.axes[a], cfg.mpc, cfg.tube)
+        parts += [t.E.b, t.E.A.ravel(), t.W.G.ravel(), t.W.w_max, [t.certificate.tol], t.mrpi.h]
+    return np.concatenate([np.ravel(p) for p in parts])
+
+
+def _score(cfg) -> tuple:
+    res = run_landing(_apply(cfg, {"scenario": {"t_max": 4.0}}))
+    td = res.touchdown
+    return (res.outcome.value, tuple(res.reasons), None if td is None else round(td.time, 9), len(res.records))
+
+
+@pytest.fixture(scope="module")
+def base():
+    return _apply(load_config(), SHORT)
+
+
+def test_every_field_has_a_probe():
+    missing = sorted(set(_all_fields()) - set(PERTURB))
+    assert not missing, f"add a probe for each new config field to PERTURB: {missing}"
+    assert not sorted(set(PERTURB) - set(_all_fields())), "PERTURB names fields the config does not have"
+
+
+@pytest.mark.parametrize("axis_field", ["Q", "R", "x_max", "u_max", "w_max"])
+def test_axis_fields_reach_the_tube(base, axis_field):
+    ax = base.axes["x"]
+    changed = {"Q": (4.0, 2.0, 0.8), "R": (3.0,), "x_max": (math.inf, 3.0, 0.6), "u_max": (3.0,),
+               "w_max": (0.0, 0.0, 0.05)}[axis_field]
+    cfg2 = dataclasses.replace(base, axes={**base.axes, "x": dataclasses.replace(ax, **{axis_field: changed})})
+    t1 = design_axis_tube("x", base.axes["x"], base.mpc, base.tube)
+    t2 = design_axis_tube("x", cfg2.axes["x"], cfg2.mpc, cfg2.tube)
+    same = (np.allclose(t1.K, t2.K) and np.allclose(t1.E.b, t2.E.b) and np.allclose(t1.z_hi, t2.z_hi)
+            and np.allclose(t1.v_hi, t2.v_hi))
+    assert not same, f"axes.x.{axis_field} changed nothing in the tube"
+
+
+@pytest.mark.parametrize("name", sorted(PERTURB))
+def test_field_reaches_its_component(base, name):
+    probe, value, context = PERTURB[name]
+    if probe == "behaviour":
+        assert name in BEHAVIOUR
+        return
+    cfg = _apply(base, context)
+    cfg2 = _with(cfg, name, value)
+    if probe == "run":
+        a, b = _run_fingerprint(cfg), _run_fingerprint(cfg2)
+        assert a.shape != b.shape or not np.allclose(a, b, rtol=0, atol=1e-12), f"{name} changed nothing in the run"
+    elif probe == "ekf":
+        assert not np.allclose(_ekf_fingerprint(cfg), _ekf_fingerprint(cfg2), atol=1e-12), f"{name}: EKF unchanged"
+    elif probe == "tube":
+        a, b = _tube_fingerprint(cfg), _tube_fingerprint(cfg2)
+        assert a.shape != b.shape or not np.allclose(a, b, rtol=0, atol=1e-15), f"{name} changed nothing in the tube"
+    elif probe == "score":
+        assert _score(cfg) != _score(cfg2), f"{name} changed nothing in the scoring"
+    elif probe == "solver":
+        from rvhmpc.mission import LandingPilot
+
+        p1, p2 = LandingPilot.from_config(cfg), LandingPilot.from_config(cfg2)
+        assert _solver_signature(p1) != _solver_signature(p2), f"{name} did not reach the MPC"
+    else:  # pragma: no cover
+        raise AssertionError(probe)
+
+
+def _solver_signature(pilot) -> tuple:
+    mpc = pilot.controller.mpc
+    return (tuple(type(s).__name__ for s in getattr(mpc, "solvers", {}).values()), getattr(mpc, "deadline_ms", None),
+            getattr(mpc, "solver_kind", None))

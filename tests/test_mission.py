@@ -1,0 +1,103 @@
+"""The landing pilot's phases (hold, approach, commit, go-around) and its latency compensation."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from rvhmpc.experiments.landing import make_deck
+from rvhmpc.mission import LandingPilot, Phase
+from rvhmpc.mission.latency import LatencyPredictor
+from rvhmpc.plants import LinearPlant
+from rvhmpc.types import Command, DeckMeasurement, VehicleState
+
+
+def _pilot(cfg, tubes, **mission):
+    cfg = dataclasses.replace(cfg, deck=dataclasses.replace(cfg.deck, kind="static", use_ekf=False),
+                              mission=dataclasses.replace(cfg.mission, **mission))
+    return LandingPilot.from_config(cfg, tubes, make_deck(cfg))
+
+
+def test_hold_then_commit_when_feasible(cfg, tubes):
+    pilot = _pilot(cfg, tubes)
+    v = VehicleState.hover([1.0, 0.5, 1.5])
+    step = pilot.step(-0.05, v)
+    assert step.phase is Phase.HOLD and step.mpc is None and pilot.phase is Phase.HOLD
+    pilot.engage(0.0)
+    step = pilot.step(0.0, v)
+    assert step.committed and step.phase is Phase.LANDING and pilot.t_commit == 0.0 and pilot.time_to_commit == 0.0
+    assert [r.phase for r in pilot.records] == ["hold", "landing"]
+
+
+def test_approach_flies_towards_the_deck_until_feasible(cfg, tubes):
+    pilot = _pilot(cfg, tubes)
+    pilot.engage(0.0)
+    far = VehicleState.hover([5.0, 0.0, 2.0])
+    step = pilot.step(0.0, far)
+    assert step.phase is Phase.APPROACH and not step.committed and step.mpc.status.value == "safe-input"
+    # the approach command pitches towards the deck (the thrust axis tilts to -x: a negative pitch rate)
+    assert step.command.axis_inputs[0] < 0
+    near = VehicleState.hover([1.0, 0.0, 1.2])
+    step = pilot.step(0.05, near)
+    assert step.committed and pilot.time_to_commit == pytest.approx(0.05)
+
+
+def test_go_around_after_infeasible_steps(cfg, tubes):
+    """After mission.go_around_steps landing steps with no feasible horizon, the pilot goes around."""
+    pilot = _pilot(cfg, tubes, go_around_steps=3)
+    pilot.engage(0.0)
+    assert pilot.step(0.0, VehicleState.hover([1.0, 0.0, 1.2])).committed
+    far = VehicleState.hover([6.0, 0.0, 3.0])
+    phases = [pilot.step(0.05 * k, far).phase for k in range(1, 5)]
+    assert phases[:2] == [Phase.LANDING, Phase.LANDING] and phases[2:] == [Phase.APPROACH, Phase.APPROACH]
+    assert pilot.go_arounds == 1 and pilot.phase is Phase.APPROACH
+    assert pilot.step(0.25, VehicleState.hover([1.0, 0.0, 1.2])).committed  # and commits again
+    never = _pilot(cfg, tubes, go_around_steps=0)
+    never.engage(0.0)
+    never.step(0.0, VehicleState.hover([1.0, 0.0, 1.2]))
+    assert all(never.step(0.05 * k, far).phase is Phase.LANDING for k in range(1, 6)) and never.go_arounds == 0
+
+
+def test_observe_feeds_the_ekf(cfg, tubes):
+    pilot = LandingPilot.from_config(cfg, tubes)
+    deck = make_deck(cfg)
+    for k in range(40):
+        s = deck.state(0.05 * k)
+        pilot.observe(DeckMeasurement(0.05 * k, s.position, s.euler))
+    est = pilot.predictor.predict(40 * 0.05, 0)[0]
+    np.testing.assert_allclose(est.position, deck.state(2.0).position, atol=0.05)
+
+
+def test_latency_prediction_matches_the_exact_model(cfg):
+    """With d = 0.12 s (2.4 periods) the predicted axis states equal the linear plant stepped through the
+    commands already issued, each taking effect d after it was computed."""
+    d = 0.12
+    cfg = dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, delay_compensation=d, drag_rate=0.0))
+    pred = LatencyPredictor(cfg)
+    start = VehicleState.from_euler(0.0, [1.0, -0.5, 2.0], [0.3, -0.2, -0.4], [0.05, -0.08, 0.1])
+    plant = LinearPlant.from_config(cfg, initial_state=start)
+    rng = np.random.default_rng(1)
+    cmds = [Command(20.0, rng.normal(size=3) * 0.3, rng.normal(size=3) * 0.5) for _ in range(8)]
+    t_now = 5 * 0.05
+    for i in range(6):  # issued at 0, 0.05, ..., 0.25 (the last one now)
+        pred.issued(0.05 * i, cmds[i])
+    # The truth: from t_now the commands in force are those issued at t_i with t_i + d <= s.
+    x0 = plant.exact_axis_states()
+    # the plant state at t_now is `start` (we start the plant there); integrate [t_now, t_now + d]
+    segments = pred._segments(t_now)
+    assert pytest.approx(sum(h for _, h in segments)) == d
+    for cmd, h in segments:
+        plant.step(cmd, h)
+    t_p, v_p, x_p = pred.predict(t_now, start, x0, np.zeros(3))
+    assert t_p == pytest.approx(t_now + d)
+    for a in "xyz":
+        np.testing.assert_allclose(x_p[a], plant.exact_axis_states()[a], atol=1e-12)
+    # the predicted vehicle state carries the predicted tilt (thrust axis) and position
+    b3 = v_p.rotation[:, 2]
+    assert b3[0] / b3[2] == pytest.approx(x_p["x"][2], abs=1e-9)
+    np.testing.assert_allclose(v_p.position, [x_p["x"][0], x_p["y"][0], x_p["z"][0]])
+    # inactive: the input state comes back unchanged
+    off = LatencyPredictor(dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, delay_compensation=0.0)))
+    assert off.predict(t_now, start, x0, np.zeros(3))[0] == t_now
