@@ -148,13 +148,31 @@ def _add_tube(sub) -> None:
     p = sub.add_parser("tube", help="design the certified RPI tubes and write them to JSON", epilog=EPILOG)
     p.add_argument("--config", help="TOML config file, read over the packaged default")
     p.add_argument("--out", default="tube.json", help="output JSON file (default: tube.json)")
+    p.add_argument("--w-from", metavar="STEPS.json",
+                   help="propose W from the residuals of eq. (11) in a step log (no tube is designed)")
+    p.add_argument("--coverage", type=float, default=0.99,
+                   help="with --w-from: per-component quantile of |residual| to bound (default 0.99)")
     p.set_defaults(func=_cmd_tube)
+
+
+def _cmd_w_from(args: argparse.Namespace) -> int:
+    from rvhmpc.experiments.wdata import load_step_log, propose_w
+    from rvhmpc.report.w_report import format_w_proposal
+
+    if not 0.0 < args.coverage <= 1.0:
+        raise UsageError(f"--coverage: must be in (0, 1], got {args.coverage}")
+    cfg = _config(args)
+    proposals, inside = propose_w(cfg, load_step_log(args.w_from), args.coverage)
+    sys.stdout.write(format_w_proposal(cfg, proposals, inside))
+    return EXIT_OK
 
 
 def _cmd_tube(args: argparse.Namespace) -> int:
     from rvhmpc.report.tube_report import format_tube_report
     from rvhmpc.tube import design_tubes, save_tubes
 
+    if args.w_from:
+        return _cmd_w_from(args)
     out = _out_file(args.out, "--out")
     cfg = _config(args)
     tubes = design_tubes(cfg)

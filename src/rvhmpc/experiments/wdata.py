@@ -1,0 +1,131 @@
+"""W from logged runs (``rvhmpc tube --w-from RUNS.json``): residual logs and the per-axis proposal.
+
+A *step log* holds, for each run, the control steps' times, axis states (as the controller used them)
+and axis inputs: :func:`step_log` makes one from landing results (e.g. an envelope campaign with
+``--steps FILE``), :func:`load_step_log` reads it back. :func:`propose_w` turns it into a proposed
+``axes.*.w_max`` per axis (:mod:`rvhmpc.tube.identify`) with its coverage, and the fraction of each
+scenario's residuals inside the W in use. Runs whose commands take effect late (a computation delay)
+do not hold u_k over [t_k, t_k+1] and are left out.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import defaultdict
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+
+from rvhmpc.config import Config
+from rvhmpc.errors import RvhmpcError
+from rvhmpc.mission import LandingResult
+from rvhmpc.models import axis_model, disturbance_map
+from rvhmpc.tube.identify import WProposal, axis_residuals, box_coverage, propose_w_max, residual_rates
+
+__all__ = ["STEP_LOG_FORMAT", "StepLogError", "load_step_log", "propose_w", "step_log"]
+
+STEP_LOG_FORMAT = "rvhmpc-steps/1"
+AXES = ("x", "y", "z")
+INPUT_INDEX = {"x": 0, "y": 1, "z": 2}
+
+
+class StepLogError(RvhmpcError):
+    """A step log is missing, unreadable or malformed (the message names the file and the field)."""
+
+
+def step_log(runs: Iterable[tuple[str, int, LandingResult]]) -> dict[str, Any]:
+    """A JSON-ready step log of (scenario, seed, result) triples."""
+    out = []
+    dt = None
+    for scenario, seed, res in runs:
+        cfg = res.config
+        dt = cfg.mpc.dt
+        recs = res.records
+        out.append({
+            "scenario": scenario,
+            "seed": int(seed),
+            "delayed": cfg.scenario.delay != "none" or cfg.control.delay_compensation > 0,
+            "t": [r.t for r in recs],
+            "x": {a: [np.asarray(r.x[a]).tolist() for r in recs] for a in AXES},
+            "u": [np.asarray(r.u).tolist() for r in recs],
+        })
+    return {"format": STEP_LOG_FORMAT, "dt": dt, "runs": out}
+
+
+def load_step_log(path: str | Path) -> dict[str, Any]:
+    """Read a step log, checking its structure.
+
+    Raises
+    ------
+    StepLogError
+        Naming the file and what is wrong.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise StepLogError(f"--w-from: {str(p)!r} is not a file; give a step log written by `rvhmpc experiment "
+                           "envelope --steps FILE`")
+    try:
+        data = json.loads(p.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise StepLogError(f"{p}: not a readable JSON step log ({exc})") from None
+    if not isinstance(data, Mapping) or data.get("format") != STEP_LOG_FORMAT:
+        raise StepLogError(f"{p}: not a step log (expected format {STEP_LOG_FORMAT!r})")
+    if not isinstance(data.get("runs"), list) or not isinstance(data.get("dt"), (int, float)):
+        raise StepLogError(f"{p}: the fields 'runs' (a list) and 'dt' (seconds) are required")
+    for i, run in enumerate(data["runs"]):
+        for key in ("scenario", "t", "x", "u"):
+            if key not in run:
+                raise StepLogError(f"{p}: runs[{i}].{key} is missing")
+    return data
+
+
+def _consecutive(t: np.ndarray, dt: float) -> np.ndarray:
+    """Mask of steps k whose successor is one period later."""
+    return np.isclose(np.diff(t), dt, rtol=0, atol=1e-6)
+
+
+def propose_w(cfg: Config, log: Mapping[str, Any], coverage: float) -> tuple[dict[str, WProposal],
+                                                                            dict[str, dict[str, float]]]:
+    """Proposed W per axis (all undelayed runs pooled) and, per scenario, the fraction of its residuals
+    inside the W in use (``cfg.axes.*.w_max`` and ``tube.disturbance_scale``).
+
+    Raises
+    ------
+    StepLogError
+        When the log's period differs from ``cfg.mpc.dt``.
+    """
+    dt = float(log["dt"])
+    if not math.isclose(dt, cfg.mpc.dt):
+        raise StepLogError(f"the step log has dt = {dt} s but mpc.dt = {cfg.mpc.dt} s; use the same period")
+    models = {a: axis_model(a).discretize(dt) for a in AXES}
+    G = {a: disturbance_map(axis_model(a).A, dt, "zoh") for a in AXES}
+    pooled: dict[str, list[np.ndarray]] = defaultdict(list)
+    per_scen: dict[str, dict[str, list[np.ndarray]]] = defaultdict(lambda: defaultdict(list))
+    for run in log["runs"]:
+        if run.get("delayed"):
+            continue
+        t = np.asarray(run["t"], float)
+        if len(t) < 2:
+            continue
+        keep = _consecutive(t, dt)
+        U = np.asarray(run["u"], float)
+        for a in AXES:
+            X = np.asarray(run["x"][a], float)
+            rates = residual_rates(axis_residuals(X, U[:, INPUT_INDEX[a]], models[a].A, models[a].B), G[a])[keep]
+            pooled[a].append(rates)
+            per_scen[run["scenario"]][a].append(rates)
+    proposals = {}
+    for a in AXES:
+        rates = np.vstack(pooled[a]) if pooled[a] else np.zeros((0, models[a].n))
+        w = propose_w_max(rates, coverage)
+        current = cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float)
+        proposals[a] = WProposal(a, len(rates), coverage, w, box_coverage(rates, w), box_coverage(rates, current))
+    inside = {}
+    for scen, axes in per_scen.items():
+        inside[scen] = {
+            a: box_coverage(np.vstack(axes[a]), cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float))
+            for a in AXES
+        }
+    return proposals, inside

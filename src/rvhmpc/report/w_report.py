@@ -1,0 +1,44 @@
+"""Text report of a W proposal from data (``rvhmpc tube --w-from``)."""
+
+from __future__ import annotations
+
+import math
+from typing import Mapping
+
+import numpy as np
+
+from rvhmpc.config import Config
+from rvhmpc.models import STATE_NAMES
+from rvhmpc.tube.identify import WProposal
+
+__all__ = ["format_w_proposal"]
+
+
+def _vec(v: np.ndarray) -> str:
+    return "[" + ", ".join(f"{x:.4g}" for x in v) + "]"
+
+
+def _pct(x: float) -> str:
+    return "  n/a" if math.isnan(x) else f"{100 * x:5.1f}%"
+
+
+def format_w_proposal(cfg: Config, proposals: Mapping[str, WProposal], inside: Mapping[str, Mapping[str, float]]) -> str:
+    """Per axis: samples, the proposed w_max (rates, ZOH model) and coverages; per scenario the fraction of
+    its residuals inside the W in use; a TOML snippet with the proposal."""
+    lines = ["W from data: residuals of eq. (11) after feed-forward, as disturbance rates (ZOH model)", ""]
+    for a, p in proposals.items():
+        current = cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float)
+        lines += [
+            f"axis {a} ({', '.join(STATE_NAMES[a])}): {p.samples} residuals",
+            f"  in use   w_max = {_vec(current)}  holds {_pct(p.inside_current)} of them",
+            f"  proposed w_max = {_vec(p.w_max)}  (the {100 * p.coverage:g} % quantile of each |component|; "
+            f"holds {_pct(p.inside_proposed)} of the residual vectors)",
+        ]
+    lines += ["", "fraction of each scenario's residuals inside the W in use:",
+              f"  {'scenario':<14}" + "".join(f"{a:>9}" for a in proposals)]
+    for scen, by_axis in sorted(inside.items()):
+        lines.append(f"  {scen:<14}" + "".join(f"{_pct(by_axis[a]):>9}" for a in proposals))
+    lines += ["", "# the proposal as config (read over the default):"]
+    for a, p in proposals.items():
+        lines += [f"[axes.{a}]", f"w_max = {_vec(p.w_max)}"]
+    return "\n".join(lines) + "\n"

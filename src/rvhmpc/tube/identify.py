@@ -1,0 +1,101 @@
+"""W from data: the residuals of eq. (11) along logged runs and a box bound that covers them.
+
+For consecutive control steps k, k+1 of one axis (states x_k as the controller used them, after every
+feed-forward: known drag, the disturbance estimate; the axis input u_k held over the period) the discrete
+residual of the model x+ = A x + B u + w is
+
+    w_k = x_{k+1} - A x_k - B u_k                                                         (eq. 1)
+
+With the ZOH disturbance model (``tube.disturbance_model = "zoh"``) a disturbance *rate* d held over the
+period enters as w = G d, G = int_0^dt e^{A s} ds (invertible for the axes of eq. 11), so each residual
+maps back to the rate d_k = G^{-1} w_k, in the units of ``axes.*.w_max``. :func:`propose_w_max` takes, per
+component, the ``coverage`` quantile of |d_k|: the box Box(w_max) then holds that fraction of the
+residuals component-wise; :func:`box_coverage` gives the fraction of residual vectors inside a box
+(all components at once).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["WProposal", "axis_residuals", "box_coverage", "propose_w_max", "residual_rates"]
+
+
+def axis_residuals(
+    X: NDArray[np.float64], U: NDArray[np.float64], A: NDArray[np.float64], B: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Discrete residuals w_k = x_{k+1} - A x_k - B u_k of consecutive steps.
+
+    Parameters
+    ----------
+    X : (K, n) ndarray
+        Axis states at consecutive control steps.
+    U : (K, m) ndarray
+        Inputs held from step k to k + 1.
+    A, B : (n, n), (n, m) ndarray
+        Discrete model of the axis.
+
+    Returns
+    -------
+    (K - 1, n) ndarray
+    """
+    X = np.asarray(X, dtype=float)
+    U = np.asarray(U, dtype=float).reshape(len(X), -1)
+    if len(X) < 2:
+        return np.zeros((0, X.shape[1] if X.ndim == 2 else 0))
+    return X[1:] - X[:-1] @ np.asarray(A).T - U[:-1] @ np.asarray(B).T
+
+
+def residual_rates(W: NDArray[np.float64], G: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Disturbance rates d_k = G^{-1} w_k of discrete residuals (rows of ``W``)."""
+    return np.linalg.solve(np.asarray(G, float), np.asarray(W, float).T).T
+
+
+def propose_w_max(rates: NDArray[np.float64], coverage: float) -> NDArray[np.float64]:
+    """Per component, the ``coverage`` quantile of |d| (0 without data)."""
+    if not 0.0 < coverage <= 1.0:
+        raise ValueError(f"coverage: must be in (0, 1], got {coverage}")
+    rates = np.asarray(rates, dtype=float)
+    if len(rates) == 0:
+        return np.zeros(rates.shape[1] if rates.ndim == 2 else 0)
+    return np.quantile(np.abs(rates), coverage, axis=0)
+
+
+def box_coverage(rates: NDArray[np.float64], w_max: NDArray[np.float64], rel_tol: float = 1e-9) -> float:
+    """Fraction of residual rates d_k with |d_k| <= w_max in every component (NaN without data)."""
+    rates = np.asarray(rates, dtype=float)
+    if len(rates) == 0:
+        return float("nan")
+    w = np.asarray(w_max, dtype=float)
+    inside = np.all(np.abs(rates) <= w * (1 + rel_tol) + 1e-12, axis=1)
+    return float(np.mean(inside))
+
+
+@dataclass(frozen=True)
+class WProposal:
+    """A proposed W for one axis and how the data sit in it and in the W in use.
+
+    Attributes
+    ----------
+    axis : str
+    samples : int
+        Residuals used.
+    coverage : float
+        The per-component quantile the proposal was taken at.
+    w_max : (n,) ndarray
+        Proposed ``axes.<axis>.w_max`` (rates, ZOH model).
+    inside_proposed : float
+        Fraction of residual vectors inside Box(w_max) (all components).
+    inside_current : float
+        Fraction inside the W in use.
+    """
+
+    axis: str
+    samples: int
+    coverage: float
+    w_max: NDArray[np.float64]
+    inside_proposed: float
+    inside_current: float
