@@ -99,3 +99,87 @@ def test_frozen_and_replace(cfg):
     assert dataclasses.replace(cfg.mpc, gamma=2.0).gamma == 2.0
     with pytest.raises(ConfigError, match="dt"):
         dataclasses.replace(cfg.mpc, dt=float("nan"))
+
+
+# Every field added for the envelope (issue 9): a valid value loads, an invalid one names the field.
+NEW_FIELDS = [
+    ("deck", "phase", "random", 1.2, "soon"),
+    ("deck", "phase", 0.5, None, float("nan")),
+    ("deck", "stewart_pitch_deg", 10.0, None, -1.0),
+    ("deck", "stewart_period", 5.0, None, 0.0),
+    ("deck", "size", [2.0, 1.5], None, [0.0, 1.0]),
+    ("deck", "noise_position", 0.05, None, -0.01),
+    ("deck", "noise_angle", 0.05, None, -0.01),
+    ("ekf", "position_std", "auto", 0.02, 0.0),
+    ("ekf", "angle_std", "auto", 0.02, -1.0),
+    ("wind", "mean", [3.0, 0.0, 0.0], None, [50.0, 0.0, 0.0]),
+    ("wind", "sinusoid_amplitude", [1.5, 0.0, 0.0], None, [0.0, float("inf"), 0.0]),
+    ("wind", "sinusoid_frequency", 0.3, None, -0.1),
+    ("wind", "gust_amplitude", [4.0, 0.0, 0.0], None, [4.0, 0.0]),
+    ("wind", "gust_start", 0.8, None, -1.0),
+    ("wind", "gust_duration", 2.0, None, 0.0),
+    ("wind", "turbulence", 0.5, None, -0.5),
+    ("wind", "turbulence_length", 10.0, None, 0.0),
+    ("control", "estimate_while_landing", False, None, "yes"),
+    ("control", "disturbance_rate_max", 1.0, None, 0.0),
+    ("control", "delay_compensation", 0.12, None, 2.0),
+    ("mission", "approach_height", 1.5, None, 0.0),
+    ("mission", "approach_speed", 2.0, None, 50.0),
+    ("mission", "go_around_steps", 0, None, -1),
+    ("mission", "descent", "none", None, "spiral"),
+    ("scenario", "observe_time", 5.0, None, -1.0),
+    ("touchdown", "event", "arrival", None, "bump"),
+    ("touchdown", "position", 0.2, None, -1.0),
+]
+
+
+@pytest.mark.parametrize("section, key, valid, valid2, invalid", NEW_FIELDS,
+                         ids=[f"{s}.{k}-{i}" for i, (s, k, *_ ) in enumerate(NEW_FIELDS)])
+def test_envelope_fields_load_and_refuse(section, key, valid, valid2, invalid):
+    for good in (valid, valid2):
+        if good is None:
+            continue
+        data = _default_data()
+        data[section][key] = good
+        got = getattr(parse_config(data), section)
+        assert getattr(got, key) == (None if good in ("auto", "random") else (tuple(good) if isinstance(good, list)
+                                                                             else good))
+    data = _default_data()
+    data[section][key] = invalid
+    with pytest.raises(ConfigError, match=rf"{section}\.{key}"):
+        parse_config(data)
+
+
+def test_user_file_is_read_over_the_default(tmp_path):
+    f = tmp_path / "mine.toml"
+    f.write_text('[deck]\nphase = "random"\n[wind]\nmean = [2.0, 0.0, 0.0]\n')
+    cfg = load_config(f)
+    assert cfg.deck.phase is None and cfg.wind.mean == (2.0, 0.0, 0.0) and cfg.mpc.N_max == 30
+    f.write_text("[deck]\nphse = 1.0\n")
+    with pytest.raises(ConfigError, match=r"deck: unknown field\(s\) \['phse'\]"):
+        load_config(f)
+    with pytest.raises(ConfigError, match="is a directory"):
+        load_config(tmp_path)
+
+
+def test_dump_round_trips(cfg, tmp_path):
+    from rvhmpc.config import dump_config
+
+    f = tmp_path / "all.toml"
+    f.write_text(dump_config(cfg))
+    assert load_config(f) == cfg
+
+
+def test_every_dataclass_field_is_in_the_default_toml_and_has_no_code_default():
+    """One source of truth: the packaged TOML holds every default; the dataclasses hold none."""
+    from dataclasses import MISSING, fields
+
+    from rvhmpc.config import SECTIONS, AxisConfig
+
+    data = _default_data()
+    for name, cls in SECTIONS.items():
+        for f in fields(cls):
+            assert f.default is MISSING and f.default_factory is MISSING, f"{name}.{f.name} has a code default"
+            assert f.name in data[name], f"{name}.{f.name} is missing from default.toml"
+    for f in fields(AxisConfig):
+        assert f.default is MISSING

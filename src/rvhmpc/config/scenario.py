@@ -62,10 +62,10 @@ class DeckConfig:
             raise ConfigError(f"stewart_period: must be a positive number of seconds, got {self.stewart_period}")
         if not all(math.isfinite(v) and 0.1 <= v <= 100 for v in self.size):
             raise ConfigError(f"size: length and width must be in [0.1, 100] m, got {list(self.size)}")
-        if not (self.noise_position >= 0 and self.noise_angle >= 0):
-            raise ConfigError("noise_position/noise_angle: standard deviations must be >= 0")
-        if not (math.isfinite(self.noise_position) and math.isfinite(self.noise_angle)):
-            raise ConfigError("noise_position/noise_angle: must be finite")
+        for name in ("noise_position", "noise_angle"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ConfigError(f"{name}: a standard deviation must be finite and >= 0, got {v!r}")
         if self.significant_height < 0 or self.peak_period <= 0:
             raise ConfigError("significant_height/peak_period: must be >= 0 / > 0")
 
