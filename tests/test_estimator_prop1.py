@@ -100,3 +100,36 @@ def test_proposition_1_holds_with_the_estimator(seed):
     assert checked == STEPS - 1 and refs > 50
     # the assumption the tube rests on held along the run (it is what makes the claim non-vacuous)
     assert worst_err <= EPS, f"estimator error {worst_err:.3f} exceeded the budget {EPS}"
+
+
+def test_estimator_converges_on_a_wind_step(cfg):
+    """A step of 1 m/s^2 (x) and -0.5 m/s^2 (z) on the linear plant at t = 1 s: the estimate follows the
+    discrete first-order response d_k = a (1 - (1 - alpha)^k), alpha = dt / tau, and settles on the step."""
+    from rvhmpc.plants import LinearPlant
+    from rvhmpc.types import Command, VehicleState
+
+    a = np.array([1.0, 0.0, -0.5])
+
+    def dist(t):
+        on = t >= 1.0 - 1e-9
+        return (np.array([0.0, a[0] * on, 0.0]), np.zeros(3), np.array([0.0, a[2] * on]))
+
+    plant = LinearPlant.from_config(cfg, disturbance=dist, initial_state=VehicleState.hover([0, 0, 2.0]))
+    tau = cfg.control.disturbance_observer_tau
+    # the linear plant has no drag: the estimator knows none (the drag feed-forward is a RotorPy matter)
+    est = DisturbanceEstimator(DT, tau, np.zeros(3), cfg.control.disturbance_max, cfg.control.disturbance_rate_max)
+    alpha = DT / tau
+    hold = Command(20.0, np.zeros(3), np.zeros(3))
+    history = []
+    for k in range(int(8 * tau / DT) + 20):
+        x = plant.exact_axis_states()
+        est.update(np.array([x["x"][1], x["y"][1], x["z"][1]]), np.array([GRAVITY * x["x"][2], 0.0, GRAVITY]))
+        history.append(est.d_hat.copy())
+        plant.step(hold, DT)
+    history = np.array(history)
+    k0 = 21  # the first estimate that has seen a whole period of the step
+    for j in (5, 30, 60):
+        expected = a * (1 - (1 - alpha) ** (j + 1))
+        np.testing.assert_allclose(history[k0 + j], expected, atol=1e-9)
+    np.testing.assert_allclose(history[-1], a, rtol=2e-3)
+    assert np.all(history[:k0, [0, 2]] == 0.0)  # nothing before the step
