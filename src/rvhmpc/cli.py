@@ -71,6 +71,16 @@ def _out_file(path: str, option: str) -> Path:
     return p
 
 
+def _override(section, option: str, **values):
+    """``dataclasses.replace`` of a config section for a command-line option; errors name the option."""
+    from rvhmpc.errors import ConfigError
+
+    try:
+        return dataclasses.replace(section, **values)
+    except ConfigError as exc:
+        raise UsageError(f"{option}: {exc}") from None
+
+
 def _config(args: argparse.Namespace):
     from rvhmpc.config import load_config
 
@@ -115,11 +125,11 @@ def _cmd_land(args: argparse.Namespace) -> int:
     cfg = _config(args)
     scen, mpc = cfg.scenario, cfg.mpc
     if args.plant:
-        scen = dataclasses.replace(scen, plant=args.plant)
+        scen = _override(scen, "--plant", plant=args.plant)
     if args.seed is not None:
-        scen = dataclasses.replace(scen, seed=args.seed)
+        scen = _override(scen, "--seed", seed=args.seed)
     if "dN" in vars(args):
-        mpc = dataclasses.replace(mpc, dN=args.dN)
+        mpc = _override(mpc, "--dN", dN=args.dN)
     cfg = dataclasses.replace(cfg, scenario=scen, mpc=mpc)
     t0 = time.perf_counter()
     log.info("designing (or loading cached) tubes ...")

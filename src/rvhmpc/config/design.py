@@ -85,6 +85,11 @@ class MPCConfig:
             )
         if self.dN is not None and self.dN < 0:
             raise ConfigError(f"dN: must be an integer >= 0 or 'all', got {self.dN}")
+        if self.dN is not None and self.dN >= self.N_max:
+            raise ConfigError(
+                f"dN: {self.dN} >= N_max = {self.N_max} searches every horizon; write 'all' for that, or a "
+                f"smaller window"
+            )
         if self.deadline_ms is not None and not (self.deadline_ms > 0 and math.isfinite(self.deadline_ms)):
             raise ConfigError(f"deadline_ms: must be a positive number of milliseconds or 'none', got {self.deadline_ms}")
         if not (self.gamma >= 0 and math.isfinite(self.gamma)):
