@@ -19,7 +19,7 @@ from rvhmpc.report.landing_report import write_landing_report
 from rvhmpc.tube import cached_tubes
 
 
-def main(out: Path) -> None:
+def main(out: Path) -> int:
     cfg = load_config()
     cfg = dataclasses.replace(cfg, deck=dataclasses.replace(cfg.deck, kind="stewart_pitch"))
     try:
@@ -32,8 +32,9 @@ def main(out: Path) -> None:
     logging.info("%s: %s", result.outcome.value, result.message)
     write_landing_report(result, out)
     logging.info("report in %s", out)
+    return 0 if result.success else 1  # a landing out of the [touchdown] tolerances is a failure
 
 
 if __name__ == "__main__":
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    main(Path(sys.argv[1]) if len(sys.argv) > 1 else Path("out/stewart"))
+    sys.exit(main(Path(sys.argv[1]) if len(sys.argv) > 1 else Path("out/stewart")))

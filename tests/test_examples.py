@@ -1,4 +1,6 @@
-"""Examples are tests: every examples/*.py runs headless and writes its figures."""
+"""Examples are tests: every examples/*.py runs headless, writes its figures, and exits 0 only when its
+outcome is right by the project's own criteria (a landing within the [touchdown] tolerances; Fig. 2's
+three outcomes)."""
 
 from __future__ import annotations
 
