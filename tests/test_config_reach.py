@@ -85,6 +85,8 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     "mission.approach_height": ("run", 0.5, {"scenario": {"initial_offset": (4.0, 0.0, 2.0)}}),
     "mission.approach_speed": ("run", 0.5, {"scenario": {"initial_offset": (4.0, 0.0, 2.0)}}),
     "mission.go_around_steps": ("behaviour", 1, {}),
+    "mission.max_state_age": ("behaviour", 0.01, {}),
+    "mission.max_dropout_steps": ("behaviour", 0, {}),
     "mission.descent": ("run", "none", {}),
     # [deck]
     "deck.kind": ("run", "stewart_pitch", {}),
@@ -145,7 +147,11 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
 }
 
 #: Fields whose effect a behaviour test shows (a short run cannot): field -> the test.
-BEHAVIOUR = {"mission.go_around_steps": "tests/test_mission.py::test_go_around_after_infeasible_steps"}
+BEHAVIOUR = {
+    "mission.go_around_steps": "tests/test_mission.py::test_go_around_after_infeasible_steps",
+    "mission.max_state_age": "tests/test_mission.py::test_dropouts_and_stale_states",
+    "mission.max_dropout_steps": "tests/test_mission.py::test_dropouts_and_stale_states",
+}
 
 
 def _apply(cfg, overrides: dict):

@@ -39,7 +39,7 @@ def test_approach_flies_towards_the_deck_until_feasible(cfg, tubes):
     assert step.phase is Phase.APPROACH and not step.committed and step.mpc.status.value == "safe-input"
     # the approach command pitches towards the deck (the thrust axis tilts to -x: a negative pitch rate)
     assert step.command.axis_inputs[0] < 0
-    near = VehicleState.hover([1.0, 0.0, 1.2])
+    near = VehicleState.hover([1.0, 0.0, 1.2], t=0.05)
     step = pilot.step(0.05, near)
     assert step.committed and pilot.time_to_commit == pytest.approx(0.05)
 
@@ -49,15 +49,17 @@ def test_go_around_after_infeasible_steps(cfg, tubes):
     pilot = _pilot(cfg, tubes, go_around_steps=3)
     pilot.engage(0.0)
     assert pilot.step(0.0, VehicleState.hover([1.0, 0.0, 1.2])).committed
-    far = VehicleState.hover([6.0, 0.0, 3.0])
-    phases = [pilot.step(0.05 * k, far).phase for k in range(1, 5)]
+    def far(k):
+        return VehicleState.hover([6.0, 0.0, 3.0], t=0.05 * k)
+
+    phases = [pilot.step(0.05 * k, far(k)).phase for k in range(1, 5)]
     assert phases[:2] == [Phase.LANDING, Phase.LANDING] and phases[2:] == [Phase.APPROACH, Phase.APPROACH]
     assert pilot.go_arounds == 1 and pilot.phase is Phase.APPROACH
-    assert pilot.step(0.25, VehicleState.hover([1.0, 0.0, 1.2])).committed  # and commits again
+    assert pilot.step(0.25, VehicleState.hover([1.0, 0.0, 1.2], t=0.25)).committed  # and commits again
     never = _pilot(cfg, tubes, go_around_steps=0)
     never.engage(0.0)
     never.step(0.0, VehicleState.hover([1.0, 0.0, 1.2]))
-    assert all(never.step(0.05 * k, far).phase is Phase.LANDING for k in range(1, 6)) and never.go_arounds == 0
+    assert all(never.step(0.05 * k, far(k)).phase is Phase.LANDING for k in range(1, 6)) and never.go_arounds == 0
 
 
 def test_observe_feeds_the_ekf(cfg, tubes):
@@ -101,3 +103,39 @@ def test_latency_prediction_matches_the_exact_model(cfg):
     # inactive: the input state comes back unchanged
     off = LatencyPredictor(dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, delay_compensation=0.0)))
     assert off.predict(t_now, start, x0, np.zeros(3))[0] == t_now
+
+
+def test_dropouts_and_stale_states(cfg, tubes):
+    """No state (None) or a stale one: the last command max_dropout_steps times, then a blind hover; the
+    next fresh state restarts the MPC with a full search."""
+    pilot = _pilot(cfg, tubes, max_dropout_steps=2, max_state_age=0.12)
+    pilot.engage(0.0)
+    v = VehicleState.hover([1.0, 0.0, 1.2])
+    first = pilot.step(0.0, v)
+    assert first.committed
+    s1 = pilot.step(0.05, None)
+    s2 = pilot.step(0.10, v)  # stamped t = 0: 0.10 s old, still fresh (age limit 0.12 s)
+    assert s1.record.status == "dropout" and s1.command is first.command
+    assert s2.record.status == "optimal"
+    s3 = pilot.step(0.20, v)  # 0.20 s old: stale
+    s4 = pilot.step(0.25, None)
+    s5 = pilot.step(0.30, None)
+    assert [s.record.status for s in (s3, s4, s5)] == ["dropout", "dropout", "state-lost"]
+    assert s5.command.thrust == pytest.approx(cfg.vehicle.hover_thrust) and not s5.command.body_rates.any()
+    fresh = VehicleState.hover([1.0, 0.0, 1.1], t=0.35)
+    s6 = pilot.step(0.35, fresh)
+    assert s6.mpc is not None and s6.mpc.evaluated == tuple(range(1, cfg.mpc.N_max + 1))  # a full search again
+    for s in (s1, s3, s4, s5):
+        assert np.all(np.isnan(s.record.position)) or s.record.status == "dropout"
+
+
+def test_commands_stay_within_the_vehicle_limits(cfg, tubes):
+    """The guard clips body rates to the vehicle's limits and replaces a non-finite command."""
+    pilot = _pilot(cfg, tubes)
+    pilot.engage(0.0)
+    # a fast-rotating vehicle whose rate lead asks for more than the rate limit
+    v = VehicleState.from_euler(0.0, [1.0, 0.0, 1.2], [0, 0, 0], [0.6, -0.5, 0.0], [6.0, -6.0, 3.0])
+    step = pilot.step(0.0, v)
+    lim = cfg.vehicle.max_body_rates
+    assert np.all(np.abs(step.command.body_rates) <= lim + 1e-12) and 0 <= step.command.thrust <= cfg.vehicle.max_thrust
+    assert np.all(np.abs(step.record.body_rates) <= lim + 1e-12)

@@ -232,6 +232,11 @@ class MissionConfig:
     go_around_steps: int
     """Consecutive landing steps with no feasible horizon (safe input) after which the pilot goes
     around (back to the approach, then commits again); 0 = never."""
+    max_state_age: float
+    """A vehicle state older than this at a step is stale [s]: the step is a dropout."""
+    max_dropout_steps: int
+    """Steps a dropout (no valid, fresh vehicle state) re-sends the previous command; after that the
+    pilot commands a blind hover (hover thrust, zero body rates) until a state arrives."""
     descent: str
     """Reference of the final descent: "normal" (every candidate plan closes on the deck along its normal
     at the landing speed over its time to go, :func:`rvhmpc.platform.reference.descent_slope`) or "none"
@@ -242,6 +247,10 @@ class MissionConfig:
             raise ConfigError(f"approach_height: must be in [0.2, 10] m, got {self.approach_height}")
         if not (0.1 <= self.approach_speed <= 10):
             raise ConfigError(f"approach_speed: must be in [0.1, 10] m/s, got {self.approach_speed}")
+        if not (0 < self.max_state_age <= 5):
+            raise ConfigError(f"max_state_age: must be in (0, 5] s, got {self.max_state_age}")
+        if isinstance(self.max_dropout_steps, bool) or self.max_dropout_steps < 0:
+            raise ConfigError(f"max_dropout_steps: must be an integer >= 0, got {self.max_dropout_steps}")
         if self.descent not in DESCENTS:
             raise ConfigError(f"descent: must be one of {DESCENTS}, got {self.descent!r}")
         if isinstance(self.go_around_steps, bool) or self.go_around_steps < 0:

@@ -20,11 +20,18 @@ One object, built from the configuration (:meth:`LandingPilot.from_config`), ser
     pilot goes around (back to ``APPROACH``);
 * with ``control.delay_compensation`` > 0 each step plans from the state predicted at the time its
   command takes effect (:mod:`rvhmpc.mission.latency`);
+* a step without a valid vehicle state (None, or one older than ``mission.max_state_age``) is a dropout:
+  the previous command is sent again for up to ``mission.max_dropout_steps`` steps, then a blind hover
+  (hover thrust, zero body rates) until a state arrives; the MPC restarts with a full search then
+  (status "dropout" / "state-lost"). Every command leaves the pilot finite and within the vehicle's
+  limits (thrust in [0, T_max], |body rate| <= the rate limits): a non-finite one is replaced by the blind
+  hover and reported ("guarded");
 * every step is recorded (:attr:`LandingPilot.records`), as do-mpc's ``mpc.data``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import logging
 import math
@@ -160,6 +167,8 @@ class LandingPilot:
         self.t_commit: float | None = None
         self.go_arounds = 0
         self._infeasible_run = 0
+        self._dropouts = 0
+        self._last_cmd: Command | None = None
 
     # ------------------------------------------------------------------ inputs
     def observe(self, meas: DeckMeasurement) -> EKFUpdate | None:
@@ -182,25 +191,71 @@ class LandingPilot:
 
     # ------------------------------------------------------------------ the step
     def step(
-        self, t: float, vehicle: VehicleState, axis_states: Mapping[str, NDArray[np.float64]] | None = None
+        self,
+        t: float,
+        vehicle: VehicleState | None,
+        axis_states: Mapping[str, NDArray[np.float64]] | None = None,
     ) -> PilotStep:
         """The command for ``vehicle`` at time ``t`` [s].
 
         Parameters
         ----------
         t : float  [s]
-        vehicle : VehicleState
+        vehicle : VehicleState or None
+            The latest vehicle state; None (no valid state) or a stale one is a dropout (module docstring).
         axis_states : mapping, optional
             Exact axis states of eq. (11) (:meth:`rvhmpc.plants.Plant.exact_axis_states`), if the plant has
             them.
         """
-        if self.phase is Phase.HOLD or self.cfg.control.estimate_while_landing:
-            self.controller.update_estimate(vehicle)
-        if self.phase is Phase.HOLD:
-            out = self._hold_step(t, vehicle, axis_states)
+        if vehicle is None or vehicle.t < t - self.cfg.mission.max_state_age:
+            out = self._dropout_step(t, vehicle)
         else:
-            out = self._mpc_step(t, vehicle, axis_states)
+            self._dropouts = 0
+            if self.phase is Phase.HOLD or self.cfg.control.estimate_while_landing:
+                self.controller.update_estimate(vehicle)
+            if self.phase is Phase.HOLD:
+                out = self._hold_step(t, vehicle, axis_states)
+            else:
+                out = self._mpc_step(t, vehicle, axis_states)
+            out = self._guarded(out)
+        self._last_cmd = out.command
         self.latency.issued(t, out.command)
+        return out
+
+    def _blind_hover(self) -> Command:
+        v = self.cfg.vehicle
+        return Command(thrust=v.hover_thrust, body_rates=np.zeros(3), axis_inputs=np.zeros(3))
+
+    def _dropout_step(self, t: float, vehicle: VehicleState | None) -> PilotStep:
+        """No valid, fresh state: repeat the last command a few steps, then a blind hover (module docstring)."""
+        self._dropouts += 1
+        self.controller.mpc.reset()  # the window of eq. (7g) refers to a step that did not happen
+        repeat = self._last_cmd is not None and self._dropouts <= self.cfg.mission.max_dropout_steps
+        cmd = self._last_cmd if repeat else self._blind_hover()
+        status = "dropout" if repeat else "state-lost"
+        log.warning("t = %.2f s: no fresh vehicle state (%s)", t, status)
+        rec = self._record(t, self.phase, vehicle, {}, {}, {}, cmd, None, self._deck_now(t), status=status)
+        return PilotStep(cmd, self.phase, rec)
+
+    def _guarded(self, out: PilotStep) -> PilotStep:
+        """Every command finite and within the vehicle's limits (module docstring)."""
+        v = self.cfg.vehicle
+        cmd = out.command
+        ok = np.isfinite(cmd.thrust) and np.all(np.isfinite(cmd.body_rates)) and np.all(np.isfinite(cmd.axis_inputs))
+        if not ok:
+            log.error("t = %.2f s: non-finite command %s replaced by a blind hover", out.record.t, cmd)
+            safe = self._blind_hover()
+            rec = dataclasses.replace(out.record, thrust=safe.thrust, body_rates=safe.body_rates, u=safe.axis_inputs,
+                                      status="guarded")
+            self.records[-1] = rec
+            return dataclasses.replace(out, command=safe, record=rec)
+        rates = np.clip(cmd.body_rates, -v.max_body_rates, v.max_body_rates)
+        thrust = float(np.clip(cmd.thrust, 0.0, v.max_thrust))
+        if thrust != cmd.thrust or np.any(rates != cmd.body_rates):
+            cmd = Command(thrust=thrust, body_rates=rates, axis_inputs=cmd.axis_inputs)
+            rec = dataclasses.replace(out.record, thrust=thrust, body_rates=rates)
+            self.records[-1] = rec
+            return dataclasses.replace(out, command=cmd, record=rec)
         return out
 
     def _hold_step(self, t, vehicle, axis_states) -> PilotStep:
@@ -251,14 +306,14 @@ class LandingPilot:
             return None
 
     def _record(self, t, phase, vehicle, x, ref, z, cmd: Command, res: StepResult | None,
-                deck: DeckState | None) -> StepRecord:
+                deck: DeckState | None, status: str | None = None) -> StepRecord:
         nan3 = np.full(3, math.nan)
         rec = StepRecord(
             t=float(t),
             phase=phase.value,
-            position=np.asarray(vehicle.position),
-            velocity=np.asarray(vehicle.velocity),
-            euler=np.asarray(vehicle.euler),
+            position=nan3 if vehicle is None else np.asarray(vehicle.position),
+            velocity=nan3 if vehicle is None else np.asarray(vehicle.velocity),
+            euler=nan3 if vehicle is None else np.asarray(vehicle.euler),
             x={k: np.asarray(v) for k, v in x.items()},
             ref=dict(ref),
             z=dict(z),
@@ -266,7 +321,7 @@ class LandingPilot:
             thrust=cmd.thrust,
             body_rates=cmd.body_rates,
             N=0 if res is None else res.N,
-            status=phase.value if res is None else res.status.value,
+            status=status if status is not None else (phase.value if res is None else res.status.value),
             guarantee=False if res is None else bool(res.guarantee),
             candidates=() if res is None else tuple(res.candidates),
             cost={} if res is None else dict(res.cost),
