@@ -93,6 +93,7 @@ def simulate(
     delay: Callable[[float], float] | None = None,
     on_step: Callable[[PilotStep, VehicleState], None] | None = None,
     on_commit: Callable[[float], None] | None = None,
+    state_sensor: Callable[[float, VehicleState], VehicleState | None] | None = None,
 ) -> LandingResult:
     """Run one landing in closed loop (module docstring). Everything else comes from ``pilot.cfg``.
 
@@ -112,6 +113,9 @@ def simulate(
         Called after every control step with the pilot's step and the vehicle state (e.g. progress).
     on_commit : callable, optional
         Called with the time of the (first) commit (e.g. :meth:`rvhmpc.plants.WindField.start_gust`).
+    state_sensor : callable, optional
+        What the pilot sees of the vehicle state at time t: ``(t, true state) -> state or None`` (a dropout,
+        a stale or corrupted measurement: fault injection); default the true state.
 
     Returns
     -------
@@ -136,7 +140,8 @@ def simulate(
             continue
         if k == 0:
             pilot.engage(t)
-        step = pilot.step(t, run.vehicle, plant.exact_axis_states())
+        seen = run.vehicle if state_sensor is None else state_sensor(t, run.vehicle)
+        step = pilot.step(t, seen, None if seen is not run.vehicle else plant.exact_axis_states())
         if on_step is not None:
             on_step(step, run.vehicle)
         if step.committed and on_commit is not None and pilot.go_arounds == 0:
