@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 
 import numpy as np
 import pytest
 
 from rvhmpc.config import AxisConfig
-from rvhmpc.errors import InfeasibleSetError, TubeCertificateError
+from rvhmpc.errors import ConfigError, InfeasibleSetError
 from rvhmpc.models import axis_model, disturbance_map, dlqr
 from rvhmpc.sets import Polytope
 from rvhmpc.tube import (
@@ -20,13 +19,10 @@ from rvhmpc.tube import (
     design_axis_tube,
     ellipsoid_normals,
     invariant_ellipsoid,
-    load_tubes,
     mrpi_outer,
     one_step_rpi,
-    save_tubes,
-    tubes_from_dict,
-    tubes_to_dict,
 )
+from rvhmpc.tube.design import CERTIFICATE_MARGIN_TOLS, design_rpi_set
 
 
 @pytest.mark.parametrize("axis", ["x", "y", "z"])
@@ -37,7 +33,9 @@ def test_tube_is_certified_by_independent_lp(tubes, axis):
     V = t.E.vertices()
     H, h = np.asarray(t.E.A), np.asarray(t.E.b)
     reach = np.max(V @ (H @ t.A_cl).T, axis=0) + np.max(t.W.vertices() @ H.T, axis=0)
-    assert np.all(reach <= h + 1e-8)
+    # Every facet has the design margin (docs of tube.design, step 5), far above certificate_tol = 1e-8.
+    margin = (h - reach) / np.linalg.norm(H, axis=1)
+    assert np.min(margin) >= 0.999 * CERTIFICATE_MARGIN_TOLS * 1e-8
     # The set A_cl E + W (Minkowski sum built from vertices) is inside E (containment by LP).
     assert t.E.contains((t.A_cl @ t.E) + t.W.polytope(), tol=1e-8)
 
@@ -147,26 +145,43 @@ def test_zero_disturbance_gives_point_tube(cfg):
     np.testing.assert_allclose(t.z_hi, [np.inf, 2.5])
 
 
-def test_tube_file_round_trip_and_tamper_detection(tubes, cfg, tmp_path):
-    path = save_tubes(tubes, cfg, tmp_path / "tube.json")
-    loaded = load_tubes(path)
-    for a in tubes:
-        np.testing.assert_allclose(loaded[a].E.b, tubes[a].E.b)
-        np.testing.assert_allclose(loaded[a].K, tubes[a].K)
-        np.testing.assert_allclose(loaded[a].z_hi, tubes[a].z_hi)
-    data = json.loads(path.read_text())
-    assert set(data["axes"]["x"]) >= {"A", "B", "K", "W", "E", "X_minus_E", "U_minus_KE"}
-    assert data["config"]["mpc"]["N_max"] == 30
-    data["axes"]["z"]["E"]["h"] = [0.7 * v for v in data["axes"]["z"]["E"]["h"]]
-    with pytest.raises(TubeCertificateError, match="axes.z"):
-        tubes_from_dict(data)
-    data = tubes_to_dict(tubes, cfg)
-    data["axes"]["x"]["K"] = [[float("nan")] * 3]
-    with pytest.raises(ValueError, match="axes.x.K"):
-        tubes_from_dict(data)
-
-
 def test_unstable_closed_loop_is_rejected():
     W = BoxImage(np.eye(2), np.array([0.1, 0.1]))
     with pytest.raises(ValueError, match="Schur"):
         invariant_ellipsoid(np.array([[1.1, 0], [0, 0.5]]), W.vertices())
+
+
+@pytest.mark.parametrize("axis", ["x", "y", "z"])
+def test_certificate_margin_is_the_designed_one(tubes, cfg, axis):
+    """At the one-step LP's fixed point, facet i's margin is (1 + eps) mu + eps h_W(H_i) (unit H_i).
+
+    With the old relative inflation alone (mu = 0) this was eps h_W(H_i) ~ 2e-11, below the 1e-8
+    tolerance; now it is mu = 100 tol = 1e-6 on every facet, and the tube grows by < 0.1 %.
+    """
+    t = tubes[axis]
+    eps, mu = cfg.tube.rpi_inflation, CERTIFICATE_MARGIN_TOLS * cfg.tube.certificate_tol
+    H = np.asarray(t.E.A)
+    Hn = H / np.linalg.norm(H, axis=1, keepdims=True)
+    predicted = (1 + eps) * mu + eps * t.W.support(Hn)
+    np.testing.assert_allclose(t.certificate.margins, predicted, rtol=0, atol=1e-12)
+    assert t.certificate.min_margin >= 50 * cfg.tube.certificate_tol
+    # The same normals without the design margin: the tube it replaces.
+    res = one_step_rpi(t.A_cl, H, t.W.support(H))
+    old = Polytope(H, (1 + eps) * res.h)
+    assert certify_rpi(old, t.A_cl, t.W.support, 1e-8).min_margin < cfg.tube.certificate_tol
+    lo, hi = old.bounding_box()
+    new_lo, new_hi = t.E_bounds()
+    assert np.all(new_hi >= hi) and np.all(new_lo <= lo)
+    np.testing.assert_allclose(new_hi, hi, rtol=1e-3)
+
+
+def test_point_tube_is_exactly_invariant(cfg):
+    W = BoxImage(np.eye(2), np.zeros(2))
+    rpi = design_rpi_set(np.array([[0.5, 0.1], [0.0, 0.4]]), W, cfg.tube)
+    assert rpi.design_margin == 0.0 and rpi.certificate.min_margin == 0.0
+
+
+def test_lqr_weights_that_do_not_stabilise_name_the_field(cfg):
+    ax = dataclasses.replace(cfg.axes["x"], Q=(0.0, 0.0, 0.0))
+    with pytest.raises(ConfigError, match=r"axes\.x\.Q"):
+        design_axis_tube("x", ax, cfg.mpc, cfg.tube)

@@ -8,8 +8,8 @@ certificate holds when every margin is >= -tol (tol absolute, rows of H of unit 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray

@@ -4,12 +4,17 @@ The algorithm, for one axis with discrete model (A, B) and box disturbance bound
 
 1. K = discrete LQR gain with (Q_i, R_i) (Sec. V), A_cl = A + B K (Schur).
 2. W_d = G Box(w_max) with G from the configured disturbance model (:mod:`rvhmpc.tube.disturbance`).
+   Steps 1-2 are :func:`axis_problem`, which the tube-file loader uses too.
 3. Invariant ellipsoid S(P) of e+ = A_cl e + w from an LMI (:mod:`rvhmpc.tube.ellipsoid`).
 4. Facet normals H of supporting hyperplanes of S(P), sampled by rotations in each coordinate plane
    (:mod:`rvhmpc.tube.normals`).
-5. Offsets h from Trodden's one-step LP (:mod:`rvhmpc.tube.rpi`), inflated by (1 + rpi_inflation).
+5. Offsets h from Trodden's one-step LP (:mod:`rvhmpc.tube.rpi`) for the disturbance support grown by a
+   design margin mu = ``CERTIFICATE_MARGIN_TOLS`` x ``tube.certificate_tol`` on every unit normal,
+   h_W(H_i) + mu ||H_i||, then scaled by (1 + rpi_inflation). At the LP's fixed point every facet then
+   has the certificate margin (1 + rpi_inflation) mu + rpi_inflation h_W(H_i) >= mu: E is RPI for
+   W_d plus a ball of radius mu, so the certificate below holds with room, not at rounding level.
 6. Certificate: A_cl E + W_d subset of E facet by facet (:mod:`rvhmpc.tube.certificate`); a tube
-   that fails is never returned.
+   that fails is never returned, and a measured margin below mu / 2 is logged as a warning.
 7. Tightened sets X - E and U - K E (eq. 7d-e) from the box bounds; empty sets raise
    :class:`InfeasibleSetError` naming the axis and the bound.
 8. For comparison, the Rakovic et al. (2005) outer approximation of the minimal RPI set in the same
@@ -20,14 +25,14 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rvhmpc.config import AxisConfig, Config, MPCConfig, TubeConfig
-from rvhmpc.errors import InfeasibleSetError, TubeCertificateError
+from rvhmpc.errors import ConfigError, InfeasibleSetError, TubeCertificateError
 from rvhmpc.models import STATE_NAMES, axis_model, disturbance_map, dlqr
 from rvhmpc.sets import Polytope
 from rvhmpc.tube.certificate import RPICertificate, certify_rpi
@@ -37,9 +42,23 @@ from rvhmpc.tube.mrpi import MRPIOuter, mrpi_outer
 from rvhmpc.tube.normals import ellipsoid_normals
 from rvhmpc.tube.rpi import one_step_rpi
 
-__all__ = ["AxisTube", "RPISet", "design_axis_tube", "design_rpi_set", "design_tubes", "tighten"]
+__all__ = [
+    "CERTIFICATE_MARGIN_TOLS",
+    "AxisProblem",
+    "AxisTube",
+    "RPISet",
+    "axis_problem",
+    "design_axis_tube",
+    "design_rpi_set",
+    "design_tubes",
+    "tighten",
+]
 
 log = logging.getLogger(__name__)
+
+#: Design margin of the RPI certificate, in units of ``tube.certificate_tol`` (step 5 of the module
+#: docstring): 100 x 1e-8 = 1e-6 on unit normals with the default config, which grows E by ~2e-5 m.
+CERTIFICATE_MARGIN_TOLS = 100.0
 
 
 @dataclass(frozen=True)
@@ -134,9 +153,7 @@ def tighten(
         Naming the axis and the state or input bound that is too tight for the tube.
     """
     n = E.dim
-    I = np.eye(n)
-    e_hi = np.atleast_1d(E.support(I))
-    e_lo = -np.atleast_1d(E.support(-I))
+    e_lo, e_hi = E.bounding_box()
     z_hi = x_max - e_hi
     z_lo = -x_max - e_lo
     names = STATE_NAMES.get(axis, tuple(f"x{i}" for i in range(n)))
@@ -163,12 +180,24 @@ def tighten(
 
 @dataclass(frozen=True)
 class RPISet:
-    """A certified RPI set of e+ = A_cl e + w (steps 3-6 of the module docstring)."""
+    """A certified RPI set of e+ = A_cl e + w (steps 3-6 of the module docstring).
+
+    Attributes
+    ----------
+    E : Polytope
+    ellipsoid_P : (n, n) ndarray or None
+        None for the point tube of an undisturbed axis.
+    lp_time : float  [s]
+    certificate : RPICertificate
+    design_margin : float
+        The margin mu the offsets were designed for (0 for the point tube, which is exactly invariant).
+    """
 
     E: Polytope
     ellipsoid_P: NDArray[np.float64] | None
     lp_time: float
     certificate: RPICertificate
+    design_margin: float
 
 
 def design_rpi_set(A_cl: NDArray[np.float64], W: BoxImage, tube: TubeConfig, name: str = "tube") -> RPISet:
@@ -181,6 +210,8 @@ def design_rpi_set(A_cl: NDArray[np.float64], W: BoxImage, tube: TubeConfig, nam
     W : BoxImage
         Discrete disturbance set.
     tube : TubeConfig
+        ``n_rotations``, ``rpi_inflation`` and ``certificate_tol`` (which also sets the design margin
+        mu = ``CERTIFICATE_MARGIN_TOLS`` x ``certificate_tol``).
     name : str
         Used in the error message.
 
@@ -191,14 +222,16 @@ def design_rpi_set(A_cl: NDArray[np.float64], W: BoxImage, tube: TubeConfig, nam
     """
     n = A_cl.shape[0]
     if np.max(W.w_max) == 0.0:
-        # No disturbance: the tube collapses to the origin, E = {0}.
+        # No disturbance: the tube collapses to the origin, E = {0}, exactly invariant (margin 0).
         E = Polytope(np.vstack([np.eye(n), -np.eye(n)]), np.zeros(2 * n))
         P = None
         lp_time = 0.0
+        mu = 0.0
     else:
         P = invariant_ellipsoid(A_cl, W.vertices()).P
         H = ellipsoid_normals(P, tube.n_rotations)
-        res = one_step_rpi(A_cl, H, np.asarray(W.support(H)))
+        mu = CERTIFICATE_MARGIN_TOLS * tube.certificate_tol
+        res = one_step_rpi(A_cl, H, np.asarray(W.support(H)) + mu * np.linalg.norm(H, axis=1))
         lp_time = res.lp_time
         E = Polytope(H, (1.0 + tube.rpi_inflation) * res.h)
     cert = certify_rpi(E, A_cl, W.support, tube.certificate_tol)
@@ -207,7 +240,71 @@ def design_rpi_set(A_cl: NDArray[np.float64], W: BoxImage, tube: TubeConfig, nam
             f"{name}: tube failed its RPI certificate (min margin {cert.min_margin:.3e} < "
             f"-{tube.certificate_tol:.1e})"
         )
-    return RPISet(E, P, lp_time, cert)
+    if cert.min_margin < 0.5 * mu:
+        log.warning("%s: certificate margin %.3e below the design margin %.1e", name, cert.min_margin, mu)
+    return RPISet(E, P, lp_time, cert, mu)
+
+
+@dataclass(frozen=True)
+class AxisProblem:
+    """What the configuration fixes about one axis before any tube (steps 1-2 of the module docstring).
+
+    Attributes
+    ----------
+    axis : str
+    A, B : (n, n), (n, m) ndarray
+        Discrete model of eq. (11), ZOH at ``dt``.
+    K : (m, n) ndarray
+        Discrete LQR gain of (Q, R), u = K x.
+    Q, R : (n, n), (m, m) ndarray
+        diag(axes.<axis>.Q), diag(axes.<axis>.R).
+    W : BoxImage
+        Discrete disturbance set, G Box(tube.disturbance_scale * axes.<axis>.w_max).
+    x_max, u_max : (n,), (m,) ndarray
+        Symmetric box bounds (inf = unbounded).
+    dt : float  [s]
+    """
+
+    axis: str
+    A: NDArray[np.float64]
+    B: NDArray[np.float64]
+    K: NDArray[np.float64]
+    Q: NDArray[np.float64]
+    R: NDArray[np.float64]
+    W: BoxImage
+    x_max: NDArray[np.float64]
+    u_max: NDArray[np.float64]
+    dt: float
+
+    @property
+    def A_cl(self) -> NDArray[np.float64]:
+        return self.A + self.B @ self.K
+
+
+def axis_problem(axis: str, ax: AxisConfig, mpc: MPCConfig, tube: TubeConfig) -> AxisProblem:
+    """Model, LQR gain, disturbance set and bounds of one axis from its config (steps 1-2).
+
+    Raises
+    ------
+    ConfigError
+        When the LQR weights ``axes.<axis>.Q`` / ``R`` do not give a stabilising gain.
+    """
+    model = axis_model(axis)
+    d = model.discretize(mpc.dt)
+    Q = np.diag(np.asarray(ax.Q, float))
+    R = np.diag(np.asarray(ax.R, float))
+    try:
+        K, _ = dlqr(d.A, d.B, Q, R)
+    except ValueError as exc:
+        raise ConfigError(
+            f"axes.{axis}.Q / axes.{axis}.R: no stabilising LQR gain from these weights ({exc}); "
+            f"give every state of the axis a positive weight in Q"
+        ) from None
+    G = disturbance_map(model.A, mpc.dt, tube.disturbance_model)
+    W = BoxImage(G, tube.disturbance_scale * np.asarray(ax.w_max, float))
+    x_max = np.asarray(ax.x_max, float)
+    u_max = np.asarray(ax.u_max, float)
+    return AxisProblem(axis, d.A, d.B, K, Q, R, W, x_max, u_max, mpc.dt)
 
 
 def design_axis_tube(axis: str, ax: AxisConfig, mpc: MPCConfig, tube: TubeConfig) -> AxisTube:
@@ -215,6 +312,8 @@ def design_axis_tube(axis: str, ax: AxisConfig, mpc: MPCConfig, tube: TubeConfig
 
     Raises
     ------
+    ConfigError
+        When ``axes.<axis>.Q`` / ``R`` give no stabilising LQR gain.
     InfeasibleSetError
         When X - E or U - K E is empty.
     TubeCertificateError
@@ -222,40 +321,34 @@ def design_axis_tube(axis: str, ax: AxisConfig, mpc: MPCConfig, tube: TubeConfig
     UnboundedTubeError
         When the one-step LP is unbounded for the normals.
     """
-    model = axis_model(axis)
-    d = model.discretize(mpc.dt)
-    Q = np.diag(ax.Q)
-    R = np.diag(ax.R)
-    K, _ = dlqr(d.A, d.B, Q, R)
-    A_cl = d.A + d.B @ K
-    G = disturbance_map(model.A, mpc.dt, tube.disturbance_model)
-    W = BoxImage(G, tube.disturbance_scale * np.asarray(ax.w_max, float))
-    rpi = design_rpi_set(A_cl, W, tube, name=f"axis {axis}")
-    E, P, lp_time, cert = rpi.E, rpi.ellipsoid_P, rpi.lp_time, rpi.certificate
-    x_max = np.asarray(ax.x_max, float)
-    u_max = np.asarray(ax.u_max, float)
-    z_lo, z_hi, v_lo, v_hi = tighten(E, K, x_max, u_max, axis)
-    mrpi = mrpi_outer(A_cl, W, np.asarray(E.A) / np.linalg.norm(E.A, axis=1, keepdims=True), tube.mrpi_epsilon)
+    pb = axis_problem(axis, ax, mpc, tube)
+    A_cl = pb.A_cl
+    rpi = design_rpi_set(A_cl, pb.W, tube, name=f"axis {axis}")
+    E = rpi.E
+    z_lo, z_hi, v_lo, v_hi = tighten(E, pb.K, pb.x_max, pb.u_max, axis)
+    mrpi = mrpi_outer(
+        A_cl, pb.W, np.asarray(E.A) / np.linalg.norm(E.A, axis=1, keepdims=True), tube.mrpi_epsilon
+    )
     return AxisTube(
         axis=axis,
-        A=d.A,
-        B=d.B,
-        K=K,
-        Q=Q,
-        R=R,
-        W=W,
+        A=pb.A,
+        B=pb.B,
+        K=pb.K,
+        Q=pb.Q,
+        R=pb.R,
+        W=pb.W,
         E=E,
-        x_max=x_max,
-        u_max=u_max,
+        x_max=pb.x_max,
+        u_max=pb.u_max,
         z_lo=z_lo,
         z_hi=z_hi,
         v_lo=v_lo,
         v_hi=v_hi,
-        certificate=cert,
-        lp_time=lp_time,
+        certificate=rpi.certificate,
+        lp_time=rpi.lp_time,
         mrpi=mrpi,
-        ellipsoid_P=P,
-        dt=mpc.dt,
+        ellipsoid_P=rpi.ellipsoid_P,
+        dt=pb.dt,
     )
 
 
