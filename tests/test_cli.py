@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 from rvhmpc.cli import main
-from rvhmpc.tube import load_tubes
+from rvhmpc.tube import FORMAT, load_tubes
 
 
 def test_tube_command_writes_file(tmp_path, capsys):
@@ -17,7 +17,7 @@ def test_tube_command_writes_file(tmp_path, capsys):
     assert "CERTIFIED" in text and "mRPI" in text
     tubes = load_tubes(out)
     assert set(tubes) == {"x", "y", "z"}
-    assert json.loads(out.read_text())["format"] == "rvhmpc-tube/1"
+    assert json.loads(out.read_text())["format"] == FORMAT
 
 
 def test_tube_command_bad_config(tmp_path, capsys):

@@ -25,9 +25,10 @@ log = logging.getLogger("rvhmpc")
 def _cmd_tube(args: argparse.Namespace) -> int:
     from rvhmpc.config import load_config
     from rvhmpc.report.tube_report import format_tube_report
-    from rvhmpc.tube import design_tubes, save_tubes
+    from rvhmpc.tube import check_output_path, design_tubes, save_tubes
 
     cfg = load_config(args.config)
+    check_output_path(args.out, "--out")
     tubes = design_tubes(cfg)
     sys.stdout.write(format_tube_report(tubes))
     path = save_tubes(tubes, cfg, args.out)

@@ -1,8 +1,13 @@
 """Tube files (JSON) and the on-disk tube cache.
 
 A tube file holds, per axis, A, B, K, Q, R, W (as G and w_max, and in H-representation), E in
-H-representation, the box bounds, the tightened sets and the config used: enough for anyone to check
-the certificate with their own LP. Loading re-checks the certificate and refuses a file that fails.
+H-representation, its bounding box, the box bounds, the tightened sets, the certificate's tolerance and
+minimum margin and the config used: enough for anyone to check the certificate with their own LP.
+
+A file cannot lie: loading re-derives everything but E from the *running* configuration and compares
+the file's copies, then re-certifies E with the running ``tube.certificate_tol`` (never the file's); see
+:mod:`rvhmpc.tube.validate`. Every problem is a :class:`~rvhmpc.errors.TubeFileError` naming the file,
+the axis and the field.
 """
 
 from __future__ import annotations
@@ -12,25 +17,41 @@ import json
 import logging
 import math
 import os
+import secrets
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
-from rvhmpc.config import Config, config_to_dict
-from rvhmpc.errors import TubeCertificateError
-from rvhmpc.sets import Polytope
-from rvhmpc.tube.certificate import certify_rpi
+from rvhmpc.config import Config, config_to_dict, load_config
+from rvhmpc.errors import OutputPathError, TubeFileError
 from rvhmpc.tube.design import AxisTube, design_tubes
-from rvhmpc.tube.disturbance import BoxImage
-from rvhmpc.tube.mrpi import MRPIOuter
+from rvhmpc.tube.fields import Where
+from rvhmpc.tube.validate import read_axis
 
-__all__ = ["FORMAT", "cached_tubes", "load_tubes", "save_tubes", "tubes_to_dict"]
+__all__ = [
+    "AXES",
+    "FORMAT",
+    "cache_path",
+    "cached_tubes",
+    "check_output_path",
+    "load_tubes",
+    "save_tubes",
+    "tubes_from_dict",
+    "tubes_to_dict",
+]
 
 log = logging.getLogger(__name__)
 
-#: Format tag written into every tube file.
-FORMAT = "rvhmpc-tube/1"
+#: Format tag written into every tube file. /2: offsets designed with a certificate margin (the
+#: one-step LP of /1 left margins at rounding level); a /1 file or cache is refused and redesigned.
+FORMAT = "rvhmpc-tube/2"
+
+#: The axes a tube file must hold, in this order.
+AXES = ("x", "y", "z")
+
+_TOP_KEYS = {"format", "axes", "config"}
 
 
 def _enc(x: Any) -> Any:
@@ -48,27 +69,12 @@ def _enc(x: Any) -> Any:
     return x
 
 
-def _dec(x: Any) -> Any:
-    if isinstance(x, list):
-        return [_dec(v) for v in x]
-    if x == "inf":
-        return math.inf
-    if x == "-inf":
-        return -math.inf
-    return x
-
-
-def _arr(d: Mapping[str, Any], key: str, where: str) -> np.ndarray:
-    if key not in d:
-        raise ValueError(f"{where}.{key}: missing from the tube file")
-    arr = np.array(_dec(d[key]), dtype=float)
-    if np.any(np.isnan(arr)):
-        raise ValueError(f"{where}.{key}: contains NaN")
-    return arr
-
-
 def tubes_to_dict(tubes: Mapping[str, AxisTube], cfg: Config) -> dict[str, Any]:
-    """Plain-data form of a tube set (see module docstring)."""
+    """Plain-data (JSON-ready) form of a tube set (see the module docstring).
+
+    ``certificate.tol`` is the tolerance the tubes were certified with at design time (provenance: a
+    loader re-certifies with its own); ``config`` is the configuration they were designed with.
+    """
     axes = {}
     for name, t in tubes.items():
         Wp = t.W.polytope()
@@ -101,75 +107,166 @@ def tubes_to_dict(tubes: Mapping[str, AxisTube], cfg: Config) -> dict[str, Any]:
     return _enc({"format": FORMAT, "axes": axes, "config": config_to_dict(cfg)})
 
 
-def save_tubes(tubes: Mapping[str, AxisTube], cfg: Config, path: str | Path) -> Path:
-    """Write a tube file; returns its path."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    tmp = p.with_name(f".{p.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(tubes_to_dict(tubes, cfg), indent=1))
-    os.replace(tmp, p)  # atomic: parallel test workers may write the same cache file
-    return p
+def check_output_path(path: str | Path, what: str = "--out") -> Path:
+    """Refuse, before any work, an output file path that cannot be written.
 
+    Parameters
+    ----------
+    path : str or Path
+        The file to be written (its parent directories may not exist yet).
+    what : str
+        Named in the error, e.g. the CLI option ``"--out"``.
 
-def tubes_from_dict(data: Mapping[str, Any], tol: float | None = None) -> dict[str, AxisTube]:
-    """Rebuild tubes from :func:`tubes_to_dict` output, re-checking every certificate.
+    Returns
+    -------
+    Path
 
     Raises
     ------
-    TubeCertificateError
-        When any axis fails A_cl E + W subset of E (within the file's tolerance or ``tol``).
-    ValueError
-        When the file is malformed (names the missing or bad field).
+    OutputPathError
+        When ``path`` is an existing directory, when an existing ancestor is a file, or when the nearest
+        existing ancestor directory is not writable.
     """
-    if data.get("format") != FORMAT:
-        raise ValueError(f"format: expected {FORMAT!r}, got {data.get('format')!r}")
-    out = {}
-    for name, d in data["axes"].items():
-        where = f"axes.{name}"
-        A, B, K = _arr(d, "A", where), _arr(d, "B", where), _arr(d, "K", where)
-        W = BoxImage(_arr(d["W"], "G", where + ".W"), _arr(d["W"], "w_max", where + ".W"))
-        E = Polytope(_arr(d["E"], "H", where + ".E"), _arr(d["E"], "h", where + ".E"))
-        t = float(d["certificate"]["tol"]) if tol is None else tol
-        cert = certify_rpi(E, A + B @ K, W.support, t)
-        if not cert.ok:
-            raise TubeCertificateError(
-                f"{where}: the tube in this file is not RPI (min margin {cert.min_margin:.3e} < -{t:.1e}); "
-                "re-run 'rvhmpc tube' to design a certified one"
-            )
-        m = d.get("mrpi_outer")
-        P = d.get("ellipsoid_P")
-        out[name] = AxisTube(
-            axis=name,
-            A=A,
-            B=B,
-            K=K,
-            Q=_arr(d, "Q", where),
-            R=_arr(d, "R", where),
-            W=W,
-            E=E,
-            x_max=_arr(d["X"], "x_max", where + ".X"),
-            u_max=_arr(d["U"], "u_max", where + ".U"),
-            z_lo=_arr(d["X_minus_E"], "lo", where + ".X_minus_E"),
-            z_hi=_arr(d["X_minus_E"], "hi", where + ".X_minus_E"),
-            v_lo=_arr(d["U_minus_KE"], "lo", where + ".U_minus_KE"),
-            v_hi=_arr(d["U_minus_KE"], "hi", where + ".U_minus_KE"),
-            certificate=cert,
-            lp_time=float(d.get("lp_time_s", 0.0)),
-            mrpi=None
-            if m is None
-            else MRPIOuter(D=np.array(m["D"]), h=np.array(m["h"]), s=int(m["s"]), alpha=float(m["alpha"])),
-            ellipsoid_P=None if P is None else np.array(P, float),
-            dt=float(d["dt"]),
-        )
-    return out
-
-
-def load_tubes(path: str | Path) -> dict[str, AxisTube]:
-    """Read a tube file and re-check its certificates (see :func:`tubes_from_dict`)."""
     p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"tube file {str(p)!r} does not exist")
-    return tubes_from_dict(json.loads(p.read_text()))
+    if p.is_dir():
+        raise OutputPathError(
+            f"{what}: {str(p)!r} is a directory; give a file path such as {str(p / 'tube.json')!r}"
+        )
+    parent = p.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputPathError(f"{what}: {str(parent)!r} is a file, so {str(p)!r} cannot be created in it")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputPathError(f"{what}: no permission to write in {str(parent)!r}")
+    return p
+
+
+def save_tubes(tubes: Mapping[str, AxisTube], cfg: Config, path: str | Path) -> Path:
+    """Write a tube file atomically (a temporary file renamed over ``path``); returns its path.
+
+    Raises
+    ------
+    OutputPathError
+        When ``path`` cannot be written (see :func:`check_output_path`); nothing is left behind.
+    """
+    p = check_output_path(path, "path")
+    text = json.dumps(tubes_to_dict(tubes, cfg), indent=1, allow_nan=False)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    tmp = p.with_name(f".{p.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")  # unique per writer
+    try:
+        tmp.write_text(text)
+        os.replace(tmp, p)  # atomic: parallel test workers may write the same cache file
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return p
+
+
+def tubes_from_dict(data: Any, cfg: Config | None = None, source: str = "<tube data>") -> dict[str, AxisTube]:
+    """Rebuild tubes from :func:`tubes_to_dict` output, checked against the running configuration.
+
+    Parameters
+    ----------
+    data : object
+        Parsed JSON of a tube file.
+    cfg : Config, optional
+        The running configuration: the one the controller will use with these tubes. Its axes, its
+        ``mpc.dt`` and its ``tube`` section give the expected model, W and bounds, and
+        ``tube.certificate_tol`` the certificate tolerance. Default: the packaged default configuration
+        (:func:`rvhmpc.config.load_config`), the one ``rvhmpc land`` runs without ``--config``.
+    source : str
+        Names the data in errors (:func:`load_tubes` passes the file's path).
+
+    Returns
+    -------
+    dict
+        "x", "y", "z" -> :class:`AxisTube`: the file's E, everything else from ``cfg``.
+
+    Raises
+    ------
+    TubeFileError
+        On anything malformed or disagreeing with ``cfg`` (see :mod:`rvhmpc.tube.validate`), naming
+        ``source``, the axis and the field.
+    """
+    cfg = load_config() if cfg is None else cfg
+    w = Where(source)
+    top = w.table(data, None, _TOP_KEYS)
+    fmt = top["format"]
+    if fmt != FORMAT:
+        problem = f"expected {FORMAT!r}, got {fmt!r}"
+        if isinstance(fmt, str) and fmt.startswith("rvhmpc-tube/"):
+            problem += " (a tube file of another rvhmpc version)"
+        raise w.error("format", problem)
+    if not isinstance(top["config"], Mapping):  # provenance only: the running config is what counts
+        raise w.error("config", "expected a JSON object (the configuration the tubes were designed with)")
+    axes = top["axes"]
+    if not isinstance(axes, Mapping):
+        raise w.error("axes", "expected a JSON object with the axes x, y and z")
+    for name in AXES:
+        if name not in axes:
+            raise TubeFileError("missing (a tube file holds the axes x, y and z)", source=source, axis=name)
+    unknown = sorted(str(k) for k in axes if k not in AXES)
+    if unknown:
+        raise w.error("axes", f"unknown axis name(s) {unknown}; expected x, y and z")
+    return {name: read_axis(axes[name], name, cfg, Where(source, name)) for name in AXES}
+
+
+def _read_json(p: Path) -> Any:
+    """The parsed JSON of ``p``; every way of not being a readable JSON file is a TubeFileError."""
+    src = str(p)
+    if not p.exists():
+        raise TubeFileError("no such file", source=src, fix="write one with `rvhmpc tube --out PATH`")
+    if p.is_dir():
+        raise TubeFileError(
+            "is a directory, not a tube file",
+            source=src,
+            fix="give the path of a file `rvhmpc tube --out` wrote",
+        )
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise TubeFileError(f"cannot be read ({exc.strerror or exc})", source=src) from None
+    if not raw.strip():
+        raise TubeFileError(f"is empty ({len(raw)} bytes): cut short while being written?", source=src)
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise TubeFileError(f"is not UTF-8 text (byte {exc.start})", source=src) from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        cut = " (the file looks truncated)" if exc.pos >= len(text.rstrip()) else ""
+        raise TubeFileError(
+            f"is not valid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}{cut}", source=src
+        ) from None
+    except ValueError as exc:  # e.g. an integer literal beyond Python's 4300-digit conversion limit
+        raise TubeFileError(f"is not a tube file ({exc})", source=src) from None
+    except RecursionError:
+        raise TubeFileError("is not a tube file (JSON nested too deeply)", source=src) from None
+
+
+def load_tubes(path: str | Path, cfg: Config | None = None) -> dict[str, AxisTube]:
+    """Read a tube file and check it against the running configuration (see :func:`tubes_from_dict`).
+
+    Parameters
+    ----------
+    path : str or Path
+    cfg : Config, optional
+        The configuration the tubes will run with; default the packaged default configuration
+        (:func:`rvhmpc.config.load_config`). Load a file designed with ``rvhmpc tube --config C``
+        with ``load_tubes(path, load_config(C))``.
+
+    Raises
+    ------
+    TubeFileError
+        Naming the file, the axis and the field: missing, unreadable, empty, truncated or invalid JSON,
+        not an object, wrong format tag, missing or unknown keys, wrong types or shapes, NaN or inf
+        where not allowed, a model, W or bound that is not the running config's, an E that fails the
+        certificate, tightened sets or other derived copies that do not match.
+    """
+    p = Path(path)
+    return tubes_from_dict(_read_json(p), cfg, source=str(p))
 
 
 def _cache_key(cfg: Config) -> str:
@@ -178,22 +275,33 @@ def _cache_key(cfg: Config) -> str:
     return hashlib.sha256(blob + FORMAT.encode()).hexdigest()[:16]
 
 
-def cached_tubes(cfg: Config, cache_dir: str | Path | None = None) -> dict[str, AxisTube]:
-    """Tubes for ``cfg``, designed once and cached on disk by a hash of the parameters they depend on.
+def cache_path(cfg: Config, cache_dir: str | Path | None = None) -> Path:
+    """Where :func:`cached_tubes` keeps the tubes of ``cfg``.
 
-    The cache lives in ``cache_dir``, else ``$RVHMPC_CACHE_DIR``, else ``~/.cache/rvhmpc``. A cached
-    file is re-certified on load; one that fails is redesigned.
+    The cache lives in ``cache_dir``, else ``$RVHMPC_CACHE_DIR``, else ``~/.cache/rvhmpc``; the file
+    name is a hash of the parameters the tubes depend on and of :data:`FORMAT`.
     """
     root = Path(cache_dir or os.environ.get("RVHMPC_CACHE_DIR") or Path.home() / ".cache" / "rvhmpc")
-    path = root / f"tube-{_cache_key(cfg)}.json"
-    if path.is_file():
+    return root / f"tube-{_cache_key(cfg)}.json"
+
+
+def cached_tubes(cfg: Config, cache_dir: str | Path | None = None) -> dict[str, AxisTube]:
+    """Tubes for ``cfg``, designed once and cached on disk (see :func:`cache_path`).
+
+    A cached file is loaded with ``cfg`` as the running configuration (:func:`load_tubes`). An unusable
+    one (truncated, tampered, failing its certificate, of an older format, ...) is a cache miss: a
+    warning is logged, the tubes are redesigned and the file is overwritten atomically. A cache that
+    cannot be written (read-only home) only logs a warning.
+    """
+    path = cache_path(cfg, cache_dir)
+    if path.exists():
         try:
-            return load_tubes(path)
-        except (TubeCertificateError, ValueError, KeyError, json.JSONDecodeError) as exc:
-            log.warning("tube cache %s unusable (%s); redesigning", path, exc)
+            return load_tubes(path, cfg)
+        except TubeFileError as exc:
+            log.warning("tube cache unusable, redesigning: %s", exc)
     tubes = dict(design_tubes(cfg))
     try:
         save_tubes(tubes, cfg, path)
-    except OSError as exc:  # a read-only home is not an error
+    except (OSError, OutputPathError) as exc:  # a read-only home is not an error
         log.warning("could not write the tube cache %s: %s", path, exc)
     return tubes
