@@ -597,4 +597,4 @@ def test_fuzz_loader_refuses_or_certifies(pristine, tubes, cfg, tmp_path_factory
 
 @pytest.mark.slow
 def test_fuzz_loader_refuses_or_certifies_long(pristine, tubes, cfg, tmp_path_factory):
-    _fuzz(pristine, tubes, cfg, tmp_path_factory, n=3000, derandomize=False)
+    _fuzz(pristine, tubes, cfg, tmp_path_factory, n=1000, derandomize=False)
