@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from rvhmpc.cli import EPILOG, build_parser, main
-from rvhmpc.tube import load_tubes
+from rvhmpc.tube import FORMAT, load_tubes
 
 
 def test_tube_command_writes_file(tmp_path, capsys):
@@ -22,7 +22,7 @@ def test_tube_command_writes_file(tmp_path, capsys):
     assert "CERTIFIED" in text and "mRPI" in text
     tubes = load_tubes(out)
     assert set(tubes) == {"x", "y", "z"}
-    assert json.loads(out.read_text())["format"].startswith("rvhmpc-tube/")
+    assert json.loads(out.read_text())["format"] == FORMAT
 
 
 def _toml(tmp_path, text: str):

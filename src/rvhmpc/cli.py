@@ -179,11 +179,12 @@ def _cmd_w_from(args: argparse.Namespace) -> int:
 
 def _cmd_tube(args: argparse.Namespace) -> int:
     from rvhmpc.report.tube_report import format_tube_report
-    from rvhmpc.tube import design_tubes, save_tubes
+    from rvhmpc.tube import check_output_path, design_tubes, save_tubes
 
     if args.w_from:
         return _cmd_w_from(args)
     out = _out_file(args.out, "--out")
+    check_output_path(out, "--out")
     cfg = _config(args)
     tubes = design_tubes(cfg)
     sys.stdout.write(format_tube_report(tubes))
