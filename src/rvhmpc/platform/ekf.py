@@ -48,13 +48,12 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
-from dataclasses import dataclass
-from enum import Enum
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rvhmpc.config import Config, EKFConfig
+from rvhmpc.platform.ekf_update import EKFUpdate, UpdateStatus
 from rvhmpc.types import DeckState
 
 __all__ = ["DeckEKF", "EKFConfig", "EKFUpdate", "UpdateStatus", "wrap_angle"]
@@ -79,6 +78,7 @@ leaves the filter a finite measurement variance."""
 TIME_TOL = 1e-9
 """Measurements older than the filter time by more than this [s] are rejected as ``stale``."""
 
+
 def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
     """Wrap angles to (-pi, pi].
 
@@ -93,58 +93,6 @@ def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
     """
     a = np.asarray(angle, dtype=float)
     return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
-
-
-class UpdateStatus(str, Enum):
-    """Outcome of :meth:`DeckEKF.update`. Values compare equal to their strings (``status == "nan"``)."""
-
-    ACCEPTED = "accepted"
-    """Measurement fused."""
-    INITIALIZED = "initialized"
-    """First accepted measurement: the filter was initialised at it."""
-    REINITIALIZED = "reinitialized"
-    """Too many consecutive outliers: the pose was re-initialised at this measurement."""
-    NAN = "nan"
-    """Rejected: the measurement contains NaN or inf; the filter only predicted."""
-    OUTLIER = "outlier"
-    """Rejected: the Mahalanobis gate failed; the filter only predicted."""
-    STALE = "stale"
-    """Rejected: the measurement time is older than the filter time; nothing changed."""
-
-
-_ACCEPTING = (UpdateStatus.ACCEPTED, UpdateStatus.INITIALIZED, UpdateStatus.REINITIALIZED)
-
-
-@dataclass(frozen=True, eq=False)
-class EKFUpdate:
-    """Result of one :meth:`DeckEKF.update` call.
-
-    Attributes
-    ----------
-    t : float  [s]
-        Measurement time.
-    status : UpdateStatus
-    mahalanobis2 : float  [-]
-        Squared Mahalanobis distance of the innovation summed over the six DOFs, per DOF for the most
-        plausible bank member (NaN when not computed: NaN measurement, first measurement, stale).
-    innovation : (6,) ndarray  [m, m, m, rad, rad, rad]
-        z - (c + y) of the selected members before the update (angles wrapped); NaN when not computed.
-    """
-
-    t: float
-    status: UpdateStatus
-    mahalanobis2: float
-    innovation: NDArray[np.float64]
-
-    @property
-    def accepted(self) -> bool:
-        """True if the measurement was fused (including (re-)initialisation)."""
-        return self.status in _ACCEPTING
-
-    @property
-    def reason(self) -> str | None:
-        """Rejection reason (``"nan"``, ``"outlier"``, ``"stale"``) or None if accepted."""
-        return None if self.accepted else self.status.value
 
 
 def _per_dof(position: float, angle: float) -> NDArray[np.float64]:
