@@ -182,6 +182,11 @@ def test_point_tube_is_exactly_invariant(cfg):
 
 
 def test_lqr_weights_that_do_not_stabilise_name_the_field(cfg):
-    ax = dataclasses.replace(cfg.axes["x"], Q=(0.0, 0.0, 0.0))
+    # the config refuses them at load time, naming the field and why ...
+    with pytest.raises(ConfigError, match=r"Q: every weight must be > 0"):
+        dataclasses.replace(cfg.axes["x"], Q=(0.0, 0.0, 0.0))
+    # ... and the design refuses weights that slip past it (an AxisConfig built around the validation)
+    ax = dataclasses.replace(cfg.axes["x"])
+    object.__setattr__(ax, "Q", (0.0, 0.0, 0.0))
     with pytest.raises(ConfigError, match=r"axes\.x\.Q"):
         design_axis_tube("x", ax, cfg.mpc, cfg.tube)
