@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 from rvhmpc.config import SECTIONS, load_config
-from rvhmpc.experiments.landing import make_deck, run_landing
+from rvhmpc.experiments.landing import run_landing
+from rvhmpc.platform import make_deck
 from rvhmpc.platform.ekf import DeckEKF
 from rvhmpc.platform.sensing import DeckSensor
 from rvhmpc.tube.design import design_axis_tube

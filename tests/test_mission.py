@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rvhmpc.experiments.landing import make_deck
+from rvhmpc.platform import make_deck
 from rvhmpc.mission import LandingPilot, Phase
 from rvhmpc.mission.latency import LatencyPredictor
 from rvhmpc.plants import LinearPlant

@@ -8,7 +8,6 @@ for ``scenario.hover_time`` before the landing is engaged at t = 0.
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 from typing import Callable, Mapping
@@ -21,48 +20,16 @@ from rvhmpc.errors import ConfigError
 from rvhmpc.experiments.simulate import simulate
 from rvhmpc.mission import LandingPilot, LandingResult, PilotStep
 from rvhmpc.plants import LinearPlant, Plant, UniformBoxDisturbance, WindField
-from rvhmpc.platform import (
-    DeckMotion,
-    motion_bounds,
-    sea_state_deck,
-    static_deck,
-    stewart_pitch_deck,
-    table_iii_deck,
-)
+from rvhmpc.platform import DeckMotion, make_deck, motion_bounds
 from rvhmpc.platform.sensing import DeckSensor
 from rvhmpc.tube import cached_tubes
 from rvhmpc.tube.design import AxisTube
 from rvhmpc.types import VehicleState
 
-__all__ = ["START_CLEARANCE", "check_reachable", "delay_model", "make_deck", "make_plant", "run_landing",
+__all__ = ["START_CLEARANCE", "check_reachable", "delay_model", "make_plant", "run_landing",
            "start_state"]
 
 log = logging.getLogger(__name__)
-
-
-def make_deck(cfg: Config, rng: np.random.Generator | None = None) -> DeckMotion:
-    """The true deck motion of ``cfg.deck`` (deck centre at the origin).
-
-    ``deck.phase`` is added to every degree of freedom's sinusoid; "random" draws the six phases from
-    ``rng`` (the run's seed; required then).
-    """
-    d = cfg.deck
-    if d.phase is None:
-        if rng is None:
-            raise ValueError("rng: deck.phase = 'random' needs the run's generator")
-        phase = rng.uniform(0.0, 2.0 * np.pi, 6)
-    else:
-        phase = np.full(6, d.phase)
-    if d.kind == "table_iii":
-        deck = table_iii_deck(phase=phase)
-    elif d.kind == "stewart_pitch":
-        deck = stewart_pitch_deck(d.stewart_pitch_deg, d.stewart_period, phase=float(phase[4]))
-    elif d.kind == "sea_state":
-        deck = sea_state_deck(d.significant_height, d.peak_period, seed=d.seed)
-        deck = dataclasses.replace(deck, phase=deck.phase + phase[:, None])
-    else:
-        deck = static_deck(np.radians([d.roll_deg, d.pitch_deg, 0.0]))
-    return deck.scaled(d.amplitude_scale) if d.amplitude_scale != 1.0 else deck
 
 
 def check_reachable(cfg: Config, tubes: Mapping[str, AxisTube], deck: DeckMotion) -> None:

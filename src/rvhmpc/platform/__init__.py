@@ -19,6 +19,7 @@ from rvhmpc.platform.deck import (
     table_iii_deck,
 )
 from rvhmpc.platform.ekf import DeckEKF, EKFConfig, EKFUpdate, UpdateStatus, wrap_angle
+from rvhmpc.platform.factory import make_deck
 from rvhmpc.platform.reference import (
     LandingReference,
     axis_from_tilt,
@@ -45,6 +46,7 @@ __all__ = [
     "bretschneider_spectrum",
     "euler_to_matrix",
     "landing_reference",
+    "make_deck",
     "motion_bounds",
     "normal_rate",
     "reference_from_deck",
