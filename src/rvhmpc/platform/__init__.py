@@ -19,8 +19,8 @@ from rvhmpc.platform.deck import (
     table_iii_deck,
 )
 from rvhmpc.platform.ekf import DeckEKF, EKFConfig, EKFUpdate, UpdateStatus, wrap_angle
+from rvhmpc.platform.factory import make_deck
 from rvhmpc.platform.reference import (
-    V_Z_LAND,
     LandingReference,
     axis_from_tilt,
     landing_reference,
@@ -32,7 +32,6 @@ from rvhmpc.platform.state import DeckMotion, DeckState, euler_to_matrix
 
 __all__ = [
     "DOF_NAMES",
-    "V_Z_LAND",
     "DeckEKF",
     "DeckMotion",
     "DeckState",
@@ -47,6 +46,7 @@ __all__ = [
     "bretschneider_spectrum",
     "euler_to_matrix",
     "landing_reference",
+    "make_deck",
     "motion_bounds",
     "normal_rate",
     "reference_from_deck",
