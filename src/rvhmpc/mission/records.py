@@ -36,6 +36,9 @@ class LandingOutcome(str, enum.Enum):
     """A foot struck the deck outside its surface (``deck.size``): a miss."""
     NEVER_FEASIBLE = "never-feasible"
     """The approach never reached a state from which a landing was feasible within ``scenario.t_max``."""
+    ABORTED = "aborted"
+    """A flight stopped before a touchdown: the bridge's safety supervisor aborted it, the operator or a
+    PX4 failsafe took the vehicle, or the flight log ends early (the bridge was killed)."""
 
 
 def _arr(v: Any) -> NDArray[np.float64]:
