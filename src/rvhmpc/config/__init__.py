@@ -14,6 +14,7 @@ Examples
 (30, 0.5, 1)
 """
 
+from rvhmpc.config.bridge import ABORT_MODES, BridgeConfig, StandInConfig, SupervisorConfig
 from rvhmpc.config.design import DISTURBANCE_MODES, MAX_N_MAX, SOLVERS, AxisConfig, MPCConfig, TubeConfig
 from rvhmpc.config.loader import config_to_dict, default_config_text, dump_config, load_config, parse_config
 from rvhmpc.config.root import AXIS_DIMENSIONS, SECTIONS, Config
@@ -30,6 +31,7 @@ from rvhmpc.config.scenario import (
 from rvhmpc.config.vehicle import TILT_MODELS, ControlConfig, MissionConfig, VehicleConfig
 
 __all__ = [
+    "ABORT_MODES",
     "AXIS_DIMENSIONS",
     "DECK_KINDS",
     "DISTURBANCE_MODES",
@@ -40,6 +42,7 @@ __all__ = [
     "TILT_MODELS",
     "TOUCHDOWN_EVENTS",
     "AxisConfig",
+    "BridgeConfig",
     "Config",
     "ControlConfig",
     "DeckConfig",
@@ -47,6 +50,8 @@ __all__ = [
     "MPCConfig",
     "MissionConfig",
     "ScenarioConfig",
+    "StandInConfig",
+    "SupervisorConfig",
     "TouchdownConfig",
     "TubeConfig",
     "VehicleConfig",

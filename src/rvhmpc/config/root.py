@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
 
+from rvhmpc.config.bridge import BridgeConfig, StandInConfig, SupervisorConfig
 from rvhmpc.config.design import AxisConfig, MPCConfig, TubeConfig
 from rvhmpc.config.scenario import DeckConfig, EKFConfig, ScenarioConfig, TouchdownConfig, WindConfig
 from rvhmpc.config.vehicle import ControlConfig, MissionConfig, VehicleConfig
@@ -34,6 +35,9 @@ class Config:
     wind: WindConfig
     scenario: ScenarioConfig
     touchdown: TouchdownConfig
+    bridge: BridgeConfig
+    supervisor: SupervisorConfig
+    standin: StandInConfig
 
     def __post_init__(self) -> None:
         if set(self.axes) != set(AXIS_DIMENSIONS):
@@ -56,4 +60,7 @@ SECTIONS = {
     "wind": WindConfig,
     "scenario": ScenarioConfig,
     "touchdown": TouchdownConfig,
+    "bridge": BridgeConfig,
+    "supervisor": SupervisorConfig,
+    "standin": StandInConfig,
 }

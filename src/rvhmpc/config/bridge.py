@@ -1,0 +1,190 @@
+"""Configuration of a flight: the PX4 offboard bridge, its safety supervisor and the loopback stand-in.
+
+``[bridge]`` is the MAVLink link to PX4 and the flight sequence of ``rvhmpc fly``; ``[supervisor]`` the
+limits of the safety supervisor, independent of the MPC; ``[standin]`` the loopback PX4 stand-in of
+``rvhmpc vehicle`` (what it emulates: docs/px4-standin.md). The values and their reasons are in
+``rvhmpc/data/default.toml``; the PX4 parameters named here are PX4's (v1.14 - v1.16).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from rvhmpc.errors import ConfigError
+
+__all__ = ["ABORT_MODES", "BridgeConfig", "StandInConfig", "SupervisorConfig"]
+
+ABORT_MODES = ("hold", "land")
+
+
+def _positive(obj: object, *names: str) -> None:
+    for name in names:
+        v = getattr(obj, name)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
+            raise ConfigError(f"{name}: must be a positive finite number, got {v!r}")
+
+
+def _non_negative(obj: object, *names: str) -> None:
+    for name in names:
+        v = getattr(obj, name)
+        if not (math.isfinite(v) and v >= 0):
+            raise ConfigError(f"{name}: must be a finite number >= 0, got {v!r}")
+
+
+def _integer(obj: object, name: str, lo: int, hi: int, what: str = "an integer") -> None:
+    v = getattr(obj, name)
+    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+        raise ConfigError(f"{name}: must be {what} in [{lo}, {hi}], got {v!r}")
+
+
+@dataclass(frozen=True)
+class BridgeConfig:
+    """``[bridge]``: the MAVLink link to PX4 and the flight sequence (:mod:`rvhmpc.bridge.fly`)."""
+
+    hover_thrust: float | None = field(metadata={"none": "auto"})
+    """Normalised thrust [0-1] that holds the vehicle at hover (PX4's MPC_THR_HOVER or its hover-thrust
+    estimate); thrust T [N] is sent as ``hover_thrust T / (m g)``, clipped to [0, 1]. "auto" assumes a
+    linear thrust curve up to ``vehicle.max_thrust``: m g / max_thrust (0.592 for the X500 model), which
+    is what the loopback stand-in implements."""
+    observe_time: float
+    """Deck observation by the EKF before the bridge takes control [s]: the bridge streams setpoints and
+    requests OFFBOARD only after it, and the vehicle then holds ``scenario.hover_time`` more before the
+    landing is engaged. (A simulation's ``scenario.observe_time`` counts to the engage instead; a flight
+    observes before it commands anything, so the estimate has converged when it takes the vehicle.)"""
+    stream_lead_time: float
+    """Setpoints streamed before OFFBOARD is requested [s]: PX4 refuses OFFBOARD unless a setpoint
+    arrived within COM_OF_LOSS_T."""
+    heartbeat_timeout: float
+    """Wait for the vehicle's first HEARTBEAT (and for its first state and deck pose) this long [s]."""
+    command_timeout: float
+    """Wait for a COMMAND_ACK this long before resending a COMMAND_LONG [s]."""
+    command_retries: int
+    """Resends of an unanswered COMMAND_LONG (mode change, arming) before the request fails."""
+    abort_timeout: float
+    """After an abort, command the abort mode until the vehicle's HEARTBEAT shows it, for at most this
+    long [s]; past that PX4's own offboard-loss failsafe (COM_OF_LOSS_T) applies."""
+    touchdown_idle_time: float
+    """Zero-thrust setpoints after touchdown, before the disarm request [s]."""
+    disarm_after_touchdown: bool
+    """Request a disarm once the vehicle is down (PX4 accepts it only when landed)."""
+    rate_limits: tuple[float, float, float] | None = field(metadata={"none": "auto"})
+    """Saturation of the body-rate setpoint (roll, pitch, yaw) [rad/s]; "auto" = the vehicle's limits,
+    ``vehicle.max_body_rates_deg`` (PX4's MC_ROLLRATE_MAX, MC_PITCHRATE_MAX, MC_YAWRATE_MAX)."""
+    deadline: float | None = field(metadata={"none": "period"})
+    """Wall time a control step may take from its scheduled start [s]; a later step is a deadline miss.
+    "period" = the control period ``mpc.dt``."""
+    lockstep_timeout: float
+    """In lockstep, wait for the vehicle's next tick this long [s, wall] before declaring the link lost."""
+    source_system: int
+    """MAVLink system id of the bridge (a companion computer shares its vehicle's id)."""
+    source_component: int
+    """MAVLink component id of the bridge (MAV_COMP_ID_ONBOARD_COMPUTER = 191)."""
+    allow_remote: bool
+    """Allow listening sockets (``udpin:``, ``tcpin:``, the JSON deck stream) on non-loopback addresses.
+    Off: anything on the network could otherwise inject a deck pose or a vehicle state."""
+
+    def __post_init__(self) -> None:
+        _positive(self, "observe_time", "stream_lead_time", "heartbeat_timeout", "command_timeout",
+                  "abort_timeout", "lockstep_timeout")
+        if self.hover_thrust is not None and not (0.0 < self.hover_thrust < 1.0):
+            raise ConfigError(f"hover_thrust: must be in (0, 1) or 'auto', got {self.hover_thrust!r}")
+        if not (0 <= self.touchdown_idle_time <= 10):
+            raise ConfigError(f"touchdown_idle_time: must be in [0, 10] s, got {self.touchdown_idle_time!r}")
+        _integer(self, "command_retries", 0, 20)
+        rl = self.rate_limits
+        if rl is not None and (len(rl) != 3 or not all(math.isfinite(r) and r > 0 for r in rl)):
+            raise ConfigError(f"rate_limits: need three positive finite rates [rad/s] or 'auto', got {rl!r}")
+        if self.deadline is not None and not (math.isfinite(self.deadline) and self.deadline > 0):
+            raise ConfigError(f"deadline: must be a positive number of seconds or 'period', got {self.deadline!r}")
+        _integer(self, "source_system", 1, 255, "a MAVLink id")
+        _integer(self, "source_component", 1, 255, "a MAVLink id")
+
+
+@dataclass(frozen=True)
+class SupervisorConfig:
+    """``[supervisor]``: the limits of the safety supervisor (:mod:`rvhmpc.bridge.supervisor`)."""
+
+    state_max_age: float
+    """Oldest acceptable vehicle state [s]."""
+    deck_max_age: float
+    """Oldest acceptable deck pose [s]; the EKF bridges short gaps, a longer one means its prediction is
+    no longer fed."""
+    link_timeout: float
+    """No HEARTBEAT from the vehicle for this long is a lost link [s]."""
+    geofence_min: tuple[float, float, float]
+    """Lower corner of the allowed box [m], world frame (ENU: x east, y north, z up), origin at the deck's
+    mean position. Set it to your flight area."""
+    geofence_max: tuple[float, float, float]
+    """Upper corner of the allowed box [m]."""
+    max_tilt_deg: float
+    """Largest tilt of the thrust axis from vertical [deg]."""
+    max_body_rate: float
+    """Largest measured |p|, |q| or |r| [rad/s]."""
+    max_infeasible_steps: int
+    """M: more than M consecutive *landing* steps (the pilot committed) with no feasible horizon abort.
+    Approach steps do not count: the approach is planned, not a failure. With M below
+    ``mission.go_around_steps`` the supervisor aborts before the pilot would go around."""
+    abort_mode: str
+    """PX4 mode commanded on abort: "hold" (AUTO_LOITER: stays in the air for the operator) or "land"."""
+
+    def __post_init__(self) -> None:
+        _positive(self, "state_max_age", "deck_max_age", "link_timeout", "max_tilt_deg", "max_body_rate")
+        if self.max_tilt_deg >= 90:
+            raise ConfigError(f"max_tilt_deg: must be below 90 deg, got {self.max_tilt_deg!r}")
+        lo, hi = self.geofence_min, self.geofence_max
+        if len(lo) != 3 or len(hi) != 3 or not all(math.isfinite(v) for v in (*lo, *hi)):
+            raise ConfigError("geofence_min/geofence_max: need three finite coordinates [m] each")
+        if not all(a < b for a, b in zip(lo, hi)):
+            raise ConfigError(f"geofence_max: every coordinate must exceed geofence_min {list(lo)}, got {list(hi)}")
+        _integer(self, "max_infeasible_steps", 0, 100)
+        if self.abort_mode not in ABORT_MODES:
+            raise ConfigError(f"abort_mode: must be one of {ABORT_MODES}, got {self.abort_mode!r}")
+
+
+@dataclass(frozen=True)
+class StandInConfig:
+    """``[standin]``: the loopback PX4 stand-in (:mod:`rvhmpc.bridge.standin`). The vehicle is
+    ``[vehicle]`` in ``[wind]``, the deck ``[deck]`` (measured with its noise), the start
+    ``scenario.initial_offset``."""
+
+    com_of_loss_t: float
+    """PX4's COM_OF_LOSS_T [s]: OFFBOARD needs a setpoint this recent, and falls back to Hold when the
+    stream is silent this long (PX4 with COM_OBL_RC_ACT = 5, Hold)."""
+    land_speed: float
+    """Descent speed of Land mode [m/s] (PX4's MPC_LAND_SPEED)."""
+    auto_disarm_time: float
+    """Disarm this long after touchdown [s] (PX4's COM_DISARM_LAND)."""
+    state_rate: float
+    """ODOMETRY rate in real time [Hz]."""
+    deck_rate: float
+    """Deck pose rate in real time [Hz]."""
+    physics_dt: float
+    """Physics and touchdown-check step [s] (RotorPy sub-steps within)."""
+    start_armed: bool
+    """Start armed in Hold at the start point (a pilot flew there) instead of disarmed and held there."""
+    lockstep_timeout: float
+    """In lockstep, wait for the bridge's reply this long [s, wall]; then run on without waiting."""
+    connect_timeout: float
+    """Wait this long for the first message of a bridge [s, wall]."""
+    duration: float
+    """Stop after this much simulated time [s]."""
+    linger_after_disarm: float
+    """Keep publishing this long after the post-touchdown disarm, then stop [s, simulated]."""
+    deck_system: int
+    """MAVLink system id of the simulated motion-capture system that publishes the deck pose."""
+    deck_time_offset: float
+    """Deck-motion time at the stand-in's time 0 [s]: shifts the deck's phase. In lockstep the bridge
+    engages the landing bridge.observe_time + bridge.stream_lead_time + two ACK periods +
+    scenario.hover_time after the start (25.6 s by default): minus that puts the deck at the phase
+    ``rvhmpc land`` engages at."""
+
+    def __post_init__(self) -> None:
+        _positive(self, "com_of_loss_t", "land_speed", "state_rate", "deck_rate", "physics_dt",
+                  "lockstep_timeout", "connect_timeout", "duration")
+        _non_negative(self, "auto_disarm_time", "linger_after_disarm")
+        if not math.isfinite(self.deck_time_offset):
+            raise ConfigError(f"deck_time_offset: must be a finite number of seconds, got {self.deck_time_offset!r}")
+        if self.physics_dt > 0.05:
+            raise ConfigError(f"physics_dt: must be at most 0.05 s (one control period), got {self.physics_dt!r}")
+        _integer(self, "deck_system", 2, 255, "a MAVLink id (1 is the vehicle)")
