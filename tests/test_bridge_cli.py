@@ -1,4 +1,4 @@
-"""``rvhmpc fly`` / ``rvhmpc vehicle``: bad input exits 2 with one line naming the option and the fix."""
+"""``rvhmpc fly`` / ``vehicle`` / ``report``: bad input exits 2 with one line naming the option and the fix."""
 
 from __future__ import annotations
 
@@ -34,10 +34,8 @@ def cache_env(tubes, tmp_path_factory, monkeypatch):
 
 
 def _config(tmp_path, extra: str):
-    from importlib import resources
-
     p = tmp_path / "c.toml"
-    p.write_text(resources.files("rvhmpc").joinpath("data/default.toml").read_text() + "\n" + extra)
+    p.write_text(extra)  # read over the packaged default
     return str(p)
 
 
@@ -55,6 +53,8 @@ def _config(tmp_path, extra: str):
         ),
         (["vehicle", "--fault", "sparks@1"], "--fault: 'sparks@1' is not KIND@T[+D]"),
         (["vehicle", "--deck", "json"], "--deck: 'json'"),
+        (["vehicle", "--duration", "-1"], "--duration: duration: must be a positive"),
+        (["report", "nope.jsonl"], "LOG: 'nope.jsonl' is not a file"),
     ],
 )
 def test_bad_options_exit_2_with_one_line(argv, needle, capsys):
@@ -67,6 +67,24 @@ def test_bad_bridge_table_names_the_field(tmp_path, capsys):
     conf = _config(tmp_path, '[supervisor]\nabort_mode = "rtl"\n')
     assert main(["fly", "--connect", "udpout:127.0.0.1:14999", "--config", conf]) == 2
     assert "supervisor.abort_mode: must be one of ('hold', 'land')" in _error_line(capsys)
+
+
+def test_a_flight_needs_the_deck_ekf(tmp_path, capsys):
+    conf = _config(tmp_path, "[deck]\nuse_ekf = false\n")
+    assert main(["fly", "--connect", "udpout:127.0.0.1:14999", "--config", conf]) == 2
+    assert "deck.use_ekf: a flight has no true deck motion" in _error_line(capsys)
+
+
+def test_output_paths_and_logs_are_checked_before_any_work(tmp_path, capsys):
+    assert main(["fly", "--connect", "udpout:127.0.0.1:14999", "--log", str(tmp_path)]) == 2
+    line = _error_line(capsys)
+    assert "--log:" in line and "is a directory" in line
+    log = tmp_path / "bad.jsonl"
+    log.write_text('{"type": "step"}\n')
+    assert main(["report", str(log), "--out", str(tmp_path / "r")]) == 2
+    line = _error_line(capsys)
+    assert "LOG:" in line and "not an rvhmpc flight log" in line
+    assert not (tmp_path / "r").exists()
 
 
 def test_no_vehicle_exits_2_naming_connect(tmp_path, capsys, cache_env):
@@ -102,10 +120,9 @@ def test_an_ardupilot_vehicle_is_refused(tmp_path, capsys, cache_env):
 def test_a_disarmed_vehicle_needs_arm(cfg, capsys, cache_env):
     pytest.importorskip("rotorpy")
     from rvhmpc.bridge.runner import run_vehicle
-    from rvhmpc.bridge.settings import FlyConfig, StandInSettings
 
     port = _free_udp_port()
-    fly = FlyConfig(cfg, standin=dataclasses.replace(StandInSettings(), duration=1.0))
+    fly = dataclasses.replace(cfg, standin=dataclasses.replace(cfg.standin, duration=1.0))
     th = threading.Thread(target=run_vehicle, args=(fly, f"udpin:127.0.0.1:{port}"), daemon=True)
     th.start()
     time.sleep(0.2)

@@ -5,13 +5,16 @@
 * faults mid-descent, each ending in the documented safe state within its configured time, with the
   reason in the flight log and no bad setpoint on the wire: the bridge killed (the stand-in falls back to
   Hold after COM_OF_LOSS_T), the deck stream stopping, the state stream stopping, a NaN deck pose, the
-  link dropping for 2 s, a geofence breach, and an unreachable start (no feasible horizon).
+  link dropping for 2 s, a geofence breach, a glitch of the position estimate that leaves the landing
+  without a feasible horizon (the supervisor's rule, or the pilot's go-around first), and a landing
+  that never becomes feasible within scenario.t_max.
 
 Timeline in lockstep (default config): the bridge observes the deck for 20 s, streams 0.5 s, OFFBOARD is
-entered at t = 20.5 s, arming is ACKed one tick later, the hold lasts 5 s and the landing starts at
-t = 25.6 s (5.1 s after OFFBOARD); it takes about 2.1 s. The fault flights observe 10 s and hold 1 s
-(no wind to estimate) to stay short: OFFBOARD at 10.5 s, landing from 11.6 s, the fault 0.9 s into the
-descent. Fault times count from OFFBOARD.
+entered at t = 20.5 s, arming is ACKed one tick later, the hold lasts 5 s and the landing is engaged at
+t = 25.6 s (5.1 s after OFFBOARD); it commits at once and takes about 2.4 s. The fault flights observe
+10 s and hold 1 s (no wind to estimate) to stay short: OFFBOARD at 10.5 s, the engage at 11.6 s, the
+fault 0.9 s into the descent. Fault times count from OFFBOARD. Every flight shifts the deck so that it is
+at ``rvhmpc land``'s phase at the engage (``standin.deck_time_offset``).
 """
 
 from __future__ import annotations
@@ -36,10 +39,11 @@ pytest.importorskip("rotorpy")
 
 import rvhmpc
 from rvhmpc.bridge.flightlog import read_flight_log
+from rvhmpc.bridge.replay import landing_result_from_log
 from rvhmpc.bridge.runner import run_fly, run_vehicle
-from rvhmpc.bridge.settings import BridgeSettings, FlyConfig, StandInSettings, SupervisorSettings
-from rvhmpc.bridge.standin_setup import parse_fault
-from rvhmpc.plants.vehicle import VehicleParams
+from rvhmpc.bridge.standin_setup import STATE_JUMP, parse_fault
+from rvhmpc.config import load_config
+from rvhmpc.mission import LandingOutcome
 
 DT = 0.05
 OFFBOARD_T, LAND_T = 20.5, 25.6  # default config
@@ -48,9 +52,10 @@ F_OFFBOARD_T = F_OBSERVE + 0.5
 F_LAND_T = F_OFFBOARD_T + 2 * DT + F_HOVER
 MID_DESCENT = round(F_LAND_T + 0.9 - F_OFFBOARD_T, 6)  # fault time after OFFBOARD: 0.9 s into the descent
 T_FAULT = F_OFFBOARD_T + MID_DESCENT
-RATE_LIMITS = np.asarray(VehicleParams().max_body_rates)
-SUP = SupervisorSettings()
-STANDIN = StandInSettings()
+_DEFAULT = load_config()
+RATE_LIMITS = np.asarray(_DEFAULT.vehicle.max_body_rates)
+SUP = _DEFAULT.supervisor
+STANDIN = _DEFAULT.standin
 
 
 def _free_udp_port() -> int:
@@ -59,7 +64,7 @@ def _free_udp_port() -> int:
         return s.getsockname()[1]
 
 
-def _fly_pair(fly: FlyConfig, tubes, tmp_path: Path, faults=(), deck_out="mocap", deck_src="mavlink:2"):
+def _fly_pair(fly, tubes, tmp_path: Path, faults=(), deck_out="mocap", deck_src="mavlink:2"):
     """Stand-in in a thread, bridge in this one, lockstep over UDP on 127.0.0.1.
 
     The two threads hand the GIL to each other at every message; Python's default 5 ms switch interval
@@ -99,11 +104,15 @@ def _fly_pair_threads(fly, tubes, tmp_path, faults, deck_out, deck_src):
     return result, out["v"], read_flight_log(log_path)
 
 
-def _fault_config(cfg, **supervisor) -> FlyConfig:
-    st = dataclasses.replace(STANDIN, duration=T_FAULT + 5.0, lockstep_timeout=0.5)
-    c = dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, hover_time=F_HOVER))
-    bridge = dataclasses.replace(BridgeSettings(), observe_time=F_OBSERVE)
-    return FlyConfig(c, bridge=bridge, supervisor=dataclasses.replace(SUP, **supervisor), standin=st)
+def _replace(cfg, **sections):
+    """``cfg`` with fields of its sections replaced: ``_replace(cfg, mission={"go_around_steps": 0})``."""
+    return dataclasses.replace(cfg, **{k: dataclasses.replace(getattr(cfg, k), **v) for k, v in sections.items()})
+
+
+def _fault_config(cfg, **supervisor):
+    return _replace(cfg, scenario={"hover_time": F_HOVER}, bridge={"observe_time": F_OBSERVE},
+                    supervisor=supervisor,
+                    standin={"duration": T_FAULT + 5.0, "lockstep_timeout": 0.5, "deck_time_offset": -F_LAND_T})
 
 
 def _assert_no_bad_setpoint(log, vehicle):
@@ -177,10 +186,10 @@ def test_vehicle_leaves_the_geofence(cfg, tubes, tmp_path):
     ev = _abort(log)
     assert ev["data"]["reason"] == "geofence" and r.safe_mode_confirmed and ev["t"] > F_LAND_T
     step = next(s for s in log.steps if s["t"] == ev["t"])
-    x = step["pilot"]["vehicle"]["position"][0]
+    x = step["pilot"]["position"][0]
     assert 1.8 - 0.2 < x < 1.8  # caught within one step of crossing (at most ~4 m/s * 0.05 s)
     prev = [s for s in log.steps if s["pilot"] and s["t"] < ev["t"]][-1]
-    assert prev["pilot"]["vehicle"]["position"][0] >= 1.8
+    assert prev["pilot"]["position"][0] >= 1.8
     assert _hold_entered(v) <= ev["t"] + 2 * DT + 1e-9 and v["final"]["mode"] == "HOLD"
     _assert_no_bad_setpoint(log, v)
 
@@ -191,12 +200,11 @@ def test_link_drops_for_two_seconds(cfg, tubes, tmp_path, com_of_loss_t):
     COM_OF_LOSS_T and the bridge confirms Hold once the link is back.
 
     What the vehicle does meanwhile is PX4's: it flies the last rate setpoint for COM_OF_LOSS_T. 0.9 s into
-    a descent at ~1 m/s, with PX4's default 1 s it comes within 6 cm of the deck before Hold stops it (at
-    another deck phase it hit the deck: the hazard docs/flying.md warns about); with the 0.3 s it
-    recommends it stays ~0.5 m above.
+    the descent, with PX4's default 1 s its feet come within 0.25 m of the deck before Hold stops it (at
+    the deck's phase of the stand-in's time 0 a foot strikes the deck's edge: the hazard docs/flying.md
+    warns about); with the 0.3 s it recommends they stay 0.63 m above.
     """
-    fly = _fault_config(cfg)
-    fly = dataclasses.replace(fly, standin=dataclasses.replace(fly.standin, com_of_loss_t=com_of_loss_t))
+    fly = _replace(_fault_config(cfg), standin={"com_of_loss_t": com_of_loss_t})
     r, v, log = _fly_pair(fly, tubes, tmp_path, faults=[f"link-drop@{MID_DESCENT}+2"])
     ev = _abort(log)
     assert ev["data"]["reason"] == "state-stale"
@@ -210,25 +218,64 @@ def test_link_drops_for_two_seconds(cfg, tubes, tmp_path, com_of_loss_t):
     closest = v["final"]["min_clearance_since_last_setpoint_m"]
     assert v["touchdown"] is None and v["final"]["armed"]
     if com_of_loss_t == STANDIN.com_of_loss_t:
-        assert 0.0 < closest < 0.15
+        assert 0.0 < closest < 0.35, closest
     else:
-        assert closest > 0.3
+        assert closest > 0.5, closest
     _assert_no_bad_setpoint(log, v)
 
 
-def test_unreachable_start_aborts_after_m_infeasible_steps(cfg, tubes, tmp_path):
-    fly = _fault_config(cfg)
-    far = dataclasses.replace(cfg.scenario, initial_offset=(4.5, -0.5, 2.5))  # beyond the 2.93 m of Sec. V-B
-    fly = dataclasses.replace(fly, config=dataclasses.replace(cfg, scenario=far))
-    r, v, log = _fly_pair(fly, tubes, tmp_path)
+def _landing_steps(log, after=0.0):
+    return [s for s in log.steps if s["pilot"] and s["pilot"]["phase"] != "hold" and s["t"] >= after]
+
+
+def test_a_glitch_without_a_feasible_horizon_aborts_after_m_landing_steps(cfg, tubes, tmp_path):
+    """The position estimate jumps 4 m up mid-descent and stays there; the pilot never goes around
+    (mission.go_around_steps = 0): the (M+1)-th consecutive safe-input landing step aborts, sending nothing."""
+    fly = _replace(_fault_config(cfg), mission={"go_around_steps": 0})
+    r, v, log = _fly_pair(fly, tubes, tmp_path, faults=[f"state-jump@{MID_DESCENT}"])
     ev = _abort(log)
-    assert ev["data"]["reason"] == "infeasible"
-    land_steps = [s for s in log.steps if s["pilot"] and s["pilot"]["phase"] == "land"]
-    assert [s["pilot"]["mpc"]["status"] for s in land_steps] == ["safe-input"] * (
-        SUP.max_infeasible_steps + 1
-    )
-    assert land_steps[-1]["setpoint"] is None  # the step that broke the rule sent nothing
-    assert r.safe_mode_confirmed and v["final"]["mode"] == "HOLD"
+    assert ev["data"]["reason"] == "infeasible" and ev["data"]["commanding"] == "HOLD"
+    steps = _landing_steps(log, T_FAULT)
+    assert [s["pilot"]["status"] for s in steps] == ["safe-input"] * (SUP.max_infeasible_steps + 1)
+    assert all(s["pilot"]["phase"] == "landing" for s in steps)
+    assert steps[0]["pilot"]["position"][2] > STATE_JUMP[2]  # the pilot saw the jump
+    assert ev["t"] == pytest.approx(T_FAULT + SUP.max_infeasible_steps * DT)
+    assert steps[-1]["setpoint"] is None  # the step that broke the rule sent nothing
+    assert r.safe_mode_confirmed and v["final"]["mode"] == "HOLD" and v["touchdown"] is None
+    _assert_no_bad_setpoint(log, v)
+
+
+def test_a_short_glitch_the_pilot_goes_around_before_the_supervisor_and_lands(cfg, tubes, tmp_path):
+    """With mission.go_around_steps (2) below the supervisor's M (3), a 0.15 s jump is the pilot's to handle:
+    it goes around, the supervisor's count restarts (approach steps do not count), and it commits again."""
+    fly = _replace(_fault_config(cfg), mission={"go_around_steps": 2})
+    r, v, log = _fly_pair(fly, tubes, tmp_path, faults=[f"state-jump@{MID_DESCENT}+0.15"])
+    assert not log.events_of("abort") and len(log.events_of("go-around")) == 1
+    commits = log.events_of("commit")
+    assert len(commits) == 2 and commits[1]["t"] > log.events_of("go-around")[0]["t"]
+    phases = [s["pilot"]["phase"] for s in _landing_steps(log, T_FAULT)][:4]
+    assert phases == ["landing", "approach", "approach", "landing"]
+    assert r.go_arounds == 1 and log.summary["go_arounds"] == 1
+    assert v["outcome"] == "landed" and r.exit_code == 0 and v["touchdown"]["on_deck"]
+    _assert_no_bad_setpoint(log, v)
+
+
+@pytest.mark.parametrize("t_max", [20.0, 0.5])
+def test_a_start_beyond_the_feasible_region_approaches_first(cfg, tubes, tmp_path, t_max):
+    """4.5 m out (beyond the 2.93 m of Sec. V-B): the pilot approaches until a horizon is feasible, then
+    commits and lands; the supervisor does not count the approach. Within scenario.t_max = 0.5 s it cannot:
+    the bridge aborts (never-feasible), as rvhmpc land ends such a run."""
+    fly = _replace(_fault_config(cfg), scenario={"initial_offset": (4.5, -0.5, 2.5), "t_max": t_max})
+    r, v, log = _fly_pair(fly, tubes, tmp_path)
+    approach = [s for s in _landing_steps(log) if s["pilot"]["phase"] == "approach"]
+    assert approach and all(s["pilot"]["status"] == "safe-input" for s in approach)
+    if t_max == 0.5:
+        ev = _abort(log)
+        assert ev["data"]["reason"] == "never-feasible" and ev["t"] == pytest.approx(F_LAND_T + t_max + DT)
+        assert r.time_to_commit is None and v["final"]["mode"] == "HOLD"
+    else:
+        assert len(approach) >= 5 and r.time_to_commit == pytest.approx(len(approach) * DT)
+        assert r.exit_code == 0 and v["outcome"] == "landed" and not log.events_of("abort")
     _assert_no_bad_setpoint(log, v)
 
 
@@ -242,10 +289,9 @@ def proc_env(tubes, tmp_path_factory):
 
 
 def _config_file(tmp_path: Path, extra: str) -> Path:
-    from importlib import resources
-
+    """A user config (read over the packaged default) with the deck at rvhmpc land's phase at the engage."""
     p = tmp_path / "fly.toml"
-    p.write_text(resources.files("rvhmpc").joinpath("data/default.toml").read_text() + "\n" + extra)
+    p.write_text(f"[standin]\ndeck_time_offset = {-LAND_T}\n" + extra)
     return p
 
 
@@ -254,11 +300,11 @@ def _cli(*args: str) -> list[str]:
 
 
 def test_fly_and_vehicle_processes_land_on_the_table_iii_deck(cfg, tubes, tmp_path, proc_env):
-    """Separate processes, lockstep; the deck runs from -25.6 s so the landing starts at its phase 0, as in
-    ``rvhmpc land``: the same criteria pass, and the touchdown is close to ``rvhmpc land``'s own."""
+    """Separate processes, lockstep; the deck runs from -25.6 s so the landing is engaged at its phase 0, as
+    in ``rvhmpc land``: the same criteria pass, and the touchdown is close to ``rvhmpc land``'s own."""
     from rvhmpc.experiments.landing import run_landing
 
-    conf = _config_file(tmp_path, "[standin]\nduration = 40\n")  # deck_time_offset "auto": -25.6 s
+    conf = _config_file(tmp_path, "duration = 40\n")
     port = _free_udp_port()
     res, log_path = tmp_path / "vehicle.json", tmp_path / "fly.jsonl"
     vehicle = subprocess.Popen(
@@ -309,16 +355,18 @@ def test_fly_and_vehicle_processes_land_on_the_table_iii_deck(cfg, tubes, tmp_pa
     assert td["tangential_speed_mps"] <= tol.tangential_speed and td["attitude_error_deg"] <= tol.attitude_deg
     assert [m["mode"] for m in v["modes"]][:3] == ["HOLD", "OFFBOARD", "OFFBOARD"] and v["modes"][2]["armed"]
     log = read_flight_log(log_path)
-    (land,) = log.events_of("land")
-    assert land["t"] == pytest.approx(LAND_T)
+    (engage,) = log.events_of("engage")
+    (commit,) = log.events_of("commit")
+    assert engage["t"] == pytest.approx(LAND_T) and commit["t"] == pytest.approx(LAND_T)  # feasible at once
     ref = run_landing(cfg, tubes).touchdown
     assert td["time_s"] - LAND_T == pytest.approx(ref.time, abs=0.15)
     assert td["position_error_m"] == pytest.approx(ref.position_error, abs=0.05)
     assert td["normal_speed_mps"] == pytest.approx(ref.normal_speed, abs=0.1)
     # the bridge's own estimate (the last state before contact, against its deck EKF) agrees with the truth
     ours = log.summary["touchdown"]
-    assert ours["position_error_m"] == pytest.approx(td["position_error_m"], abs=0.03)
+    assert ours["position_error"] == pytest.approx(td["position_error_m"], abs=0.03) and ours["on_deck"]
     assert log.summary["outcome"] == "landed" and log.summary["exit_code"] == 0
+    assert log.summary["t_engaged"] == pytest.approx(LAND_T) and log.summary["time_to_commit"] == 0.0
     assert all(s["supervisor"]["ok"] for s in log.steps)
     assert (
         log.summary["timing"]["steps"] == len(log.steps) and log.summary["timing"]["solve_time"]["max"] < DT
@@ -343,7 +391,7 @@ def test_fly_and_vehicle_processes_land_on_the_table_iii_deck(cfg, tubes, tmp_pa
 def test_bridge_killed_mid_descent_standin_falls_back_to_hold(tmp_path, proc_env):
     """SIGKILL 0.9 s into the descent: the stand-in (PX4's rule) is in Hold COM_OF_LOSS_T after the last
     setpoint. (Until then it flies that setpoint, as PX4 does; see test_link_drops_for_two_seconds.)"""
-    conf = _config_file(tmp_path, "[standin]\nlockstep_timeout = 1.0\nduration = 36\n")
+    conf = _config_file(tmp_path, "lockstep_timeout = 1.0\nduration = 36\n")
     port = _free_udp_port()
     res, log_path = tmp_path / "vehicle.json", tmp_path / "fly.jsonl"
     vehicle = subprocess.Popen(
@@ -398,6 +446,9 @@ def test_bridge_killed_mid_descent_standin_falls_back_to_hold(tmp_path, proc_env
     assert v["setpoints"]["invalid"] == 0
     log = read_flight_log(log_path)
     assert log.summary is None  # killed: no summary line, the log is readable up to the last step
+    result = landing_result_from_log(log)  # what rvhmpc report draws: the flight up to the kill
+    assert result.outcome is LandingOutcome.ABORTED and result.touchdown is None and not result.success
+    assert result.steps and result.steps[0].t == 0.0 and result.steps[-1].t >= 0.9 - 1e-9  # from the engage
 
 
 def _descending_for(path: Path, seconds: float) -> bool:

@@ -9,7 +9,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from rvhmpc.bridge import frames as fr
-from rvhmpc.plants.base import VehicleState
+from rvhmpc.types import VehicleState
 
 S45 = math.sin(math.radians(45.0))
 
@@ -143,3 +143,18 @@ def test_bad_quaternions_are_refused_with_the_argument_name():
         fr.attitude_from_mavlink([float("nan"), 0.0, 0.0, 1.0])
     with pytest.raises(ValueError, match="q_xyzw"):
         fr.attitude_to_mavlink([1.0, 0.0, 0.0])
+
+
+def test_deck_pose_from_a_scalar_last_quaternion():
+    m = fr.deck_measurement(1.0, [0, 0, 0], [0, 0, math.sin(0.1), math.cos(0.1)])
+    assert fr.measurement_finite(m)
+    np.testing.assert_allclose(m.euler, [0, 0, 0.2], atol=1e-12)
+    q = Rotation.from_euler("xyz", [0.1, -0.2, 0.3]).as_quat()
+    np.testing.assert_allclose(fr.deck_measurement(0.0, [1, 2, 3], q).euler, [0.1, -0.2, 0.3], atol=1e-12)
+    for bad_q in ([float("nan"), 0, 0, 1], [0, 0, 0, 0]):
+        bad = fr.deck_measurement(1.0, [0, 0, 0], bad_q)
+        assert not fr.measurement_finite(bad) and np.all(np.isnan(bad.euler))
+    assert not fr.measurement_finite(fr.deck_measurement(1.0, [0, float("nan"), 0], [0, 0, 0, 1]))
+    assert not fr.measurement_finite(fr.deck_measurement(float("inf"), [0, 0, 0], [0, 0, 0, 1]))
+    with pytest.raises(ValueError, match="position needs 3"):
+        fr.deck_measurement(0.0, [0, 0], [0, 0, 0, 1])

@@ -20,12 +20,12 @@ from rvhmpc.bridge.px4_emulation import (
     ModeMachine,
     PositionController,
 )
-from rvhmpc.bridge.settings import StandInSettings
 from rvhmpc.bridge.standin_setup import FaultKind, parse_deck_output, parse_fault
+from rvhmpc.config import load_config
 from rvhmpc.errors import ConfigError
-from rvhmpc.plants.base import VehicleState
+from rvhmpc.types import VehicleState
 
-S = StandInSettings()
+S = load_config().standin
 OFFBOARD = (1, 6, 0)
 HOLD = (1, 4, 3)
 LAND = (1, 4, 6)
@@ -74,13 +74,13 @@ def test_other_modes_and_commands():
     assert "Disarmed" in mm.update(3.0 + S.auto_disarm_time) and not mm.armed
 
 
-def test_hold_stops_a_moving_vehicle_and_land_descends_at_the_land_speed():
+def test_hold_stops_a_moving_vehicle_and_land_descends_at_the_land_speed(cfg):
     pytest.importorskip("rotorpy")
-    from rvhmpc.plants import RotorPyPlant, VehicleParams
+    from rvhmpc.plants import RotorPyPlant
 
-    p = VehicleParams()
+    p = cfg.vehicle
     start = VehicleState.from_euler(0.0, [0.0, 0.0, 3.0], [2.0, -1.0, -1.0], [0.1, -0.2, 0.3])
-    plant = RotorPyPlant(p, initial_state=start)
+    plant = RotorPyPlant.from_config(cfg, initial_state=start)
     v, hold = plant.state, (np.array([0.0, 0.0, 3.0]), 0.3)
     loop = PositionController(p.mass, p.max_thrust, p.max_body_rates)
     excursion = 0.0
@@ -100,6 +100,7 @@ def test_fault_and_deck_output_specs():
     f = parse_fault("link-drop@6+2")
     assert (f.kind, f.at, f.duration) == (FaultKind.LINK_DROP, 6.0, 2.0)
     assert parse_fault("deck-nan@1.5").duration == 0.0 and math.isinf(parse_fault("deck-stop@3").duration)
+    assert parse_fault("state-jump@2+0.5").kind is FaultKind.STATE_JUMP
     assert not f.active(None) and not f.active(5.9) and f.active(6.0) and not f.active(8.0)
     one = parse_fault("deck-nan@1")
     assert one.active(1.2) and not one.active(1.2, fired=True)
@@ -125,10 +126,9 @@ def test_standin_refuses_offboard_without_a_stream_over_mavlink(cfg):
 
     from rvhmpc.bridge.link import open_link
     from rvhmpc.bridge.runner import run_vehicle
-    from rvhmpc.bridge.settings import FlyConfig
 
     port = _free_udp_port()
-    fly = FlyConfig(cfg, standin=dataclasses.replace(S, duration=5.0, start_armed=True))
+    fly = dataclasses.replace(cfg, standin=dataclasses.replace(S, duration=5.0, start_armed=True))
     out = {}
     th = threading.Thread(
         target=lambda: out.update(r=run_vehicle(fly, f"udpin:127.0.0.1:{port}")), daemon=True

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from rvhmpc.bridge.setpoint import RateSetpoint, rate_setpoint, thrust_from_normalised, thrust_to_normalised
-from rvhmpc.bridge.settings import SupervisorSettings
 from rvhmpc.bridge.supervisor import AbortReason, Supervisor, check_setpoint
-from rvhmpc.models import GRAVITY
-from rvhmpc.plants.base import Command, VehicleState
+from rvhmpc.config import load_config
+from rvhmpc.constants import GRAVITY
+from rvhmpc.types import Command, VehicleState
 
-S = SupervisorSettings()
+S = load_config().supervisor
 LIMITS = (3.8, 3.8, 3.5)
 
 
@@ -90,14 +90,15 @@ def test_tilt_and_rate_limits():
         ).ok
 
 
-def test_more_than_m_infeasible_steps_abort_and_a_feasible_step_resets():
+def test_more_than_m_infeasible_landing_steps_abort_and_any_other_step_resets():
     sup = Supervisor(S)
     for _ in range(S.max_infeasible_steps):
-        sup.record_step(feasible=False)
+        sup.record_step(True)
         assert _check(sup).ok
-    sup.record_step(feasible=False)
+    sup.record_step(True)
     assert _reasons(_check(sup)) == [AbortReason.INFEASIBLE]
-    sup.record_step(feasible=True)
+    assert f"{S.max_infeasible_steps + 1} consecutive landing steps" in _check(sup).primary.message
+    sup.record_step(False)  # a feasible landing step, or an approach step (a go-around): not counted
     assert _check(sup).ok and sup.infeasible_streak == 0
 
 

@@ -141,7 +141,7 @@ def test_deck_messages_from_the_deck_system():
     )
     np.testing.assert_allclose(tel.deck.popleft().position, [2.0, 1.0, -3.0], atol=1e-6)
     tel.handle(_wire(lambda e: e.att_pos_mocap_encode(0, [math.nan, 0, 0, 0], 0, 0, 0, NAN_COV), system=2))
-    assert not tel.deck.popleft().finite and "deck pose" in tel.take_non_finite()[0]
+    assert not frames.measurement_finite(tel.deck.popleft()) and "deck pose" in tel.take_non_finite()[0]
 
 
 def test_deck_source_specs():
@@ -195,7 +195,7 @@ def test_json_deck_source_parses_orders_and_flags_nan():
         src.close()
     assert [m.t for m in got] == [1.0, 2.0]  # the older sample (t = 0.5) is dropped
     np.testing.assert_allclose(got[0].position, [1, 2, 3])
-    assert got[0].finite and not got[1].finite
+    assert frames.measurement_finite(got[0]) and not frames.measurement_finite(got[1])
     notes = src.take_non_finite()
     assert any("NaN" in n for n in notes) and any("malformed" in n for n in notes)
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import fields
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -145,6 +146,46 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     "touchdown.tangential_speed": ("score", 0.001, {}),
     "touchdown.attitude_deg": ("score", 0.1, {}),
     "touchdown.event": ("score", "arrival", {"scenario": {"plant": "linear"}}),
+    # [bridge] (the flight: a short run has no bridge; tests/test_bridge_reach.py)
+    "bridge.hover_thrust": ("behaviour", 0.4, {}),
+    "bridge.observe_time": ("behaviour", 3.0, {}),
+    "bridge.stream_lead_time": ("behaviour", 0.3, {}),
+    "bridge.heartbeat_timeout": ("behaviour", 0.7, {}),
+    "bridge.command_timeout": ("behaviour", 0.2, {}),
+    "bridge.command_retries": ("behaviour", 1, {}),
+    "bridge.abort_timeout": ("behaviour", 1.0, {}),
+    "bridge.touchdown_idle_time": ("behaviour", 0.25, {}),
+    "bridge.disarm_after_touchdown": ("behaviour", False, {}),
+    "bridge.rate_limits": ("behaviour", (1.0, 1.0, 0.2), {}),
+    "bridge.deadline": ("behaviour", 0.2, {}),
+    "bridge.lockstep_timeout": ("behaviour", 0.2, {}),
+    "bridge.source_system": ("behaviour", 5, {}),
+    "bridge.source_component": ("behaviour", 190, {}),
+    "bridge.allow_remote": ("behaviour", True, {}),
+    # [supervisor] (the flight: a short run has no bridge; tests/test_bridge_reach.py)
+    "supervisor.state_max_age": ("behaviour", 0.5, {}),
+    "supervisor.deck_max_age": ("behaviour", 0.6, {}),
+    "supervisor.link_timeout": ("behaviour", 5.0, {}),
+    "supervisor.geofence_min": ("behaviour", (-1.0, -6.0, -0.5), {}),
+    "supervisor.geofence_max": ("behaviour", (6.0, 6.0, 3.0), {}),
+    "supervisor.max_tilt_deg": ("behaviour", 20.0, {}),
+    "supervisor.max_body_rate": ("behaviour", 2.0, {}),
+    "supervisor.max_infeasible_steps": ("behaviour", 6, {}),
+    "supervisor.abort_mode": ("behaviour", "land", {}),
+    # [standin] (the flight: a short run has no bridge; tests/test_bridge_reach.py)
+    "standin.com_of_loss_t": ("behaviour", 0.3, {}),
+    "standin.land_speed": ("behaviour", 0.4, {}),
+    "standin.auto_disarm_time": ("behaviour", 0.5, {}),
+    "standin.state_rate": ("behaviour", 20.0, {}),
+    "standin.deck_rate": ("behaviour", 10.0, {}),
+    "standin.physics_dt": ("behaviour", 0.025, {}),
+    "standin.start_armed": ("behaviour", True, {}),
+    "standin.lockstep_timeout": ("behaviour", 0.3, {}),
+    "standin.connect_timeout": ("behaviour", 0.3, {}),
+    "standin.duration": ("behaviour", 0.5, {}),
+    "standin.linger_after_disarm": ("behaviour", 0.3, {}),
+    "standin.deck_system": ("behaviour", 7, {}),
+    "standin.deck_time_offset": ("behaviour", 7.3, {}),
 }
 
 #: Fields whose effect a behaviour test shows (a short run cannot): field -> the test.
@@ -152,6 +193,43 @@ BEHAVIOUR = {
     "mission.go_around_steps": "tests/test_mission.py::test_go_around_after_infeasible_steps",
     "mission.max_state_age": "tests/test_mission.py::test_dropouts_and_stale_states",
     "mission.max_dropout_steps": "tests/test_mission.py::test_dropouts_and_stale_states",
+    "bridge.hover_thrust": "tests/test_bridge_reach.py::test_hover_thrust_maps_the_hover_command",
+    "bridge.observe_time": "tests/test_bridge_reach.py::test_the_flight_sequence_timings",
+    "bridge.stream_lead_time": "tests/test_bridge_reach.py::test_the_flight_sequence_timings",
+    "bridge.heartbeat_timeout": "tests/test_bridge_reach.py::test_the_bridge_identifies_itself_and_listens_where_allowed",
+    "bridge.command_timeout": "tests/test_bridge_reach.py::test_command_timeout_and_retries",
+    "bridge.command_retries": "tests/test_bridge_reach.py::test_command_timeout_and_retries",
+    "bridge.abort_timeout": "tests/test_bridge_reach.py::test_abort_timeout_bounds_the_safe_mode_request",
+    "bridge.touchdown_idle_time": "tests/test_bridge_reach.py::test_the_flight_sequence_timings",
+    "bridge.disarm_after_touchdown": "tests/test_bridge_reach.py::test_the_flight_sequence_timings",
+    "bridge.rate_limits": "tests/test_bridge_reach.py::test_rate_limits_saturate_the_setpoint_and_bound_the_pre_send_check",
+    "bridge.deadline": "tests/test_bridge_reach.py::test_deadline_counts_misses",
+    "bridge.lockstep_timeout": "tests/test_bridge_reach.py::test_lockstep_timeout_of_the_bridge",
+    "bridge.source_system": "tests/test_bridge_reach.py::test_the_bridge_identifies_itself_and_listens_where_allowed",
+    "bridge.source_component": "tests/test_bridge_reach.py::test_the_bridge_identifies_itself_and_listens_where_allowed",
+    "bridge.allow_remote": "tests/test_bridge_reach.py::test_the_bridge_identifies_itself_and_listens_where_allowed",
+    "supervisor.state_max_age": "tests/test_bridge_reach.py::test_supervisor_limits[state_max_age]",
+    "supervisor.deck_max_age": "tests/test_bridge_reach.py::test_supervisor_limits[deck_max_age]",
+    "supervisor.link_timeout": "tests/test_bridge_reach.py::test_supervisor_limits[link_timeout]",
+    "supervisor.geofence_min": "tests/test_bridge_reach.py::test_supervisor_limits[geofence_min]",
+    "supervisor.geofence_max": "tests/test_bridge_reach.py::test_supervisor_limits[geofence_max]",
+    "supervisor.max_tilt_deg": "tests/test_bridge_reach.py::test_supervisor_limits[max_tilt_deg]",
+    "supervisor.max_body_rate": "tests/test_bridge_reach.py::test_supervisor_limits[max_body_rate]",
+    "supervisor.max_infeasible_steps": "tests/test_bridge_reach.py::test_supervisor_limits[max_infeasible_steps]",
+    "supervisor.abort_mode": "tests/test_bridge_reach.py::test_supervisor_abort_mode_land_and_the_stand_ins_land_speed",
+    "standin.com_of_loss_t": "tests/test_bridge_flight.py::test_link_drops_for_two_seconds",
+    "standin.land_speed": "tests/test_bridge_reach.py::test_supervisor_abort_mode_land_and_the_stand_ins_land_speed",
+    "standin.auto_disarm_time": "tests/test_bridge_reach.py::test_the_flight_sequence_timings",
+    "standin.state_rate": "tests/test_bridge_reach.py::test_real_time_rates_and_physics_step",
+    "standin.deck_rate": "tests/test_bridge_reach.py::test_real_time_rates_and_physics_step",
+    "standin.physics_dt": "tests/test_bridge_reach.py::test_real_time_rates_and_physics_step",
+    "standin.start_armed": "tests/test_bridge_reach.py::test_start_armed_lockstep_timeout_connect_timeout_and_duration",
+    "standin.lockstep_timeout": "tests/test_bridge_reach.py::test_start_armed_lockstep_timeout_connect_timeout_and_duration",
+    "standin.connect_timeout": "tests/test_bridge_reach.py::test_start_armed_lockstep_timeout_connect_timeout_and_duration",
+    "standin.duration": "tests/test_bridge_reach.py::test_start_armed_lockstep_timeout_connect_timeout_and_duration",
+    "standin.linger_after_disarm": "tests/test_bridge_reach.py::test_the_flight_sequence_timings",
+    "standin.deck_system": "tests/test_bridge_reach.py::test_the_flight_sequence_timings",
+    "standin.deck_time_offset": "tests/test_bridge_reach.py::test_deck_time_offset_shifts_the_stand_ins_deck",
 }
 
 
@@ -233,7 +311,8 @@ def test_axis_fields_reach_the_tube(base, axis_field):
 def test_field_reaches_its_component(base, name):
     probe, value, context = PERTURB[name]
     if probe == "behaviour":
-        assert name in BEHAVIOUR
+        path, _, test = BEHAVIOUR[name].partition("::")
+        assert f"def {test.split('[')[0]}(" in (Path(__file__).parents[1] / path).read_text(), BEHAVIOUR[name]
         return
     cfg = _apply(base, context)
     cfg2 = _with(cfg, name, value)

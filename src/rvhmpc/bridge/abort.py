@@ -13,13 +13,13 @@ from typing import Any
 
 from rvhmpc.bridge.commands import MAV_CMD_DO_SET_MODE, CommandRequest, RequestStatus
 from rvhmpc.bridge.px4 import MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, Px4Mode
-from rvhmpc.bridge.settings import BridgeSettings
+from rvhmpc.config import BridgeConfig
 
 __all__ = ["SafeModeRequest", "mode_request"]
 
 
 def mode_request(
-    link: Any, telemetry: Any, mode: Px4Mode, t: float, settings: BridgeSettings, retries: int | None = None
+    link: Any, telemetry: Any, mode: Px4Mode, t: float, settings: BridgeConfig, retries: int | None = None
 ) -> CommandRequest:
     """MAV_CMD_DO_SET_MODE to the PX4 custom ``mode``, sent at ``t`` [s] (see :class:`CommandRequest`)."""
     return CommandRequest(
@@ -46,7 +46,7 @@ class SafeModeRequest:
         What happened, for the flight log.
     """
 
-    def __init__(self, link: Any, telemetry: Any, mode: Px4Mode, t0: float, settings: BridgeSettings) -> None:
+    def __init__(self, link: Any, telemetry: Any, mode: Px4Mode, t0: float, settings: BridgeConfig) -> None:
         self.telemetry, self.mode, self.t0, self.settings = telemetry, mode, float(t0), settings
         retries = max(1, math.ceil(settings.abort_timeout / settings.command_timeout))
         self.request = mode_request(link, telemetry, mode, t0, settings, retries)

@@ -5,20 +5,26 @@ The sequence (one phase per row; every step is checked by the supervisor before 
 =============  =================================================================================
 phase          what the bridge does
 =============  =================================================================================
-``observe``    receive the vehicle state and the deck pose; feed the deck EKF for ``observe_time``
-``stream``     stream setpoints (a position hold where the vehicle is) for ``stream_lead_time``:
+``observe``    receive the vehicle state and the deck pose; feed the deck EKF for ``bridge.observe_time``
+``stream``     stream the pilot's position hold where the vehicle is, for ``bridge.stream_lead_time``:
                PX4 refuses OFFBOARD without a recent setpoint
 ``offboard``   keep streaming; request OFFBOARD (MAV_CMD_DO_SET_MODE) until its COMMAND_ACK
 ``arm``        only with ``--arm``: request arming (MAV_CMD_COMPONENT_ARM_DISARM), keep streaming
-``fly``        the pilot has the vehicle: hold ``hover_time``, then robust VH-MPC landing steps
-``touchdown``  the vehicle reports it landed (or a foot reached the deck estimate): zero thrust for
-               ``touchdown_idle_time``, then a disarm request
-``abort``      a supervisor rule broke: no more setpoints; command ``abort_mode`` (Hold or Land)
-               until the vehicle's HEARTBEAT shows it, for at most ``abort_timeout``
+``fly``        the pilot has the vehicle: it holds where it is, facing the deck's heading, for
+               ``scenario.hover_time`` (the disturbance estimate converges), then the bridge engages the
+               landing: the pilot approaches until a horizon is feasible, commits and lands
+               (:class:`~rvhmpc.mission.LandingPilot`: go-arounds, dropouts, guarded commands)
+``touchdown``  the vehicle reports it landed, or a foot reached the deck estimate
+               (:mod:`~rvhmpc.bridge.touchdown`): zero thrust for ``bridge.touchdown_idle_time``, then a
+               disarm request
+``abort``      a supervisor rule broke: no more setpoints; command ``supervisor.abort_mode`` (Hold or
+               Land) until the vehicle's HEARTBEAT shows it, for at most ``bridge.abort_timeout``
 =============  =================================================================================
 
 If the vehicle leaves OFFBOARD or disarms on its own during ``fly`` (a pilot took over, a PX4
-failsafe), the bridge stops streaming and does not command anything: the operator has the vehicle.
+failsafe), the bridge stops streaming and does not command anything: the operator has the vehicle. No
+touchdown within ``scenario.t_max`` of the engage aborts (``never-feasible`` when the pilot never
+committed, ``landing-timeout`` otherwise), as ``rvhmpc land`` ends such a run.
 """
 
 from __future__ import annotations
@@ -34,17 +40,21 @@ import numpy as np
 from rvhmpc.bridge.abort import SafeModeRequest, mode_request
 from rvhmpc.bridge.clock import LinkTimeout, Tick, TimingStats, freeze_heap
 from rvhmpc.bridge.commands import MAV_CMD_COMPONENT_ARM_DISARM, CommandRequest, RequestStatus
+from rvhmpc.bridge.frames import measurement_finite
 from rvhmpc.bridge.handshake import connect_vehicle, send_heartbeat
 from rvhmpc.bridge.outcome import BridgeInputError, FlyOutcome, FlyResult, Phase
-from rvhmpc.bridge.pilot import ControllerPilot, PilotPhase
 from rvhmpc.bridge.px4 import Px4Mode
 from rvhmpc.bridge.setpoint import RateSetpoint, rate_setpoint
-from rvhmpc.bridge.settings import FlyConfig
 from rvhmpc.bridge.supervisor import AbortReason, Supervisor, Verdict, Violation, check_setpoint
 from rvhmpc.bridge.telemetry import MAV_LANDED_STATE_IN_AIR, MAV_LANDED_STATE_ON_GROUND, Telemetry
-from rvhmpc.models import GRAVITY
-from rvhmpc.plants.touchdown import TouchdownDetector, TouchdownReport, TouchdownTolerances
-from rvhmpc.plants.vehicle import VehicleParams
+from rvhmpc.bridge.touchdown import TouchdownWatch, touchdown_to_dict
+from rvhmpc.config import Config
+from rvhmpc.constants import GRAVITY
+from rvhmpc.mission import LandingPilot, PilotStep
+from rvhmpc.mission import Phase as PilotPhase
+from rvhmpc.mpc.vhmpc import StepStatus
+from rvhmpc.plants.touchdown import TouchdownCriterion, TouchdownReport
+from rvhmpc.types import Command
 
 __all__ = ["Bridge", "BridgeInputError", "FlyOutcome", "FlyResult", "Phase"]  # the last four from .outcome
 
@@ -54,6 +64,10 @@ logger = logging.getLogger(__name__)
 OFFBOARD_CONFIRM_TIME = 3.0
 #: Bridge HEARTBEAT period [s] (a companion computer's 1 Hz).
 HEARTBEAT_PERIOD = 1.0
+#: Phases in which the pilot's command goes on the wire.
+STREAMING = (Phase.STREAM, Phase.OFFBOARD, Phase.ARM, Phase.FLY, Phase.TOUCHDOWN)
+#: Phases of the control loop (the pilot steps in all but ``observe``).
+CONTROLLING = (Phase.OBSERVE, Phase.STREAM, Phase.OFFBOARD, Phase.ARM, Phase.FLY)
 
 
 class Bridge:
@@ -61,9 +75,10 @@ class Bridge:
 
     Parameters
     ----------
-    fly : FlyConfig
-    pilot : ControllerPilot
-        Anything with ``observe``, ``engage``, ``step``, ``deck_estimate`` (the mission layer's pilot).
+    cfg : Config
+        Everything: ``[bridge]``, ``[supervisor]``, the vehicle, the touchdown tolerances, the pilot's.
+    pilot : LandingPilot
+        Built from ``cfg``, in ``HOLD`` with no deck measurement yet.
     link : MavlinkLink
         The vehicle link.
     telemetry : Telemetry
@@ -75,33 +90,19 @@ class Bridge:
         Arm the vehicle if it is disarmed (``--arm``).
     """
 
-    def __init__(
-        self,
-        fly: FlyConfig,
-        pilot: ControllerPilot,
-        link: Any,
-        telemetry: Telemetry,
-        clock: Any,
-        log: Any,
-        arm: bool,
-    ) -> None:
-        self.fly, self.cfg, self.bs = fly, fly.config, fly.bridge
+    def __init__(self, cfg: Config, pilot: LandingPilot, link: Any, telemetry: Telemetry, clock: Any, log: Any,
+                 arm: bool) -> None:
+        self.cfg, self.bs = cfg, cfg.bridge
         self.pilot, self.link, self.tel = pilot, link, telemetry
         self.pending_deck: list[Any] = []
         self.pending_notes: list[str] = []
         self.clock, self.log, self.arm = clock, log, arm
-        self.supervisor = Supervisor(fly.supervisor)
-        params = VehicleParams()
-        self.detector = TouchdownDetector.from_params(params)
-        self.rate_limits = np.asarray(self.bs.rate_limits or params.max_body_rates, float)
-        v = self.cfg.vehicle
-        self.hover_thrust = self.bs.hover_thrust or v.mass * GRAVITY / v.max_thrust
-        td = self.cfg.touchdown
-        self.tolerances = TouchdownTolerances(
-            td.position, td.normal_speed, td.tangential_speed, math.radians(td.attitude_deg)
-        )
-        deadline = self.bs.deadline or self.cfg.mpc.dt
-        self.timing = TimingStats(self.cfg.mpc.dt, deadline)
+        self.supervisor = Supervisor.from_config(cfg)
+        self.watch = TouchdownWatch.from_config(cfg)
+        v = cfg.vehicle
+        self.rate_limits = np.asarray(self.bs.rate_limits or v.max_body_rates, float)
+        self.hover_thrust = self.bs.hover_thrust or v.hover_thrust / v.max_thrust
+        self.timing = TimingStats(cfg.mpc.dt, self.bs.deadline or cfg.mpc.dt)
         self.phase = Phase.OBSERVE
         self.request: CommandRequest | None = None
         self.safe_mode: SafeModeRequest | None = None
@@ -110,15 +111,12 @@ class Bridge:
         self._t_first_input: float | None = None
         self._deck_time: float | None = None
         self._hb_sent = -math.inf
-        self._took_control = False
-        self._offboard_seen = False
-        self._in_air_seen = False
-        self._last_airborne: tuple[Any, Any] | None = None
+        self._took_control = self._offboard_seen = self._in_air_seen = False
         self._touchdown: TouchdownReport | None = None
         self._abort: Violation | None = None
         self._last_mode: str | None = None
         self._disarm: CommandRequest | None = None
-        self._t_land: float | None = None
+        self._pilot_phase = PilotPhase.HOLD
 
     # ------------------------------------------------------------------ input
     def pump(self, timeout: float) -> None:
@@ -135,26 +133,17 @@ class Bridge:
         self.pending_deck.clear()
         self.pending_notes.clear()
         for m in measurements:
-            if m.finite:
+            if measurement_finite(m):
                 self.pilot.observe(m)
                 self._deck_time = m.t if self._deck_time is None else max(self._deck_time, m.t)
         return tuple(notes)
 
-    # ------------------------------------------------------------------ connection
     def connect(self) -> None:
         """Find the vehicle and check it can be flown (:func:`~rvhmpc.bridge.handshake.connect_vehicle`)."""
         hb = connect_vehicle(self.link, self.tel, self.pump, self.bs.heartbeat_timeout, self.arm)
-        self.log.event(
-            self.clock.now(),
-            "vehicle",
-            f"vehicle found: {hb.describe()}",
-            system=hb.system,
-            component=hb.component,
-            autopilot=hb.autopilot,
-            type=hb.vehicle_type,
-            armed=hb.armed,
-            mode=hb.mode_name,
-        )
+        self.log.event(self.clock.now(), "vehicle", f"vehicle found: {hb.describe()}", system=hb.system,
+                       component=hb.component, autopilot=hb.autopilot, type=hb.vehicle_type, armed=hb.armed,
+                       mode=hb.mode_name)
 
     # ------------------------------------------------------------------ main loop
     def run(self) -> FlyResult:
@@ -171,10 +160,10 @@ class Bridge:
             self._step(tick)
             self.clock.end_step(tick)
         assert self.result is not None
-        self.log.summary(
-            {**self.result.as_dict(), "timing": self.timing.summary(getattr(self.clock, "skipped", 0))}
-        )
-        return dataclasses.replace(self.result, timing=self.timing.summary(getattr(self.clock, "skipped", 0)))
+        timing = self.timing.summary(getattr(self.clock, "skipped", 0))
+        self.result = dataclasses.replace(self.result, timing=timing)
+        self.log.summary(self.result.as_dict())
+        return self.result
 
     def _step(self, tick: Tick) -> None:
         t = tick.t
@@ -184,38 +173,27 @@ class Bridge:
             self._hb_sent = t
         self._watch_vehicle(t)
         phase = self.phase
-        record, sp, verdict = None, None, Verdict()
-        if phase in (Phase.OBSERVE, Phase.STREAM, Phase.OFFBOARD, Phase.ARM, Phase.FLY):
-            record, sp, verdict = self._control_step(t, notes)
+        step, solve, sp, verdict = None, None, None, Verdict()
+        if phase in CONTROLLING:
+            step, solve, sp, verdict = self._control_step(t, notes)
             if self.phase is Phase.TOUCHDOWN:
                 sp = RateSetpoint(0.0, np.zeros(3))  # the contact step already gets zero thrust
         elif phase is Phase.TOUCHDOWN:
             sp = self._touchdown_step(t)
         elif phase is Phase.ABORT:
             self._abort_step(t)
-        sent = False
-        if sp is not None and self.phase in (
-            Phase.STREAM,
-            Phase.OFFBOARD,
-            Phase.ARM,
-            Phase.FLY,
-            Phase.TOUCHDOWN,
-        ):
-            sent = self._send(t, sp)
+        sent = self._send(t, sp) if sp is not None and self.phase in STREAMING else False
         end = time.perf_counter()
-        solve = None if record is None else record.get("solve_time")
-        self.log.step(
-            {
-                "k": tick.k,
-                "t": t,
-                "phase": phase.value,
-                "pilot": None if record is None else record["record"],
-                "setpoint": None if sp is None else {**sp.as_dict(), "sent": sent},
-                "timing": self.timing.record(tick, end, solve),
-                "link": self._link_record(t),
-                "supervisor": {"ok": verdict.ok, "violations": [v.as_dict() for v in verdict.violations]},
-            }
-        )
+        self.log.step({
+            "k": tick.k,
+            "t": t,
+            "phase": phase.value,
+            "pilot": None if step is None else step.record.to_dict(),
+            "setpoint": None if sp is None else {**sp.as_dict(), "sent": sent},
+            "timing": self.timing.record(tick, end, solve),
+            "link": self._link_record(t),
+            "supervisor": {"ok": verdict.ok, "violations": [v.as_dict() for v in verdict.violations]},
+        })
 
     def _link_record(self, t: float) -> dict[str, Any]:
         hb = self.tel.heartbeat
@@ -223,81 +201,76 @@ class Bridge:
         def age(x: float | None) -> float | None:
             return None if x is None else t - x
 
-        return {
-            "state_age": age(self.tel.state_time),
-            "deck_age": age(self._deck_time),
-            "heartbeat_age": age(self.tel.heartbeat_time),
-            "mode": None if hb is None else hb.mode_name,
-            "armed": None if hb is None else hb.armed,
-            "landed_state": self.tel.landed_state,
-        }
+        return {"state_age": age(self.tel.state_time), "deck_age": age(self._deck_time),
+                "heartbeat_age": age(self.tel.heartbeat_time), "mode": None if hb is None else hb.mode_name,
+                "armed": None if hb is None else hb.armed, "landed_state": self.tel.landed_state}
 
     def _watch_vehicle(self, t: float) -> None:
         hb = self.tel.heartbeat
         if hb is not None and hb.mode_name != self._last_mode:
-            self.log.event(
-                t,
-                "mode",
-                f"vehicle mode {hb.mode_name}, {'armed' if hb.armed else 'disarmed'}",
-                mode=hb.mode_name,
-                armed=hb.armed,
-            )
+            self.log.event(t, "mode", f"vehicle mode {hb.mode_name}, {'armed' if hb.armed else 'disarmed'}",
+                           mode=hb.mode_name, armed=hb.armed)
             self._last_mode = hb.mode_name
         while self.tel.texts:
             self.log.event(t, "statustext", self.tel.texts.popleft())
         if self.tel.landed_state == MAV_LANDED_STATE_IN_AIR and self._took_control:
             self._in_air_seen = True
 
-    # ------------------------------------------------------------------ phases
-    def _control_step(
-        self, t: float, notes: tuple[str, ...]
-    ) -> tuple[dict | None, RateSetpoint | None, Verdict]:
+    # ------------------------------------------------------------------ control steps
+    def _control_step(self, t: float, notes: tuple[str, ...]) -> tuple[Any, Any, Any, Verdict]:
+        """One step of the control loop: the pilot's command, checked; returns (step, solve, sp, verdict)."""
         st = self.tel.state
         if st is None or self._deck_time is None:
             if t - self._t_phase > self.bs.heartbeat_timeout:
                 what = "vehicle state (ODOMETRY)" if st is None else "deck pose"
-                self._abort_now(
-                    t,
-                    Violation(
-                        AbortReason.STATE_STALE if st is None else AbortReason.DECK_STALE,
-                        f"no {what} within {self.bs.heartbeat_timeout:.0f} s of connecting",
-                    ),
-                )
-            return None, None, Verdict()
+                reason = AbortReason.STATE_STALE if st is None else AbortReason.DECK_STALE
+                self._abort_now(t, Violation(reason, f"no {what} within {self.bs.heartbeat_timeout:.0f} s of "
+                                                     "connecting"))
+            return None, None, None, Verdict()
         if self._t_first_input is None:
             self._t_first_input = t
             self.log.event(t, "inputs", "vehicle state and deck pose received; observing the deck")
-        step = None
+        step, solve = None, None
         if self.phase is not Phase.OBSERVE:
+            if self.phase is Phase.FLY and self.pilot.phase is PilotPhase.HOLD \
+                    and t - self._t_phase >= self.cfg.scenario.hover_time - 1e-9:
+                self.pilot.engage(t)
+                self.log.event(t, "engage", "landing engaged: approach, commit and land from now on")
+            t0 = time.perf_counter()
             step = self.pilot.step(t, st)
-            if step.phase is PilotPhase.LAND:
-                self.supervisor.record_step(step.feasible)
-        verdict = self.supervisor.check(
-            t, st, self.tel.state_time, self._deck_time, self.tel.heartbeat_time, notes
-        )
+            solve = time.perf_counter() - t0
+            self._pilot_events(t, step)
+            self.supervisor.record_step(step.phase is PilotPhase.LANDING and step.status is StepStatus.SAFE_INPUT)
+        verdict = self.supervisor.check(t, st, self.tel.state_time, self._deck_time, self.tel.heartbeat_time,
+                                        notes)
         if not verdict.ok:
             self._abort_now(t, verdict.primary)
-            return (
-                (None if step is None else {"record": step.record, "solve_time": step.solve_time}),
-                None,
-                verdict,
-            )
-        sp = (
-            None
-            if step is None
-            else rate_setpoint(
-                step.command, self.cfg.vehicle.mass, self.hover_thrust, self.rate_limits, GRAVITY
-            )
-        )
-        self._advance_phase(t, step)
-        rec = None if step is None else {"record": step.record, "solve_time": step.solve_time}
-        return rec, sp, verdict
+            return step, solve, None, verdict
+        sp = None if step is None else self.setpoint(step.command)
+        self._advance_phase(t)
+        return step, solve, sp, verdict
 
-    def _advance_phase(self, t: float, step: Any) -> None:
-        ph, dt_phase = self.phase, t - self._t_phase
+    def setpoint(self, command: Command) -> RateSetpoint:
+        """The setpoint of ``command`` (``bridge.hover_thrust``, ``bridge.rate_limits``): see
+        :func:`~rvhmpc.bridge.setpoint.rate_setpoint`."""
+        return rate_setpoint(command, self.cfg.vehicle.mass, self.hover_thrust, self.rate_limits, GRAVITY)
+
+    def _pilot_events(self, t: float, step: PilotStep) -> None:
+        """Log the pilot's commits and go-arounds."""
+        if step.committed:
+            self.log.event(t, "commit", f"landing committed (N* = {step.record.N}) "
+                           f"{self.pilot.time_to_commit:.2f} s after the engage", N=step.record.N,
+                           time_to_commit=self.pilot.time_to_commit)
+        elif self._pilot_phase is PilotPhase.LANDING and step.phase is PilotPhase.APPROACH:
+            self.log.event(t, "go-around", "no feasible horizon: the pilot goes around",
+                           go_arounds=self.pilot.go_arounds)
+        self._pilot_phase = step.phase
+
+    def _advance_phase(self, t: float) -> None:
+        ph = self.phase
         if ph is Phase.OBSERVE and t - self._t_first_input >= self.bs.observe_time:
             self._enter(t, Phase.STREAM)
-        elif ph is Phase.STREAM and dt_phase >= self.bs.stream_lead_time:
+        elif ph is Phase.STREAM and t - self._t_phase >= self.bs.stream_lead_time:
             self._took_control = True
             self.request = mode_request(self.link, self.tel, Px4Mode.OFFBOARD, t, self.bs)
             self._enter(t, Phase.OFFBOARD)
@@ -306,13 +279,15 @@ class Bridge:
         elif ph is Phase.ARM:
             status = self.request.poll(t)
             if status is RequestStatus.ACCEPTED:
-                self._engage(t)
+                self._take_vehicle(t)
             elif status is RequestStatus.FAILED:
-                self._abort_now(
-                    t, Violation(AbortReason.REFUSED, "arming refused: " + self.request.describe())
-                )
+                self._abort_now(t, Violation(AbortReason.REFUSED, "arming refused: " + self.request.describe()))
         elif ph is Phase.FLY:
-            self._fly_checks(t, step)
+            self._fly_checks(t)
+
+    def _command(self, t: float, params: tuple[float, ...], what: str) -> CommandRequest:
+        return CommandRequest(self.link, self.tel.acks, self.tel.target, MAV_CMD_COMPONENT_ARM_DISARM, params, t,
+                              self.bs.command_timeout, self.bs.command_retries, what)
 
     def _poll_offboard(self, t: float) -> None:
         status = self.request.poll(t)
@@ -320,26 +295,27 @@ class Bridge:
             self._abort_now(t, Violation(AbortReason.REFUSED, "OFFBOARD refused: " + self.request.describe()))
         elif status is RequestStatus.ACCEPTED:
             if self.tel.heartbeat is not None and self.tel.heartbeat.armed:
-                self._engage(t)
+                self._take_vehicle(t)
             else:
-                self.request = CommandRequest(
-                    self.link,
-                    self.tel.acks,
-                    self.tel.target,
-                    MAV_CMD_COMPONENT_ARM_DISARM,
-                    (1.0,),
-                    t,
-                    self.bs.command_timeout,
-                    self.bs.command_retries,
-                    "arm",
-                )
+                self.request = self._command(t, (1.0,), "arm")
                 self._enter(t, Phase.ARM)
 
-    def _engage(self, t: float) -> None:
-        self.pilot.engage(t, self.tel.state)
+    def _take_vehicle(self, t: float) -> None:
+        """OFFBOARD and armed: the vehicle follows the pilot now. The pilot's controller forgets the estimate
+        it made while its commands were not flown, and holds here facing the deck's heading."""
+        st = self.tel.state
+        self.pilot.controller.reset()
+        deck = self._deck_estimate(t)
+        self.pilot.hold_at(st.position, float(deck.euler[2]) if deck is not None else st.yaw)
         self._enter(t, Phase.FLY)
 
-    def _fly_checks(self, t: float, step: Any) -> None:
+    def _deck_estimate(self, t: float):
+        try:
+            return self.pilot.predictor.predict(t, 0)[0]
+        except RuntimeError:  # no deck measurement fused yet
+            return None
+
+    def _fly_checks(self, t: float) -> None:
         hb = self.tel.heartbeat
         # PX4 sends HEARTBEAT at 1 Hz: the first ones after the ACKs may predate the switch, so a mode or
         # arming state counts as lost only once it was seen, or OFFBOARD_CONFIRM_TIME after engaging.
@@ -348,54 +324,31 @@ class Bridge:
             self._offboard_seen = True
         elif (self._offboard_seen and confirmed) or t - self._t_phase > OFFBOARD_CONFIRM_TIME:
             what = f"left OFFBOARD (now {hb.mode_name})" if hb.mode is not Px4Mode.OFFBOARD else "disarmed"
-            self._stop(
-                t,
-                Violation(
-                    AbortReason.MODE_CHANGED,
-                    f"the vehicle {what}: the operator or a PX4 failsafe has it; streaming stopped",
-                ),
-            )
+            self._stop(t, Violation(AbortReason.MODE_CHANGED,
+                                    f"the vehicle {what}: the operator or a PX4 failsafe has it; streaming stopped"))
             return
-        if step.phase is not PilotPhase.LAND:
+        t_engaged = self.pilot.t_engaged
+        if t_engaged is None:
             return
-        if self._t_land is None:
-            self._t_land = t
-            self.log.event(t, "land", "landing enabled: robust VH-MPC steps from now on")
-        deck = self.pilot.deck_estimate(t)
-        st = self.tel.state
         landed = self.tel.landed_state == MAV_LANDED_STATE_ON_GROUND and self._in_air_seen
-        contact = float(np.min(self.detector.clearances(st, deck))) <= 0.0
-        if (landed or contact) and self._last_airborne is not None:
-            self._on_touchdown(
-                t, "vehicle reports ON_GROUND" if landed else "a foot reached the deck estimate"
-            )
-        elif t - self._t_land > self.cfg.scenario.t_max:
-            self._abort_now(
-                t,
-                Violation(
-                    AbortReason.LANDING_TIMEOUT,
-                    f"no touchdown within scenario.t_max = {self.cfg.scenario.t_max} s",
-                ),
-            )
-        else:
-            self._last_airborne = (st, deck)
+        td = self.watch.update(self.tel.state, self._deck_estimate(t), landed)
+        if td is not None:
+            self._on_touchdown(t, td, "vehicle reports ON_GROUND" if landed else "a foot reached the deck estimate")
+        elif t - t_engaged > self.cfg.scenario.t_max:
+            never = self.pilot.t_commit is None
+            reason = AbortReason.NEVER_FEASIBLE if never else AbortReason.LANDING_TIMEOUT
+            what = "no feasible horizon (never committed)" if never else "no touchdown"
+            self._abort_now(t, Violation(reason, f"{what} within scenario.t_max = {self.cfg.scenario.t_max} s of "
+                                                 "the engage"))
 
-    def _on_touchdown(self, t: float, how: str) -> None:
-        st, deck = self._last_airborne
-        td = self.detector.report(st, deck)
+    # ------------------------------------------------------------------ touchdown
+    def _on_touchdown(self, t: float, td: TouchdownReport, how: str) -> None:
         self._touchdown = td
-        failed = tuple(c.value for c in td.reasons(self.tolerances))
-        self.log.event(
-            t,
-            "touchdown",
-            f"touchdown ({how}): position error {td.position_error:.3f} m, normal speed "
-            f"{td.normal_speed:.2f} m/s, attitude error {math.degrees(td.attitude_error):.1f} deg",
-            position_error=td.position_error,
-            normal_speed=td.normal_speed,
-            tangential_speed=td.tangential_speed,
-            attitude_error_deg=math.degrees(td.attitude_error),
-            failed=list(failed),
-        )
+        failed = [c.value for c in td.reasons(self.cfg.touchdown)]
+        where = "on the deck" if td.on_deck else "ON THE DECK'S EDGE (a miss)"
+        self.log.event(t, "touchdown", f"touchdown {where} ({how}): position error {td.position_error:.3f} m, "
+                       f"normal speed {td.normal_speed:.2f} m/s, attitude error "
+                       f"{math.degrees(td.attitude_error):.1f} deg", **touchdown_to_dict(td), failed=failed)
         self._enter(t, Phase.TOUCHDOWN)
 
     def _touchdown_step(self, t: float) -> RateSetpoint | None:
@@ -406,17 +359,7 @@ class Bridge:
             self._finish_landed(t)
             return None
         if self._disarm is None:
-            self._disarm = CommandRequest(
-                self.link,
-                self.tel.acks,
-                self.tel.target,
-                MAV_CMD_COMPONENT_ARM_DISARM,
-                (0.0,),
-                t,
-                self.bs.command_timeout,
-                self.bs.command_retries,
-                "disarm",
-            )
+            self._disarm = self._command(t, (0.0,), "disarm")
             return idle
         status = self._disarm.poll(t)
         hb = self.tel.heartbeat
@@ -429,28 +372,34 @@ class Bridge:
 
     def _finish_landed(self, t: float) -> None:
         td = self._touchdown
-        failed = tuple(c.value for c in td.reasons(self.tolerances))
-        outcome = FlyOutcome.LANDED if not failed else FlyOutcome.TOUCHDOWN_OUT_OF_TOLERANCE
-        msg = f"touchdown: position error {td.position_error:.3f} m, normal speed {td.normal_speed:.2f} m/s"
+        failed = tuple(c.value for c in td.reasons(self.cfg.touchdown))
+        if TouchdownCriterion.OFF_DECK.value in failed:
+            outcome = FlyOutcome.MISSED_DECK
+        else:
+            outcome = FlyOutcome.TOUCHDOWN_OUT_OF_TOLERANCE if failed else FlyOutcome.LANDED
+        msg = (f"touchdown: position error {td.position_error:.3f} m, normal speed {td.normal_speed:.2f} m/s, "
+               f"attitude error {math.degrees(td.attitude_error):.1f} deg")
         if failed:
-            msg += f"; out of tolerance: {', '.join(failed)}"
-        self.result = FlyResult(outcome, msg, touchdown=td, failed_criteria=failed)
+            msg += f"; failed: {', '.join(failed)}"
+        self._finish(t, FlyResult(outcome, msg, touchdown=td, failed_criteria=failed))
+
+    def _finish(self, t: float, result: FlyResult) -> None:
+        p = self.pilot
+        self.result = dataclasses.replace(result, t_engaged=p.t_engaged, time_to_commit=p.time_to_commit,
+                                          go_arounds=p.go_arounds)
         self._enter(t, Phase.DONE)
 
     # ------------------------------------------------------------------ abort
     def _abort_now(self, t: float, why: Violation) -> None:
         """Stop streaming now; command the abort mode if the bridge ever asked for control."""
         self._abort = why
-        mode = Px4Mode.HOLD if self.fly.supervisor.abort_mode == "hold" else Px4Mode.LAND
+        mode = Px4Mode.HOLD if self.cfg.supervisor.abort_mode == "hold" else Px4Mode.LAND
         commanding = mode.name if self._took_control else None
-        self.log.event(
-            t, "abort", f"{why.reason.value}: {why.message}", reason=why.reason.value, commanding=commanding
-        )
+        self.log.event(t, "abort", f"{why.reason.value}: {why.message}", reason=why.reason.value,
+                       commanding=commanding)
         if not self._took_control:
-            self.result = FlyResult(
-                FlyOutcome.ABORTED, f"aborted before taking control: {why.message}", abort=why
-            )
-            self._enter(t, Phase.DONE)
+            self._finish(t, FlyResult(FlyOutcome.ABORTED, f"aborted before taking control: {why.message}",
+                                      abort=why))
             return
         self.safe_mode = SafeModeRequest(self.link, self.tel, mode, t, self.bs)
         self._enter(t, Phase.ABORT)
@@ -459,31 +408,21 @@ class Bridge:
         if not self.safe_mode.step(t):
             return
         sm = self.safe_mode
-        self.log.event(t, "safe-mode", sm.message, confirmed=sm.confirmed)
-        self.result = FlyResult(
-            FlyOutcome.ABORTED,
-            f"aborted ({self._abort.reason.value}): {self._abort.message}; {sm.message}",
-            abort=self._abort,
-            safe_mode_confirmed=sm.confirmed,
-        )
-        self._enter(t, Phase.DONE)
+        self.log.event(t, "safe-mode", sm.message, confirmed=sm.confirmed, mode=sm.mode.name)
+        self._finish(t, FlyResult(FlyOutcome.ABORTED, f"aborted ({self._abort.reason.value}): "
+                                  f"{self._abort.message}; {sm.message}", abort=self._abort,
+                                  safe_mode_confirmed=sm.confirmed))
 
     def _stop(self, t: float, why: Violation) -> None:
         self.log.event(t, "stop", why.message, reason=why.reason.value)
-        self.result = FlyResult(FlyOutcome.ABORTED, why.message, abort=why)
-        self._enter(t, Phase.DONE)
+        self._finish(t, FlyResult(FlyOutcome.ABORTED, why.message, abort=why))
 
     def _finish_unreachable(self, message: str) -> None:
         t = self.clock.now()
         why = Violation(AbortReason.LINK_LOST, message)
         self.log.event(t, "abort", f"link-lost: {message}", reason=why.reason.value)
-        self.result = FlyResult(
-            FlyOutcome.ABORTED,
-            f"aborted (link-lost): {message}",
-            abort=why,
-            safe_mode_confirmed=False if self._took_control else None,
-        )
-        self.phase = Phase.DONE
+        self._finish(t, FlyResult(FlyOutcome.ABORTED, f"aborted (link-lost): {message}", abort=why,
+                                  safe_mode_confirmed=False if self._took_control else None))
 
     # ------------------------------------------------------------------ output
     def _enter(self, t: float, phase: Phase) -> None:
@@ -498,13 +437,7 @@ class Bridge:
             self._abort_now(t, bad)
             return False
         tgt = self.tel.target
-        self.link.mav.set_attitude_target_send(
-            round(t * 1000) & 0xFFFFFFFF,
-            tgt[0],
-            tgt[1],
-            128,
-            [1.0, 0.0, 0.0, 0.0],
-            *(float(r) for r in sp.rates_frd),
-            float(sp.thrust),
-        )
+        self.link.mav.set_attitude_target_send(round(t * 1000) & 0xFFFFFFFF, tgt[0], tgt[1], 128,
+                                               [1.0, 0.0, 0.0, 0.0], *(float(r) for r in sp.rates_frd),
+                                               float(sp.thrust))
         return True

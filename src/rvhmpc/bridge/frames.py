@@ -1,6 +1,6 @@
 """Frames of PX4/MAVLink and of rvhmpc, and the conversions between them.
 
-rvhmpc (:mod:`rvhmpc.plants.base`, :mod:`rvhmpc.platform.state`)
+rvhmpc (:mod:`rvhmpc.types`, :mod:`rvhmpc.rotations`)
     World ENU-like (x east, y north, z up); body FLU (x forward, y left, z up); quaternions scalar-last
     ``[x, y, z, w]`` (scipy, RotorPy); Euler (roll phi, pitch theta, yaw psi) with
     ``R = Rz(psi) Ry(theta) Rx(phi)`` body-to-world. A positive pitch puts the nose *down*.
@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
-from rvhmpc.plants.base import VehicleState
+from rvhmpc.types import DeckMeasurement, VehicleState
 
 __all__ = [
     "BODY_FLU_TO_FRD",
@@ -41,8 +41,10 @@ __all__ = [
     "attitude_to_mavlink",
     "body_from_frd",
     "body_to_frd",
+    "deck_measurement",
     "euler_from_ned",
     "euler_to_ned",
+    "measurement_finite",
     "quat_wxyz_to_xyzw",
     "quat_xyzw_to_wxyz",
     "vehicle_state_from_ned",
@@ -226,3 +228,38 @@ def vehicle_state_from_ned(
         attitude_from_mavlink(q_wxyz),
         body_from_frd(rates_frd),
     )
+
+
+_NAN3 = np.full(3, math.nan)
+
+
+def deck_measurement(t: float, position: ArrayLike, q_xyzw: ArrayLike) -> DeckMeasurement:
+    """A deck pose in the project's frames from its position [m] and scalar-last quaternion.
+
+    A non-finite or zero quaternion gives NaN angles (the sample is then not :func:`measurement_finite`).
+
+    Parameters
+    ----------
+    t : float  [s]
+    position : (3,) array_like  [m]
+        Deck centre, world ENU.
+    q_xyzw : (4,) array_like
+        FLU deck body -> ENU world.
+
+    Raises
+    ------
+    ValueError
+        ``position`` is not 3 numbers or ``q_xyzw`` not 4.
+    """
+    p = np.array(position, dtype=float).reshape(-1)
+    q = np.array(q_xyzw, dtype=float).reshape(-1)
+    if p.shape != (3,) or q.shape != (4,):
+        raise ValueError(f"deck pose: position needs 3 numbers and q 4, got {p.shape} and {q.shape}")
+    ok = bool(np.all(np.isfinite(q)) and np.linalg.norm(q) > 1e-9)
+    euler = Rotation.from_quat(q).as_euler("xyz") if ok else _NAN3.copy()
+    return DeckMeasurement(float(t), p, euler)
+
+
+def measurement_finite(m: DeckMeasurement) -> bool:
+    """True when the time, the position and the angles of a deck pose are all finite."""
+    return bool(math.isfinite(m.t) and np.all(np.isfinite(m.position)) and np.all(np.isfinite(m.euler)))

@@ -43,7 +43,7 @@ def connect_vehicle(
     while telemetry.heartbeat is None:
         if time.perf_counter() > t_end:
             raise BridgeInputError(
-                f"--connect: no HEARTBEAT from a vehicle on {link.url} within {timeout:.0f} s; check the "
+                f"--connect: no HEARTBEAT from a vehicle on {link.url} within {timeout:g} s; check the "
                 "URL, the cable or PX4's MAVLink instance"
             )
         send_heartbeat(link)

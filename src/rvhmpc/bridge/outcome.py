@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-import math
 from dataclasses import dataclass
 from typing import Any
 
 from rvhmpc.bridge.supervisor import Violation
+from rvhmpc.bridge.touchdown import touchdown_to_dict
 from rvhmpc.errors import RvhmpcError
 from rvhmpc.plants.touchdown import TouchdownReport
 
@@ -34,6 +34,9 @@ class FlyOutcome(str, enum.Enum):
     LANDED = "landed"
     """Touchdown with every [touchdown] criterion met (by the bridge's own estimate)."""
     TOUCHDOWN_OUT_OF_TOLERANCE = "touchdown-out-of-tolerance"
+    """Touched the deck, but a [touchdown] criterion failed."""
+    MISSED_DECK = "missed-deck"
+    """A foot struck the deck's edge (outside ``deck.size``): a miss."""
     ABORTED = "aborted"
     """The supervisor aborted, the vehicle refused a request, or the operator took over."""
 
@@ -51,8 +54,14 @@ class FlyResult:
     safe_mode_confirmed : bool or None
         After an abort that commanded a mode: whether the vehicle's HEARTBEAT showed it.
     touchdown : TouchdownReport or None
-        The bridge's estimate: the last state before contact against the deck estimate at its time.
+        The bridge's estimate (:mod:`rvhmpc.bridge.touchdown`).
     failed_criteria : tuple of str
+        The ``[touchdown]`` criteria the touchdown failed (``off_deck`` for a miss).
+    t_engaged : float or None  [s]
+        When the landing was engaged (bridge clock).
+    time_to_commit : float or None  [s]
+        From the engage to the (last) commit of the pilot.
+    go_arounds : int
     timing : dict
         :meth:`TimingStats.summary`.
     """
@@ -63,6 +72,9 @@ class FlyResult:
     safe_mode_confirmed: bool | None = None
     touchdown: TouchdownReport | None = None
     failed_criteria: tuple[str, ...] = ()
+    t_engaged: float | None = None
+    time_to_commit: float | None = None
+    go_arounds: int = 0
     timing: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     @property
@@ -71,7 +83,7 @@ class FlyResult:
         return 0 if self.outcome is FlyOutcome.LANDED else 1
 
     def as_dict(self) -> dict[str, Any]:
-        td = self.touchdown
+        """JSON-ready view (the flight log's summary line, docs/flight-log.md)."""
         return {
             "outcome": self.outcome.value,
             "message": self.message,
@@ -79,14 +91,9 @@ class FlyResult:
             "abort": None if self.abort is None else self.abort.as_dict(),
             "safe_mode_confirmed": self.safe_mode_confirmed,
             "failed_criteria": list(self.failed_criteria),
-            "touchdown": None
-            if td is None
-            else {
-                "time_s": td.time,
-                "position_error_m": td.position_error,
-                "normal_speed_mps": td.normal_speed,
-                "tangential_speed_mps": td.tangential_speed,
-                "attitude_error_deg": math.degrees(td.attitude_error),
-            },
+            "touchdown": None if self.touchdown is None else touchdown_to_dict(self.touchdown),
+            "t_engaged": self.t_engaged,
+            "time_to_commit": self.time_to_commit,
+            "go_arounds": self.go_arounds,
             "timing": self.timing,
         }

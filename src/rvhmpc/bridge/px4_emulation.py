@@ -30,9 +30,9 @@ from numpy.typing import ArrayLike
 
 from rvhmpc.bridge.commands import MAV_CMD_COMPONENT_ARM_DISARM, MAV_CMD_DO_SET_MODE
 from rvhmpc.bridge.px4 import ARM_FORCE_MAGIC, Px4Mode
-from rvhmpc.bridge.settings import StandInSettings
-from rvhmpc.models import GRAVITY
-from rvhmpc.plants.base import Command, VehicleState
+from rvhmpc.config import StandInConfig
+from rvhmpc.constants import GRAVITY
+from rvhmpc.types import Command, VehicleState
 
 __all__ = ["ModeChange", "ModeMachine", "PositionController"]
 
@@ -63,12 +63,12 @@ class ModeMachine:
 
     Parameters
     ----------
-    settings : StandInSettings
+    settings : StandInConfig
     armed : bool
         Initial arming state (the initial mode is HOLD).
     """
 
-    def __init__(self, settings: StandInSettings, armed: bool) -> None:
+    def __init__(self, settings: StandInConfig, armed: bool) -> None:
         self.settings = settings
         self.mode = Px4Mode.HOLD
         self.armed = bool(armed)

@@ -2,28 +2,31 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import logging
 import select
+import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from rvhmpc.bridge.clock import LockstepClock, RealTimeClock
 from rvhmpc.bridge.flightlog import FlightLogWriter
 from rvhmpc.bridge.fly import Bridge, FlyResult
 from rvhmpc.bridge.link import check_listen_url, open_link
-from rvhmpc.bridge.pilot import ControllerPilot
-from rvhmpc.bridge.settings import FlyConfig
 from rvhmpc.bridge.sources import JsonUdpDeckSource, MavlinkDeckSource, parse_deck_source
 from rvhmpc.bridge.standin import StandIn
 from rvhmpc.bridge.standin_setup import Fault, parse_deck_output
 from rvhmpc.bridge.telemetry import Telemetry
-from rvhmpc.config import config_to_dict
+from rvhmpc.config import Config, config_to_dict
+from rvhmpc.errors import ConfigError
+from rvhmpc.mission import LandingPilot
 from rvhmpc.tube.design import AxisTube
+from rvhmpc.types import DeckMeasurement, VehicleState
 
-__all__ = ["run_fly", "run_vehicle"]
+__all__ = ["run_fly", "run_vehicle", "warm_up"]
 
 logger = logging.getLogger(__name__)
 
@@ -47,8 +50,31 @@ class _Pump:
             self.bridge.pending_notes.extend(s.take_non_finite())
 
 
+def warm_up(pilot: LandingPilot) -> float:
+    """Run the pilot once through a hold and a landing step on a synthetic level deck, then reset it.
+
+    The first MPC step compiles the solver kernels (seconds on a cold numba cache); a flight must not pay
+    that in its first landing step. The reset pilot is the same as a new one (:meth:`LandingPilot.reset`).
+
+    Returns
+    -------
+    float  [s]
+        Wall time it took.
+    """
+    t0 = time.perf_counter()
+    dt = pilot.cfg.mpc.dt
+    for k in range(5):
+        pilot.observe(DeckMeasurement(k * dt, np.zeros(3), np.zeros(3)))
+    vehicle = VehicleState.hover([0.5, 0.0, 1.2], t=4 * dt)
+    pilot.step(4 * dt, vehicle)
+    pilot.engage(4 * dt)
+    pilot.step(4 * dt, vehicle)
+    pilot.reset()
+    return time.perf_counter() - t0
+
+
 def run_fly(
-    fly: FlyConfig,
+    cfg: Config,
     connect: str,
     deck: str = "mavlink:2",
     *,
@@ -61,7 +87,8 @@ def run_fly(
 
     Parameters
     ----------
-    fly : FlyConfig
+    cfg : Config
+        The whole configuration: ``[bridge]``, ``[supervisor]``, the pilot's and the vehicle's.
     connect : str
         MAVLink URL of the vehicle (``--connect``).
     deck : str
@@ -73,18 +100,20 @@ def run_fly(
     lockstep : bool
         Step with the loopback stand-in's simulated clock instead of the wall clock.
     tubes : mapping, optional
-        Pre-designed tubes (default: the cache of ``fly.config``).
+        Pre-designed tubes (default: the cache of ``cfg``).
 
     Raises
     ------
     ConfigError, BridgeInputError
         Bad options or a vehicle that cannot be flown (the CLI's exit code 2).
     """
-    bs = fly.bridge
+    bs = cfg.bridge
     spec = parse_deck_source(deck, bs.allow_remote)
     check_listen_url(connect, "--connect", bs.allow_remote)  # bad input fails before the slow set-up
-    pilot = ControllerPilot.from_config(fly.config, tubes)
-    warm = pilot.warm_up()
+    if not cfg.deck.use_ekf:
+        raise ConfigError("deck.use_ekf: a flight has no true deck motion to read; set deck.use_ekf = true")
+    pilot = LandingPilot.from_config(cfg, tubes)
+    warm = warm_up(pilot)
     logger.info("controller ready (first step %.2f s)", warm)
     link = open_link(
         connect, bs.source_system, bs.source_component, option="--connect", allow_remote=bs.allow_remote
@@ -102,15 +131,14 @@ def run_fly(
         "lockstep": lockstep,
         "arm": arm,
         "warm_up_s": warm,
-        "config": config_to_dict(fly.config),
-        "settings": {"bridge": dataclasses.asdict(bs), "supervisor": dataclasses.asdict(fly.supervisor)},
+        "config": config_to_dict(cfg),
     }
     sources: list[Any] = []
     try:
         sources.extend(_deck_sources(spec, stamp, bs, same_link))
         with FlightLogWriter(log_path, header) as log:
-            bridge = Bridge(fly, pilot, link, tel, None, log, arm)
-            holder["clock"] = bridge.clock = _clock(fly, link, tel, _Pump(bridge, sources), lockstep)
+            bridge = Bridge(cfg, pilot, link, tel, None, log, arm)
+            holder["clock"] = bridge.clock = _clock(cfg, link, tel, _Pump(bridge, sources), lockstep)
             result = bridge.run()
     finally:
         for s in sources:
@@ -128,18 +156,18 @@ def _deck_sources(spec: Any, stamp: Any, bs: Any, same_link: bool) -> list[Any]:
     return []
 
 
-def _clock(fly: FlyConfig, link: Any, tel: Telemetry, pump: _Pump, lockstep: bool) -> Any:
+def _clock(cfg: Config, link: Any, tel: Telemetry, pump: _Pump, lockstep: bool) -> Any:
     if not lockstep:
-        return RealTimeClock(fly.config.mpc.dt, pump)
+        return RealTimeClock(cfg.mpc.dt, pump)
 
     def reply(t: float) -> None:
         link.mav.system_time_send(0, round(t * 1000))
 
-    return LockstepClock(tel.ticks, pump, reply, fly.bridge.lockstep_timeout)
+    return LockstepClock(tel.ticks, pump, reply, cfg.bridge.lockstep_timeout)
 
 
 def run_vehicle(
-    fly: FlyConfig,
+    cfg: Config,
     listen: str,
     deck: str = "mocap",
     *,
@@ -155,9 +183,9 @@ def run_vehicle(
         :meth:`StandIn.result`, also written to ``result_path`` as JSON when given.
     """
     out = parse_deck_output(deck)
-    link = open_link(listen, 1, 1, option="--listen", allow_remote=fly.bridge.allow_remote)
+    link = open_link(listen, 1, 1, option="--listen", allow_remote=cfg.bridge.allow_remote)
     try:
-        result = StandIn(fly, link, out, lockstep=lockstep, faults=tuple(faults)).run()
+        result = StandIn(cfg, link, out, lockstep=lockstep, faults=tuple(faults)).run()
     finally:
         link.close()
     if result_path is not None:

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rvhmpc.bridge.frames import body_from_frd, body_to_frd
-from rvhmpc.plants.base import Command
+from rvhmpc.types import Command
 
 __all__ = ["RateSetpoint", "rate_setpoint", "thrust_from_normalised", "thrust_to_normalised"]
 

@@ -26,9 +26,10 @@ from typing import Any
 
 import numpy as np
 
+from rvhmpc.bridge.frames import deck_measurement, measurement_finite
 from rvhmpc.bridge.link import MavlinkLink, check_listen_url, open_link
-from rvhmpc.bridge.pilot import DeckMeasurement
 from rvhmpc.errors import ConfigError
+from rvhmpc.types import DeckMeasurement
 
 __all__ = ["DeckSourceSpec", "JsonUdpDeckSource", "MavlinkDeckSource", "deck_json_line", "parse_deck_source"]
 
@@ -137,8 +138,8 @@ class JsonUdpDeckSource:
             logger.debug("deck sample at t=%.3f older than %.3f: dropped", t, self._last_t)
             return None
         self._last_t = t if math.isfinite(t) else self._last_t
-        m = DeckMeasurement.from_quaternion(self.stamp(t), p, q)
-        if not m.finite:
+        m = deck_measurement(self.stamp(t), p, q)
+        if not measurement_finite(m):
             self.non_finite.append("deck pose (udp-json sample has NaN/inf)")
         return m
 

@@ -4,9 +4,11 @@ It is not PX4 (``docs/px4-standin.md`` lists what it emulates and what it does n
 subset of PX4's MAVLink behaviour the bridge relies on: HEARTBEAT with PX4 custom modes, COMMAND_LONG
 mode changes and arming answered by COMMAND_ACK, PX4's offboard rules (:mod:`~rvhmpc.bridge.px4_emulation`),
 SET_ATTITUDE_TARGET body rates + normalised thrust, ODOMETRY (NED, FRD body velocity, as PX4 streams
-it), EXTENDED_SYS_STATE landed state and STATUSTEXT. The vehicle is :class:`RotorPyPlant` (the X500 of
-``rvhmpc land``), the deck is ``cfg.deck`` and its pose is published as motion capture would: ATT_POS_MOCAP
-or LANDING_TARGET from MAVLink system ``standin.deck_system`` on the same link, or ``udp-json`` lines.
+it), EXTENDED_SYS_STATE landed state and STATUSTEXT. The world is ``rvhmpc land``'s
+(:func:`~rvhmpc.bridge.standin_setup.build_world`): the vehicle is :class:`RotorPyPlant` of ``[vehicle]`` in
+the wind of ``[wind]``, the deck is ``[deck]`` and its pose, with the noise of ``deck.noise_position`` and
+``deck.noise_angle``, is published as motion capture would: ATT_POS_MOCAP or LANDING_TARGET from MAVLink
+system ``standin.deck_system`` on the same link, or ``udp-json`` lines.
 
 The vehicle starts at ``scenario.initial_offset`` above the deck centre, disarmed and held there (the
 stand-in does not simulate a take-off; physics starts when it is armed, rotors at hover speed), or armed
@@ -38,18 +40,11 @@ from rvhmpc.bridge.clock import freeze_heap
 from rvhmpc.bridge.link import MavlinkLink
 from rvhmpc.bridge.px4 import Px4Mode, TypeMask, encode_custom_mode
 from rvhmpc.bridge.px4_emulation import ModeMachine, PositionController
-from rvhmpc.bridge.settings import FlyConfig
 from rvhmpc.bridge.sources import deck_json_line
-from rvhmpc.bridge.standin_setup import DeckOutput, Fault, FaultKind, ShiftedDeck, deck_from_config
-from rvhmpc.plants.base import Command, VehicleState
-from rvhmpc.plants.touchdown import (
-    TouchdownDetector,
-    TouchdownReport,
-    TouchdownTolerances,
-    deck_angular_velocity,
-)
-from rvhmpc.plants.vehicle import VehicleParams
-from rvhmpc.platform.state import DeckState
+from rvhmpc.bridge.standin_setup import STATE_JUMP, DeckOutput, Fault, FaultKind, build_world
+from rvhmpc.config import Config
+from rvhmpc.plants.touchdown import TouchdownDetector, TouchdownReport, deck_angular_velocity
+from rvhmpc.types import Command, DeckState, VehicleState
 
 __all__ = ["StandIn"]
 
@@ -70,6 +65,7 @@ def _touchdown_dict(td: TouchdownReport | None) -> dict[str, Any] | None:
         "tangential_speed_mps": td.tangential_speed,
         "attitude_error_deg": math.degrees(td.attitude_error),
         "clearance_m": td.clearance,
+        "on_deck": td.on_deck,
     }
 
 
@@ -78,8 +74,8 @@ class StandIn:
 
     Parameters
     ----------
-    fly : FlyConfig
-        ``config`` (vehicle, deck, scenario, touchdown, mpc.dt) and ``standin``.
+    cfg : Config
+        ``[standin]``; the vehicle, wind, deck, scenario, touchdown and ``mpc.dt`` of the world.
     link : MavlinkLink
     deck_out : DeckOutput
     lockstep : bool
@@ -88,38 +84,24 @@ class StandIn:
 
     def __init__(
         self,
-        fly: FlyConfig,
+        cfg: Config,
         link: MavlinkLink,
         deck_out: DeckOutput | None = None,
         *,
         lockstep: bool = False,
         faults: tuple[Fault, ...] = (),
     ) -> None:
-        from rvhmpc.plants.rotorpy_plant import RotorPyPlant
-
-        self.cfg, self.s = fly.config, fly.standin
+        self.cfg, self.s = cfg, cfg.standin
         self.link, self.lockstep, self.faults = link, lockstep, tuple(faults)
         self.deck_out = deck_out if deck_out is not None else DeckOutput()
-        self.params = VehicleParams()
-        self.deck = ShiftedDeck(deck_from_config(self.cfg), fly.deck_time_offset)
-        d0 = self.deck.state(0.0)
-        start = VehicleState.hover(
-            np.asarray(d0.position) + np.asarray(self.cfg.scenario.initial_offset),
-            yaw=float(d0.euler[2]),
-            t=0.0,
-        )
-        self.state = start
-        self.plant = RotorPyPlant(self.params, seed=self.cfg.scenario.seed, initial_state=start)
-        self.rng = np.random.default_rng([self.cfg.scenario.seed, 1])
-        self.detector = TouchdownDetector.from_params(self.params)
-        td = self.cfg.touchdown
-        self.tolerances = TouchdownTolerances(
-            td.position, td.normal_speed, td.tangential_speed, math.radians(td.attitude_deg)
-        )
+        self.vehicle = cfg.vehicle
+        world = build_world(cfg)
+        self.deck, self.sensor, self.plant = world.deck, world.sensor, world.plant
+        start = self.state = world.start
+        self.detector = TouchdownDetector.from_config(cfg)
         self.modes = ModeMachine(self.s, armed=self.s.start_armed)
-        self.position_loop = PositionController(
-            self.params.mass, self.params.max_thrust, self.params.max_body_rates
-        )
+        self.position_loop = PositionController(self.vehicle.mass, self.vehicle.max_thrust,
+                                                self.vehicle.max_body_rates)
         self._loop_mode: Px4Mode | None = None
         self.flying = self.s.start_armed
         self.tick_dt = self.cfg.mpc.dt if lockstep else self.s.physics_dt
@@ -228,11 +210,11 @@ class StandIn:
 
     # ------------------------------------------------------------------ physics
     def _command(self, h: float) -> Command:
-        mode, p = self.modes.mode, self.params
+        mode, v = self.modes.mode, self.vehicle
         if mode is Px4Mode.OFFBOARD and self.setpoint is not None:
             self._loop_mode = None
             u, rates = self.setpoint
-            return Command(u * p.max_thrust, frames.body_from_frd(rates), np.zeros(3))
+            return Command(u * v.max_thrust, frames.body_from_frd(rates), np.zeros(3))
         if self._hold_sp is None:
             self._hold_sp = (np.asarray(self.state.position, float).copy(), self.state.yaw)
         if mode is not self._loop_mode:
@@ -273,7 +255,7 @@ class StandIn:
             r_d.T @ (np.asarray(self.state.position) - deck.position),
         )
         self.state = self._attached_state(td.time)
-        failed = [c.value for c in td.reasons(self.tolerances)]
+        failed = [c.value for c in td.reasons(self.cfg.touchdown)]
         self._texts.append(f"Touchdown: err {td.position_error:.2f} m, vn {td.normal_speed:.2f} m/s")
         logger.info(
             "stand-in: touchdown at t=%.2f s, position error %.3f m, normal speed %.2f m/s%s",
@@ -322,17 +304,18 @@ class StandIn:
         self._texts.clear()
 
     def _send_odometry(self, t: float) -> None:
-        p, v, q, w = frames.vehicle_state_to_ned(self.state)
+        state = self.state
+        if self._fault(FaultKind.STATE_JUMP, t):
+            state = dataclasses.replace(state, position=state.position + np.asarray(STATE_JUMP))
+        p, v, q, w = frames.vehicle_state_to_ned(state)
         v_body = (
             Rotation.from_quat(frames.quat_wxyz_to_xyzw(q)).as_matrix().T @ v
         )  # PX4 sends FRD body velocity
         self.link.mav.odometry_send(round(t * 1e6), 1, 12, *p, q, *v_body, *w, _NAN_COV, _NAN_COV, 0, 8, 100)
 
     def _send_deck(self, t: float) -> None:
-        d = self.deck.state(t)
-        p = np.asarray(d.position) + self.rng.normal(0.0, self.s.deck_position_noise, 3)
-        eul = np.asarray(d.euler) + self.rng.normal(0.0, self.s.deck_angle_noise, 3)
-        q_enu = Rotation.from_euler("xyz", eul).as_quat()
+        m = self.sensor.measure(t)
+        p, q_enu = m.position, Rotation.from_euler("xyz", m.euler).as_quat()
         if self._fault(FaultKind.DECK_NAN, t, consume=True):
             p, q_enu = np.full(3, math.nan), np.full(4, math.nan)
         if self.deck_out.kind == "udp-json":
@@ -374,7 +357,7 @@ class StandIn:
             if remaining <= 0:
                 self.partner_lost_t = t
                 logger.warning(
-                    "stand-in: no lockstep reply for %.1f s at t=%.2f s; running on without waiting",
+                    "stand-in: no lockstep reply for %g s at t=%.2f s; running on without waiting",
                     self.s.lockstep_timeout,
                     t,
                 )
@@ -398,7 +381,7 @@ class StandIn:
         """Simulate until ``standin.duration`` or the end of a landing; returns :meth:`result`."""
         wall0 = time.perf_counter()
         if not self._wait_partner():
-            logger.error("stand-in: no bridge connected within %.0f s", self.s.connect_timeout)
+            logger.error("stand-in: no bridge connected within %g s", self.s.connect_timeout)
             return self.result(0.0, time.perf_counter() - wall0, connected=False)
         freeze_heap()
         k, t = 0, 0.0
@@ -424,11 +407,11 @@ class StandIn:
     def result(self, t: float, wall: float, connected: bool = True) -> dict[str, Any]:
         """JSON-ready result: outcome, touchdown (and the [touchdown] verdict), modes, setpoint figures."""
         td = self.touchdown
-        failed = [] if td is None else [c.value for c in td.reasons(self.tolerances)]
+        failed = [] if td is None else [c.value for c in td.reasons(self.cfg.touchdown)]
         if not connected:
             outcome = "no-bridge"
         elif td is not None:
-            outcome = "landed" if not failed else "touchdown-out-of-tolerance"
+            outcome = "missed-deck" if not td.on_deck else ("touchdown-out-of-tolerance" if failed else "landed")
         else:
             outcome = "airborne" if self.flying else "never-armed"
         st = self.state

@@ -1,11 +1,13 @@
-"""What the loopback stand-in simulates besides the vehicle: the deck, where its pose goes, and faults.
+"""What the loopback stand-in simulates besides the vehicle: the deck's timing, where its pose goes, faults.
 
 Faults (``rvhmpc vehicle --fault KIND@T[+D]``) start T seconds after the vehicle first entered OFFBOARD
 (the one instant every bridge shares with the stand-in) and last D seconds (default: to the end;
 ``deck-nan``: one sample):
 
 ``state-stop``  no ODOMETRY;  ``deck-stop``  no deck pose;  ``deck-nan``  NaN deck pose;
-``link-drop``   nothing in either direction (lockstep ticks excepted).
+``link-drop``   nothing in either direction (lockstep ticks excepted);
+``state-jump``  the published position is off by ``STATE_JUMP`` (a glitch of the position estimate,
+                e.g. a motion-capture swap): the pilot sees the vehicle where no landing is feasible.
 """
 
 from __future__ import annotations
@@ -14,20 +16,26 @@ import dataclasses
 import enum
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from rvhmpc.config import Config
 from rvhmpc.errors import ConfigError
-from rvhmpc.platform.deck import sea_state_deck, static_deck, stewart_pitch_deck, table_iii_deck
-from rvhmpc.platform.state import DeckMotion, DeckState
+from rvhmpc.plants.wind import WindField
+from rvhmpc.platform import make_deck
+from rvhmpc.platform.sensing import DeckSensor
+from rvhmpc.platform.state import DeckMotion
+from rvhmpc.types import DeckState, VehicleState
 
 __all__ = [
+    "STATE_JUMP",
     "DeckOutput",
     "Fault",
     "FaultKind",
     "ShiftedDeck",
-    "deck_from_config",
+    "StandInWorld",
+    "build_world",
     "parse_deck_output",
     "parse_fault",
 ]
@@ -38,6 +46,14 @@ class FaultKind(str, enum.Enum):
     DECK_STOP = "deck-stop"
     DECK_NAN = "deck-nan"
     LINK_DROP = "link-drop"
+    STATE_JUMP = "state-jump"
+
+
+#: Offset of the published position during a ``state-jump`` fault [m, world ENU]: 4 m up. Mid-descent the
+#: vehicle then seems 5 m or more above the deck, beyond the 2.85 m from which a landing is feasible with
+#: the default bounds (|v_z| <= 3 m/s, |a_z| <= 5 m/s^2 over N_max = 30 steps; default.toml), and no
+#: horizon is.
+STATE_JUMP = (0.0, 0.0, 4.0)
 
 
 @dataclass(frozen=True)
@@ -93,20 +109,6 @@ def parse_deck_output(spec: str) -> DeckOutput:
     raise ConfigError(f"--deck: {spec!r}; use mocap, landing-target or udp-json:HOST:PORT")
 
 
-def deck_from_config(cfg: Config) -> DeckMotion:
-    """The true deck motion of ``cfg.deck`` (the same construction as ``rvhmpc land``'s)."""
-    d = cfg.deck
-    if d.kind == "table_iii":
-        deck = table_iii_deck()
-    elif d.kind == "stewart_pitch":
-        deck = stewart_pitch_deck()
-    elif d.kind == "sea_state":
-        deck = sea_state_deck(d.significant_height, d.peak_period, seed=d.seed)
-    else:
-        deck = static_deck(np.radians([d.roll_deg, d.pitch_deg, 0.0]))
-    return deck.scaled(d.amplitude_scale) if d.amplitude_scale != 1.0 else deck
-
-
 @dataclass(frozen=True)
 class ShiftedDeck:
     """A deck motion read ``offset`` seconds later than the simulation clock (states keep the clock's t)."""
@@ -117,3 +119,44 @@ class ShiftedDeck:
     def state(self, t: float) -> DeckState:
         s = self.motion.state(t + self.offset)
         return s if self.offset == 0.0 else dataclasses.replace(s, t=t)
+
+
+@dataclass(frozen=True, eq=False)
+class StandInWorld:
+    """The simulated world of the stand-in, built as ``rvhmpc land`` builds a run's (same seeds).
+
+    Attributes
+    ----------
+    deck : ShiftedDeck
+        ``make_deck`` of ``[deck]``, read ``standin.deck_time_offset`` later.
+    sensor : DeckSensor
+        Its noisy pose (``deck.noise_position``, ``deck.noise_angle``).
+    wind : WindField
+        ``[wind]``; its gust, timed from the pilot's commit that the stand-in cannot see, never blows.
+    start : VehicleState
+        Hover at ``scenario.initial_offset`` from the deck centre at t = 0, with the deck's heading.
+    plant : RotorPyPlant
+        The X500 of ``[vehicle]`` in ``wind``, from ``start``.
+    """
+
+    deck: ShiftedDeck
+    sensor: DeckSensor
+    wind: WindField
+    start: VehicleState
+    plant: Any
+
+
+def build_world(cfg: Config) -> StandInWorld:
+    """The stand-in's deck, deck sensor, wind and vehicle (:class:`StandInWorld`)."""
+    from rvhmpc.plants.rotorpy_plant import RotorPyPlant  # RotorPy only when a stand-in is built
+
+    seed = cfg.scenario.seed
+    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3)]
+    deck = ShiftedDeck(make_deck(cfg, streams[1]), cfg.standin.deck_time_offset)
+    sensor = DeckSensor.from_config(cfg, deck, np.random.default_rng(seed))
+    wind = WindField(cfg.wind, streams[2])
+    d0 = deck.state(0.0)
+    start = VehicleState.hover(np.asarray(d0.position) + np.asarray(cfg.scenario.initial_offset),
+                               yaw=float(d0.euler[2]), t=0.0)
+    plant = RotorPyPlant.from_config(cfg, wind=None if wind.calm else wind, seed=seed, initial_state=start)
+    return StandInWorld(deck, sensor, wind, start, plant)

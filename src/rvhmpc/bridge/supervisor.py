@@ -1,7 +1,7 @@
 """The safety supervisor: limits checked every step and before every send, independent of the MPC.
 
 It knows nothing of the controller's internals: it sees the age of the inputs, the vehicle state, the
-feasibility flag of the last step and the setpoint about to be sent. Its rules (``[supervisor]``):
+feasibility of the last landing step and the setpoint about to be sent. Its rules (``[supervisor]``):
 
 ========================  ==========================================================================
 reason                    fires when
@@ -13,7 +13,8 @@ reason                    fires when
 ``geofence``              the vehicle's position leaves the box [``geofence_min``, ``geofence_max``]
 ``tilt``                  the thrust axis is more than ``max_tilt_deg`` from vertical
 ``body-rate``             a measured body rate exceeds ``max_body_rate``
-``infeasible``            more than ``max_infeasible_steps`` consecutive steps had no feasible horizon
+``infeasible``            more than ``max_infeasible_steps`` consecutive landing steps had no feasible
+                          horizon (the pilot committed; approach steps are planned and do not count)
 ``bad-setpoint``          a setpoint is non-finite or outside its bounds (it is then never sent)
 ========================  ==========================================================================
 
@@ -31,8 +32,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rvhmpc.bridge.setpoint import RateSetpoint
-from rvhmpc.bridge.settings import SupervisorSettings
-from rvhmpc.plants.base import VehicleState
+from rvhmpc.config import Config, SupervisorConfig
+from rvhmpc.types import VehicleState
 
 __all__ = ["AbortReason", "Supervisor", "Verdict", "Violation", "check_setpoint"]
 
@@ -60,7 +61,9 @@ class AbortReason(str, enum.Enum):
     REFUSED = "refused"
     """The vehicle refused OFFBOARD or arming (COMMAND_ACK not ACCEPTED, or none)."""
     LANDING_TIMEOUT = "landing-timeout"
-    """No touchdown within ``scenario.t_max`` of the first landing step."""
+    """No touchdown within ``scenario.t_max`` of the engage (the pilot committed)."""
+    NEVER_FEASIBLE = "never-feasible"
+    """The pilot never committed within ``scenario.t_max`` of the engage: no horizon became feasible."""
     MODE_CHANGED = "mode-changed"
     """The vehicle left OFFBOARD or disarmed by itself (an operator or a PX4 failsafe took over)."""
 
@@ -140,18 +143,24 @@ class Supervisor:
 
     Parameters
     ----------
-    settings : SupervisorSettings
+    settings : SupervisorConfig
     """
 
-    def __init__(self, settings: SupervisorSettings) -> None:
+    def __init__(self, settings: SupervisorConfig) -> None:
         self.settings = settings
         self._lo = np.asarray(settings.geofence_min, float)
         self._hi = np.asarray(settings.geofence_max, float)
         self.infeasible_streak = 0
 
-    def record_step(self, feasible: bool) -> None:
-        """Count consecutive controller steps with no feasible horizon (reset by a feasible one)."""
-        self.infeasible_streak = 0 if feasible else self.infeasible_streak + 1
+    @classmethod
+    def from_config(cls, cfg: Config) -> Supervisor:
+        """The supervisor of ``cfg.supervisor``."""
+        return cls(cfg.supervisor)
+
+    def record_step(self, infeasible_landing_step: bool) -> None:
+        """Count consecutive landing steps with no feasible horizon; any other step (a feasible one, an
+        approach after a go-around) ends the run of them."""
+        self.infeasible_streak = self.infeasible_streak + 1 if infeasible_landing_step else 0
 
     def check(
         self,
@@ -193,7 +202,7 @@ class Supervisor:
             v.append(
                 Violation(
                     AbortReason.INFEASIBLE,
-                    f"{self.infeasible_streak} consecutive steps with no feasible horizon "
+                    f"{self.infeasible_streak} consecutive landing steps with no feasible horizon "
                     f"(limit {s.max_infeasible_steps})",
                 )
             )

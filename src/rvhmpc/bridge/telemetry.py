@@ -28,9 +28,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from rvhmpc.bridge import frames
-from rvhmpc.bridge.pilot import DeckMeasurement
 from rvhmpc.bridge.px4 import Px4Mode, decode_custom_mode, mode_name
-from rvhmpc.plants.base import VehicleState
+from rvhmpc.types import DeckMeasurement, VehicleState
 
 __all__ = ["Heartbeat", "Telemetry"]
 
@@ -250,7 +249,7 @@ class Telemetry:
             self.deck.append(DeckMeasurement(t, np.full(3, np.nan), np.full(3, np.nan)))
             return
         self.deck.append(
-            DeckMeasurement.from_quaternion(t, frames.world_from_ned(p), frames.attitude_from_mavlink(q))
+            frames.deck_measurement(t, frames.world_from_ned(p), frames.attitude_from_mavlink(q))
         )
 
 
