@@ -1,0 +1,278 @@
+"""Table II (Sec. V-A): the effect of dN on solve time, landing time, accuracy and total cost.
+
+Set-up (the paper's, with our reading of what it leaves open):
+
+- plant: eq. (11) discretised exactly (:mod:`rvhmpc.experiments.paper.linear_landing`), a static deck
+  rolled 15 deg and pitched 30 deg; the landing is the plan's arrival (N* = 1 executed);
+- starts: hover, 1.0 +- 0.5 m above the target and 1.0 +- 0.5 m away horizontally in a uniform
+  direction, drawn from each run's seed; a start less than ``min_clearance`` above the tilted deck plane
+  is redrawn (below the plane is inside the deck);
+- disturbances: "bounded such that ||w_i,max|| <= 1.0". We read this as the disturbance normalised by
+  its bound: w_i = G (d * w_i,max) with d uniform in [-1, 1]^n, so ||d||_inf <= 1 and every w lies in
+  the tube's W (the hardware W of Sec. V-D, |w_1|, |w_2| <= (0, 0, 0.10), |w_3| <= (0, 0.15); their
+  Euclidean norms are <= 0.15 <= 1.0, the literal reading). A 1.0 rad/s tilt-rate bound cannot be
+  meant: :func:`disturbance_scale_limit` finds the largest scale of W for which the tubes exist and the
+  30 deg deck stays inside X - E (about 1.0 here), and the report prints it;
+- the same starts and disturbance seeds for every dN (common random numbers), so differences between
+  rows are the horizon search's alone;
+- figures: solve time = wall time of one controller step (3 axes, every evaluated horizon), mean +- std
+  over all steps of all runs; landing time, accuracy (position error at arrival) and total cost,
+  mean +- std over the runs that arrived.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rvhmpc.config import Config
+from rvhmpc.errors import InfeasibleSetError
+from rvhmpc.experiments.paper import Experiment, ExperimentRequest
+from rvhmpc.experiments.paper.common import (
+    HORIZON_SETS,
+    MeanStd,
+    PaperMeanStd,
+    dN_label,
+    mean_std,
+    parse_dN,
+    software_versions,
+)
+from rvhmpc.experiments.paper.linear_landing import LinearLanding
+from rvhmpc.experiments.runner import Kernel, RunRecord, Task, make_tasks, run_tasks, spawn_seeds
+from rvhmpc.tube import cached_tubes
+from rvhmpc.tube.design import design_axis_tube
+
+__all__ = ["EXPERIMENT", "PAPER_TABLE2", "Table2Result", "Table2Row", "Table2Run", "Table2Settings", "run_table2"]
+
+#: Table II of the paper: dN -> (solve time [ms], landing time [s], accuracy [m], total cost [x 10^3]).
+PAPER_TABLE2: dict[str, tuple[PaperMeanStd, PaperMeanStd, PaperMeanStd, PaperMeanStd]] = {
+    "0": (PaperMeanStd(5.03, 0.10), PaperMeanStd(1.50, 0.00), PaperMeanStd(0.15, 0.03), PaperMeanStd(14.97, 9.9)),
+    "1": (PaperMeanStd(15.10, 1.09), PaperMeanStd(1.72, 0.20), PaperMeanStd(0.14, 0.04), PaperMeanStd(14.38, 8.7)),
+    "2": (PaperMeanStd(23.18, 1.30), PaperMeanStd(1.72, 0.21), PaperMeanStd(0.14, 0.04), PaperMeanStd(14.37, 8.7)),
+    "4": (PaperMeanStd(38.97, 1.78), PaperMeanStd(1.71, 0.21), PaperMeanStd(0.14, 0.04), PaperMeanStd(14.36, 8.8)),
+    "10": (PaperMeanStd(80.86, 2.43), PaperMeanStd(1.71, 0.22), PaperMeanStd(0.14, 0.04), PaperMeanStd(14.35, 8.8)),
+    "all": (PaperMeanStd(146.9, 2.4), PaperMeanStd(1.71, 0.22), PaperMeanStd(0.14, 0.04), PaperMeanStd(14.35, 8.8)),
+}
+
+
+@dataclass(frozen=True)
+class Table2Settings:
+    """The scenario of Sec. V-A (module docstring)."""
+
+    runs: int = 1000
+    """Runs per dN."""
+    dNs: tuple[str, ...] = tuple(dN_label(d) for d in HORIZON_SETS)
+    """Horizon search widths ("all" = every horizon)."""
+    roll_deg: float = 15.0
+    pitch_deg: float = 30.0
+    height: tuple[float, float] = (0.5, 1.5)
+    """Start height above the target [m]."""
+    lateral: tuple[float, float] = (0.5, 1.5)
+    """Horizontal distance of the start from the target [m]."""
+    min_clearance: float = 0.3
+    """Starts closer than this to the tilted deck plane (or below it) are redrawn [m]."""
+    t_max: float = 5.0
+    """Time limit of a run [s]."""
+
+
+@dataclass(frozen=True)
+class Table2Params:
+    dN: str
+    offset: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Table2Run:
+    """One run (a row of runs.csv)."""
+
+    index: int
+    seed: int
+    dN: str
+    start_x: float
+    start_y: float
+    start_z: float
+    outcome: str
+    success: bool
+    landing_time: float
+    position_error: float
+    total_cost: float
+    first_horizon: int
+    steps: int
+    fallback_steps: int
+    mean_horizons_solved: float
+    solve_ms_mean: float
+    solve_ms_std: float
+    solve_ms_max: float
+    error: str = ""
+
+
+@dataclass(frozen=True)
+class Table2Row:
+    """One row of Table II, ours beside the paper's."""
+
+    dN: str
+    runs: int
+    arrived: int
+    errors: int
+    solve_ms: MeanStd
+    landing_time: MeanStd
+    accuracy: MeanStd
+    total_cost_k: MeanStd
+    paper_solve_ms: PaperMeanStd
+    paper_landing_time: PaperMeanStd
+    paper_accuracy: PaperMeanStd
+    paper_total_cost_k: PaperMeanStd
+
+
+@dataclass(frozen=True)
+class Table2Result:
+    """Table II: the rows, every run, the set-up."""
+
+    settings: Table2Settings
+    seed: int
+    rows: tuple[Table2Row, ...]
+    runs: tuple[Table2Run, ...]
+    disturbance_scale_limit: float
+    """Largest multiple of W for which the tubes exist and the deck tilt fits in X - E."""
+    solver: str
+    wall_time_s: float
+    versions: dict[str, str]
+
+
+def start_offset(rng: np.random.Generator, s: Table2Settings) -> tuple[float, float, float]:
+    """A Sec. V-A start drawn from ``rng`` (redrawn while within ``min_clearance`` of the deck plane)."""
+    r, p = math.radians(s.roll_deg), math.radians(s.pitch_deg)
+    n = np.array([math.cos(r) * math.sin(p), -math.sin(r), math.cos(r) * math.cos(p)])
+    while True:
+        dist, ang, h = rng.uniform(*s.lateral), rng.uniform(0.0, 2.0 * math.pi), rng.uniform(*s.height)
+        off = np.array([dist * math.cos(ang), dist * math.sin(ang), h])
+        if float(n @ off) >= s.min_clearance:
+            return float(off[0]), float(off[1]), float(off[2])
+
+
+def disturbance_scale_limit(cfg: Config, tilt_ref: tuple[float, float], hi: float = 20.0, tol: float = 1e-3) -> float:
+    """Largest scale of every ``w_max`` for which the tubes exist and the reference tilt fits X - E.
+
+    Bisection on ``tube.disturbance_scale`` (E grows linearly with it).
+
+    Parameters
+    ----------
+    tilt_ref : (theta_ref, phi_ref)  [-]
+        The deck's tilt states (n_x / n_z, -n_y / n_z) the x and y axes must reach.
+    """
+
+    def ok(scale: float) -> bool:
+        tc = dataclasses.replace(cfg.tube, disturbance_scale=scale)
+        try:
+            tubes = {a: design_axis_tube(a, cfg.axes[a], cfg.mpc, tc) for a in ("x", "y", "z")}
+        except InfeasibleSetError:
+            return False
+        return all(float(tubes[a].z_hi[2]) >= abs(t) for a, t in zip(("x", "y"), tilt_ref))
+
+    lo = 0.0
+    if ok(hi):
+        return hi
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo
+
+
+def _setup(shared: tuple[Config, Any, Table2Settings]) -> LinearLanding:
+    cfg, tubes, s = shared
+    return LinearLanding(cfg, tubes, s.roll_deg, s.pitch_deg, s.t_max)
+
+
+def _run(sim: LinearLanding, task: Task) -> Table2Run:
+    p: Table2Params = task.params
+    res = sim.run(parse_dN(p.dN), np.array(p.offset), task.rng())
+    st = np.asarray(res.solve_times) * 1e3
+    return Table2Run(
+        index=task.index, seed=task.seed, dN=p.dN, start_x=p.offset[0], start_y=p.offset[1], start_z=p.offset[2],
+        outcome=res.outcome.value, success=res.success, landing_time=res.landing_time,
+        position_error=res.position_error, total_cost=res.total_cost,
+        first_horizon=res.horizons[0] if res.horizons else 0, steps=len(res.horizons),
+        fallback_steps=res.fallback_steps,
+        mean_horizons_solved=float(np.mean(res.evaluated)) if res.evaluated else math.nan,
+        solve_ms_mean=float(st.mean()) if st.size else math.nan,
+        solve_ms_std=float(st.std()) if st.size else math.nan,
+        solve_ms_max=float(st.max()) if st.size else math.nan,
+    )
+
+
+KERNEL = Kernel(setup=_setup, run=_run)
+
+
+def _error_run(task: Task, rec: RunRecord) -> Table2Run:
+    p: Table2Params = task.params
+    nan = math.nan
+    return Table2Run(task.index, task.seed, p.dN, *p.offset, "error", False, nan, nan, nan, 0, 0, 0, nan, nan,
+                     nan, nan, rec.error)
+
+
+def pooled_solve_ms(runs: list[Table2Run]) -> MeanStd:
+    """Mean +- std of the step solve time over every step of ``runs`` (pooled from per-run moments)."""
+    ok = [r for r in runs if r.steps and math.isfinite(r.solve_ms_mean)]
+    n = sum(r.steps for r in ok)
+    if n == 0:
+        return MeanStd(math.nan, math.nan, 0)
+    mean = sum(r.steps * r.solve_ms_mean for r in ok) / n
+    second = sum(r.steps * (r.solve_ms_std**2 + r.solve_ms_mean**2) for r in ok) / n
+    return MeanStd(mean, math.sqrt(max(second - mean**2, 0.0)), n)
+
+
+def summarize(runs: tuple[Table2Run, ...], dNs: tuple[str, ...]) -> tuple[Table2Row, ...]:
+    """The Table II rows of ``runs``."""
+    rows = []
+    for d in dNs:
+        sel = [r for r in runs if r.dN == d]
+        arrived = [r for r in sel if math.isfinite(r.landing_time)]
+        paper = PAPER_TABLE2.get(d, (PaperMeanStd(None, None),) * 4)
+        rows.append(Table2Row(
+            dN=d, runs=len(sel), arrived=len(arrived), errors=sum(r.outcome == "error" for r in sel),
+            solve_ms=pooled_solve_ms(sel),
+            landing_time=mean_std([r.landing_time for r in arrived]),
+            accuracy=mean_std([r.position_error for r in arrived]),
+            total_cost_k=mean_std([r.total_cost / 1e3 for r in arrived]),
+            paper_solve_ms=paper[0], paper_landing_time=paper[1], paper_accuracy=paper[2],
+            paper_total_cost_k=paper[3],
+        ))
+    return tuple(rows)
+
+
+def run_table2(req: ExperimentRequest, settings: Table2Settings | None = None) -> Table2Result:
+    """Run the Table II campaign (module docstring); ``req.runs`` overrides ``settings.runs``."""
+    t0 = time.perf_counter()
+    s = settings or Table2Settings()
+    s = dataclasses.replace(s, runs=req.n_runs(s.runs))
+    for d in s.dNs:
+        parse_dN(d)
+    cfg = dataclasses.replace(req.cfg, scenario=dataclasses.replace(req.cfg.scenario, plant="linear", delay="none"))
+    tubes = cached_tubes(cfg)
+    seeds = spawn_seeds(req.seed, s.runs)
+    starts = [start_offset(np.random.default_rng(sd), s) for sd in seeds]
+    params = [Table2Params(d, off) for d in s.dNs for off in starts]
+    tasks = make_tasks(params, seeds * len(s.dNs))
+    recs = run_tasks(KERNEL, tasks, (cfg, tubes, s), scheduler=req.scheduler, workers=req.workers,
+                     progress=req.progress, label="table2")
+    runs = tuple(r.row if r.ok else _error_run(t, r) for t, r in zip(tasks, recs))
+    r, p = math.radians(s.roll_deg), math.radians(s.pitch_deg)
+    tilt_ref = (math.tan(p), math.tan(r) / math.cos(p))  # n_x / n_z, -n_y / n_z of the deck normal
+    return Table2Result(
+        settings=s, seed=req.seed, rows=summarize(runs, s.dNs), runs=runs,
+        disturbance_scale_limit=disturbance_scale_limit(cfg, tilt_ref), solver=cfg.mpc.solver,
+        wall_time_s=time.perf_counter() - t0, versions=software_versions(),
+    )
+
+
+EXPERIMENT = Experiment(
+    name="table2",
+    summary="Table II: dN vs solve time, landing time, accuracy and total cost (linear plant, static deck)",
+    result_type=Table2Result,
+    run=run_table2,
+)
