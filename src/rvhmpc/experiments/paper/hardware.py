@@ -1,0 +1,96 @@
+"""The hardware case (Sec. V-D) in simulation: the Stewart platform, pure pitch 15 deg with a 7 s period.
+
+The paper flies a Holybro X500 by hand to a feasible hover 0.75-1.4 m above the pitching platform and
+then enables the controller. Here: RotorPy X500, ``deck.kind = "stewart_pitch"``, starts drawn uniformly
+with height in [0.75, 1.4] m and lateral offsets in [-1, 1] m on x and y (issue 9's hardware starts),
+the deck EKF, Table I's dN = 1 and the measured solve time as the delay. The paper reports trajectories,
+not a table; the report gives the success rate and the touchdown figures.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from rvhmpc.experiments.paper import Experiment, ExperimentRequest
+from rvhmpc.experiments.paper.common import MeanStd, mean_std, parse_dN, software_versions
+from rvhmpc.experiments.paper.rotorpy_runs import KERNEL, LandingParams, LandingRun, rows_of
+from rvhmpc.experiments.runner import make_tasks, run_tasks, spawn_seeds
+from rvhmpc.tube import cached_tubes
+
+__all__ = ["EXPERIMENT", "HardwareResult", "HardwareSettings", "run_hardware"]
+
+
+@dataclass(frozen=True)
+class HardwareSettings:
+    runs: int = 20
+    dN: str = "1"
+    delay: str = "measured"
+    height: tuple[float, float] = (0.75, 1.4)
+    """Start height above the deck centre [m]."""
+    lateral: float = 1.0
+    """Half-width of the lateral start range on x and y [m]."""
+
+
+@dataclass(frozen=True)
+class HardwareResult:
+    settings: HardwareSettings
+    seed: int
+    runs: tuple[LandingRun, ...]
+    success_rate: float
+    landing_time: MeanStd
+    accuracy: MeanStd
+    normal_speed: MeanStd
+    attitude_error_deg: MeanStd
+    outcomes: dict[str, int]
+    wall_time_s: float
+    versions: dict[str, str]
+
+
+def hardware_start(seed: int, s: HardwareSettings) -> tuple[float, float, float]:
+    """A start of the hardware case drawn from ``seed``."""
+    rng = np.random.default_rng(seed)
+    x, y = rng.uniform(-s.lateral, s.lateral, 2)
+    return float(x), float(y), float(rng.uniform(*s.height))
+
+
+def run_hardware(req: ExperimentRequest, settings: HardwareSettings | None = None) -> HardwareResult:
+    """Run the Stewart-platform campaign (module docstring)."""
+    t0 = time.perf_counter()
+    s = settings or HardwareSettings()
+    s = dataclasses.replace(s, runs=req.n_runs(s.runs))
+    parse_dN(s.dN)
+    cfg = dataclasses.replace(
+        req.cfg,
+        deck=dataclasses.replace(req.cfg.deck, kind="stewart_pitch", use_ekf=True),
+        scenario=dataclasses.replace(req.cfg.scenario, plant="rotorpy"),
+    )
+    tubes = cached_tubes(cfg)
+    seeds = spawn_seeds(req.seed, s.runs)
+    params = [LandingParams("stewart", s.dN, s.delay, hardware_start(sd, s), "stewart_pitch") for sd in seeds]
+    tasks = make_tasks(params, seeds)
+    recs = run_tasks(KERNEL, tasks, (cfg, tubes), scheduler=req.scheduler, workers=req.workers,
+                     progress=req.progress, label="hardware")
+    runs = rows_of(tasks, recs)
+    ok = [r for r in runs if r.success]
+    outcomes: dict[str, int] = {}
+    for r in runs:
+        outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1
+    return HardwareResult(
+        settings=s, seed=req.seed, runs=runs, success_rate=len(ok) / len(runs),
+        landing_time=mean_std([r.landing_time for r in ok]), accuracy=mean_std([r.position_error for r in ok]),
+        normal_speed=mean_std([abs(r.normal_speed) for r in ok]),
+        attitude_error_deg=mean_std([r.attitude_error_deg for r in ok]),
+        outcomes=outcomes, wall_time_s=time.perf_counter() - t0, versions=software_versions(),
+    )
+
+
+EXPERIMENT = Experiment(
+    name="hardware",
+    summary="Sec. V-D: the Stewart platform (pitch 15 deg, 7 s) from 0.75-1.4 m above, RotorPy",
+    result_type=HardwareResult,
+    run=run_hardware,
+)

@@ -1,0 +1,168 @@
+"""Table IV (Sec. V-C): success rate, landing time, accuracy and total cost against dN with delays.
+
+Set-up: RotorPy X500 (our Gazebo stand-in), the Table III deck motion, starts drawn uniformly from
+Table III (x in [2.5, 3.0] m, y in [-1.0, 0.0] m, 2.5 m above the deck centre), the deck EKF, the
+vehicle hovering for ``scenario.hover_time`` before the landing is enabled, dN in {0, 1, 2, 4, 10, all},
+about 25 runs each, the same starts and seeds for every dN. Two delay models (``group``):
+
+- "measured": each command takes effect after the step's measured solve time (our solver, this
+  machine) and the previous command holds until then;
+- "pi5": the paper's Raspberry Pi 5 solve times of Table II (5.03 ms for dN = 0 ... 146.9 ms for all)
+  as fixed delays: the conditions under which the paper measured its Table IV.
+
+Figures over the runs that landed within every ``[touchdown]`` tolerance (the paper prints "---" for
+"All", where no run landed); success rate over all runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from rvhmpc.experiments.paper import Experiment, ExperimentRequest
+from rvhmpc.experiments.paper.common import (
+    HORIZON_SETS,
+    MeanStd,
+    PaperMeanStd,
+    dN_label,
+    mean_std,
+    parse_dN,
+    software_versions,
+)
+from rvhmpc.experiments.paper.rotorpy_runs import KERNEL, LandingParams, LandingRun, rows_of
+from rvhmpc.experiments.paper.table2 import PAPER_TABLE2
+from rvhmpc.experiments.runner import make_tasks, run_tasks, spawn_seeds
+from rvhmpc.tube import cached_tubes
+
+__all__ = ["EXPERIMENT", "PAPER_TABLE4", "Table4Result", "Table4Row", "Table4Settings", "run_table4", "table_iii_start"]
+
+#: Table IV: dN -> (success rate, landing time [s], accuracy [m], total cost).
+PAPER_TABLE4: dict[str, tuple[float, PaperMeanStd, PaperMeanStd, PaperMeanStd]] = {
+    "0": (0.929, PaperMeanStd(2.00, 0.66), PaperMeanStd(0.17, 0.01), PaperMeanStd(96.3, 27.9)),
+    "1": (0.708, PaperMeanStd(2.20, 1.24), PaperMeanStd(0.16, 0.00), PaperMeanStd(110.4, 74.2)),
+    "2": (0.720, PaperMeanStd(1.76, 0.84), PaperMeanStd(0.17, 0.00), PaperMeanStd(88.7, 17.5)),
+    "4": (0.679, PaperMeanStd(2.46, 1.66), PaperMeanStd(0.17, 0.00), PaperMeanStd(99.0, 31.4)),
+    "10": (0.500, PaperMeanStd(3.04, 2.18), PaperMeanStd(0.17, 0.01), PaperMeanStd(116.2, 71.3)),
+    "all": (0.0, PaperMeanStd(None, None), PaperMeanStd(None, None), PaperMeanStd(None, None)),
+}
+#: Table III initial position ranges relative to the deck centre [m].
+TABLE_III_X, TABLE_III_Y, TABLE_III_Z = (2.5, 3.0), (-1.0, 0.0), 2.5
+DELAY_GROUPS = ("measured", "pi5")
+
+
+@dataclass(frozen=True)
+class Table4Settings:
+    runs: int = 25
+    """Runs per (delay model, dN)."""
+    dNs: tuple[str, ...] = tuple(dN_label(d) for d in HORIZON_SETS)
+    groups: tuple[str, ...] = DELAY_GROUPS
+    """Delay models: "measured", "pi5" (module docstring) or "none"."""
+
+
+@dataclass(frozen=True)
+class Table4Row:
+    group: str
+    dN: str
+    delay_ms: float
+    """The fixed delay (pi5), or the median measured solve time [ms]."""
+    runs: int
+    landed: int
+    errors: int
+    success_rate: float
+    landing_time: MeanStd
+    accuracy: MeanStd
+    total_cost: MeanStd
+    fallback_steps: MeanStd
+    tube_exits: MeanStd
+    paper_success_rate: float
+    paper_landing_time: PaperMeanStd
+    paper_accuracy: PaperMeanStd
+    paper_total_cost: PaperMeanStd
+
+
+@dataclass(frozen=True)
+class Table4Result:
+    settings: Table4Settings
+    seed: int
+    rows: tuple[Table4Row, ...]
+    runs: tuple[LandingRun, ...]
+    outcomes: dict[str, int]
+    wall_time_s: float
+    versions: dict[str, str]
+
+
+def table_iii_start(seed: int) -> tuple[float, float, float]:
+    """A Table III start drawn from ``seed``."""
+    rng = np.random.default_rng(seed)
+    return float(rng.uniform(*TABLE_III_X)), float(rng.uniform(*TABLE_III_Y)), TABLE_III_Z
+
+
+def delay_of(group: str, dN: str) -> str:
+    """``scenario.delay`` of a delay model for ``dN``."""
+    if group == "pi5":
+        return f"{PAPER_TABLE2[dN][0].mean / 1e3:.5f}"
+    if group in ("measured", "none"):
+        return group
+    raise ValueError(f"table4 groups: expected 'measured', 'pi5' or 'none', got {group!r}")
+
+
+def summarize(runs: tuple[LandingRun, ...], s: Table4Settings) -> tuple[Table4Row, ...]:
+    rows = []
+    for g in s.groups:
+        for d in s.dNs:
+            sel = [r for r in runs if r.group == g and r.dN == d]
+            ok = [r for r in sel if r.success]
+            paper = PAPER_TABLE4.get(d, (math.nan, *(PaperMeanStd(None, None),) * 3))
+            delay = float(delay_of(g, d)) * 1e3 if g == "pi5" else mean_std([r.solve_ms_median for r in sel]).mean
+            rows.append(Table4Row(
+                group=g, dN=d, delay_ms=0.0 if g == "none" else delay, runs=len(sel), landed=len(ok),
+                errors=sum(r.outcome == "error" for r in sel),
+                success_rate=len(ok) / len(sel) if sel else math.nan,
+                landing_time=mean_std([r.landing_time for r in ok]),
+                accuracy=mean_std([r.position_error for r in ok]),
+                total_cost=mean_std([r.total_cost for r in ok]),
+                fallback_steps=mean_std([r.fallback_steps for r in sel]),
+                tube_exits=mean_std([r.tube_exits for r in sel]),
+                paper_success_rate=paper[0], paper_landing_time=paper[1], paper_accuracy=paper[2],
+                paper_total_cost=paper[3],
+            ))
+    return tuple(rows)
+
+
+def run_table4(req: ExperimentRequest, settings: Table4Settings | None = None) -> Table4Result:
+    """Run the Table IV campaign (module docstring); ``req.runs`` overrides ``settings.runs``."""
+    t0 = time.perf_counter()
+    s = settings or Table4Settings()
+    s = dataclasses.replace(s, runs=req.n_runs(s.runs))
+    for d in s.dNs:
+        parse_dN(d)
+    cfg = dataclasses.replace(
+        req.cfg,
+        deck=dataclasses.replace(req.cfg.deck, kind="table_iii", use_ekf=True),
+        scenario=dataclasses.replace(req.cfg.scenario, plant="rotorpy"),
+    )
+    tubes = cached_tubes(cfg)
+    seeds = spawn_seeds(req.seed, s.runs)
+    starts = [table_iii_start(sd) for sd in seeds]
+    params = [LandingParams(g, d, delay_of(g, d), off) for g in s.groups for d in s.dNs for off in starts]
+    tasks = make_tasks(params, seeds * (len(s.groups) * len(s.dNs)))
+    recs = run_tasks(KERNEL, tasks, (cfg, tubes), scheduler=req.scheduler, workers=req.workers,
+                     progress=req.progress, label="table4")
+    runs = rows_of(tasks, recs)
+    outcomes: dict[str, int] = {}
+    for r in runs:
+        outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1
+    return Table4Result(settings=s, seed=req.seed, rows=summarize(runs, s), runs=runs, outcomes=outcomes,
+                        wall_time_s=time.perf_counter() - t0, versions=software_versions())
+
+
+EXPERIMENT = Experiment(
+    name="table4",
+    summary="Table IV: dN vs success rate with computation delays (RotorPy, Table III deck, EKF)",
+    result_type=Table4Result,
+    run=run_table4,
+)
