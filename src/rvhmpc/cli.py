@@ -4,6 +4,7 @@
 ``rvhmpc land``      one landing simulation with its report (the main job)
 ``rvhmpc example``   the paper's double-integrator example (Fig. 2 and Fig. 3)
 ``rvhmpc bench``     solver benchmark on a replayed landing
+``rvhmpc experiment`` the paper's experiments (Tables II and IV, Fig. 3, Sec. V-B, the hardware case)
 ``rvhmpc config``    print the default configuration
 """
 
@@ -69,6 +70,58 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return run_bench_cli(args)
 
 
+def _add_experiment(sub) -> None:
+    from rvhmpc.experiments.paper import experiment_names
+
+    p = sub.add_parser("experiment", help="run one of the paper's experiments and write its report")
+    p.add_argument("name", choices=experiment_names(), help="which experiment")
+    p.add_argument("--runs", type=int, help="runs per configuration (default: the experiment's, e.g. 1000)")
+    p.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
+    p.add_argument("--workers", type=int, help="worker processes (default: the machine's cores)")
+    p.add_argument("--scheduler", default="processes",
+                   help="'processes' (local pool, default), 'dask' (LocalCluster) or a Dask address tcp://HOST:PORT")
+    p.add_argument("--config", help="TOML config file (default: the packaged one)")
+    p.add_argument("--out", help="report directory (default: out/experiment-NAME)")
+    p.add_argument("--json", help="also write the result (every run) to this JSON file")
+    p.add_argument("--report-only", metavar="DIR", help="re-render the report of DIR from its results.json")
+    p.set_defaults(func=_cmd_experiment)
+
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    import shutil
+    from pathlib import Path
+
+    from rvhmpc.config import load_config
+    from rvhmpc.experiments.paper import ExperimentRequest, get_experiment
+    from rvhmpc.experiments.runner import parse_scheduler
+    from rvhmpc.report.experiment_report import load_experiment_result, write_experiment_report
+
+    if args.report_only:
+        name, result = load_experiment_result(args.report_only)
+        if name != args.name:
+            raise ValueError(f"--report-only: {args.report_only} holds experiment {name!r}, not {args.name!r}")
+        out = Path(args.out or args.report_only)
+        files = write_experiment_report(name, result, out, write_data=out != Path(args.report_only))
+        log.info("report re-rendered: %s", ", ".join(str(f) for f in files))
+        return 0
+    if args.runs is not None and args.runs < 1:
+        raise ValueError(f"--runs: must be >= 1, got {args.runs}")
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers: must be >= 1, got {args.workers}")
+    if args.seed < 0:
+        raise ValueError(f"--seed: must be >= 0, got {args.seed}")
+    exp = get_experiment(args.name)
+    req = ExperimentRequest(load_config(args.config), args.runs, args.seed, parse_scheduler(args.scheduler),
+                            args.workers, progress=True)
+    result = exp.run(req)
+    out = Path(args.out or f"out/experiment-{args.name}")
+    files = write_experiment_report(args.name, result, out)
+    if args.json:
+        shutil.copyfile(out / "results.json", args.json)
+    log.info("%s: report written to %s (%s)", args.name, out, ", ".join(f.name for f in files))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="rvhmpc", description=__doc__.splitlines()[0])
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
@@ -92,6 +145,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", help="TOML config file (default: the packaged one)")
     p.add_argument("--quick", action="store_true", help="fewer steps (a smoke run)")
     p.set_defaults(func=_cmd_bench)
+
+    _add_experiment(sub)
 
     p = sub.add_parser("config", help="print the default configuration (TOML)")
     p.add_argument("--dump", action="store_true", help="(default) print the packaged config")

@@ -35,18 +35,19 @@ import sys
 import time
 import traceback
 import uuid
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
-from typing import Any, Callable, Generic, Iterator, Sequence, TypeVar
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 
 from rvhmpc.errors import ConfigError
 
 __all__ = [
+    "SCHEDULERS",
     "Kernel",
     "RunRecord",
-    "SCHEDULERS",
     "Task",
     "make_tasks",
     "parse_scheduler",
@@ -189,7 +190,7 @@ def _run_chunk(token: str, kernel: Kernel, shared: Any, tasks: Sequence[Task]) -
     """Run a chunk of tasks with the worker's cached context (Dask entry point)."""
     try:
         ctx = _context(token, kernel, shared)
-    except Exception as exc:
+    except Exception as exc:  # noqa: BLE001 - a worker that cannot set up fails its tasks, not the campaign
         msg = f"worker setup failed: {type(exc).__name__}: {exc}"
         return [RunRecord(t.index, t.seed, False, None, msg) for t in tasks]
     return [_run_one(kernel, ctx, t) for t in tasks]
@@ -281,7 +282,7 @@ def _run_dask(token, kernel, shared, chunks, scheduler, workers) -> Iterator[lis
     cluster = None
     if scheduler == "dask":
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.WARNING)
+                               dashboard_address=":0", silence_logs=logging.WARNING)
         client = Client(cluster)
     else:
         try:
@@ -294,7 +295,7 @@ def _run_dask(token, kernel, shared, chunks, scheduler, workers) -> Iterator[lis
         for f in as_completed(list(futures)):
             try:
                 yield f.result()
-            except Exception as exc:  # a worker that died: its chunk fails, the campaign goes on
+            except Exception as exc:  # noqa: BLE001 - a worker that died: its chunk fails, the campaign goes on
                 yield _failed(futures[f], exc)
     finally:
         client.close()

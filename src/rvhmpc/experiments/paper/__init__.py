@@ -19,8 +19,9 @@ envelope      issue 9's envelope campaign (a registered hook)
 from __future__ import annotations
 
 import importlib
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 from rvhmpc.config import Config
 from rvhmpc.errors import ConfigError

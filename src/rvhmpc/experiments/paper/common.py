@@ -13,8 +13,9 @@ import importlib.metadata
 import math
 import platform
 import types
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence, Union, get_args, get_origin, get_type_hints
+from typing import Any, Union, get_args, get_origin, get_type_hints
 
 import numpy as np
 

@@ -25,8 +25,8 @@ import dataclasses
 import logging
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
 
 import numpy as np
 
@@ -40,7 +40,7 @@ from rvhmpc.platform.state import DeckState
 from rvhmpc.tube import cached_tubes
 from rvhmpc.tube.design import AxisTube
 
-__all__ = ["CASES", "EXPERIMENT", "FeasibilityCase", "FeasibilityResult", "RangeRow", "VARIANTS", "run_feasibility"]
+__all__ = ["CASES", "EXPERIMENT", "VARIANTS", "FeasibilityCase", "FeasibilityResult", "RangeRow", "run_feasibility"]
 
 SCAN_STEP, SCAN_MAX, BISECT_TOL = 0.05, 8.0, 1e-4
 VARIANTS = ("ours", "deck floor", "thrust input", "paper")

@@ -8,9 +8,10 @@ carries diagnostics of where an error comes from (:func:`tube_exits`, the plan's
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
 
 import numpy as np
 
@@ -86,7 +87,7 @@ def tube_exits(result: LandingResult, tubes: Mapping[str, AxisTube], tol: float 
     """Steps k whose next axis state x(k+1) lies outside z_k(1) + E on some axis (Prop. 1's premise)."""
     n = 0
     steps = result.steps
-    for prev, nxt in zip(steps[:-1], steps[1:]):
+    for prev, nxt in itertools.pairwise(steps):
         out = False
         for a, t in tubes.items():
             z = prev.z.get(a)

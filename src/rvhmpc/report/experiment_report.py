@@ -1,0 +1,324 @@
+"""Reports of the paper experiments: report.md beside the paper's numbers, results.json, runs.csv, PNGs.
+
+:func:`write_experiment_report` writes, into one directory:
+
+- ``results.json``: the experiment's name and its typed result (every run), which
+  :func:`load_experiment_result` reads back exactly, so ``rvhmpc experiment NAME --report-only DIR``
+  re-renders without re-running;
+- ``runs.csv``: one row per run (seed, start, outcome, every figure; the exception text of a failed run);
+- ``report.md``: the set-up, the seed, the software versions and the tables with the paper's values
+  side by side;
+- figures (matplotlib, written to files only).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rvhmpc.experiments.paper import get_experiment
+from rvhmpc.experiments.paper.common import from_jsonable, to_jsonable
+
+__all__ = ["load_experiment_result", "write_experiment_report"]
+
+FORMAT = "rvhmpc-experiment/1"
+
+
+def _md_table(header: list[str], rows: list[list[str]]) -> str:
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(out) + "\n"
+
+
+def _pct(x: float) -> str:
+    return "---" if x is None or not math.isfinite(x) else f"{100 * x:.1f} %"
+
+
+def _versions(v: dict[str, str]) -> str:
+    return ", ".join(f"{k} {val}" for k, val in v.items())
+
+
+def _header(name: str, result: Any, setup: str) -> str:
+    seed = getattr(result, "seed", None)
+    lines = [f"# rvhmpc experiment `{name}`\n", get_experiment(name).summary + ".\n", "## Set-up\n", setup.strip() + "\n"]
+    if seed is not None:
+        lines.append(f"Seed: `{seed}` (run i of each configuration seeded by `SeedSequence({seed}).spawn(n)[i]`).\n")
+    lines.append(f"Wall time: {result.wall_time_s:.1f} s. Software: {_versions(result.versions)}.\n")
+    return "\n".join(lines)
+
+
+def _fail_note(runs: tuple) -> str:
+    errs = [r for r in runs if getattr(r, "error", "")]
+    if not errs:
+        return ""
+    return f"\n{len(errs)} run(s) raised and count as failures; first: `{errs[0].error}`.\n"
+
+
+# ----------------------------------------------------------------------------- per experiment
+
+
+def _md_table2(result: Any) -> str:
+    s = result.settings
+    setup = (f"Linear plant (eq. 11, exact ZOH), static deck roll {s.roll_deg:g} deg / pitch {s.pitch_deg:g} deg, "
+             f"{s.runs} runs per dN, starts {s.height[0]:g}-{s.height[1]:g} m above and {s.lateral[0]:g}-"
+             f"{s.lateral[1]:g} m beside the target (same starts and seeds for every dN), disturbances uniform in "
+             f"W (||w / w_max||_inf <= 1). Solver: `{result.solver}`, this machine (the paper: a Raspberry Pi 5). "
+             f"Largest multiple of W for which the tubes exist and the 30 deg deck fits X - E: "
+             f"{result.disturbance_scale_limit:.3f}.")
+    rows = [[r.dN, f"{r.arrived}/{r.runs}", r.solve_ms.fmt(3), r.paper_solve_ms.fmt(2), r.landing_time.fmt(2),
+             r.paper_landing_time.fmt(2), r.accuracy.fmt(3), r.paper_accuracy.fmt(2), r.total_cost_k.fmt(2),
+             r.paper_total_cost_k.fmt(2)] for r in result.rows]
+    table = _md_table(["dN", "arrived", "solve ms (ours)", "solve ms (paper)", "landing s (ours)",
+                       "landing s (paper)", "accuracy m (ours)", "accuracy m (paper)", "cost x1e3 (ours)",
+                       "cost x1e3 (paper)"], rows)
+    return _header("table2", result, setup) + "\n## Table II\n\n" + table + _fail_note(result.runs) + \
+        "\n![Table II](table2.png)\n"
+
+
+def _md_table4(result: Any) -> str:
+    s = result.settings
+    setup = (f"RotorPy X500, Table III deck and starts, deck EKF, {s.runs} runs per (delay model, dN), the same "
+             "starts and seeds for every dN. Delay models: `measured` = each command applied after its measured "
+             "solve time; `pi5` = the paper's Raspberry Pi 5 solve times (Table II) as fixed delays. Success: "
+             "touchdown within every `[touchdown]` tolerance; figures over successful runs.")
+    rows = [[r.group, r.dN, f"{r.delay_ms:.1f}", f"{r.landed}/{r.runs}", _pct(r.success_rate),
+             _pct(r.paper_success_rate), r.landing_time.fmt(2), r.paper_landing_time.fmt(2), r.accuracy.fmt(3),
+             r.paper_accuracy.fmt(2), r.total_cost.fmt(0), r.paper_total_cost.fmt(1), r.fallback_steps.fmt(1),
+             r.tube_exits.fmt(1)] for r in result.rows]
+    table = _md_table(["delay", "dN", "delay ms", "landed", "success (ours)", "success (paper)", "landing s (ours)",
+                       "landing s (paper)", "accuracy m (ours)", "accuracy m (paper)", "cost (ours)", "cost (paper)",
+                       "fallback steps", "tube exits"], rows)
+    outcomes = ", ".join(f"{k}: {v}" for k, v in sorted(result.outcomes.items()))
+    return (_header("table4", result, setup) + "\n## Table IV\n\n" + table + f"\nOutcomes: {outcomes}.\n"
+            + _fail_note(result.runs) + "\n![Table IV](table4.png)\n")
+
+
+def _md_fig3(result: Any) -> str:
+    s = result.settings
+    setup = (f"UAV x axis of eq. (11) (packaged tube, Table I weights), x0 = {list(s.x0)}, constant target "
+             f"r = {list(s.target)}, dN = {s.dN}, disturbances in W (same sequence for every gamma).")
+    rows = [[f"{r.gamma:g}", r.outcome, f"{r.arrival_time:.2f}", f"{r.total_cost:.1f}",
+             " ".join(map(str, r.horizons[:12])) + (" ..." if len(r.horizons) > 12 else "")] for r in result.runs]
+    table = _md_table(["gamma", "outcome", "arrival s", "total cost", "chosen N per step"], rows)
+    return _header("fig3", result, setup) + "\n## Chosen horizons\n\n" + table + "\n![Fig. 3](fig3.png)\n"
+
+
+def _md_feasibility(result: Any) -> str:
+    setup = ("First-step feasibility (some N in [1, 30] feasible on every axis) along each axis from the "
+             "landing target, by scan and bisection (1e-4 m). Tilt states and the reference tilt are the "
+             "Euler angles (eq. 11 at hover). Variants: `ours` (packaged bounds), `deck floor` (nominal plan "
+             "above the deck), `thrust input` (a_z in [-g, T_max/m - g]), `paper` (both, reference at the deck "
+             f"point, |v_z| <= {result.paper_vz_max:g} m/s).")
+    fmt = lambda v: "nan" if not math.isfinite(v) else f"{v:.3f}"
+    rows = [[r.case, r.variant, r.axis, f"[{fmt(r.lo)}, {fmt(r.hi)}]", f"[{r.paper_lo:.2f}, {r.paper_hi:.2f}]",
+             f"{r.first_horizon_lo} / {r.first_horizon_hi}", r.infeasible_axes or "-"] for r in result.rows]
+    table = _md_table(["case", "variant", "axis", "ours [m]", "paper [m]", "N at lo / hi",
+                       "infeasible axes at 0"], rows)
+    return _header("feasibility", result, setup) + "\n## Ranges\n\n" + table + "\n![ranges](feasibility.png)\n"
+
+
+def _md_hardware(result: Any) -> str:
+    s = result.settings
+    setup = (f"RotorPy X500, Stewart deck (pitch 15 deg, 7 s), starts {s.height[0]:g}-{s.height[1]:g} m above and "
+             f"+-{s.lateral:g} m lateral, deck EKF, dN = {s.dN}, delay `{s.delay}`, {s.runs} runs.")
+    rows = [[_pct(result.success_rate), result.landing_time.fmt(2), result.accuracy.fmt(3),
+             result.normal_speed.fmt(2), result.attitude_error_deg.fmt(1)]]
+    table = _md_table(["success", "landing s", "accuracy m", "normal speed m/s", "attitude error deg"], rows)
+    outcomes = ", ".join(f"{k}: {v}" for k, v in sorted(result.outcomes.items()))
+    return (_header("hardware", result, setup) + "\n## Landings\n\n" + table + f"\nOutcomes: {outcomes}.\n"
+            + _fail_note(result.runs) + "\n![landings](hardware.png)\n")
+
+
+# ----------------------------------------------------------------------------- figures
+
+
+def _plt():
+    import matplotlib
+
+    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg"):
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _fig_table2(result: Any, path: Path) -> None:
+    plt = _plt()
+    rows = result.rows
+    x = np.arange(len(rows))
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    pairs = [("solve_ms", "paper_solve_ms", "solve time [ms]"), ("landing_time", "paper_landing_time", "landing time [s]"),
+             ("total_cost_k", "paper_total_cost_k", r"total cost $\times 10^3$")]
+    for ax, (ours, paper, label) in zip(axes, pairs):
+        ax.errorbar(x - 0.1, [getattr(r, ours).mean for r in rows], [getattr(r, ours).std for r in rows], fmt="o",
+                    label="ours")
+        pm = [getattr(r, paper).mean for r in rows]
+        ax.errorbar(x + 0.1, [np.nan if v is None else v for v in pm],
+                    [np.nan if getattr(r, paper).std is None else getattr(r, paper).std for r in rows], fmt="s",
+                    label="paper (Pi 5)" if ours == "solve_ms" else "paper")
+        ax.set_xticks(x, [r.dN for r in rows])
+        ax.set_xlabel(r"$\Delta N$")
+        ax.set_ylabel(label)
+        ax.legend(fontsize=8)
+    fig.suptitle("Table II: ours beside the paper")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _fig_table4(result: Any, path: Path) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    groups = list(dict.fromkeys(r.group for r in result.rows))
+    for g in groups:
+        rows = [r for r in result.rows if r.group == g]
+        ax.plot([r.dN for r in rows], [100 * r.success_rate for r in rows], "o-", label=f"ours, delay {g}")
+    rows = [r for r in result.rows if r.group == groups[0]]
+    ax.plot([r.dN for r in rows], [100 * r.paper_success_rate for r in rows], "ks--", label="paper (Gazebo)")
+    ax.set_xlabel(r"$\Delta N$")
+    ax.set_ylabel("success rate [%]")
+    ax.set_ylim(-5, 105)
+    ax.legend(fontsize=8)
+    ax.set_title("Table IV: success rate with computation delays")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _fig_fig3(result: Any, path: Path) -> None:
+    plt = _plt()
+    gammas = [r.gamma for r in result.runs]
+    fig, axes = plt.subplots(1, len(gammas), figsize=(4.2 * len(gammas), 3.8), sharey=True, squeeze=False)
+    for ax, g in zip(axes[0], gammas):
+        cs = [c for c in result.costs if c.gamma == g]
+        ok = [c for c in cs if math.isfinite(c.cost)]
+        bad = [c for c in cs if not math.isfinite(c.cost)]
+        if ok:
+            sc = ax.scatter([c.k for c in ok], [c.N for c in ok], c=np.log10([max(c.cost, 1e-3) for c in ok]), s=12)
+            fig.colorbar(sc, ax=ax, label=r"$\log_{10}(J + \gamma N)$")
+        ch = [c for c in cs if c.chosen]
+        ax.plot([c.k for c in ch], [c.N for c in ch], "r.", ms=7, label="chosen $N_k$")
+        if bad:
+            ax.plot([c.k for c in bad], [c.N for c in bad], "mx", ms=5, label="infeasible")
+        ax.set_title(f"gamma = {g:g}")
+        ax.set_xlabel("step k")
+    axes[0][0].set_ylabel("horizon N")
+    axes[0][0].legend(fontsize=7)
+    fig.suptitle("Fig. 3: cost of every evaluated horizon")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _fig_feasibility(result: Any, path: Path) -> None:
+    plt = _plt()
+    cases = list(dict.fromkeys(r.case for r in result.rows))
+    fig, axes = plt.subplots(1, len(cases), figsize=(6.5 * len(cases), 4), squeeze=False)
+    for ax, case in zip(axes[0], cases):
+        rows = [r for r in result.rows if r.case == case]
+        labels = []
+        for i, r in enumerate(rows):
+            labels.append(f"{r.variant} {r.axis}")
+            if math.isfinite(r.lo) and math.isfinite(r.hi):
+                ax.plot([r.lo, r.hi], [i, i], "-", lw=5, color="C0")
+            ax.plot([r.paper_lo, r.paper_hi], [i + 0.25, i + 0.25], "-", lw=2, color="k")
+        ax.set_yticks(range(len(rows)), labels, fontsize=7)
+        ax.set_xlabel("start offset from the target [m] (blue: ours, black: paper)")
+        ax.set_title(case)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _fig_hardware(result: Any, path: Path) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for ok, c, lab in ((True, "C2", "landed"), (False, "C3", "failed")):
+        rs = [r for r in result.runs if r.success == ok and math.isfinite(r.position_error)]
+        ax.scatter([r.landing_time for r in rs], [r.position_error for r in rs], c=c, label=lab, s=18)
+    ax.set_xlabel("landing time [s]")
+    ax.set_ylabel("position error [m]")
+    ax.legend()
+    ax.set_title("Stewart platform landings")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+_RENDER: dict[str, tuple[Callable[[Any], str], Callable[[Any, Path], None], str]] = {
+    "table2": (_md_table2, _fig_table2, "table2.png"),
+    "table4": (_md_table4, _fig_table4, "table4.png"),
+    "fig3": (_md_fig3, _fig_fig3, "fig3.png"),
+    "feasibility": (_md_feasibility, _fig_feasibility, "feasibility.png"),
+    "hardware": (_md_hardware, _fig_hardware, "hardware.png"),
+}
+
+
+def _csv_rows(result: Any) -> list[Any]:
+    runs = getattr(result, "runs", None)
+    return list(runs if runs is not None else result.rows)
+
+
+def _write_csv(rows: list[Any], path: Path) -> None:
+    with path.open("w", newline="") as f:
+        if not rows:
+            return
+        flat = [{k: (" ".join(map(str, v)) if isinstance(v, (list, tuple)) else v)
+                 for k, v in to_jsonable(r).items()} for r in rows]
+        w = csv.DictWriter(f, fieldnames=list(flat[0]))
+        w.writeheader()
+        w.writerows(flat)
+
+
+def write_experiment_report(name: str, result: Any, out: str | Path, *, write_data: bool = True) -> list[Path]:
+    """Write report.md, the figure(s) and (unless ``write_data`` is False) results.json and runs.csv.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    files = []
+    if write_data:
+        data = {"format": FORMAT, "experiment": name, "result": to_jsonable(result)}
+        (out / "results.json").write_text(json.dumps(data, indent=1))
+        _write_csv(_csv_rows(result), out / "runs.csv")
+        files += [out / "results.json", out / "runs.csv"]
+    if name in _RENDER:
+        md, fig, png = _RENDER[name]
+        fig(result, out / png)
+        (out / "report.md").write_text(md(result))
+        files += [out / png, out / "report.md"]
+    else:  # a registered experiment without a renderer: its fields as JSON in a code block
+        body = json.dumps({k: v for k, v in to_jsonable(result).items() if k != "runs"}, indent=1)
+        (out / "report.md").write_text(f"# rvhmpc experiment `{name}`\n\n```json\n{body}\n```\n")
+        files.append(out / "report.md")
+    return files
+
+
+def load_experiment_result(directory: str | Path) -> tuple[str, Any]:
+    """Read ``results.json`` of an experiment directory back into its typed result.
+
+    Raises
+    ------
+    FileNotFoundError
+        When the directory has no results.json.
+    ValueError
+        When the file is not an rvhmpc experiment result.
+    """
+    path = Path(directory) / "results.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"--report-only: {path} does not exist; give the --out directory of a previous run")
+    data = json.loads(path.read_text())
+    if data.get("format") != FORMAT:
+        raise ValueError(f"--report-only: {path} is not an rvhmpc experiment result (format {data.get('format')!r})")
+    name = data["experiment"]
+    return name, from_jsonable(get_experiment(name).result_type, data["result"])

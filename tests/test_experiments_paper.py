@@ -1,0 +1,168 @@
+"""The paper experiments on a handful of runs: schedulers agree, trends hold, reports carry the paper."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from rvhmpc.experiments.paper import ExperimentRequest
+from rvhmpc.experiments.paper.common import to_jsonable
+from rvhmpc.experiments.paper.table2 import Table2Settings, run_table2
+
+TIMING = ("solve_ms_mean", "solve_ms_std", "solve_ms_max", "solve_ms_median")
+
+
+def _strip(rows):
+    """Rows as plain data without wall-clock fields."""
+    return [{k: v for k, v in to_jsonable(r).items() if k not in TIMING} for r in rows]
+
+
+@pytest.fixture(scope="module")
+def dask_address():
+    distributed = pytest.importorskip("distributed")
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0")
+    yield cluster.scheduler_address
+    cluster.close()
+
+
+@pytest.fixture(scope="module")
+def table2_small(cfg):
+    s = Table2Settings(dNs=("0", "1", "all"))
+    return run_table2(ExperimentRequest(cfg, runs=4, seed=5, workers=2, progress=False), s)
+
+
+def test_table2_identical_on_dask(cfg, table2_small, dask_address):
+    s = Table2Settings(dNs=("0", "1", "all"))
+    on_dask = run_table2(ExperimentRequest(cfg, runs=4, seed=5, scheduler=dask_address, progress=False), s)
+    assert _strip(on_dask.runs) == _strip(table2_small.runs)
+
+
+def test_table2_trends(table2_small, cfg):
+    runs = table2_small.runs
+    assert all(r.outcome != "error" for r in runs)
+    for r in runs:
+        if r.dN == "0" and math.isfinite(r.landing_time):  # shrinking horizon: arrival after N0 steps
+            assert r.landing_time == pytest.approx(r.first_horizon * cfg.mpc.dt)
+            assert r.steps == r.first_horizon
+    rows = {r.dN: r for r in table2_small.rows}
+    assert rows["all"].total_cost_k.mean <= rows["1"].total_cost_k.mean * (1 + 1e-9)
+    solved = {d: np.mean([r.mean_horizons_solved for r in runs if r.dN == d]) for d in rows}
+    assert solved["0"] < solved["1"] < solved["all"]
+    assert rows["all"].solve_ms.mean > 1.5 * rows["0"].solve_ms.mean  # ~30 horizons a step against ~2
+
+
+def test_reused_analytical_landing_matches_fresh_and_run_landing(cfg, tubes):
+    from rvhmpc.experiments.landing import run_landing
+    from rvhmpc.experiments.paper.linear_landing import LinearLanding
+
+    off = np.array([0.8, -0.4, 1.1])
+    sim = LinearLanding(cfg, tubes, 15.0, 30.0, 5.0)
+    sim.run(1, np.array([-0.6, 0.7, 0.9]), np.random.default_rng(1))  # a different landing first
+    reused = sim.run(1, off, np.random.default_rng(42))
+    fresh = LinearLanding(cfg, tubes, 15.0, 30.0, 5.0).run(1, off, np.random.default_rng(42))
+    assert reused.horizons == fresh.horizons
+    assert reused.total_cost == fresh.total_cost and reused.position_error == fresh.position_error
+    lc = dataclasses.replace(
+        cfg,
+        deck=dataclasses.replace(cfg.deck, kind="static", roll_deg=15.0, pitch_deg=30.0, use_ekf=False),
+        scenario=dataclasses.replace(cfg.scenario, plant="linear", seed=42, t_max=5.0),
+    )
+    ref = run_landing(lc, tubes, initial_offset=off)
+    assert tuple(ref.horizons) == reused.horizons
+    assert ref.touchdown.time == pytest.approx(reused.landing_time, abs=1e-12)
+    assert ref.touchdown.position_error == pytest.approx(reused.position_error, abs=1e-9)
+    assert ref.cumulative_cost == pytest.approx(reused.total_cost, rel=1e-9)
+
+
+def test_a_landing_that_raises_is_a_failed_row(cfg, monkeypatch):
+    from rvhmpc.experiments.paper import linear_landing
+
+    orig = linear_landing.LinearLanding.run
+
+    def flaky(self, dN, offset, rng):
+        if offset[0] > 0:
+            raise FloatingPointError("synthetic failure")
+        return orig(self, dN, offset, rng)
+
+    monkeypatch.setattr(linear_landing.LinearLanding, "run", flaky)
+    res = run_table2(ExperimentRequest(cfg, runs=6, seed=2, workers=2, progress=False), Table2Settings(dNs=("1",)))
+    bad = [r for r in res.runs if r.start_x > 0]
+    assert bad and all(r.outcome == "error" and "synthetic failure" in r.error for r in bad)
+    assert all(r.outcome != "error" for r in res.runs if r.start_x <= 0)
+    assert res.rows[0].errors == len(bad)
+
+
+def test_fig3_identical_on_dask_and_gamma_shortens_the_landing(cfg, dask_address):
+    from rvhmpc.experiments.paper.fig3 import Fig3Settings, run_fig3
+
+    s = Fig3Settings(gammas=(0.05, 50.0))
+    a = run_fig3(ExperimentRequest(cfg, seed=3, workers=2, progress=False), s)
+    b = run_fig3(ExperimentRequest(cfg, seed=3, scheduler=dask_address, progress=False), s)
+    assert to_jsonable(a.runs) == to_jsonable(b.runs) and to_jsonable(a.costs) == to_jsonable(b.costs)
+    low, high = a.runs
+    assert low.outcome == high.outcome == "arrived"
+    assert high.arrival_time < low.arrival_time
+    chosen = [c for c in a.costs if c.chosen]
+    assert all(math.isfinite(c.cost) for c in chosen)
+
+
+def test_feasibility_reproduces_the_horizontal_range_and_brackets_its_boundaries(cfg, tubes):
+    from rvhmpc.experiments.paper import feasibility as F
+
+    res = F.run_feasibility(ExperimentRequest(cfg))
+    rows = {(r.case, r.variant, r.axis): r for r in res.rows}
+    flat = rows[("hover, flat deck", "ours", "x")]
+    assert flat.lo == pytest.approx(-2.93, abs=0.01) and flat.hi == pytest.approx(2.93, abs=0.01)
+    assert rows[("hover, flat deck", "thrust input", "z")].hi == pytest.approx(3.47, abs=0.02)
+    prob = F._Problem(cfg, tubes, F.CASES[0], cfg.vehicle.gear_height)
+    z = rows[("hover, flat deck", "ours", "z")]
+    assert prob.first_horizon(np.array([0.0, 0.0, z.hi - 1e-3])) > 0
+    assert prob.first_horizon(np.array([0.0, 0.0, z.hi + 1e-3])) == 0
+    assert rows[("moving", "ours", "x")].infeasible_axes == "y"
+
+
+def test_table4_and_hardware_identical_on_dask(cfg, dask_address):
+    from rvhmpc.experiments.paper.hardware import HardwareSettings, run_hardware
+    from rvhmpc.experiments.paper.table4 import Table4Settings, run_table4
+
+    s = Table4Settings(dNs=("1",), groups=("pi5",))  # fixed delays: the runs do not depend on timing
+    a = run_table4(ExperimentRequest(cfg, runs=2, seed=9, workers=2, progress=False), s)
+    b = run_table4(ExperimentRequest(cfg, runs=2, seed=9, scheduler=dask_address, progress=False), s)
+    assert _strip(a.runs) == _strip(b.runs)
+    assert a.rows[0].paper_success_rate == pytest.approx(0.708)
+    hs = HardwareSettings(delay="0.0151")
+    h1 = run_hardware(ExperimentRequest(cfg, runs=2, seed=4, workers=2, progress=False), hs)
+    h2 = run_hardware(ExperimentRequest(cfg, runs=2, seed=4, scheduler="dask", workers=2, progress=False), hs)
+    assert _strip(h1.runs) == _strip(h2.runs)
+    assert all(r.outcome != "error" for r in h1.runs)
+
+
+def test_report_files_carry_the_paper_and_rerender(table2_small, tmp_path):
+    from rvhmpc.report.experiment_report import load_experiment_result, write_experiment_report
+
+    files = write_experiment_report("table2", table2_small, tmp_path)
+    assert {f.name for f in files} == {"results.json", "runs.csv", "report.md", "table2.png"}
+    md = (tmp_path / "report.md").read_text()
+    for paper in ("5.03 ± 0.10", "146.90 ± 2.40", "14.97 ± 9.90", "1.50 ± 0.00"):
+        assert paper in md
+    assert "Seed: `5`" in md and "numpy" in md
+    assert len((tmp_path / "runs.csv").read_text().splitlines()) == 1 + len(table2_small.runs)
+    name, back = load_experiment_result(tmp_path)
+    assert name == "table2" and to_jsonable(back) == to_jsonable(table2_small)
+
+
+def test_cli_experiment_runs_and_rejects_bad_input(tmp_path, capsys):
+    from rvhmpc.cli import main
+
+    out = tmp_path / "fig3"
+    assert main(["experiment", "fig3", "--workers", "1", "--out", str(out), "--json", str(tmp_path / "r.json")]) == 0
+    assert (out / "report.md").is_file() and (tmp_path / "r.json").is_file()
+    assert main(["experiment", "fig3", "--report-only", str(out)]) == 0
+    assert main(["experiment", "table2", "--scheduler", "threads"]) == 2
+    assert "--scheduler" in capsys.readouterr().err
+    assert main(["experiment", "table2", "--report-only", str(tmp_path / "nothing")]) == 2
+    assert main(["experiment", "envelope"]) == 2
+    assert "issue 9" in capsys.readouterr().err
