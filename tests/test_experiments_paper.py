@@ -166,3 +166,16 @@ def test_cli_experiment_runs_and_rejects_bad_input(tmp_path, capsys):
     assert main(["experiment", "table2", "--report-only", str(tmp_path / "nothing")]) == 2
     assert main(["experiment", "envelope"]) == 2
     assert "issue 9" in capsys.readouterr().err
+
+
+def test_disturbance_scale_limit_is_where_the_deck_tilt_leaves_x_minus_e(cfg, tubes):
+    from rvhmpc.experiments.paper.table2 import disturbance_scale_limit
+    from rvhmpc.tube.design import design_axis_tube
+
+    tilt = (math.tan(math.radians(30.0)), math.tan(math.radians(15.0)) / math.cos(math.radians(30.0)))
+    s = disturbance_scale_limit(tubes, tilt)
+    assert 1.0 < s < 1.2  # the packaged W fits, a 1.0 rad/s tilt-rate bound (10x) cannot
+    for factor, sign in ((0.999, 1.0), (1.001, -1.0)):
+        tc = dataclasses.replace(cfg.tube, disturbance_scale=s * factor)
+        x = design_axis_tube("x", cfg.axes["x"], cfg.mpc, tc)  # designed from scratch at that scale
+        assert sign * (x.z_hi[2] - tilt[0]) > 0

@@ -11,8 +11,8 @@ Set-up (the paper's, with our reading of what it leaves open):
   its bound: w_i = G (d * w_i,max) with d uniform in [-1, 1]^n, so ||d||_inf <= 1 and every w lies in
   the tube's W (the hardware W of Sec. V-D, |w_1|, |w_2| <= (0, 0, 0.10), |w_3| <= (0, 0.15); their
   Euclidean norms are <= 0.15 <= 1.0, the literal reading). A 1.0 rad/s tilt-rate bound cannot be
-  meant: :func:`disturbance_scale_limit` finds the largest scale of W for which the tubes exist and the
-  30 deg deck stays inside X - E (about 1.0 here), and the report prints it;
+  meant: :func:`disturbance_scale_limit` gives the largest scale of W for which the tubes exist and
+  the 30 deg deck stays inside X - E (1.07 with the packaged bounds), and the report prints it;
 - the same starts and disturbance seeds for every dN (common random numbers), so differences between
   rows are the horizon search's alone;
 - figures: solve time = wall time of one controller step (3 axes, every evaluated horizon), mean +- std
@@ -25,13 +25,13 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from rvhmpc.config import Config
-from rvhmpc.errors import InfeasibleSetError
 from rvhmpc.experiments.paper import Experiment, ExperimentRequest
 from rvhmpc.experiments.paper.common import (
     HORIZON_SETS,
@@ -45,7 +45,7 @@ from rvhmpc.experiments.paper.common import (
 from rvhmpc.experiments.paper.linear_landing import LinearLanding
 from rvhmpc.experiments.runner import Kernel, RunRecord, Task, make_tasks, run_tasks, spawn_seeds
 from rvhmpc.tube import cached_tubes
-from rvhmpc.tube.design import design_axis_tube
+from rvhmpc.tube.design import AxisTube
 
 __all__ = ["EXPERIMENT", "PAPER_TABLE2", "Table2Result", "Table2Row", "Table2Run", "Table2Settings", "run_table2"]
 
@@ -155,32 +155,32 @@ def start_offset(rng: np.random.Generator, s: Table2Settings) -> tuple[float, fl
             return float(off[0]), float(off[1]), float(off[2])
 
 
-def disturbance_scale_limit(cfg: Config, tilt_ref: tuple[float, float], hi: float = 20.0, tol: float = 1e-3) -> float:
-    """Largest scale of every ``w_max`` for which the tubes exist and the reference tilt fits X - E.
+def disturbance_scale_limit(tubes: Mapping[str, AxisTube], tilt_ref: tuple[float, float]) -> float:
+    """Largest scale s of every ``w_max`` for which the tubes exist and the reference tilt fits X - E.
 
-    Bisection on ``tube.disturbance_scale`` (E grows linearly with it).
+    The tube design is homogeneous in W (the invariant ellipsoid, its normals and the one-step LP all
+    scale: W -> s W gives E -> s E), so from the tubes at s = 1 the limit is the smallest of
+    x_max_i / e_i (X - E non-empty), (x_max_tilt - |tilt_ref|) / e_tilt (the deck's tilt reachable) and
+    u_max / (K E) (U - K E non-empty) over the axes.
 
     Parameters
     ----------
+    tubes : mapping of str -> AxisTube
+        The tubes at the configured disturbance bound.
     tilt_ref : (theta_ref, phi_ref)  [-]
         The deck's tilt states (n_x / n_z, -n_y / n_z) the x and y axes must reach.
     """
-
-    def ok(scale: float) -> bool:
-        tc = dataclasses.replace(cfg.tube, disturbance_scale=scale)
-        try:
-            tubes = {a: design_axis_tube(a, cfg.axes[a], cfg.mpc, tc) for a in ("x", "y", "z")}
-        except InfeasibleSetError:
-            return False
-        return all(float(tubes[a].z_hi[2]) >= abs(t) for a, t in zip(("x", "y"), tilt_ref))
-
-    lo = 0.0
-    if ok(hi):
-        return hi
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-    return lo
+    limits = []
+    for a, t in tubes.items():
+        _, e_hi = t.E_bounds()
+        _, ke_hi = t.KE_bounds()
+        need = np.zeros(t.n)
+        if a in ("x", "y"):
+            need[2] = abs(tilt_ref[0 if a == "x" else 1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            limits += [float(v) for v in (t.x_max - need) / e_hi if np.isfinite(v)]
+            limits += [float(v) for v in t.u_max / ke_hi if np.isfinite(v)]
+    return min(limits) if limits else math.inf
 
 
 def _setup(shared: tuple[Config, Any, Table2Settings]) -> LinearLanding:
@@ -265,7 +265,7 @@ def run_table2(req: ExperimentRequest, settings: Table2Settings | None = None) -
     tilt_ref = (math.tan(p), math.tan(r) / math.cos(p))  # n_x / n_z, -n_y / n_z of the deck normal
     return Table2Result(
         settings=s, seed=req.seed, rows=summarize(runs, s.dNs), runs=runs,
-        disturbance_scale_limit=disturbance_scale_limit(cfg, tilt_ref), solver=cfg.mpc.solver,
+        disturbance_scale_limit=disturbance_scale_limit(tubes, tilt_ref), solver=cfg.mpc.solver,
         wall_time_s=time.perf_counter() - t0, versions=software_versions(),
     )
 
