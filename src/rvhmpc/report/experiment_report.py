@@ -86,7 +86,10 @@ def _md_table4(result: Any) -> str:
     setup = (f"RotorPy X500, Table III deck and starts, deck EKF, {s.runs} runs per (delay model, dN), the same "
              "starts and seeds for every dN. Delay models: `measured` = each command applied after its measured "
              "solve time; `pi5` = the paper's Raspberry Pi 5 solve times (Table II) as fixed delays. Success: "
-             "touchdown within every `[touchdown]` tolerance; figures over successful runs.")
+             "touchdown within every `[touchdown]` tolerance; figures over successful runs. `tube exits`: steps "
+             "after which the state left the predicted tube z_k(1) + E (a disturbance outside W).")
+    if s.initial_tube_scale != 1.0:
+        setup += f" Diagnostic: the initial constraint uses {s.initial_tube_scale:g} E (tightening unchanged)."
     rows = [[r.group, r.dN, f"{r.delay_ms:.1f}", f"{r.landed}/{r.runs}", _pct(r.success_rate),
              _pct(r.paper_success_rate), r.landing_time.fmt(2), r.paper_landing_time.fmt(2), r.accuracy.fmt(3),
              r.paper_accuracy.fmt(2), r.total_cost.fmt(0), r.paper_total_cost.fmt(1), r.fallback_steps.fmt(1),

@@ -33,6 +33,8 @@ class HardwareSettings:
     """Start height above the deck centre [m]."""
     lateral: float = 1.0
     """Half-width of the lateral start range on x and y [m]."""
+    initial_tube_scale: float = 1.0
+    """Diagnostic: the initial constraint uses this multiple of E (:func:`rotorpy_runs.initial_tube`)."""
 
 
 @dataclass(frozen=True)
@@ -72,7 +74,7 @@ def run_hardware(req: ExperimentRequest, settings: HardwareSettings | None = Non
     seeds = spawn_seeds(req.seed, s.runs)
     params = [LandingParams("stewart", s.dN, s.delay, hardware_start(sd, s), "stewart_pitch") for sd in seeds]
     tasks = make_tasks(params, seeds)
-    recs = run_tasks(KERNEL, tasks, (cfg, tubes), scheduler=req.scheduler, workers=req.workers,
+    recs = run_tasks(KERNEL, tasks, (cfg, tubes, s.initial_tube_scale), scheduler=req.scheduler, workers=req.workers,
                      progress=req.progress, label="hardware")
     runs = rows_of(tasks, recs)
     ok = [r for r in runs if r.success]

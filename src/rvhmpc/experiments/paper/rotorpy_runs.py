@@ -1,7 +1,8 @@
 """RotorPy landing campaigns (Table IV, the hardware case): one :func:`run_landing` per task, one row each.
 
-Each task holds the scenario of its run (dN, delay, deck, start); the worker context is the config and
-the tubes (designed once in the driver, shipped once per worker). Besides the touchdown figures a row
+Each task holds the scenario of its run (dN, delay, deck, start); the worker context is the config, the
+tubes (designed once in the driver, shipped once per worker) and an optional diagnostic scaling of the
+initial-constraint set (:func:`initial_tube`). Besides the touchdown figures a row
 carries diagnostics of where an error comes from (:func:`tube_exits`, the plan's arrival time).
 """
 
@@ -19,9 +20,10 @@ from rvhmpc.config import Config
 from rvhmpc.experiments.landing import LandingResult, run_landing
 from rvhmpc.experiments.paper.common import parse_dN
 from rvhmpc.experiments.runner import Kernel, RunRecord, Task
+from rvhmpc.sets import Polytope
 from rvhmpc.tube.design import AxisTube
 
-__all__ = ["KERNEL", "LandingParams", "LandingRun", "error_run", "rows_of", "tube_exits"]
+__all__ = ["KERNEL", "LandingParams", "LandingRun", "error_run", "initial_tube", "rows_of", "tube_exits"]
 
 
 @dataclass(frozen=True)
@@ -99,12 +101,27 @@ def tube_exits(result: LandingResult, tubes: Mapping[str, AxisTube], tol: float 
     return n
 
 
-def _setup(shared: tuple[Config, Mapping[str, AxisTube]]) -> tuple[Config, Mapping[str, AxisTube]]:
-    return shared
+def initial_tube(tubes: Mapping[str, AxisTube], scale: float) -> dict[str, AxisTube]:
+    """The tubes with the set of the initial constraint x(k) in z_k(0) + E (eq. 7b) scaled to ``scale`` E.
+
+    The tightened sets X - E and U - K E are kept. A diagnostic: ``scale < 1`` limits how far the
+    optimiser may place the nominal state from the measured one (see the Table IV report), at the price of
+    Proposition 1 (the shifted plan then meets only x in z + E).
+    """
+    if scale == 1.0:
+        return dict(tubes)
+    if not 0.0 < scale <= 1.0:
+        raise ValueError(f"initial_tube_scale: must be in (0, 1], got {scale}")
+    return {a: dataclasses.replace(t, E=Polytope(t.E.A, scale * np.asarray(t.E.b))) for a, t in tubes.items()}
 
 
-def _run(ctx: tuple[Config, Mapping[str, AxisTube]], task: Task) -> LandingRun:
-    base, tubes = ctx
+def _setup(shared: tuple[Config, Mapping[str, AxisTube], float]) -> tuple[Config, Mapping[str, AxisTube], dict]:
+    cfg, tubes, scale = shared
+    return cfg, tubes, initial_tube(tubes, scale)
+
+
+def _run(ctx: tuple[Config, Mapping[str, AxisTube], dict], task: Task) -> LandingRun:
+    base, tubes, run_tubes = ctx
     p: LandingParams = task.params
     cfg = dataclasses.replace(
         base,
@@ -112,7 +129,7 @@ def _run(ctx: tuple[Config, Mapping[str, AxisTube]], task: Task) -> LandingRun:
         deck=dataclasses.replace(base.deck, kind=p.deck_kind),
         scenario=dataclasses.replace(base.scenario, plant="rotorpy", delay=p.delay, seed=task.seed % 2**32),
     )
-    res = run_landing(cfg, tubes, initial_offset=np.array(p.offset))
+    res = run_landing(cfg, run_tubes, initial_offset=np.array(p.offset))
     td = res.touchdown
     st = res.solve_times * 1e3
     status = [s.status for s in res.steps]

@@ -61,6 +61,8 @@ class Table4Settings:
     dNs: tuple[str, ...] = tuple(dN_label(d) for d in HORIZON_SETS)
     groups: tuple[str, ...] = DELAY_GROUPS
     """Delay models: "measured", "pi5" (module docstring) or "none"."""
+    initial_tube_scale: float = 1.0
+    """Diagnostic: the initial constraint uses this multiple of E (:func:`rotorpy_runs.initial_tube`)."""
 
 
 @dataclass(frozen=True)
@@ -150,7 +152,7 @@ def run_table4(req: ExperimentRequest, settings: Table4Settings | None = None) -
     starts = [table_iii_start(sd) for sd in seeds]
     params = [LandingParams(g, d, delay_of(g, d), off) for g in s.groups for d in s.dNs for off in starts]
     tasks = make_tasks(params, seeds * (len(s.groups) * len(s.dNs)))
-    recs = run_tasks(KERNEL, tasks, (cfg, tubes), scheduler=req.scheduler, workers=req.workers,
+    recs = run_tasks(KERNEL, tasks, (cfg, tubes, s.initial_tube_scale), scheduler=req.scheduler, workers=req.workers,
                      progress=req.progress, label="table4")
     runs = rows_of(tasks, recs)
     outcomes: dict[str, int] = {}
