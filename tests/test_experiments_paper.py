@@ -112,7 +112,7 @@ def test_fig3_identical_on_dask_and_gamma_shortens_the_landing(cfg, dask_address
 def test_feasibility_reproduces_the_horizontal_range_and_brackets_its_boundaries(cfg, tubes):
     from rvhmpc.experiments.paper import feasibility as F
 
-    res = F.run_feasibility(ExperimentRequest(cfg))
+    res = F.run_feasibility(ExperimentRequest(cfg), cases=F.CASES[:1], variants=("ours", "thrust input"))
     rows = {(r.case, r.variant, r.axis): r for r in res.rows}
     flat = rows[("hover, flat deck", "ours", "x")]
     assert flat.lo == pytest.approx(-2.93, abs=0.01) and flat.hi == pytest.approx(2.93, abs=0.01)
@@ -121,7 +121,9 @@ def test_feasibility_reproduces_the_horizontal_range_and_brackets_its_boundaries
     z = rows[("hover, flat deck", "ours", "z")]
     assert prob.first_horizon(np.array([0.0, 0.0, z.hi - 1e-3])) > 0
     assert prob.first_horizon(np.array([0.0, 0.0, z.hi + 1e-3])) == 0
-    assert rows[("moving", "ours", "x")].infeasible_axes == "y"
+    moving = F._Problem(cfg, tubes, F.CASES[1], cfg.vehicle.gear_height)
+    assert moving.infeasible_axes(np.zeros(3)) == "y"  # -1 m/s against the deck's +2 m/s
+    assert moving.first_horizon(np.array([0.0, 1.75, 0.0])) > 0  # starting ahead of the deck in y
 
 
 def test_table4_and_hardware_identical_on_dask(cfg, dask_address):

@@ -49,7 +49,7 @@ def _header(name: str, result: Any, setup: str) -> str:
     lines = [f"# rvhmpc experiment `{name}`\n", get_experiment(name).summary + ".\n", "## Set-up\n", setup.strip() + "\n"]
     if seed is not None:
         lines.append(f"Seed: `{seed}` (run i of each configuration seeded by `SeedSequence({seed}).spawn(n)[i]`).\n")
-    lines.append(f"Wall time: {result.wall_time_s:.1f} s. Software: {_versions(result.versions)}.\n")
+    lines.append(f"Wall time: {result.wall_time_s:.1f} s. Environment: {_versions(result.versions)}.\n")
     return "\n".join(lines)
 
 
@@ -77,8 +77,31 @@ def _md_table2(result: Any) -> str:
     table = _md_table(["dN", "arrived", "solve ms (ours)", "solve ms (paper)", "landing s (ours)",
                        "landing s (paper)", "accuracy m (ours)", "accuracy m (paper)", "cost x1e3 (ours)",
                        "cost x1e3 (paper)"], rows)
-    return _header("table2", result, setup) + "\n## Table II\n\n" + table + _fail_note(result.runs) + \
-        "\n![Table II](table2.png)\n"
+    return (_header("table2", result, setup) + "\n## Table II\n\n" + table + _fail_note(result.runs)
+            + _notes_table2(result) + "\n![Table II](table2.png)\n")
+
+
+def _notes_table2(result: Any) -> str:
+    """Facts computed from the runs that explain the table."""
+    by = {}
+    for r in result.runs:
+        by.setdefault(r.index % result.settings.runs, {})[r.dN] = r
+    zero = [r for r in result.runs if r.dN == "0" and math.isfinite(r.landing_time)]
+    lines = ["\n## Reading the table\n"]
+    if zero:
+        at_n0 = sum(abs(r.landing_time - r.first_horizon * result.dt) < 1e-9 and r.steps == r.first_horizon
+                    for r in zero)
+        n30 = sum(r.first_horizon == max(x.first_horizon for x in zero) for r in zero)
+        lines.append(f"- dN = 0 (shrinking horizon) arrives after exactly N0 steps in {at_n0}/{len(zero)} runs; "
+                     f"the first step searches [1, N_max] and picks N0 = {max(r.first_horizon for r in zero)} in "
+                     f"{n30} runs (a shorter N0 otherwise), hence landing times below the paper's 1.50 ± 0.00 s.")
+    wide = [d for d in result.settings.dNs if d not in ("0", "1")]
+    if "1" in result.settings.dNs and wide:
+        same = sum(all(abs(g[d].total_cost - g["1"].total_cost) <= 1e-9 * abs(g["1"].total_cost) for d in wide
+                       if d in g) for g in by.values() if "1" in g)
+        lines.append(f"- dN = 1 and every wider search give the same total cost (to 1e-9) in "
+                     f"{same}/{len(by)} paired runs; in the others a wider window changed some chosen horizons.")
+    return "\n".join(lines) + "\n"
 
 
 def _md_table4(result: Any) -> str:
@@ -114,7 +137,7 @@ def _md_fig3(result: Any) -> str:
 
 def _md_feasibility(result: Any) -> str:
     setup = ("First-step feasibility (some N in [1, 30] feasible on every axis) along each axis from the "
-             "landing target, by scan and bisection (1e-4 m). Tilt states and the reference tilt are the "
+             "landing target (offsets in m from it), by scan and bisection (1e-4 m). Tilt states and the reference tilt are the "
              "Euler angles (eq. 11 at hover). Variants: `ours` (packaged bounds), `deck floor` (nominal plan "
              "above the deck), `thrust input` (a_z in [-g, T_max/m - g]), `paper` (both, reference at the deck "
              f"point, |v_z| <= {result.paper_vz_max:g} m/s).")
@@ -123,7 +146,39 @@ def _md_feasibility(result: Any) -> str:
              f"{r.first_horizon_lo} / {r.first_horizon_hi}", r.infeasible_axes or "-"] for r in result.rows]
     table = _md_table(["case", "variant", "axis", "ours [m]", "paper [m]", "N at lo / hi",
                        "infeasible axes at 0"], rows)
-    return _header("feasibility", result, setup) + "\n## Ranges\n\n" + table + "\n![ranges](feasibility.png)\n"
+    return (_header("feasibility", result, setup) + "\n## Ranges\n\n" + table + _notes_feasibility(result)
+            + "\n![ranges](feasibility.png)\n")
+
+
+def _notes_feasibility(result: Any) -> str:
+    """The vertical range from hover, variant by variant, against the paper's [-0.10, 3.47]."""
+    rows = {(r.case, r.variant, r.axis): r for r in result.rows}
+    z = {v: rows.get(("hover, flat deck", v, "z")) for v in ("ours", "deck floor", "thrust input", "paper")}
+    if any(r is None for r in z.values()):
+        return ""
+    moving = [r for r in result.rows if r.case == "moving" and r.variant == "ours"]
+    hx, hy = rows[("hover, flat deck", "ours", "x")], rows[("hover, flat deck", "ours", "y")]
+    lines = [
+        "\n## Reading the ranges\n",
+        (f"- Horizontal range from hover: x in [{hx.lo:.3f}, {hx.hi:.3f}] m, y in [{hy.lo:.3f}, {hy.hi:.3f}] m: "
+        "the paper's ±2.93 m, with every variant (the vertical bounds do not limit it)."),
+        (f"- Vertical upper limit: ours {z['ours'].hi:.3f} m with |a_z| <= u_max (braking at most u_max). Taking the "
+        "z input as the collective thrust, as eq. (11c) writes it (0 <= T <= T_max, so a_z in [-g, T_max/m - g]: "
+        f"free fall down, braking at T_max/m - g up) gives {z['thrust input'].hi:.3f} m: the paper's 3.47 m."),
+        (f"- Vertical lower limit: our positions are unbounded, so a start below the target climbs and comes "
+        f"down: {z['ours'].lo:.3f} m. A floor at the deck for the nominal plan gives {z['deck floor'].lo:.3f} m "
+        f"from our target (gear_height above the deck) and {z['paper'].lo:.3f} m with the target at the deck "
+        "point: the floor minus the vertical half-width of E (ZOH disturbance rates). The paper's -0.10 m is "
+        "a floor at the target with a vertical tube half-width of 0.10 m."),
+    ]
+    if moving and moving[0].infeasible_axes:
+        base = moving[0].base
+        lines.append(
+            f"- Moving case: with our bounds the start at the target is infeasible on axis "
+            f"{moving[0].infeasible_axes} (the vehicle moves at -1 m/s against the deck's +2 m/s and cannot catch "
+            f"up within N_max = 30 under |v| <= 4 m/s), so the lines pass through the offset "
+            f"({base[0]:.2f}, {base[1]:.2f}, {base[2]:.2f}) m.")
+    return "\n".join(lines) + "\n"
 
 
 def _md_hardware(result: Any) -> str:
@@ -169,6 +224,7 @@ def _fig_table2(result: Any, path: Path) -> None:
         ax.set_xlabel(r"$\Delta N$")
         ax.set_ylabel(label)
         ax.legend(fontsize=8)
+    axes[0].set_yscale("log")
     fig.suptitle("Table II: ours beside the paper")
     fig.tight_layout()
     fig.savefig(path, dpi=110)

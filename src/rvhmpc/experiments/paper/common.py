@@ -11,6 +11,7 @@ import dataclasses
 import enum
 import importlib.metadata
 import math
+import os
 import platform
 import types
 from collections.abc import Sequence
@@ -82,8 +83,14 @@ def mean_std(values: Sequence[float]) -> MeanStd:
 
 
 def software_versions() -> dict[str, str]:
-    """Versions of Python and the packages a result depends on."""
-    out = {"python": platform.python_version(), "platform": platform.platform()}
+    """Versions of Python and the packages a result depends on, the cores and the machine's load.
+
+    The 1-minute load average (taken when the result is assembled) says how much other work shared the
+    cores while wall-clock figures (solve times, measured delays) were taken.
+    """
+    out = {"python": platform.python_version(), "platform": platform.platform(), "cpus": str(os.cpu_count())}
+    if hasattr(os, "getloadavg"):
+        out["load average (1 min)"] = f"{os.getloadavg()[0]:.2f}"
     for name in ("rvhmpc", "numpy", "scipy", "numba", "daqp", "highspy", "rotorpy", "dask", "distributed"):
         try:
             out[name] = importlib.metadata.version(name)
@@ -142,7 +149,10 @@ def from_jsonable(typ: Any, data: Any) -> Any:
         if not isinstance(data, dict):
             raise TypeError(f"expected a mapping for {typ.__name__}, got {type(data).__name__}")
         hints = get_type_hints(typ)
-        return typ(**{f.name: from_jsonable(hints[f.name], data[f.name]) for f in dataclasses.fields(typ)})
+        # A field missing from older files takes its default (a field without one is an error).
+        return typ(**{f.name: from_jsonable(hints[f.name], data[f.name]) for f in dataclasses.fields(typ)
+                      if f.name in data or (f.default is dataclasses.MISSING
+                                            and f.default_factory is dataclasses.MISSING)})
     if origin is tuple:
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(from_jsonable(args[0], v) for v in data)

@@ -3,10 +3,12 @@
 For a case (deck tilt and velocity, vehicle tilt and velocity) and a variant of the bounds, the start
 p0 = r_p(0) + s e_i (r_p(0): the target position, e_i a unit axis) is feasible when some horizon
 N in [1, N_max] makes every axis problem of eq. (7) feasible at the first step (the window of the first
-step is [1, N_max]). Along each axis the boundary is found by a scan (0.05 m) then bisection to 1e-4 m,
-in both directions. Tilt states are the vehicle's Euler angles and the reference tilt the deck's
-(eq. (11) linearised at hover: theta ~ pitch, phi ~ roll), the paper's model; positions are relative
-to the landing target r_p(0), which is the deck centre plus ``gear_height`` along the deck normal.
+step is [1, N_max]). Along each axis the boundaries are found by a scan (0.05 m over +-8 m) then
+bisection to 1e-4 m (:func:`feasible_interval`); the line passes through the target, or, for an axis
+whose interval does not contain the target, through its middle (:func:`case_ranges`). Tilt states are
+the vehicle's Euler angles and the reference tilt the deck's (eq. (11) linearised at hover:
+theta ~ pitch, phi ~ roll), the paper's model; positions are relative to the landing target r_p(0),
+the deck centre plus ``gear_height`` along the deck normal.
 
 Variants (the investigation of the vertical range, see the report):
 
@@ -84,6 +86,8 @@ class RangeRow:
     """Horizon chosen at the boundary starts (lo and hi)."""
     infeasible_axes: str = ""
     """When even the target offset is infeasible: the axes infeasible for every horizon."""
+    base: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Offset the line passes through (the target, or the middle of an axis' interval not containing it)."""
 
 
 @dataclass(frozen=True)
@@ -153,41 +157,76 @@ class _Problem:
         return "".join(a for a, c in res.axis_cost.items() if all(math.isinf(v) for v in c.values()))
 
 
-def boundary(prob: _Problem, axis: int, sign: float) -> tuple[float, int]:
-    """Largest s with a feasible start at s * sign * e_axis (scan, then bisection), and its horizon."""
-    e = np.zeros(3)
-    e[axis] = sign
-    if not prob.first_horizon(0.0 * e):
-        return math.nan, 0
-    good, s = 0.0, SCAN_STEP
-    while s <= SCAN_MAX and prob.first_horizon(s * e):
-        good, s = s, s + SCAN_STEP
-    if s > SCAN_MAX:
-        return math.inf, prob.first_horizon(good * e)
-    bad = s
-    while bad - good > BISECT_TOL:
+def _bisect(prob: _Problem, base: np.ndarray, e: np.ndarray, good: float, bad: float) -> float:
+    while abs(bad - good) > BISECT_TOL:
         mid = 0.5 * (good + bad)
-        good, bad = (mid, bad) if prob.first_horizon(mid * e) else (good, mid)
-    return sign * good, prob.first_horizon(good * e)
+        good, bad = (mid, bad) if prob.first_horizon(base + mid * e) else (good, mid)
+    return good
 
 
-def run_feasibility(req: ExperimentRequest, paper_vz_max: float = 4.0) -> FeasibilityResult:
-    """The Sec. V-B ranges for every case and variant (module docstring); ``req.runs`` is ignored."""
+def feasible_interval(prob: _Problem, axis: int, base: np.ndarray) -> tuple[float, float, int, int]:
+    """The feasible interval of s for starts ``base + s e_axis``, s in [-SCAN_MAX, SCAN_MAX].
+
+    A scan at ``SCAN_STEP`` finds the runs of feasible starts; the one containing s = 0 (else the
+    longest) is refined at both ends by bisection. Returns (lo, hi, N at lo, N at hi); nan when no
+    start of the line is feasible, +-inf when the run reaches the end of the scan.
+    """
+    e = np.zeros(3)
+    e[axis] = 1.0
+    grid = np.round(np.arange(-SCAN_MAX, SCAN_MAX + SCAN_STEP / 2, SCAN_STEP), 10)
+    ok = np.array([prob.first_horizon(base + g * e) > 0 for g in grid])
+    if not ok.any():
+        return math.nan, math.nan, 0, 0
+    runs, i = [], 0
+    while i < len(grid):
+        if ok[i]:
+            j = i
+            while j + 1 < len(grid) and ok[j + 1]:
+                j += 1
+            runs.append((i, j))
+            i = j + 1
+        else:
+            i += 1
+    zero = int(np.argmin(np.abs(grid)))
+    i, j = next(((i, j) for i, j in runs if i <= zero <= j), max(runs, key=lambda r: r[1] - r[0]))
+    lo = -math.inf if i == 0 else _bisect(prob, base, e, grid[i], grid[i - 1])
+    hi = math.inf if j == len(grid) - 1 else _bisect(prob, base, e, grid[j], grid[j + 1])
+    n_lo = prob.first_horizon(base + (grid[0] if i == 0 else lo) * e)
+    n_hi = prob.first_horizon(base + (grid[-1] if j == len(grid) - 1 else hi) * e)
+    return float(lo), float(hi), n_lo, n_hi
+
+
+def case_ranges(prob: _Problem) -> tuple[np.ndarray, list[tuple[float, float, int, int]]]:
+    """Intervals along x, y, z through the target; if an axis is infeasible at the target, through the
+    middle of its interval instead (the base offset is returned with the intervals)."""
+    base = np.zeros(3)
+    out = [feasible_interval(prob, i, base) for i in range(3)]
+    for i, (lo, hi, _, _) in enumerate(out):
+        if math.isfinite(lo) and math.isfinite(hi) and not lo <= 0.0 <= hi:
+            base[i] = 0.5 * (lo + hi)
+    if base.any():
+        out = [feasible_interval(prob, i, base) for i in range(3)]
+    return base, out
+
+
+def run_feasibility(req: ExperimentRequest, paper_vz_max: float = 4.0, cases: tuple[FeasibilityCase, ...] = CASES,
+                    variants: tuple[str, ...] = VARIANTS) -> FeasibilityResult:
+    """The Sec. V-B ranges of ``cases`` under ``variants`` (module docstring); ``req.runs`` is ignored."""
     t0 = time.perf_counter()
     cfg = req.cfg
     tubes = cached_tubes(cfg)
     rows = []
     quiet = logging.getLogger("rvhmpc.mpc.vhmpc")
     level, quiet.level = quiet.level, logging.ERROR  # infeasible probes are the point here, not warnings
-    for case in CASES:
-        for variant in VARIANTS:
+    for case in cases:
+        for variant in variants:
             h = 0.0 if variant == "paper" else cfg.vehicle.gear_height
             prob = _Problem(cfg, variant_tubes(cfg, tubes, variant, 0.0, paper_vz_max), case, h)
             bad = prob.infeasible_axes(np.zeros(3))
-            for i, axis in enumerate("xyz"):
-                lo, n_lo = boundary(prob, i, -1.0)
-                hi, n_hi = boundary(prob, i, 1.0)
-                rows.append(RangeRow(case.name, variant, axis, lo, hi, *case.paper[i], n_lo, n_hi, bad))
+            base, intervals = case_ranges(prob)
+            for i, (axis, (lo, hi, n_lo, n_hi)) in enumerate(zip("xyz", intervals)):
+                rows.append(RangeRow(case.name, variant, axis, base[i] + lo, base[i] + hi, *case.paper[i], n_lo, n_hi, bad,
+                                     tuple(float(b) for b in base)))
     quiet.setLevel(level)
     return FeasibilityResult(tuple(rows), paper_vz_max, time.perf_counter() - t0, software_versions())
 

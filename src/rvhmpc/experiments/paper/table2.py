@@ -142,6 +142,8 @@ class Table2Result:
     solver: str
     wall_time_s: float
     versions: dict[str, str]
+    dt: float = 0.05
+    """Control period of the runs [s]."""
 
 
 def start_offset(rng: np.random.Generator, s: Table2Settings) -> tuple[float, float, float]:
@@ -266,7 +268,7 @@ def run_table2(req: ExperimentRequest, settings: Table2Settings | None = None) -
     return Table2Result(
         settings=s, seed=req.seed, rows=summarize(runs, s.dNs), runs=runs,
         disturbance_scale_limit=disturbance_scale_limit(tubes, tilt_ref), solver=cfg.mpc.solver,
-        wall_time_s=time.perf_counter() - t0, versions=software_versions(),
+        wall_time_s=time.perf_counter() - t0, versions=software_versions(), dt=cfg.mpc.dt,
     )
 
 
