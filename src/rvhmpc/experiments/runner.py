@@ -10,7 +10,8 @@ heavy shared data (tubes, config), and ``run(context, task)`` turns one task int
 2. ships the shared data to each worker once: as the initializer argument of the process pool, or as one
    broadcast ``scatter`` on Dask; each worker builds its context once and keeps it in a module-level
    cache keyed by the campaign's token (:func:`_context`), so nothing is redesigned per run;
-3. runs the tasks in chunks; an exception inside ``run`` is caught in the worker and recorded
+3. runs the tasks in chunks, with the controller's per-step warnings held back (:data:`QUIET_LOGGERS`;
+   the rows count fallback steps); an exception inside ``run`` is caught in the worker and recorded
    (:class:`RunRecord` with ``ok=False`` and the exception text): a failed run never ends the campaign.
    A worker that dies (e.g. killed) fails only the tasks of the chunks it held;
 4. returns the records ordered by task index, with a tqdm bar on a terminal and plain periodic
@@ -28,6 +29,7 @@ Schedulers (``--scheduler`` of ``rvhmpc experiment``):
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import os
@@ -173,6 +175,24 @@ def _context(token: str, kernel: Kernel, shared: Any) -> Any:
     return _CONTEXTS[token]
 
 
+#: Loggers whose per-step warnings (fallback, safe input) are held back inside a campaign: the rows
+#: count those events per run, and a campaign of thousands of runs would print them thousands of times.
+QUIET_LOGGERS = ("rvhmpc.mpc",)
+
+
+@contextlib.contextmanager
+def _quiet_steps() -> Iterator[None]:
+    loggers = [logging.getLogger(n) for n in QUIET_LOGGERS]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        for lg, lev in zip(loggers, levels):
+            lg.setLevel(lev)
+
+
 def _run_one(kernel: Kernel, ctx: Any, task: Task) -> RunRecord:
     t0 = time.perf_counter()
     try:
@@ -188,12 +208,13 @@ def _run_one(kernel: Kernel, ctx: Any, task: Task) -> RunRecord:
 
 def _run_chunk(token: str, kernel: Kernel, shared: Any, tasks: Sequence[Task]) -> list[RunRecord]:
     """Run a chunk of tasks with the worker's cached context (Dask entry point)."""
-    try:
-        ctx = _context(token, kernel, shared)
-    except Exception as exc:  # noqa: BLE001 - a worker that cannot set up fails its tasks, not the campaign
-        msg = f"worker setup failed: {type(exc).__name__}: {exc}"
-        return [RunRecord(t.index, t.seed, False, None, msg) for t in tasks]
-    return [_run_one(kernel, ctx, t) for t in tasks]
+    with _quiet_steps():
+        try:
+            ctx = _context(token, kernel, shared)
+        except Exception as exc:  # noqa: BLE001 - a worker that cannot set up fails its tasks, not the campaign
+            msg = f"worker setup failed: {type(exc).__name__}: {exc}"
+            return [RunRecord(t.index, t.seed, False, None, msg) for t in tasks]
+        return [_run_one(kernel, ctx, t) for t in tasks]
 
 
 _POOL_STATE: dict[str, Any] = {}
@@ -350,8 +371,7 @@ def run_tasks(
         if not tasks:
             return ()
         if scheduler == "processes" and n_workers == 1:
-            ctx = kernel.setup(shared)
-            batches: Iterator[list[RunRecord]] = ([_run_one(kernel, ctx, t)] for t in tasks)
+            batches: Iterator[list[RunRecord]] = (_run_chunk(token, kernel, shared, [t]) for t in tasks)
         elif scheduler == "processes":
             batches = _run_processes(token, kernel, shared, _chunks(tasks, n_workers), n_workers, progress)
         else:
@@ -361,6 +381,7 @@ def run_tasks(
             prog.update(batch)
     finally:
         prog.close()
+        _CONTEXTS.pop(token, None)  # the in-process (workers=1) context is not kept after the campaign
     records.sort(key=lambda r: r.index)
     n_failed = sum(not r.ok for r in records)
     if n_failed:
