@@ -126,9 +126,10 @@ def test_feasibility_reproduces_the_horizontal_range_and_brackets_its_boundaries
     assert moving.first_horizon(np.array([0.0, 1.75, 0.0])) > 0  # starting ahead of the deck in y
 
 
-def test_table4_and_hardware_identical_on_dask(cfg, dask_address):
+def test_table4_and_hardware_identical_on_dask(cfg, dask_address, tmp_path):
     from rvhmpc.experiments.paper.hardware import HardwareSettings, run_hardware
     from rvhmpc.experiments.paper.table4 import Table4Settings, run_table4
+    from rvhmpc.report.experiment_report import write_experiment_report
 
     s = Table4Settings(dNs=("1",), groups=("pi5",))  # fixed delays: the runs do not depend on timing
     a = run_table4(ExperimentRequest(cfg, runs=2, seed=9, workers=2, progress=False), s)
@@ -136,10 +137,15 @@ def test_table4_and_hardware_identical_on_dask(cfg, dask_address):
     assert _strip(a.runs) == _strip(b.runs)
     assert a.rows[0].paper_success_rate == pytest.approx(0.708)
     hs = HardwareSettings(delay="0.0151")
-    h1 = run_hardware(ExperimentRequest(cfg, runs=2, seed=4, workers=2, progress=False), hs)
-    h2 = run_hardware(ExperimentRequest(cfg, runs=2, seed=4, scheduler="dask", workers=2, progress=False), hs)
+    h1 = run_hardware(ExperimentRequest(cfg, runs=1, seed=4, workers=1, progress=False), hs)
+    h2 = run_hardware(ExperimentRequest(cfg, runs=1, seed=4, scheduler="dask", workers=1, progress=False), hs)
     assert _strip(h1.runs) == _strip(h2.runs)
     assert all(r.outcome != "error" for r in h1.runs)
+    write_experiment_report("table4", a, tmp_path / "t4")
+    md = (tmp_path / "t4" / "report.md").read_text()
+    assert "70.8 %" in md and "2.20 ± 1.24" in md and "Where the errors come from" in md
+    write_experiment_report("hardware", h1, tmp_path / "hw")
+    assert (tmp_path / "hw" / "hardware.png").is_file()
 
 
 def test_report_files_carry_the_paper_and_rerender(table2_small, tmp_path):

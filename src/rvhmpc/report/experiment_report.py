@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from rvhmpc.experiments.paper import get_experiment
-from rvhmpc.experiments.paper.common import from_jsonable, to_jsonable
+from rvhmpc.experiments.paper.common import from_jsonable, mean_std, to_jsonable
 
 __all__ = ["load_experiment_result", "write_experiment_report"]
 
@@ -51,6 +51,17 @@ def _header(name: str, result: Any, setup: str) -> str:
         lines.append(f"Seed: `{seed}` (run i of each configuration seeded by `SeedSequence({seed}).spawn(n)[i]`).\n")
     lines.append(f"Wall time: {result.wall_time_s:.1f} s. Environment: {_versions(result.versions)}.\n")
     return "\n".join(lines)
+
+
+def _causes(runs: tuple) -> str:
+    """Counts of the failed tolerance criteria (or outcomes) of the runs that did not land."""
+    counts: dict[str, int] = {}
+    for r in runs:
+        if not r.success:
+            counts[r.reasons or r.outcome] = counts.get(r.reasons or r.outcome, 0) + 1
+    if not counts:
+        return ""
+    return "Failure causes: " + ", ".join(f"{k.replace(';', ' + ')}: {v}" for k, v in sorted(counts.items())) + ".\n"
 
 
 def _fail_note(runs: tuple) -> str:
@@ -122,7 +133,26 @@ def _md_table4(result: Any) -> str:
                        "fallback steps", "tube exits"], rows)
     outcomes = ", ".join(f"{k}: {v}" for k, v in sorted(result.outcomes.items()))
     return (_header("table4", result, setup) + "\n## Table IV\n\n" + table + f"\nOutcomes: {outcomes}.\n"
-            + _fail_note(result.runs) + "\n![Table IV](table4.png)\n")
+            + _causes(result.runs) + _fail_note(result.runs) + _notes_table4(result) + "\n![Table IV](table4.png)\n")
+
+
+def _notes_table4(result: Any) -> str:
+    """Where the touchdown errors come from, per delay model and dN (computed from the runs)."""
+    lines = ["\n## Where the errors come from\n",
+             ("| delay | dN | touchdowns | position error m | failed on position | plan arrival s | touchdown s |"
+             " tube exits / run |"), "|---|---|---|---|---|---|---|---|"]
+    for g in dict.fromkeys(r.group for r in result.runs):
+        for d in dict.fromkeys(r.dN for r in result.runs):
+            sel = [r for r in result.runs if r.group == g and r.dN == d]
+            td = [r for r in sel if math.isfinite(r.position_error)]
+            if not sel:
+                continue
+            pos = sum("position" in r.reasons.split(";") for r in td)
+            arr = mean_std([r.arrival_time for r in td])
+            lines.append(f"| {g} | {d} | {len(td)}/{len(sel)} | {mean_std([r.position_error for r in td]).fmt(3)} | "
+                         f"{pos} | {arr.fmt(2)} | {mean_std([r.landing_time for r in td]).fmt(2)} | "
+                         f"{mean_std([r.tube_exits for r in sel]).fmt(1)} |")
+    return "\n".join(lines) + "\n"
 
 
 def _md_fig3(result: Any) -> str:
@@ -190,7 +220,7 @@ def _md_hardware(result: Any) -> str:
     table = _md_table(["success", "landing s", "accuracy m", "normal speed m/s", "attitude error deg"], rows)
     outcomes = ", ".join(f"{k}: {v}" for k, v in sorted(result.outcomes.items()))
     return (_header("hardware", result, setup) + "\n## Landings\n\n" + table + f"\nOutcomes: {outcomes}.\n"
-            + _fail_note(result.runs) + "\n![landings](hardware.png)\n")
+            + _causes(result.runs) + _fail_note(result.runs) + "\n![landings](hardware.png)\n")
 
 
 # ----------------------------------------------------------------------------- figures
