@@ -51,7 +51,8 @@ def test_table2_trends(table2_small, cfg):
     assert rows["all"].total_cost_k.mean <= rows["1"].total_cost_k.mean * (1 + 1e-9)
     solved = {d: np.mean([r.mean_horizons_solved for r in runs if r.dN == d]) for d in rows}
     assert solved["0"] < solved["1"] < solved["all"]
-    assert rows["all"].solve_ms.mean > 1.5 * rows["0"].solve_ms.mean  # ~30 horizons a step against ~2
+    # ~30 horizons a step against ~2; medians, so a stalled worker on a shared machine cannot flip it
+    assert rows["all"].solve_ms_median > 1.5 * rows["0"].solve_ms_median
 
 
 def test_reused_analytical_landing_matches_fresh_and_run_landing(cfg, tubes):

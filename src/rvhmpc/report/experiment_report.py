@@ -82,10 +82,11 @@ def _md_table2(result: Any) -> str:
              f"W (||w / w_max||_inf <= 1). Solver: `{result.solver}`, this machine (the paper: a Raspberry Pi 5). "
              f"Largest multiple of W for which the tubes exist and the 30 deg deck fits X - E: "
              f"{result.disturbance_scale_limit:.3f}.")
-    rows = [[r.dN, f"{r.arrived}/{r.runs}", r.solve_ms.fmt(3), r.paper_solve_ms.fmt(2), r.landing_time.fmt(2),
+    rows = [[r.dN, f"{r.arrived}/{r.runs}", r.solve_ms.fmt(3), f"{r.solve_ms_median:.3f} / {r.solve_ms_p99:.3f}",
+             r.paper_solve_ms.fmt(2), r.landing_time.fmt(2),
              r.paper_landing_time.fmt(2), r.accuracy.fmt(3), r.paper_accuracy.fmt(2), r.total_cost_k.fmt(2),
              r.paper_total_cost_k.fmt(2)] for r in result.rows]
-    table = _md_table(["dN", "arrived", "solve ms (ours)", "solve ms (paper)", "landing s (ours)",
+    table = _md_table(["dN", "arrived", "solve ms (ours)", "median / p99 ms (ours)", "solve ms (paper)", "landing s (ours)",
                        "landing s (paper)", "accuracy m (ours)", "accuracy m (paper)", "cost x1e3 (ours)",
                        "cost x1e3 (paper)"], rows)
     return (_header("table2", result, setup) + "\n## Table II\n\n" + table + _fail_note(result.runs)
@@ -112,6 +113,11 @@ def _notes_table2(result: Any) -> str:
                        if d in g) for g in by.values() if "1" in g)
         lines.append(f"- dN = 1 and every wider search give the same total cost (to 1e-9) in "
                      f"{same}/{len(by)} paired runs; in the others a wider window changed some chosen horizons.")
+    slow = [r for r in result.runs if math.isfinite(r.solve_ms_max) and r.solve_ms_max > 1000.0]
+    if slow:
+        lines.append(f"- {len(slow)} run(s) had a step slower than 1 s (at most {max(r.solve_ms_max for r in slow):.0f} "
+                     "ms): the worker was stalled on the shared machine (see the load average above); such a step "
+                     "moves the mean and std, not the median and p99.")
     return "\n".join(lines) + "\n"
 
 

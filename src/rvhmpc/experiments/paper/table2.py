@@ -127,6 +127,10 @@ class Table2Row:
     paper_landing_time: PaperMeanStd
     paper_accuracy: PaperMeanStd
     paper_total_cost_k: PaperMeanStd
+    solve_ms_median: float = math.nan
+    """Median step solve time over every step [ms] (robust to a stalled worker, unlike the mean)."""
+    solve_ms_p99: float = math.nan
+    """99th percentile of the step solve time [ms]."""
 
 
 @dataclass(frozen=True)
@@ -190,7 +194,7 @@ def _setup(shared: tuple[Config, Any, Table2Settings]) -> LinearLanding:
     return LinearLanding(cfg, tubes, s.roll_deg, s.pitch_deg, s.t_max)
 
 
-def _run(sim: LinearLanding, task: Task) -> Table2Run:
+def _run(sim: LinearLanding, task: Task) -> tuple[Table2Run, tuple[float, ...]]:
     p: Table2Params = task.params
     res = sim.run(parse_dN(p.dN), np.array(p.offset), task.rng())
     st = np.asarray(res.solve_times) * 1e3
@@ -204,7 +208,7 @@ def _run(sim: LinearLanding, task: Task) -> Table2Run:
         solve_ms_mean=float(st.mean()) if st.size else math.nan,
         solve_ms_std=float(st.std()) if st.size else math.nan,
         solve_ms_max=float(st.max()) if st.size else math.nan,
-    )
+    ), tuple(float(v) for v in st)
 
 
 KERNEL = Kernel(setup=_setup, run=_run)
@@ -228,10 +232,12 @@ def pooled_solve_ms(runs: list[Table2Run]) -> MeanStd:
     return MeanStd(mean, math.sqrt(max(second - mean**2, 0.0)), n)
 
 
-def summarize(runs: tuple[Table2Run, ...], dNs: tuple[str, ...]) -> tuple[Table2Row, ...]:
-    """The Table II rows of ``runs``."""
+def summarize(runs: tuple[Table2Run, ...], dNs: tuple[str, ...],
+              step_ms: dict[str, list[float]] | None = None) -> tuple[Table2Row, ...]:
+    """The Table II rows of ``runs``; ``step_ms`` (every step's solve time per dN) adds the percentiles."""
     rows = []
     for d in dNs:
+        steps = np.asarray((step_ms or {}).get(d, []), float)
         sel = [r for r in runs if r.dN == d]
         arrived = [r for r in sel if math.isfinite(r.landing_time)]
         paper = PAPER_TABLE2.get(d, (PaperMeanStd(None, None),) * 4)
@@ -243,6 +249,8 @@ def summarize(runs: tuple[Table2Run, ...], dNs: tuple[str, ...]) -> tuple[Table2
             total_cost_k=mean_std([r.total_cost / 1e3 for r in arrived]),
             paper_solve_ms=paper[0], paper_landing_time=paper[1], paper_accuracy=paper[2],
             paper_total_cost_k=paper[3],
+            solve_ms_median=float(np.median(steps)) if steps.size else math.nan,
+            solve_ms_p99=float(np.percentile(steps, 99)) if steps.size else math.nan,
         ))
     return tuple(rows)
 
@@ -262,11 +270,15 @@ def run_table2(req: ExperimentRequest, settings: Table2Settings | None = None) -
     tasks = make_tasks(params, seeds * len(s.dNs))
     recs = run_tasks(KERNEL, tasks, (cfg, tubes, s), scheduler=req.scheduler, workers=req.workers,
                      progress=req.progress, label="table2")
-    runs = tuple(r.row if r.ok else _error_run(t, r) for t, r in zip(tasks, recs))
+    runs = tuple(r.row[0] if r.ok else _error_run(t, r) for t, r in zip(tasks, recs))
+    step_ms: dict[str, list[float]] = {}
+    for t, r in zip(tasks, recs):
+        if r.ok:
+            step_ms.setdefault(t.params.dN, []).extend(r.row[1])
     r, p = math.radians(s.roll_deg), math.radians(s.pitch_deg)
     tilt_ref = (math.tan(p), math.tan(r) / math.cos(p))  # n_x / n_z, -n_y / n_z of the deck normal
     return Table2Result(
-        settings=s, seed=req.seed, rows=summarize(runs, s.dNs), runs=runs,
+        settings=s, seed=req.seed, rows=summarize(runs, s.dNs, step_ms), runs=runs,
         disturbance_scale_limit=disturbance_scale_limit(tubes, tilt_ref), solver=cfg.mpc.solver,
         wall_time_s=time.perf_counter() - t0, versions=software_versions(), dt=cfg.mpc.dt,
     )
