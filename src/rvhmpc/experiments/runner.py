@@ -260,8 +260,10 @@ class _Progress:
                      now - self.t0)
 
     def close(self) -> None:
-        if self.bar is not None:
+        if self.bar is not None:  # the bar is erased; one summary line stays
             self.bar.close()
+            log.info("%s: %d/%d runs (%d failed), %.0f s", self.label, self.done, self.total, self.failed,
+                     time.perf_counter() - self.t0)
 
 
 def _chunks(tasks: Sequence[Task], workers: int) -> list[list[Task]]:
