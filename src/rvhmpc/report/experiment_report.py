@@ -139,7 +139,26 @@ def _md_table4(result: Any) -> str:
                        "fallback steps", "tube exits"], rows)
     outcomes = ", ".join(f"{k}: {v}" for k, v in sorted(result.outcomes.items()))
     return (_header("table4", result, setup) + "\n## Table IV\n\n" + table + f"\nOutcomes: {outcomes}.\n"
-            + _causes(result.runs) + _fail_note(result.runs) + _notes_table4(result) + "\n![Table IV](table4.png)\n")
+            + _causes(result.runs) + _fail_note(result.runs) + _notes_table4(result) + "\n![Table IV](table4.png)\n"
+            + _md_traces(result))
+
+
+def _md_traces(result: Any) -> str:
+    if not result.traces:
+        return ""
+    intro = ("The position part of the tube offset x(k) - z_k(0), which the initial constraint x(k) in "
+             "z_k(0) + E (eq. 7b) allows up to E's half-width; compare the offset left at the plan's arrival "
+             "with the touchdown error.\n")
+    lines = ["\n## Traced landings (first start, no delay)\n", intro]
+    for tr in result.traces:
+        ox = np.abs(np.asarray(tr.offset_x, float))
+        at_edge = int(np.sum(ox >= 0.99 * tr.tube_halfwidth_x))
+        arrival = next((k for k, n in enumerate(tr.N) if n == 1), None)
+        left = f"{ox[arrival]:.3f} m" if arrival is not None else "never arrived"
+        lines.append(f"- dN = {tr.dN}: {tr.outcome}, position error {tr.position_error:.3f} m; |x - z0| on x at E's "
+                     f"half-width ({tr.tube_halfwidth_x:.3f} m) in {at_edge}/{len(ox)} steps; at the plan's arrival "
+                     f"{left}; {sum(tr.exits)} steps left the predicted tube.")
+    return "\n".join(lines) + "\n\n![traces](table4_traces.png)\n"
 
 
 def _notes_table4(result: Any) -> str:
@@ -286,6 +305,29 @@ def _fig_table4(result: Any, path: Path) -> None:
     plt.close(fig)
 
 
+def _fig_traces(result: Any, path: Path) -> None:
+    plt = _plt()
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for i, tr in enumerate(result.traces):
+        c = f"C{i}"
+        ax1.plot(tr.t, tr.offset_x, "-", color=c, label=f"dN = {tr.dN}: x axis")
+        ax1.plot(tr.t, tr.offset_y, "--", color=c, label=f"dN = {tr.dN}: y axis")
+        ax2.step(tr.t, tr.N, where="post", color=c, label=f"dN = {tr.dN}")
+    if result.traces:
+        h = result.traces[0].tube_halfwidth_x
+        for v in (h, -h):
+            ax1.axhline(v, color="k", lw=0.8, ls=":")
+    ax1.set_ylabel(r"$x(k) - z_k(0)$, position [m]")
+    ax1.legend(fontsize=7, ncol=2)
+    ax1.set_title("Tube offset chosen by the optimiser (dotted: E's half-width)")
+    ax2.set_ylabel("chosen N")
+    ax2.set_xlabel("t [s]")
+    ax2.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def _fig_fig3(result: Any, path: Path) -> None:
     plt = _plt()
     gammas = [r.gamma for r in result.runs]
@@ -390,6 +432,9 @@ def write_experiment_report(name: str, result: Any, out: str | Path, *, write_da
     if name in _RENDER:
         md, fig, png = _RENDER[name]
         fig(result, out / png)
+        if getattr(result, "traces", ()):
+            _fig_traces(result, out / f"{name}_traces.png")
+            files.append(out / f"{name}_traces.png")
         (out / "report.md").write_text(md(result))
         files += [out / png, out / "report.md"]
     else:  # a registered experiment without a renderer: its fields as JSON in a code block

@@ -23,7 +23,17 @@ from rvhmpc.experiments.runner import Kernel, RunRecord, Task
 from rvhmpc.sets import Polytope
 from rvhmpc.tube.design import AxisTube
 
-__all__ = ["KERNEL", "LandingParams", "LandingRun", "error_run", "initial_tube", "rows_of", "tube_exits"]
+__all__ = [
+    "KERNEL",
+    "LandingParams",
+    "LandingRun",
+    "LandingTrace",
+    "error_run",
+    "initial_tube",
+    "rows_of",
+    "trace_landing",
+    "tube_exits",
+]
 
 
 @dataclass(frozen=True)
@@ -87,18 +97,7 @@ class LandingRun:
 
 def tube_exits(result: LandingResult, tubes: Mapping[str, AxisTube], tol: float = 1e-9) -> int:
     """Steps k whose next axis state x(k+1) lies outside z_k(1) + E on some axis (Prop. 1's premise)."""
-    n = 0
-    steps = result.steps
-    for prev, nxt in itertools.pairwise(steps):
-        out = False
-        for a, t in tubes.items():
-            z = prev.z.get(a)
-            if z is None or len(z) < 2:
-                continue
-            e = np.asarray(nxt.x[a]) - np.asarray(z[1])
-            out |= bool(np.any(t.E.A @ e > t.E.b + tol))
-        n += out
-    return n
+    return sum(_exits(result, tubes, tol))
 
 
 def initial_tube(tubes: Mapping[str, AxisTube], scale: float) -> dict[str, AxisTube]:
@@ -113,6 +112,81 @@ def initial_tube(tubes: Mapping[str, AxisTube], scale: float) -> dict[str, AxisT
     if not 0.0 < scale <= 1.0:
         raise ValueError(f"initial_tube_scale: must be in (0, 1], got {scale}")
     return {a: dataclasses.replace(t, E=Polytope(t.E.A, scale * np.asarray(t.E.b))) for a, t in tubes.items()}
+
+
+@dataclass(frozen=True)
+class LandingTrace:
+    """Where a landing's touchdown error comes from: the tube offset x(k) - z_k(0) step by step.
+
+    Attributes
+    ----------
+    dN : str
+    seed : int
+    outcome : str
+    position_error : float  [m]
+        At touchdown (nan without one).
+    t : tuple of float  [s]
+    N : tuple of int
+        Chosen horizon per step (0: no feasible horizon).
+    offset_x, offset_y : tuple of float  [m]
+        Position component of x(k) - z_k(0) on the x and y axes (nan when no plan); the initial
+        constraint x(k) in z_k(0) + E (eq. 7b) bounds it by E's half-width.
+    tube_halfwidth_x, tube_halfwidth_y : float  [m]
+        E's position half-widths.
+    exits : tuple of bool
+        The next state left the predicted tube z_k(1) + E (a disturbance outside W).
+    """
+
+    dN: str
+    seed: int
+    outcome: str
+    position_error: float
+    t: tuple[float, ...]
+    N: tuple[int, ...]
+    offset_x: tuple[float, ...]
+    offset_y: tuple[float, ...]
+    tube_halfwidth_x: float
+    tube_halfwidth_y: float
+    exits: tuple[bool, ...]
+
+
+def _exits(result: LandingResult, tubes: Mapping[str, AxisTube], tol: float = 1e-9) -> list[bool]:
+    out = []
+    for prev, nxt in itertools.pairwise(result.steps):
+        bad = False
+        for a, t in tubes.items():
+            z = prev.z.get(a)
+            if z is not None and len(z) >= 2:
+                bad |= bool(np.any(t.E.A @ (np.asarray(nxt.x[a]) - np.asarray(z[1])) > t.E.b + tol))
+        out.append(bad)
+    return [*out, False]
+
+
+def trace_landing(cfg: Config, tubes: Mapping[str, AxisTube], dN: str, offset: tuple[float, float, float],
+                  seed: int, delay: str = "none", initial_tube_scale: float = 1.0) -> LandingTrace:
+    """One RotorPy landing with its tube offsets (:class:`LandingTrace`), for the Table IV report.
+
+    The landing runs with :func:`initial_tube` of ``initial_tube_scale``; offsets, half-widths and tube
+    exits are measured against the full tubes.
+    """
+    run = dataclasses.replace(
+        cfg, mpc=dataclasses.replace(cfg.mpc, dN=parse_dN(dN)),
+        scenario=dataclasses.replace(cfg.scenario, plant="rotorpy", delay=delay, seed=seed % 2**32),
+    )
+    res = run_landing(run, initial_tube(tubes, initial_tube_scale), initial_offset=np.array(offset))
+
+    def off(s, a: str) -> float:
+        z = s.z.get(a)
+        return float(s.x[a][0] - z[0][0]) if z is not None else math.nan
+
+    td = res.touchdown
+    return LandingTrace(
+        dN=dN, seed=seed, outcome=res.outcome.value, position_error=td.position_error if td else math.nan,
+        t=tuple(float(s.t) for s in res.steps), N=tuple(int(s.N) for s in res.steps),
+        offset_x=tuple(off(s, "x") for s in res.steps), offset_y=tuple(off(s, "y") for s in res.steps),
+        tube_halfwidth_x=float(tubes["x"].E_bounds()[1][0]), tube_halfwidth_y=float(tubes["y"].E_bounds()[1][0]),
+        exits=tuple(_exits(res, tubes)),
+    )
 
 
 def _setup(shared: tuple[Config, Mapping[str, AxisTube], float]) -> tuple[Config, Mapping[str, AxisTube], dict]:

@@ -33,7 +33,14 @@ from rvhmpc.experiments.paper.common import (
     parse_dN,
     software_versions,
 )
-from rvhmpc.experiments.paper.rotorpy_runs import KERNEL, LandingParams, LandingRun, rows_of
+from rvhmpc.experiments.paper.rotorpy_runs import (
+    KERNEL,
+    LandingParams,
+    LandingRun,
+    LandingTrace,
+    rows_of,
+    trace_landing,
+)
 from rvhmpc.experiments.paper.table2 import PAPER_TABLE2
 from rvhmpc.experiments.runner import make_tasks, run_tasks, spawn_seeds
 from rvhmpc.tube import cached_tubes
@@ -63,6 +70,8 @@ class Table4Settings:
     """Delay models: "measured", "pi5" (module docstring) or "none"."""
     initial_tube_scale: float = 1.0
     """Diagnostic: the initial constraint uses this multiple of E (:func:`rotorpy_runs.initial_tube`)."""
+    trace_dNs: tuple[str, ...] = ("0", "1")
+    """dN values of the traced landings (first start, no delay) shown in the report; () for none."""
 
 
 @dataclass(frozen=True)
@@ -95,6 +104,8 @@ class Table4Result:
     outcomes: dict[str, int]
     wall_time_s: float
     versions: dict[str, str]
+    traces: tuple[LandingTrace, ...] = ()
+    """Traced landings (``settings.trace_dNs``): the tube offset x - z0 step by step."""
 
 
 def table_iii_start(seed: int) -> tuple[float, float, float]:
@@ -158,8 +169,10 @@ def run_table4(req: ExperimentRequest, settings: Table4Settings | None = None) -
     outcomes: dict[str, int] = {}
     for r in runs:
         outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1
+    traces = tuple(trace_landing(cfg, tubes, d, starts[0], seeds[0], initial_tube_scale=s.initial_tube_scale)
+                   for d in s.trace_dNs)
     return Table4Result(settings=s, seed=req.seed, rows=summarize(runs, s), runs=runs, outcomes=outcomes,
-                        wall_time_s=time.perf_counter() - t0, versions=software_versions())
+                        wall_time_s=time.perf_counter() - t0, versions=software_versions(), traces=traces)
 
 
 EXPERIMENT = Experiment(
