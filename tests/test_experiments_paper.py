@@ -132,10 +132,16 @@ def test_table4_and_hardware_identical_on_dask(cfg, dask_address, tmp_path):
     from rvhmpc.experiments.paper.table4 import Table4Settings, run_table4
     from rvhmpc.report.experiment_report import write_experiment_report
 
-    s = Table4Settings(dNs=("1",), groups=("pi5",))  # fixed delays: the runs do not depend on timing
+    s = Table4Settings(dNs=("1",), groups=("pi5",), trace_dNs=("0",))  # fixed delays: runs do not depend on timing
     a = run_table4(ExperimentRequest(cfg, runs=2, seed=9, workers=2, progress=False), s)
-    b = run_table4(ExperimentRequest(cfg, runs=2, seed=9, scheduler=dask_address, progress=False), s)
+    b = run_table4(ExperimentRequest(cfg, runs=2, seed=9, scheduler=dask_address, progress=False),
+                   dataclasses.replace(s, trace_dNs=()))
     assert _strip(a.runs) == _strip(b.runs)
+    (tr,) = a.traces
+    offsets = np.abs(np.array([tr.offset_x, tr.offset_y], float))
+    assert len(tr.t) == len(tr.N) == offsets.shape[1]
+    # eq. (7b): x(k) in z_k(0) + E, so the offset never exceeds E's half-width (the box of E bounds it)
+    assert np.nanmax(offsets[0]) <= tr.tube_halfwidth_x + 1e-6 and np.nanmax(offsets[1]) <= tr.tube_halfwidth_y + 1e-6
     assert a.rows[0].paper_success_rate == pytest.approx(0.708)
     hs = HardwareSettings(delay="0.0151")
     h1 = run_hardware(ExperimentRequest(cfg, runs=1, seed=4, workers=1, progress=False), hs)
@@ -145,6 +151,7 @@ def test_table4_and_hardware_identical_on_dask(cfg, dask_address, tmp_path):
     write_experiment_report("table4", a, tmp_path / "t4")
     md = (tmp_path / "t4" / "report.md").read_text()
     assert "70.8 %" in md and "2.20 ± 1.24" in md and "Where the errors come from" in md
+    assert "Traced landings" in md and (tmp_path / "t4" / "table4_traces.png").is_file()
     write_experiment_report("hardware", h1, tmp_path / "hw")
     assert (tmp_path / "hw" / "hardware.png").is_file()
 
