@@ -4,6 +4,7 @@
 ``rvhmpc tube``      design the three certified tubes and write them to a JSON file
 ``rvhmpc example``   the paper's double-integrator example (Fig. 2 and Fig. 3)
 ``rvhmpc bench``     solver benchmark on a replayed landing
+``rvhmpc experiment`` the paper's experiments (Tables II and IV, Fig. 3, Sec. V-B, the hardware case, the envelope)
 ``rvhmpc config``    print the default configuration, or a resolved one
 
 Exit codes: 0 success (``land``: landed), 1 landing failed, 2 bad input (one line naming the option or
@@ -153,6 +154,59 @@ def _cmd_land(args: argparse.Namespace) -> int:
     return EXIT_OK if result.success else EXIT_FAILED
 
 
+# ------------------------------------------------------------------------------------------ experiment
+def _add_experiment(sub) -> None:
+    from rvhmpc.experiments.paper import experiment_names
+
+    p = sub.add_parser("experiment", help="run one of the paper's experiments and write its report")
+    p.add_argument("name", choices=experiment_names(), help="which experiment")
+    p.add_argument("--runs", type=int, help="runs per configuration (default: the experiment's, e.g. 1000)")
+    p.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
+    p.add_argument("--workers", type=int, help="worker processes (default: the machine's cores)")
+    p.add_argument("--scheduler", default="processes",
+                   help="'processes' (local pool, default), 'dask' (LocalCluster) or a Dask address tcp://HOST:PORT")
+    p.add_argument("--config", help="TOML config file (default: the packaged one)")
+    p.add_argument("--out", help="report directory (default: out/experiment-NAME)")
+    p.add_argument("--json", help="also write the result (every run) to this JSON file")
+    p.add_argument("--report-only", metavar="DIR", help="re-render the report of DIR from its results.json")
+    p.set_defaults(func=_cmd_experiment)
+
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    import shutil
+    from pathlib import Path
+
+    from rvhmpc.config import load_config
+    from rvhmpc.experiments.paper import ExperimentRequest, get_experiment
+    from rvhmpc.experiments.runner import parse_scheduler
+    from rvhmpc.report.experiment_report import load_experiment_result, write_experiment_report
+
+    if args.report_only:
+        name, result = load_experiment_result(args.report_only)
+        if name != args.name:
+            raise UsageError(f"--report-only: {args.report_only} holds experiment {name!r}, not {args.name!r}")
+        out = Path(args.out or args.report_only)
+        files = write_experiment_report(name, result, out, write_data=out != Path(args.report_only))
+        log.info("report re-rendered: %s", ", ".join(str(f) for f in files))
+        return 0
+    if args.runs is not None and args.runs < 1:
+        raise UsageError(f"--runs: must be >= 1, got {args.runs}")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers: must be >= 1, got {args.workers}")
+    if args.seed < 0:
+        raise UsageError(f"--seed: must be >= 0, got {args.seed}")
+    exp = get_experiment(args.name)
+    req = ExperimentRequest(load_config(args.config), args.runs, args.seed, parse_scheduler(args.scheduler),
+                            args.workers, progress=True)
+    result = exp.run(req)
+    out = Path(args.out or f"out/experiment-{args.name}")
+    files = write_experiment_report(args.name, result, out)
+    if args.json:
+        shutil.copyfile(out / "results.json", args.json)
+    log.info("%s: report written to %s (%s)", args.name, out, ", ".join(f.name for f in files))
+    return 0
+
+
 # ------------------------------------------------------------------------------------------ tube
 def _add_tube(sub) -> None:
     p = sub.add_parser("tube", help="design the certified RPI tubes and write them to JSON", epilog=EPILOG)
@@ -260,6 +314,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_tube(sub)
     _add_example(sub)
     _add_bench(sub)
+    _add_experiment(sub)
     _add_config(sub)
     return parser
 
