@@ -49,8 +49,10 @@ def main() -> None:
             td = res.touchdown
             err = "-" if td is None else f"{td.position_error:.3f}"
             st = ", ".join(f"{k} {v}" for k, v in sorted(chk.statuses.items()))
-            rows.append(f"| {name} | {plant} | {res.outcome.value} | {err} | {chk.commands} | "
-                        f"{'yes' if chk.ok else 'NO'} | {st} |")
+            rows.append(
+                f"| {name} | {plant} | {res.outcome.value} | {err} | {chk.commands} | "
+                f"{'yes' if chk.ok else 'NO'} | {st} |"
+            )
             print(rows[-1], flush=True)
     head = [
         "# Fault injection: outcomes",

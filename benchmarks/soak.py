@@ -43,8 +43,10 @@ def main() -> None:
     n_ref = cfg.mpc.N_max + 1
 
     def new_target() -> dict[str, np.ndarray]:
-        t = {a: np.array([x[a][0] + rng.uniform(-1.5, 1.5), rng.uniform(-0.5, 0.5), rng.uniform(-0.2, 0.2)])
-             for a in ("x", "y")}
+        t = {
+            a: np.array([x[a][0] + rng.uniform(-1.5, 1.5), rng.uniform(-0.5, 0.5), rng.uniform(-0.2, 0.2)])
+            for a in ("x", "y")
+        }
         t["z"] = np.array([x["z"][0] + rng.uniform(-1.0, 1.0), rng.uniform(-0.5, 0.0)])
         return {a: np.tile(v, (n_ref, 1)) for a, v in t.items()}
 
@@ -74,9 +76,14 @@ def main() -> None:
     growth = (end - (base or end)) / 1e6
     ms = times * 1e3
     print(f"soak: {args.steps} steps ({args.warmup} warm-up), seed {args.seed}")
-    print(f"  memory after warm-up {base / 1e6:.2f} MB, at the end {end / 1e6:.2f} MB: growth {growth:+.3f} MB "
-          f"(target within 1 MB): {'OK' if abs(growth) <= 1.0 else 'MISSED'}; peak {peak / 1e6:.2f} MB")
-    print(f"  step time median {np.median(ms):.3f} ms, p99 {np.percentile(ms, 99):.3f} ms, max {ms.max():.3f} ms")
+    print(
+        f"  memory after warm-up {base / 1e6:.2f} MB, at the end {end / 1e6:.2f} MB: growth {growth:+.3f} MB "
+        f"(target within 1 MB): {'OK' if abs(growth) <= 1.0 else 'MISSED'}; peak {peak / 1e6:.2f} MB"
+    )
+    print(
+        f"  step time median {np.median(ms):.3f} ms, p99 {np.percentile(ms, 99):.3f} ms, "
+        f"max {ms.max():.3f} ms"
+    )
     print(f"  statuses: {statuses}")
 
 

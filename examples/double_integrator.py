@@ -20,7 +20,7 @@ def main(out: Path) -> int:
         logging.info("%-14s reached=%s infeasible_at=%s", name, run.reached, run.infeasible_at)
     write_example_report(ex, runs, {g: di.cost_map(g) for g in (0.05, 0.5, 5.0)}, out)
     logging.info("figures in %s", out)
-    # Fig. 2's claim: robust VH-MPC reaches the target; VH-MPC loses feasibility; nominal MPC does not reach it
+    # Fig. 2's claim: robust VH-MPC reaches the target, VH-MPC loses feasibility, nominal MPC misses it
     rob, plain, nominal = runs["robust VH-MPC"], runs["VH-MPC"], runs["nominal MPC"]
     ok = rob.reached and rob.infeasible_at is None and plain.infeasible_at is not None and not nominal.reached
     return 0 if ok else 1

@@ -60,7 +60,10 @@ def test_dn_all_and_deadline_none():
     data["mpc"]["deadline_ms"] = 2.5
     cfg = parse_config(data)
     assert cfg.mpc.dN is None and cfg.mpc.deadline_ms == 2.5
-    assert _default_data()["mpc"]["deadline_ms"] == "none" and parse_config(_default_data()).mpc.deadline_ms is None
+    assert (
+        _default_data()["mpc"]["deadline_ms"] == "none"
+        and parse_config(_default_data()).mpc.deadline_ms is None
+    )
 
 
 def test_bad_axis_fields_are_named():
@@ -133,8 +136,11 @@ NEW_FIELDS = [
 ]
 
 
-@pytest.mark.parametrize("section, key, valid, valid2, invalid", NEW_FIELDS,
-                         ids=[f"{s}.{k}-{i}" for i, (s, k, *_ ) in enumerate(NEW_FIELDS)])
+@pytest.mark.parametrize(
+    "section, key, valid, valid2, invalid",
+    NEW_FIELDS,
+    ids=[f"{s}.{k}-{i}" for i, (s, k, *_) in enumerate(NEW_FIELDS)],
+)
 def test_envelope_fields_load_and_refuse(section, key, valid, valid2, invalid):
     for good in (valid, valid2):
         if good is None:
@@ -142,8 +148,9 @@ def test_envelope_fields_load_and_refuse(section, key, valid, valid2, invalid):
         data = _default_data()
         data[section][key] = good
         got = getattr(parse_config(data), section)
-        assert getattr(got, key) == (None if good in ("auto", "random") else (tuple(good) if isinstance(good, list)
-                                                                             else good))
+        assert getattr(got, key) == (
+            None if good in ("auto", "random") else (tuple(good) if isinstance(good, list) else good)
+        )
     data = _default_data()
     data[section][key] = invalid
     with pytest.raises(ConfigError, match=rf"{section}\.{key}"):
@@ -179,7 +186,9 @@ def test_every_dataclass_field_is_in_the_default_toml_and_has_no_code_default():
     data = _default_data()
     for name, cls in SECTIONS.items():
         for f in fields(cls):
-            assert f.default is MISSING and f.default_factory is MISSING, f"{name}.{f.name} has a code default"
+            assert f.default is MISSING and f.default_factory is MISSING, (
+                f"{name}.{f.name} has a code default"
+            )
             assert f.name in data[name], f"{name}.{f.name} is missing from default.toml"
     for f in fields(AxisConfig):
         assert f.default is MISSING

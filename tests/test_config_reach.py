@@ -26,7 +26,9 @@ from rvhmpc.tube.design import design_axis_tube
 pytest.importorskip("rotorpy")
 
 #: A short run: 0.2 s hold, then 0.4 s of landing from 1 m beside and 1.2 m above the deck.
-SHORT = {"scenario": {"hover_time": 0.2, "observe_time": 1.0, "t_max": 0.4, "initial_offset": (1.0, -0.5, 1.2)}}
+SHORT = {
+    "scenario": {"hover_time": 0.2, "observe_time": 1.0, "t_max": 0.4, "initial_offset": (1.0, -0.5, 1.2)}
+}
 
 # field -> (probe, perturbed value, context overrides). Probes: "run" (closed loop), "tube" (design of the
 # axis), "ekf" (the deck EKF on measured deck poses), "score" (the touchdown scoring of a landing).
@@ -81,7 +83,11 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     "control.delay_compensation": ("run", 0.06, {"scenario": {"delay": "0.06"}}),
     "control.hold_kp": ("run", 6.0, {"scenario": {"hover_time": 0.5}, "wind": {"mean": (2.0, 0.0, 0.0)}}),
     "control.hold_kd": ("run", 6.0, {"scenario": {"hover_time": 0.5}, "wind": {"mean": (2.0, 0.0, 0.0)}}),
-    "control.hold_tilt_tau": ("run", 0.5, {"scenario": {"hover_time": 0.5}, "wind": {"mean": (2.0, 0.0, 0.0)}}),
+    "control.hold_tilt_tau": (
+        "run",
+        0.5,
+        {"scenario": {"hover_time": 0.5}, "wind": {"mean": (2.0, 0.0, 0.0)}},
+    ),
     # [mission]
     "mission.approach_height": ("run", 0.5, {"scenario": {"initial_offset": (4.0, 0.0, 2.0)}}),
     "mission.approach_speed": ("run", 0.5, {"scenario": {"initial_offset": (4.0, 0.0, 2.0)}}),
@@ -173,8 +179,12 @@ def _all_fields() -> list[str]:
 
 def _run_fingerprint(cfg) -> np.ndarray:
     res = run_landing(cfg)
-    parts = [res.trajectory.ravel(), np.ravel([r.u for r in res.records]), np.ravel([r.thrust for r in res.records]),
-             np.ravel([r.body_rates for r in res.records])]
+    parts = [
+        res.trajectory.ravel(),
+        np.ravel([r.u for r in res.records]),
+        np.ravel([r.thrust for r in res.records]),
+        np.ravel([r.body_rates for r in res.records]),
+    ]
     return np.concatenate([np.asarray(p, float).ravel() for p in parts] + [[float(len(res.records))]])
 
 
@@ -202,7 +212,12 @@ def _tube_fingerprint(cfg) -> np.ndarray:
 def _score(cfg) -> tuple:
     res = run_landing(_apply(cfg, {"scenario": {"t_max": 4.0}}))
     td = res.touchdown
-    return (res.outcome.value, tuple(res.reasons), None if td is None else round(td.time, 9), len(res.records))
+    return (
+        res.outcome.value,
+        tuple(res.reasons),
+        None if td is None else round(td.time, 9),
+        len(res.records),
+    )
 
 
 @pytest.fixture(scope="module")
@@ -219,13 +234,24 @@ def test_every_field_has_a_probe():
 @pytest.mark.parametrize("axis_field", ["Q", "R", "x_max", "u_max", "w_max"])
 def test_axis_fields_reach_the_tube(base, axis_field):
     ax = base.axes["x"]
-    changed = {"Q": (4.0, 2.0, 0.8), "R": (3.0,), "x_max": (math.inf, 3.0, 0.6), "u_max": (3.0,),
-               "w_max": (0.0, 0.0, 0.05)}[axis_field]
-    cfg2 = dataclasses.replace(base, axes={**base.axes, "x": dataclasses.replace(ax, **{axis_field: changed})})
+    changed = {
+        "Q": (4.0, 2.0, 0.8),
+        "R": (3.0,),
+        "x_max": (math.inf, 3.0, 0.6),
+        "u_max": (3.0,),
+        "w_max": (0.0, 0.0, 0.05),
+    }[axis_field]
+    cfg2 = dataclasses.replace(
+        base, axes={**base.axes, "x": dataclasses.replace(ax, **{axis_field: changed})}
+    )
     t1 = design_axis_tube("x", base.axes["x"], base.mpc, base.tube)
     t2 = design_axis_tube("x", cfg2.axes["x"], cfg2.mpc, cfg2.tube)
-    same = (np.allclose(t1.K, t2.K) and np.allclose(t1.E.b, t2.E.b) and np.allclose(t1.z_hi, t2.z_hi)
-            and np.allclose(t1.v_hi, t2.v_hi))
+    same = (
+        np.allclose(t1.K, t2.K)
+        and np.allclose(t1.E.b, t2.E.b)
+        and np.allclose(t1.z_hi, t2.z_hi)
+        and np.allclose(t1.v_hi, t2.v_hi)
+    )
     assert not same, f"axes.x.{axis_field} changed nothing in the tube"
 
 
@@ -239,12 +265,18 @@ def test_field_reaches_its_component(base, name):
     cfg2 = _with(cfg, name, value)
     if probe == "run":
         a, b = _run_fingerprint(cfg), _run_fingerprint(cfg2)
-        assert a.shape != b.shape or not np.allclose(a, b, rtol=0, atol=1e-12), f"{name} changed nothing in the run"
+        assert a.shape != b.shape or not np.allclose(a, b, rtol=0, atol=1e-12), (
+            f"{name} changed nothing in the run"
+        )
     elif probe == "ekf":
-        assert not np.allclose(_ekf_fingerprint(cfg), _ekf_fingerprint(cfg2), atol=1e-12), f"{name}: EKF unchanged"
+        assert not np.allclose(_ekf_fingerprint(cfg), _ekf_fingerprint(cfg2), atol=1e-12), (
+            f"{name}: EKF unchanged"
+        )
     elif probe == "tube":
         a, b = _tube_fingerprint(cfg), _tube_fingerprint(cfg2)
-        assert a.shape != b.shape or not np.allclose(a, b, rtol=0, atol=1e-15), f"{name} changed nothing in the tube"
+        assert a.shape != b.shape or not np.allclose(a, b, rtol=0, atol=1e-15), (
+            f"{name} changed nothing in the tube"
+        )
     elif probe == "score":
         assert _score(cfg) != _score(cfg2), f"{name} changed nothing in the scoring"
     elif probe == "solver":
@@ -258,5 +290,8 @@ def test_field_reaches_its_component(base, name):
 
 def _solver_signature(pilot) -> tuple:
     mpc = pilot.controller.mpc
-    return (tuple(type(s).__name__ for s in getattr(mpc, "solvers", {}).values()), getattr(mpc, "deadline_ms", None),
-            getattr(mpc, "solver_kind", None))
+    return (
+        tuple(type(s).__name__ for s in getattr(mpc, "solvers", {}).values()),
+        getattr(mpc, "deadline_ms", None),
+        getattr(mpc, "solver_kind", None),
+    )

@@ -51,8 +51,21 @@ def _tube():
     E = design_rpi_set(Ad + Bd @ K, W, cfg.tube, name="estimator test").E
     x_max, u_max = np.array([math.inf, 4.0, 0.7]), np.array([3.8])
     z_lo, z_hi, v_lo, v_hi = tighten(E, K, x_max, u_max, "x")
-    qp = AxisQP("x", Ad, Bd, K, E.A, E.b, z_lo, z_hi, v_lo, v_hi, np.diag(cfg.axes["x"].Q),
-                np.diag(cfg.axes["x"].R), 30)
+    qp = AxisQP(
+        "x",
+        Ad,
+        Bd,
+        K,
+        E.A,
+        E.b,
+        z_lo,
+        z_hi,
+        v_lo,
+        v_hi,
+        np.diag(cfg.axes["x"].Q),
+        np.diag(cfg.axes["x"].R),
+        30,
+    )
     return Ad, Bd, Gd, E, qp, u_max
 
 
@@ -86,12 +99,16 @@ def test_proposition_1_holds_with_the_estimator(seed):
             checked += 1
         first = k == 0 or ctl.N_prev == 1
         if first:  # a new target (a new landing) when the plan arrives: p within 1 m, moving, tilted
-            ref_target = np.array([x_hat[0] + rng.uniform(-1.0, 1.0), rng.uniform(-0.5, 0.5), rng.uniform(-0.2, 0.2)])
+            ref_target = np.array(
+                [x_hat[0] + rng.uniform(-1.0, 1.0), rng.uniform(-0.5, 0.5), rng.uniform(-0.2, 0.2)]
+            )
             ctl.reset()
             refs += 1
         res = ctl.step(x_hat, np.tile(ref_target, (31, 1)))
         if not first:
-            assert res.status is StepStatus.OPTIMAL and res.guarantee, f"step {k}: {res.status} (N*-1 infeasible)"
+            assert res.status is StepStatus.OPTIMAL and res.guarantee, (
+                f"step {k}: {res.status} (N*-1 infeasible)"
+            )
         assert res.status is not StepStatus.SAFE_INPUT, f"step {k}: no feasible horizon at all"
         prev_plan = res.z["x"][1]
         u_held = float(res.u["x"][0])
@@ -117,7 +134,9 @@ def test_estimator_converges_on_a_wind_step(cfg):
     plant = LinearPlant.from_config(cfg, disturbance=dist, initial_state=VehicleState.hover([0, 0, 2.0]))
     tau = cfg.control.disturbance_observer_tau
     # the linear plant has no drag: the estimator knows none (the drag feed-forward is a RotorPy matter)
-    est = DisturbanceEstimator(DT, tau, np.zeros(3), cfg.control.disturbance_max, cfg.control.disturbance_rate_max)
+    est = DisturbanceEstimator(
+        DT, tau, np.zeros(3), cfg.control.disturbance_max, cfg.control.disturbance_rate_max
+    )
     alpha = DT / tau
     hold = Command(20.0, np.zeros(3), np.zeros(3))
     history = []

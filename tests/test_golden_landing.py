@@ -26,6 +26,8 @@ def test_default_landing_matches_v01(tubes):
     td = res.touchdown
     for key, value in golden["touchdown"].items():
         assert getattr(td, key) == pytest.approx(value, abs=1e-6), key
-    assert res.cumulative_cost == pytest.approx(golden["cumulative_cost"], rel=1e-7)  # the tube moved by 1e-10
+    assert res.cumulative_cost == pytest.approx(
+        golden["cumulative_cost"], rel=1e-7
+    )  # the tube moved by 1e-10
     np.testing.assert_allclose([s.u for s in res.steps], golden["inputs"], atol=1e-6)
     np.testing.assert_allclose([s.thrust for s in res.steps], golden["thrust"], atol=1e-6)

@@ -16,15 +16,21 @@ SRC = Path(__file__).resolve().parent.parent / "src" / "rvhmpc"
 
 #: Layer of each top-level module or subpackage of rvhmpc (docs/architecture.md).
 LAYERS = {
-    "errors": 0, "constants": 0, "config": 0, "types": 0, "rotations": 0,
+    "errors": 0,
+    "constants": 0,
+    "config": 0,
+    "types": 0,
+    "rotations": 0,
     "sets": 1,
     "models": 2,
     "tube": 3,
     "mpc": 4,
     "control": 5,
-    "platform": 6, "plants": 6,
+    "platform": 6,
+    "plants": 6,
     "mission": 7,
-    "bridge": 8, "experiments": 8,
+    "bridge": 8,
+    "experiments": 8,
     "report": 9,
     "cli": 10,
 }
@@ -107,7 +113,7 @@ def test_no_import_cycles():
         state[node] = 1
         for nxt in sorted(graph.get(node, ())):
             if state.get(nxt) == 1:
-                cycles.append(" -> ".join(stack[stack.index(nxt):] + [nxt]))
+                cycles.append(" -> ".join(stack[stack.index(nxt) :] + [nxt]))
             elif nxt not in state:
                 visit(nxt, stack + [nxt])
         state[node] = 2
@@ -116,7 +122,9 @@ def test_no_import_cycles():
         if node not in state:
             visit(node, [node])
     # A package's __init__ re-exporting its own submodules is not a cycle of the design.
-    real = [c for c in cycles if len({p.split(".")[1] for p in c.split(" -> ")}) > 1 or _is_submodule_cycle(c)]
+    real = [
+        c for c in cycles if len({p.split(".")[1] for p in c.split(" -> ")}) > 1 or _is_submodule_cycle(c)
+    ]
     assert not real, "import cycles:\n" + "\n".join(real)
 
 
@@ -127,8 +135,20 @@ def _is_submodule_cycle(cycle: str) -> bool:
     return pkg not in nodes
 
 
-@pytest.mark.parametrize("name", ["RobustVHMPC", "UAVController", "simulate", "run_landing", "LandingPilot",
-                                  "LandingResult", "VehicleState", "load_config", "design_tubes"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "RobustVHMPC",
+        "UAVController",
+        "simulate",
+        "run_landing",
+        "LandingPilot",
+        "LandingResult",
+        "VehicleState",
+        "load_config",
+        "design_tubes",
+    ],
+)
 def test_public_api(name):
     import rvhmpc
 

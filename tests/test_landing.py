@@ -20,12 +20,19 @@ from rvhmpc.types import Command
 def _static_deck_cfg(cfg):
     deck = dataclasses.replace(cfg.deck, kind="static", roll_deg=15.0, pitch_deg=30.0)
     scen = dataclasses.replace(cfg.scenario, plant="linear", hover_time=0.0)
-    return dataclasses.replace(cfg, deck=deck, scenario=scen, touchdown=dataclasses.replace(cfg.touchdown, event="arrival"))
+    return dataclasses.replace(
+        cfg, deck=deck, scenario=scen, touchdown=dataclasses.replace(cfg.touchdown, event="arrival")
+    )
 
 
 #: Deck normal of the Sec. V-A target (roll 15 deg, pitch 30 deg).
-_N = np.array([math.cos(math.radians(15)) * math.sin(math.radians(30)), -math.sin(math.radians(15)),
-               math.cos(math.radians(15)) * math.cos(math.radians(30))])
+_N = np.array(
+    [
+        math.cos(math.radians(15)) * math.sin(math.radians(30)),
+        -math.sin(math.radians(15)),
+        math.cos(math.radians(15)) * math.cos(math.radians(30)),
+    ]
+)
 #: Sec. V-A: 1.0 +- 0.5 m above the target, 1.0 +- 0.5 m horizontal offset (in 8 directions). A start
 #: must be above the tilted deck's plane (a vehicle below it would be under the deck): we keep the
 #: points at least 0.4 m above the plane along its normal.
@@ -57,7 +64,9 @@ def test_linear_plant_lands_from_the_paper_grid(cfg, tubes, offset):
             e = s.x[a] - s.z[a][0]
             assert np.all(t.E.A @ e <= t.E.b + 1e-7), f"t={s.t}: axis {a} left its tube"
     # At arrival x is in r + E: the position error is bounded by the tube's position extent.
-    bound = np.linalg.norm([tubes["x"].E_bounds()[1][0], tubes["y"].E_bounds()[1][0], tubes["z"].E_bounds()[1][0]])
+    bound = np.linalg.norm(
+        [tubes["x"].E_bounds()[1][0], tubes["y"].E_bounds()[1][0], tubes["z"].E_bounds()[1][0]]
+    )
     td = res.touchdown
     assert td.position_error <= bound
     assert math.degrees(td.attitude_error) < 10 and abs(td.normal_velocity + 0.35) < 0.25
@@ -68,8 +77,13 @@ def test_reference_at_touchdown_is_the_deck_with_landing_velocity(cfg, tubes):
     c = dataclasses.replace(c, deck=dataclasses.replace(c.deck, use_ekf=False))  # the true deck, exactly
     res = run_landing(c, tubes, initial_offset=np.array([1.0, 0.0, 1.0]))
     last = res.steps[-1]
-    n = np.array([math.cos(math.radians(15)) * math.sin(math.radians(30)), -math.sin(math.radians(15)),
-                  math.cos(math.radians(15)) * math.cos(math.radians(30))])
+    n = np.array(
+        [
+            math.cos(math.radians(15)) * math.sin(math.radians(30)),
+            -math.sin(math.radians(15)),
+            math.cos(math.radians(15)) * math.cos(math.radians(30)),
+        ]
+    )
     r0 = np.array([last.ref["x"][0, 1], last.ref["y"][0, 1], last.ref["z"][0, 1]])
     np.testing.assert_allclose(r0, -0.35 * n, atol=1e-9)  # static deck: velocity = v_z_land n
     p0 = np.array([last.ref["x"][0, 0], last.ref["y"][0, 0], last.ref["z"][0, 0]])
@@ -135,8 +149,9 @@ def test_unreachable_deck_amplitude_is_refused(cfg, tubes):
 
 def test_never_feasible_is_its_own_outcome(cfg, tubes):
     """From 8 m the approach (1.5 m/s) cannot bring the state into the feasible set before a 2 s t_max."""
-    c = dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, plant="linear", hover_time=0.0,
-                                                              t_max=2.0))
+    c = dataclasses.replace(
+        cfg, scenario=dataclasses.replace(cfg.scenario, plant="linear", hover_time=0.0, t_max=2.0)
+    )
     res = run_landing(c, tubes, initial_offset=np.array([8.0, 0.0, 2.5]))
     assert res.outcome is LandingOutcome.NEVER_FEASIBLE and not res.success and res.time_to_commit is None
     assert "never feasible" in res.message and all(r.phase == "approach" for r in res.records)

@@ -7,16 +7,19 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rvhmpc.platform import make_deck
 from rvhmpc.mission import LandingPilot, Phase
 from rvhmpc.mission.latency import LatencyPredictor
 from rvhmpc.plants import LinearPlant
+from rvhmpc.platform import make_deck
 from rvhmpc.types import Command, DeckMeasurement, VehicleState
 
 
 def _pilot(cfg, tubes, **mission):
-    cfg = dataclasses.replace(cfg, deck=dataclasses.replace(cfg.deck, kind="static", use_ekf=False),
-                              mission=dataclasses.replace(cfg.mission, **mission))
+    cfg = dataclasses.replace(
+        cfg,
+        deck=dataclasses.replace(cfg.deck, kind="static", use_ekf=False),
+        mission=dataclasses.replace(cfg.mission, **mission),
+    )
     return LandingPilot.from_config(cfg, tubes, make_deck(cfg))
 
 
@@ -27,7 +30,12 @@ def test_hold_then_commit_when_feasible(cfg, tubes):
     assert step.phase is Phase.HOLD and step.mpc is None and pilot.phase is Phase.HOLD
     pilot.engage(0.0)
     step = pilot.step(0.0, v)
-    assert step.committed and step.phase is Phase.LANDING and pilot.t_commit == 0.0 and pilot.time_to_commit == 0.0
+    assert (
+        step.committed
+        and step.phase is Phase.LANDING
+        and pilot.t_commit == 0.0
+        and pilot.time_to_commit == 0.0
+    )
     assert [r.phase for r in pilot.records] == ["hold", "landing"]
 
 
@@ -49,6 +57,7 @@ def test_go_around_after_infeasible_steps(cfg, tubes):
     pilot = _pilot(cfg, tubes, go_around_steps=3)
     pilot.engage(0.0)
     assert pilot.step(0.0, VehicleState.hover([1.0, 0.0, 1.2])).committed
+
     def far(k):
         return VehicleState.hover([6.0, 0.0, 3.0], t=0.05 * k)
 
@@ -59,7 +68,10 @@ def test_go_around_after_infeasible_steps(cfg, tubes):
     never = _pilot(cfg, tubes, go_around_steps=0)
     never.engage(0.0)
     never.step(0.0, VehicleState.hover([1.0, 0.0, 1.2]))
-    assert all(never.step(0.05 * k, far(k)).phase is Phase.LANDING for k in range(1, 6)) and never.go_arounds == 0
+    assert (
+        all(never.step(0.05 * k, far(k)).phase is Phase.LANDING for k in range(1, 6))
+        and never.go_arounds == 0
+    )
 
 
 def test_observe_feeds_the_ekf(cfg, tubes):
@@ -76,7 +88,9 @@ def test_latency_prediction_matches_the_exact_model(cfg):
     """With d = 0.12 s (2.4 periods) the predicted axis states equal the linear plant stepped through the
     commands already issued, each taking effect d after it was computed."""
     d = 0.12
-    cfg = dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, delay_compensation=d, drag_rate=0.0))
+    cfg = dataclasses.replace(
+        cfg, control=dataclasses.replace(cfg.control, delay_compensation=d, drag_rate=0.0)
+    )
     pred = LatencyPredictor(cfg)
     start = VehicleState.from_euler(0.0, [1.0, -0.5, 2.0], [0.3, -0.2, -0.4], [0.05, -0.08, 0.1])
     plant = LinearPlant.from_config(cfg, initial_state=start)
@@ -101,7 +115,9 @@ def test_latency_prediction_matches_the_exact_model(cfg):
     assert b3[0] / b3[2] == pytest.approx(x_p["x"][2], abs=1e-9)
     np.testing.assert_allclose(v_p.position, [x_p["x"][0], x_p["y"][0], x_p["z"][0]])
     # inactive: the input state comes back unchanged
-    off = LatencyPredictor(dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, delay_compensation=0.0)))
+    off = LatencyPredictor(
+        dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, delay_compensation=0.0))
+    )
     assert off.predict(t_now, start, x0, np.zeros(3))[0] == t_now
 
 
@@ -124,7 +140,9 @@ def test_dropouts_and_stale_states(cfg, tubes):
     assert s5.command.thrust == pytest.approx(cfg.vehicle.hover_thrust) and not s5.command.body_rates.any()
     fresh = VehicleState.hover([1.0, 0.0, 1.1], t=0.35)
     s6 = pilot.step(0.35, fresh)
-    assert s6.mpc is not None and s6.mpc.evaluated == tuple(range(1, cfg.mpc.N_max + 1))  # a full search again
+    assert s6.mpc is not None and s6.mpc.evaluated == tuple(
+        range(1, cfg.mpc.N_max + 1)
+    )  # a full search again
     for s in (s1, s3, s4, s5):
         assert np.all(np.isnan(s.record.position)) or s.record.status == "dropout"
 
@@ -137,5 +155,8 @@ def test_commands_stay_within_the_vehicle_limits(cfg, tubes):
     v = VehicleState.from_euler(0.0, [1.0, 0.0, 1.2], [0, 0, 0], [0.6, -0.5, 0.0], [6.0, -6.0, 3.0])
     step = pilot.step(0.0, v)
     lim = cfg.vehicle.max_body_rates
-    assert np.all(np.abs(step.command.body_rates) <= lim + 1e-12) and 0 <= step.command.thrust <= cfg.vehicle.max_thrust
+    assert (
+        np.all(np.abs(step.command.body_rates) <= lim + 1e-12)
+        and 0 <= step.command.thrust <= cfg.vehicle.max_thrust
+    )
     assert np.all(np.abs(step.record.body_rates) <= lim + 1e-12)

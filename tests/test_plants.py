@@ -13,7 +13,6 @@ from scipy.spatial.transform import Rotation
 from rvhmpc.config import load_config
 from rvhmpc.constants import GRAVITY
 from rvhmpc.errors import ConfigError
-from rvhmpc.models import zoh
 from rvhmpc.plants import (
     LinearPlant,
     Plant,
@@ -129,9 +128,33 @@ class TestVehicleConfig:
     def test_rotorpy_dict_has_every_key(self) -> None:
         d = rotorpy_params(VEHICLE)
         required = {
-            "mass", "Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz", "num_rotors", "rotor_pos", "rotor_directions",
-            "rotor_speed_min", "rotor_speed_max", "k_eta", "k_m", "tau_m", "c_Dx", "c_Dy", "c_Dz", "k_d",
-            "k_z", "k_h", "k_flap", "motor_noise_std", "k_w", "k_v", "kp_att", "kd_att",
+            "mass",
+            "Ixx",
+            "Iyy",
+            "Izz",
+            "Ixy",
+            "Ixz",
+            "Iyz",
+            "num_rotors",
+            "rotor_pos",
+            "rotor_directions",
+            "rotor_speed_min",
+            "rotor_speed_max",
+            "k_eta",
+            "k_m",
+            "tau_m",
+            "c_Dx",
+            "c_Dy",
+            "c_Dz",
+            "k_d",
+            "k_z",
+            "k_h",
+            "k_flap",
+            "motor_noise_std",
+            "k_w",
+            "k_v",
+            "kp_att",
+            "kd_att",
         }
         assert required <= set(d)
         assert list(d["rotor_pos"]) == ["r1", "r2", "r3", "r4"]
@@ -242,7 +265,10 @@ class TestLinearPlantStep:
             return (np.array([0.0, 0.1, 0.2]), np.array([0.0, -0.1, 0.1]), np.array([0.0, 0.3]))
 
         start = VehicleState.from_euler(0.0, [0.5, -0.5, 1.0], [0.1, 0.2, -0.3], [0.02, -0.01, 0.0])
-        one, two = _plant(initial_state=start, disturbance=dist), _plant(initial_state=start, disturbance=dist)
+        one, two = (
+            _plant(initial_state=start, disturbance=dist),
+            _plant(initial_state=start, disturbance=dist),
+        )
         cmd = _hold((0.2, 0.1, -0.5))
         one.step(cmd, DT)
         two.step(cmd, 0.02)

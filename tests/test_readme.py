@@ -15,7 +15,7 @@ README = Path(__file__).resolve().parent.parent / "README.md"
 
 def _example() -> str:
     text = README.read_text()
-    section = text[text.index("## Use it as a library"):]
+    section = text[text.index("## Use it as a library") :]
     return re.search(r"```python\n(.*?)```", section, re.S).group(1)
 
 
@@ -27,8 +27,9 @@ def test_readme_example_is_short():
 def test_readme_example_runs(tmp_path):
     pytest.importorskip("rotorpy")
     env = dict(os.environ, MPLBACKEND="Agg")
-    proc = subprocess.run([sys.executable, "-c", _example()], capture_output=True, text=True, env=env,
-                          cwd=tmp_path, timeout=600)
+    proc = subprocess.run(
+        [sys.executable, "-c", _example()], capture_output=True, text=True, env=env, cwd=tmp_path, timeout=600
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     first, second = proc.stdout.strip().splitlines()[-2:]
     N, status = first.split()[:2]

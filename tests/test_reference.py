@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from rvhmpc.config import load_config
 from rvhmpc.platform.deck import PeriodicDeck, sample_states, table_iii_deck
 from rvhmpc.platform.ekf import DeckEKF
-from rvhmpc.config import load_config
 from rvhmpc.platform.reference import (
     axis_from_tilt,
     landing_reference,

@@ -58,7 +58,9 @@ class TestConventions:
     def test_quaternion_euler_round_trip_through_rotorpy(self) -> None:
         """RotorPy's 'q' is scalar-last like scipy: its body z axis (rotate_k) is our R[:, 2]."""
         euler = np.array([0.2, -0.35, 1.3])
-        plant = RotorPyPlant(PARAMS, initial_state=VehicleState.from_euler(0.0, [1, 2, 3], np.zeros(3), euler))
+        plant = RotorPyPlant(
+            PARAMS, initial_state=VehicleState.from_euler(0.0, [1, 2, 3], np.zeros(3), euler)
+        )
         q = plant.rotorpy_state()["q"]
         np.testing.assert_allclose(Multirotor.rotate_k(q), euler_to_matrix(euler)[:, 2], atol=1e-12)
         np.testing.assert_allclose(Rotation.from_quat(q).as_euler("xyz"), euler, atol=1e-12)
@@ -148,8 +150,12 @@ class TestDynamics:
     def test_rk4_agrees_with_rotorpy_solve_ivp(self) -> None:
         final = []
         for integrator in (Integrator.RK4, Integrator.SOLVE_IVP):
-            plant = RotorPyPlant(PARAMS, integrator=integrator, initial_state=START,
-                                 wind=make_wind("sinusoid", amplitudes=(2.0, 1.0, 0.5)))
+            plant = RotorPyPlant(
+                PARAMS,
+                integrator=integrator,
+                initial_state=START,
+                wind=make_wind("sinusoid", amplitudes=(2.0, 1.0, 0.5)),
+            )
             for k in range(20):
                 plant.step(_cmd(1.05 * PARAMS.hover_thrust, (0.5 * math.sin(0.3 * k), 0.8, 0.1)), DT)
             final.append(plant.state)

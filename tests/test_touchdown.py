@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
-
-import dataclasses
 
 from rvhmpc.config import load_config
 from rvhmpc.plants import (
@@ -25,10 +24,20 @@ TOL = CFG.touchdown  # the packaged [touchdown]
 FEET = CFG.vehicle.foot_points  # (+-0.15, +-0.15, -0.20)
 
 
-def _deck(position=(0.0, 0.0, 0.0), velocity=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0),
-          euler_rate=(0.0, 0.0, 0.0), t: float = 0.0) -> DeckState:
-    return DeckState(t, np.array(position, float), np.array(velocity, float), np.array(euler, float),
-                     np.array(euler_rate, float))
+def _deck(
+    position=(0.0, 0.0, 0.0),
+    velocity=(0.0, 0.0, 0.0),
+    euler=(0.0, 0.0, 0.0),
+    euler_rate=(0.0, 0.0, 0.0),
+    t: float = 0.0,
+) -> DeckState:
+    return DeckState(
+        t,
+        np.array(position, float),
+        np.array(velocity, float),
+        np.array(euler, float),
+        np.array(euler_rate, float),
+    )
 
 
 def _vehicle(position, velocity=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0), t: float = 0.0) -> VehicleState:
@@ -52,8 +61,8 @@ class TestDeckSurface:
 
     def test_edge_strike_is_a_miss(self) -> None:
         det = TouchdownDetector.from_config(CFG)
-        # feet at x = 0.65 and 0.95, 0.10 m below the plane: the inner ones 0.15 m beyond the edge (|x| <= 0.5),
-        # within the edge margin: the vehicle came down on the deck's edge
+        # feet at x = 0.65 and 0.95, 0.10 m below the plane: the inner ones 0.15 m beyond the edge
+        # (|x| <= 0.5), within the edge margin: the vehicle came down on the deck's edge
         report = det.check(_vehicle([0.80, 0.0, 0.10]), _deck())
         assert report is not None and not report.on_deck
         assert report.reasons(TOL)[0] is TouchdownCriterion.OFF_DECK
@@ -62,8 +71,12 @@ class TestDeckSurface:
         det = TouchdownDetector.from_config(CFG)
         # 2 m beside a tilted deck, below the extension of its plane: no contact with the deck at all
         assert det.check(_vehicle([-2.0, 0.0, 0.10]), _deck(euler=(0.0, math.radians(12.0), 0.0))) is None
-        assert TouchdownDetector(CFG.vehicle.foot_points).check(
-            _vehicle([-2.0, 0.0, 0.10]), _deck(euler=(0.0, math.radians(12.0), 0.0))) is not None
+        assert (
+            TouchdownDetector(CFG.vehicle.foot_points).check(
+                _vehicle([-2.0, 0.0, 0.10]), _deck(euler=(0.0, math.radians(12.0), 0.0))
+            )
+            is not None
+        )
 
 
 class TestDetection:
@@ -155,8 +168,9 @@ class TestMetrics:
         np.testing.assert_allclose(report.relative_velocity, velocity - v_point, atol=EXACT)
         assert report.normal_velocity == pytest.approx(float(n @ (velocity - v_point)))
         assert float(report.tangential_velocity @ n) == pytest.approx(0.0, abs=EXACT)
-        np.testing.assert_allclose(report.normal_velocity * n + report.tangential_velocity,
-                                   report.relative_velocity, atol=EXACT)
+        np.testing.assert_allclose(
+            report.normal_velocity * n + report.tangential_velocity, report.relative_velocity, atol=EXACT
+        )
         assert report.position_error == pytest.approx(math.hypot(0.12, 0.07))
         np.testing.assert_allclose(report.position_offset_deck, [0.12, -0.07], atol=EXACT)
 
@@ -175,9 +189,15 @@ class TestTolerances:
     def _report(position=0.1, v_n=-0.5, v_t=(0.2, 0.0, 0.0), attitude=0.05) -> TouchdownReport:
         v_t = np.array(v_t, float)
         return TouchdownReport(
-            time=1.0, position_error=position, position_offset_deck=np.array([position, 0.0]),
-            relative_velocity=v_t + np.array([0.0, 0.0, v_n]), normal_velocity=v_n, tangential_velocity=v_t,
-            attitude_error=attitude, clearance=-0.01, contact_foot=0,
+            time=1.0,
+            position_error=position,
+            position_offset_deck=np.array([position, 0.0]),
+            relative_velocity=v_t + np.array([0.0, 0.0, v_n]),
+            normal_velocity=v_n,
+            tangential_velocity=v_t,
+            attitude_error=attitude,
+            clearance=-0.01,
+            contact_foot=0,
         )
 
     def test_defaults(self) -> None:
@@ -200,9 +220,12 @@ class TestTolerances:
     def test_limits_are_inclusive_and_custom(self) -> None:
         report = self._report(position=0.25, v_n=-1.0, v_t=(0.5, 0.0, 0.0), attitude=0.1)
         assert report.evaluate(dataclasses.replace(TOL, attitude_deg=math.degrees(0.1)))
-        strict = dataclasses.replace(TOL, position=0.05, normal_speed=0.3, tangential_speed=0.1,
-                                     attitude_deg=math.degrees(0.01))
-        assert report.reasons(strict) == [c for c in TouchdownCriterion if c is not TouchdownCriterion.OFF_DECK]
+        strict = dataclasses.replace(
+            TOL, position=0.05, normal_speed=0.3, tangential_speed=0.1, attitude_deg=math.degrees(0.01)
+        )
+        assert report.reasons(strict) == [
+            c for c in TouchdownCriterion if c is not TouchdownCriterion.OFF_DECK
+        ]
 
     def test_validation(self) -> None:
         with pytest.raises(ValueError, match="normal_speed"):

@@ -81,7 +81,8 @@ class MPCConfig:
         if not 1 <= self.N_max <= MAX_N_MAX:
             raise ConfigError(
                 f"N_max: must be in [1, {MAX_N_MAX}] (the offline data of the fast solver grows as N_max^3: "
-                f"{MAX_N_MAX} steps is {MAX_N_MAX * 0.05:g} s of prediction at 20 Hz and ~65 MB), got {self.N_max}"
+                f"{MAX_N_MAX} steps is {MAX_N_MAX * 0.05:g} s of prediction at 20 Hz and ~65 MB), "
+                f"got {self.N_max}"
             )
         if self.dN is not None and self.dN < 0:
             raise ConfigError(f"dN: must be an integer >= 0 or 'all', got {self.dN}")
@@ -91,7 +92,9 @@ class MPCConfig:
                 f"smaller window"
             )
         if self.deadline_ms is not None and not (self.deadline_ms > 0 and math.isfinite(self.deadline_ms)):
-            raise ConfigError(f"deadline_ms: must be a positive number of milliseconds or 'none', got {self.deadline_ms}")
+            raise ConfigError(
+                f"deadline_ms: must be a positive number of milliseconds or 'none', got {self.deadline_ms}"
+            )
         if not (self.gamma >= 0 and math.isfinite(self.gamma)):
             raise ConfigError("gamma: must be >= 0")
         if not math.isfinite(self.v_z_land) or self.v_z_land > 0:

@@ -106,7 +106,9 @@ def parse_config(data: Mapping[str, Any]) -> Config:
     unknown = set(data) - set(SECTIONS) - {"axes"}
     if unknown:
         raise ConfigError(f"unknown section(s) {sorted(unknown)}; known: {sorted([*SECTIONS, 'axes'])}")
-    kwargs: dict[str, Any] = {name: _build(cls, data[name], name) for name, cls in SECTIONS.items() if name in data}
+    kwargs: dict[str, Any] = {
+        name: _build(cls, data[name], name) for name, cls in SECTIONS.items() if name in data
+    }
     axes_table = data.get("axes")
     if not isinstance(axes_table, Mapping):
         raise ConfigError("axes: missing; need the tables [axes.x], [axes.y] and [axes.z]")

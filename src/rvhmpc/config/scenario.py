@@ -7,12 +7,21 @@ from dataclasses import dataclass, field
 
 from rvhmpc.errors import ConfigError
 
-__all__ = ["DECK_KINDS", "PLANTS", "TOUCHDOWN_EVENTS", "DeckConfig", "EKFConfig", "ScenarioConfig",
-           "TouchdownConfig", "WindConfig"]
+__all__ = [
+    "DECK_KINDS",
+    "PLANTS",
+    "TOUCHDOWN_EVENTS",
+    "DeckConfig",
+    "EKFConfig",
+    "ScenarioConfig",
+    "TouchdownConfig",
+    "WindConfig",
+]
 
 DECK_KINDS = ("table_iii", "stewart_pitch", "sea_state", "static")
 PLANTS = ("rotorpy", "linear")
 TOUCHDOWN_EVENTS = ("contact", "arrival")
+
 
 @dataclass(frozen=True)
 class DeckConfig:
@@ -59,7 +68,9 @@ class DeckConfig:
         if not (0 <= self.stewart_pitch_deg < 60):
             raise ConfigError(f"stewart_pitch_deg: must be in [0, 60) deg, got {self.stewart_pitch_deg}")
         if not (self.stewart_period > 0 and math.isfinite(self.stewart_period)):
-            raise ConfigError(f"stewart_period: must be a positive number of seconds, got {self.stewart_period}")
+            raise ConfigError(
+                f"stewart_period: must be a positive number of seconds, got {self.stewart_period}"
+            )
         if not all(math.isfinite(v) and 0.1 <= v <= 100 for v in self.size):
             raise ConfigError(f"size: length and width must be in [0.1, 100] m, got {list(self.size)}")
         for name in ("noise_position", "noise_angle"):
@@ -100,7 +111,9 @@ class WindConfig:
     def __post_init__(self) -> None:
         for name in ("mean", "sinusoid_amplitude", "gust_amplitude"):
             if not all(math.isfinite(v) and abs(v) <= 30 for v in getattr(self, name)):
-                raise ConfigError(f"{name}: three finite speeds of at most 30 m/s, got {list(getattr(self, name))}")
+                raise ConfigError(
+                    f"{name}: three finite speeds of at most 30 m/s, got {list(getattr(self, name))}"
+                )
         if not (0 <= self.sinusoid_frequency <= 20):
             raise ConfigError(f"sinusoid_frequency: must be in [0, 20] Hz, got {self.sinusoid_frequency}")
         if not (self.gust_start >= 0 and math.isfinite(self.gust_start)):
@@ -181,7 +194,9 @@ class EKFConfig:
         for name in ("position_std", "angle_std"):
             val = getattr(self, name)
             if val is not None and not (math.isfinite(val) and val > 0.0):
-                raise ConfigError(f"{name}: must be finite and > 0, or 'auto' (the deck's noise), got {val!r}")
+                raise ConfigError(
+                    f"{name}: must be finite and > 0, or 'auto' (the deck's noise), got {val!r}"
+                )
         positive = (
             "initial_frequency_rel_std",
             "initial_position_amplitude",
@@ -222,7 +237,6 @@ class EKFConfig:
                 f"initial_frequencies: each must lie in [min_frequency, max_frequency], got {freqs}"
             )
         object.__setattr__(self, "initial_frequencies", freqs)
-
 
 
 @dataclass(frozen=True)

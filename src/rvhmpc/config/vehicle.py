@@ -94,7 +94,8 @@ class VehicleConfig:
         _positive("drag_coefficients", *self.drag_coefficients, allow_zero=True)
         if self.rotor_speed_min >= self.rotor_speed_max:
             raise ConfigError(
-                f"rotor_speed_min: must be below rotor_speed_max ({self.rotor_speed_max}), got {self.rotor_speed_min}"
+                f"rotor_speed_min: must be below rotor_speed_max ({self.rotor_speed_max}), "
+                f"got {self.rotor_speed_min}"
             )
         if not (0 <= self.gear_height < 2):
             raise ConfigError(f"gear_height: must be in [0, 2) m, got {self.gear_height}")
@@ -103,7 +104,8 @@ class VehicleConfig:
         if self.hover_thrust >= self.max_thrust:
             raise ConfigError(
                 f"mass: hover thrust m g = {self.hover_thrust:.2f} N reaches the thrust limit "
-                f"4 k_eta omega_max^2 = {self.max_thrust:.2f} N; lower the mass or raise k_eta / rotor_speed_max"
+                f"4 k_eta omega_max^2 = {self.max_thrust:.2f} N; lower the mass or raise k_eta or "
+                "rotor_speed_max"
             )
 
     # ------------------------------------------------------------------ derived quantities (written once)
@@ -208,7 +210,8 @@ class ControlConfig:
             raise ConfigError(f"tilt_model: must be one of {TILT_MODELS}, got {self.tilt_model!r}")
         if not (self.disturbance_observer_tau == 0 or 0.05 <= self.disturbance_observer_tau <= 10):
             raise ConfigError(
-                f"disturbance_observer_tau: must be 0 (off) or in [0.05, 10] s, got {self.disturbance_observer_tau}"
+                "disturbance_observer_tau: must be 0 (off) or in [0.05, 10] s, "
+                f"got {self.disturbance_observer_tau}"
             )
         if not (0 <= self.drag_rate < 5 and 0 <= self.drag_rate_z < 5):
             raise ConfigError("drag_rate/drag_rate_z: must be in [0, 5) 1/s")

@@ -39,7 +39,6 @@ Per step:
      p, q: psi_dot = (sin(phi) q + cos(phi) r) / cos(theta).
 """
 
-
 from rvhmpc.control.axes import axis_inputs_to_command, axis_states, flat_tilt_reference
 from rvhmpc.control.controller import ControlOutput, UAVController
 from rvhmpc.control.estimator import DisturbanceEstimator

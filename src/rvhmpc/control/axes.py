@@ -118,7 +118,13 @@ def axis_inputs_to_command(
     phi_end = float(x["y"][2]) + phi_dot * dt
     vel = np.asarray(vehicle.velocity, float)
     fz = max(g + a_z + drag_rate_z * vel[2] - d[2], 0.1 * g)
-    f = np.array([g * theta_end + drag_rate * vel[0] - d[0], -g * phi_end + drag_rate * vel[1] - d[1], fz if flat else g])
+    f = np.array(
+        [
+            g * theta_end + drag_rate * vel[0] - d[0],
+            -g * phi_end + drag_rate * vel[1] - d[1],
+            fz if flat else g,
+        ]
+    )
     b3_end = f / np.linalg.norm(f)
     body = R.T @ (b3_end - b3)  # rotation needed over the period, as a small body-frame rotation
     delta = np.array([-body[1], body[0]])  # (p, q) integrated over dt

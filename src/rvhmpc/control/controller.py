@@ -108,12 +108,27 @@ class UAVController:
         """The axis states of eq. (11) of ``vehicle`` (tilt model, known drag and estimate folded in)."""
         return axis_states(vehicle, self._a_z, self.cfg.control.drag_rate, self.d_hat, self.flat)
 
-    def _command(self, u: NDArray[np.float64], x: Mapping[str, NDArray[np.float64]], vehicle: VehicleState,
-                 yaw_cmd: float) -> Command:
+    def _command(
+        self,
+        u: NDArray[np.float64],
+        x: Mapping[str, NDArray[np.float64]],
+        vehicle: VehicleState,
+        yaw_cmd: float,
+    ) -> Command:
         c, v = self.cfg.control, self.cfg.vehicle
         cmd = axis_inputs_to_command(
-            u, x, vehicle, yaw_cmd, v.mass, v.max_thrust, self.cfg.mpc.dt, c.rate_time_constant, c.drag_rate,
-            c.drag_rate_z, self.d_hat, self.flat,
+            u,
+            x,
+            vehicle,
+            yaw_cmd,
+            v.mass,
+            v.max_thrust,
+            self.cfg.mpc.dt,
+            c.rate_time_constant,
+            c.drag_rate,
+            c.drag_rate_z,
+            self.d_hat,
+            self.flat,
         )
         self._a_z = float(u[2])
         return cmd
@@ -170,7 +185,7 @@ class UAVController:
         return self._command(u, x, vehicle, self.yaw_rate(vehicle, yaw, 0.0))
 
     def yaw_rate(self, vehicle: VehicleState, yaw_ref: float, yaw_rate_ref: float) -> float:
-        """Yaw PD to the reference yaw, with its rate as feed-forward (clipped to ``control.max_yaw_rate``)."""
+        """Yaw PD to the reference yaw, its rate fed forward (clipped to ``control.max_yaw_rate``)."""
         c = self.cfg.control
         psi = float(vehicle.euler[2])
         err = (yaw_ref - psi + math.pi) % (2 * math.pi) - math.pi

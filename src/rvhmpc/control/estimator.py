@@ -40,8 +40,9 @@ class DisturbanceEstimator:
         Bound on the change of each component per second (inf: none).
     """
 
-    def __init__(self, dt: float, tau: float, drag_rates: NDArray[np.float64], bound: float,
-                 rate_max: float = np.inf) -> None:
+    def __init__(
+        self, dt: float, tau: float, drag_rates: NDArray[np.float64], bound: float, rate_max: float = np.inf
+    ) -> None:
         self.dt = float(dt)
         self.tau = float(tau)
         self.drag_rates = np.asarray(drag_rates, dtype=float)
@@ -52,8 +53,13 @@ class DisturbanceEstimator:
     @classmethod
     def from_config(cls, cfg: Config) -> DisturbanceEstimator:
         c = cfg.control
-        return cls(cfg.mpc.dt, c.disturbance_observer_tau, np.array([c.drag_rate, c.drag_rate, c.drag_rate_z]),
-                   c.disturbance_max, c.disturbance_rate_max)
+        return cls(
+            cfg.mpc.dt,
+            c.disturbance_observer_tau,
+            np.array([c.drag_rate, c.drag_rate, c.drag_rate_z]),
+            c.disturbance_max,
+            c.disturbance_rate_max,
+        )
 
     def reset(self) -> None:
         """Forget the estimate and the last sample."""

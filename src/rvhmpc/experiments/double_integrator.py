@@ -24,16 +24,27 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rvhmpc.config import AxisConfig, load_config
+from rvhmpc.models import ContinuousLTI, dlqr
 from rvhmpc.mpc.reference import ReferenceSolver
 from rvhmpc.mpc.types import AxisQP
 from rvhmpc.mpc.vhmpc import RobustVHMPC, StepResult, StepStatus
-from rvhmpc.models import ContinuousLTI, dlqr
 from rvhmpc.sets import Polytope
 from rvhmpc.tube.design import design_rpi_set, tighten
 from rvhmpc.tube.disturbance import BoxImage
 
-__all__ = ["DIExample", "DIRun", "P_MAX", "P_MIN", "TARGET", "U_MAX", "V_MAX", "X0", "cost_map",
-           "double_integrator_example", "simulate_example"]
+__all__ = [
+    "DIExample",
+    "DIRun",
+    "P_MAX",
+    "P_MIN",
+    "TARGET",
+    "U_MAX",
+    "V_MAX",
+    "X0",
+    "cost_map",
+    "double_integrator_example",
+    "simulate_example",
+]
 
 log = logging.getLogger(__name__)
 
@@ -96,9 +107,7 @@ def double_integrator_example() -> DIExample:
     z_lo, z_hi, v_lo, v_hi = tighten(E, K, half, np.array([U_MAX]), "double-integrator")
     shift = np.array([centre, 0.0])
     common = dict(name="di", A=sys_d.A, B=sys_d.B, K=K, E_H=np.asarray(E.A), E_h=np.asarray(E.b), Q=Q, R=R)
-    qp_robust = AxisQP(
-        **common, z_lo=z_lo + shift, z_hi=z_hi + shift, v_lo=v_lo, v_hi=v_hi, N_max=N_MAX
-    )
+    qp_robust = AxisQP(**common, z_lo=z_lo + shift, z_hi=z_hi + shift, v_lo=v_lo, v_hi=v_hi, N_max=N_MAX)
     qp_plain = AxisQP(
         **common,
         z_lo=np.array([P_MIN, -V_MAX]),
@@ -120,7 +129,9 @@ def _disturbances(seed: int, n: int) -> NDArray[np.float64]:
     return w * W_MAX
 
 
-def simulate_example(ex: DIExample, seed: int = 0, gamma: float = 0.5, dN: int = 2, k_max: int = 80) -> dict[str, DIRun]:
+def simulate_example(
+    ex: DIExample, seed: int = 0, gamma: float = 0.5, dN: int = 2, k_max: int = 80
+) -> dict[str, DIRun]:
     """Run the three controllers of Fig. 2 on the same disturbance sequence."""
     w = _disturbances(seed, k_max)
     r = np.tile(TARGET, (N_MAX + 1, 1))
@@ -129,7 +140,11 @@ def simulate_example(ex: DIExample, seed: int = 0, gamma: float = 0.5, dN: int =
 
     robust = RobustVHMPC(ex.qp_robust, gamma=gamma, dN=dN, solver="reference", u_max={"di": [U_MAX]})
     plain = RobustVHMPC(
-        ex.qp_plain, gamma=gamma, dN=dN, solver=lambda qp: ReferenceSolver(qp, tube=False), u_max={"di": [U_MAX]}
+        ex.qp_plain,
+        gamma=gamma,
+        dN=dN,
+        solver=lambda qp: ReferenceSolver(qp, tube=False),
+        u_max={"di": [U_MAX]},
     )
     for name, ctl in (("robust VH-MPC", robust), ("VH-MPC", plain)):
         x = X0.copy()
@@ -174,7 +189,9 @@ def cost_map(gamma: float, dN: int = 2, seed: int = 0, k_max: int = 60) -> list[
     """Fig. 3 analogue: the UAV x axis (3 states) to a constant reference, recording every step."""
     from rvhmpc.tube.design import design_axis_tube
 
-    ax = AxisConfig(Q=(2.0, 2.0, 0.8), R=(6.0,), x_max=(np.inf, 3.0, 0.6), u_max=(3.0,), w_max=(0.0, 0.0, 0.1))
+    ax = AxisConfig(
+        Q=(2.0, 2.0, 0.8), R=(6.0,), x_max=(np.inf, 3.0, 0.6), u_max=(3.0,), w_max=(0.0, 0.0, 0.1)
+    )
     cfg = load_config()
     t = design_axis_tube("x", ax, cfg.mpc, cfg.tube)
     qp = AxisQP.from_tube(t, 30)

@@ -69,7 +69,11 @@ def _nan_deck(k: int, m: DeckMeasurement) -> DeckMeasurement:
 
 
 def _jump_deck(k: int, m: DeckMeasurement) -> DeckMeasurement:
-    return dataclasses.replace(m, position=m.position + np.array([0.5, -0.3, 0.4])) if 410 <= k % 500 < 420 else m
+    return (
+        dataclasses.replace(m, position=m.position + np.array([0.5, -0.3, 0.4]))
+        if 410 <= k % 500 < 420
+        else m
+    )
 
 
 FAULTS: dict[str, Fault] = {
@@ -79,8 +83,11 @@ FAULTS: dict[str, Fault] = {
         Fault("w5x", "disturbance 5x W (linear plant)", w_scale=5.0),
         Fault("dropouts", "no vehicle state every 4th step", state=lambda k, s: None if _every(4, k) else s),
         Fault("stale", "the vehicle state frozen for 3 steps every 10", state=_Stale()),
-        Fault("nan-state", "NaN/inf vehicle state (rejected by the sensor: None) every 7th step",
-              state=lambda k, s: None if _every(7, k) else s),
+        Fault(
+            "nan-state",
+            "NaN/inf vehicle state (rejected by the sensor: None) every 7th step",
+            state=lambda k, s: None if _every(7, k) else s,
+        ),
         Fault("nan-deck", "NaN/inf in the deck measurement every 5th sample", deck=_nan_deck),
         Fault("deck-jump", "the deck measurement jumps by 0.7 m for 0.5 s", deck=_jump_deck),
         Fault("solver-raises", "the per-horizon solver raises", solver="raise"),
@@ -141,9 +148,15 @@ class _FaultySolver:
         if self.mode == "raise":
             raise RuntimeError("injected solver failure")
         out = self.inner.solve(x, r, horizons, *args, **kwargs)
-        return [dataclasses.replace(s, z=None if s.z is None else np.full_like(s.z, np.nan),
-                                    v=None if s.v is None else np.full_like(s.v, np.nan), cost=math.nan)
-                for s in out]
+        return [
+            dataclasses.replace(
+                s,
+                z=None if s.z is None else np.full_like(s.z, np.nan),
+                v=None if s.v is None else np.full_like(s.v, np.nan),
+                cost=math.nan,
+            )
+            for s in out
+        ]
 
 
 def run_fault(cfg: Config, tubes: Mapping[str, AxisTube], fault: Fault, initial_offset=None) -> LandingResult:
@@ -155,8 +168,12 @@ def run_fault(cfg: Config, tubes: Mapping[str, AxisTube], fault: Fault, initial_
     start = start_state(cfg, deck, initial_offset)
     wind = WindField(cfg.wind, streams[2])
     if cfg.scenario.plant == "linear":
-        bounds = [fault.w_scale * cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float) for a in "xyz"]
-        plant = LinearPlant.from_config(cfg, disturbance=UniformBoxDisturbance(bounds, streams[0]), initial_state=start)
+        bounds = [
+            fault.w_scale * cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float) for a in "xyz"
+        ]
+        plant = LinearPlant.from_config(
+            cfg, disturbance=UniformBoxDisturbance(bounds, streams[0]), initial_state=start
+        )
     else:
         plant = make_plant(cfg, start, streams[0], wind)
     pilot = LandingPilot.from_config(cfg, tubes, deck)
@@ -168,5 +185,12 @@ def run_fault(cfg: Config, tubes: Mapping[str, AxisTube], fault: Fault, initial_
         steps["k"] += 1
         return fault.state(steps["k"], s)
 
-    return simulate(pilot, plant, deck, sensor if fault.deck is None else _FaultySensor(sensor, fault.deck),
-                    delay=delay_model(cfg), on_commit=wind.start_gust, state_sensor=None if fault.state is None else state)
+    return simulate(
+        pilot,
+        plant,
+        deck,
+        sensor if fault.deck is None else _FaultySensor(sensor, fault.deck),
+        delay=delay_model(cfg),
+        on_commit=wind.start_gust,
+        state_sensor=None if fault.state is None else state,
+    )

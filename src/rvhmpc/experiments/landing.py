@@ -26,8 +26,7 @@ from rvhmpc.tube import cached_tubes
 from rvhmpc.tube.design import AxisTube
 from rvhmpc.types import VehicleState
 
-__all__ = ["START_CLEARANCE", "check_reachable", "delay_model", "make_plant", "run_landing",
-           "start_state"]
+__all__ = ["START_CLEARANCE", "check_reachable", "delay_model", "make_plant", "run_landing", "start_state"]
 
 log = logging.getLogger(__name__)
 
@@ -50,7 +49,8 @@ def check_reachable(cfg: Config, tubes: Mapping[str, AxisTube], deck: DeckMotion
         lim = float(tubes[a].z_hi[2])
         if tilt[a] > lim:
             raise ConfigError(
-                f"deck.amplitude_scale: the deck {names[a]} reaches {math.degrees(tilt[a]):.1f} deg, beyond the "
+                f"deck.amplitude_scale: the deck {names[a]} reaches {math.degrees(tilt[a]):.1f} deg, beyond "
+                "the "
                 f"reachable tilt {math.degrees(lim):.1f} deg (axes.{a}.x_max[2] minus the tube); the landing "
                 "target is unreachable: reduce the deck amplitude or raise the tilt bound"
             )
@@ -59,7 +59,8 @@ def check_reachable(cfg: Config, tubes: Mapping[str, AxisTube], deck: DeckMotion
         lim = float(tubes[a].z_hi[1])
         if speed[i] > lim:
             raise ConfigError(
-                f"deck.amplitude_scale: the deck moves at up to {speed[i]:.2f} m/s along {a} (with the landing "
+                f"deck.amplitude_scale: the deck moves at up to {speed[i]:.2f} m/s along {a} (with the "
+                "landing "
                 f"speed), beyond the reachable {lim:.2f} m/s (axes.{a}.x_max[1] minus the tube); reduce the "
                 "deck amplitude or raise the velocity bound"
             )
@@ -69,7 +70,9 @@ def check_reachable(cfg: Config, tubes: Mapping[str, AxisTube], deck: DeckMotion
 START_CLEARANCE = 0.05
 
 
-def start_state(cfg: Config, deck: DeckMotion, initial_offset: NDArray[np.float64] | None = None) -> VehicleState:
+def start_state(
+    cfg: Config, deck: DeckMotion, initial_offset: NDArray[np.float64] | None = None
+) -> VehicleState:
     """The initial hover: ``initial_offset`` (default ``scenario.initial_offset``) from the deck centre at
     t = 0, with the deck's heading, at time -``scenario.hover_time``.
 
@@ -82,7 +85,9 @@ def start_state(cfg: Config, deck: DeckMotion, initial_offset: NDArray[np.float6
     offset = np.asarray(cfg.scenario.initial_offset if initial_offset is None else initial_offset, float)
     d0 = deck.state(0.0)
     n_hold = int(round(cfg.scenario.hover_time / cfg.mpc.dt))
-    start = VehicleState.hover(np.asarray(d0.position) + offset, yaw=float(d0.euler[2]), t=-n_hold * cfg.mpc.dt)
+    start = VehicleState.hover(
+        np.asarray(d0.position) + offset, yaw=float(d0.euler[2]), t=-n_hold * cfg.mpc.dt
+    )
     ds = deck.state(start.t)
     feet = start.position + cfg.vehicle.foot_points @ start.rotation.T
     rel = feet - np.asarray(ds.position)
@@ -97,7 +102,9 @@ def start_state(cfg: Config, deck: DeckMotion, initial_offset: NDArray[np.float6
     return start
 
 
-def make_plant(cfg: Config, start: VehicleState, rng: np.random.Generator, wind: WindField | None = None) -> Plant:
+def make_plant(
+    cfg: Config, start: VehicleState, rng: np.random.Generator, wind: WindField | None = None
+) -> Plant:
     """The plant of ``scenario.plant``, from ``cfg.vehicle``.
 
     "linear": eq. (11) with disturbance rates drawn uniformly from Box(w_max * tube.disturbance_scale) of
@@ -105,11 +112,15 @@ def make_plant(cfg: Config, start: VehicleState, rng: np.random.Generator, wind:
     """
     if cfg.scenario.plant == "linear":
         bounds = [cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float) for a in ("x", "y", "z")]
-        return LinearPlant.from_config(cfg, disturbance=UniformBoxDisturbance(bounds, rng), initial_state=start)
+        return LinearPlant.from_config(
+            cfg, disturbance=UniformBoxDisturbance(bounds, rng), initial_state=start
+        )
     from rvhmpc.plants import RotorPyPlant
 
     calm = wind is None or wind.calm
-    return RotorPyPlant.from_config(cfg, wind=None if calm else wind, seed=cfg.scenario.seed, initial_state=start)
+    return RotorPyPlant.from_config(
+        cfg, wind=None if calm else wind, seed=cfg.scenario.seed, initial_state=start
+    )
 
 
 def delay_model(cfg: Config) -> Callable[[float], float] | None:
@@ -161,4 +172,6 @@ def run_landing(
         pilot = LandingPilot.from_config(cfg, tubes, deck)
     else:
         pilot.reset(deck)
-    return simulate(pilot, plant, deck, sensor, delay=delay_model(cfg), on_step=on_step, on_commit=wind.start_gust)
+    return simulate(
+        pilot, plant, deck, sensor, delay=delay_model(cfg), on_step=on_step, on_commit=wind.start_gust
+    )

@@ -164,8 +164,12 @@ def simulate(
 
 def _arrives(step: PilotStep) -> bool:
     """The plan executed this period was the N = 1 plan of the nominal window: it arrives now."""
-    return (step.phase is Phase.LANDING and step.mpc is not None and step.mpc.N == 1
-            and step.mpc.status is StepStatus.OPTIMAL)
+    return (
+        step.phase is Phase.LANDING
+        and step.mpc is not None
+        and step.mpc.N == 1
+        and step.mpc.status is StepStatus.OPTIMAL
+    )
 
 
 def _sample(traj: list[list[float]], vehicle: VehicleState, deck: DeckMotion) -> None:
@@ -173,8 +177,14 @@ def _sample(traj: list[list[float]], vehicle: VehicleState, deck: DeckMotion) ->
     traj.append([vehicle.t, *vehicle.position, *d.position, *d.euler])
 
 
-def _apply(plant: Plant, segments, deck: DeckMotion, detector: TouchdownDetector | None, run: _Run,
-           traj: list[list[float]]) -> None:
+def _apply(
+    plant: Plant,
+    segments,
+    deck: DeckMotion,
+    detector: TouchdownDetector | None,
+    run: _Run,
+    traj: list[list[float]],
+) -> None:
     """Apply the period's command segments; with a detector, check for contact every TOUCHDOWN_CHECK_DT."""
     for cmd, dur in segments:
         n_sub = max(1, int(round(dur / TOUCHDOWN_CHECK_DT)))
@@ -194,11 +204,17 @@ def _traj_array(traj: list[list[float]]) -> NDArray[np.float64]:
 def _never_feasible_message(pilot: LandingPilot) -> str:
     cfg = pilot.cfg
     last = next((r for r in reversed(pilot.records) if r.phase == "approach"), None)
-    where = "" if last is None else (
-        f"; last approach state {np.round(last.position - last.deck_position, 2).tolist()} m from the deck"
+    where = (
+        ""
+        if last is None
+        else (
+            f"; the last approach state was {np.round(last.position - last.deck_position, 2).tolist()} m "
+            "from the deck"
+        )
     )
     return (
-        f"never feasible: no horizon N <= {cfg.mpc.N_max} ({cfg.mpc.N_max * cfg.mpc.dt:.2f} s) reached the deck "
+        f"never feasible: no horizon N <= {cfg.mpc.N_max} ({cfg.mpc.N_max * cfg.mpc.dt:.2f} s) reached the "
+        "deck "
         f"within the tightened constraints before t_max = {cfg.scenario.t_max} s{where}. Start closer (Sec. "
         "V-B gives the feasible initial region), raise mpc.N_max or t_max, or check mission.approach_height"
     )
@@ -206,8 +222,14 @@ def _never_feasible_message(pilot: LandingPilot) -> str:
 
 def _result(pilot: LandingPilot, run: _Run, traj) -> LandingResult:
     cfg = pilot.cfg
-    common = dict(records=tuple(pilot.records), config=cfg, tubes=pilot.tubes, trajectory=_traj_array(traj),
-                  time_to_commit=pilot.time_to_commit, go_arounds=pilot.go_arounds)
+    common = dict(
+        records=tuple(pilot.records),
+        config=cfg,
+        tubes=pilot.tubes,
+        trajectory=_traj_array(traj),
+        time_to_commit=pilot.time_to_commit,
+        go_arounds=pilot.go_arounds,
+    )
     td = run.touchdown
     if td is None:
         if pilot.t_commit is None:

@@ -43,14 +43,16 @@ def step_log(runs: Iterable[tuple[str, int, LandingResult]]) -> dict[str, Any]:
         cfg = res.config
         dt = cfg.mpc.dt
         recs = res.records
-        out.append({
-            "scenario": scenario,
-            "seed": int(seed),
-            "delayed": cfg.scenario.delay != "none" or cfg.control.delay_compensation > 0,
-            "t": [r.t for r in recs],
-            "x": {a: [np.asarray(r.x[a]).tolist() for r in recs] for a in AXES},
-            "u": [np.asarray(r.u).tolist() for r in recs],
-        })
+        out.append(
+            {
+                "scenario": scenario,
+                "seed": int(seed),
+                "delayed": cfg.scenario.delay != "none" or cfg.control.delay_compensation > 0,
+                "t": [r.t for r in recs],
+                "x": {a: [np.asarray(r.x[a]).tolist() for r in recs] for a in AXES},
+                "u": [np.asarray(r.u).tolist() for r in recs],
+            }
+        )
     return {"format": STEP_LOG_FORMAT, "dt": dt, "runs": out}
 
 
@@ -64,8 +66,10 @@ def load_step_log(path: str | Path) -> dict[str, Any]:
     """
     p = Path(path)
     if not p.is_file():
-        raise StepLogError(f"--w-from: {str(p)!r} is not a file; give a step log written by `rvhmpc experiment "
-                           "envelope --steps FILE`")
+        raise StepLogError(
+            f"--w-from: {str(p)!r} is not a file; give a step log written by `rvhmpc experiment "
+            "envelope --steps FILE`"
+        )
     try:
         data = json.loads(p.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
@@ -86,8 +90,9 @@ def _consecutive(t: np.ndarray, dt: float) -> np.ndarray:
     return np.isclose(np.diff(t), dt, rtol=0, atol=1e-6)
 
 
-def propose_w(cfg: Config, log: Mapping[str, Any], coverage: float) -> tuple[dict[str, WProposal],
-                                                                            dict[str, dict[str, float]]]:
+def propose_w(
+    cfg: Config, log: Mapping[str, Any], coverage: float
+) -> tuple[dict[str, WProposal], dict[str, dict[str, float]]]:
     """Proposed W per axis (all undelayed runs pooled) and, per scenario, the fraction of its residuals
     inside the W in use (``cfg.axes.*.w_max`` and ``tube.disturbance_scale``).
 
@@ -113,7 +118,9 @@ def propose_w(cfg: Config, log: Mapping[str, Any], coverage: float) -> tuple[dic
         U = np.asarray(run["u"], float)
         for a in AXES:
             X = np.asarray(run["x"][a], float)
-            rates = residual_rates(axis_residuals(X, U[:, INPUT_INDEX[a]], models[a].A, models[a].B), G[a])[keep]
+            rates = residual_rates(axis_residuals(X, U[:, INPUT_INDEX[a]], models[a].A, models[a].B), G[a])[
+                keep
+            ]
             pooled[a].append(rates)
             per_scen[run["scenario"]][a].append(rates)
     proposals = {}
@@ -121,11 +128,15 @@ def propose_w(cfg: Config, log: Mapping[str, Any], coverage: float) -> tuple[dic
         rates = np.vstack(pooled[a]) if pooled[a] else np.zeros((0, models[a].n))
         w = propose_w_max(rates, coverage)
         current = cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float)
-        proposals[a] = WProposal(a, len(rates), coverage, w, box_coverage(rates, w), box_coverage(rates, current))
+        proposals[a] = WProposal(
+            a, len(rates), coverage, w, box_coverage(rates, w), box_coverage(rates, current)
+        )
     inside = {}
     for scen, axes in per_scen.items():
         inside[scen] = {
-            a: box_coverage(np.vstack(axes[a]), cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float))
+            a: box_coverage(
+                np.vstack(axes[a]), cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float)
+            )
             for a in AXES
         }
     return proposals, inside

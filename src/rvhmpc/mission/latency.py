@@ -71,7 +71,11 @@ class LatencyPredictor:
         return out
 
     def predict(
-        self, t: float, vehicle: VehicleState, x: Mapping[str, NDArray[np.float64]], d_hat: NDArray[np.float64]
+        self,
+        t: float,
+        vehicle: VehicleState,
+        x: Mapping[str, NDArray[np.float64]],
+        d_hat: NDArray[np.float64],
     ) -> tuple[float, VehicleState, dict[str, NDArray[np.float64]]]:
         """(t + delay, predicted vehicle state, predicted axis states); the inputs unchanged when inactive.
 
@@ -100,10 +104,12 @@ class LatencyPredictor:
         p = np.array([xs["x"][0], xs["y"][0], xs["z"][0]])
         v = np.array([xs["x"][1], xs["y"][1], xs["z"][1]])
         c = self.drag_rate
-        b3 = np.array([
-            xs["x"][2] + (c * v[0] - d_hat[0]) / GRAVITY,
-            -xs["y"][2] + (c * v[1] - d_hat[1]) / GRAVITY,
-            1.0,
-        ])
+        b3 = np.array(
+            [
+                xs["x"][2] + (c * v[0] - d_hat[0]) / GRAVITY,
+                -xs["y"][2] + (c * v[1] - d_hat[1]) / GRAVITY,
+                1.0,
+            ]
+        )
         euler = euler_from_thrust_axis(b3, yaw)
         return t + self.delay, VehicleState.from_euler(t + self.delay, p, v, euler, rates), xs

@@ -154,7 +154,8 @@ class LandingPilot:
 
     def reset(self, deck: DeckMotion | None = None) -> None:
         """Back to ``HOLD`` with an empty log, a fresh controller and predictor (a reset pilot gives the same
-        landing as a new one). ``deck``: the new true motion of an ideal predictor (``deck.use_ekf = false``)."""
+        landing as a new one). ``deck``: the new true motion of an ideal predictor (``deck.use_ekf``
+        false)."""
         self.controller.reset()
         if deck is not None and hasattr(self.predictor, "deck"):
             self.predictor.deck = deck
@@ -227,7 +228,7 @@ class LandingPilot:
         return Command(thrust=v.hover_thrust, body_rates=np.zeros(3), axis_inputs=np.zeros(3))
 
     def _dropout_step(self, t: float, vehicle: VehicleState | None) -> PilotStep:
-        """No valid, fresh state: repeat the last command a few steps, then a blind hover (module docstring)."""
+        """No valid, fresh state: the last command a few steps, then a blind hover (module docstring)."""
         self._dropouts += 1
         self.controller.mpc.reset()  # the window of eq. (7g) refers to a step that did not happen
         repeat = self._last_cmd is not None and self._dropouts <= self.cfg.mission.max_dropout_steps
@@ -241,12 +242,21 @@ class LandingPilot:
         """Every command finite and within the vehicle's limits (module docstring)."""
         v = self.cfg.vehicle
         cmd = out.command
-        ok = np.isfinite(cmd.thrust) and np.all(np.isfinite(cmd.body_rates)) and np.all(np.isfinite(cmd.axis_inputs))
+        ok = (
+            np.isfinite(cmd.thrust)
+            and np.all(np.isfinite(cmd.body_rates))
+            and np.all(np.isfinite(cmd.axis_inputs))
+        )
         if not ok:
             log.error("t = %.2f s: non-finite command %s replaced by a blind hover", out.record.t, cmd)
             safe = self._blind_hover()
-            rec = dataclasses.replace(out.record, thrust=safe.thrust, body_rates=safe.body_rates, u=safe.axis_inputs,
-                                      status="guarded")
+            rec = dataclasses.replace(
+                out.record,
+                thrust=safe.thrust,
+                body_rates=safe.body_rates,
+                u=safe.axis_inputs,
+                status="guarded",
+            )
             self.records[-1] = rec
             return dataclasses.replace(out, command=safe, record=rec)
         rates = np.clip(cmd.body_rates, -v.max_body_rates, v.max_body_rates)
@@ -292,8 +302,14 @@ class LandingPilot:
             ctl.mpc.reset()
             deck = predicted[0]
             target = np.asarray(deck.position) + np.array([0.0, 0.0, cfg.mission.approach_height])
-            cmd = ctl.hold_command(vehicle, target, float(ref.yaw[0]), axis_states, np.asarray(deck.velocity),
-                                   cfg.mission.approach_speed)
+            cmd = ctl.hold_command(
+                vehicle,
+                target,
+                float(ref.yaw[0]),
+                axis_states,
+                np.asarray(deck.velocity),
+                cfg.mission.approach_speed,
+            )
             rec = self._record(t, Phase.APPROACH, vehicle, out.x, out.ref, res.z, cmd, res, deck)
             return PilotStep(cmd, Phase.APPROACH, rec, res, out)
         rec = self._record(t, Phase.LANDING, vehicle, out.x, out.ref, res.z, out.command, res, predicted[0])
@@ -305,8 +321,19 @@ class LandingPilot:
         except RuntimeError:  # no deck measurement yet
             return None
 
-    def _record(self, t, phase, vehicle, x, ref, z, cmd: Command, res: StepResult | None,
-                deck: DeckState | None, status: str | None = None) -> StepRecord:
+    def _record(
+        self,
+        t,
+        phase,
+        vehicle,
+        x,
+        ref,
+        z,
+        cmd: Command,
+        res: StepResult | None,
+        deck: DeckState | None,
+        status: str | None = None,
+    ) -> StepRecord:
         nan3 = np.full(3, math.nan)
         rec = StepRecord(
             t=float(t),

@@ -160,7 +160,11 @@ class LinearPlant:
 
     @classmethod
     def from_config(
-        cls, cfg: Config, *, disturbance: DisturbanceFn | None = None, initial_state: VehicleState | None = None
+        cls,
+        cfg: Config,
+        *,
+        disturbance: DisturbanceFn | None = None,
+        initial_state: VehicleState | None = None,
     ) -> LinearPlant:
         """The plant of ``cfg`` (period ``mpc.dt``, mass ``vehicle.mass``)."""
         return cls(cfg.mpc.dt, mass=cfg.vehicle.mass, disturbance=disturbance, initial_state=initial_state)

@@ -325,7 +325,11 @@ class RotorPyPlant:
         if thrust != cmd.thrust or np.any(rates != cmd.body_rates):
             logger.debug(
                 "t=%.3f s: command clipped (thrust %.3f -> %.3f N, rates %s -> %s rad/s)",
-                self._t, cmd.thrust, thrust, cmd.body_rates, rates,
+                self._t,
+                cmd.thrust,
+                thrust,
+                cmd.body_rates,
+                rates,
             )
         control = {"cmd_thrust": thrust, "cmd_w": rates}
         self._last_applied = (thrust, rates)

@@ -247,7 +247,10 @@ class TouchdownDetector:
         report = self._report(vehicle, deck, float(d[foot]), foot, on_deck)
         logger.debug(
             "touchdown at t=%.3f s: position error %.3f m, v_n %.3f m/s, v_t %.3f m/s, attitude %.2f deg",
-            report.time, report.position_error, report.normal_velocity, report.tangential_speed,
+            report.time,
+            report.position_error,
+            report.normal_velocity,
+            report.tangential_speed,
             math.degrees(report.attitude_error),
         )
         return report
@@ -260,8 +263,9 @@ class TouchdownDetector:
         return self._report(vehicle, deck, float(d[foot]), foot)
 
     @staticmethod
-    def _report(vehicle: VehicleState, deck: DeckState, clearance: float, foot: int,
-                on_deck: bool = True) -> TouchdownReport:
+    def _report(
+        vehicle: VehicleState, deck: DeckState, clearance: float, foot: int, on_deck: bool = True
+    ) -> TouchdownReport:
         rot_deck = deck.rotation
         n = rot_deck[:, 2]
         offset = vehicle.position - deck.position

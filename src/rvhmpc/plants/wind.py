@@ -1,6 +1,7 @@
 """The wind field of a run (``[wind]``): mean + sinusoid + a 1 - cos gust + Dryden-style turbulence.
 
-    w(t) = mean + A sin(2 pi f t) + G g(t) + u(t),   g(t) = (1 - cos(2 pi (t - t_g) / T)) / 2 on [t_g, t_g + T],
+    w(t) = mean + A sin(2 pi f t) + G g(t) + u(t),
+    g(t) = (1 - cos(2 pi (t - t_g) / T)) / 2 for t in [t_g, t_g + T], else 0,
 
 world frame [m/s]. The gust starts ``gust_start`` seconds after the landing is committed
 (:meth:`WindField.start_gust`, called by the simulation when the pilot commits); without a commit it never

@@ -36,7 +36,9 @@ class DeckSensor:
     rng : numpy.random.Generator
     """
 
-    def __init__(self, deck: DeckMotion, noise_position: float, noise_angle: float, rng: np.random.Generator) -> None:
+    def __init__(
+        self, deck: DeckMotion, noise_position: float, noise_angle: float, rng: np.random.Generator
+    ) -> None:
         self.deck = deck
         self.noise_position = float(noise_position)
         self.noise_angle = float(noise_angle)

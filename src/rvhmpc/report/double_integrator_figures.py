@@ -30,13 +30,22 @@ def plot_fig2(ex: DIExample, runs: dict[str, DIRun], path: Path) -> Path:
     ax.add_patch(Rectangle(lo, *(hi - lo), color="#f4b6b6", alpha=0.5, label=r"$\mathcal{X}$"))
     q = ex.qp_robust
     ax.add_patch(
-        Rectangle(q.z_lo, *(q.z_hi - q.z_lo), color="#f7e26b", alpha=0.6, label=r"$\mathcal{X}\ominus\mathcal{E}$")
+        Rectangle(
+            q.z_lo, *(q.z_hi - q.z_lo), color="#f7e26b", alpha=0.6, label=r"$\mathcal{X}\ominus\mathcal{E}$"
+        )
     )
     Ev = ex.E.vertices()
     rob = runs["robust VH-MPC"]
     for i, z0 in enumerate(rob.z0):
         ax.add_patch(
-            Polygon(Ev + z0, closed=True, color="#7fb3e6", alpha=0.35, lw=0, label=r"tube $z_k(0)\oplus\mathcal{E}$" if i == 0 else None)
+            Polygon(
+                Ev + z0,
+                closed=True,
+                color="#7fb3e6",
+                alpha=0.35,
+                lw=0,
+                label=r"tube $z_k(0)\oplus\mathcal{E}$" if i == 0 else None,
+            )
         )
     styles = {"robust VH-MPC": ("C0", "o"), "VH-MPC": ("C3", "s"), "nominal MPC": ("C2", "^")}
     for name, run in runs.items():
@@ -110,6 +119,11 @@ def write_example_report(
     path = out / "summary.json"
     path.write_text(json.dumps(summary, indent=1))
     for name, s in summary.items():
-        log.info("%-14s reached=%s infeasible_at=%s final=%s", name, s["reached_target"], s["infeasible_at_step"],
-                 np.round(s["final_state"], 3))
+        log.info(
+            "%-14s reached=%s infeasible_at=%s final=%s",
+            name,
+            s["reached_target"],
+            s["infeasible_at_step"],
+            np.round(s["final_state"], 3),
+        )
     return [fig2, fig3, path]

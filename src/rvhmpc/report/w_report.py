@@ -22,7 +22,9 @@ def _pct(x: float) -> str:
     return "  n/a" if math.isnan(x) else f"{100 * x:5.1f}%"
 
 
-def format_w_proposal(cfg: Config, proposals: Mapping[str, WProposal], inside: Mapping[str, Mapping[str, float]]) -> str:
+def format_w_proposal(
+    cfg: Config, proposals: Mapping[str, WProposal], inside: Mapping[str, Mapping[str, float]]
+) -> str:
     """Per axis: samples, the proposed w_max (rates, ZOH model) and coverages; per scenario the fraction of
     its residuals inside the W in use; a TOML snippet with the proposal."""
     lines = ["W from data: residuals of eq. (11) after feed-forward, as disturbance rates (ZOH model)", ""]
@@ -34,8 +36,11 @@ def format_w_proposal(cfg: Config, proposals: Mapping[str, WProposal], inside: M
             f"  proposed w_max = {_vec(p.w_max)}  (the {100 * p.coverage:g} % quantile of each |component|; "
             f"holds {_pct(p.inside_proposed)} of the residual vectors)",
         ]
-    lines += ["", "fraction of each scenario's residuals inside the W in use:",
-              f"  {'scenario':<14}" + "".join(f"{a:>9}" for a in proposals)]
+    lines += [
+        "",
+        "fraction of each scenario's residuals inside the W in use:",
+        f"  {'scenario':<14}" + "".join(f"{a:>9}" for a in proposals),
+    ]
     for scen, by_axis in sorted(inside.items()):
         lines.append(f"  {scen:<14}" + "".join(f"{_pct(by_axis[a]):>9}" for a in proposals))
     lines += ["", "# the proposal as config (read over the default):"]
