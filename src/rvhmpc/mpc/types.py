@@ -11,6 +11,16 @@ The per-horizon nominal problem of one axis, eq. (6)-(7) of the paper, for horiz
 
 where r_j = r(k + j) is the caller's reference sequence. Bounds may be +-inf. The cost J reported by a
 solver excludes the gamma * N term, which the horizon search adds.
+
+**Approach slope (time-to-go offset).** A solver may be given a slope s (same shape as r); horizon N is
+then solved against the stage reference
+
+    r^N_j = r_j + (N - j) s_j,   j = 0..N        (r^N_N = r_N: the terminal equality is unchanged)
+
+and J_N is evaluated against r^N. With s_j = |v_land| dt n_j on the position components, the reference of
+a landing approaches the deck along its normal n_j at the landing speed, so the plan stays above the deck
+until its final step. Only the cost depends on s; the constraints and the terminal equality do not, so
+the feasible set of every horizon -- and Proposition 1 -- are unchanged. s = 0 is the paper's problem.
 """
 
 from __future__ import annotations
@@ -24,7 +34,7 @@ from numpy.typing import NDArray
 if TYPE_CHECKING:  # pragma: no cover
     from rvhmpc.tube.design import AxisTube
 
-__all__ = ["AxisQP", "HorizonSolution", "HorizonSolver"]
+__all__ = ["AxisQP", "HorizonSolution", "HorizonSolver", "check_slope", "stage_reference"]
 
 
 @dataclass(frozen=True)
@@ -125,9 +135,12 @@ class HorizonSolver(Protocol):
     qp: AxisQP
 
     def solve(
-        self, x: NDArray[np.float64], r: NDArray[np.float64], horizons: Sequence[int]
+        self, x: NDArray[np.float64], r: NDArray[np.float64], horizons: Sequence[int], slope=None
     ) -> list[HorizonSolution]:
         """Solve for every N in ``horizons``.
+
+        A solver without the ``slope`` parameter is still accepted by the controller as long as no slope
+        is passed to :meth:`rvhmpc.mpc.vhmpc.RobustVHMPC.step`.
 
         Parameters
         ----------
@@ -137,5 +150,26 @@ class HorizonSolver(Protocol):
             Reference r(k), ..., r(k + N_max); row j is r(k + j).
         horizons : sequence of int
             Candidate horizons, each in [1, N_max].
+        slope : (N_max + 1, n) ndarray, optional
+            Approach slope s (module docstring); None = zeros.
         """
         ...
+
+
+def check_slope(slope, N_max: int, n: int, axis: str) -> NDArray[np.float64]:
+    """The slope as a float (N_max + 1, n) array (longer arrays are cut); ValueError naming ``slope``."""
+    s = np.asarray(slope, dtype=float)
+    if s.ndim != 2 or s.shape[1] != n or s.shape[0] < N_max + 1:
+        raise ValueError(
+            f"slope: expected shape (N_max + 1, n) = ({N_max + 1}, {n}) for axis {axis!r} (the shape of r), "
+            f"got {s.shape}"
+        )
+    return s[: N_max + 1]
+
+
+def stage_reference(r: NDArray[np.float64], slope: NDArray[np.float64] | None, N: int) -> NDArray[np.float64]:
+    """r^N_j = r_j + (N - j) s_j for j = 0..N: the (N + 1, n) stage reference of horizon N."""
+    if slope is None:
+        return r[: N + 1]
+    w = (N - np.arange(N + 1, dtype=float))[:, None]
+    return r[: N + 1] + w * slope[: N + 1]

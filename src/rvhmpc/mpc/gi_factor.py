@@ -1,0 +1,214 @@
+"""Goldfarb-Idnani factorisation updates of the compiled per-horizon QP kernel (:mod:`rvhmpc.mpc.qp_kernel`).
+
+The state of a horizon is an active set W of linearly independent one-sided rows with the factorisation
+J'N_W = [R; 0], J = Z L^{-T} (Z: null-space basis of the terminal map C_N, L L' = Z'H_N Z), so that
+N_W'P_N N_W = R'R. Adding a row is one Householder reflection of the trailing rows of J'; dropping one
+restores R triangular by Givens rotations applied to R and J' (Goldfarb & Idnani, Math. Prog. 27, 1983).
+All functions work in place on the arrays of one horizon index ``h``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rvhmpc.mpc.tolerances import TOL_DEP, TOL_DROP
+from rvhmpc.mpc.numba_jit import jit
+
+__all__ = ["row_dot", "bound", "add_factor", "drop_factor", "transform", "multipliers", "refactor", "cold",
+           "kkt_point"]
+
+
+@jit
+def row_dot(Mv, rs, re, k, v):
+    """a_k' v over the support of value row k."""
+    s = 0.0
+    for col in range(rs[k], re[k]):
+        s += Mv[k, col] * v[col]
+    return s
+
+
+
+
+@jit
+def bound(c, k, lo, hi, tb, toff, p):
+    """(sign, b) of one-sided row id c on value row k: sign * a_k' y >= b."""
+    if c & 1 == 0:
+        if toff <= k < toff + p:
+            return 1.0, tb[k - toff]
+        return 1.0, lo[k]
+    return -1.0, -hi[k]
+
+
+@jit
+def add_factor(Jt, Rm, h, q, dv, nz, d, w):
+    """Append a row with transformed normal dv = J'n to the factorisation.
+
+    One Householder reflection of rows q..nz-1 of J' maps dv[q:] to (alpha, 0, ..., 0); R gains the column
+    dv[:q+1]. Returns False (changing nothing) if the row is linearly dependent on the active rows
+    (||dv[q:]|| <= TOL_DEP ||dv||). ``w``: (D,) workspace.
+    """
+    dn = 0.0
+    for k in range(nz):
+        dn += dv[k] * dv[k]
+    d2 = 0.0
+    for k in range(q, nz):
+        d2 += dv[k] * dv[k]
+    if q >= nz or d2 <= (TOL_DEP * TOL_DEP) * dn:
+        return False
+    if q + 1 < nz:
+        nrm = np.sqrt(d2)
+        alpha = -nrm if dv[q] >= 0.0 else nrm
+        dv[q] -= alpha  # u = dv[q:] - alpha e_1, u'u = 2 (d2 - alpha dv[q]_old)
+        uu = 0.0
+        for k in range(q, nz):
+            uu += dv[k] * dv[k]
+        beta = 2.0 / uu
+        for col in range(d):
+            w[col] = 0.0
+        for k in range(q, nz):
+            uk = dv[k]
+            for col in range(d):
+                w[col] += uk * Jt[h, k, col]
+        for k in range(q, nz):
+            bk = beta * dv[k]
+            for col in range(d):
+                Jt[h, k, col] -= bk * w[col]
+        dv[q] = alpha
+        for k in range(q + 1, nz):
+            dv[k] = 0.0
+    for i in range(q + 1):
+        Rm[h, i, q] = dv[i]
+    return True
+
+
+@jit
+def drop_factor(Jt, Rm, W, h, q, j, d, mu):
+    """Remove active row j (of q) from W, mu and the factorisation (Givens restoring R triangular)."""
+    for col in range(j, q - 1):
+        for i in range(q):
+            Rm[h, i, col] = Rm[h, i, col + 1]
+        W[h, col] = W[h, col + 1]
+        mu[col] = mu[col + 1]
+    for i in range(q):
+        Rm[h, i, q - 1] = 0.0
+    for col in range(j, q - 1):
+        a = Rm[h, col, col]
+        b = Rm[h, col + 1, col]
+        if b == 0.0:
+            continue
+        hyp = np.sqrt(a * a + b * b)
+        cs = a / hyp
+        sn = b / hyp
+        for l2 in range(col, q - 1):
+            ra = Rm[h, col, l2]
+            rb = Rm[h, col + 1, l2]
+            Rm[h, col, l2] = cs * ra + sn * rb
+            Rm[h, col + 1, l2] = -sn * ra + cs * rb
+        Rm[h, col + 1, col] = 0.0
+        for c2 in range(d):
+            ja = Jt[h, col, c2]
+            jb = Jt[h, col + 1, c2]
+            Jt[h, col, c2] = cs * ja + sn * jb
+            Jt[h, col + 1, c2] = -sn * ja + cs * jb
+
+
+@jit
+def transform(Jt, h, nz, Mv, rs, re, k, sg, dv):
+    """dv = J' n for the normal n = sg * a_k."""
+    for i in range(nz):
+        s = 0.0
+        for col in range(rs[k], re[k]):
+            s += Jt[h, i, col] * Mv[k, col]
+        dv[i] = sg * s
+
+
+@jit
+def multipliers(Rm, h, q, e, u, mu):
+    """mu = (R'R)^{-1} e by two triangular solves (u = R^{-T} e)."""
+    for j in range(q):
+        s = e[j]
+        for i in range(j):
+            s -= Rm[h, i, j] * u[i]
+        u[j] = s / Rm[h, j, j]
+    for j in range(q - 1, -1, -1):
+        s = u[j]
+        for l2 in range(j + 1, q):
+            s -= Rm[h, j, l2] * mu[l2]
+        mu[j] = s / Rm[h, j, j]
+
+
+@jit
+def refactor(Jt, Rm, W, wq, nupd, J0t, h, nz, d, Mv, rs, re, crow, dv, g):
+    """Fresh factorisation of the current active set (rows found dependent are dropped)."""
+    q_old = wq[h]
+    for i in range(nz):
+        for col in range(d):
+            Jt[h, i, col] = J0t[h, i, col]
+    q = 0
+    for jj in range(q_old):
+        c = W[h, jj]
+        k = crow[h, c >> 1]
+        sg = 1.0 if c & 1 == 0 else -1.0
+        transform(Jt, h, nz, Mv, rs, re, k, sg, dv)
+        if add_factor(Jt, Rm, h, q, dv, nz, d, g):
+            W[h, q] = c
+            q += 1
+    wq[h] = q
+    nupd[h] = 0
+
+
+@jit
+def cold(Jt, Rm, wq, nupd, J0t, h, nz, d):
+    for i in range(nz):
+        for col in range(d):
+            Jt[h, i, col] = J0t[h, i, col]
+    wq[h] = 0
+    nupd[h] = 0
+
+
+@jit
+def kkt_point(h, q, d, n, W, y0, P, Mv, rs, re, crow, lo, hi, tb, toff, p, Rm, e, u, mu, g, y, drop_ok,
+               Jt, nupd):
+    """Multipliers of W at y0 (dropping negative ones if ``drop_ok``), then y = y0 + P N_W mu.
+
+    Returns the new q.
+    """
+    while True:
+        for jj in range(q):
+            c = W[h, jj]
+            k = crow[h, c >> 1]
+            sg, b = bound(c, k, lo, hi, tb, toff, p)
+            e[jj] = b - sg * row_dot(Mv, rs, re, k, y0)
+        multipliers(Rm, h, q, e, u, mu)
+        if not drop_ok or q == 0:
+            break
+        jmin = -1
+        mmin = 0.0
+        mabs = 0.0
+        for jj in range(q):
+            mabs = max(mabs, abs(mu[jj]))
+            if mu[jj] < mmin:
+                mmin = mu[jj]
+                jmin = jj
+        if jmin < 0 or mmin >= -TOL_DROP * (1.0 + mabs):
+            break
+        drop_factor(Jt, Rm, W, h, q, jmin, d, mu)
+        nupd[h] += 1
+        q -= 1
+    for a in range(d):
+        g[a] = 0.0
+    for jj in range(q):
+        c = W[h, jj]
+        k = crow[h, c >> 1]
+        sg = 1.0 if c & 1 == 0 else -1.0
+        w = sg * mu[jj]
+        for col in range(rs[k], re[k]):
+            g[col] += w * Mv[k, col]
+    for a in range(d):
+        s = y0[a]
+        for b2 in range(d):
+            s += P[h, a, b2] * g[b2]
+        y[a] = s
+    return q
+
+

@@ -1,0 +1,56 @@
+"""The numba decorators of the compiled layer and a monotonic clock callable from compiled code.
+
+Importing this module imports numba (lazily imported by the layer above: ``rvhmpc.mpc`` itself never
+needs it). Every kernel is compiled with ``cache=True``: the machine code is stored beside the source in
+``__pycache__`` and loaded by later processes; :class:`rvhmpc.mpc.engine.CompiledSearch` loads (or, the
+very first time, compiles) it when a controller is constructed, never inside the control loop.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+
+__all__ = ["jit", "jit_exact", "monotonic_ns", "CLOCK_SUPPORTED"]
+
+#: LLVM fast-math flags of the QP kernels: reassociation (vectorised dot products) and FMA contraction
+#: only; no finite-math assumptions (bounds use +-inf).
+FASTMATH = {"reassoc", "contract"}
+#: Decorator of the numerical kernels.
+jit = njit(cache=True, fastmath=FASTMATH)
+#: Decorator of code whose floating-point results must match the Python layer bit for bit (the joint
+#: cost of eq. 13 and the pick of N*): no reassociation.
+jit_exact = njit(cache=True)
+
+#: CLOCK_MONOTONIC of clock_gettime(2); the same clock as Python's ``time.perf_counter_ns`` on Linux.
+_CLOCK_IDS = {"linux": 1, "darwin": 6}
+CLOCK_SUPPORTED = sys.platform in _CLOCK_IDS
+_CLOCK_ID = _CLOCK_IDS.get(sys.platform, 1)
+
+
+@intrinsic
+def monotonic_ns(typingctx):
+    """Nanoseconds of CLOCK_MONOTONIC, from compiled code (a direct call of libc's clock_gettime).
+
+    Only meaningful where :data:`CLOCK_SUPPORTED` is True (Linux, macOS); the controller refuses a deadline
+    elsewhere.
+    """
+    sig = types.int64()
+
+    def codegen(context, builder, signature, args):
+        i64 = ir.IntType(64)
+        ts = builder.alloca(ir.ArrayType(i64, 2))  # struct timespec {int64 tv_sec; int64 tv_nsec}
+        fnty = ir.FunctionType(ir.IntType(32), [ir.IntType(32), ts.type])
+        fn = builder.module.globals.get("clock_gettime")
+        if fn is None:
+            fn = ir.Function(builder.module, fnty, name="clock_gettime")
+        builder.call(fn, [ir.Constant(ir.IntType(32), _CLOCK_ID), ts])
+        zero = ir.Constant(ir.IntType(32), 0)
+        sec = builder.load(builder.gep(ts, [zero, ir.Constant(ir.IntType(32), 0)]))
+        nsec = builder.load(builder.gep(ts, [zero, ir.Constant(ir.IntType(32), 1)]))
+        return builder.add(builder.mul(sec, ir.Constant(i64, 1_000_000_000)), nsec)
+
+    return sig, codegen

@@ -1,0 +1,451 @@
+"""The whole controller step in one compiled call: every axis, the window of eq. (7g), the proofs of
+infeasibility, the joint pick of N* (eq. 13), the fallback widening and the applied input.
+
+Entry points (called from :mod:`rvhmpc.mpc.engine` and :mod:`rvhmpc.mpc.backends`):
+
+* :func:`control_step` -- one step of :class:`rvhmpc.mpc.vhmpc.RobustVHMPC` with the fast layer;
+* :func:`solve_axis_packed` -- a list of horizons of one axis (the per-horizon ``FastSolver``).
+
+Per horizon N and axis, work goes from cheap to expensive: the interval reachability bound
+(:mod:`rvhmpc.mpc.reach`, O(n^2)), a stored Farkas certificate (O(p + n)), then the warm-started dual
+active-set kernel (:mod:`rvhmpc.mpc.qp_kernel`). Once one axis is proven infeasible at N, N is infeasible
+for the joint problem and the remaining axes of N are marked ``SKIPPED`` (the Python layer solves them
+only if a caller asks for their cost).
+
+**Search order and deadline.** The horizons of the window are evaluated from its centre N*_{k-1} - 1
+outwards (N*-1, N*, N*-2, N*+1, ...; on a first step from the shortest horizon the reachability bound
+does not reject), the order most likely to find the winner first. Without a deadline the whole window is
+evaluated and the pick is exactly eq. (13) over it; the order changes nothing. With a deadline
+(``deadline_ns`` > 0, CLOCK_MONOTONIC) the clock is read after each horizon; once it has passed, the search
+stops and the best feasible horizon found so far is used (none: the caller applies its safe input).
+
+**Fallback widening.** If no horizon of the window is feasible, the window grows by one on each side until
+a feasible horizon is found or it covers [1, N_max] (the paper's practical extension).
+
+Results are written into caller-allocated arrays; ``info`` receives the outcome (``R_*`` codes). A horizon
+the QP kernel cannot settle (``PENDING``, rare) ends the call with ``R_NEED_DAQP``: the caller solves the
+pending entries by DAQP, writes them into the same arrays and calls again with the same arguments; the
+search is idempotent and resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rvhmpc.mpc import kernel_data as kd
+from rvhmpc.mpc.gi_factor import cold
+from rvhmpc.mpc.numba_jit import jit, jit_exact, monotonic_ns
+from rvhmpc.mpc.qp_kernel import plan_cost, solve_horizon
+from rvhmpc.mpc.reach import reach_bound
+from rvhmpc.mpc.status import HorizonStatus
+
+__all__ = ["control_step", "solve_axis_packed", "R_FOUND", "R_NONE", "R_INVALID", "R_NEED_DAQP"]
+
+#: Outcome codes written to ``info[I_CODE]``.
+R_FOUND, R_NONE, R_INVALID, R_NEED_DAQP = 0, 1, 2, 3
+#: ``info`` entries.
+I_CODE, I_N, I_LO, I_HI, I_FALLBACK, I_DEADLINE, I_NEVAL, I_PEND_AXIS, I_PEND_H = range(9)
+INFO_LEN = 9
+#: ``ictl`` entries: previous horizon (0 = none), dN (-1 = all horizons), deadline [ns] (0 = none),
+#: reachability bound (1 = on).
+C_NPREV, C_DN, C_DEADLINE, C_REACH = range(4)
+CTL_LEN = 4
+
+_PENDING = int(HorizonStatus.PENDING)
+_OPT_DAQP = int(HorizonStatus.OPTIMAL_DAQP)
+_INFEASIBLE = int(HorizonStatus.INFEASIBLE)
+_ERROR = int(HorizonStatus.ERROR)
+_SKIPPED = int(HorizonStatus.SKIPPED)
+_C_COLD = kd.COUNT_NAMES.index("kernel-cold-retry")
+_C_FALLBACK = kd.COUNT_NAMES.index("kernel-fallback")
+_C_REACH = kd.COUNT_NAMES.index("reach-bound")
+_C_SKIP = kd.COUNT_NAMES.index("skipped")
+
+
+@jit
+def axis_views(hdr, F, I, SF, SI, a, Nm):  # noqa: E741
+    """Zero-copy views of axis ``a``'s arrays in the packed buffers (layout of :mod:`kernel_data`)."""
+    h = hdr[a]
+    n, m, p, D, L1, Cr, nw = h[kd.H_N], h[kd.H_M], h[kd.H_P], h[kd.H_D], h[kd.H_L1], h[kd.H_CR], h[kd.H_NW]
+    nr = (Nm + 1) * n
+    nzm = Nm * m
+    G = F[h[kd.O_G] : h[kd.O_G] + Nm * D * nr].reshape((Nm, D, nr))
+    P = F[h[kd.O_P] : h[kd.O_P] + Nm * D * D].reshape((Nm, D, D))
+    J0t = F[h[kd.O_J0T] : h[kd.O_J0T] + Nm * nzm * D].reshape((Nm, nzm, D))
+    Cp = F[h[kd.O_CP] : h[kd.O_CP] + Nm * D * n].reshape((Nm, D, n))
+    Mv = F[h[kd.O_MV] : h[kd.O_MV] + L1 * D].reshape((L1, D))
+    lo = F[h[kd.O_LO] : h[kd.O_LO] + L1]
+    hi = F[h[kd.O_HI] : h[kd.O_HI] + L1]
+    EH = F[h[kd.O_EH] : h[kd.O_EH] + p * n].reshape((p, n))
+    Eh = F[h[kd.O_EHV] : h[kd.O_EHV] + p]
+    Q = F[h[kd.O_Q] : h[kd.O_Q] + n * n].reshape((n, n))
+    R = F[h[kd.O_R] : h[kd.O_R] + m * m].reshape((m, m))
+    ebox = F[h[kd.O_EBOX] : h[kd.O_EBOX] + n]
+    vmax = F[h[kd.O_VMAX] : h[kd.O_VMAX] + nzm]
+    A = F[h[kd.O_A] : h[kd.O_A] + n * n].reshape((n, n))
+    B = F[h[kd.O_B] : h[kd.O_B] + n * m].reshape((n, m))
+    K = F[h[kd.O_K] : h[kd.O_K] + m * n].reshape((m, n))
+    umax = F[h[kd.O_UMAX] : h[kd.O_UMAX] + m]
+    zlo = F[h[kd.O_ZLO] : h[kd.O_ZLO] + n]
+    zhi = F[h[kd.O_ZHI] : h[kd.O_ZHI] + n]
+    vlo = F[h[kd.O_VLO] : h[kd.O_VLO] + m]
+    vhi = F[h[kd.O_VHI] : h[kd.O_VHI] + m]
+    rs = I[h[kd.O_RS] : h[kd.O_RS] + L1]
+    re = I[h[kd.O_RE] : h[kd.O_RE] + L1]
+    crow = I[h[kd.O_CROW] : h[kd.O_CROW] + Nm * Cr].reshape((Nm, Cr))
+    ncr = I[h[kd.O_NCR] : h[kd.O_NCR] + Nm]
+    Jt = SF[h[kd.O_JT] : h[kd.O_JT] + Nm * nzm * D].reshape((Nm, nzm, D))
+    Rm = SF[h[kd.O_RM] : h[kd.O_RM] + Nm * nzm * nzm].reshape((Nm, nzm, nzm))
+    cw = SF[h[kd.O_CW] : h[kd.O_CW] + Nm * nw].reshape((Nm, nw))
+    cabs = SF[h[kd.O_CABS] : h[kd.O_CABS] + Nm]
+    W = SI[h[kd.O_W] : h[kd.O_W] + Nm * nzm].reshape((Nm, nzm))
+    wq = SI[h[kd.O_WQ] : h[kd.O_WQ] + Nm]
+    nupd = SI[h[kd.O_NUPD] : h[kd.O_NUPD] + Nm]
+    cok = SI[h[kd.O_COK] : h[kd.O_COK] + Nm]
+    counts = SI[h[kd.O_CNT] : h[kd.O_CNT] + kd.N_COUNTS]
+    iters = SI[h[kd.O_ITER] : h[kd.O_ITER] + 1]
+    return (G, P, J0t, Cp, Mv, lo, hi, EH, Eh, Q, R, ebox, vmax, A, B, K, umax, zlo, zhi, vlo, vhi, rs, re,
+            crow, ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters)
+
+
+@jit
+def _workspace(hdr, Nm):
+    """Scratch arrays sized for the largest axis."""
+    n = hdr[:, kd.H_N].max()
+    m = hdr[:, kd.H_M].max()
+    D = hdr[:, kd.H_D].max()
+    L1 = hdr[:, kd.H_L1].max()
+    Cr = hdr[:, kd.H_CR].max()
+    p = hdr[:, kd.H_P].max()
+    nzm = Nm * m
+    return (np.empty(D), np.empty(L1), np.empty(L1), np.empty(D), np.empty(nzm), np.empty(nzm + 1),
+            np.empty(nzm + 1), np.empty(nzm + 1), np.empty(nzm + 1), np.empty(D), np.zeros(2 * Cr, np.bool_),
+            np.zeros((1, Nm + 1, n)), np.zeros((1, Nm, m)), np.empty((Nm + 1) * n), np.empty(p),
+            np.empty(n), np.empty(n), np.empty(n), np.empty(n))
+
+
+@jit
+def _stage_reference(rf, sf, N, n, out):
+    """r^N_j = r_j + (N - j) s_j for j = 0..N, flattened into ``out`` (the approach slope)."""
+    for j in range(N + 1):
+        w = float(N - j)
+        for i in range(n):
+            out[j * n + i] = rf[j * n + i] + w * sf[j * n + i]
+    return out
+
+
+@jit
+def _tube_offsets(EH, Eh, x, tb):
+    """tb = E_H x - E_h (eq. 7b as E_H z_0 >= tb)."""
+    for k in range(Eh.shape[0]):
+        s = -Eh[k]
+        for a in range(x.shape[0]):
+            s += EH[k, a] * x[a]
+        tb[k] = s
+    return tb[: Eh.shape[0]]
+
+
+@jit
+def _settle(ax, toff, h, x, rf, sf, has_slope, tb, ws, y):
+    """Solve horizon index h of one axis: dual active set, one cold retry; returns (status, cost).
+
+    The plan of an optimal horizon is in ``y`` and in the workspace plan arrays ``ws[11]``, ``ws[12]``.
+    """
+    (G, P, J0t, Cp, Mv, lo, hi, EH, Eh, Q, R, ebox, vmax, A, B, K, umax, zlo, zhi, vlo, vhi, rs, re, crow,
+     ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters) = ax
+    y0, V, dV, zdir, dv, r, mu, e, u, g, inw, Zs, Us, rfN_buf, _tb, _l1, _l2, _l3, _l4 = ws
+    n = x.shape[0]
+    m = R.shape[0]
+    N = h + 1
+    rfN = _stage_reference(rf, sf, N, n, rfN_buf) if has_slope else rf
+    st = _PENDING
+    for warm in (True, False):
+        st = solve_horizon(h, x, rf, rfN, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q, R, ebox, vmax,
+                           A, B, EH, toff, Jt, Rm, W, wq, nupd, cok, cw, cabs, counts, iters, y0, y, V,
+                           dV, zdir, dv, r, mu, e, u, g, inw, warm)
+        if st != _PENDING:
+            break
+        if warm:
+            counts[_C_COLD] += 1
+    if st == _PENDING:
+        counts[_C_FALLBACK] += 1
+        cold(Jt, Rm, wq, nupd, J0t, h, N * m, n + N * m)
+        return st, np.inf
+    if st < _INFEASIBLE:
+        J = plan_cost(n, m, N, y, A, B, rfN, Q, R, Zs, Us, 0)
+        if np.isfinite(J):
+            return st, J
+        st = _ERROR
+    y[:] = 0.0
+    return st, np.inf
+
+
+@jit
+def solve_axis_packed(hdr, F, I, SF, SI, a, Nm, hs, x, rf, sf, has_slope, use_reach, status, cost, Y, Z,  # noqa: E741
+                      U):
+    """Solve the horizon indices ``hs`` (N - 1, any order, duplicates allowed) of axis ``a`` at (x, r).
+
+    Writes ``status`` (H,) int8 (:class:`HorizonStatus` codes; ``PENDING`` = hand to DAQP), ``cost`` (H,),
+    the plans ``Y`` (H, D), and for optimal horizons ``Z`` (H, N_max+1, n) and ``U`` (H, N_max, m).
+    ``sf``: flattened slope (read only if ``has_slope``); ``use_reach``: apply the reachability bound.
+    """
+    ax = axis_views(hdr, F, I, SF, SI, a, Nm)
+    ws = _workspace(hdr[a : a + 1], Nm)
+    EH, Eh = ax[7], ax[8]
+    tb = _tube_offsets(EH, Eh, x, ws[14])
+    counts = ax[33]
+    ok = np.ones(Nm, np.int8)
+    if use_reach and hdr[a, kd.H_REACH]:
+        reach_bound(x, rf, ax[13], ax[14], ax[17], ax[18], ax[19], ax[20], ax[11], Nm, ok, ws[15], ws[16],
+                    ws[17], ws[18])
+    n = x.shape[0]
+    for i in range(hs.shape[0]):
+        h = hs[i]
+        y = Y[i]
+        if not ok[h]:
+            counts[_C_REACH] += 1
+            status[i] = _INFEASIBLE
+            cost[i] = np.inf
+            y[:] = 0.0
+            continue
+        st, J = _settle(ax, hdr[a, kd.H_TOFF], h, x, rf, sf, has_slope, tb, ws, y)
+        status[i] = st
+        cost[i] = J
+        if st < _INFEASIBLE and st != _PENDING:
+            Zs, Us = ws[11], ws[12]
+            Z[i, : h + 2, :] = Zs[0, : h + 2, :n]
+            U[i, : h + 1, :] = Us[0, : h + 1, :]
+
+
+@jit_exact
+def _joint_cost(status, cost, h, gamma):
+    """gamma N + sum_i J_i(N) in the order of eq. (13)'s Python reference (inf if an axis is infeasible)."""
+    s = 0.0
+    for a in range(status.shape[0]):
+        st = status[a, h]
+        if st == _PENDING or st >= _INFEASIBLE:
+            return np.inf
+        s += cost[a, h]
+    return gamma * (h + 1) + s
+
+
+@jit
+def _evaluate(hdr, F, I, SF, SI, X, RF, SL, has_slope, reach_ok, TB, ws, h, status, cost, Y, Nm):  # noqa: E741
+    """All axes of horizon index h (cheap proofs first, skip after the first infeasible axis).
+
+    Returns the index of an axis left ``PENDING`` (to be solved by DAQP), or -1.
+    """
+    na = hdr.shape[0]
+    dead = False
+    for a in range(na):
+        st = status[a, h]
+        if st == _PENDING and not reach_ok[a, h]:
+            status[a, h] = _INFEASIBLE
+            cost[a, h] = np.inf
+            SI[hdr[a, kd.O_CNT] + _C_REACH] += 1
+            st = _INFEASIBLE
+        if st >= _INFEASIBLE and st != _SKIPPED:
+            dead = True
+    for a in range(na):
+        if status[a, h] != _PENDING:
+            continue
+        if dead:
+            status[a, h] = _SKIPPED
+            cost[a, h] = np.inf
+            SI[hdr[a, kd.O_CNT] + _C_SKIP] += 1
+            continue
+        ax = axis_views(hdr, F, I, SF, SI, a, Nm)
+        n = hdr[a, kd.H_N]
+        p = hdr[a, kd.H_P]
+        st, J = _settle(ax, hdr[a, kd.H_TOFF], h, X[a, :n], RF[a, : (Nm + 1) * n], SL[a, : (Nm + 1) * n],
+                        has_slope, TB[a, :p], ws, Y[a, h])
+        if st == _PENDING:
+            return a
+        status[a, h] = st
+        cost[a, h] = J
+        if st >= _INFEASIBLE:
+            dead = True
+    return -1
+
+
+@jit_exact
+def _better(jc, h, best_c, best_h):
+    """Eq. (13) pick: least joint cost, ties to the shorter horizon."""
+    return jc < best_c or (jc == best_c and best_h >= 0 and h < best_h)
+
+
+@jit_exact
+def _inputs_finite(hdr, X, RF, SL, has_slope, Nm):
+    for a in range(hdr.shape[0]):
+        n = hdr[a, kd.H_N]
+        for i in range(n):
+            if not np.isfinite(X[a, i]):
+                return False
+        for b in range((Nm + 1) * n):
+            if not np.isfinite(RF[a, b]) or (has_slope and not np.isfinite(SL[a, b])):
+                return False
+    return True
+
+
+@jit
+def _prepare(hdr, F, I, SF, SI, X, RF, use_reach, Nm, reach_ok, TB, ws):  # noqa: E741
+    """Per axis: tube offsets E_H x - E_h and the reachability verdict of every horizon."""
+    for a in range(hdr.shape[0]):
+        ax = axis_views(hdr, F, I, SF, SI, a, Nm)
+        n = hdr[a, kd.H_N]
+        x = X[a, :n]
+        _tube_offsets(ax[7], ax[8], x, TB[a])
+        if use_reach and hdr[a, kd.H_REACH]:
+            reach_bound(x, RF[a, : (Nm + 1) * n], ax[13], ax[14], ax[17], ax[18], ax[19], ax[20], ax[11], Nm,
+                        reach_ok[a], ws[15], ws[16], ws[17], ws[18])
+        else:
+            reach_ok[a, :] = 1
+
+
+@jit
+def _applied_input(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, Y, h, Zc, Vc, Uo, ws):  # noqa: E741
+    """Plan of the chosen horizon into Zc, Vc and u = v_0 + K (x - z_0) clipped to U (eq. 3) into Uo."""
+    N = h + 1
+    for a in range(hdr.shape[0]):
+        ax = axis_views(hdr, F, I, SF, SI, a, Nm)
+        A, B, K, umax, Q, R = ax[13], ax[14], ax[15], ax[16], ax[9], ax[10]
+        n, m = hdr[a, kd.H_N], hdr[a, kd.H_M]
+        rf = RF[a, : (Nm + 1) * n]
+        rfN = _stage_reference(rf, SL[a, : (Nm + 1) * n], N, n, ws[13]) if has_slope else rf
+        plan_cost(n, m, N, Y[a, h], A, B, rfN, Q, R, Zc, Vc, a)
+        for i in range(m):
+            s = Vc[a, 0, i]
+            for j in range(n):
+                s += K[i, j] * (X[a, j] - Zc[a, 0, j])
+            if not np.isfinite(s):
+                s = 0.0
+            Uo[a, i] = min(max(s, -umax[i]), umax[i])
+
+
+@jit_exact
+def _best(evalm, status, cost, gamma, jcost):
+    """Eq. (13): the evaluated horizon of least joint cost (ties: the shorter); -1 if none is feasible."""
+    best_h = -1
+    best_c = np.inf
+    for h in range(evalm.shape[0]):
+        if evalm[h]:
+            jc = _joint_cost(status, cost, h, gamma)
+            jcost[h] = jc
+            if jc < best_c:
+                best_c = jc
+                best_h = h
+    return best_h
+
+
+@jit
+def _visit(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, reach_ok, TB, ws, N, mark, status, cost, Y, evalm,  # noqa: E741
+           order, info):
+    """Evaluate horizon N (if not yet) and record it; returns 1 if an entry is left for DAQP, 2 if the
+    evaluation was fresh, 0 if it was already done."""
+    h = N - 1
+    fresh = evalm[h] == 0
+    a = _evaluate(hdr, F, I, SF, SI, X, RF, SL, has_slope, reach_ok, TB, ws, h, status, cost, Y, Nm)
+    if a >= 0:
+        info[I_PEND_AXIS] = a
+        info[I_PEND_H] = h
+        return 1
+    if fresh:
+        evalm[h] = mark
+        order[info[I_NEVAL]] = N
+        info[I_NEVAL] += 1
+        return 2
+    return 0
+
+
+@jit_exact
+def _centre(n_prev, lo, hi, reach_ok):
+    """N*_{k-1} - 1 in the window, or on a first step the shortest horizon no axis' bound rejects."""
+    if n_prev > 0:
+        return min(max(n_prev - 1, lo), hi)
+    for h in range(lo - 1, hi):
+        if reach_ok[:, h].min() > 0:
+            return h + 1
+    return lo
+
+
+@jit_exact
+def control_step(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, ictl, gamma, status, cost, Y, evalm, order,  # noqa: E741
+                 jcost, info, Zc, Vc, Uo):
+    """One controller step over every axis (see the module docstring); results in the output arrays.
+
+    Parameters
+    ----------
+    hdr, F, I, SF, SI : the packed axes (:class:`rvhmpc.mpc.kernel_data.PackedAxes`).
+    Nm : int
+    X : (n_axes, n_max)  states x_i(k); RF, SL : (n_axes, (N_max+1) n_max) flattened references and slopes.
+    has_slope : bool
+    ictl : (4,) int64  [N*_{k-1} (0 = none), dN (-1 = all), deadline [ns] (0 = none), reach bound on].
+    gamma : float  weight of N (eq. 6).
+    status, cost : (n_axes, N_max) int8 / float64  per-axis verdicts (zeros on a fresh step).
+    Y : (n_axes, N_max, D_max)  plans; evalm : (N_max,) int8  1 window, 2 widening, 0 not evaluated.
+    order : (N_max,) int64  evaluated horizons N in evaluation order; jcost : (N_max,) joint costs.
+    info : (INFO_LEN,) int64  outcome (``I_*`` entries, zeros on a fresh step); Zc, Vc, Uo : the chosen
+        plan ((n_axes, N_max+1, n_max), (n_axes, N_max, m_max)) and the applied input (n_axes, m_max).
+    """
+    if not _inputs_finite(hdr, X, RF, SL, has_slope, Nm):
+        info[I_CODE] = R_INVALID
+        return
+    n_prev, dN, deadline = ictl[C_NPREV], ictl[C_DN], ictl[C_DEADLINE]
+    if n_prev <= 0 or dN < 0:
+        lo, hi = 1, Nm
+    else:
+        lo, hi = max(1, n_prev - 1 - dN), min(Nm, max(n_prev - 1 + dN, 1))
+    info[I_LO], info[I_HI] = lo, hi
+    ws = _workspace(hdr, Nm)
+    reach_ok = np.ones((hdr.shape[0], Nm), np.int8)
+    TB = np.empty((hdr.shape[0], max(1, hdr[:, kd.H_P].max())))
+    _prepare(hdr, F, I, SF, SI, X, RF, ictl[C_REACH] != 0, Nm, reach_ok, TB, ws)
+    c = _centre(n_prev, lo, hi, reach_ok)
+    hit = False
+    for it in range(2 * (hi - lo) + 1):  # the window, from its centre outwards: c, c+1, c-1, c+2, ...
+        d = (it + 1) // 2
+        N = c + d if it % 2 == 1 else c - d
+        if N < lo or N > hi:
+            continue
+        v = _visit(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, reach_ok, TB, ws, N, 1, status, cost, Y, evalm,
+                   order, info)
+        if v == 1:
+            info[I_CODE] = R_NEED_DAQP
+            return
+        if v == 2 and deadline > 0 and monotonic_ns() >= deadline:
+            hit = True
+            break
+    while not hit and _best(evalm, status, cost, gamma, jcost) < 0 and (lo > 1 or hi < Nm):
+        info[I_FALLBACK] = 1  # fallback widening, one step on each side
+        for N in (lo - 1, hi + 1):
+            if N < 1 or N > Nm:
+                continue
+            v = _visit(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, reach_ok, TB, ws, N, 2, status, cost, Y,
+                       evalm, order, info)
+            if v == 1:
+                info[I_CODE] = R_NEED_DAQP
+                return
+            if v == 2 and deadline > 0 and monotonic_ns() >= deadline:
+                hit = True
+                break
+        lo, hi = max(1, lo - 1), min(Nm, hi + 1)
+    info[I_DEADLINE] = 1 if hit else 0
+    best = _best(evalm, status, cost, gamma, jcost)
+    if best < 0:
+        info[I_CODE] = R_NONE
+        info[I_N] = 0
+        return
+    info[I_CODE] = R_FOUND
+    info[I_N] = best + 1
+    _applied_input(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, Y, best, Zc, Vc, Uo, ws)
+
+
+@jit
+def axis_plan(hdr, F, I, SF, SI, a, Nm, h, y, rf, sf, has_slope, Z, U):  # noqa: E741
+    """Plan z_0..z_N, v_0..v_{N-1} of horizon index h of axis ``a`` from its decision vector ``y`` into
+    Z[0], U[0]; returns its cost (eq. 6 without gamma N, against r^N)."""
+    ax = axis_views(hdr, F, I, SF, SI, a, Nm)
+    n, m = hdr[a, kd.H_N], hdr[a, kd.H_M]
+    N = h + 1
+    rfN = _stage_reference(rf, sf, N, n, np.empty((Nm + 1) * n)) if has_slope else rf
+    return plan_cost(n, m, N, y, ax[13], ax[14], rfN, ax[9], ax[10], Z, U, 0)
