@@ -3,18 +3,24 @@
 - :class:`AxisQP`, :class:`HorizonSolution`, :class:`HorizonSolver` -- the problem, result and solver
   protocol (:mod:`rvhmpc.mpc.types`);
 - :class:`ReferenceSolver` -- Clarabel on the sparse problem (the correct, readable path);
-- :class:`FastSolver` -- the exact fast layer (:mod:`rvhmpc.mpc.fast`, imported on first use);
-- :class:`RobustVHMPC`, :class:`StepResult`, :class:`StepStatus` -- the controller.
+- :class:`FastSolver` -- the exact fast layer per horizon (:mod:`rvhmpc.mpc.fast`, imported on first use);
+- :class:`RobustVHMPC`, :class:`StepResult`, :class:`StepStatus` -- the controller; with the fast solver
+  its whole step is one compiled call (:mod:`rvhmpc.mpc.engine`);
+- :class:`HorizonStatus` -- the per-horizon status code shared by every layer.
 """
 
 from rvhmpc.mpc.reference import ReferenceSolver
+from rvhmpc.mpc.result import StepResult, StepStatus
+from rvhmpc.mpc.search import candidate_horizons
+from rvhmpc.mpc.status import HorizonStatus
 from rvhmpc.mpc.types import AxisQP, HorizonSolution, HorizonSolver
-from rvhmpc.mpc.vhmpc import RobustVHMPC, StepResult, StepStatus, candidate_horizons
+from rvhmpc.mpc.vhmpc import RobustVHMPC
 
 __all__ = [
     "AxisQP",
     "HorizonSolution",
     "HorizonSolver",
+    "HorizonStatus",
     "ReferenceSolver",
     "RobustVHMPC",
     "StepResult",

@@ -7,36 +7,50 @@ At step k the candidate horizons are
 and the controller picks the N minimising gamma N + sum_i J_i(x_i(k), N) (eq. 6 for one axis, eq. 13
 for the UAV's three axes); an axis infeasible at N makes N infeasible. Proposition 1: if the disturbance
 stays in W, N*_{k-1} - 1 is always feasible (recursive feasibility). The applied input of axis i is
-u_i = v_i(0) + K_i (x_i - z_i(0)) (eq. 3).
+u_i = v_i(0) + K_i (x_i - z_i(0)) (eq. 3), clipped to U.
 
-Rules the paper leaves open, and ours:
+With ``solver="fast"`` the whole step runs in one compiled call (:mod:`rvhmpc.mpc.engine`); any other
+solver goes through the Python search of :mod:`rvhmpc.mpc.search`. Both follow these rules (the paper
+leaves them open):
+
 - **First step** (no N*_{k-1}): every horizon in [1, N_max] is searched.
 - **All-horizons mode**: ``dN=None`` (``"all"`` in the config and on the command line) searches
   [1, N_max] at every step.
-- **Fallback** (the paper's practical extension): when every candidate is infeasible, the window is
-  widened by one on each side, step by step, until a feasible horizon is found or it covers
-  [1, N_max]. The result then reports ``fallback_used`` and ``guarantee=False``.
-- **Nothing feasible** even over [1, N_max]: the **safe input** is the tube feedback around the last
-  feasible plan, shifted by the steps elapsed, u = v(j) + K (x - z(j)), clipped to U; once that plan is
-  exhausted, u = K (x - z_last), clipped. Status ``SAFE_INPUT``; never NaN.
+- **Fallback**: when every candidate is infeasible, the window is widened by one on each side, step by
+  step, until a feasible horizon is found or it covers [1, N_max] (``FALLBACK_WIDENED``).
+- **Deadline** (``deadline_ms``): candidates are solved from N*_{k-1} - 1 outwards; once the step's wall
+  time exceeds the deadline the best feasible horizon found so far is applied and ``deadline_hit`` is
+  set. None: the whole window is searched (the exact eq. 7g/13 result).
+- **Safe input** (nothing feasible, or a deadline hit before anything feasible was found): the tube
+  feedback around the last applied plan, shifted by the steps elapsed, u = v(j) + K (x - z(j)), clipped
+  to U; once that plan is exhausted u = K (x - z_last); with no plan at all u = 0. Status ``SAFE_INPUT``.
+- **Invalid input** (NaN or inf in x, r or the slope): nothing is solved; per axis the safe input above,
+  without the feedback term on an axis whose state is not finite. Status ``INVALID_INPUT``.
+- **Solver error** (a per-horizon solver raised): the safe input; status ``SOLVER_ERROR``.
+- After a safe, invalid or failed step the next step is a first step (the tube argument is broken).
 - **Target reached**: when N*_{k-1} = 1 the nominal plan reached r at this step; the result says
-  ``target_reached`` (the caller stops, e.g. at touchdown). The search still runs on [1, max(1, dN)]
-  so a caller may continue.
+  ``target_reached`` (the caller stops, e.g. at touchdown). The search still runs on [1, max(1, dN)].
+- **guarantee** is True only where Proposition 1 covers the step (see :class:`StepResult`).
+
+Wrong shapes are programming errors and raise ValueError naming the argument; values never raise.
 """
 
 from __future__ import annotations
 
-import enum
 import logging
+import math
 import time
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Callable, Mapping
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rvhmpc.mpc.reference import ReferenceSolver
-from rvhmpc.mpc.types import AxisQP, HorizonSolution, HorizonSolver
+from rvhmpc.mpc.result import LazyMapping, StepResult, StepStatus
+from rvhmpc.mpc.search import SolverFailure, candidate_horizons, search
+from rvhmpc.mpc.status import HorizonStatus, status_text
+from rvhmpc.mpc.types import AxisQP, HorizonSolver
 
 if TYPE_CHECKING:  # pragma: no cover
     from rvhmpc.config import MPCConfig
@@ -45,33 +59,6 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["RobustVHMPC", "StepResult", "StepStatus", "candidate_horizons", "make_solver"]
 
 log = logging.getLogger(__name__)
-
-#: Inputs outside U by more than this (after clipping) are reported in the status.
-INPUT_TOL = 1e-6
-
-
-class StepStatus(enum.Enum):
-    """Outcome of one controller step."""
-
-    OPTIMAL = "optimal"
-    """A candidate of the nominal window was feasible (the guarantee of Proposition 1 holds)."""
-    FALLBACK_WIDENED = "fallback-widened"
-    """Every candidate was infeasible; a widened window gave a feasible horizon (no guarantee)."""
-    SAFE_INPUT = "safe-input"
-    """No horizon was feasible; the safe input of the module docstring was applied."""
-
-
-def candidate_horizons(N_prev: int | None, dN: int | None, N_max: int) -> tuple[int, ...]:
-    """Eq. (7g): [N_prev - 1 - dN, N_prev - 1 + dN] intersected with [1, N_max].
-
-    ``N_prev=None`` (first step) or ``dN=None`` (all-horizons mode) give [1, N_max]. When N_prev = 1 the
-    window is [1, max(1, dN)].
-    """
-    if N_prev is None or dN is None:
-        return tuple(range(1, N_max + 1))
-    c = N_prev - 1
-    lo, hi = max(1, c - dN), min(N_max, max(c + dN, 1))
-    return tuple(range(lo, hi + 1))
 
 
 def make_solver(qp: AxisQP, kind: str | Callable[[AxisQP], HorizonSolver] = "fast") -> HorizonSolver:
@@ -87,60 +74,6 @@ def make_solver(qp: AxisQP, kind: str | Callable[[AxisQP], HorizonSolver] = "fas
     raise ValueError(f"solver: must be 'fast', 'reference' or a factory, got {kind!r}")
 
 
-@dataclass(frozen=True)
-class StepResult:
-    """Everything one step of the controller decided.
-
-    Attributes
-    ----------
-    N : int
-        Chosen horizon N*_k (0 when no horizon was feasible).
-    u : dict of str -> (m_i,) ndarray
-        Applied input per axis, within U.
-    z, v : dict of str -> ndarray or None
-        Nominal plan per axis for the chosen N ((N+1, n_i) and (N, m_i)).
-    candidates : tuple of int
-        The nominal window of eq. (7g).
-    evaluated : tuple of int
-        Every horizon solved (the window, plus any widening).
-    cost : dict of int -> float
-        gamma N + sum_i J_i per evaluated N; inf when infeasible.
-    axis_cost : dict of str -> dict of int -> float
-        J_i per axis and N.
-    feasible : dict of int -> bool
-    status : StepStatus
-    fallback_used : bool
-    guarantee : bool
-        True when the recursive-feasibility argument covers this step (nominal window feasible).
-    target_reached : bool
-        The previous plan had N = 1: its nominal state reached the target at this step.
-    solver_status : dict of str -> dict of int -> str
-    solve_time : float  [s]
-        Wall time of the whole step (all axes, all horizons).
-    """
-
-    N: int
-    u: dict[str, NDArray[np.float64]]
-    z: dict[str, NDArray[np.float64] | None]
-    v: dict[str, NDArray[np.float64] | None]
-    candidates: tuple[int, ...]
-    evaluated: tuple[int, ...]
-    cost: dict[int, float]
-    axis_cost: dict[str, dict[int, float]]
-    feasible: dict[int, bool]
-    status: StepStatus
-    fallback_used: bool
-    guarantee: bool
-    target_reached: bool
-    solver_status: dict[str, dict[int, str]] = field(default_factory=dict)
-    solve_time: float = 0.0
-
-    @property
-    def J(self) -> float:
-        """gamma N* + sum_i J_i at the chosen horizon (inf if none)."""
-        return self.cost.get(self.N, float("inf"))
-
-
 class RobustVHMPC:
     """Robust VH-MPC over one or several axes sharing one horizon (eq. 7 and eq. 13).
 
@@ -153,10 +86,13 @@ class RobustVHMPC:
     dN : int or None
         Window half-width; 0 = shrinking horizon; None = all horizons.
     solver : "fast", "reference" or callable
-        Per-horizon solver kind or factory (AxisQP -> HorizonSolver); "fast" (the default, as in the
-        config) is the exact condensed layer, "reference" Clarabel on the sparse problem.
+        "fast" (the default, as in the config): the whole step in one compiled call; "reference": Clarabel
+        on the sparse problem; a factory AxisQP -> HorizonSolver (e.g. ``lambda qp: ReferenceSolver(qp,
+        tube=False)`` for the non-robust baseline).
     u_max : mapping of str -> (m,) array, optional
         Original input bounds U per axis, for clipping the applied input; default: +-inf.
+    deadline_ms : float, optional
+        Wall-time budget of a step [ms] (module docstring); None = exact search.
     """
 
     def __init__(
@@ -166,6 +102,7 @@ class RobustVHMPC:
         dN: int | None = 1,
         solver: str | Callable[[AxisQP], HorizonSolver] = "fast",
         u_max: Mapping[str, NDArray[np.float64]] | None = None,
+        deadline_ms: float | None = None,
     ) -> None:
         if isinstance(qps, AxisQP):
             qps = {qps.name: qps}
@@ -175,30 +112,40 @@ class RobustVHMPC:
             raise ValueError(f"gamma: must be >= 0, got {gamma}")
         if dN is not None and dN < 0:
             raise ValueError(f"dN: must be >= 0 (or None for all horizons), got {dN}")
+        if deadline_ms is not None and not (math.isfinite(deadline_ms) and deadline_ms > 0):
+            raise ValueError(f"deadline_ms: must be a positive number of milliseconds or None, got {deadline_ms}")
         n_max = {qp.N_max for qp in qps.values()}
         if len(n_max) != 1:
             raise ValueError(f"qps: every axis needs the same N_max, got {sorted(n_max)}")
+        if not (callable(solver) or solver in ("fast", "reference")):
+            raise ValueError(f"solver: must be 'fast', 'reference' or a factory, got {solver!r}")
         self.qps = dict(qps)
         self.N_max = n_max.pop()
         self.gamma = float(gamma)
         self.dN = dN
-        self.solvers = {name: make_solver(qp, solver) for name, qp in self.qps.items()}
+        self.deadline_ms = deadline_ms
         self.u_max = {
-            name: np.full(qp.m, np.inf) if u_max is None else np.asarray(u_max[name], float)
+            name: np.full(qp.m, np.inf) if u_max is None else np.asarray(u_max[name], float).reshape(qp.m)
             for name, qp in self.qps.items()
         }
+        self.engine = None
+        self.solvers: dict[str, HorizonSolver] = {}
+        if solver == "fast":
+            from rvhmpc.mpc.engine import CompiledSearch
+            from rvhmpc.mpc.numba_jit import CLOCK_SUPPORTED
+
+            if deadline_ms is not None and not CLOCK_SUPPORTED:
+                raise ValueError("deadline_ms: the compiled search reads CLOCK_MONOTONIC, which this platform "
+                                 "lacks; use deadline_ms = None or solver = 'reference'")
+            self.engine = CompiledSearch(self.qps, self.u_max, self.gamma)
+        else:
+            self.solvers = {name: make_solver(qp, solver) for name, qp in self.qps.items()}
+        self._dims = [(a, qp.n, qp.m) for a, qp in self.qps.items()]
         self.reset()
 
     @classmethod
     def from_tubes(cls, tubes: Mapping[str, AxisTube], mpc: MPCConfig) -> RobustVHMPC:
-        """The controller of ``mpc`` (Table I: gamma, dN, N_max, solver) over certified tubes.
-
-        Parameters
-        ----------
-        tubes : mapping of str -> AxisTube
-            One certified tube per axis (e.g. :func:`rvhmpc.tube.design_tubes`); the inputs are clipped
-            to each tube's original bound U.
-        mpc : MPCConfig
+        """The controller of ``mpc`` (Table I: gamma, dN, N_max, solver, deadline_ms) over certified tubes.
 
         Examples
         --------
@@ -206,21 +153,25 @@ class RobustVHMPC:
         >>> cfg = load_config()
         >>> ctl = RobustVHMPC.from_tubes(design_tubes(cfg), cfg.mpc)  # doctest: +SKIP
         """
-        from rvhmpc.mpc.types import AxisQP
-
         qps = {a: AxisQP.from_tube(t, mpc.N_max) for a, t in tubes.items()}
-        return cls(qps, gamma=mpc.gamma, dN=mpc.dN, solver=mpc.solver, u_max={a: t.u_max for a, t in tubes.items()})
+        return cls(qps, gamma=mpc.gamma, dN=mpc.dN, solver=mpc.solver, u_max={a: t.u_max for a, t in tubes.items()},
+                   deadline_ms=getattr(mpc, "deadline_ms", None))
 
     @property
     def single(self) -> bool:
         return len(self.qps) == 1
 
     def reset(self) -> None:
-        """Forget the previous horizon and plan (the next step is a first step)."""
+        """Forget the previous horizon and plan (the next step is a first step); warm starts are kept."""
         self.N_prev: int | None = None
         self._last_plan: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]] | None = None
         self._since_plan = 0
 
+    def nbytes(self) -> int:
+        """Bytes of the fast layer's offline data and warm-start state (0 for other solvers)."""
+        return 0 if self.engine is None else self.engine.nbytes()
+
+    # ------------------------------------------------------------------ inputs
     def _as_map(self, value, what: str) -> dict[str, NDArray[np.float64]]:
         if isinstance(value, Mapping):
             missing = set(self.qps) - set(value)
@@ -231,10 +182,20 @@ class RobustVHMPC:
             return {next(iter(self.qps)): np.asarray(value, float)}
         raise ValueError(f"{what}: give a mapping axis -> array for a multi-axis controller")
 
-    def _solve(self, x, r, horizons) -> dict[str, list[HorizonSolution]]:
-        return {name: self.solvers[name].solve(x[name], r[name], horizons) for name in self.qps}
+    def _check_shapes(self, xm, rm, sm) -> None:
+        Nm = self.N_max
+        for a, n, _ in self._dims:
+            if xm[a].shape != (n,):
+                raise ValueError(f"x: expected shape ({n},) for axis {a!r}, got {xm[a].shape}")
+            for what, arr in (("r", rm[a]), ("slope", None if sm is None else sm[a])):
+                if arr is not None and (arr.ndim != 2 or arr.shape[1] != n or arr.shape[0] < Nm + 1):
+                    raise ValueError(
+                        f"{what}: expected a reference of shape (N_max + 1, n) = ({Nm + 1}, {n}) for axis "
+                        f"{a!r} (row j is time k + j), got {arr.shape}"
+                    )
 
-    def step(self, x, r) -> StepResult:
+    # ------------------------------------------------------------------ the step
+    def step(self, x, r, slope=None) -> StepResult:
         """One control step.
 
         Parameters
@@ -243,90 +204,131 @@ class RobustVHMPC:
             Measured state(s) x(k).
         r : (>= N_max + 1, n) ndarray or mapping of str -> ndarray
             Reference(s); row j is r(k + j).
+        slope : like ``r``, optional
+            Approach slope s per axis: horizon N is solved against r^N_j = r_j + (N - j) s_j (so
+            r^N_N = r_N; see :mod:`rvhmpc.mpc.types`). The constraints and the terminal equality do not
+            depend on s, so Proposition 1 and every infeasibility proof are untouched. None = zeros, the
+            paper's problem exactly (bit for bit the results without the argument).
 
         Returns
         -------
         StepResult
         """
-        t0 = time.perf_counter()
+        t0 = time.perf_counter_ns()
         xm, rm = self._as_map(x, "x"), self._as_map(r, "r")
-        target_reached = self.N_prev == 1
-        window = candidate_horizons(self.N_prev, self.dN, self.N_max)
-        sols = self._solve(xm, rm, window)
-        evaluated = list(window)
-        fallback = False
-        tables = self._tables(sols)
-        best = self._pick(tables)
-        lo, hi = window[0], window[-1]
-        while best is None and (lo > 1 or hi < self.N_max):
-            fallback = True
-            new = [N for N in (lo - 1, hi + 1) if 1 <= N <= self.N_max]
-            lo, hi = max(1, lo - 1), min(self.N_max, hi + 1)
-            more = self._solve(xm, rm, new)
-            for name in sols:
-                sols[name].extend(more[name])
-            evaluated.extend(new)
-            tables = self._tables(sols)
-            best = self._pick(tables)
-        costs, axis_cost, feas, sstat = tables
-        if best is not None:
-            N = best
-            chosen = {a: next(s for s in sols[a] if s.N == N) for a in self.qps}
-            z = {a: chosen[a].z for a in self.qps}
-            v = {a: chosen[a].v for a in self.qps}
-            u = {}
-            for a, qp in self.qps.items():
-                ua = v[a][0] + qp.K @ (xm[a] - z[a][0])
-                u[a] = self._clip(a, ua)
-            self.N_prev = N
-            self._last_plan = {a: (z[a], v[a]) for a in self.qps}
-            self._since_plan = 0
-            status = StepStatus.FALLBACK_WIDENED if fallback else StepStatus.OPTIMAL
-        else:
-            N = 0
-            z = {a: None for a in self.qps}
-            v = {a: None for a in self.qps}
-            u = self._safe_input(xm)
-            status = StepStatus.SAFE_INPUT
-            self.N_prev = None  # restart the search from the full range next step
-            log.warning("no feasible horizon in [1, %d]: safe input applied", self.N_max)
+        sm = None if slope is None else self._as_map(slope, "slope")
+        self._check_shapes(xm, rm, sm)
+        n_prev = self.N_prev
+        window = candidate_horizons(n_prev, self.dN, self.N_max)
+        deadline = 0 if self.deadline_ms is None else t0 + int(self.deadline_ms * 1e6)
+        if self.engine is not None:
+            return self._step_compiled(xm, rm, sm, n_prev, window, deadline, t0)
+        if not all(self._finite(xm[a], rm[a], None if sm is None else sm[a]) for a in self.qps):
+            return self._degraded(StepStatus.INVALID_INPUT, xm, window, n_prev, t0)
+        try:
+            res = search(self.solvers, xm, rm, sm, window, n_prev, self.N_max, self.gamma, deadline)
+        except SolverFailure:
+            return self._degraded(StepStatus.SOLVER_ERROR, xm, window, n_prev, t0)
+        if res.best is None:
+            return self._no_plan(xm, window, n_prev, res.order, res.fallback, res.deadline_hit, t0,
+                                 *self._generic_tables(res))
+        N = res.best
+        z = {a: res.sols[a][N].z for a in self.qps}
+        v = {a: res.sols[a][N].v for a in self.qps}
+        u = {a: self._clip(a, v[a][0] + qp.K @ (xm[a] - z[a][0])) for a, qp in self.qps.items()}
+        return self._applied(N, u, z, v, window, n_prev, res.order, res.fallback, res.deadline_hit,
+                             res.solver_errors > 0, t0, *self._generic_tables(res))
+
+    @staticmethod
+    def _finite(x, r, s) -> bool:
+        Nm1 = r.shape[0]
+        return math.isfinite(float(x.sum()) + float(r[:Nm1].sum()) + (0.0 if s is None else float(s.sum())))
+
+    def _generic_tables(self, res):
+        sols, gamma = res.sols, self.gamma
+        Ns = sorted(res.order)
+        feas = LazyMapping(lambda: {N: all(sols[a][N].feasible for a in sols) for N in Ns})
+        cost = LazyMapping(lambda: {
+            N: (gamma * N + sum(sols[a][N].cost for a in sols)) if all(sols[a][N].feasible for a in sols)
+            else math.inf for N in Ns})
+        axis_cost = {a: LazyMapping(lambda a=a: {N: sols[a][N].cost for N in Ns}) for a in sols}
+        sstat = {a: LazyMapping(lambda a=a: {N: sols[a][N].status for N in Ns}) for a in sols}
+        return cost, axis_cost, feas, sstat, lambda a, N: sols[a][N]
+
+    def _compiled_tables(self, rec):
+        eng, names = self.engine, list(self.qps)
+        Ns = sorted(rec.order.tolist())
+        jc = rec.jcost
+        cost = LazyMapping(lambda: {N: float(jc[N - 1]) for N in Ns})
+        feas = LazyMapping(lambda: {N: bool(jc[N - 1] < math.inf) for N in Ns})
+        axis_cost = {a: LazyMapping(lambda i=i: {N: eng.entry(rec, i, N)[1] for N in Ns})
+                     for i, a in enumerate(names)}
+        sstat = {a: LazyMapping(lambda i=i: {N: status_text(eng.entry(rec, i, N)[0]) for N in Ns})
+                 for i, a in enumerate(names)}
+        return cost, axis_cost, feas, sstat, lambda a, N: eng.solution(rec, names.index(a), N)
+
+    def _step_compiled(self, xm, rm, sm, n_prev, window, deadline, t0) -> StepResult:
+        from rvhmpc.mpc import step_kernel as sk
+
+        names = list(self.qps)
+        try:
+            rec = self.engine.run([xm[a] for a in names], [rm[a] for a in names],
+                                  None if sm is None else [sm[a] for a in names], n_prev, self.dN, deadline)
+        except Exception:  # a failure of the compiled layer must not stop a running controller
+            log.exception("compiled horizon search failed")
+            return self._degraded(StepStatus.SOLVER_ERROR, xm, window, n_prev, t0)
+        if rec.code == sk.R_INVALID:
+            return self._degraded(StepStatus.INVALID_INPUT, xm, window, n_prev, t0)
+        order = tuple(rec.order.tolist())
+        tables = self._compiled_tables(rec)
+        if rec.code != sk.R_FOUND:
+            return self._no_plan(xm, window, n_prev, order, rec.fallback, rec.deadline_hit, t0, *tables)
+        N = rec.N
+        z, v, u = {}, {}, {}
+        for i, (a, n, m) in enumerate(self._dims):
+            z[a], v[a], u[a] = rec.Z[i, : N + 1, :n], rec.V[i, :N, :m], rec.U[i, :m]
+        errors = bool((rec.status == HorizonStatus.ERROR).any())
+        return self._applied(N, u, z, v, window, n_prev, order, rec.fallback, rec.deadline_hit, errors, t0,
+                             *tables)
+
+    def _applied(self, N, u, z, v, window, n_prev, order, fallback, hit, errors, t0, cost, axis_cost, feas,
+                 sstat, solution) -> StepResult:
+        self.N_prev = N
+        self._last_plan = {a: (z[a], v[a]) for a in self.qps}
+        self._since_plan = 0
+        status = StepStatus.FALLBACK_WIDENED if fallback else StepStatus.OPTIMAL
+        guarantee = status is StepStatus.OPTIMAL and n_prev is not None and n_prev >= 2 and not hit and not errors
         return StepResult(
-            N=N,
-            u=u,
-            z=z,
-            v=v,
-            candidates=tuple(window),
-            evaluated=tuple(sorted(evaluated)),
-            cost=costs,
-            axis_cost=axis_cost,
-            feasible=feas,
-            status=status,
-            fallback_used=fallback or status is StepStatus.SAFE_INPUT,
-            guarantee=status is StepStatus.OPTIMAL,
-            target_reached=target_reached,
-            solver_status=sstat,
-            solve_time=time.perf_counter() - t0,
+            N=N, u=u, z=z, v=v, candidates=window, evaluated=tuple(sorted(order)), cost=cost,
+            axis_cost=axis_cost, feasible=feas, status=status, fallback_used=fallback, guarantee=guarantee,
+            target_reached=n_prev == 1, solver_status=sstat, solve_time=(time.perf_counter_ns() - t0) * 1e-9,
+            deadline_hit=hit, order=order, _solution=solution,
         )
 
-    def _pick(self, tables: tuple) -> int | None:
-        """The feasible N of least gamma N + sum_i J_i (ties: the shorter horizon)."""
-        costs, _, feas, _ = tables
-        ok = [N for N, f in feas.items() if f]
-        if not ok:
-            return None
-        return min(ok, key=lambda N: (costs[N], N))
+    def _no_plan(self, xm, window, n_prev, order, fallback, hit, t0, cost, axis_cost, feas, sstat,
+                 solution) -> StepResult:
+        log.warning("no feasible horizon in [1, %d]%s: safe input applied", self.N_max,
+                    " before the deadline" if hit else "")
+        u = self._safe_input(xm)
+        self.N_prev = None  # restart the search from the full range next step
+        return StepResult(
+            N=0, u=u, z={a: None for a in self.qps}, v={a: None for a in self.qps}, candidates=window,
+            evaluated=tuple(sorted(order)), cost=cost, axis_cost=axis_cost, feasible=feas,
+            status=StepStatus.SAFE_INPUT, fallback_used=True, guarantee=False, target_reached=n_prev == 1,
+            solver_status=sstat, solve_time=(time.perf_counter_ns() - t0) * 1e-9, deadline_hit=hit,
+            order=order, _solution=solution,
+        )
 
-    def _tables(self, sols: dict[str, list[HorizonSolution]]) -> tuple:
-        """Per-N tables: total cost, per-axis cost, joint feasibility, per-axis solver status."""
-        by_n = {a: {s.N: s for s in lst} for a, lst in sols.items()}
-        Ns = sorted(next(iter(by_n.values())))
-        axis_cost = {a: {N: d[N].cost for N in Ns} for a, d in by_n.items()}
-        sstat = {a: {N: d[N].status for N in Ns} for a, d in by_n.items()}
-        feas = {N: all(d[N].feasible for d in by_n.values()) for N in Ns}
-        costs = {
-            N: (self.gamma * N + sum(axis_cost[a][N] for a in by_n)) if feas[N] else float("inf") for N in Ns
-        }
-        return costs, axis_cost, feas, sstat
+    def _degraded(self, status: StepStatus, xm, window, n_prev, t0) -> StepResult:
+        log.error("%s: safe input applied", status.value)
+        u = self._safe_input(xm)
+        self.N_prev = None
+        return StepResult(
+            N=0, u=u, z={a: None for a in self.qps}, v={a: None for a in self.qps}, candidates=window,
+            evaluated=(), cost={}, axis_cost={a: {} for a in self.qps}, feasible={}, status=status,
+            fallback_used=True, guarantee=False, target_reached=n_prev == 1, solver_status={a: {} for a in self.qps},
+            solve_time=(time.perf_counter_ns() - t0) * 1e-9,
+        )
 
     def _clip(self, axis: str, u: NDArray[np.float64]) -> NDArray[np.float64]:
         """The input clipped to U; a non-finite input (never expected from the solvers) becomes 0."""
@@ -334,12 +336,11 @@ class RobustVHMPC:
         if not np.isfinite(u).all():  # a last line of defence: never emit NaN
             log.error("axis %s: non-finite input %s replaced by 0", axis, u)
             u = np.zeros_like(u)
-        clipped = np.minimum(np.maximum(u, -um), um)
-        if log.isEnabledFor(logging.DEBUG) and np.max(np.abs(clipped - u)) > INPUT_TOL:
-            log.debug("axis %s: input clipped to U by %.2e", axis, float(np.max(np.abs(clipped - u))))
-        return clipped
+        return np.minimum(np.maximum(u, -um), um)
 
     def _safe_input(self, x: dict[str, NDArray[np.float64]]) -> dict[str, NDArray[np.float64]]:
+        """Tube feedback around the last plan shifted by the elapsed steps (no feedback where x is not
+        finite); K (x - z_last) once the plan is exhausted; 0 without a plan."""
         out = {}
         self._since_plan += 1
         for a, qp in self.qps.items():
@@ -348,9 +349,11 @@ class RobustVHMPC:
                 continue
             z, v = self._last_plan[a]
             j = self._since_plan
+            xa = x[a]
+            feedback = bool(np.isfinite(xa).all())
             if j < len(v):
-                ua = v[j] + qp.K @ (x[a] - z[j])
+                ua = v[j] + (qp.K @ (xa - z[j]) if feedback else 0.0)
             else:
-                ua = qp.K @ (x[a] - z[-1])
-            out[a] = self._clip(a, ua)
+                ua = qp.K @ (xa - z[-1]) if feedback else np.zeros(qp.m)
+            out[a] = self._clip(a, np.asarray(ua, dtype=float))
         return out

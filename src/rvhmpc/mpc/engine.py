@@ -1,0 +1,258 @@
+"""Python side of the compiled controller step: packing, the per-step arrays, DAQP fallbacks, lazy plans.
+
+:class:`CompiledSearch` owns the packed data of every axis (:mod:`rvhmpc.mpc.kernel_data`) and calls
+:func:`rvhmpc.mpc.step_kernel.control_step` once per control step. Each step gets its own freshly
+allocated result arrays (:class:`CompiledStep`), so a result stays valid after later steps; per-horizon
+plans are rebuilt from the stored decision vectors only when asked for (:meth:`CompiledSearch.solution`),
+and an entry the step skipped (its horizon was already proven infeasible on another axis) is solved then.
+
+Construction loads the compiled kernels from numba's on-disk cache (compiling them the very first time)
+by running one step on synthetic data, so that no compilation ever happens inside a control loop.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import Counter
+from dataclasses import dataclass
+from time import perf_counter
+from typing import Mapping, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rvhmpc.mpc import step_kernel as sk
+from rvhmpc.mpc.backends import daqp_settle
+from rvhmpc.mpc.condensed import condense
+from rvhmpc.mpc.daqp_qp import DaqpHorizon, setup_daqp
+from rvhmpc.mpc.kernel_data import COUNT_NAMES, build_axis_data, pack_axes
+from rvhmpc.mpc.stats import SolverStats
+from rvhmpc.mpc.status import HorizonStatus, is_feasible, status_text
+from rvhmpc.mpc.types import AxisQP, HorizonSolution
+
+__all__ = ["CompiledSearch", "CompiledStep"]
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class CompiledStep:
+    """Raw outcome of one compiled step; every array belongs to this step alone.
+
+    Attributes
+    ----------
+    code : int               ``step_kernel.R_*`` outcome.
+    N : int                  chosen horizon (0 if none).
+    window : (int, int)      the nominal window of eq. (7g), inclusive.
+    fallback, deadline_hit : bool
+    order : (n_eval,) int64  evaluated horizons in evaluation order.
+    status, cost : (n_axes, N_max)    per-axis verdicts (HorizonStatus codes) and J_i (eq. 6).
+    jcost : (N_max,)         gamma N + sum_i J_i of the evaluated horizons (inf if infeasible).
+    Y : (n_axes, N_max, D_max)  decision vectors; Z, V : chosen plan; U : applied inputs (n_axes, m_max).
+    X, RF, SF : the step's inputs (packed); has_slope : bool.
+    """
+
+    code: int
+    N: int
+    window: tuple[int, int]
+    fallback: bool
+    deadline_hit: bool
+    order: NDArray[np.int64]
+    status: NDArray[np.int8]
+    cost: NDArray[np.float64]
+    jcost: NDArray[np.float64]
+    Y: NDArray[np.float64]
+    Z: NDArray[np.float64]
+    V: NDArray[np.float64]
+    U: NDArray[np.float64]
+    X: NDArray[np.float64]
+    RF: NDArray[np.float64]
+    SF: NDArray[np.float64]
+    has_slope: bool
+
+
+class _AxisFallback:
+    """DAQP workspaces of one axis for the horizons the kernel hands back (built on first use)."""
+
+    def __init__(self, qp: AxisQP, stats: SolverStats) -> None:
+        self.qp, self.stats = qp, stats
+        self._cond = None
+        self._daqp: dict[int, DaqpHorizon] = {}
+
+    def daqp_horizon(self, h: int) -> DaqpHorizon:
+        if self._cond is None:
+            self._cond = condense(self.qp)
+        if h not in self._daqp:
+            self._daqp[h] = setup_daqp(self._cond, h + 1, name=self.qp.name)
+        return self._daqp[h]
+
+
+class CompiledSearch:
+    """The whole horizon search of :class:`rvhmpc.mpc.vhmpc.RobustVHMPC` in compiled code.
+
+    Parameters
+    ----------
+    qps : mapping of str -> AxisQP     (same N_max)
+    u_max : mapping of str -> (m,) ndarray     bound of the applied input per axis (+inf = none).
+    gamma : float
+    reach_bound : bool
+        Reject horizons by the interval reachability bound (:mod:`rvhmpc.mpc.reach`) before any QP work.
+    """
+
+    def __init__(self, qps: Mapping[str, AxisQP], u_max: Mapping[str, NDArray[np.float64]], gamma: float,
+                 reach_bound: bool = True) -> None:
+        self.names = list(qps)
+        self.qps = dict(qps)
+        self.N_max = next(iter(qps.values())).N_max
+        self.gamma = float(gamma)
+        t0 = perf_counter()
+        axes = [build_axis_data(condense(qp), qp, u_max[a]) for a, qp in qps.items()]
+        self.packed = pack_axes(axes, self.N_max)
+        self._reach = int(bool(reach_bound))
+        self._n = [qp.n for qp in qps.values()]
+        self._m = [qp.m for qp in qps.values()]
+        self.stats = SolverStats(("kernel", "daqp"))
+        self._fallback = [_AxisFallback(qp, self.stats) for qp in qps.values()]
+        self.build_time = perf_counter() - t0
+        t1 = perf_counter()
+        self.warm_up()
+        self.warm_up_time = perf_counter() - t1
+        logger.debug("compiled search: data %.0f ms, kernel load %.0f ms", 1e3 * self.build_time,
+                     1e3 * self.warm_up_time)
+
+    # ------------------------------------------------------------------ the step
+    def warm_up(self) -> None:
+        """Load (or compile) every kernel the step uses, then restore a cold warm-start state."""
+        pk, Nm = self.packed, self.N_max
+        xs = [np.zeros(n) for n in self._n]
+        rs = [np.zeros((Nm + 1, n)) for n in self._n]
+        for slope in (None, [np.zeros((Nm + 1, n)) for n in self._n]):
+            rec = self.run(xs, rs, slope, None, None, 0)
+            for a in range(len(self.names)):
+                for N in rec.order[:2].tolist():
+                    self.solution(rec, a, int(N))
+        pk.reset_warm_start()
+        pk.SI[:] = np.where(self._count_mask(), 0, pk.SI)
+
+    def _count_mask(self) -> NDArray[np.bool_]:
+        mask = np.zeros(self.packed.SI.size, dtype=bool)
+        for a in range(len(self.names)):
+            o = int(self.packed.hdr[a, sk.kd.O_CNT])
+            mask[o : o + len(COUNT_NAMES) + 1] = True  # counters and the iteration count that follows
+        return mask
+
+    def run(self, xs: Sequence[NDArray], rs: Sequence[NDArray], slopes: Sequence[NDArray] | None,
+            n_prev: int | None, dN: int | None, deadline_ns: int) -> CompiledStep:
+        """One step at states ``xs`` and references ``rs`` (per axis, in axis order; shapes checked by the
+        caller). ``deadline_ns``: absolute CLOCK_MONOTONIC time [ns], 0 = none."""
+        pk, Nm, na = self.packed, self.N_max, len(self.names)
+        nmax, mmax = pk.n_max, pk.m_max
+        X = np.zeros((na, nmax))
+        RF = np.zeros((na, (Nm + 1) * nmax))
+        SF = np.zeros((na, (Nm + 1) * nmax))
+        for a, (x, r, n) in enumerate(zip(xs, rs, self._n)):
+            X[a, :n] = x
+            RF[a, : (Nm + 1) * n] = r[: Nm + 1].reshape(-1)
+            if slopes is not None:
+                SF[a, : (Nm + 1) * n] = slopes[a][: Nm + 1].reshape(-1)
+        status = np.zeros((na, Nm), dtype=np.int8)
+        cost = np.full((na, Nm), math.inf)
+        Y = np.zeros((na, Nm, pk.D_max))
+        evalm = np.zeros(Nm, dtype=np.int8)
+        order = np.zeros(Nm, dtype=np.int64)
+        jcost = np.full(Nm, math.inf)
+        info = np.zeros(sk.INFO_LEN, dtype=np.int64)
+        Zc = np.zeros((na, Nm + 1, nmax))
+        Vc = np.zeros((na, Nm, mmax))
+        Uo = np.zeros((na, mmax))
+        ictl = np.array([n_prev or 0, -1 if dN is None else dN, deadline_ns, self._reach], dtype=np.int64)
+        has_slope = slopes is not None
+        args = (pk.hdr, pk.F, pk.I, pk.SF, pk.SI, Nm, X, RF, SF, has_slope, ictl, self.gamma, status, cost, Y,
+                evalm, order, jcost, info, Zc, Vc, Uo)
+        t0 = perf_counter()
+        sk.control_step(*args)
+        while info[sk.I_CODE] == sk.R_NEED_DAQP:  # rare: DAQP settles what the kernel could not
+            t1 = perf_counter()
+            self._settle_by_daqp(int(info[sk.I_PEND_AXIS]), int(info[sk.I_PEND_H]), X, RF, SF, has_slope,
+                                 status, cost, Y)
+            self.stats.add_time("daqp", perf_counter() - t1)
+            sk.control_step(*args)
+        self.stats.add_time("kernel", perf_counter() - t0)
+        return CompiledStep(
+            code=int(info[sk.I_CODE]), N=int(info[sk.I_N]), window=(int(info[sk.I_LO]), int(info[sk.I_HI])),
+            fallback=bool(info[sk.I_FALLBACK]), deadline_hit=bool(info[sk.I_DEADLINE]),
+            order=order[: info[sk.I_NEVAL]], status=status, cost=cost, jcost=jcost, Y=Y, Z=Zc, V=Vc, U=Uo,
+            X=X, RF=RF, SF=SF, has_slope=has_slope,
+        )
+
+    def _settle_by_daqp(self, a, h, X, RF, SF, has_slope, status, cost, Y) -> None:
+        n, Nm = self._n[a], self.N_max
+        x, rf = X[a, :n], RF[a, : (Nm + 1) * n]
+        sf = SF[a, : (Nm + 1) * n] if has_slope else None
+        code, y = daqp_settle(self._fallback[a], h, x, rf, sf)
+        status[a, h] = code
+        if is_feasible(code):
+            Y[a, h, : y.size] = y
+            J = self._plan(a, h, Y[a, h], rf, SF[a, : (Nm + 1) * n], has_slope)[2]
+            if math.isfinite(J):
+                cost[a, h] = J
+                return
+            status[a, h] = HorizonStatus.ERROR
+            self.stats.counts["solver-error"] += 1
+        cost[a, h] = math.inf
+
+    def _plan(self, a, h, y, rf, sf, has_slope):
+        pk, Nm, n, m = self.packed, self.N_max, self._n[a], self._m[a]
+        Z = np.zeros((1, Nm + 1, n))
+        U = np.zeros((1, Nm, m))
+        J = sk.axis_plan(pk.hdr, pk.F, pk.I, pk.SF, pk.SI, a, Nm, h, y, rf, sf, has_slope, Z, U)
+        return Z[0, : h + 2], U[0, : h + 1], float(J)
+
+    # ------------------------------------------------------------------ lazy access
+    def entry(self, rec: CompiledStep, a: int, N: int) -> tuple[int, float]:
+        """(status code, J_i) of axis ``a`` at horizon N; a skipped entry is solved now (and recorded)."""
+        h = N - 1
+        if rec.status[a, h] == HorizonStatus.SKIPPED:
+            pk, Nm, n = self.packed, self.N_max, self._n[a]
+            st = np.zeros(1, dtype=np.int8)
+            J = np.full(1, math.inf)
+            Y = np.zeros((1, int(pk.hdr[a, sk.kd.H_D])))
+            Z = np.zeros((1, Nm + 1, n))
+            U = np.zeros((1, Nm, self._m[a]))
+            sk.solve_axis_packed(pk.hdr, pk.F, pk.I, pk.SF, pk.SI, a, Nm, np.array([h], dtype=np.int64),
+                                 rec.X[a, :n], rec.RF[a, : (Nm + 1) * n], rec.SF[a, : (Nm + 1) * n],
+                                 rec.has_slope, bool(self._reach), st, J, Y, Z, U)
+            if st[0] == HorizonStatus.PENDING:
+                self._settle_by_daqp(a, h, rec.X, rec.RF, rec.SF, rec.has_slope, rec.status, rec.cost, rec.Y)
+            else:
+                rec.Y[a, h, : Y.shape[1]] = Y[0]
+                rec.status[a, h] = st[0]
+                rec.cost[a, h] = J[0]
+        return int(rec.status[a, h]), float(rec.cost[a, h])
+
+    def solution(self, rec: CompiledStep, a: int, N: int) -> HorizonSolution:
+        """The :class:`HorizonSolution` of axis ``a`` at horizon N of step ``rec`` (built on request)."""
+        code, J = self.entry(rec, a, N)
+        if not is_feasible(code):
+            return HorizonSolution(N, False, math.inf, None, None, status_text(code))
+        Nm, n = self.N_max, self._n[a]
+        z, v, _ = self._plan(a, N - 1, rec.Y[a, N - 1], rec.RF[a, : (Nm + 1) * n], rec.SF[a, : (Nm + 1) * n],
+                             rec.has_slope)
+        return HorizonSolution(N, True, J, z, v, status_text(code))
+
+    def counts(self) -> dict[str, Counter]:
+        """Path counters per axis (kernel paths and DAQP fallbacks) since construction."""
+        out = {}
+        for a, name in enumerate(self.names):
+            c = Counter({k: int(v) for k, v in zip(COUNT_NAMES, self.packed.counts(a).tolist()) if v})
+            out[name] = c
+        out["daqp"] = Counter(self.stats.counts)
+        return out
+
+    def reset_warm_start(self) -> None:
+        self.packed.reset_warm_start()
+
+    def nbytes(self) -> int:
+        """Bytes of the packed offline data and warm-start state of every axis."""
+        return self.packed.nbytes()
