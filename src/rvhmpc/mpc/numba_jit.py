@@ -10,17 +10,22 @@ from __future__ import annotations
 
 import sys
 
+import numpy as np
 from llvmlite import ir
-from numba import njit, types
+from numba import carray, njit, types
+from numba.core import cgutils
 from numba.extending import intrinsic
 
-__all__ = ["jit", "jit_exact", "monotonic_ns", "CLOCK_SUPPORTED"]
+__all__ = ["jit", "jit_exact", "jit_inline", "monotonic_ns", "CLOCK_SUPPORTED", "fview", "iview"]
 
 #: LLVM fast-math flags of the QP kernels: reassociation (vectorised dot products) and FMA contraction
 #: only; no finite-math assumptions (bounds use +-inf).
 FASTMATH = {"reassoc", "contract"}
 #: Decorator of the numerical kernels.
 jit = njit(cache=True, fastmath=FASTMATH)
+#: Decorator of small helpers inlined at numba-IR level into their callers, so that the reference counts
+#: of the array views they pass around are pruned (a non-inlined call with ~35 array views costs ~1 us).
+jit_inline = njit(cache=True, fastmath=FASTMATH, inline="always")
 #: Decorator of code whose floating-point results must match the Python layer bit for bit (the joint
 #: cost of eq. 13 and the pick of N*): no reassociation.
 jit_exact = njit(cache=True)
@@ -54,3 +59,33 @@ def monotonic_ns(typingctx):
         return builder.add(builder.mul(sec, ir.Constant(i64, 1_000_000_000)), nsec)
 
     return sig, codegen
+
+
+@intrinsic
+def _voidptr(typingctx, address):
+    """The integer ``address`` as a void pointer (for :func:`numba.carray`)."""
+    sig = types.voidptr(address)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], cgutils.voidptr_t)
+
+    return sig, codegen
+
+
+@jit_inline
+def fview(buf, offset, shape):
+    """A float64 view of ``buf[offset:]`` with ``shape`` that carries no reference count.
+
+    Views built by slicing share the parent's reference count, and every pass of such a view to a
+    function costs two atomic operations on it; in the dual active-set loop, with ~40 views per call,
+    that was 75 % of the run time. A :func:`numba.carray` over the raw pointer has no meminfo, so the
+    reference-count calls return at once. Valid only while ``buf`` is alive (the caller holds it for
+    the whole call; no such view ever leaves compiled code).
+    """
+    return carray(_voidptr(buf.ctypes.data + 8 * offset), shape, dtype=np.float64)
+
+
+@jit_inline
+def iview(buf, offset, shape):
+    """int64 analogue of :func:`fview`."""
+    return carray(_voidptr(buf.ctypes.data + 8 * offset), shape, dtype=np.int64)

@@ -34,7 +34,7 @@ import numpy as np
 
 from rvhmpc.mpc import kernel_data as kd
 from rvhmpc.mpc.gi_factor import cold
-from rvhmpc.mpc.numba_jit import jit, jit_exact, monotonic_ns
+from rvhmpc.mpc.numba_jit import fview, iview, jit, jit_exact, jit_inline, monotonic_ns
 from rvhmpc.mpc.qp_kernel import plan_cost, solve_horizon
 from rvhmpc.mpc.reach import reach_bound
 from rvhmpc.mpc.status import HorizonStatus
@@ -62,55 +62,56 @@ _C_REACH = kd.COUNT_NAMES.index("reach-bound")
 _C_SKIP = kd.COUNT_NAMES.index("skipped")
 
 
-@jit
+@jit_inline
 def axis_views(hdr, F, I, SF, SI, a, Nm):  # noqa: E741
     """Zero-copy views of axis ``a``'s arrays in the packed buffers (layout of :mod:`kernel_data`)."""
     h = hdr[a]
     n, m, p, D, L1, Cr, nw = h[kd.H_N], h[kd.H_M], h[kd.H_P], h[kd.H_D], h[kd.H_L1], h[kd.H_CR], h[kd.H_NW]
     nr = (Nm + 1) * n
     nzm = Nm * m
-    G = F[h[kd.O_G] : h[kd.O_G] + Nm * D * nr].reshape((Nm, D, nr))
-    P = F[h[kd.O_P] : h[kd.O_P] + Nm * D * D].reshape((Nm, D, D))
-    J0t = F[h[kd.O_J0T] : h[kd.O_J0T] + Nm * nzm * D].reshape((Nm, nzm, D))
-    Cp = F[h[kd.O_CP] : h[kd.O_CP] + Nm * D * n].reshape((Nm, D, n))
-    Mv = F[h[kd.O_MV] : h[kd.O_MV] + L1 * D].reshape((L1, D))
-    lo = F[h[kd.O_LO] : h[kd.O_LO] + L1]
-    hi = F[h[kd.O_HI] : h[kd.O_HI] + L1]
-    EH = F[h[kd.O_EH] : h[kd.O_EH] + p * n].reshape((p, n))
-    Eh = F[h[kd.O_EHV] : h[kd.O_EHV] + p]
-    Q = F[h[kd.O_Q] : h[kd.O_Q] + n * n].reshape((n, n))
-    R = F[h[kd.O_R] : h[kd.O_R] + m * m].reshape((m, m))
-    ebox = F[h[kd.O_EBOX] : h[kd.O_EBOX] + n]
-    vmax = F[h[kd.O_VMAX] : h[kd.O_VMAX] + nzm]
-    A = F[h[kd.O_A] : h[kd.O_A] + n * n].reshape((n, n))
-    B = F[h[kd.O_B] : h[kd.O_B] + n * m].reshape((n, m))
-    K = F[h[kd.O_K] : h[kd.O_K] + m * n].reshape((m, n))
-    umax = F[h[kd.O_UMAX] : h[kd.O_UMAX] + m]
-    zlo = F[h[kd.O_ZLO] : h[kd.O_ZLO] + n]
-    zhi = F[h[kd.O_ZHI] : h[kd.O_ZHI] + n]
-    vlo = F[h[kd.O_VLO] : h[kd.O_VLO] + m]
-    vhi = F[h[kd.O_VHI] : h[kd.O_VHI] + m]
-    rs = I[h[kd.O_RS] : h[kd.O_RS] + L1]
-    re = I[h[kd.O_RE] : h[kd.O_RE] + L1]
-    crow = I[h[kd.O_CROW] : h[kd.O_CROW] + Nm * Cr].reshape((Nm, Cr))
-    ncr = I[h[kd.O_NCR] : h[kd.O_NCR] + Nm]
-    Jt = SF[h[kd.O_JT] : h[kd.O_JT] + Nm * nzm * D].reshape((Nm, nzm, D))
-    Rm = SF[h[kd.O_RM] : h[kd.O_RM] + Nm * nzm * nzm].reshape((Nm, nzm, nzm))
-    cw = SF[h[kd.O_CW] : h[kd.O_CW] + Nm * nw].reshape((Nm, nw))
-    cabs = SF[h[kd.O_CABS] : h[kd.O_CABS] + Nm]
-    W = SI[h[kd.O_W] : h[kd.O_W] + Nm * nzm].reshape((Nm, nzm))
-    wq = SI[h[kd.O_WQ] : h[kd.O_WQ] + Nm]
-    nupd = SI[h[kd.O_NUPD] : h[kd.O_NUPD] + Nm]
-    cok = SI[h[kd.O_COK] : h[kd.O_COK] + Nm]
-    counts = SI[h[kd.O_CNT] : h[kd.O_CNT] + kd.N_COUNTS]
-    iters = SI[h[kd.O_ITER] : h[kd.O_ITER] + 1]
+    G = fview(F, h[kd.O_G], (Nm, D, nr))
+    P = fview(F, h[kd.O_P], (Nm, D, D))
+    J0t = fview(F, h[kd.O_J0T], (Nm, nzm, D))
+    Cp = fview(F, h[kd.O_CP], (Nm, D, n))
+    Mv = fview(F, h[kd.O_MV], (L1, D))
+    lo = fview(F, h[kd.O_LO], (L1,))
+    hi = fview(F, h[kd.O_HI], (L1,))
+    EH = fview(F, h[kd.O_EH], (p, n))
+    Eh = fview(F, h[kd.O_EHV], (p,))
+    Q = fview(F, h[kd.O_Q], (n, n))
+    R = fview(F, h[kd.O_R], (m, m))
+    ebox = fview(F, h[kd.O_EBOX], (n,))
+    vmax = fview(F, h[kd.O_VMAX], (nzm,))
+    A = fview(F, h[kd.O_A], (n, n))
+    B = fview(F, h[kd.O_B], (n, m))
+    K = fview(F, h[kd.O_K], (m, n))
+    umax = fview(F, h[kd.O_UMAX], (m,))
+    zlo = fview(F, h[kd.O_ZLO], (n,))
+    zhi = fview(F, h[kd.O_ZHI], (n,))
+    vlo = fview(F, h[kd.O_VLO], (m,))
+    vhi = fview(F, h[kd.O_VHI], (m,))
+    rs = iview(I, h[kd.O_RS], (L1,))
+    re = iview(I, h[kd.O_RE], (L1,))
+    crow = iview(I, h[kd.O_CROW], (Nm, Cr))
+    ncr = iview(I, h[kd.O_NCR], (Nm,))
+    Jt = fview(SF, h[kd.O_JT], (Nm, nzm, D))
+    Rm = fview(SF, h[kd.O_RM], (Nm, nzm, nzm))
+    cw = fview(SF, h[kd.O_CW], (Nm, nw))
+    cabs = fview(SF, h[kd.O_CABS], (Nm,))
+    W = iview(SI, h[kd.O_W], (Nm, nzm))
+    wq = iview(SI, h[kd.O_WQ], (Nm,))
+    nupd = iview(SI, h[kd.O_NUPD], (Nm,))
+    cok = iview(SI, h[kd.O_COK], (Nm,))
+    counts = iview(SI, h[kd.O_CNT], (kd.N_COUNTS,))
+    iters = iview(SI, h[kd.O_ITER], (1,))
     return (G, P, J0t, Cp, Mv, lo, hi, EH, Eh, Q, R, ebox, vmax, A, B, K, umax, zlo, zhi, vlo, vhi, rs, re,
             crow, ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters)
 
 
 @jit
 def _workspace(hdr, Nm):
-    """Scratch arrays sized for the largest axis."""
+    """Scratch arrays sized for the largest axis: views (without reference counts, see
+    :func:`rvhmpc.mpc.numba_jit.fview`) of one buffer, which is the last element and keeps them alive."""
     n = hdr[:, kd.H_N].max()
     m = hdr[:, kd.H_M].max()
     D = hdr[:, kd.H_D].max()
@@ -118,13 +119,24 @@ def _workspace(hdr, Nm):
     Cr = hdr[:, kd.H_CR].max()
     p = hdr[:, kd.H_P].max()
     nzm = Nm * m
-    return (np.empty(D), np.empty(L1), np.empty(L1), np.empty(D), np.empty(nzm), np.empty(nzm + 1),
-            np.empty(nzm + 1), np.empty(nzm + 1), np.empty(nzm + 1), np.empty(D), np.zeros(2 * Cr, np.bool_),
-            np.zeros((1, Nm + 1, n)), np.zeros((1, Nm, m)), np.empty((Nm + 1) * n), np.empty(p),
-            np.empty(n), np.empty(n), np.empty(n), np.empty(n))
+    sizes = (D, L1, L1, D, nzm, nzm + 1, nzm + 1, nzm + 1, nzm + 1, D, (Nm + 1) * n, Nm * m, (Nm + 1) * n, p,
+             n, n, n, n)
+    tot = 0
+    for k in sizes:
+        tot += k
+    buf = np.zeros(tot)
+    o = np.zeros(len(sizes) + 1, np.int64)
+    for i in range(len(sizes)):
+        o[i + 1] = o[i] + sizes[i]
+    return (fview(buf, o[0], (D,)), fview(buf, o[1], (L1,)), fview(buf, o[2], (L1,)), fview(buf, o[3], (D,)),
+            fview(buf, o[4], (nzm,)), fview(buf, o[5], (nzm + 1,)), fview(buf, o[6], (nzm + 1,)),
+            fview(buf, o[7], (nzm + 1,)), fview(buf, o[8], (nzm + 1,)), fview(buf, o[9], (D,)),
+            np.zeros(2 * Cr, np.bool_), fview(buf, o[10], (1, Nm + 1, n)), fview(buf, o[11], (1, Nm, m)),
+            fview(buf, o[12], ((Nm + 1) * n,)), fview(buf, o[13], (p,)), fview(buf, o[14], (n,)),
+            fview(buf, o[15], (n,)), fview(buf, o[16], (n,)), fview(buf, o[17], (n,)), buf)
 
 
-@jit
+@jit_inline
 def _stage_reference(rf, sf, N, n, out):
     """r^N_j = r_j + (N - j) s_j for j = 0..N, flattened into ``out`` (the approach slope)."""
     for j in range(N + 1):
@@ -134,7 +146,7 @@ def _stage_reference(rf, sf, N, n, out):
     return out
 
 
-@jit
+@jit_inline
 def _tube_offsets(EH, Eh, x, tb):
     """tb = E_H x - E_h (eq. 7b as E_H z_0 >= tb)."""
     for k in range(Eh.shape[0]):
@@ -145,7 +157,7 @@ def _tube_offsets(EH, Eh, x, tb):
     return tb[: Eh.shape[0]]
 
 
-@jit
+@jit_inline
 def _settle(ax, toff, h, x, rf, sf, has_slope, tb, ws, y):
     """Solve horizon index h of one axis: dual active set, one cold retry; returns (status, cost).
 
@@ -153,7 +165,7 @@ def _settle(ax, toff, h, x, rf, sf, has_slope, tb, ws, y):
     """
     (G, P, J0t, Cp, Mv, lo, hi, EH, Eh, Q, R, ebox, vmax, A, B, K, umax, zlo, zhi, vlo, vhi, rs, re, crow,
      ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters) = ax
-    y0, V, dV, zdir, dv, r, mu, e, u, g, inw, Zs, Us, rfN_buf, _tb, _l1, _l2, _l3, _l4 = ws
+    y0, V, dV, zdir, dv, r, mu, e, u, g, inw, Zs, Us, rfN_buf, _tb, _l1, _l2, _l3, _l4, _buf = ws
     n = x.shape[0]
     m = R.shape[0]
     N = h + 1
