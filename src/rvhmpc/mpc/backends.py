@@ -37,14 +37,14 @@ class BackendResult:
 
     Attributes
     ----------
-    status : (H,) int8      :class:`HorizonStatus` codes.
+    status : (H,) int64     :class:`HorizonStatus` codes.
     cost : (H,) float64     J of eq. (6) without gamma N (inf unless optimal).
     Z : (H, N_max+1, n)     nominal states (leading N+1 rows valid when optimal).
     U : (H, N_max, m)       nominal inputs (leading N rows valid when optimal).
     times : (H,) float64 [s]  each horizon's share of the call's wall time.
     """
 
-    status: NDArray[np.int8]
+    status: NDArray[np.int64]
     cost: NDArray[np.float64]
     Z: NDArray[np.float64]
     U: NDArray[np.float64]
@@ -108,7 +108,7 @@ class NumbaBackend:
     def solve(self, hs, x, rf, sf) -> BackendResult:
         t0 = perf_counter()
         H, Nm, n, m = hs.size, self._Nm, self._n, self._m
-        status = np.zeros(H, dtype=np.int8)
+        status = np.zeros(H, dtype=np.int64)
         cost = np.empty(H)
         Y = np.zeros((H, self.cond.D))
         Z = np.zeros((H, Nm + 1, n))

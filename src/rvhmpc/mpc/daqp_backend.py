@@ -90,7 +90,7 @@ class DaqpBackend:
         Hn, n = hs.size, self._n
         rr = rf.reshape(-1, n)
         tb = self._EH @ x - self._Eh
-        status = np.zeros(Hn, dtype=np.int8)
+        status = np.zeros(Hn, dtype=np.int64)
         Y = np.zeros((Hn, self._D))
         RFN = stage_references(rf, sf, hs + 1, n)
         t1 = perf_counter()

@@ -15,7 +15,6 @@ from __future__ import annotations
 import logging
 import math
 from collections import Counter
-from dataclasses import dataclass
 from time import perf_counter
 from typing import Mapping, Sequence
 
@@ -36,9 +35,8 @@ __all__ = ["CompiledSearch", "CompiledStep"]
 logger = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True)
 class CompiledStep:
-    """Raw outcome of one compiled step; every array belongs to this step alone.
+    """Raw outcome of one compiled step: two buffers owned by this step alone, read through views.
 
     Attributes
     ----------
@@ -46,30 +44,86 @@ class CompiledStep:
     N : int                  chosen horizon (0 if none).
     window : (int, int)      the nominal window of eq. (7g), inclusive.
     fallback, deadline_hit : bool
+    n_errors : int           entries that ended in a solver error.
+    has_slope : bool
     order : (n_eval,) int64  evaluated horizons in evaluation order.
     status, cost : (n_axes, N_max)    per-axis verdicts (HorizonStatus codes) and J_i (eq. 6).
     jcost : (N_max,)         gamma N + sum_i J_i of the evaluated horizons (inf if infeasible).
-    Y : (n_axes, N_max, D_max)  decision vectors; Z, V : chosen plan; U : applied inputs (n_axes, m_max).
-    X, RF, SF : the step's inputs (packed); has_slope : bool.
+    Y : (n_axes, N_max, D_max)  decision vectors; Z, V : the chosen plan; U : applied inputs (n_axes, m_max).
+    X, RF, SL : the step's inputs (packed).
     """
 
-    code: int
-    N: int
-    window: tuple[int, int]
-    fallback: bool
-    deadline_hit: bool
-    order: NDArray[np.int64]
-    status: NDArray[np.int8]
-    cost: NDArray[np.float64]
-    jcost: NDArray[np.float64]
-    Y: NDArray[np.float64]
-    Z: NDArray[np.float64]
-    V: NDArray[np.float64]
-    U: NDArray[np.float64]
-    X: NDArray[np.float64]
-    RF: NDArray[np.float64]
-    SF: NDArray[np.float64]
-    has_slope: bool
+    __slots__ = ("fb", "ib", "has_slope", "code", "N", "window", "fallback", "deadline_hit", "n_errors",
+                 "_n_eval", "_shape", "_lay", "_cache")
+
+    def __init__(self, fb, ib, has_slope, shape, lay) -> None:
+        self.fb, self.ib, self.has_slope, self._shape, self._lay = fb, ib, has_slope, shape, lay
+        info = ib[lay[sk.L_INFO] : lay[sk.L_INFO] + sk.INFO_LEN].tolist()
+        self.code, self.N = info[sk.I_CODE], info[sk.I_N]
+        self.window = (info[sk.I_LO], info[sk.I_HI])
+        self.fallback, self.deadline_hit = bool(info[sk.I_FALLBACK]), bool(info[sk.I_DEADLINE])
+        self.n_errors, self._n_eval = info[sk.I_NERR], info[sk.I_NEVAL]
+        self._cache = {}
+
+    @property
+    def info(self) -> NDArray[np.int64]:
+        o = self._lay[sk.L_INFO]
+        return self.ib[o : o + sk.INFO_LEN]
+
+    @property
+    def order(self) -> NDArray[np.int64]:
+        o = self._lay[sk.L_ORD]
+        return self.ib[o : o + self._n_eval]
+
+    def _view(self, key: int, buf, shape):
+        v = self._cache.get(key)
+        if v is None:
+            v = self._cache[key] = buf[self._lay[key] : self._lay[key + 1]].reshape(shape)
+        return v
+
+    @property
+    def U(self):
+        na, Nm, nmax, mmax, Dmax = self._shape
+        return self._view(sk.L_UO, self.fb, (na, mmax))
+
+    @property
+    def Z(self):
+        na, Nm, nmax, mmax, Dmax = self._shape
+        return self._view(sk.L_ZC, self.fb, (na, Nm + 1, nmax))
+
+    @property
+    def V(self):
+        na, Nm, nmax, mmax, Dmax = self._shape
+        return self._view(sk.L_VC, self.fb, (na, Nm, mmax))
+
+    @property
+    def X(self):
+        return self._view(sk.L_X, self.fb, (self._shape[0], self._shape[2]))
+
+    @property
+    def RF(self):
+        return self._view(sk.L_RF, self.fb, (self._shape[0], -1))
+
+    @property
+    def SL(self):
+        return self._view(sk.L_SL, self.fb, (self._shape[0], -1))
+
+    @property
+    def cost(self):
+        return self._view(sk.L_COST, self.fb, self._shape[:2])
+
+    @property
+    def Y(self):
+        na, Nm, nmax, mmax, Dmax = self._shape
+        return self._view(sk.L_Y, self.fb, (na, Nm, Dmax))
+
+    @property
+    def jcost(self):
+        return self._view(sk.L_JC, self.fb, (self._shape[1],))
+
+    @property
+    def status(self):
+        return self._view(sk.L_ST, self.ib, self._shape[:2])
 
 
 class _AxisFallback:
@@ -114,6 +168,9 @@ class CompiledSearch:
         self._m = [qp.m for qp in qps.values()]
         self.stats = SolverStats(("kernel", "daqp"))
         self._fallback = [_AxisFallback(qp, self.stats) for qp in qps.values()]
+        pk = self.packed
+        self._shape = (len(self.names), self.N_max, pk.n_max, pk.m_max, pk.D_max)
+        self._lay = sk.step_layout(*self._shape)
         self.build_time = perf_counter() - t0
         t1 = perf_counter()
         self.warm_up()
@@ -146,45 +203,29 @@ class CompiledSearch:
             n_prev: int | None, dN: int | None, deadline_ns: int) -> CompiledStep:
         """One step at states ``xs`` and references ``rs`` (per axis, in axis order; shapes checked by the
         caller). ``deadline_ns``: absolute CLOCK_MONOTONIC time [ns], 0 = none."""
-        pk, Nm, na = self.packed, self.N_max, len(self.names)
-        nmax, mmax = pk.n_max, pk.m_max
-        X = np.zeros((na, nmax))
-        RF = np.zeros((na, (Nm + 1) * nmax))
-        SF = np.zeros((na, (Nm + 1) * nmax))
-        for a, (x, r, n) in enumerate(zip(xs, rs, self._n)):
-            X[a, :n] = x
-            RF[a, : (Nm + 1) * n] = r[: Nm + 1].reshape(-1)
-            if slopes is not None:
-                SF[a, : (Nm + 1) * n] = slopes[a][: Nm + 1].reshape(-1)
-        status = np.zeros((na, Nm), dtype=np.int8)
-        cost = np.full((na, Nm), math.inf)
-        Y = np.zeros((na, Nm, pk.D_max))
-        evalm = np.zeros(Nm, dtype=np.int8)
-        order = np.zeros(Nm, dtype=np.int64)
-        jcost = np.full(Nm, math.inf)
-        info = np.zeros(sk.INFO_LEN, dtype=np.int64)
-        Zc = np.zeros((na, Nm + 1, nmax))
-        Vc = np.zeros((na, Nm, mmax))
-        Uo = np.zeros((na, mmax))
-        ictl = np.array([n_prev or 0, -1 if dN is None else dN, deadline_ns, self._reach], dtype=np.int64)
+        pk, lay, Nm = self.packed, self._lay, self.N_max
+        fb = np.zeros(lay[sk.L_FLEN])
+        ib = np.zeros(lay[sk.L_ILEN], dtype=np.int64)
+        ctl = lay[sk.L_CTL]
+        ib[ctl : ctl + sk.CTL_LEN] = (n_prev or 0, -1 if dN is None else dN, deadline_ns, self._reach, 1)
+        c = np.ascontiguousarray
+        xs = tuple(c(x) for x in xs)
+        rs = tuple(c(r) for r in rs)
         has_slope = slopes is not None
-        args = (pk.hdr, pk.F, pk.I, pk.SF, pk.SI, Nm, X, RF, SF, has_slope, ictl, self.gamma, status, cost, Y,
-                evalm, order, jcost, info, Zc, Vc, Uo)
+        ss = tuple(c(s) for s in slopes) if has_slope else rs
         t0 = perf_counter()
-        sk.control_step(*args)
-        while info[sk.I_CODE] == sk.R_NEED_DAQP:  # rare: DAQP settles what the kernel could not
+        sk.control_step(pk.hdr, pk.F, pk.I, pk.SF, pk.SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, self.gamma)
+        rec = CompiledStep(fb, ib, has_slope, self._shape, lay)
+        while rec.code == sk.R_NEED_DAQP:  # rare: DAQP settles what the kernel could not
             t1 = perf_counter()
-            self._settle_by_daqp(int(info[sk.I_PEND_AXIS]), int(info[sk.I_PEND_H]), X, RF, SF, has_slope,
-                                 status, cost, Y)
+            self._settle_by_daqp(int(rec.info[sk.I_PEND_AXIS]), int(rec.info[sk.I_PEND_H]), rec.X, rec.RF,
+                                 rec.SL, has_slope, rec.status, rec.cost, rec.Y)
             self.stats.add_time("daqp", perf_counter() - t1)
-            sk.control_step(*args)
+            sk.control_step(pk.hdr, pk.F, pk.I, pk.SF, pk.SI, Nm, lay, fb, ib, xs, rs, ss, has_slope,
+                            self.gamma)
+            rec = CompiledStep(fb, ib, has_slope, self._shape, lay)
         self.stats.add_time("kernel", perf_counter() - t0)
-        return CompiledStep(
-            code=int(info[sk.I_CODE]), N=int(info[sk.I_N]), window=(int(info[sk.I_LO]), int(info[sk.I_HI])),
-            fallback=bool(info[sk.I_FALLBACK]), deadline_hit=bool(info[sk.I_DEADLINE]),
-            order=order[: info[sk.I_NEVAL]], status=status, cost=cost, jcost=jcost, Y=Y, Z=Zc, V=Vc, U=Uo,
-            X=X, RF=RF, SF=SF, has_slope=has_slope,
-        )
+        return rec
 
     def _settle_by_daqp(self, a, h, X, RF, SF, has_slope, status, cost, Y) -> None:
         n, Nm = self._n[a], self.N_max
@@ -221,10 +262,10 @@ class CompiledSearch:
             Z = np.zeros((1, Nm + 1, n))
             U = np.zeros((1, Nm, self._m[a]))
             sk.solve_axis_packed(pk.hdr, pk.F, pk.I, pk.SF, pk.SI, a, Nm, np.array([h], dtype=np.int64),
-                                 rec.X[a, :n], rec.RF[a, : (Nm + 1) * n], rec.SF[a, : (Nm + 1) * n],
+                                 rec.X[a, :n], rec.RF[a, : (Nm + 1) * n], rec.SL[a, : (Nm + 1) * n],
                                  rec.has_slope, bool(self._reach), st, J, Y, Z, U)
             if st[0] == HorizonStatus.PENDING:
-                self._settle_by_daqp(a, h, rec.X, rec.RF, rec.SF, rec.has_slope, rec.status, rec.cost, rec.Y)
+                self._settle_by_daqp(a, h, rec.X, rec.RF, rec.SL, rec.has_slope, rec.status, rec.cost, rec.Y)
             else:
                 rec.Y[a, h, : Y.shape[1]] = Y[0]
                 rec.status[a, h] = st[0]
@@ -237,7 +278,7 @@ class CompiledSearch:
         if not is_feasible(code):
             return HorizonSolution(N, False, math.inf, None, None, status_text(code))
         Nm, n = self.N_max, self._n[a]
-        z, v, _ = self._plan(a, N - 1, rec.Y[a, N - 1], rec.RF[a, : (Nm + 1) * n], rec.SF[a, : (Nm + 1) * n],
+        z, v, _ = self._plan(a, N - 1, rec.Y[a, N - 1], rec.RF[a, : (Nm + 1) * n], rec.SL[a, : (Nm + 1) * n],
                              rec.has_slope)
         return HorizonSolution(N, True, J, z, v, status_text(code))
 

@@ -121,6 +121,14 @@ class StepResult:
     order: tuple[int, ...] = ()
     _solution: Callable[[str, int], HorizonSolution] | None = field(default=None, repr=False, compare=False)
 
+    @classmethod
+    def _make(cls, **fields) -> StepResult:
+        """Construct without the frozen dataclass' per-field ``object.__setattr__`` (every field given);
+        the result is identical to ``StepResult(**fields)`` (used on the controller's hot path)."""
+        obj = object.__new__(cls)
+        obj.__dict__.update(fields)
+        return obj
+
     @property
     def J(self) -> float:
         """gamma N* + sum_i J_i at the chosen horizon (inf if none)."""

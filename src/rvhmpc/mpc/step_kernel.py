@@ -39,17 +39,18 @@ from rvhmpc.mpc.qp_kernel import plan_cost, solve_horizon
 from rvhmpc.mpc.reach import reach_bound
 from rvhmpc.mpc.status import HorizonStatus
 
-__all__ = ["control_step", "solve_axis_packed", "R_FOUND", "R_NONE", "R_INVALID", "R_NEED_DAQP"]
+__all__ = ["control_step", "solve_axis_packed", "axis_plan", "step_layout", "R_FOUND", "R_NONE", "R_INVALID",
+           "R_NEED_DAQP"]
 
 #: Outcome codes written to ``info[I_CODE]``.
 R_FOUND, R_NONE, R_INVALID, R_NEED_DAQP = 0, 1, 2, 3
 #: ``info`` entries.
-I_CODE, I_N, I_LO, I_HI, I_FALLBACK, I_DEADLINE, I_NEVAL, I_PEND_AXIS, I_PEND_H = range(9)
-INFO_LEN = 9
+I_CODE, I_N, I_LO, I_HI, I_FALLBACK, I_DEADLINE, I_NEVAL, I_PEND_AXIS, I_PEND_H, I_NERR = range(10)
+INFO_LEN = 10
 #: ``ictl`` entries: previous horizon (0 = none), dN (-1 = all horizons), deadline [ns] (0 = none),
-#: reachability bound (1 = on).
-C_NPREV, C_DN, C_DEADLINE, C_REACH = range(4)
-CTL_LEN = 4
+#: reachability bound (1 = on), fresh step (1: copy the inputs and initialise; the kernel clears it).
+C_NPREV, C_DN, C_DEADLINE, C_REACH, C_INIT = range(5)
+CTL_LEN = 5
 
 _PENDING = int(HorizonStatus.PENDING)
 _OPT_DAQP = int(HorizonStatus.OPTIMAL_DAQP)
@@ -197,7 +198,7 @@ def solve_axis_packed(hdr, F, I, SF, SI, a, Nm, hs, x, rf, sf, has_slope, use_re
                       U):
     """Solve the horizon indices ``hs`` (N - 1, any order, duplicates allowed) of axis ``a`` at (x, r).
 
-    Writes ``status`` (H,) int8 (:class:`HorizonStatus` codes; ``PENDING`` = hand to DAQP), ``cost`` (H,),
+    Writes ``status`` (H,) int64 (:class:`HorizonStatus` codes; ``PENDING`` = hand to DAQP), ``cost`` (H,),
     the plans ``Y`` (H, D), and for optimal horizons ``Z`` (H, N_max+1, n) and ``U`` (H, N_max, m).
     ``sf``: flattened slope (read only if ``has_slope``); ``use_reach``: apply the reachability bound.
     """
@@ -284,6 +285,24 @@ def _evaluate(hdr, F, I, SF, SI, X, RF, SL, has_slope, reach_ok, TB, ws, h, stat
 def _better(jc, h, best_c, best_h):
     """Eq. (13) pick: least joint cost, ties to the shorter horizon."""
     return jc < best_c or (jc == best_c and best_h >= 0 and h < best_h)
+
+
+@jit_exact
+def _copy_inputs(hdr, Nm, xs, rs, ss, has_slope, X, RF, SL):
+    """The caller's per-axis arrays into the packed input views (the first N_max + 1 rows of r, s)."""
+    for a in range(hdr.shape[0]):
+        n = hdr[a, kd.H_N]
+        x, r = xs[a], rs[a]
+        for i in range(n):
+            X[a, i] = x[i]
+        for j in range(Nm + 1):
+            for i in range(n):
+                RF[a, j * n + i] = r[j, i]
+        if has_slope:
+            s = ss[a]
+            for j in range(Nm + 1):
+                for i in range(n):
+                    SL[a, j * n + i] = s[j, i]
 
 
 @jit_exact
@@ -380,25 +399,66 @@ def _centre(n_prev, lo, hi, reach_ok):
     return lo
 
 
+#: Entries of the static step layout ``lay`` (offsets into the per-step buffers fb / ib).
+(L_X, L_RF, L_SL, L_COST, L_Y, L_JC, L_ZC, L_VC, L_UO, L_FLEN,
+ L_ST, L_EV, L_ORD, L_INFO, L_CTL, L_ILEN) = range(16)
+LAY_LEN = 16
+
+
+def step_layout(na: int, Nm: int, nmax: int, mmax: int, Dmax: int) -> np.ndarray:
+    """Offsets of the per-step arrays in the float buffer ``fb`` and the int buffer ``ib`` (static)."""
+    nr = (Nm + 1) * nmax
+    fsz = (na * nmax, na * nr, na * nr, na * Nm, na * Nm * Dmax, Nm, na * (Nm + 1) * nmax, na * Nm * mmax,
+           na * mmax)
+    isz = (na * Nm, Nm, Nm, INFO_LEN, CTL_LEN)
+    lay = np.zeros(LAY_LEN, dtype=np.int64)
+    lay[: L_FLEN + 1] = np.concatenate([[0], np.cumsum(fsz)])
+    lay[L_ST : L_ILEN + 1] = np.concatenate([[0], np.cumsum(isz)])
+    return lay
+
+
+@jit_inline
+def step_views(lay, fb, ib, na, Nm, nmax, mmax, Dmax):
+    """The per-step arrays (views of ``fb``, ``ib`` without reference counts)."""
+    nr = (Nm + 1) * nmax
+    return (fview(fb, lay[L_X], (na, nmax)), fview(fb, lay[L_RF], (na, nr)), fview(fb, lay[L_SL], (na, nr)),
+            fview(fb, lay[L_COST], (na, Nm)), fview(fb, lay[L_Y], (na, Nm, Dmax)), fview(fb, lay[L_JC], (Nm,)),
+            fview(fb, lay[L_ZC], (na, Nm + 1, nmax)), fview(fb, lay[L_VC], (na, Nm, mmax)),
+            fview(fb, lay[L_UO], (na, mmax)), iview(ib, lay[L_ST], (na, Nm)), iview(ib, lay[L_EV], (Nm,)),
+            iview(ib, lay[L_ORD], (Nm,)), iview(ib, lay[L_INFO], (INFO_LEN,)), iview(ib, lay[L_CTL], (CTL_LEN,)))
+
+
 @jit_exact
-def control_step(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, ictl, gamma, status, cost, Y, evalm, order,  # noqa: E741
-                 jcost, info, Zc, Vc, Uo):
-    """One controller step over every axis (see the module docstring); results in the output arrays.
+def control_step(hdr, F, I, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gamma):  # noqa: E741
+    """One controller step over every axis (see the module docstring); results in ``fb`` / ``ib``.
 
     Parameters
     ----------
     hdr, F, I, SF, SI : the packed axes (:class:`rvhmpc.mpc.kernel_data.PackedAxes`).
     Nm : int
-    X : (n_axes, n_max)  states x_i(k); RF, SL : (n_axes, (N_max+1) n_max) flattened references and slopes.
+    lay : (LAY_LEN,) int64  :func:`step_layout` of the per-step buffers.
+    fb : float64 buffer with (views by ``step_views``) X (n_axes, n_max) states x_i(k); RF, SL
+        (n_axes, (N_max+1) n_max) flattened references and slopes; cost (n_axes, N_max) J_i; Y
+        (n_axes, N_max, D_max) plans; jcost (N_max,) joint costs; Zc, Vc, Uo the chosen plan
+        ((n_axes, N_max+1, n_max), (n_axes, N_max, m_max)) and applied input (n_axes, m_max).
+    ib : int64 buffer with status (n_axes, N_max) HorizonStatus codes; evalm (N_max,) 1 window, 2 widening,
+        0 not evaluated; order (N_max,) evaluated N in evaluation order; info (INFO_LEN,) outcome; ictl
+        (CTL_LEN,) [N*_{k-1} (0 = none), dN (-1 = all), deadline [ns] (0 = none), reach bound on, fresh].
+        Both buffers are zero on a fresh step except ictl.
+    xs, rs, ss : tuples (one entry per axis) of the states (n_i,), references (>= N_max+1, n_i) and slopes
+        (C-contiguous float64); copied into X, RF, SL on a fresh step (``ss`` read only if ``has_slope``).
     has_slope : bool
-    ictl : (4,) int64  [N*_{k-1} (0 = none), dN (-1 = all), deadline [ns] (0 = none), reach bound on].
     gamma : float  weight of N (eq. 6).
-    status, cost : (n_axes, N_max) int8 / float64  per-axis verdicts (zeros on a fresh step).
-    Y : (n_axes, N_max, D_max)  plans; evalm : (N_max,) int8  1 window, 2 widening, 0 not evaluated.
-    order : (N_max,) int64  evaluated horizons N in evaluation order; jcost : (N_max,) joint costs.
-    info : (INFO_LEN,) int64  outcome (``I_*`` entries, zeros on a fresh step); Zc, Vc, Uo : the chosen
-        plan ((n_axes, N_max+1, n_max), (n_axes, N_max, m_max)) and the applied input (n_axes, m_max).
     """
+    na = hdr.shape[0]
+    nmax, mmax, Dmax = hdr[:, kd.H_N].max(), hdr[:, kd.H_M].max(), hdr[:, kd.H_D].max()
+    X, RF, SL, cost, Y, jcost, Zc, Vc, Uo, status, evalm, order, info, ictl = step_views(
+        lay, fb, ib, na, Nm, nmax, mmax, Dmax)
+    if ictl[C_INIT]:
+        _copy_inputs(hdr, Nm, xs, rs, ss, has_slope, X, RF, SL)
+        cost[:, :] = np.inf
+        jcost[:] = np.inf
+        ictl[C_INIT] = 0
     if not _inputs_finite(hdr, X, RF, SL, has_slope, Nm):
         info[I_CODE] = R_INVALID
         return
@@ -409,8 +469,8 @@ def control_step(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, ictl, gamma, statu
         lo, hi = max(1, n_prev - 1 - dN), min(Nm, max(n_prev - 1 + dN, 1))
     info[I_LO], info[I_HI] = lo, hi
     ws = _workspace(hdr, Nm)
-    reach_ok = np.ones((hdr.shape[0], Nm), np.int8)
-    TB = np.empty((hdr.shape[0], max(1, hdr[:, kd.H_P].max())))
+    reach_ok = np.ones((na, Nm), np.int8)
+    TB = np.empty((na, max(1, hdr[:, kd.H_P].max())))
     _prepare(hdr, F, I, SF, SI, X, RF, ictl[C_REACH] != 0, Nm, reach_ok, TB, ws)
     c = _centre(n_prev, lo, hi, reach_ok)
     hit = False
@@ -442,6 +502,10 @@ def control_step(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, ictl, gamma, statu
                 break
         lo, hi = max(1, lo - 1), min(Nm, hi + 1)
     info[I_DEADLINE] = 1 if hit else 0
+    info[I_NERR] = 0
+    for a in range(na):
+        for h in range(Nm):
+            info[I_NERR] += status[a, h] == _ERROR
     best = _best(evalm, status, cost, gamma, jcost)
     if best < 0:
         info[I_CODE] = R_NONE

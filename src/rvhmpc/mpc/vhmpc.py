@@ -49,8 +49,11 @@ from numpy.typing import NDArray
 from rvhmpc.mpc.reference import ReferenceSolver
 from rvhmpc.mpc.result import LazyMapping, StepResult, StepStatus
 from rvhmpc.mpc.search import SolverFailure, candidate_horizons, search
-from rvhmpc.mpc.status import HorizonStatus, status_text
+from rvhmpc.mpc.status import status_text
 from rvhmpc.mpc.types import AxisQP, HorizonSolver
+
+_R_FOUND, _R_INVALID = 0, 2  # rvhmpc.mpc.step_kernel.R_FOUND / R_INVALID (not imported: it needs numba)
+_OPTIMAL, _FALLBACK = StepStatus.OPTIMAL, StepStatus.FALLBACK_WIDENED
 
 if TYPE_CHECKING:  # pragma: no cover
     from rvhmpc.config import MPCConfig
@@ -164,7 +167,7 @@ class RobustVHMPC:
     def reset(self) -> None:
         """Forget the previous horizon and plan (the next step is a first step); warm starts are kept."""
         self.N_prev: int | None = None
-        self._last_plan: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]] | None = None
+        self._last_plan: tuple[Mapping[str, NDArray[np.float64]], Mapping[str, NDArray[np.float64]]] | None = None
         self._since_plan = 0
 
     def nbytes(self) -> int:
@@ -255,21 +258,28 @@ class RobustVHMPC:
         sstat = {a: LazyMapping(lambda a=a: {N: sols[a][N].status for N in Ns}) for a in sols}
         return cost, axis_cost, feas, sstat, lambda a, N: sols[a][N]
 
-    def _compiled_tables(self, rec):
+    def _compiled_tables(self, rec, order):
         eng, names = self.engine, list(self.qps)
-        Ns = sorted(rec.order.tolist())
-        jc = rec.jcost
-        cost = LazyMapping(lambda: {N: float(jc[N - 1]) for N in Ns})
-        feas = LazyMapping(lambda: {N: bool(jc[N - 1] < math.inf) for N in Ns})
-        axis_cost = {a: LazyMapping(lambda i=i: {N: eng.entry(rec, i, N)[1] for N in Ns})
-                     for i, a in enumerate(names)}
-        sstat = {a: LazyMapping(lambda i=i: {N: status_text(eng.entry(rec, i, N)[0]) for N in Ns})
-                 for i, a in enumerate(names)}
-        return cost, axis_cost, feas, sstat, lambda a, N: eng.solution(rec, names.index(a), N)
+        Ns = sorted(order)
+
+        def cost():
+            jc = rec.jcost
+            return {N: float(jc[N - 1]) for N in Ns}
+
+        def feas():
+            jc = rec.jcost
+            return {N: bool(jc[N - 1] < math.inf) for N in Ns}
+
+        def axis_cost():
+            return {a: {N: eng.entry(rec, i, N)[1] for N in Ns} for i, a in enumerate(names)}
+
+        def sstat():
+            return {a: {N: status_text(eng.entry(rec, i, N)[0]) for N in Ns} for i, a in enumerate(names)}
+
+        return (LazyMapping(cost), LazyMapping(axis_cost), LazyMapping(feas), LazyMapping(sstat),
+                lambda a, N: eng.solution(rec, names.index(a), N))
 
     def _step_compiled(self, xm, rm, sm, n_prev, window, deadline, t0) -> StepResult:
-        from rvhmpc.mpc import step_kernel as sk
-
         names = list(self.qps)
         try:
             rec = self.engine.run([xm[a] for a in names], [rm[a] for a in names],
@@ -277,28 +287,28 @@ class RobustVHMPC:
         except Exception:  # a failure of the compiled layer must not stop a running controller
             log.exception("compiled horizon search failed")
             return self._degraded(StepStatus.SOLVER_ERROR, xm, window, n_prev, t0)
-        if rec.code == sk.R_INVALID:
+        if rec.code == _R_INVALID:
             return self._degraded(StepStatus.INVALID_INPUT, xm, window, n_prev, t0)
         order = tuple(rec.order.tolist())
-        tables = self._compiled_tables(rec)
-        if rec.code != sk.R_FOUND:
+        tables = self._compiled_tables(rec, order)
+        if rec.code != _R_FOUND:
             return self._no_plan(xm, window, n_prev, order, rec.fallback, rec.deadline_hit, t0, *tables)
-        N = rec.N
-        z, v, u = {}, {}, {}
-        for i, (a, n, m) in enumerate(self._dims):
-            z[a], v[a], u[a] = rec.Z[i, : N + 1, :n], rec.V[i, :N, :m], rec.U[i, :m]
-        errors = bool((rec.status == HorizonStatus.ERROR).any())
-        return self._applied(N, u, z, v, window, n_prev, order, rec.fallback, rec.deadline_hit, errors, t0,
+        N, dims = rec.N, self._dims
+        Uo = rec.U
+        u = {a: Uo[i, :m] for i, (a, n, m) in enumerate(dims)}
+        z = LazyMapping(lambda: {a: rec.Z[i, : N + 1, :n] for i, (a, n, m) in enumerate(dims)})
+        v = LazyMapping(lambda: {a: rec.V[i, :N, :m] for i, (a, n, m) in enumerate(dims)})
+        return self._applied(N, u, z, v, window, n_prev, order, rec.fallback, rec.deadline_hit, rec.n_errors > 0, t0,
                              *tables)
 
     def _applied(self, N, u, z, v, window, n_prev, order, fallback, hit, errors, t0, cost, axis_cost, feas,
                  sstat, solution) -> StepResult:
         self.N_prev = N
-        self._last_plan = {a: (z[a], v[a]) for a in self.qps}
+        self._last_plan = (z, v)
         self._since_plan = 0
-        status = StepStatus.FALLBACK_WIDENED if fallback else StepStatus.OPTIMAL
-        guarantee = status is StepStatus.OPTIMAL and n_prev is not None and n_prev >= 2 and not hit and not errors
-        return StepResult(
+        status = _FALLBACK if fallback else _OPTIMAL
+        guarantee = status is _OPTIMAL and n_prev is not None and n_prev >= 2 and not hit and not errors
+        return StepResult._make(
             N=N, u=u, z=z, v=v, candidates=window, evaluated=tuple(sorted(order)), cost=cost,
             axis_cost=axis_cost, feasible=feas, status=status, fallback_used=fallback, guarantee=guarantee,
             target_reached=n_prev == 1, solver_status=sstat, solve_time=(time.perf_counter_ns() - t0) * 1e-9,
@@ -347,7 +357,7 @@ class RobustVHMPC:
             if self._last_plan is None:
                 out[a] = self._clip(a, np.zeros(qp.m))
                 continue
-            z, v = self._last_plan[a]
+            z, v = self._last_plan[0][a], self._last_plan[1][a]
             j = self._since_plan
             xa = x[a]
             feedback = bool(np.isfinite(xa).all())
