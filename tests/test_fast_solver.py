@@ -440,8 +440,9 @@ def test_certificate_proves_infeasibility_again(qp_x):
         sols = fast.solve(x, r, [2, 3])
         assert [s.status for s in sols] == ["infeasible", "infeasible"]
     assert fast.counts["daqp-infeasible"] == 4 and fast.counts["certificate"] == 4
-    up, dn, Gt, *_ = fast._cert_model(2)
-    w = fast._cert_w[2]
+    certs = fast.backend_impl.certs
+    Gt = certs._model(2).Gt
+    w = certs.weights[2]
     p = qp_x.E_H.shape[0]
     assert np.all(w[1 : 1 + p] <= 0.0)  # -lambda on the tube rows
     assert np.all(w[1 + p + qp_x.n :] <= 1e-9)  # |rho| on z_0: the Farkas identity holds to rounding
@@ -472,7 +473,7 @@ def test_daqp_failure_falls_back_cold_then_reports_solver_error(qp_z, monkeypatc
                 return y * np.nan, fval, -2, info  # cycling
             return y, fval, flag, info
 
-    dq = fast._daqp[19]
+    dq = fast.backend_impl.daqp[19]
     monkeypatch.setattr(dq, "model", Failing(dq.model, 1))
     fast.reset_warm_start()
     sol = fast.solve(x, r, [20])[0]
@@ -519,10 +520,11 @@ def test_results_are_independent_of_later_calls(qp_z, backend):
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_agrees_with_reference_solver_if_available(qp_x, backend):
-    """Cross-check against the project's ReferenceSolver (skipped if that module is absent)."""
-    reference = pytest.importorskip("rvhmpc.mpc.reference")
-    ref = reference.ReferenceSolver(qp_x)
+def test_agrees_with_reference_solver(qp_x, backend):
+    """Cross-check against the project's ReferenceSolver (Clarabel on the sparse problem)."""
+    from rvhmpc.mpc.reference import ReferenceSolver
+
+    ref = ReferenceSolver(qp_x)
     fast = solver(qp_x, backend)
     rng = np.random.default_rng(3)
     checked = 0
@@ -583,19 +585,22 @@ def test_numba_backend_equals_daqp_backend(axis):
 
 
 def test_numba_kernel_failure_falls_back_to_daqp(qp_x):
-    """A horizon the kernel hands back (status 0: iteration limit, failed verification, inconclusive
+    """A horizon the kernel hands back (status PENDING: iteration limit, failed verification, inconclusive
     certificate) is solved by DAQP; the results equal those of the DAQP backend."""
-    fast, ref = solver(qp_x, "numba"), solver(qp_x, "daqp")
-    inner = fast._kern
+    import types
 
-    def failing(hs, *args):
-        status, cost, Y, Z, U = inner(hs, *args)
+    from rvhmpc.mpc import step_kernel
+
+    fast, ref = solver(qp_x, "numba"), solver(qp_x, "daqp")
+
+    def failing(*args):
+        step_kernel.solve_axis_packed(*args)
+        status, cost, Y = args[13], args[14], args[15]
         status[::2] = 0  # pretend every other horizon failed
         cost[::2] = np.inf
         Y[::2] = 0.0
-        return status, cost, Y, Z, U
 
-    fast._kern = failing
+    fast.backend_impl._sk = types.SimpleNamespace(solve_axis_packed=failing, axis_plan=step_kernel.axis_plan)
     rng = np.random.default_rng(7)
     hs = list(range(1, N_MAX + 1))
     for _ in range(5):
@@ -612,7 +617,7 @@ def test_numba_kernel_failure_falls_back_to_daqp(qp_x):
 def test_numba_unavailable_falls_back_to_daqp_backend(qp_z, monkeypatch, caplog):
     import sys
 
-    monkeypatch.setitem(sys.modules, "rvhmpc.mpc.kernels", None)  # import raises ImportError
+    monkeypatch.setitem(sys.modules, "rvhmpc.mpc.step_kernel", None)  # import raises ImportError
     with caplog.at_level(logging.WARNING):
         fast = FastSolver(qp_z, FastSolverSettings(backend="numba"))
     assert fast.backend == "daqp" and "numba backend unavailable" in caplog.text
@@ -623,17 +628,21 @@ def test_numba_unavailable_falls_back_to_daqp_backend(qp_z, monkeypatch, caplog)
 def test_numba_refactorisation_and_reset_keep_results(qp_x, monkeypatch):
     """Forcing a fresh factorisation of every warm active set, or a full warm-start reset, does not change
     the results."""
+    from rvhmpc.mpc.kernel_data import O_NUPD
+
     fast, ref = solver(qp_x, "numba"), solver(qp_x, "daqp")
+    pk = fast.backend_impl.packed
+    nupd = pk.SI[pk.hdr[0, O_NUPD] : pk.hdr[0, O_NUPD] + N_MAX]
     rng = np.random.default_rng(9)
     hs = list(range(1, N_MAX + 1))
     for k in range(12):
         x, r = random_instance(qp_x, rng)
         if k % 3 == 1:
-            fast._kstate.nupd[:] = 10**6  # next call refactorises J, R from scratch
+            nupd[:] = 10**6  # next call refactorises J, R from scratch
         elif k % 3 == 2:
             fast.reset_warm_start()
         for sa, sb in zip(fast.solve(x, r, hs), ref.solve(x, r, hs)):
             assert sa.feasible == sb.feasible
             if sa.feasible:
                 assert abs(sa.cost - sb.cost) <= 1e-8 * max(1.0, sb.cost)
-    assert fast._kstate.nupd.max() < 10**6
+    assert nupd.max() < 10**6

@@ -2,11 +2,22 @@
 
 This is the correct, readable path that the fast layer (:mod:`rvhmpc.mpc.fast`) is tested against. The
 decision vector is y = [z_0, ..., z_N, v_0, ..., v_{N-1}] (the dynamics kept as equality rows); see
-:mod:`rvhmpc.mpc.types` for the problem. Clarabel minimises 1/2 y'Py + q'y s.t. A y + s = b, s in K.
+:mod:`rvhmpc.mpc.types` for the problem and the approach slope. Clarabel minimises 1/2 y'Py + q'y
+s.t. A y + s = b, s in K.
+
+Verdicts: ``Solved`` is optimal; ``AlmostSolved`` is accepted only if the returned point passes a KKT
+check at ``ALMOST_TOL`` (primal residual, stationarity, complementarity), else it is a solver error;
+"infeasible" is reported only on Clarabel's primal-infeasibility certificate (``PrimalInfeasible``);
+anything else -- including ``AlmostPrimalInfeasible``, iteration limits and exceptions -- is
+"solver-error (<status>)" (infeasible for the controller, never silently optimal). With
+``CLARABEL_TOL`` the plans agree with the exact fast layer to about 1e-6 in v_0 (measured maximum
+2e-6 over the instances of tests/test_reference_qp.py; interior-point solutions sit ~1e-10 inside active
+bounds, and multipliers ~1e4 amplify that).
 """
 
 from __future__ import annotations
 
+import logging
 import time
 from typing import Sequence
 
@@ -14,12 +25,16 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from rvhmpc.mpc.types import AxisQP, HorizonSolution
+from rvhmpc.mpc.types import AxisQP, HorizonSolution, check_slope, stage_reference
+
+log = logging.getLogger(__name__)
 
 __all__ = ["ReferenceSolver", "check_inputs"]
 
-#: Clarabel tolerances (tighter than its defaults, so inputs agree with the exact layer to ~1e-7).
+#: Clarabel gap and feasibility tolerances (tighter than its defaults 1e-8).
 CLARABEL_TOL = 1e-10
+#: KKT tolerance at which an ``AlmostSolved`` point is accepted (relative to 1 + the data's magnitude).
+ALMOST_TOL = 1e-7
 
 
 def check_inputs(qp: AxisQP, x: NDArray[np.float64], r: NDArray[np.float64], horizons: Sequence[int]) -> tuple:
@@ -71,23 +86,29 @@ class ReferenceSolver:
         self.terminal = terminal
 
     def solve(
-        self, x: NDArray[np.float64], r: NDArray[np.float64], horizons: Sequence[int]
+        self, x: NDArray[np.float64], r: NDArray[np.float64], horizons: Sequence[int], slope=None
     ) -> list[HorizonSolution]:
-        """See :class:`rvhmpc.mpc.types.HorizonSolver`."""
+        """See :class:`rvhmpc.mpc.types.HorizonSolver` (``slope``: the approach slope, None = zeros)."""
         x, r, hs = check_inputs(self.qp, x, r, horizons)
-        return [self._solve_one(x, r, N) for N in hs]
+        s = None
+        if slope is not None:
+            s = check_slope(slope, self.qp.N_max, self.qp.n, self.qp.name)
+            if not np.all(np.isfinite(s)):
+                raise ValueError(f"slope: slope of axis {self.qp.name!r} contains NaN or inf")
+        return [self._solve_one(x, r, s, N) for N in hs]
 
-    def _solve_one(self, x: NDArray[np.float64], r: NDArray[np.float64], N: int) -> HorizonSolution:
+    def _solve_one(self, x: NDArray[np.float64], r: NDArray[np.float64], s, N: int) -> HorizonSolution:
         import clarabel
 
         qp = self.qp
         n, m = qp.n, qp.m
         nz, nv = (N + 1) * n, N * m
         t0 = time.perf_counter()
-        # Cost: sum (z_j - r_j)' Q (z_j - r_j) + sum v' R v = 1/2 y' P y + q' y + c
+        rN = stage_reference(r, s, N)  # r^N_j = r_j + (N - j) s_j; r^N_N = r_N
+        # Cost: sum (z_j - r^N_j)' Q (z_j - r^N_j) + sum v' R v = 1/2 y' P y + q' y + c
         P = sp.block_diag([sp.kron(sp.eye(N + 1), 2 * qp.Q), sp.kron(sp.eye(N), 2 * qp.R)], format="csc")
-        q = np.concatenate([(-2 * r[: N + 1] @ qp.Q.T).ravel(), np.zeros(nv)])
-        c = float(np.einsum("ij,jk,ik->", r[: N + 1], qp.Q, r[: N + 1]))
+        q = np.concatenate([(-2 * rN @ qp.Q.T).ravel(), np.zeros(nv)])
+        c = float(np.einsum("ij,jk,ik->", rN, qp.Q, rN))
         # Equalities: z_{j+1} - A z_j - B v_j = 0 and z_N = r_N.
         Sz = sp.kron(sp.eye(N, N + 1, k=1), sp.eye(n)) - sp.kron(sp.eye(N, N + 1), qp.A)
         Sv = -sp.kron(sp.eye(N), qp.B)
@@ -128,15 +149,36 @@ class ReferenceSolver:
         settings.tol_gap_abs = settings.tol_gap_rel = CLARABEL_TOL
         settings.tol_feas = settings.tol_ktratio = CLARABEL_TOL
         settings.max_iter = 200
-        sol = clarabel.DefaultSolver(sp.triu(P, format="csc"), q, A, b, cones, settings).solve()
+        try:
+            sol = clarabel.DefaultSolver(sp.triu(P, format="csc"), q, A, b, cones, settings).solve()
+        except Exception as exc:  # Clarabel raises on numerical breakdown
+            log.warning("axis %s N=%d: Clarabel raised %s", qp.name, N, exc)
+            return HorizonSolution(N, False, float("inf"), None, None, f"solver-error ({type(exc).__name__})",
+                                   time.perf_counter() - t0)
         dt = time.perf_counter() - t0
-        status = str(sol.status)
-        if sol.status in (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved):
-            y = np.asarray(sol.x)
-            z = y[:nz].reshape(N + 1, n)
-            v = y[nz:].reshape(N, m)
+        st = sol.status
+        y = np.asarray(sol.x, dtype=float)
+        ok = st == clarabel.SolverStatus.Solved
+        if st == clarabel.SolverStatus.AlmostSolved:
+            ok = _kkt_ok(P, q, A, b, Aeq.shape[0], y, np.asarray(sol.z, float))
+            if not ok:
+                log.warning("axis %s N=%d: Clarabel AlmostSolved fails the KKT check at %g", qp.name, N, ALMOST_TOL)
+        if ok and np.all(np.isfinite(y)):
             cost = float(0.5 * y @ (P @ y) + q @ y + c)
-            if np.all(np.isfinite(y)):
-                return HorizonSolution(N, True, max(cost, 0.0), z, v, "optimal", dt)
-        label = "infeasible" if "Infeasible" in status else f"solver-error ({status})"
+            return HorizonSolution(N, True, max(cost, 0.0), y[:nz].reshape(N + 1, n), y[nz:].reshape(N, m),
+                                   "optimal", dt)
+        label = "infeasible" if st == clarabel.SolverStatus.PrimalInfeasible else f"solver-error ({st})"
         return HorizonSolution(N, False, float("inf"), None, None, label, dt)
+
+
+def _kkt_ok(P, q, A, b, n_eq: int, y, z) -> bool:
+    """KKT conditions of min 1/2 y'Py + q'y s.t. A y + s = b, s in {0}^n_eq x R+^..., at ``ALMOST_TOL``."""
+    if not (np.all(np.isfinite(y)) and np.all(np.isfinite(z))):
+        return False
+    scale = 1.0 + max(float(np.max(np.abs(b), initial=0.0)), float(np.max(np.abs(q), initial=0.0)))
+    res = A @ y - b
+    primal = max(float(np.max(np.abs(res[:n_eq]), initial=0.0)), float(np.max(res[n_eq:], initial=0.0)))
+    stationarity = float(np.max(np.abs(P @ y + q + A.T @ z), initial=0.0))
+    dual_sign = float(np.max(-z[n_eq:], initial=0.0))
+    gap = abs(float(z[n_eq:] @ np.maximum(-res[n_eq:], 0.0)))
+    return max(primal, stationarity, dual_sign, gap) <= ALMOST_TOL * scale
