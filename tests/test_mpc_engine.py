@@ -2,7 +2,7 @@
 per-horizon solver, the approach slope against cvxpy, the deadline, degraded inputs and the guarantee flag.
 
 Closed loops run the three real axes (tubes of the default config) on their linear models, with
-disturbances drawn in W (and at 3 W, to exercise the fallback widening and the safe input).
+disturbances drawn in W (and at 8 W, to exercise the fallback widening and the safe input).
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ def _assert_same_step(a, b, tol=1e-9):
 
 
 @pytest.mark.parametrize("dN, slope, scale", [(1, False, 1.0), (None, False, 1.0), (2, True, 1.0),
-                                              (1, False, 3.0)])
+                                              (1, False, 8.0)])
 def test_compiled_step_equals_the_python_search(tubes, axis_qps, dN, slope, scale):
     """Same horizons, statuses, inputs (1e-9) and tables as RobustVHMPC over FastSolver per horizon,
     including the entries the compiled step skipped (solved on request)."""

@@ -64,9 +64,27 @@ def _cmd_example(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from rvhmpc.experiments.bench import run_bench_cli
+    import time
 
-    return run_bench_cli(args)
+    from rvhmpc.config import load_config
+    from rvhmpc.experiments.bench import (
+        BenchSettings, check_output_path, format_bench, record_replay, run_bench, write_json,
+    )
+    from rvhmpc.tube import cached_tubes
+
+    t0 = time.perf_counter()
+    check_output_path(args.json)  # before any work
+    cfg = load_config(args.config)
+    tubes = cached_tubes(cfg)
+    replay = record_replay(cfg, tubes, n_landings=1 if args.quick else 3)
+    settings = BenchSettings(dN_values=(1, "all") if args.quick else BenchSettings().dN_values,
+                             repeats=3, max_slow_steps=10 if args.quick else 40)
+    res = run_bench(cfg, tubes, replay, settings, cfg_path=args.config)
+    sys.stdout.write(format_bench(res))
+    if args.json:
+        write_json(res, args.json, time.perf_counter() - t0)
+        sys.stdout.write(f"rows written to {args.json}\n")
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
