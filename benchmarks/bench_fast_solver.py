@@ -13,6 +13,9 @@ the baseline (one cvxpy Parameter problem per axis and horizon, built once, OSQP
 subsample of the steps because it is slow), the ratio, where the fast solver's time goes and its offline
 memory. Run:  python benchmarks/bench_fast_solver.py [--episodes 10] [--baseline-steps 40] [--repeats 3]
 [--backend numba|daqp] (the closed loop is always recorded with the default solver).
+
+This exercises the per-horizon solver (:class:`rvhmpc.mpc.fast.FastSolver`) on box tubes; the whole
+controller step on the real tubes, against a DAQP loop, is ``rvhmpc bench``.
 """
 
 from __future__ import annotations
@@ -211,9 +214,9 @@ def main() -> None:
             total = sum(s.counts.values())
             paths = "  ".join(f"{k}={v / total:.1%}" for k, v in sorted(s.counts.items()))
             print(f"       settled by: {paths}")
-            if s._kstate is not None:
+            if s.backend == "numba":
                 n_h = len(steps) * (N_MAX if mode == "all" else 3)
-                print(f"       dual iterations per horizon solve: {s._kstate.iters[0] / n_h:.2f}")
+                print(f"       dual iterations per horizon solve: {s.backend_impl.packed.iters(0) / n_h:.2f}")
 
 
 if __name__ == "__main__":

@@ -228,7 +228,7 @@ def test_warm_started_sequence_equals_cold_and_truth(axis, backend):
     assert len(seq) >= 10
     truth = SparseClarabel(qp)
     tally = Tally()
-    replay = solver(qp, backend)
+    replay = solver(qp, backend, reach_bound=False)  # so that stored certificates are exercised
     for k, (x, r) in enumerate(seq):
         hs = list(range(1, N_MAX + 1))
         a = replay.solve(x, r, hs)
@@ -395,7 +395,9 @@ def test_numba_backend_equals_daqp_backend(axis):
     active sets, dual iterations, new and stored certificates are all exercised): identical verdicts and
     plans/costs within 1e-8."""
     qp = make_axis(axis)
-    a, b = solver(qp, "numba"), solver(qp, "daqp")
+    # the reachability bound off, so that the kernel's own infeasibility proofs are exercised; a third
+    # solver with the bound on must give the same verdicts
+    a, b, c3 = solver(qp, "numba", reach_bound=False), solver(qp, "daqp"), solver(qp, "numba")
     rng = np.random.default_rng({"x": 31, "y": 32, "z": 33}[axis])
     hs = list(range(1, N_MAX + 1))
     n_feas = n_inf = 0
@@ -404,8 +406,8 @@ def test_numba_backend_equals_daqp_backend(axis):
         x, r = random_instance(qp, rng)
         if k % 2:  # a nearby second instance: the warm-start paths (verified / stored certificate)
             x = x + rng.normal(size=qp.n) * 1e-3
-        for sa, sb in zip(a.solve(x, r, hs), b.solve(x, r, hs)):
-            assert sa.feasible == sb.feasible, (axis, sa.N, sa.status, sb.status, x.tolist())
+        for sa, sb, sc in zip(a.solve(x, r, hs), b.solve(x, r, hs), c3.solve(x, r, hs)):
+            assert sa.feasible == sb.feasible == sc.feasible, (axis, sa.N, sa.status, sb.status, x.tolist())
             if sa.feasible:
                 n_feas += 1
                 max_dv = max(max_dv, float(np.max(np.abs(sa.v - sb.v))))
@@ -421,6 +423,7 @@ def test_numba_backend_equals_daqp_backend(axis):
     c = a.counts
     assert c["verified"] and c["dual-active-set"] and c["dual-infeasible"] and c["certificate"], dict(c)
     assert c["daqp"] == 0 and c["solver-error"] == 0, dict(c)
+    assert c3.counts["reach-bound"] > 0
 
 
 def test_numba_kernel_failure_falls_back_to_daqp(qp_x):

@@ -94,12 +94,13 @@ def test_fast_layer_agrees_with_cvxpy_on_real_tubes_thousands(axis_qps, axis):
     assert tally.active_start and tally.active_middle and tally.active_terminal and tally.active_tube
 
 
-def _reach_verdicts(data, x, r) -> np.ndarray:
+def _reach_verdicts(data, x, r, backward=True) -> np.ndarray:
     Nm = r.shape[0] - 1
     ok = np.ones(Nm, dtype=np.int8)
     w = [np.empty(x.size) for _ in range(4)]
-    reach_bound(x, np.ascontiguousarray(r).reshape(-1), data.A, data.B, data.z_lo, data.z_hi, data.v_lo,
-                data.v_hi, data.ebox, Nm, ok, *w)
+    FL, FH = np.empty((Nm, x.size)), np.empty((Nm, x.size))
+    reach_bound(x, np.ascontiguousarray(r).reshape(-1), data.A, data.B, data.Ai, data.AiB,
+                backward and data.backward, data.z_lo, data.z_hi, data.v_lo, data.v_hi, data.ebox, Nm, ok, FL, FH, *w)
     return ok.astype(bool)
 
 
@@ -110,15 +111,18 @@ def test_reachability_bound_never_rejects_a_feasible_horizon(axis_qps, axis):
     of the infeasible horizons (otherwise it is useless)."""
     qp = axis_qps[axis]
     data = build_axis_data(condense(qp), qp)
-    assert data.reach and np.all(np.isfinite(data.ebox))
+    assert data.reach and data.backward and np.all(np.isfinite(data.ebox))
     exact = FastSolver(qp, FastSolverSettings(reach_bound=False))
     truth = SparseClarabel(qp)
     rng = np.random.default_rng({"x": 61, "y": 62, "z": 63}[axis])
     hs = list(range(1, qp.N_max + 1))
-    rejected = infeasible = checked_truth = 0
+    rejected = infeasible = checked_truth = forward_only = 0
     for k in range(150):
         x, r, s = landing_instance(qp, rng)
         ok = _reach_verdicts(data, x, r)
+        fwd = _reach_verdicts(data, x, r, backward=False)
+        assert np.all(ok <= fwd)  # the backward pass only adds rejections
+        forward_only += int((~fwd).sum())
         sols = exact.solve(x, r, hs, slope=s)
         for sol in sols:
             infeasible += not sol.feasible
@@ -128,7 +132,8 @@ def test_reachability_bound_never_rejects_a_feasible_horizon(axis_qps, axis):
                 if k < 15:
                     assert truth.solve(x, r, sol.N).status == "infeasible"
                     checked_truth += 1
-    logger.info("axis %s: reach bound rejected %d of %d infeasible horizons", axis, rejected, infeasible)
+    logger.info("axis %s: reach bound rejected %d of %d infeasible horizons (forward pass alone: %d)", axis,
+                rejected, infeasible, forward_only)
     assert infeasible > 300 and checked_truth > 20
     assert rejected >= 0.3 * infeasible
 
@@ -145,3 +150,10 @@ def test_reachability_bound_closed_form_double_integrator():
     r = np.full((11, 1), 5.5)
     ok = _reach_verdicts(data, np.zeros(1), r)
     np.testing.assert_array_equal(ok, [False] * 5 + [True] * 5)
+    # backward: with |z_j| <= 1 for j < N, z_N = 5.5 needs z_{N-1} >= 4.5: rejected for every N
+    qpb = AxisQP("di", one, one, -0.5 * one, np.array([[1.0], [-1.0]]), np.array([0.1, 0.1]),
+                 np.array([-1.0]), np.array([1.0]), -one[0], one[0], one, one, 10)
+    datab = build_axis_data(condense(qpb), qpb)
+    assert not _reach_verdicts(datab, np.zeros(1), r).any()
+    # r_N = 1.5: N = 1 cannot (z_1 <= 0.1 + 1), N >= 2 can (z_{N-1} = 0.5 is within the box)
+    np.testing.assert_array_equal(_reach_verdicts(datab, np.zeros(1), np.full((11, 1), 1.5)), [False] + [True] * 9)

@@ -30,18 +30,20 @@ COUNT_NAMES = (
 N_COUNTS = len(COUNT_NAMES)
 
 # Header columns: dimensions, then offsets of each array into its buffer.
-(H_N, H_M, H_P, H_D, H_L1, H_CR, H_TOFF, H_NW, H_REACH,
+(H_N, H_M, H_P, H_D, H_L1, H_CR, H_TOFF, H_NW, H_REACH, H_BACK,
  O_G, O_P, O_J0T, O_CP, O_MV, O_LO, O_HI, O_EH, O_EHV, O_Q, O_R, O_EBOX, O_VMAX, O_A, O_B, O_K, O_UMAX,
- O_ZLO, O_ZHI, O_VLO, O_VHI,
+ O_ZLO, O_ZHI, O_VLO, O_VHI, O_AI, O_AIB,
  O_RS, O_RE, O_CROW, O_NCR,
  O_JT, O_RM, O_CW, O_CABS,
- O_W, O_WQ, O_NUPD, O_COK, O_CNT, O_ITER) = range(44)
-HDR_LEN = 44
+ O_W, O_WQ, O_NUPD, O_COK, O_CNT, O_ITER) = range(47)
+HDR_LEN = 47
 
 _STATIC_F = ("G", "P", "J0t", "Cp", "Mv", "lo", "hi", "EH", "Eh", "Q", "R", "ebox", "vmax", "A", "B", "K",
-             "u_max", "z_lo", "z_hi", "v_lo", "v_hi")
+             "u_max", "z_lo", "z_hi", "v_lo", "v_hi", "Ai", "AiB")
 _STATIC_F_COLS = (O_G, O_P, O_J0T, O_CP, O_MV, O_LO, O_HI, O_EH, O_EHV, O_Q, O_R, O_EBOX, O_VMAX, O_A, O_B,
-                  O_K, O_UMAX, O_ZLO, O_ZHI, O_VLO, O_VHI)
+                  O_K, O_UMAX, O_ZLO, O_ZHI, O_VLO, O_VHI, O_AI, O_AIB)
+#: Largest condition number of A for which the backward reachability bound is used.
+MAX_COND_A = 1e8
 _STATIC_I = ("rows_s", "rows_e", "crow", "ncr")
 _STATIC_I_COLS = (O_RS, O_RE, O_CROW, O_NCR)
 
@@ -66,7 +68,9 @@ class AxisKernelData:
     A, B, K : (n, n), (n, m), (m, n)   dynamics and tube feedback (eq. 3).
     u_max : (m,)                  bound of the applied input, |u| <= u_max (U; +inf = none).
     z_lo, z_hi, v_lo, v_hi        tightened boxes X - E and U - K E (reachability bound).
+    Ai, AiB : (n, n), (n, m)      A^{-1} and A^{-1} B (backward reachability bound; zeros if not used).
     reach : bool                  the reachability bound is usable (E and the input box bounded).
+    backward : bool               A is invertible (cond <= MAX_COND_A): the backward bound is used too.
     """
 
     G: NDArray[np.float64]
@@ -90,6 +94,8 @@ class AxisKernelData:
     z_hi: NDArray[np.float64]
     v_lo: NDArray[np.float64]
     v_hi: NDArray[np.float64]
+    Ai: NDArray[np.float64]
+    AiB: NDArray[np.float64]
     rows_s: NDArray[np.int64]
     rows_e: NDArray[np.int64]
     crow: NDArray[np.int64]
@@ -101,6 +107,7 @@ class AxisKernelData:
     L1: int
     toff: int
     reach: bool
+    backward: bool
 
 
 def tube_halfwidths(EH: NDArray[np.float64], Eh: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -169,13 +176,16 @@ def build_axis_data(c: CondensedAxis, qp, u_max: NDArray[np.float64] | None = No
     v_lo, v_hi = f(qp.v_lo).reshape(m), f(qp.v_hi).reshape(m)
     vmax = np.tile(np.maximum(np.abs(v_lo), np.abs(v_hi)), Nm)
     reach = bool(np.all(np.isfinite(ebox)) and np.all(np.isfinite(vmax)))
+    A = f(qp.A)
+    backward = bool(np.linalg.cond(A) <= MAX_COND_A)
+    Ai = np.linalg.inv(A) if backward else np.zeros_like(A)
     return AxisKernelData(
         G=f(c.G), P=f(c.P), J0t=J0t, Cp=Cp, Mv=f(c.Mv), lo=lo, hi=hi, EH=EH, Eh=Eh, Q=f(qp.Q), R=f(qp.R),
-        ebox=ebox, vmax=vmax, A=f(qp.A), B=f(qp.B), K=f(qp.K),
+        ebox=ebox, vmax=vmax, A=A, B=f(qp.B), K=f(qp.K), Ai=Ai, AiB=Ai @ f(qp.B),
         u_max=np.full(m, np.inf) if u_max is None else f(u_max).reshape(m),
         z_lo=f(qp.z_lo).reshape(n), z_hi=f(qp.z_hi).reshape(n), v_lo=v_lo, v_hi=v_hi,
         rows_s=rows_s, rows_e=rows_e, crow=crow, ncr=ncr,
-        n=n, m=m, p=EH.shape[0], D=D, L1=L1, toff=int(c.toff), reach=reach,
+        n=n, m=m, p=EH.shape[0], D=D, L1=L1, toff=int(c.toff), reach=reach, backward=backward,
     )
 
 
@@ -246,8 +256,8 @@ def pack_axes(axes: list[AxisKernelData], N_max: int) -> PackedAxes:
         row = hdr[a]
         nzm = N_max * ax.m
         nw = 1 + ax.p + 2 * ax.n
-        row[[H_N, H_M, H_P, H_D, H_L1, H_CR, H_TOFF, H_NW, H_REACH]] = (
-            ax.n, ax.m, ax.p, ax.D, ax.L1, ax.crow.shape[1], ax.toff, nw, int(ax.reach))
+        row[[H_N, H_M, H_P, H_D, H_L1, H_CR, H_TOFF, H_NW, H_REACH, H_BACK]] = (
+            ax.n, ax.m, ax.p, ax.D, ax.L1, ax.crow.shape[1], ax.toff, nw, int(ax.reach), int(ax.backward))
         for name, col in zip(_STATIC_F, _STATIC_F_COLS):
             put(fparts, "F", np.asarray(getattr(ax, name), dtype=np.float64), col, row)
         for name, col in zip(_STATIC_I, _STATIC_I_COLS):

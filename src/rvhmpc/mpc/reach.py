@@ -1,22 +1,25 @@
-"""Cheap infeasibility first: an interval reachability bound that rejects short horizons before any QP work.
+"""Cheap infeasibility first: interval reachability bounds that reject horizons before any QP work.
 
 For one axis at state x, horizon N of eq. (7) needs z_0 with x in z_0 + E, z_j in X - E and v_j in
 U - K E for j < N, z_{j+1} = A z_j + B v_j and z_N = r_N (eq. 7b-7f). Let box(E) = [-ebox, ebox] be the
-bounding box of E (offline LPs) and define the intervals
+bounding box of E (offline LPs) and V = [v_lo, v_hi]. Interval images are interval hulls (centre A c,
+radius |A| rho).
 
-    I_0 = [x - ebox, x + ebox]  intersected with  [z_lo, z_hi]
-    T_j = A I_j + B [v_lo, v_hi]          (interval hull: centre A c + B c_v, radius |A| rho + |B| rho_v)
-    I_{j+1} = T_j  intersected with  [z_lo, z_hi].
+*Forward:*  I_0 = [x - ebox, x + ebox] cap [z_lo, z_hi],   T_j = A I_j + B V,   I_{j+1} = T_j cap [z_lo, z_hi].
+*Backward from the target* (A invertible): J_N = {r_N},  J_j = (A^{-1} J_{j+1} - A^{-1} B V) cap [z_lo, z_hi].
 
-**Claim.** If r_N is not in T_{N-1}, horizon N is infeasible. *Proof.* Take any feasible (z, v) of horizon
-N. z_0 = x - e with e in E, so z_0 is in [x - ebox, x + ebox], and z_0 is in X - E, so z_0 is in I_0.
-If z_j is in I_j (j < N - 1) then z_{j+1} = A z_j + B v_j is in T_j (interval arithmetic encloses the image
-of a box) and in X - E, hence in I_{j+1}. So z_{N-1} is in I_{N-1} and r_N = z_N = A z_{N-1} + B v_{N-1}
-is in T_{N-1}. Contrapositive. Likewise an empty I_j proves every N > j infeasible. The bound drops only
-constraints (the exact tube shape, the coupling between stages, the cost), so it never rejects a feasible
-horizon; it is independent of the cost and hence of any approach slope. Rounding: a rejection needs a
-violation larger than ``TOL_REACH * (1 + |r_N| + |centre| + radius)``, far above the ~1e-14 relative error of
-the O(N_max n^2) floating-point operations.
+**Claim.** Horizon N is infeasible if r_N is not in T_{N-1}, if some I_j (j < N) is empty, or if
+I_j cap J_j is empty for some j < N. *Proof.* Take any feasible (z, v) of horizon N. z_0 = x - e with e in
+E, so z_0 is in [x - ebox, x + ebox]; with z_0 in X - E it is in I_0. If z_j is in I_j (j < N - 1), then
+z_{j+1} = A z_j + B v_j is in T_j (an interval image encloses the image of a box) and in X - E, hence in
+I_{j+1}; so z_j is in I_j for j < N and r_N = z_N = A z_{N-1} + B v_{N-1} is in T_{N-1}. Backwards,
+z_N = r_N is in J_N, and z_j = A^{-1} z_{j+1} - A^{-1} B v_j is in J_j for j < N by the same enclosure
+(and z_j in X - E). So z_j is in I_j cap J_j, which is therefore not empty. Contrapositive.
+
+The bounds drop only constraints (the exact tube shape, the coupling of the interval components, the
+cost), so they never reject a feasible horizon; they are independent of the cost and hence of any
+approach slope. Rounding: a rejection needs a gap larger than ``TOL_REACH * (1 + magnitudes)``, far
+above the ~1e-14 relative error of the O(N_max^2 n^2) floating-point operations.
 """
 
 from __future__ import annotations
@@ -28,59 +31,97 @@ __all__ = ["reach_bound"]
 
 
 @jit
-def _fix(lo, hi, i):
-    """True if interval i is empty beyond rounding; an interval inverted by rounding becomes a point."""
-    if lo[i] <= hi[i]:
-        return False
-    if lo[i] - hi[i] > TOL_REACH * (1.0 + abs(lo[i]) + abs(hi[i])):
-        return True
-    lo[i] = hi[i] = 0.5 * (lo[i] + hi[i])
-    return False
+def _gap(lo, hi):
+    """lo - hi beyond rounding (> 0: the interval [lo, hi] is empty)."""
+    return lo - hi - TOL_REACH * (1.0 + abs(lo) + abs(hi))
 
 
 @jit
-def reach_bound(x, rf, A, B, z_lo, z_hi, v_lo, v_hi, ebox, N_max, ok, lo, hi, c, rad):
-    """ok[N-1] = 0 if the interval bound proves horizon N infeasible, else 1, for N = 1..N_max.
+def _image(M, Bm, lo, hi, v_lo, v_hi, sign_b, c, rad):
+    """Centre and radius of the interval hull of M [lo, hi] + sign_b Bm [v_lo, v_hi]."""
+    n = M.shape[0]
+    for i in range(n):
+        ci = 0.0
+        ri = 0.0
+        for j in range(n):
+            a = M[i, j]
+            if a != 0.0:
+                ci += a * 0.5 * (lo[j] + hi[j])
+                ri += abs(a) * 0.5 * (hi[j] - lo[j])
+        for k in range(v_lo.shape[0]):
+            b = sign_b * Bm[i, k]
+            if b != 0.0:
+                ci += b * 0.5 * (v_lo[k] + v_hi[k])
+                ri += abs(b) * 0.5 * (v_hi[k] - v_lo[k])
+        c[i] = ci
+        rad[i] = ri
+
+
+@jit
+def _clip(c, rad, z_lo, z_hi, lo, hi):
+    """[c - rad, c + rad] cap [z_lo, z_hi] into (lo, hi); True if empty beyond rounding (an interval
+    inverted only by rounding becomes a point)."""
+    empty = False
+    for i in range(c.shape[0]):
+        lo[i] = max(c[i] - rad[i], z_lo[i])
+        hi[i] = min(c[i] + rad[i], z_hi[i])
+        if lo[i] > hi[i]:
+            if _gap(lo[i], hi[i]) > 0.0:
+                empty = True
+            else:
+                lo[i] = hi[i] = 0.5 * (lo[i] + hi[i])
+    return empty
+
+
+@jit
+def reach_bound(x, rf, A, B, Ai, AiB, backward, z_lo, z_hi, v_lo, v_hi, ebox, N_max, ok, FL, FH, lo, hi, c,
+                rad):
+    """ok[N-1] = 0 if the bounds of the module docstring prove horizon N infeasible, else 1, N = 1..N_max.
 
     Parameters
     ----------
-    x : (n,)  state; rf : ((N_max+1) n,) flattened reference (only r_N is used);
-    A, B, z_lo, z_hi, v_lo, v_hi, ebox : the axis' data (see the module docstring);
-    ok : (N_max,) int8 output; lo, hi, c, rad : (n,) workspaces.
+    x : (n,)  state; rf : ((N_max+1) n,) flattened reference (only the r_N enter);
+    A, B : dynamics; Ai, AiB : A^{-1}, A^{-1} B (used if ``backward``); z_lo, z_hi, v_lo, v_hi, ebox : the
+    tightened boxes and the bounding box of E; ok : (N_max,) int8 output;
+    FL, FH : (N_max, n) forward intervals (workspace); lo, hi, c, rad : (n,) workspaces.
     """
     n = x.shape[0]
-    m = v_lo.shape[0]
-    empty = False
     for i in range(n):
-        lo[i] = max(x[i] - ebox[i], z_lo[i])
-        hi[i] = min(x[i] + ebox[i], z_hi[i])
-        empty |= _fix(lo, hi, i)
-    for h in range(N_max):
+        c[i] = x[i]
+        rad[i] = ebox[i]
+    empty = _clip(c, rad, z_lo, z_hi, lo, hi)
+    for h in range(N_max):  # forward pass: I_h in FL, FH; verdict from T_h
         if empty:
             ok[h] = 0
             continue
+        FL[h, :n] = lo[:n]
+        FH[h, :n] = hi[:n]
+        _image(A, B, lo, hi, v_lo, v_hi, 1.0, c, rad)
         N = h + 1
         reject = False
         for i in range(n):
-            ci = 0.0
-            ri = 0.0
-            for j in range(n):
-                a = A[i, j]
-                if a != 0.0:
-                    ci += a * 0.5 * (lo[j] + hi[j])
-                    ri += abs(a) * 0.5 * (hi[j] - lo[j])
-            for k in range(m):
-                b = B[i, k]
-                if b != 0.0:
-                    ci += b * 0.5 * (v_lo[k] + v_hi[k])
-                    ri += abs(b) * 0.5 * (v_hi[k] - v_lo[k])
-            c[i] = ci
-            rad[i] = ri
             rN = rf[N * n + i]
-            if abs(rN - ci) - ri > TOL_REACH * (1.0 + abs(rN) + abs(ci) + ri):
+            if abs(rN - c[i]) - rad[i] > TOL_REACH * (1.0 + abs(rN) + abs(c[i]) + rad[i]):
                 reject = True
         ok[h] = 0 if reject else 1
-        for i in range(n):  # I_N = T_{N-1} intersected with X - E
-            lo[i] = max(c[i] - rad[i], z_lo[i])
-            hi[i] = min(c[i] + rad[i], z_hi[i])
-            empty |= _fix(lo, hi, i)
+        empty = _clip(c, rad, z_lo, z_hi, lo, hi)
+    if not backward:
+        return
+    for h in range(N_max):  # backward pass from r_N for every horizon the forward pass kept
+        if not ok[h]:
+            continue
+        N = h + 1
+        for i in range(n):
+            lo[i] = hi[i] = rf[N * n + i]
+        for j in range(N - 1, -1, -1):
+            _image(Ai, AiB, lo, hi, v_lo, v_hi, -1.0, c, rad)
+            if _clip(c, rad, z_lo, z_hi, lo, hi):
+                ok[h] = 0
+                break
+            dead = False
+            for i in range(n):
+                if _gap(max(lo[i], FL[j, i]), min(hi[i], FH[j, i])) > 0.0:
+                    dead = True
+            if dead:
+                ok[h] = 0
+                break

@@ -91,6 +91,8 @@ def axis_views(hdr, F, I, SF, SI, a, Nm):  # noqa: E741
     zhi = fview(F, h[kd.O_ZHI], (n,))
     vlo = fview(F, h[kd.O_VLO], (m,))
     vhi = fview(F, h[kd.O_VHI], (m,))
+    Ai = fview(F, h[kd.O_AI], (n, n))
+    AiB = fview(F, h[kd.O_AIB], (n, m))
     rs = iview(I, h[kd.O_RS], (L1,))
     re = iview(I, h[kd.O_RE], (L1,))
     crow = iview(I, h[kd.O_CROW], (Nm, Cr))
@@ -106,7 +108,7 @@ def axis_views(hdr, F, I, SF, SI, a, Nm):  # noqa: E741
     counts = iview(SI, h[kd.O_CNT], (kd.N_COUNTS,))
     iters = iview(SI, h[kd.O_ITER], (1,))
     return (G, P, J0t, Cp, Mv, lo, hi, EH, Eh, Q, R, ebox, vmax, A, B, K, umax, zlo, zhi, vlo, vhi, rs, re,
-            crow, ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters)
+            crow, ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, Ai, AiB)
 
 
 @jit
@@ -121,7 +123,7 @@ def _workspace(hdr, Nm):
     p = hdr[:, kd.H_P].max()
     nzm = Nm * m
     sizes = (D, L1, L1, D, nzm, nzm + 1, nzm + 1, nzm + 1, nzm + 1, D, (Nm + 1) * n, Nm * m, (Nm + 1) * n, p,
-             n, n, n, n)
+             n, n, n, n, Nm * n, Nm * n)
     tot = 0
     for k in sizes:
         tot += k
@@ -134,7 +136,17 @@ def _workspace(hdr, Nm):
             fview(buf, o[7], (nzm + 1,)), fview(buf, o[8], (nzm + 1,)), fview(buf, o[9], (D,)),
             np.zeros(2 * Cr, np.bool_), fview(buf, o[10], (1, Nm + 1, n)), fview(buf, o[11], (1, Nm, m)),
             fview(buf, o[12], ((Nm + 1) * n,)), fview(buf, o[13], (p,)), fview(buf, o[14], (n,)),
-            fview(buf, o[15], (n,)), fview(buf, o[16], (n,)), fview(buf, o[17], (n,)), buf)
+            fview(buf, o[15], (n,)), fview(buf, o[16], (n,)), fview(buf, o[17], (n,)), fview(buf, o[18], (Nm, n)),
+            fview(buf, o[19], (Nm, n)), buf)
+
+
+@jit_inline
+def _reach(ax, backward, x, rf, Nm, ok, ws):
+    """The reachability bounds of :mod:`rvhmpc.mpc.reach` for one axis (views ``ax``) into ``ok``."""
+    A, B, zlo, zhi, vlo, vhi, ebox, Ai, AiB = ax[13], ax[14], ax[17], ax[18], ax[19], ax[20], ax[11], ax[35], ax[36]
+    n = x.shape[0]
+    reach_bound(x, rf, A, B, Ai, AiB, backward, zlo, zhi, vlo, vhi, ebox, Nm, ok, ws[19][:, :n], ws[20][:, :n],
+                ws[15], ws[16], ws[17], ws[18])
 
 
 @jit_inline
@@ -165,8 +177,8 @@ def _settle(ax, toff, h, x, rf, sf, has_slope, tb, ws, y):
     The plan of an optimal horizon is in ``y`` and in the workspace plan arrays ``ws[11]``, ``ws[12]``.
     """
     (G, P, J0t, Cp, Mv, lo, hi, EH, Eh, Q, R, ebox, vmax, A, B, K, umax, zlo, zhi, vlo, vhi, rs, re, crow,
-     ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters) = ax
-    y0, V, dV, zdir, dv, r, mu, e, u, g, inw, Zs, Us, rfN_buf, _tb, _l1, _l2, _l3, _l4, _buf = ws
+     ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, Ai, AiB) = ax
+    y0, V, dV, zdir, dv, r, mu, e, u, g, inw, Zs, Us, rfN_buf, _tb, _l1, _l2, _l3, _l4, _fl, _fh, _buf = ws
     n = x.shape[0]
     m = R.shape[0]
     N = h + 1
@@ -209,8 +221,7 @@ def solve_axis_packed(hdr, F, I, SF, SI, a, Nm, hs, x, rf, sf, has_slope, use_re
     counts = ax[33]
     ok = np.ones(Nm, np.int8)
     if use_reach and hdr[a, kd.H_REACH]:
-        reach_bound(x, rf, ax[13], ax[14], ax[17], ax[18], ax[19], ax[20], ax[11], Nm, ok, ws[15], ws[16],
-                    ws[17], ws[18])
+        _reach(ax, hdr[a, kd.H_BACK] != 0, x, rf, Nm, ok, ws)
     n = x.shape[0]
     for i in range(hs.shape[0]):
         h = hs[i]
@@ -327,8 +338,7 @@ def _prepare(hdr, F, I, SF, SI, X, RF, use_reach, Nm, reach_ok, TB, ws):  # noqa
         x = X[a, :n]
         _tube_offsets(ax[7], ax[8], x, TB[a])
         if use_reach and hdr[a, kd.H_REACH]:
-            reach_bound(x, RF[a, : (Nm + 1) * n], ax[13], ax[14], ax[17], ax[18], ax[19], ax[20], ax[11], Nm,
-                        reach_ok[a], ws[15], ws[16], ws[17], ws[18])
+            _reach(ax, hdr[a, kd.H_BACK] != 0, x, RF[a, : (Nm + 1) * n], Nm, reach_ok[a], ws)
         else:
             reach_ok[a, :] = 1
 
