@@ -148,7 +148,7 @@ def test_joint_horizon_over_axes(tubes, axis_qps):
 
 @pytest.mark.parametrize(
     "kwargs, match",
-    [(dict(gamma=-1.0), "gamma"), (dict(dN=-1), "dN"), (dict(solver="osqp"), "solver")],
+    [({"gamma": -1.0}, "gamma"), ({"dN": -1}, "dN"), ({"solver": "osqp"}, "solver"), ({"deadline_ms": 0.0}, "deadline_ms")],
 )
 def test_bad_construction(axis_qps, kwargs, match):
     with pytest.raises(ValueError, match=match):

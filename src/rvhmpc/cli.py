@@ -68,7 +68,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     from rvhmpc.config import load_config
     from rvhmpc.experiments.bench import (
-        BenchSettings, check_output_path, format_bench, record_replay, run_bench, write_json,
+        BenchSettings,
+        check_output_path,
+        format_bench,
+        record_replay,
+        run_bench,
+        write_json,
     )
     from rvhmpc.tube import cached_tubes
 

@@ -31,9 +31,9 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -178,7 +178,7 @@ def _interleaved(cfg: Config, qps, u_max, replay: Replay, dN, repeats: int):
 
 def _settled(engine) -> dict[str, int]:
     out: dict[str, int] = {}
-    for a, c in engine.counts().items():
+    for c in engine.counts().values():
         for k, v in c.items():
             out[k] = out.get(k, 0) + v
     return out
@@ -216,7 +216,8 @@ def _first_step(cfg_path: str | None, replay: Replay, dN) -> dict[str, float]:
                                    "config": cfg_path, "dN": dN}))
         code = "from rvhmpc.experiments.bench_peers import first_step_probe as f; f()"
         env = dict(os.environ, RVHMPC_BENCH_INPUT=str(inp))
-        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=900)
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=900,
+                             check=False)
     if out.returncode != 0:
         log.warning("first-step probe failed: %s", out.stderr.strip().splitlines()[-1:])
         return {}
@@ -286,13 +287,13 @@ def format_bench(res: BenchResult) -> str:
     lines = [head, "-" * len(head)]
     for r in res.rows:
         spread = f"{r.ratio_lo:.2f}-{r.ratio_hi:.2f}" if r.solver == "daqp-loop" else ""
-        lines.append(f"{r.solver:<11}{str(r.dN):>5}{r.horizons:>10.1f}{r.qps:>7.1f}{r.steps:>7d}{r.median_ms:>11.3f}"
+        lines.append(f"{r.solver:<11}{r.dN!s:>5}{r.horizons:>10.1f}{r.qps:>7.1f}{r.steps:>7d}{r.median_ms:>11.3f}"
                      f"{r.p99_ms:>10.3f}{r.max_ms:>10.3f}{r.ratio:>9.2f}{spread:>14}")
     lines.append("")
     lines.append("fast step profile (median per step): compiled call | Python wrapper | horizons settled by (per step)")
     for p in res.profiles:
         top = ", ".join(f"{k} {v:.1f}" for k, v in sorted(p.settled.items(), key=lambda kv: -kv[1]) if v)
-        lines.append(f"  dN={str(p.dN):>4}: {p.compiled_ms:.3f} ms | {p.wrapper_ms:.3f} ms | {top}")
+        lines.append(f"  dN={p.dN!s:>4}: {p.compiled_ms:.3f} ms | {p.wrapper_ms:.3f} ms | {top}")
     lines += [f"note: {n}" for n in res.notes if n]
     lines += [f"target: {v}" for v in res.verdicts]
     return "\n".join(lines) + "\n"

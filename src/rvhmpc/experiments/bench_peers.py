@@ -8,9 +8,8 @@ import math
 import os
 import time
 import warnings
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
-import daqp
 import numpy as np
 from numpy.typing import NDArray
 
@@ -114,7 +113,7 @@ class CvxpySolver:
                     warnings.simplefilter("ignore", UserWarning)
                     prob.solve(solver=self.solver, warm_start=True)
                 status = prob.status
-            except Exception as exc:  # a naive user's code would see this as a failure
+            except Exception as exc:  # noqa: BLE001  (a naive user's code would see any error as a failure)
                 status = f"error: {exc}"
             dt = time.perf_counter() - t0
             if status in ("optimal", "optimal_inaccurate") and z.value is not None:
@@ -143,7 +142,8 @@ def first_step_probe() -> None:
     from rvhmpc.mpc.vhmpc import RobustVHMPC
     from rvhmpc.tube import cached_tubes
 
-    spec = json.loads(open(os.environ["RVHMPC_BENCH_INPUT"]).read())
+    with open(os.environ["RVHMPC_BENCH_INPUT"]) as fh:
+        spec = json.load(fh)
     cfg = load_config(spec["config"])
     tubes = cached_tubes(cfg)
     t0 = time.perf_counter()
@@ -158,4 +158,4 @@ def first_step_probe() -> None:
         ctl.reset()
         warm.append(ctl.step(x, r).solve_time)
     print(json.dumps({"first_ms": 1e3 * first, "warm_ms": 1e3 * float(np.median(warm)),
-                      "construct_s": t1 - t0, "import_and_tubes_s": t0 - t_start}))  # noqa: T201
+                      "construct_s": t1 - t0, "import_and_tubes_s": t0 - t_start}))

@@ -165,6 +165,35 @@ def _equality_maps(
     return P, T
 
 
+def _bounds(qp: AxisQP, n: int, m: int, N_max: int, voff: int, toff: int, dummy: int) -> tuple:
+    """Common and per-horizon bounds of the value vector (module docstring): (lo_c, hi_c, lo, hi)."""
+    z_lo = np.asarray(qp.z_lo, dtype=float).reshape(n)
+    z_hi = np.asarray(qp.z_hi, dtype=float).reshape(n)
+    v_lo = np.asarray(qp.v_lo, dtype=float).reshape(m)
+    v_hi = np.asarray(qp.v_hi, dtype=float).reshape(m)
+    if np.any(z_lo > z_hi) or np.any(v_lo > v_hi):
+        raise ValueError("qp: a lower bound exceeds its upper bound (z_lo > z_hi or v_lo > v_hi)")
+    nr = (N_max + 1) * n
+    L1 = dummy + 1
+    lo_c = np.full(L1, -np.inf)
+    hi_c = np.full(L1, np.inf)
+    lo_c[:nr] = np.tile(z_lo, N_max + 1)
+    hi_c[:nr] = np.tile(z_hi, N_max + 1)
+    lo_c[voff:toff] = np.tile(v_lo, N_max)
+    hi_c[voff:toff] = np.tile(v_hi, N_max)
+    lo_c[toff:dummy] = np.nan  # E_H x - E_h, set online
+    lo_c[dummy] = hi_c[dummy] = 0.0
+    lo = np.full((N_max, L1), -np.inf)
+    hi = np.full((N_max, L1), np.inf)
+    for N in range(1, N_max + 1):
+        lo[N - 1, : N * n] = lo_c[: N * n]
+        hi[N - 1, : N * n] = hi_c[: N * n]
+        lo[N - 1, voff : voff + N * m] = lo_c[voff : voff + N * m]
+        hi[N - 1, voff : voff + N * m] = hi_c[voff : voff + N * m]
+        lo[N - 1, toff:dummy] = np.nan
+    return lo_c, hi_c, lo, hi
+
+
 def condense(qp: AxisQP) -> CondensedAxis:
     """Build the condensed data of every horizon of ``qp`` (offline; O(N_max^4) flops, a few ms).
 
@@ -226,33 +255,12 @@ def condense(qp: AxisQP) -> CondensedAxis:
     Mv[voff:toff, n:] = np.eye(N_max * m)
     Mv[toff:dummy] = E_H @ Phi[0]
 
-    z_lo = np.asarray(qp.z_lo, dtype=float).reshape(n)
-    z_hi = np.asarray(qp.z_hi, dtype=float).reshape(n)
-    v_lo = np.asarray(qp.v_lo, dtype=float).reshape(m)
-    v_hi = np.asarray(qp.v_hi, dtype=float).reshape(m)
-    if np.any(z_lo > z_hi) or np.any(v_lo > v_hi):
-        raise ValueError("qp: a lower bound exceeds its upper bound (z_lo > z_hi or v_lo > v_hi)")
-    lo_c = np.full(L1, -np.inf)
-    hi_c = np.full(L1, np.inf)
-    lo_c[:nr] = np.tile(z_lo, N_max + 1)
-    hi_c[:nr] = np.tile(z_hi, N_max + 1)
-    lo_c[voff:toff] = np.tile(v_lo, N_max)
-    hi_c[voff:toff] = np.tile(v_hi, N_max)
-    lo_c[toff:dummy] = np.nan  # E_H x - E_h, set online
-    lo_c[dummy] = hi_c[dummy] = 0.0
-    lo = np.full((N_max, L1), -np.inf)
-    hi = np.full((N_max, L1), np.inf)
-    for N in range(1, N_max + 1):
-        lo[N - 1, : N * n] = lo_c[: N * n]
-        hi[N - 1, : N * n] = hi_c[: N * n]
-        lo[N - 1, voff : voff + N * m] = lo_c[voff : voff + N * m]
-        hi[N - 1, voff : voff + N * m] = hi_c[voff : voff + N * m]
-        lo[N - 1, toff:dummy] = np.nan
+    lo_c, hi_c, lo, hi = _bounds(qp, n, m, N_max, voff, toff, dummy)
 
-    arrays = dict(
-        Phi=Phi, PhiQ=PhiQ, H=Hs, P=Ps, T=Ts, G=Gs, Mv=Mv, MvT=np.ascontiguousarray(Mv.T),
-        lo=lo, hi=hi, lo_common=lo_c, hi_common=hi_c,
-    )
+    arrays = {
+        "Phi": Phi, "PhiQ": PhiQ, "H": Hs, "P": Ps, "T": Ts, "G": Gs, "Mv": Mv, "MvT": np.ascontiguousarray(Mv.T),
+        "lo": lo, "hi": hi, "lo_common": lo_c, "hi_common": hi_c,
+    }
     for a in arrays.values():
         a.setflags(write=False)
     return CondensedAxis(n=n, m=m, N_max=N_max, p=p, D=D, voff=voff, toff=toff, dummy=dummy, **arrays)

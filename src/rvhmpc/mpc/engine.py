@@ -15,8 +15,8 @@ from __future__ import annotations
 import logging
 import math
 from collections import Counter
+from collections.abc import Mapping, Sequence
 from time import perf_counter
-from typing import Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -53,8 +53,21 @@ class CompiledStep:
     X, RF, SL : the step's inputs (packed).
     """
 
-    __slots__ = ("fb", "ib", "has_slope", "code", "N", "window", "fallback", "deadline_hit", "n_errors",
-                 "_n_eval", "_shape", "_lay", "_cache")
+    __slots__ = (
+        "N",
+        "_cache",
+        "_lay",
+        "_n_eval",
+        "_shape",
+        "code",
+        "deadline_hit",
+        "fallback",
+        "fb",
+        "has_slope",
+        "ib",
+        "n_errors",
+        "window",
+    )
 
     def __init__(self, fb, ib, has_slope, shape, lay) -> None:
         self.fb, self.ib, self.has_slope, self._shape, self._lay = fb, ib, has_slope, shape, lay
@@ -83,17 +96,17 @@ class CompiledStep:
 
     @property
     def U(self):
-        na, Nm, nmax, mmax, Dmax = self._shape
+        na, _, _, mmax, _ = self._shape
         return self._view(sk.L_UO, self.fb, (na, mmax))
 
     @property
     def Z(self):
-        na, Nm, nmax, mmax, Dmax = self._shape
+        na, Nm, nmax, _, _ = self._shape
         return self._view(sk.L_ZC, self.fb, (na, Nm + 1, nmax))
 
     @property
     def V(self):
-        na, Nm, nmax, mmax, Dmax = self._shape
+        na, Nm, _, mmax, _ = self._shape
         return self._view(sk.L_VC, self.fb, (na, Nm, mmax))
 
     @property
@@ -114,7 +127,7 @@ class CompiledStep:
 
     @property
     def Y(self):
-        na, Nm, nmax, mmax, Dmax = self._shape
+        na, Nm, _, _, Dmax = self._shape
         return self._view(sk.L_Y, self.fb, (na, Nm, Dmax))
 
     @property

@@ -20,9 +20,9 @@ import importlib
 import logging
 import math
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass
 from time import perf_counter
-from typing import Sequence
 
 import numpy as np
 from numpy.typing import NDArray

@@ -11,11 +11,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from rvhmpc.mpc.tolerances import TOL_DEP, TOL_DROP
 from rvhmpc.mpc.numba_jit import jit
+from rvhmpc.mpc.tolerances import TOL_DEP, TOL_DROP
 
-__all__ = ["row_dot", "bound", "add_factor", "drop_factor", "transform", "multipliers", "refactor", "cold",
-           "kkt_point"]
+__all__ = [
+    "add_factor",
+    "bound",
+    "cold",
+    "drop_factor",
+    "kkt_point",
+    "multipliers",
+    "refactor",
+    "row_dot",
+    "transform",
+]
 
 
 @jit

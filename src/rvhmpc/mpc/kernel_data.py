@@ -20,7 +20,7 @@ from scipy.optimize import linprog
 
 from rvhmpc.mpc.condensed import CondensedAxis
 
-__all__ = ["AxisKernelData", "PackedAxes", "build_axis_data", "pack_axes", "tube_halfwidths", "COUNT_NAMES"]
+__all__ = ["COUNT_NAMES", "AxisKernelData", "PackedAxes", "build_axis_data", "pack_axes", "tube_halfwidths"]
 
 #: Names of the per-axis path counters (``counts`` in the integer warm-start buffer).
 COUNT_NAMES = (
@@ -170,7 +170,7 @@ def build_axis_data(c: CondensedAxis, qp, u_max: NDArray[np.float64] | None = No
     lo[c.toff : c.dummy] = 0.0  # placeholder: E_H x - E_h online
     hi[c.toff : c.dummy] = np.inf
     crow, ncr = _row_lists(c, lo, hi)
-    f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
+    f = lambda a: np.ascontiguousarray(a, dtype=float)
     EH, Eh = f(qp.E_H), f(qp.E_h).reshape(-1)
     ebox = tube_halfwidths(EH, Eh)
     v_lo, v_hi = f(qp.v_lo).reshape(m), f(qp.v_hi).reshape(m)
@@ -204,7 +204,7 @@ class PackedAxes:
 
     hdr: NDArray[np.int64]
     F: NDArray[np.float64]
-    I: NDArray[np.int64]  # noqa: E741
+    I: NDArray[np.int64]
     SF: NDArray[np.float64]
     SI: NDArray[np.int64]
     N_max: int
@@ -272,7 +272,7 @@ def pack_axes(axes: list[AxisKernelData], N_max: int) -> PackedAxes:
         put(si_parts, "SI", np.zeros(N_COUNTS, dtype=np.int64), O_CNT, row)
         put(si_parts, "SI", np.zeros(1, dtype=np.int64), O_ITER, row)
     F = np.concatenate(fparts)
-    I = np.concatenate(iparts)  # noqa: E741
+    I = np.concatenate(iparts)
     return PackedAxes(
         hdr=hdr, F=F, I=I, SF=np.concatenate(sf_parts), SI=np.concatenate(si_parts), N_max=int(N_max),
         n_max=max(ax.n for ax in axes), m_max=max(ax.m for ax in axes), D_max=max(ax.D for ax in axes),

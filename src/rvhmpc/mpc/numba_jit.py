@@ -16,7 +16,7 @@ from numba import carray, njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-__all__ = ["jit", "jit_exact", "jit_inline", "monotonic_ns", "CLOCK_SUPPORTED", "fview", "iview"]
+__all__ = ["CLOCK_SUPPORTED", "fview", "iview", "jit", "jit_exact", "jit_inline", "monotonic_ns"]
 
 #: LLVM fast-math flags of the QP kernels: reassociation (vectorised dot products) and FMA contraction
 #: only; no finite-math assumptions (bounds use +-inf).

@@ -53,10 +53,18 @@ from rvhmpc.mpc.kernel_data import COUNT_NAMES
 from rvhmpc.mpc.numba_jit import jit
 from rvhmpc.mpc.status import HorizonStatus
 from rvhmpc.mpc.tolerances import (
-    ITER_FACTOR, ITER_MIN, REFACTOR_EVERY, TOL_ADD, TOL_CERT, TOL_DEP, TOL_DUAL, TOL_PRIMAL, TOL_RATIO,
+    ITER_FACTOR,
+    ITER_MIN,
+    REFACTOR_EVERY,
+    TOL_ADD,
+    TOL_CERT,
+    TOL_DEP,
+    TOL_DUAL,
+    TOL_PRIMAL,
+    TOL_RATIO,
 )
 
-__all__ = ["solve_horizon", "plan_cost", "values"]
+__all__ = ["plan_cost", "solve_horizon", "values"]
 
 ST_PENDING = int(HorizonStatus.PENDING)
 ST_UNCONSTRAINED = int(HorizonStatus.UNCONSTRAINED)
@@ -219,6 +227,8 @@ def solve_horizon(h, x, rf, rfN, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, h
                   u, g, inw, warm):
     """Solve horizon index h at (x, r); returns a status code (plan in ``y``).
 
+    A numba kernel, long on purpose (see the module docstring): the dual loop's state is ~40 arrays.
+
     ``rf`` is the flattened reference r(k..k+N_max) (certificates: only r_N enters), ``rfN`` the stage
     reference r^N of this horizon (the same array when there is no approach slope); the rest are the axis'
     views (:func:`rvhmpc.mpc.step_kernel.axis_views`), its warm-start state and workspaces.
@@ -302,8 +312,7 @@ def solve_horizon(h, x, rf, rfN, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, h
             break
         # --- dual iteration from the S-pair (y, W, mu >= 0)
         for jj in range(q):
-            if mu[jj] < 0.0:
-                mu[jj] = 0.0
+            mu[jj] = max(mu[jj], 0.0)
         infeasible = False
         failed = False
         while True:

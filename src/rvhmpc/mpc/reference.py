@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import logging
 import time
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -151,7 +151,7 @@ class ReferenceSolver:
         settings.max_iter = 200
         try:
             sol = clarabel.DefaultSolver(sp.triu(P, format="csc"), q, A, b, cones, settings).solve()
-        except Exception as exc:  # Clarabel raises on numerical breakdown
+        except Exception as exc:  # noqa: BLE001  (Clarabel raises on numerical breakdown: a solver error)
             log.warning("axis %s N=%d: Clarabel raised %s", qp.name, N, exc)
             return HorizonSolution(N, False, float("inf"), None, None, f"solver-error ({type(exc).__name__})",
                                    time.perf_counter() - t0)

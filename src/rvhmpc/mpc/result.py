@@ -38,7 +38,7 @@ class StepStatus(enum.Enum):
 class LazyMapping(Mapping):
     """A read-only mapping whose content is computed by ``factory()`` on first access."""
 
-    __slots__ = ("_factory", "_data")
+    __slots__ = ("_data", "_factory")
 
     def __init__(self, factory: Callable[[], dict]) -> None:
         self._factory = factory

@@ -34,13 +34,22 @@ import numpy as np
 
 from rvhmpc.mpc import kernel_data as kd
 from rvhmpc.mpc.gi_factor import cold
+from rvhmpc.mpc.kernel_views import axis_views, workspace
 from rvhmpc.mpc.numba_jit import fview, iview, jit, jit_exact, jit_inline, monotonic_ns
 from rvhmpc.mpc.qp_kernel import plan_cost, solve_horizon
 from rvhmpc.mpc.reach import reach_bound
 from rvhmpc.mpc.status import HorizonStatus
 
-__all__ = ["control_step", "solve_axis_packed", "axis_plan", "step_layout", "R_FOUND", "R_NONE", "R_INVALID",
-           "R_NEED_DAQP"]
+__all__ = [
+    "R_FOUND",
+    "R_INVALID",
+    "R_NEED_DAQP",
+    "R_NONE",
+    "axis_plan",
+    "control_step",
+    "solve_axis_packed",
+    "step_layout",
+]
 
 #: Outcome codes written to ``info[I_CODE]``.
 R_FOUND, R_NONE, R_INVALID, R_NEED_DAQP = 0, 1, 2, 3
@@ -61,83 +70,6 @@ _C_COLD = kd.COUNT_NAMES.index("kernel-cold-retry")
 _C_FALLBACK = kd.COUNT_NAMES.index("kernel-fallback")
 _C_REACH = kd.COUNT_NAMES.index("reach-bound")
 _C_SKIP = kd.COUNT_NAMES.index("skipped")
-
-
-@jit_inline
-def axis_views(hdr, F, I, SF, SI, a, Nm):  # noqa: E741
-    """Zero-copy views of axis ``a``'s arrays in the packed buffers (layout of :mod:`kernel_data`)."""
-    h = hdr[a]
-    n, m, p, D, L1, Cr, nw = h[kd.H_N], h[kd.H_M], h[kd.H_P], h[kd.H_D], h[kd.H_L1], h[kd.H_CR], h[kd.H_NW]
-    nr = (Nm + 1) * n
-    nzm = Nm * m
-    G = fview(F, h[kd.O_G], (Nm, D, nr))
-    P = fview(F, h[kd.O_P], (Nm, D, D))
-    J0t = fview(F, h[kd.O_J0T], (Nm, nzm, D))
-    Cp = fview(F, h[kd.O_CP], (Nm, D, n))
-    Mv = fview(F, h[kd.O_MV], (L1, D))
-    lo = fview(F, h[kd.O_LO], (L1,))
-    hi = fview(F, h[kd.O_HI], (L1,))
-    EH = fview(F, h[kd.O_EH], (p, n))
-    Eh = fview(F, h[kd.O_EHV], (p,))
-    Q = fview(F, h[kd.O_Q], (n, n))
-    R = fview(F, h[kd.O_R], (m, m))
-    ebox = fview(F, h[kd.O_EBOX], (n,))
-    vmax = fview(F, h[kd.O_VMAX], (nzm,))
-    A = fview(F, h[kd.O_A], (n, n))
-    B = fview(F, h[kd.O_B], (n, m))
-    K = fview(F, h[kd.O_K], (m, n))
-    umax = fview(F, h[kd.O_UMAX], (m,))
-    zlo = fview(F, h[kd.O_ZLO], (n,))
-    zhi = fview(F, h[kd.O_ZHI], (n,))
-    vlo = fview(F, h[kd.O_VLO], (m,))
-    vhi = fview(F, h[kd.O_VHI], (m,))
-    Ai = fview(F, h[kd.O_AI], (n, n))
-    AiB = fview(F, h[kd.O_AIB], (n, m))
-    rs = iview(I, h[kd.O_RS], (L1,))
-    re = iview(I, h[kd.O_RE], (L1,))
-    crow = iview(I, h[kd.O_CROW], (Nm, Cr))
-    ncr = iview(I, h[kd.O_NCR], (Nm,))
-    Jt = fview(SF, h[kd.O_JT], (Nm, nzm, D))
-    Rm = fview(SF, h[kd.O_RM], (Nm, nzm, nzm))
-    cw = fview(SF, h[kd.O_CW], (Nm, nw))
-    cabs = fview(SF, h[kd.O_CABS], (Nm,))
-    W = iview(SI, h[kd.O_W], (Nm, nzm))
-    wq = iview(SI, h[kd.O_WQ], (Nm,))
-    nupd = iview(SI, h[kd.O_NUPD], (Nm,))
-    cok = iview(SI, h[kd.O_COK], (Nm,))
-    counts = iview(SI, h[kd.O_CNT], (kd.N_COUNTS,))
-    iters = iview(SI, h[kd.O_ITER], (1,))
-    return (G, P, J0t, Cp, Mv, lo, hi, EH, Eh, Q, R, ebox, vmax, A, B, K, umax, zlo, zhi, vlo, vhi, rs, re,
-            crow, ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, Ai, AiB)
-
-
-@jit
-def _workspace(hdr, Nm):
-    """Scratch arrays sized for the largest axis: views (without reference counts, see
-    :func:`rvhmpc.mpc.numba_jit.fview`) of one buffer, which is the last element and keeps them alive."""
-    n = hdr[:, kd.H_N].max()
-    m = hdr[:, kd.H_M].max()
-    D = hdr[:, kd.H_D].max()
-    L1 = hdr[:, kd.H_L1].max()
-    Cr = hdr[:, kd.H_CR].max()
-    p = hdr[:, kd.H_P].max()
-    nzm = Nm * m
-    sizes = (D, L1, L1, D, nzm, nzm + 1, nzm + 1, nzm + 1, nzm + 1, D, (Nm + 1) * n, Nm * m, (Nm + 1) * n, p,
-             n, n, n, n, Nm * n, Nm * n)
-    tot = 0
-    for k in sizes:
-        tot += k
-    buf = np.zeros(tot)
-    o = np.zeros(len(sizes) + 1, np.int64)
-    for i in range(len(sizes)):
-        o[i + 1] = o[i] + sizes[i]
-    return (fview(buf, o[0], (D,)), fview(buf, o[1], (L1,)), fview(buf, o[2], (L1,)), fview(buf, o[3], (D,)),
-            fview(buf, o[4], (nzm,)), fview(buf, o[5], (nzm + 1,)), fview(buf, o[6], (nzm + 1,)),
-            fview(buf, o[7], (nzm + 1,)), fview(buf, o[8], (nzm + 1,)), fview(buf, o[9], (D,)),
-            np.zeros(2 * Cr, np.bool_), fview(buf, o[10], (1, Nm + 1, n)), fview(buf, o[11], (1, Nm, m)),
-            fview(buf, o[12], ((Nm + 1) * n,)), fview(buf, o[13], (p,)), fview(buf, o[14], (n,)),
-            fview(buf, o[15], (n,)), fview(buf, o[16], (n,)), fview(buf, o[17], (n,)), fview(buf, o[18], (Nm, n)),
-            fview(buf, o[19], (Nm, n)), buf)
 
 
 @jit_inline
@@ -176,8 +108,8 @@ def _settle(ax, toff, h, x, rf, sf, has_slope, tb, ws, y):
 
     The plan of an optimal horizon is in ``y`` and in the workspace plan arrays ``ws[11]``, ``ws[12]``.
     """
-    (G, P, J0t, Cp, Mv, lo, hi, EH, Eh, Q, R, ebox, vmax, A, B, K, umax, zlo, zhi, vlo, vhi, rs, re, crow,
-     ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, Ai, AiB) = ax
+    (G, P, J0t, Cp, Mv, lo, hi, EH, _Eh, Q, R, ebox, vmax, A, B, _K, _umax, _zlo, _zhi, _vlo, _vhi, rs, re, crow,
+     ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, _Ai, _AiB) = ax
     y0, V, dV, zdir, dv, r, mu, e, u, g, inw, Zs, Us, rfN_buf, _tb, _l1, _l2, _l3, _l4, _fl, _fh, _buf = ws
     n = x.shape[0]
     m = R.shape[0]
@@ -206,7 +138,7 @@ def _settle(ax, toff, h, x, rf, sf, has_slope, tb, ws, y):
 
 
 @jit
-def solve_axis_packed(hdr, F, I, SF, SI, a, Nm, hs, x, rf, sf, has_slope, use_reach, status, cost, Y, Z,  # noqa: E741
+def solve_axis_packed(hdr, F, I, SF, SI, a, Nm, hs, x, rf, sf, has_slope, use_reach, status, cost, Y, Z,
                       U):
     """Solve the horizon indices ``hs`` (N - 1, any order, duplicates allowed) of axis ``a`` at (x, r).
 
@@ -215,7 +147,7 @@ def solve_axis_packed(hdr, F, I, SF, SI, a, Nm, hs, x, rf, sf, has_slope, use_re
     ``sf``: flattened slope (read only if ``has_slope``); ``use_reach``: apply the reachability bound.
     """
     ax = axis_views(hdr, F, I, SF, SI, a, Nm)
-    ws = _workspace(hdr[a : a + 1], Nm)
+    ws = workspace(hdr[a : a + 1], Nm)
     EH, Eh = ax[7], ax[8]
     tb = _tube_offsets(EH, Eh, x, ws[14])
     counts = ax[33]
@@ -254,7 +186,7 @@ def _joint_cost(status, cost, h, gamma):
 
 
 @jit
-def _evaluate(hdr, F, I, SF, SI, X, RF, SL, has_slope, reach_ok, TB, ws, h, status, cost, Y, Nm):  # noqa: E741
+def _evaluate(hdr, F, I, SF, SI, X, RF, SL, has_slope, reach_ok, TB, ws, h, status, cost, Y, Nm):
     """All axes of horizon index h (cheap proofs first, skip after the first infeasible axis).
 
     Returns the index of an axis left ``PENDING`` (to be solved by DAQP), or -1.
@@ -330,7 +262,7 @@ def _inputs_finite(hdr, X, RF, SL, has_slope, Nm):
 
 
 @jit
-def _prepare(hdr, F, I, SF, SI, X, RF, use_reach, Nm, reach_ok, TB, ws):  # noqa: E741
+def _prepare(hdr, F, I, SF, SI, X, RF, use_reach, Nm, reach_ok, TB, ws):
     """Per axis: tube offsets E_H x - E_h and the reachability verdict of every horizon."""
     for a in range(hdr.shape[0]):
         ax = axis_views(hdr, F, I, SF, SI, a, Nm)
@@ -344,7 +276,7 @@ def _prepare(hdr, F, I, SF, SI, X, RF, use_reach, Nm, reach_ok, TB, ws):  # noqa
 
 
 @jit
-def _applied_input(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, Y, h, Zc, Vc, Uo, ws):  # noqa: E741
+def _applied_input(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, Y, h, Zc, Vc, Uo, ws):
     """Plan of the chosen horizon into Zc, Vc and u = v_0 + K (x - z_0) clipped to U (eq. 3) into Uo."""
     N = h + 1
     for a in range(hdr.shape[0]):
@@ -379,7 +311,7 @@ def _best(evalm, status, cost, gamma, jcost):
 
 
 @jit
-def _visit(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, reach_ok, TB, ws, N, mark, status, cost, Y, evalm,  # noqa: E741
+def _visit(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, reach_ok, TB, ws, N, mark, status, cost, Y, evalm,
            order, info):
     """Evaluate horizon N (if not yet) and record it; returns 1 if an entry is left for DAQP, 2 if the
     evaluation was fresh, 0 if it was already done."""
@@ -396,6 +328,15 @@ def _visit(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, reach_ok, TB, ws, N, mar
         info[I_NEVAL] += 1
         return 2
     return 0
+
+
+@jit_exact
+def _window(n_prev, dN, Nm):
+    """Eq. (7g): [N*_{k-1} - 1 - dN, N*_{k-1} - 1 + dN] cap [1, N_max]; everything on a first step (n_prev
+    = 0) or in all-horizons mode (dN < 0); [1, max(1, dN)] when N*_{k-1} = 1."""
+    if n_prev <= 0 or dN < 0:
+        return 1, Nm
+    return max(1, n_prev - 1 - dN), min(Nm, max(n_prev - 1 + dN, 1))
 
 
 @jit_exact
@@ -439,7 +380,7 @@ def step_views(lay, fb, ib, na, Nm, nmax, mmax, Dmax):
 
 
 @jit_exact
-def control_step(hdr, F, I, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gamma):  # noqa: E741
+def control_step(hdr, F, I, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gamma):
     """One controller step over every axis (see the module docstring); results in ``fb`` / ``ib``.
 
     Parameters
@@ -472,13 +413,10 @@ def control_step(hdr, F, I, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gamm
     if not _inputs_finite(hdr, X, RF, SL, has_slope, Nm):
         info[I_CODE] = R_INVALID
         return
-    n_prev, dN, deadline = ictl[C_NPREV], ictl[C_DN], ictl[C_DEADLINE]
-    if n_prev <= 0 or dN < 0:
-        lo, hi = 1, Nm
-    else:
-        lo, hi = max(1, n_prev - 1 - dN), min(Nm, max(n_prev - 1 + dN, 1))
+    n_prev, deadline = ictl[C_NPREV], ictl[C_DEADLINE]
+    lo, hi = _window(n_prev, ictl[C_DN], Nm)
     info[I_LO], info[I_HI] = lo, hi
-    ws = _workspace(hdr, Nm)
+    ws = workspace(hdr, Nm)
     reach_ok = np.ones((na, Nm), np.int8)
     TB = np.empty((na, max(1, hdr[:, kd.H_P].max())))
     _prepare(hdr, F, I, SF, SI, X, RF, ictl[C_REACH] != 0, Nm, reach_ok, TB, ws)
@@ -527,7 +465,7 @@ def control_step(hdr, F, I, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gamm
 
 
 @jit
-def axis_plan(hdr, F, I, SF, SI, a, Nm, h, y, rf, sf, has_slope, Z, U):  # noqa: E741
+def axis_plan(hdr, F, I, SF, SI, a, Nm, h, y, rf, sf, has_slope, Z, U):
     """Plan z_0..z_N, v_0..v_{N-1} of horizon index h of axis ``a`` from its decision vector ``y`` into
     Z[0], U[0]; returns its cost (eq. 6 without gamma N, against r^N)."""
     ax = axis_views(hdr, F, I, SF, SI, a, Nm)

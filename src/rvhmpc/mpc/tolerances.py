@@ -8,8 +8,18 @@ quantity unless the text says "relative". numba freezes them into compiled code 
 from __future__ import annotations
 
 __all__ = [
-    "TOL_PRIMAL", "TOL_DUAL", "TOL_CERT", "TOL_REACH", "TOL_ADD", "TOL_DEP", "TOL_RATIO", "TOL_DROP",
-    "DAQP_PRIMAL_TOL", "REFACTOR_EVERY", "ITER_FACTOR", "ITER_MIN",
+    "DAQP_PRIMAL_TOL",
+    "ITER_FACTOR",
+    "ITER_MIN",
+    "REFACTOR_EVERY",
+    "TOL_ADD",
+    "TOL_CERT",
+    "TOL_DEP",
+    "TOL_DROP",
+    "TOL_DUAL",
+    "TOL_PRIMAL",
+    "TOL_RATIO",
+    "TOL_REACH",
 ]
 
 #: KKT verification: constraint violation, and distance of an active row from its bound.

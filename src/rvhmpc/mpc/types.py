@@ -25,8 +25,9 @@ the feasible set of every horizon -- and Proposition 1 -- are unchanged. s = 0 i
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol, Sequence
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
