@@ -221,3 +221,36 @@ def kkt_point(h, q, d, n, W, y0, P, Mv, rs, re, crow, lo, hi, tb, toff, p, Rm, e
     return q
 
 
+
+
+@jit
+def seed(Jt, Rm, W, wq, nupd, J0t, h, src, shift, n, m, voff, toff, crow, ncr, Mv, rs, re, dv, g):
+    """Warm start of horizon index h from the active set of horizon ``src`` (reuse across horizons).
+
+    ``shift`` = 1: ``src`` = h + 1 solved at the previous step (time shift: its stage-j rows become stage
+    j - 1, its stage-0 rows are dropped); ``shift`` = 0: ``src`` = h -+ 1 solved at this step. Rows that do
+    not exist in horizon h are dropped, tube rows are kept; then a fresh factorisation (dependent rows are
+    dropped). Only the speed of the dual method depends on it: the result is verified as always.
+    """
+    N = h + 1
+    q = 0
+    for jj in range(wq[src]):
+        c = W[src, jj]
+        k = crow[src, c >> 1]
+        if k < voff:  # z_j row: stage j = k // n
+            kk = k - shift * n
+            if kk < 0 or kk >= N * n:
+                continue
+        elif k < toff:  # v_i row
+            kk = k - shift * m
+            if kk < voff or kk >= voff + N * m:
+                continue
+        else:  # tube row
+            kk = k
+        for i in range(ncr[h]):
+            if crow[h, i] == kk:
+                W[h, q] = 2 * i + (c & 1)
+                q += 1
+                break
+    wq[h] = q
+    refactor(Jt, Rm, W, wq, nupd, J0t, h, N * m, n + N * m, Mv, rs, re, crow, dv, g)

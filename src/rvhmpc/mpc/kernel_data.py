@@ -25,7 +25,7 @@ __all__ = ["COUNT_NAMES", "AxisKernelData", "PackedAxes", "build_axis_data", "pa
 #: Names of the per-axis path counters (``counts`` in the integer warm-start buffer).
 COUNT_NAMES = (
     "verified", "dual-active-set", "dual-infeasible", "certificate", "kernel-fallback", "kernel-cold-retry",
-    "kernel-iter-limit", "kernel-verify-failed", "kernel-cert-inconclusive", "reach-bound", "skipped",
+    "kernel-iter-limit", "kernel-verify-failed", "kernel-cert-inconclusive", "reach-bound", "skipped", "seeded",
 )
 N_COUNTS = len(COUNT_NAMES)
 
@@ -35,8 +35,8 @@ N_COUNTS = len(COUNT_NAMES)
  O_ZLO, O_ZHI, O_VLO, O_VHI, O_AI, O_AIB,
  O_RS, O_RE, O_CROW, O_NCR,
  O_JT, O_RM, O_CW, O_CABS,
- O_W, O_WQ, O_NUPD, O_COK, O_CNT, O_ITER) = range(47)
-HDR_LEN = 47
+ O_W, O_WQ, O_NUPD, O_COK, O_CNT, O_ITER, O_STAMP, O_TICK) = range(49)
+HDR_LEN = 49
 
 _STATIC_F = ("G", "P", "J0t", "Cp", "Mv", "lo", "hi", "EH", "Eh", "Q", "R", "ebox", "vmax", "A", "B", "K",
              "u_max", "z_lo", "z_hi", "v_lo", "v_hi", "Ai", "AiB")
@@ -221,7 +221,7 @@ class PackedAxes:
             self.SF[h[O_JT] : h[O_JT] + size] = self.F[h[O_J0T] : h[O_J0T] + size]
             self.SF[h[O_RM] : h[O_RM] + Nm * (Nm * m) ** 2] = 0.0
             self.SI[h[O_W] : h[O_W] + Nm * Nm * m] = 0
-            for col in (O_WQ, O_NUPD, O_COK):
+            for col in (O_WQ, O_NUPD, O_COK, O_STAMP):
                 self.SI[h[col] : h[col] + Nm] = 0
 
     def counts(self, a: int) -> NDArray[np.int64]:
@@ -271,6 +271,8 @@ def pack_axes(axes: list[AxisKernelData], N_max: int) -> PackedAxes:
             put(si_parts, "SI", np.zeros(N_max, dtype=np.int64), col, row)
         put(si_parts, "SI", np.zeros(N_COUNTS, dtype=np.int64), O_CNT, row)
         put(si_parts, "SI", np.zeros(1, dtype=np.int64), O_ITER, row)
+        put(si_parts, "SI", np.zeros(N_max, dtype=np.int64), O_STAMP, row)  # call at which h was last solved
+        put(si_parts, "SI", np.zeros(1, dtype=np.int64), O_TICK, row)  # calls so far
     F = np.concatenate(fparts)
     I = np.concatenate(iparts)
     return PackedAxes(

@@ -58,8 +58,10 @@ def axis_views(hdr, F, I, SF, SI, a, Nm):
     cok = iview(SI, h[kd.O_COK], (Nm,))
     counts = iview(SI, h[kd.O_CNT], (kd.N_COUNTS,))
     iters = iview(SI, h[kd.O_ITER], (1,))
+    stamp = iview(SI, h[kd.O_STAMP], (Nm,))
+    tick = iview(SI, h[kd.O_TICK], (1,))
     return (G, P, J0t, Cp, Mv, lo, hi, EH, Eh, Q, R, ebox, vmax, A, B, K, umax, zlo, zhi, vlo, vhi, rs, re,
-            crow, ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, Ai, AiB)
+            crow, ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, Ai, AiB, stamp, tick)
 
 
 @jit

@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from rvhmpc.mpc import kernel_data as kd
-from rvhmpc.mpc.gi_factor import cold
+from rvhmpc.mpc.gi_factor import cold, seed
 from rvhmpc.mpc.kernel_views import axis_views, workspace
 from rvhmpc.mpc.numba_jit import fview, iview, jit, jit_exact, jit_inline, monotonic_ns
 from rvhmpc.mpc.qp_kernel import plan_cost, solve_horizon
@@ -70,6 +70,7 @@ _C_COLD = kd.COUNT_NAMES.index("kernel-cold-retry")
 _C_FALLBACK = kd.COUNT_NAMES.index("kernel-fallback")
 _C_REACH = kd.COUNT_NAMES.index("reach-bound")
 _C_SKIP = kd.COUNT_NAMES.index("skipped")
+_C_SEED = kd.COUNT_NAMES.index("seeded")
 
 
 @jit_inline
@@ -109,12 +110,26 @@ def _settle(ax, toff, h, x, rf, sf, has_slope, tb, ws, y):
     The plan of an optimal horizon is in ``y`` and in the workspace plan arrays ``ws[11]``, ``ws[12]``.
     """
     (G, P, J0t, Cp, Mv, lo, hi, EH, _Eh, Q, R, ebox, vmax, A, B, _K, _umax, _zlo, _zhi, _vlo, _vhi, rs, re, crow,
-     ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, _Ai, _AiB) = ax
+     ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, _Ai, _AiB, stamp, tick) = ax
     y0, V, dV, zdir, dv, r, mu, e, u, g, inw, Zs, Us, rfN_buf, _tb, _l1, _l2, _l3, _l4, _fl, _fh, _buf = ws
     n = x.shape[0]
     m = R.shape[0]
     N = h + 1
+    Nm = stamp.shape[0]
     rfN = _stage_reference(rf, sf, N, n, rfN_buf) if has_slope else rf
+    now = tick[0]
+    if not cok[h] and now - stamp[h] > 1:  # own warm start stale: reuse a neighbour's active set
+        voff = (Nm + 1) * n
+        if h + 1 < Nm and stamp[h + 1] == now - 1 and stamp[h + 1] > 0:
+            seed(Jt, Rm, W, wq, nupd, J0t, h, h + 1, 1, n, m, voff, toff, crow, ncr, Mv, rs, re, dv, g)
+            counts[_C_SEED] += 1
+        elif h > 0 and stamp[h - 1] == now:
+            seed(Jt, Rm, W, wq, nupd, J0t, h, h - 1, 0, n, m, voff, toff, crow, ncr, Mv, rs, re, dv, g)
+            counts[_C_SEED] += 1
+        elif h + 1 < Nm and stamp[h + 1] == now:
+            seed(Jt, Rm, W, wq, nupd, J0t, h, h + 1, 0, n, m, voff, toff, crow, ncr, Mv, rs, re, dv, g)
+            counts[_C_SEED] += 1
+    stamp[h] = now
     st = _PENDING
     for warm in (True, False):
         st = solve_horizon(h, x, rf, rfN, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q, R, ebox, vmax,
@@ -151,6 +166,7 @@ def solve_axis_packed(hdr, F, I, SF, SI, a, Nm, hs, x, rf, sf, has_slope, use_re
     EH, Eh = ax[7], ax[8]
     tb = _tube_offsets(EH, Eh, x, ws[14])
     counts = ax[33]
+    ax[38][0] += 1  # tick
     ok = np.ones(Nm, np.int8)
     if use_reach and hdr[a, kd.H_REACH]:
         _reach(ax, hdr[a, kd.H_BACK] != 0, x, rf, Nm, ok, ws)
@@ -266,6 +282,7 @@ def _prepare(hdr, F, I, SF, SI, X, RF, use_reach, Nm, reach_ok, TB, ws):
     """Per axis: tube offsets E_H x - E_h and the reachability verdict of every horizon."""
     for a in range(hdr.shape[0]):
         ax = axis_views(hdr, F, I, SF, SI, a, Nm)
+        ax[38][0] += 1  # tick: one more call of this axis
         n = hdr[a, kd.H_N]
         x = X[a, :n]
         _tube_offsets(ax[7], ax[8], x, TB[a])
