@@ -10,9 +10,10 @@ check at ``ALMOST_TOL`` (primal residual, stationarity, complementarity), else i
 "infeasible" is reported only on Clarabel's primal-infeasibility certificate (``PrimalInfeasible``);
 anything else -- including ``AlmostPrimalInfeasible``, iteration limits and exceptions -- is
 "solver-error (<status>)" (infeasible for the controller, never silently optimal). With
-``CLARABEL_TOL`` the plans agree with the exact fast layer to about 1e-6 in v_0 (measured maximum
-2e-6 over the instances of tests/test_reference_qp.py; interior-point solutions sit ~1e-10 inside active
-bounds, and multipliers ~1e4 amplify that).
+``CLARABEL_TOL`` the plans agree with the exact fast layer to 1e-7 in v_0: measured maximum 1.1e-7 over
+~250 feasible instances on box tubes and 5e-8 over ~360 on the real tubes (landing-like states, with and
+without approach slope); the tests allow 1e-6. The gap comes from the interior-point solution sitting
+~1e-10 inside active bounds, amplified by multipliers up to ~1e4.
 """
 
 from __future__ import annotations
