@@ -10,7 +10,7 @@ Clarabel tolerances of 1e-13 (ill-conditioned instances with multipliers ~1e4, w
 by the interior-point solution moves v_0 by ~1e-6) and the comparison is repeated; such cases are counted.
 
 Both backends of the fast layer are tested: "numba" (the compiled Goldfarb-Idnani kernel of
-rvhmpc.mpc.kernels) and "daqp" (numpy verification + DAQP); they are also compared with each other.
+rvhmpc.mpc.qp_kernel) and "daqp" (numpy verification + DAQP); they are also compared with each other.
 
 Verdict comparison: an instance counts as near-degenerate -- and is left out of the feasibility-verdict
 comparison only -- when Clarabel's status is inaccurate, or when the two verdicts differ and Clarabel's own

@@ -206,9 +206,11 @@ def _slow_rows(qps, replay: Replay, evaluated, dN, med_fast: float, max_steps: i
     return rows
 
 
-def _first_step(cfg_path: str | None, replay: Replay, dN) -> dict[str, float]:
-    """The first control step of a fresh process (subprocess), against warm steps of the same process."""
+def _first_step(cfg_path: str | None, replay: Replay, dN, processes: int = 3) -> dict[str, float]:
+    """The first control step of a fresh process (``processes`` subprocesses; medians of their figures)
+    against the first step of a new controller in the same, by then warm, process."""
     x0, r0 = replay[0]
+    runs = []
     with tempfile.TemporaryDirectory() as tmp:
         inp = Path(tmp) / "step.json"
         inp.write_text(json.dumps({"x": {a: v.tolist() for a, v in x0.items()},
@@ -216,12 +218,18 @@ def _first_step(cfg_path: str | None, replay: Replay, dN) -> dict[str, float]:
                                    "config": cfg_path, "dN": dN}))
         code = "from rvhmpc.experiments.bench_peers import first_step_probe as f; f()"
         env = dict(os.environ, RVHMPC_BENCH_INPUT=str(inp))
-        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=900,
-                             check=False)
-    if out.returncode != 0:
-        log.warning("first-step probe failed: %s", out.stderr.strip().splitlines()[-1:])
+        for _ in range(processes):
+            out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                                 timeout=900, check=False)
+            if out.returncode != 0:
+                log.warning("first-step probe failed: %s", out.stderr.strip().splitlines()[-1:])
+                continue
+            runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
+    if not runs:
         return {}
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    out = {k: float(np.median([r_[k] for r_ in runs])) for k in runs[0]}
+    out["processes"] = float(len(runs))
+    return out
 
 
 def run_bench(cfg: Config, tubes: Mapping[str, AxisTube], replay: Replay, settings: BenchSettings = BenchSettings(),
@@ -272,9 +280,11 @@ def _verdicts(res: BenchResult) -> list[str]:
     if res.first_step:
         f = res.first_step
         ratio = f["first_ms"] / f["warm_ms"]
-        out.append(f"first step of a fresh process {f['first_ms']:.3f} ms vs warm {f['warm_ms']:.3f} ms "
-                   f"({ratio:.2f}x, target <= 2x: {'met' if ratio <= 2.0 else 'MISSED'}); construction "
-                   f"{f['construct_s']:.2f} s (loads the compiled kernels)")
+        out.append(f"first step of a fresh process {f['first_ms']:.3f} ms vs the first step of a new "
+                   f"controller in a warm process {f['warm_ms']:.3f} ms ({ratio:.2f}x, target <= 2x: "
+                   f"{'met' if ratio <= 2.0 else 'MISSED'}); the same step re-solved warm "
+                   f"{f.get('resolve_ms', float('nan')):.3f} ms; construction {f['construct_s']:.2f} s (loads "
+                   "the compiled kernels)")
     out.append(f"offline data {res.fast_offline_bytes / 1e6:.2f} MB (target < 10 MB: "
                f"{'met' if res.fast_offline_bytes < 10e6 else 'MISSED'})")
     return out

@@ -135,8 +135,14 @@ def acados_note() -> str:
 
 
 def first_step_probe() -> None:
-    """Run in a fresh process by the bench: construct the controller, time its first step, then the same
-    step warm (after ``reset``, warm starts kept); prints one JSON line."""
+    """Run in a fresh process by the bench; prints one JSON line with
+
+    - ``first_ms``: the first step of the first controller of this process (kernels just loaded);
+    - ``warm_ms``: the first step of a new controller in the now warm process (median of 5; the same
+      search from cold warm starts, so the ratio isolates what a fresh process adds -- compilation would);
+    - ``resolve_ms``: the same step again after ``reset()`` (warm starts kept; median of 30);
+    - ``construct_s``: construction of the first controller (loads the compiled kernels).
+    """
     t_start = time.perf_counter()
     from rvhmpc.config import load_config
     from rvhmpc.mpc.vhmpc import RobustVHMPC
@@ -146,16 +152,17 @@ def first_step_probe() -> None:
         spec = json.load(fh)
     cfg = load_config(spec["config"])
     tubes = cached_tubes(cfg)
+    x = {a: np.array(v) for a, v in spec["x"].items()}
+    r = {a: np.array(v) for a, v in spec["r"].items()}
     t0 = time.perf_counter()
     ctl = RobustVHMPC.from_tubes(tubes, cfg.mpc)
     t1 = time.perf_counter()
-    x = {a: np.array(v) for a, v in spec["x"].items()}
-    r = {a: np.array(v) for a, v in spec["r"].items()}
-    res = ctl.step(x, r)
-    first = res.solve_time
-    warm = []
+    first = ctl.step(x, r).solve_time
+    again = []
     for _ in range(30):
         ctl.reset()
-        warm.append(ctl.step(x, r).solve_time)
-    print(json.dumps({"first_ms": 1e3 * first, "warm_ms": 1e3 * float(np.median(warm)),
-                      "construct_s": t1 - t0, "import_and_tubes_s": t0 - t_start}))
+        again.append(ctl.step(x, r).solve_time)
+    fresh = [RobustVHMPC.from_tubes(tubes, cfg.mpc).step(x, r).solve_time for _ in range(5)]
+    print(json.dumps({"first_ms": 1e3 * first, "warm_ms": 1e3 * float(np.median(fresh)),
+                      "resolve_ms": 1e3 * float(np.median(again)), "construct_s": t1 - t0,
+                      "import_and_tubes_s": t0 - t_start}))
