@@ -27,7 +27,7 @@ from __future__ import annotations
 from rvhmpc.mpc.numba_jit import jit
 from rvhmpc.mpc.tolerances import TOL_REACH
 
-__all__ = ["reach_bound"]
+__all__ = ["reach_backward", "reach_bound", "reach_forward"]
 
 
 @jit
@@ -74,23 +74,15 @@ def _clip(c, rad, z_lo, z_hi, lo, hi):
 
 
 @jit
-def reach_bound(x, rf, A, B, Ai, AiB, backward, z_lo, z_hi, v_lo, v_hi, ebox, N_max, ok, FL, FH, lo, hi, c,
-                rad):
-    """ok[N-1] = 0 if the bounds of the module docstring prove horizon N infeasible, else 1, N = 1..N_max.
-
-    Parameters
-    ----------
-    x : (n,)  state; rf : ((N_max+1) n,) flattened reference (only the r_N enter);
-    A, B : dynamics; Ai, AiB : A^{-1}, A^{-1} B (used if ``backward``); z_lo, z_hi, v_lo, v_hi, ebox : the
-    tightened boxes and the bounding box of E; ok : (N_max,) int8 output;
-    FL, FH : (N_max, n) forward intervals (workspace); lo, hi, c, rad : (n,) workspaces.
-    """
+def reach_forward(x, rf, A, B, z_lo, z_hi, v_lo, v_hi, ebox, N_max, ok, FL, FH, lo, hi, c, rad):
+    """Forward pass: ok[N-1] = 0 where r_N is not in T_{N-1} or some I_j (j < N) is empty, else 1; the
+    intervals I_j go to FL, FH ((N_max, n)) for :func:`reach_backward`. O(N_max n^2)."""
     n = x.shape[0]
     for i in range(n):
         c[i] = x[i]
         rad[i] = ebox[i]
     empty = _clip(c, rad, z_lo, z_hi, lo, hi)
-    for h in range(N_max):  # forward pass: I_h in FL, FH; verdict from T_h
+    for h in range(N_max):
         if empty:
             ok[h] = 0
             continue
@@ -105,23 +97,42 @@ def reach_bound(x, rf, A, B, Ai, AiB, backward, z_lo, z_hi, v_lo, v_hi, ebox, N_
                 reject = True
         ok[h] = 0 if reject else 1
         empty = _clip(c, rad, z_lo, z_hi, lo, hi)
-    if not backward:
-        return
-    for h in range(N_max):  # backward pass from r_N for every horizon the forward pass kept
-        if not ok[h]:
-            continue
-        N = h + 1
+
+
+@jit
+def reach_backward(h, rf, Ai, AiB, z_lo, z_hi, v_lo, v_hi, FL, FH, lo, hi, c, rad):
+    """Backward pass of horizon index h from r_N against the forward intervals: True if it proves the
+    horizon infeasible (some J_j empty or disjoint from I_j). O(N n^2); call only where the forward pass
+    kept the horizon."""
+    n = lo.shape[0]
+    N = h + 1
+    for i in range(n):
+        lo[i] = hi[i] = rf[N * n + i]
+    for j in range(N - 1, -1, -1):
+        _image(Ai, AiB, lo, hi, v_lo, v_hi, -1.0, c, rad)
+        if _clip(c, rad, z_lo, z_hi, lo, hi):
+            return True
         for i in range(n):
-            lo[i] = hi[i] = rf[N * n + i]
-        for j in range(N - 1, -1, -1):
-            _image(Ai, AiB, lo, hi, v_lo, v_hi, -1.0, c, rad)
-            if _clip(c, rad, z_lo, z_hi, lo, hi):
+            if _gap(max(lo[i], FL[j, i]), min(hi[i], FH[j, i])) > 0.0:
+                return True
+    return False
+
+
+@jit
+def reach_bound(x, rf, A, B, Ai, AiB, backward, z_lo, z_hi, v_lo, v_hi, ebox, N_max, ok, FL, FH, lo, hi, c,
+                rad):
+    """ok[N-1] = 0 if the bounds of the module docstring prove horizon N infeasible, else 1, N = 1..N_max
+    (both passes, every horizon).
+
+    Parameters
+    ----------
+    x : (n,)  state; rf : ((N_max+1) n,) flattened reference (only the r_N enter);
+    A, B : dynamics; Ai, AiB : A^{-1}, A^{-1} B (used if ``backward``); z_lo, z_hi, v_lo, v_hi, ebox : the
+    tightened boxes and the bounding box of E; ok : (N_max,) int8 output;
+    FL, FH : (N_max, n) forward intervals (workspace); lo, hi, c, rad : (n,) workspaces.
+    """
+    reach_forward(x, rf, A, B, z_lo, z_hi, v_lo, v_hi, ebox, N_max, ok, FL, FH, lo, hi, c, rad)
+    if backward:
+        for h in range(N_max):
+            if ok[h] and reach_backward(h, rf, Ai, AiB, z_lo, z_hi, v_lo, v_hi, FL, FH, lo, hi, c, rad):
                 ok[h] = 0
-                break
-            dead = False
-            for i in range(n):
-                if _gap(max(lo[i], FL[j, i]), min(hi[i], FH[j, i])) > 0.0:
-                    dead = True
-            if dead:
-                ok[h] = 0
-                break

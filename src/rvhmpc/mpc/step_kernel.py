@@ -37,7 +37,7 @@ from rvhmpc.mpc.gi_factor import cold, seed
 from rvhmpc.mpc.kernel_views import axis_views, workspace
 from rvhmpc.mpc.numba_jit import fview, iview, jit, jit_exact, jit_inline, monotonic_ns
 from rvhmpc.mpc.qp_kernel import plan_cost, solve_horizon
-from rvhmpc.mpc.reach import reach_bound
+from rvhmpc.mpc.reach import reach_backward, reach_bound, reach_forward
 from rvhmpc.mpc.status import HorizonStatus
 
 __all__ = [
@@ -202,15 +202,26 @@ def _joint_cost(status, cost, h, gamma):
 
 
 @jit
-def _evaluate(hdr, F, I, SF, SI, X, RF, SL, has_slope, reach_ok, TB, ws, h, status, cost, Y, Nm):
+def _evaluate(hdr, F, I, SF, SI, X, RF, SL, has_slope, reach, TB, ws, h, status, cost, Y, Nm):
     """All axes of horizon index h (cheap proofs first, skip after the first infeasible axis).
 
-    Returns the index of an axis left ``PENDING`` (to be solved by DAQP), or -1.
+    ``reach`` = (ok, FL, FH): forward verdicts (0 rejected, 1 kept, 2 kept by both passes) and intervals;
+    the backward pass of a kept horizon runs here, once. Returns the index of an axis left ``PENDING``
+    (to be solved by DAQP), or -1.
     """
     na = hdr.shape[0]
+    reach_ok, FLa, FHa = reach
     dead = False
     for a in range(na):
         st = status[a, h]
+        if st == _PENDING and reach_ok[a, h] == 1:
+            reach_ok[a, h] = 2
+            if hdr[a, kd.H_BACK]:
+                ax = axis_views(hdr, F, I, SF, SI, a, Nm)
+                n = hdr[a, kd.H_N]
+                if reach_backward(h, RF[a, : (Nm + 1) * n], ax[35], ax[36], ax[17], ax[18], ax[19], ax[20],
+                                  FLa[a, :, :n], FHa[a, :, :n], ws[15][:n], ws[16][:n], ws[17][:n], ws[18][:n]):
+                    reach_ok[a, h] = 0
         if st == _PENDING and not reach_ok[a, h]:
             status[a, h] = _INFEASIBLE
             cost[a, h] = np.inf
@@ -278,8 +289,9 @@ def _inputs_finite(hdr, X, RF, SL, has_slope, Nm):
 
 
 @jit
-def _prepare(hdr, F, I, SF, SI, X, RF, use_reach, Nm, reach_ok, TB, ws):
-    """Per axis: tube offsets E_H x - E_h and the reachability verdict of every horizon."""
+def _prepare(hdr, F, I, SF, SI, X, RF, use_reach, Nm, reach, TB, ws):
+    """Per axis: tube offsets E_H x - E_h and the forward reachability verdict of every horizon."""
+    reach_ok, FLa, FHa = reach
     for a in range(hdr.shape[0]):
         ax = axis_views(hdr, F, I, SF, SI, a, Nm)
         ax[38][0] += 1  # tick: one more call of this axis
@@ -287,9 +299,11 @@ def _prepare(hdr, F, I, SF, SI, X, RF, use_reach, Nm, reach_ok, TB, ws):
         x = X[a, :n]
         _tube_offsets(ax[7], ax[8], x, TB[a])
         if use_reach and hdr[a, kd.H_REACH]:
-            _reach(ax, hdr[a, kd.H_BACK] != 0, x, RF[a, : (Nm + 1) * n], Nm, reach_ok[a], ws)
+            reach_forward(x, RF[a, : (Nm + 1) * n], ax[13], ax[14], ax[17], ax[18], ax[19], ax[20], ax[11], Nm,
+                          reach_ok[a], FLa[a, :, :n], FHa[a, :, :n], ws[15][:n], ws[16][:n], ws[17][:n],
+                          ws[18][:n])
         else:
-            reach_ok[a, :] = 1
+            reach_ok[a, :] = 2
 
 
 @jit
@@ -328,13 +342,13 @@ def _best(evalm, status, cost, gamma, jcost):
 
 
 @jit
-def _visit(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, reach_ok, TB, ws, N, mark, status, cost, Y, evalm,
+def _visit(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, mark, status, cost, Y, evalm,
            order, info):
     """Evaluate horizon N (if not yet) and record it; returns 1 if an entry is left for DAQP, 2 if the
     evaluation was fresh, 0 if it was already done."""
     h = N - 1
     fresh = evalm[h] == 0
-    a = _evaluate(hdr, F, I, SF, SI, X, RF, SL, has_slope, reach_ok, TB, ws, h, status, cost, Y, Nm)
+    a = _evaluate(hdr, F, I, SF, SI, X, RF, SL, has_slope, reach, TB, ws, h, status, cost, Y, Nm)
     if a >= 0:
         info[I_PEND_AXIS] = a
         info[I_PEND_H] = h
@@ -434,17 +448,17 @@ def control_step(hdr, F, I, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gamm
     lo, hi = _window(n_prev, ictl[C_DN], Nm)
     info[I_LO], info[I_HI] = lo, hi
     ws = workspace(hdr, Nm)
-    reach_ok = np.ones((na, Nm), np.int8)
+    reach = (np.ones((na, Nm), np.int8), np.zeros((na, Nm, nmax)), np.zeros((na, Nm, nmax)))
     TB = np.empty((na, max(1, hdr[:, kd.H_P].max())))
-    _prepare(hdr, F, I, SF, SI, X, RF, ictl[C_REACH] != 0, Nm, reach_ok, TB, ws)
-    c = _centre(n_prev, lo, hi, reach_ok)
+    _prepare(hdr, F, I, SF, SI, X, RF, ictl[C_REACH] != 0, Nm, reach, TB, ws)
+    c = _centre(n_prev, lo, hi, reach[0])
     hit = False
     for it in range(2 * (hi - lo) + 1):  # the window, from its centre outwards: c, c+1, c-1, c+2, ...
         d = (it + 1) // 2
         N = c + d if it % 2 == 1 else c - d
         if N < lo or N > hi:
             continue
-        v = _visit(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, reach_ok, TB, ws, N, 1, status, cost, Y, evalm,
+        v = _visit(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, 1, status, cost, Y, evalm,
                    order, info)
         if v == 1:
             info[I_CODE] = R_NEED_DAQP
@@ -457,7 +471,7 @@ def control_step(hdr, F, I, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gamm
         for N in (lo - 1, hi + 1):
             if N < 1 or N > Nm:
                 continue
-            v = _visit(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, reach_ok, TB, ws, N, 2, status, cost, Y,
+            v = _visit(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, 2, status, cost, Y,
                        evalm, order, info)
             if v == 1:
                 info[I_CODE] = R_NEED_DAQP
