@@ -21,6 +21,7 @@ from time import perf_counter
 import numpy as np
 from numpy.typing import NDArray
 
+from rvhmpc.mpc import kernel_views as kv
 from rvhmpc.mpc import step_kernel as sk
 from rvhmpc.mpc.backends import daqp_settle
 from rvhmpc.mpc.condensed import condense
@@ -71,21 +72,21 @@ class CompiledStep:
 
     def __init__(self, fb, ib, has_slope, shape, lay) -> None:
         self.fb, self.ib, self.has_slope, self._shape, self._lay = fb, ib, has_slope, shape, lay
-        info = ib[lay[sk.L_INFO] : lay[sk.L_INFO] + sk.INFO_LEN].tolist()
-        self.code, self.N = info[sk.I_CODE], info[sk.I_N]
-        self.window = (info[sk.I_LO], info[sk.I_HI])
-        self.fallback, self.deadline_hit = bool(info[sk.I_FALLBACK]), bool(info[sk.I_DEADLINE])
-        self.n_errors, self._n_eval = info[sk.I_NERR], info[sk.I_NEVAL]
+        info = ib[lay[kv.L_INFO] : lay[kv.L_INFO] + kv.INFO_LEN].tolist()
+        self.code, self.N = info[kv.I_CODE], info[kv.I_N]
+        self.window = (info[kv.I_LO], info[kv.I_HI])
+        self.fallback, self.deadline_hit = bool(info[kv.I_FALLBACK]), bool(info[kv.I_DEADLINE])
+        self.n_errors, self._n_eval = info[kv.I_NERR], info[kv.I_NEVAL]
         self._cache = {}
 
     @property
     def info(self) -> NDArray[np.int64]:
-        o = self._lay[sk.L_INFO]
-        return self.ib[o : o + sk.INFO_LEN]
+        o = self._lay[kv.L_INFO]
+        return self.ib[o : o + kv.INFO_LEN]
 
     @property
     def order(self) -> NDArray[np.int64]:
-        o = self._lay[sk.L_ORD]
+        o = self._lay[kv.L_ORD]
         return self.ib[o : o + self._n_eval]
 
     def _view(self, key: int, buf, shape):
@@ -97,46 +98,46 @@ class CompiledStep:
     @property
     def U(self):
         na, _, _, mmax, _ = self._shape
-        return self._view(sk.L_UO, self.fb, (na, mmax))
+        return self._view(kv.L_UO, self.fb, (na, mmax))
 
     @property
     def Z(self):
         na, Nm, nmax, _, _ = self._shape
-        return self._view(sk.L_ZC, self.fb, (na, Nm + 1, nmax))
+        return self._view(kv.L_ZC, self.fb, (na, Nm + 1, nmax))
 
     @property
     def V(self):
         na, Nm, _, mmax, _ = self._shape
-        return self._view(sk.L_VC, self.fb, (na, Nm, mmax))
+        return self._view(kv.L_VC, self.fb, (na, Nm, mmax))
 
     @property
     def X(self):
-        return self._view(sk.L_X, self.fb, (self._shape[0], self._shape[2]))
+        return self._view(kv.L_X, self.fb, (self._shape[0], self._shape[2]))
 
     @property
     def RF(self):
-        return self._view(sk.L_RF, self.fb, (self._shape[0], -1))
+        return self._view(kv.L_RF, self.fb, (self._shape[0], -1))
 
     @property
     def SL(self):
-        return self._view(sk.L_SL, self.fb, (self._shape[0], -1))
+        return self._view(kv.L_SL, self.fb, (self._shape[0], -1))
 
     @property
     def cost(self):
-        return self._view(sk.L_COST, self.fb, self._shape[:2])
+        return self._view(kv.L_COST, self.fb, self._shape[:2])
 
     @property
     def Y(self):
         na, Nm, _, _, Dmax = self._shape
-        return self._view(sk.L_Y, self.fb, (na, Nm, Dmax))
+        return self._view(kv.L_Y, self.fb, (na, Nm, Dmax))
 
     @property
     def jcost(self):
-        return self._view(sk.L_JC, self.fb, (self._shape[1],))
+        return self._view(kv.L_JC, self.fb, (self._shape[1],))
 
     @property
     def status(self):
-        return self._view(sk.L_ST, self.ib, self._shape[:2])
+        return self._view(kv.L_ST, self.ib, self._shape[:2])
 
 
 class _AxisFallback:
@@ -183,7 +184,7 @@ class CompiledSearch:
         self._fallback = [_AxisFallback(qp, self.stats) for qp in qps.values()]
         pk = self.packed
         self._shape = (len(self.names), self.N_max, pk.n_max, pk.m_max, pk.D_max)
-        self._lay = sk.step_layout(*self._shape)
+        self._lay = kv.step_layout(*self._shape)
         self.build_time = perf_counter() - t0
         t1 = perf_counter()
         self.warm_up()
@@ -208,7 +209,7 @@ class CompiledSearch:
     def _count_mask(self) -> NDArray[np.bool_]:
         mask = np.zeros(self.packed.SI.size, dtype=bool)
         for a in range(len(self.names)):
-            o = int(self.packed.hdr[a, sk.kd.O_CNT])
+            o = int(self.packed.hdr[a, kv.kd.O_CNT])
             mask[o : o + len(COUNT_NAMES) + 1] = True  # counters and the iteration count that follows
         return mask
 
@@ -217,10 +218,10 @@ class CompiledSearch:
         """One step at states ``xs`` and references ``rs`` (per axis, in axis order; shapes checked by the
         caller). ``deadline_ns``: absolute CLOCK_MONOTONIC time [ns], 0 = none."""
         pk, lay, Nm = self.packed, self._lay, self.N_max
-        fb = np.zeros(lay[sk.L_FLEN])
-        ib = np.zeros(lay[sk.L_ILEN], dtype=np.int64)
-        ctl = lay[sk.L_CTL]
-        ib[ctl : ctl + sk.CTL_LEN] = (n_prev or 0, -1 if dN is None else dN, deadline_ns, self._reach, 1)
+        fb = np.zeros(lay[kv.L_FLEN])
+        ib = np.zeros(lay[kv.L_ILEN], dtype=np.int64)
+        ctl = lay[kv.L_CTL]
+        ib[ctl : ctl + kv.CTL_LEN] = (n_prev or 0, -1 if dN is None else dN, deadline_ns, self._reach, 1)
         c = np.ascontiguousarray
         xs = tuple(c(x) for x in xs)
         rs = tuple(c(r) for r in rs)
@@ -231,7 +232,7 @@ class CompiledSearch:
         rec = CompiledStep(fb, ib, has_slope, self._shape, lay)
         while rec.code == sk.R_NEED_DAQP:  # rare: DAQP settles what the kernel could not
             t1 = perf_counter()
-            self._settle_by_daqp(int(rec.info[sk.I_PEND_AXIS]), int(rec.info[sk.I_PEND_H]), rec.X, rec.RF,
+            self._settle_by_daqp(int(rec.info[kv.I_PEND_AXIS]), int(rec.info[kv.I_PEND_H]), rec.X, rec.RF,
                                  rec.SL, has_slope, rec.status, rec.cost, rec.Y)
             self.stats.add_time("daqp", perf_counter() - t1)
             sk.control_step(pk.hdr, pk.F, pk.I, pk.SF, pk.SI, Nm, lay, fb, ib, xs, rs, ss, has_slope,
@@ -271,7 +272,7 @@ class CompiledSearch:
             pk, Nm, n = self.packed, self.N_max, self._n[a]
             st = np.zeros(1, dtype=np.int8)
             J = np.full(1, math.inf)
-            Y = np.zeros((1, int(pk.hdr[a, sk.kd.H_D])))
+            Y = np.zeros((1, int(pk.hdr[a, kv.kd.H_D])))
             Z = np.zeros((1, Nm + 1, n))
             U = np.zeros((1, Nm, self._m[a]))
             sk.solve_axis_packed(pk.hdr, pk.F, pk.I, pk.SF, pk.SI, a, Nm, np.array([h], dtype=np.int64),

@@ -11,7 +11,7 @@ import numpy as np
 from rvhmpc.mpc import kernel_data as kd
 from rvhmpc.mpc.numba_jit import fview, iview, jit, jit_inline
 
-__all__ = ["axis_views", "workspace"]
+__all__ = ["axis_views", "step_layout", "step_views", "workspace"]
 
 
 @jit_inline
@@ -91,3 +91,41 @@ def workspace(hdr, Nm):
             fview(buf, o[12], ((Nm + 1) * n,)), fview(buf, o[13], (p,)), fview(buf, o[14], (n,)),
             fview(buf, o[15], (n,)), fview(buf, o[16], (n,)), fview(buf, o[17], (n,)), fview(buf, o[18], (Nm, n)),
             fview(buf, o[19], (Nm, n)), buf)
+
+
+#: ``info`` entries.
+I_CODE, I_N, I_LO, I_HI, I_FALLBACK, I_DEADLINE, I_NEVAL, I_PEND_AXIS, I_PEND_H, I_NERR = range(10)
+INFO_LEN = 10
+#: ``ictl`` entries: previous horizon (0 = none), dN (-1 = all horizons), deadline [ns] (0 = none),
+#: reachability bound (1 = on), fresh step (1: copy the inputs and initialise; the kernel clears it).
+C_NPREV, C_DN, C_DEADLINE, C_REACH, C_INIT = range(5)
+CTL_LEN = 5
+
+
+#: Entries of the static step layout ``lay`` (offsets into the per-step buffers fb / ib).
+(L_X, L_RF, L_SL, L_COST, L_Y, L_JC, L_ZC, L_VC, L_UO, L_FLEN,
+ L_ST, L_EV, L_ORD, L_INFO, L_CTL, L_ILEN) = range(16)
+LAY_LEN = 16
+
+
+def step_layout(na: int, Nm: int, nmax: int, mmax: int, Dmax: int) -> np.ndarray:
+    """Offsets of the per-step arrays in the float buffer ``fb`` and the int buffer ``ib`` (static)."""
+    nr = (Nm + 1) * nmax
+    fsz = (na * nmax, na * nr, na * nr, na * Nm, na * Nm * Dmax, Nm, na * (Nm + 1) * nmax, na * Nm * mmax,
+           na * mmax)
+    isz = (na * Nm, Nm, Nm, INFO_LEN, CTL_LEN)
+    lay = np.zeros(LAY_LEN, dtype=np.int64)
+    lay[: L_FLEN + 1] = np.concatenate([[0], np.cumsum(fsz)])
+    lay[L_ST : L_ILEN + 1] = np.concatenate([[0], np.cumsum(isz)])
+    return lay
+
+
+@jit_inline
+def step_views(lay, fb, ib, na, Nm, nmax, mmax, Dmax):
+    """The per-step arrays (views of ``fb``, ``ib`` without reference counts)."""
+    nr = (Nm + 1) * nmax
+    return (fview(fb, lay[L_X], (na, nmax)), fview(fb, lay[L_RF], (na, nr)), fview(fb, lay[L_SL], (na, nr)),
+            fview(fb, lay[L_COST], (na, Nm)), fview(fb, lay[L_Y], (na, Nm, Dmax)), fview(fb, lay[L_JC], (Nm,)),
+            fview(fb, lay[L_ZC], (na, Nm + 1, nmax)), fview(fb, lay[L_VC], (na, Nm, mmax)),
+            fview(fb, lay[L_UO], (na, mmax)), iview(ib, lay[L_ST], (na, Nm)), iview(ib, lay[L_EV], (Nm,)),
+            iview(ib, lay[L_ORD], (Nm,)), iview(ib, lay[L_INFO], (INFO_LEN,)), iview(ib, lay[L_CTL], (CTL_LEN,)))

@@ -221,7 +221,7 @@ def plan_cost(n, m, N, y, A, B, rf, Q, R, Z, U, i_out):
     return J
 
 
-@jit
+@jit  # shape: long because it is a numba kernel whose dual loop keeps its state in ~40 arrays
 def solve_horizon(h, x, rf, rfN, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q, R, ebox, vmax, A, B, EH,
                   toff, Jt, Rm, W, wq, nupd, cok, cw, cabs, counts, iters, y0, y, V, dV, zdir, dv, r, mu, e,
                   u, g, inw, warm):

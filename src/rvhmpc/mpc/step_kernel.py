@@ -34,8 +34,28 @@ import numpy as np
 
 from rvhmpc.mpc import kernel_data as kd
 from rvhmpc.mpc.gi_factor import cold, seed
-from rvhmpc.mpc.kernel_views import axis_views, workspace
-from rvhmpc.mpc.numba_jit import fview, iview, jit, jit_exact, jit_inline, monotonic_ns
+from rvhmpc.mpc.kernel_views import (
+    C_DEADLINE,
+    C_DN,
+    C_INIT,
+    C_NPREV,
+    C_REACH,
+    I_CODE,
+    I_DEADLINE,
+    I_FALLBACK,
+    I_HI,
+    I_LO,
+    I_N,
+    I_NERR,
+    I_NEVAL,
+    I_PEND_AXIS,
+    I_PEND_H,
+    axis_views,
+    step_layout,
+    step_views,
+    workspace,
+)
+from rvhmpc.mpc.numba_jit import jit, jit_exact, jit_inline, monotonic_ns
 from rvhmpc.mpc.qp_kernel import plan_cost, solve_horizon
 from rvhmpc.mpc.reach import reach_backward, reach_bound, reach_forward
 from rvhmpc.mpc.status import HorizonStatus
@@ -53,14 +73,6 @@ __all__ = [
 
 #: Outcome codes written to ``info[I_CODE]``.
 R_FOUND, R_NONE, R_INVALID, R_NEED_DAQP = 0, 1, 2, 3
-#: ``info`` entries.
-I_CODE, I_N, I_LO, I_HI, I_FALLBACK, I_DEADLINE, I_NEVAL, I_PEND_AXIS, I_PEND_H, I_NERR = range(10)
-INFO_LEN = 10
-#: ``ictl`` entries: previous horizon (0 = none), dN (-1 = all horizons), deadline [ns] (0 = none),
-#: reachability bound (1 = on), fresh step (1: copy the inputs and initialise; the kernel clears it).
-C_NPREV, C_DN, C_DEADLINE, C_REACH, C_INIT = range(5)
-CTL_LEN = 5
-
 _PENDING = int(HorizonStatus.PENDING)
 _OPT_DAQP = int(HorizonStatus.OPTIMAL_DAQP)
 _INFEASIBLE = int(HorizonStatus.INFEASIBLE)
@@ -381,52 +393,21 @@ def _centre(n_prev, lo, hi, reach_ok):
     return lo
 
 
-#: Entries of the static step layout ``lay`` (offsets into the per-step buffers fb / ib).
-(L_X, L_RF, L_SL, L_COST, L_Y, L_JC, L_ZC, L_VC, L_UO, L_FLEN,
- L_ST, L_EV, L_ORD, L_INFO, L_CTL, L_ILEN) = range(16)
-LAY_LEN = 16
-
-
-def step_layout(na: int, Nm: int, nmax: int, mmax: int, Dmax: int) -> np.ndarray:
-    """Offsets of the per-step arrays in the float buffer ``fb`` and the int buffer ``ib`` (static)."""
-    nr = (Nm + 1) * nmax
-    fsz = (na * nmax, na * nr, na * nr, na * Nm, na * Nm * Dmax, Nm, na * (Nm + 1) * nmax, na * Nm * mmax,
-           na * mmax)
-    isz = (na * Nm, Nm, Nm, INFO_LEN, CTL_LEN)
-    lay = np.zeros(LAY_LEN, dtype=np.int64)
-    lay[: L_FLEN + 1] = np.concatenate([[0], np.cumsum(fsz)])
-    lay[L_ST : L_ILEN + 1] = np.concatenate([[0], np.cumsum(isz)])
-    return lay
-
-
-@jit_inline
-def step_views(lay, fb, ib, na, Nm, nmax, mmax, Dmax):
-    """The per-step arrays (views of ``fb``, ``ib`` without reference counts)."""
-    nr = (Nm + 1) * nmax
-    return (fview(fb, lay[L_X], (na, nmax)), fview(fb, lay[L_RF], (na, nr)), fview(fb, lay[L_SL], (na, nr)),
-            fview(fb, lay[L_COST], (na, Nm)), fview(fb, lay[L_Y], (na, Nm, Dmax)), fview(fb, lay[L_JC], (Nm,)),
-            fview(fb, lay[L_ZC], (na, Nm + 1, nmax)), fview(fb, lay[L_VC], (na, Nm, mmax)),
-            fview(fb, lay[L_UO], (na, mmax)), iview(ib, lay[L_ST], (na, Nm)), iview(ib, lay[L_EV], (Nm,)),
-            iview(ib, lay[L_ORD], (Nm,)), iview(ib, lay[L_INFO], (INFO_LEN,)), iview(ib, lay[L_CTL], (CTL_LEN,)))
-
-
 @jit_exact
 def control_step(hdr, F, I, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gamma):
     """One controller step over every axis (see the module docstring); results in ``fb`` / ``ib``.
 
     Parameters
     ----------
-    hdr, F, I, SF, SI : the packed axes (:class:`rvhmpc.mpc.kernel_data.PackedAxes`).
-    Nm : int
+    hdr, F, I, SF, SI, Nm : the packed axes (:class:`rvhmpc.mpc.kernel_data.PackedAxes`) and N_max.
     lay : (LAY_LEN,) int64  :func:`step_layout` of the per-step buffers.
     fb : float64 buffer with (views by ``step_views``) X (n_axes, n_max) states x_i(k); RF, SL
         (n_axes, (N_max+1) n_max) flattened references and slopes; cost (n_axes, N_max) J_i; Y
         (n_axes, N_max, D_max) plans; jcost (N_max,) joint costs; Zc, Vc, Uo the chosen plan
         ((n_axes, N_max+1, n_max), (n_axes, N_max, m_max)) and applied input (n_axes, m_max).
-    ib : int64 buffer with status (n_axes, N_max) HorizonStatus codes; evalm (N_max,) 1 window, 2 widening,
-        0 not evaluated; order (N_max,) evaluated N in evaluation order; info (INFO_LEN,) outcome; ictl
-        (CTL_LEN,) [N*_{k-1} (0 = none), dN (-1 = all), deadline [ns] (0 = none), reach bound on, fresh].
-        Both buffers are zero on a fresh step except ictl.
+    ib : int64 buffer with status (n_axes, N_max) HorizonStatus codes; evalm (N_max,) 1 window, 2 widening;
+        order (N_max,) evaluated N in order; info (INFO_LEN,) outcome; ictl (CTL_LEN,) [N*_{k-1} (0 = none),
+        dN (-1 = all), deadline [ns] (0 = none), reach bound on, fresh]; zero on a fresh step except ictl.
     xs, rs, ss : tuples (one entry per axis) of the states (n_i,), references (>= N_max+1, n_i) and slopes
         (C-contiguous float64); copied into X, RF, SL on a fresh step (``ss`` read only if ``has_slope``).
     has_slope : bool
@@ -490,8 +471,7 @@ def control_step(hdr, F, I, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gamm
         info[I_CODE] = R_NONE
         info[I_N] = 0
         return
-    info[I_CODE] = R_FOUND
-    info[I_N] = best + 1
+    info[I_CODE], info[I_N] = R_FOUND, best + 1
     _applied_input(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, Y, best, Zc, Vc, Uo, ws)
 
 
