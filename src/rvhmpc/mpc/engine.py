@@ -203,6 +203,8 @@ class CompiledSearch:
             for a in range(len(self.names)):
                 for N in rec.order[:2].tolist():
                     self.solution(rec, a, int(N))
+                rec.status[a, Nm - 1] = HorizonStatus.SKIPPED  # the on-request solve of a skipped entry
+                self.entry(rec, a, Nm)
         pk.reset_warm_start()
         pk.SI[:] = np.where(self._count_mask(), 0, pk.SI)
 
