@@ -291,6 +291,13 @@ def test_no_compilation_inside_the_control_loop(tubes, axis_qps):
         dict(res.axis_cost["x"]), [res.solutions(a) for a in res.u]
     for _, _, _, (res,) in _closed_loop(tubes, [ctl], 3, np.random.default_rng(2)):
         dict(res.solver_status["z"])
+    x = {"x": np.array([-1.0, 0.0, 0.0]), "y": np.array([0.5, 0.0, 0.0]), "z": np.array([1.2, 0.0])}
+    r, s = _reference(3, 30, True)
+    for arr in (*x.values(), *r.values(), *s.values()):
+        arr.setflags(write=False)  # read-only inputs (e.g. from a message buffer)
+    odd = {a: np.asfortranarray(v) for a, v in r.items()}  # and other memory layouts
+    assert ctl.step(x, r, slope=s).status is StepStatus.OPTIMAL
+    assert ctl.step(x, odd).status is StepStatus.OPTIMAL
     assert [len(d.signatures) for d in dispatchers] == before
 
 

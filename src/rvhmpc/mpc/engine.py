@@ -36,6 +36,14 @@ __all__ = ["CompiledSearch", "CompiledStep"]
 logger = logging.getLogger(__name__)
 
 
+def _kernel_array(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``a`` as the kernels' one array type (C-contiguous, writable float64), copied only if needed: a
+    read-only or strided input would otherwise select a new compiled signature (a compilation in the loop)."""
+    if a.flags.c_contiguous and a.flags.writeable and a.dtype == np.float64:
+        return a
+    return np.array(a, dtype=np.float64, order="C")
+
+
 class CompiledStep:
     """Raw outcome of one compiled step: two buffers owned by this step alone, read through views.
 
@@ -224,7 +232,7 @@ class CompiledSearch:
         ib = np.zeros(lay[kv.L_ILEN], dtype=np.int64)
         ctl = lay[kv.L_CTL]
         ib[ctl : ctl + kv.CTL_LEN] = (n_prev or 0, -1 if dN is None else dN, deadline_ns, self._reach, 1)
-        c = np.ascontiguousarray
+        c = _kernel_array
         xs = tuple(c(x) for x in xs)
         rs = tuple(c(r) for r in rs)
         has_slope = slopes is not None

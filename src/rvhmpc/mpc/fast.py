@@ -180,14 +180,14 @@ class FastSolver:
         if hs.size == 0:
             return []
         n, Nm = self.cond.n, self.cond.N_max
-        x = np.asarray(x, dtype=float)
+        x = np.array(x, dtype=float)  # a private writable copy: one compiled signature for every input
         r = np.asarray(r, dtype=float)
         if x.shape != (n,):
             raise ValueError(f"x: expected shape ({n},), got {x.shape}")
         if r.ndim != 2 or r.shape[1] != n or r.shape[0] < Nm + 1:
             raise ValueError(f"r: expected shape ({Nm + 1}, {n}) (row j is r(k + j)), got {r.shape}")
-        rf = np.ascontiguousarray(r[: Nm + 1]).reshape(-1)
-        sf = None if slope is None else np.ascontiguousarray(check_slope(slope, Nm, n, self.qp.name)).reshape(-1)
+        rf = np.array(r[: Nm + 1], order="C").reshape(-1)
+        sf = None if slope is None else np.array(check_slope(slope, Nm, n, self.qp.name), order="C").reshape(-1)
         if not math.isfinite(float(x.sum()) + float(rf.sum()) + (0.0 if sf is None else float(sf.sum()))):
             raise ValueError("x, r, slope: inputs must be finite")
         self._prep += perf_counter() - t0
