@@ -279,11 +279,31 @@ def _add_bench(sub) -> None:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from rvhmpc.experiments.bench import run_bench_cli
+    import time
 
+    from rvhmpc.experiments.bench import (
+        BenchSettings,
+        format_bench,
+        record_replay,
+        run_bench,
+        write_json,
+    )
+    from rvhmpc.tube import cached_tubes
+
+    t0 = time.perf_counter()
     if args.json:
-        _out_file(args.json, "--json")
-    return run_bench_cli(args)
+        _out_file(args.json, "--json")  # before any work
+    cfg = _config(args)
+    tubes = cached_tubes(cfg)
+    replay = record_replay(cfg, tubes, n_landings=1 if args.quick else 3)
+    settings = BenchSettings(dN_values=(1, "all") if args.quick else BenchSettings().dN_values,
+                             repeats=3, max_slow_steps=10 if args.quick else 40)
+    res = run_bench(cfg, tubes, replay, settings, cfg_path=args.config)
+    sys.stdout.write(format_bench(res))
+    if args.json:
+        write_json(res, args.json, time.perf_counter() - t0)
+        sys.stdout.write(f"rows written to {args.json}\n")
+    return 0
 
 
 # ------------------------------------------------------------------------------------------ config
