@@ -1,7 +1,8 @@
 """Tests of the fast exact per-horizon solver (rvhmpc.mpc.fast) and its offline data (rvhmpc.mpc.condensed).
 
-The truth is an independent formulation: the SPARSE problem of eq. (6)-(7) (z and v both variables, dynamics
-as equality rows) written in cvxpy and solved by Clarabel with tight tolerances. Instances are the paper's
+The truth is an independent formulation (tests/mpc_truth.py): the SPARSE problem of eq. (6)-(7) (z and v both
+variables, dynamics as equality rows) written in cvxpy and solved by Clarabel with tight tolerances. Instances
+here are the paper's
 UAV axes (Table I weights, dt = 0.05 s, N_max = 30) with a box tube and tightened bounds.
 
 Solution comparison: when v_0, z_0 or the cost differ by more than TOL_AGREE, the truth is recomputed with
@@ -9,7 +10,7 @@ Clarabel tolerances of 1e-13 (ill-conditioned instances with multipliers ~1e4, w
 by the interior-point solution moves v_0 by ~1e-6) and the comparison is repeated; such cases are counted.
 
 Both backends of the fast layer are tested: "numba" (the compiled Goldfarb-Idnani kernel of
-rvhmpc.mpc.kernels) and "daqp" (numpy verification + DAQP); they are also compared with each other.
+rvhmpc.mpc.qp_kernel) and "daqp" (numpy verification + DAQP); they are also compared with each other.
 
 Verdict comparison: an instance counts as near-degenerate -- and is left out of the feasibility-verdict
 comparison only -- when Clarabel's status is inaccurate, or when the two verdicts differ and Clarabel's own
@@ -20,12 +21,12 @@ distance of the feasibility boundary). Every near-degenerate case is counted and
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
-import cvxpy as cp
 import numpy as np
 import pytest
 import scipy.linalg as sla
+from mpc_truth import TOL_AGREE, SparseClarabel, Tally, compare
 
 from rvhmpc.mpc.condensed import condense
 from rvhmpc.mpc.fast import FastSolver, FastSolverSettings
@@ -36,19 +37,6 @@ logger = logging.getLogger(__name__)
 DT = 0.05
 N_MAX = 30
 G0 = 9.81
-#: agreement required in v_0, z_0 and cost (cost relative to max(1, |J|)).
-TOL_AGREE = 1e-6
-#: bound shift used to classify a verdict mismatch as near-degenerate.
-DEGENERATE_SHIFT = 1e-7
-#: a constraint counts as active at distance below this.
-ACTIVE_TOL = 1e-6
-CLARABEL = dict(
-    tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10, tol_infeas_abs=1e-10, tol_infeas_rel=1e-10,
-    max_iter=300,
-)
-#: Refined truth for ill-conditioned instances (large multipliers: a 1e-12 constraint violation by the
-#: interior-point solution can move v_0 by ~1e-6); used only when the first comparison is off.
-CLARABEL_REFINED = dict(CLARABEL, tol_gap_abs=1e-13, tol_gap_rel=1e-13, tol_feas=1e-13)
 BACKENDS = ("numba", "daqp")
 
 
@@ -110,155 +98,6 @@ def random_instance(
         v_t = rng.uniform(-0.8, 0.8)
         r = np.c_[rng.uniform(-0.2, 0.2) + v_t * t, np.full_like(t, v_t - 0.35)]
     return x, r
-
-
-# ---------------------------------------------------------------------------------------------- truth
-@dataclass(frozen=True)
-class Truth:
-    status: str
-    cost: float
-    z: np.ndarray | None
-    v: np.ndarray | None
-
-
-class SparseClarabel:
-    """Independent truth: the sparse problem in cvxpy (one DPP problem per horizon), Clarabel."""
-
-    def __init__(self, qp: AxisQP) -> None:
-        self.qp = qp
-        self._probs: dict[tuple[int, float], tuple] = {}
-
-    def _problem(self, N: int, shift: float):
-        key = (N, shift)
-        if key not in self._probs:
-            qp = self.qp
-            n, m = qp.n, qp.m
-            z, v = cp.Variable((N + 1, n)), cp.Variable((N, m))
-            xp, rp = cp.Parameter(n), cp.Parameter((N + 1, n))
-            cons = [
-                qp.E_H @ (xp - z[0]) <= qp.E_h + shift,
-                z[1:] == z[:-1] @ qp.A.T + v @ qp.B.T,
-                z[N] == rp[N],
-            ]
-            for i in range(n):
-                if np.isfinite(qp.z_hi[i]):
-                    cons.append(z[:N, i] <= qp.z_hi[i] + shift)
-                if np.isfinite(qp.z_lo[i]):
-                    cons.append(z[:N, i] >= qp.z_lo[i] - shift)
-            for i in range(m):
-                if np.isfinite(qp.v_hi[i]):
-                    cons.append(v[:, i] <= qp.v_hi[i] + shift)
-                if np.isfinite(qp.v_lo[i]):
-                    cons.append(v[:, i] >= qp.v_lo[i] - shift)
-            Lq, Lr = np.linalg.cholesky(qp.Q), np.linalg.cholesky(qp.R)
-            obj = cp.sum_squares((z - rp) @ Lq) + cp.sum_squares(v @ Lr)
-            self._probs[key] = (cp.Problem(cp.Minimize(obj), cons), z, v, xp, rp)
-        return self._probs[key]
-
-    def solve(self, x: np.ndarray, r: np.ndarray, N: int, shift: float = 0.0, refined: bool = False) -> Truth:
-        prob, z, v, xp, rp = self._problem(N, shift)
-        xp.value, rp.value = x, r[: N + 1]
-        try:
-            prob.solve(solver=cp.CLARABEL, **(CLARABEL_REFINED if refined else CLARABEL))
-        except cp.SolverError:
-            return Truth("solver_error", np.inf, None, None)
-        if prob.status == "optimal":
-            return Truth("optimal", float(prob.value), z.value.copy(), v.value.copy())
-        return Truth(prob.status, np.inf, None, None)
-
-
-@dataclass
-class Tally:
-    compared: int = 0
-    feasible: int = 0
-    infeasible: int = 0
-    degenerate: int = 0
-    refined: int = 0
-    mismatches: int = 0
-    max_dv0: float = 0.0
-    max_dz0: float = 0.0
-    max_dcost: float = 0.0
-    active_start: int = 0
-    active_middle: int = 0
-    active_terminal: int = 0
-    active_tube: int = 0
-
-    def summary(self) -> str:
-        return (
-            f"compared={self.compared} feasible={self.feasible} infeasible={self.infeasible} "
-            f"degenerate={self.degenerate} refined-truth={self.refined} mismatches={self.mismatches} "
-            f"max|dv0|={self.max_dv0:.2e} max|dz0|={self.max_dz0:.2e} max dJ/max(1,|J|)={self.max_dcost:.2e} "
-            f"active(start/middle/terminal/tube)="
-            f"{self.active_start}/{self.active_middle}/{self.active_terminal}/{self.active_tube}"
-        )
-
-
-def _active_stages(qp: AxisQP, x: np.ndarray, z: np.ndarray, v: np.ndarray) -> tuple[set[int], bool]:
-    """Stages j < N with an active state or input bound, and whether a tube row is active."""
-    N = v.shape[0]
-    near = (np.abs(z[:N] - qp.z_hi) < ACTIVE_TOL) | (np.abs(z[:N] - qp.z_lo) < ACTIVE_TOL)
-    near_v = (np.abs(v - qp.v_hi) < ACTIVE_TOL) | (np.abs(v - qp.v_lo) < ACTIVE_TOL)
-    stages = set(np.flatnonzero(near.any(1) | near_v.any(1)).tolist())
-    tube = bool(np.any(np.abs(qp.E_H @ (x - z[0]) - qp.E_h) < ACTIVE_TOL))
-    return stages, tube
-
-
-def compare(qp, sol, truth_solver: SparseClarabel, x, r, tally: Tally) -> None:
-    """Compare one FastSolver HorizonSolution with the truth; asserts on disagreement."""
-    N = sol.N
-    tr = truth_solver.solve(x, r, N)
-    tally.compared += 1
-    assert np.isfinite(sol.cost) or not sol.feasible
-    if tr.status not in ("optimal", "infeasible"):
-        tally.degenerate += 1
-        return
-    if sol.feasible != (tr.status == "optimal"):
-        # near-degenerate iff Clarabel's verdict flips when the bounds move by DEGENERATE_SHIFT
-        probe = truth_solver.solve(x, r, N, shift=DEGENERATE_SHIFT if not sol.feasible else -DEGENERATE_SHIFT)
-        flips = (probe.status == "optimal") == sol.feasible
-        if flips:
-            tally.degenerate += 1
-            return
-        tally.mismatches += 1
-        pytest.fail(f"axis {qp.name} N={N}: fast {sol.status}, Clarabel {tr.status}; x={x.tolist()}")
-    if not sol.feasible:
-        tally.infeasible += 1
-        assert sol.z is None and sol.v is None and sol.cost == np.inf and sol.status == "infeasible"
-        return
-    tally.feasible += 1
-    assert sol.z.shape == (N + 1, qp.n) and sol.v.shape == (N, qp.m)
-    assert np.all(np.isfinite(sol.z)) and np.all(np.isfinite(sol.v))
-
-    def deviations(tr: Truth) -> tuple[float, float, float]:
-        return (
-            float(np.max(np.abs(sol.v[0] - tr.v[0]))),
-            float(np.max(np.abs(sol.z[0] - tr.z[0]))),
-            abs(sol.cost - tr.cost) / max(1.0, abs(tr.cost)),
-        )
-
-    dv0, dz0, dJ = deviations(tr)
-    if max(dv0, dz0, dJ) > TOL_AGREE:
-        tr2 = truth_solver.solve(x, r, N, refined=True)
-        if tr2.status == "optimal":
-            tally.refined += 1
-            dv0, dz0, dJ = deviations(tr2)
-    tally.max_dv0, tally.max_dz0, tally.max_dcost = max(tally.max_dv0, dv0), max(tally.max_dz0, dz0), max(
-        tally.max_dcost, dJ
-    )
-    assert dv0 <= TOL_AGREE and dz0 <= TOL_AGREE and dJ <= TOL_AGREE, (
-        f"axis {qp.name} N={N} ({sol.status}): dv0={dv0:.2e} dz0={dz0:.2e} dJ={dJ:.2e}"
-    )
-    # the fast plan itself is feasible and consistent (dynamics, terminal equality, tube)
-    assert np.allclose(sol.z[1:], sol.z[:-1] @ qp.A.T + sol.v @ qp.B.T, atol=1e-9)
-    assert np.allclose(sol.z[N], r[N], atol=1e-9)
-    assert np.all(qp.E_H @ (x - sol.z[0]) <= qp.E_h + 1e-8)
-    assert np.all(sol.z[:N] <= qp.z_hi + 1e-8) and np.all(sol.z[:N] >= qp.z_lo - 1e-8)
-    assert np.all(sol.v <= qp.v_hi + 1e-8) and np.all(sol.v >= qp.v_lo - 1e-8)
-    stages, tube = _active_stages(qp, x, sol.z, sol.v)
-    tally.active_start += 0 in stages
-    tally.active_middle += any(0 < j < N - 1 for j in stages)
-    tally.active_terminal += (N - 1) in stages and N > 1
-    tally.active_tube += tube
 
 
 def run_random(axis: str, n_instances: int, per_instance: int, seed: int, backend: str = "numba") -> Tally:
@@ -349,7 +188,7 @@ def test_random_instances_agree_with_sparse_clarabel_thousands(axis, backend):
     """Thousands of (x, r, N) per axis over all N in 1..30."""
     tally = run_random(axis, n_instances=500, per_instance=5, seed={"x": 21, "y": 22, "z": 23}[axis],
                        backend=backend)
-    print(f"[axis {axis}, {backend}] {tally.summary()}")  # noqa: T201  (pytest -s report of the statistics)
+    print(f"[axis {axis}, {backend}] {tally.summary()}")  # pytest -s report of the statistics
     assert tally.compared == 2500 and tally.mismatches == 0
     assert tally.degenerate <= 0.02 * tally.compared, tally.summary()
     assert tally.active_start and tally.active_middle and tally.active_terminal and tally.active_tube
@@ -389,7 +228,7 @@ def test_warm_started_sequence_equals_cold_and_truth(axis, backend):
     assert len(seq) >= 10
     truth = SparseClarabel(qp)
     tally = Tally()
-    replay = solver(qp, backend)
+    replay = solver(qp, backend, reach_bound=False)  # so that stored certificates are exercised
     for k, (x, r) in enumerate(seq):
         hs = list(range(1, N_MAX + 1))
         a = replay.solve(x, r, hs)
@@ -440,8 +279,9 @@ def test_certificate_proves_infeasibility_again(qp_x):
         sols = fast.solve(x, r, [2, 3])
         assert [s.status for s in sols] == ["infeasible", "infeasible"]
     assert fast.counts["daqp-infeasible"] == 4 and fast.counts["certificate"] == 4
-    up, dn, Gt, *_ = fast._cert_model(2)
-    w = fast._cert_w[2]
+    certs = fast.backend_impl.certs
+    Gt = certs._model(2).Gt
+    w = certs.weights[2]
     p = qp_x.E_H.shape[0]
     assert np.all(w[1 : 1 + p] <= 0.0)  # -lambda on the tube rows
     assert np.all(w[1 + p + qp_x.n :] <= 1e-9)  # |rho| on z_0: the Farkas identity holds to rounding
@@ -472,7 +312,7 @@ def test_daqp_failure_falls_back_cold_then_reports_solver_error(qp_z, monkeypatc
                 return y * np.nan, fval, -2, info  # cycling
             return y, fval, flag, info
 
-    dq = fast._daqp[19]
+    dq = fast.backend_impl.daqp[19]
     monkeypatch.setattr(dq, "model", Failing(dq.model, 1))
     fast.reset_warm_start()
     sol = fast.solve(x, r, [20])[0]
@@ -519,10 +359,11 @@ def test_results_are_independent_of_later_calls(qp_z, backend):
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_agrees_with_reference_solver_if_available(qp_x, backend):
-    """Cross-check against the project's ReferenceSolver (skipped if that module is absent)."""
-    reference = pytest.importorskip("rvhmpc.mpc.reference")
-    ref = reference.ReferenceSolver(qp_x)
+def test_agrees_with_reference_solver(qp_x, backend):
+    """Cross-check against the project's ReferenceSolver (Clarabel on the sparse problem)."""
+    from rvhmpc.mpc.reference import ReferenceSolver
+
+    ref = ReferenceSolver(qp_x)
     fast = solver(qp_x, backend)
     rng = np.random.default_rng(3)
     checked = 0
@@ -554,7 +395,9 @@ def test_numba_backend_equals_daqp_backend(axis):
     active sets, dual iterations, new and stored certificates are all exercised): identical verdicts and
     plans/costs within 1e-8."""
     qp = make_axis(axis)
-    a, b = solver(qp, "numba"), solver(qp, "daqp")
+    # the reachability bound off, so that the kernel's own infeasibility proofs are exercised; a third
+    # solver with the bound on must give the same verdicts
+    a, b, c3 = solver(qp, "numba", reach_bound=False), solver(qp, "daqp"), solver(qp, "numba")
     rng = np.random.default_rng({"x": 31, "y": 32, "z": 33}[axis])
     hs = list(range(1, N_MAX + 1))
     n_feas = n_inf = 0
@@ -563,8 +406,8 @@ def test_numba_backend_equals_daqp_backend(axis):
         x, r = random_instance(qp, rng)
         if k % 2:  # a nearby second instance: the warm-start paths (verified / stored certificate)
             x = x + rng.normal(size=qp.n) * 1e-3
-        for sa, sb in zip(a.solve(x, r, hs), b.solve(x, r, hs)):
-            assert sa.feasible == sb.feasible, (axis, sa.N, sa.status, sb.status, x.tolist())
+        for sa, sb, sc in zip(a.solve(x, r, hs), b.solve(x, r, hs), c3.solve(x, r, hs)):
+            assert sa.feasible == sb.feasible == sc.feasible, (axis, sa.N, sa.status, sb.status, x.tolist())
             if sa.feasible:
                 n_feas += 1
                 max_dv = max(max_dv, float(np.max(np.abs(sa.v - sb.v))))
@@ -580,22 +423,26 @@ def test_numba_backend_equals_daqp_backend(axis):
     c = a.counts
     assert c["verified"] and c["dual-active-set"] and c["dual-infeasible"] and c["certificate"], dict(c)
     assert c["daqp"] == 0 and c["solver-error"] == 0, dict(c)
+    assert c3.counts["reach-bound"] > 0
 
 
 def test_numba_kernel_failure_falls_back_to_daqp(qp_x):
-    """A horizon the kernel hands back (status 0: iteration limit, failed verification, inconclusive
+    """A horizon the kernel hands back (status PENDING: iteration limit, failed verification, inconclusive
     certificate) is solved by DAQP; the results equal those of the DAQP backend."""
-    fast, ref = solver(qp_x, "numba"), solver(qp_x, "daqp")
-    inner = fast._kern
+    import types
 
-    def failing(hs, *args):
-        status, cost, Y, Z, U = inner(hs, *args)
+    from rvhmpc.mpc import step_kernel
+
+    fast, ref = solver(qp_x, "numba"), solver(qp_x, "daqp")
+
+    def failing(*args):
+        step_kernel.solve_axis_packed(*args)
+        status, cost, Y = args[13], args[14], args[15]
         status[::2] = 0  # pretend every other horizon failed
         cost[::2] = np.inf
         Y[::2] = 0.0
-        return status, cost, Y, Z, U
 
-    fast._kern = failing
+    fast.backend_impl._sk = types.SimpleNamespace(solve_axis_packed=failing, axis_plan=step_kernel.axis_plan)
     rng = np.random.default_rng(7)
     hs = list(range(1, N_MAX + 1))
     for _ in range(5):
@@ -612,7 +459,7 @@ def test_numba_kernel_failure_falls_back_to_daqp(qp_x):
 def test_numba_unavailable_falls_back_to_daqp_backend(qp_z, monkeypatch, caplog):
     import sys
 
-    monkeypatch.setitem(sys.modules, "rvhmpc.mpc.kernels", None)  # import raises ImportError
+    monkeypatch.setitem(sys.modules, "rvhmpc.mpc.step_kernel", None)  # import raises ImportError
     with caplog.at_level(logging.WARNING):
         fast = FastSolver(qp_z, FastSolverSettings(backend="numba"))
     assert fast.backend == "daqp" and "numba backend unavailable" in caplog.text
@@ -623,17 +470,21 @@ def test_numba_unavailable_falls_back_to_daqp_backend(qp_z, monkeypatch, caplog)
 def test_numba_refactorisation_and_reset_keep_results(qp_x, monkeypatch):
     """Forcing a fresh factorisation of every warm active set, or a full warm-start reset, does not change
     the results."""
+    from rvhmpc.mpc.kernel_data import O_NUPD
+
     fast, ref = solver(qp_x, "numba"), solver(qp_x, "daqp")
+    pk = fast.backend_impl.packed
+    nupd = pk.SI[pk.hdr[0, O_NUPD] : pk.hdr[0, O_NUPD] + N_MAX]
     rng = np.random.default_rng(9)
     hs = list(range(1, N_MAX + 1))
     for k in range(12):
         x, r = random_instance(qp_x, rng)
         if k % 3 == 1:
-            fast._kstate.nupd[:] = 10**6  # next call refactorises J, R from scratch
+            nupd[:] = 10**6  # next call refactorises J, R from scratch
         elif k % 3 == 2:
             fast.reset_warm_start()
         for sa, sb in zip(fast.solve(x, r, hs), ref.solve(x, r, hs)):
             assert sa.feasible == sb.feasible
             if sa.feasible:
                 assert abs(sa.cost - sb.cost) <= 1e-8 * max(1.0, sb.cost)
-    assert fast._kstate.nupd.max() < 10**6
+    assert nupd.max() < 10**6
