@@ -1,4 +1,4 @@
-"""``rvhmpc fly`` / ``vehicle`` / ``report``: bad input exits 2 with one line naming the option and the fix."""
+"""``rvhmpc fly``, ``vehicle`` and ``report``: bad input exits 2 with one line naming the option and fix."""
 
 from __future__ import annotations
 

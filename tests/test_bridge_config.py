@@ -43,7 +43,10 @@ def test_the_stand_in_defaults_are_px4s(cfg):
     """The stand-in emulates PX4's default parameters (PX4 v1.14 - v1.16 parameter files)."""
     s = cfg.standin
     assert (s.com_of_loss_t, s.land_speed, s.auto_disarm_time) == (
-        px4.COM_OF_LOSS_T_DEFAULT, px4.MPC_LAND_SPEED_DEFAULT, px4.COM_DISARM_LAND_DEFAULT)
+        px4.COM_OF_LOSS_T_DEFAULT,
+        px4.MPC_LAND_SPEED_DEFAULT,
+        px4.COM_DISARM_LAND_DEFAULT,
+    )
     assert cfg.bridge.hover_thrust is None and cfg.bridge.rate_limits is None and cfg.bridge.deadline is None
 
 
@@ -56,12 +59,14 @@ def _write(tmp_path, extra: str):
 def test_toml_tables_are_read_over_the_default_and_auto_means_none(tmp_path, cfg):
     p = _write(
         tmp_path,
-        '[bridge]\nhover_thrust = 0.4\nobserve_time = 12\nrate_limits = [1, 2, 3]\n'
+        "[bridge]\nhover_thrust = 0.4\nobserve_time = 12\nrate_limits = [1, 2, 3]\n"
         '[supervisor]\nabort_mode = "land"\ngeofence_min = [-3, -3, 0]\n'
-        '[standin]\nstart_armed = true\ndeck_time_offset = -3\n',
+        "[standin]\nstart_armed = true\ndeck_time_offset = -3\n",
     )
     c = load_config(p)
-    assert c.bridge.hover_thrust == 0.4 and c.bridge.observe_time == 12.0 and c.bridge.rate_limits == (1, 2, 3)
+    assert (
+        c.bridge.hover_thrust == 0.4 and c.bridge.observe_time == 12.0 and c.bridge.rate_limits == (1, 2, 3)
+    )
     assert c.bridge.deadline is None  # "period", from the default
     assert c.supervisor.abort_mode == "land" and c.supervisor.geofence_min == (-3.0, -3.0, 0.0)
     assert c.standin.start_armed is True and c.standin.deck_time_offset == -3.0

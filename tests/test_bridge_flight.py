@@ -40,10 +40,10 @@ pytest.importorskip("rotorpy")
 import rvhmpc
 from rvhmpc.bridge.flightlog import read_flight_log
 from rvhmpc.bridge.replay import landing_result_from_log
-from rvhmpc.bridge.runner import run_fly, run_vehicle
+from rvhmpc.bridge.runner import run_fly, run_vehicle, warm_up
 from rvhmpc.bridge.standin_setup import STATE_JUMP, parse_fault
 from rvhmpc.config import load_config
-from rvhmpc.mission import LandingOutcome
+from rvhmpc.mission import LandingOutcome, LandingPilot
 
 DT = 0.05
 OFFBOARD_T, LAND_T = 20.5, 25.6  # default config
@@ -64,12 +64,24 @@ def _free_udp_port() -> int:
         return s.getsockname()[1]
 
 
+_COMPILED: list[bool] = []
+
+
+def _compile_once(cfg, tubes) -> None:
+    if not _COMPILED:
+        warm_up(LandingPilot.from_config(cfg, tubes))
+        _COMPILED.append(True)
+
+
 def _fly_pair(fly, tubes, tmp_path: Path, faults=(), deck_out="mocap", deck_src="mavlink:2"):
     """Stand-in in a thread, bridge in this one, lockstep over UDP on 127.0.0.1.
 
     The two threads hand the GIL to each other at every message; Python's default 5 ms switch interval
-    would make each hand-over cost 5 ms, so it is shortened for the flight (restored after).
+    would make each hand-over cost 5 ms, so it is shortened for the flight (restored after). The solver
+    kernels are compiled first (a cold numba cache on a loaded machine can take longer than the stand-in
+    waits for its bridge, standin.connect_timeout).
     """
+    _compile_once(fly, tubes)
     switch = sys.getswitchinterval()
     sys.setswitchinterval(1e-4)
     try:
@@ -106,13 +118,19 @@ def _fly_pair_threads(fly, tubes, tmp_path, faults, deck_out, deck_src):
 
 def _replace(cfg, **sections):
     """``cfg`` with fields of its sections replaced: ``_replace(cfg, mission={"go_around_steps": 0})``."""
-    return dataclasses.replace(cfg, **{k: dataclasses.replace(getattr(cfg, k), **v) for k, v in sections.items()})
+    return dataclasses.replace(
+        cfg, **{k: dataclasses.replace(getattr(cfg, k), **v) for k, v in sections.items()}
+    )
 
 
 def _fault_config(cfg, **supervisor):
-    return _replace(cfg, scenario={"hover_time": F_HOVER}, bridge={"observe_time": F_OBSERVE},
-                    supervisor=supervisor,
-                    standin={"duration": T_FAULT + 5.0, "lockstep_timeout": 0.5, "deck_time_offset": -F_LAND_T})
+    return _replace(
+        cfg,
+        scenario={"hover_time": F_HOVER},
+        bridge={"observe_time": F_OBSERVE},
+        supervisor=supervisor,
+        standin={"duration": T_FAULT + 5.0, "lockstep_timeout": 0.5, "deck_time_offset": -F_LAND_T},
+    )
 
 
 def _assert_no_bad_setpoint(log, vehicle):
@@ -230,7 +248,8 @@ def _landing_steps(log, after=0.0):
 
 def test_a_glitch_without_a_feasible_horizon_aborts_after_m_landing_steps(cfg, tubes, tmp_path):
     """The position estimate jumps 4 m up mid-descent and stays there; the pilot never goes around
-    (mission.go_around_steps = 0): the (M+1)-th consecutive safe-input landing step aborts, sending nothing."""
+    (mission.go_around_steps = 0): the (M+1)-th consecutive safe-input landing step aborts, sending
+    nothing."""
     fly = _replace(_fault_config(cfg), mission={"go_around_steps": 0})
     r, v, log = _fly_pair(fly, tubes, tmp_path, faults=[f"state-jump@{MID_DESCENT}"])
     ev = _abort(log)

@@ -31,7 +31,9 @@ from rvhmpc.types import Command, VehicleState
 
 
 def _replace(cfg, **sections):
-    return dataclasses.replace(cfg, **{k: dataclasses.replace(getattr(cfg, k), **v) for k, v in sections.items()})
+    return dataclasses.replace(
+        cfg, **{k: dataclasses.replace(getattr(cfg, k), **v) for k, v in sections.items()}
+    )
 
 
 def _free_udp_port() -> int:
@@ -57,8 +59,10 @@ SUPERVISOR = {
     "geofence_min": ((-1.0, -6.0, -0.5), (VehicleState.hover([-2.0, 0.0, 2.0]), 0.0, 0.0, 0.0, 0)),
     "geofence_max": ((6.0, 6.0, 3.0), (VehicleState.hover([0.0, 0.0, 4.0]), 0.0, 0.0, 0.0, 0)),
     "max_tilt_deg": (20.0, (_tilted(30.0), 0.0, 0.0, 0.0, 0)),
-    "max_body_rate": (2.0, (VehicleState.from_euler(0.0, [0, 0, 2], np.zeros(3), np.zeros(3), [0, 3.0, 0]),
-                            0.0, 0.0, 0.0, 0)),
+    "max_body_rate": (
+        2.0,
+        (VehicleState.from_euler(0.0, [0, 0, 2], np.zeros(3), np.zeros(3), [0, 3.0, 0]), 0.0, 0.0, 0.0, 0),
+    ),
     "max_infeasible_steps": (6, (_LEVEL, 0.0, 0.0, 0.0, 5)),
 }
 
@@ -83,12 +87,23 @@ def test_supervisor_abort_mode_land_and_the_stand_ins_land_speed(cfg, tubes, tmp
     stand-in descends at standin.land_speed (0.4 m/s, not PX4's 0.7)."""
     obs, hover = 3.0, 0.5
     engage = obs + 0.5 + 0.1 + hover
-    c = _replace(cfg, scenario={"hover_time": hover}, bridge={"observe_time": obs}, supervisor={"abort_mode": "land"},
-                 standin={"land_speed": 0.4, "duration": engage + 2.6, "deck_time_offset": -engage,
-                          "lockstep_timeout": 0.5})
+    c = _replace(
+        cfg,
+        scenario={"hover_time": hover},
+        bridge={"observe_time": obs},
+        supervisor={"abort_mode": "land"},
+        standin={
+            "land_speed": 0.4,
+            "duration": engage + 2.6,
+            "deck_time_offset": -engage,
+            "lockstep_timeout": 0.5,
+        },
+    )
     r, v, log = fly_pair(c, tubes, tmp_path, faults=[f"deck-stop@{0.6 + hover + 0.9}"])
     (ev,) = log.events_of("abort")
-    assert ev["data"]["reason"] == "deck-stale" and ev["data"]["commanding"] == "LAND" and r.safe_mode_confirmed
+    assert (
+        ev["data"]["reason"] == "deck-stale" and ev["data"]["commanding"] == "LAND" and r.safe_mode_confirmed
+    )
     land = next(m for m in v["modes"] if m["mode"] == "LAND")
     assert land["t"] <= ev["t"] + 0.1 and v["final"]["mode"] == "LAND" and v["touchdown"] is None
     assert v["final"]["velocity"][2] == pytest.approx(-0.4, abs=0.06)  # 0.7 m/s with the default
@@ -144,6 +159,7 @@ class _FakeTelemetry:
 
 def test_command_timeout_and_retries(cfg):
     """An unanswered mode request: resent every command_timeout, failed after command_retries resends."""
+
     def timeline(c) -> list[tuple[float, str, int]]:
         link = _FakeLink()
         req = mode_request(link, _FakeTelemetry(), Px4Mode.OFFBOARD, 0.0, c.bridge)
@@ -169,7 +185,9 @@ def test_lockstep_timeout_of_the_bridge(cfg):
     from rvhmpc.bridge.telemetry import Telemetry
 
     tel = Telemetry(lambda t: 0.0, lockstep=True)
-    clock = _clock(_replace(cfg, bridge={"lockstep_timeout": 0.2}), None, tel, lambda dt: time.sleep(dt), True)
+    clock = _clock(
+        _replace(cfg, bridge={"lockstep_timeout": 0.2}), None, tel, lambda dt: time.sleep(dt), True
+    )
     with pytest.raises(LinkTimeout, match="for 0.2 s"):
         clock.next_tick()
     assert isinstance(tel.ticks, deque)
@@ -193,11 +211,24 @@ def test_the_flight_sequence_timings(cfg, tubes, tmp_path, fly_pair):
     standin.physics_dt (25 ms touchdown checks) and standin.deck_system (7, read as --deck mavlink:7)."""
     obs, lead, hover = 3.0, 0.3, 0.5
     engage = obs + lead + 0.1 + hover
-    c = _replace(cfg, scenario={"hover_time": hover},
-                 bridge={"observe_time": obs, "stream_lead_time": lead, "touchdown_idle_time": 0.25,
-                         "disarm_after_touchdown": False},
-                 standin={"auto_disarm_time": 0.5, "linger_after_disarm": 0.3, "physics_dt": 0.025, "deck_system": 7,
-                          "duration": 20.0, "deck_time_offset": -engage})
+    c = _replace(
+        cfg,
+        scenario={"hover_time": hover},
+        bridge={
+            "observe_time": obs,
+            "stream_lead_time": lead,
+            "touchdown_idle_time": 0.25,
+            "disarm_after_touchdown": False,
+        },
+        standin={
+            "auto_disarm_time": 0.5,
+            "linger_after_disarm": 0.3,
+            "physics_dt": 0.025,
+            "deck_system": 7,
+            "duration": 20.0,
+            "deck_time_offset": -engage,
+        },
+    )
     r, v, log = fly_pair(c, tubes, tmp_path, deck_src="mavlink:7")
     phases = {e["data"]["phase"]: e["t"] for e in log.events_of("phase")}
     (inputs,) = log.events_of("inputs")
@@ -213,8 +244,9 @@ def test_the_flight_sequence_timings(cfg, tubes, tmp_path, fly_pair):
     assert 0.3 <= v["sim_time"] - disarm["t"] <= 0.3 + 2 * cfg.mpc.dt + 1e-9
 
 
-def test_the_bridge_identifies_itself_and_listens_where_allowed(tmp_path, capsys, monkeypatch, tubes,
-                                                               tmp_path_factory):
+def test_the_bridge_identifies_itself_and_listens_where_allowed(
+    tmp_path, capsys, monkeypatch, tubes, tmp_path_factory
+):
     """bridge.source_system / source_component are the ids of its messages; bridge.allow_remote lets it
     listen on a non-loopback address; bridge.heartbeat_timeout is how long it waits for a vehicle."""
     pytest.importorskip("pymavlink")
@@ -329,8 +361,9 @@ def test_start_armed_lockstep_timeout_connect_timeout_and_duration(cfg, caplog):
 
     c = _replace(cfg, standin={"start_armed": True, "lockstep_timeout": 0.3, "duration": 0.5})
     port, out = _free_udp_port(), {}
-    th = threading.Thread(target=lambda: out.update(r=run_vehicle(c, f"udpin:127.0.0.1:{port}", lockstep=True)),
-                          daemon=True)
+    th = threading.Thread(
+        target=lambda: out.update(r=run_vehicle(c, f"udpin:127.0.0.1:{port}", lockstep=True)), daemon=True
+    )
     switch = sys.getswitchinterval()
     sys.setswitchinterval(1e-4)
     try:

@@ -43,7 +43,9 @@ def test_warm_up_leaves_the_pilot_as_new(cfg, tubes):
     assert not warmed.records and warmed.phase.value == "hold" and warmed.t_engaged is None
     a, b = _fly(warmed, deck), _fly(LandingPilot.from_config(cfg, tubes), deck)
     for x, y in zip(a, b):
-        np.testing.assert_allclose([x.thrust, *x.body_rates], [y.thrust, *y.body_rates], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(
+            [x.thrust, *x.body_rates], [y.thrust, *y.body_rates], rtol=1e-12, atol=1e-12
+        )
 
 
 @pytest.fixture(scope="module")
@@ -52,8 +54,11 @@ def landing(cfg, tubes):
     from rvhmpc.experiments.landing import run_landing
 
     odd = dataclasses.replace(  # None-valued fields round-trip through their TOML keywords
-        cfg, mpc=dataclasses.replace(cfg.mpc, dN=None), deck=dataclasses.replace(cfg.deck, phase=None),
-        bridge=dataclasses.replace(cfg.bridge, deadline=None, hover_thrust=0.5))
+        cfg,
+        mpc=dataclasses.replace(cfg.mpc, dN=None),
+        deck=dataclasses.replace(cfg.deck, phase=None),
+        bridge=dataclasses.replace(cfg.bridge, deadline=None, hover_thrust=0.5),
+    )
     return run_landing(odd, tubes)
 
 
@@ -61,7 +66,9 @@ def _write_log(path, res, t_engaged, summary):
     with FlightLogWriter(path, {"config": config_to_dict(res.config)}) as log:
         log.event(t_engaged, "engage", "landing engaged")
         for k, r in enumerate(res.records):
-            log.step({"k": k, "t": r.t + t_engaged, "pilot": dataclasses.replace(r, t=r.t + t_engaged).to_dict()})
+            log.step(
+                {"k": k, "t": r.t + t_engaged, "pilot": dataclasses.replace(r, t=r.t + t_engaged).to_dict()}
+            )
         if summary is not None:
             log.summary(summary)
     return read_flight_log(path)
@@ -70,12 +77,21 @@ def _write_log(path, res, t_engaged, summary):
 def test_a_flight_log_reads_back_as_the_landing_it_recorded(landing, tubes, tmp_path):
     res, t0 = landing, 25.6
     td = dataclasses.replace(res.touchdown, time=res.touchdown.time + t0)
-    summary = {"outcome": "landed", "message": res.message, "failed_criteria": [], "t_engaged": t0,
-               "touchdown": touchdown_to_dict(td), "time_to_commit": res.time_to_commit, "go_arounds": 0}
+    summary = {
+        "outcome": "landed",
+        "message": res.message,
+        "failed_criteria": [],
+        "t_engaged": t0,
+        "touchdown": touchdown_to_dict(td),
+        "time_to_commit": res.time_to_commit,
+        "go_arounds": 0,
+    }
     log = _write_log(tmp_path / "f.jsonl", res, t0, summary)
     back = landing_result_from_log(log, tubes)
     assert config_from_log(log) == res.config and back.config == res.config
-    assert back.outcome is LandingOutcome.LANDED and back.success and back.time_to_commit == res.time_to_commit
+    assert (
+        back.outcome is LandingOutcome.LANDED and back.success and back.time_to_commit == res.time_to_commit
+    )
     assert len(back.records) == len(res.records) and len(back.steps) == len(res.steps)
     for a, b in zip(back.records, res.records):
         assert a.t == pytest.approx(b.t, abs=1e-9) and a.phase == b.phase and a.N == b.N and a.cost == b.cost
@@ -88,16 +104,29 @@ def test_a_flight_log_reads_back_as_the_landing_it_recorded(landing, tubes, tmp_
     assert back.cumulative_cost == pytest.approx(res.cumulative_cost, rel=1e-12)
     assert back.trajectory.shape == (len(res.records), 10)
     assert back.summary()["touchdown"]["attitude_error_deg"] == pytest.approx(
-        math.degrees(res.touchdown.attitude_error))
+        math.degrees(res.touchdown.attitude_error)
+    )
 
 
-@pytest.mark.parametrize(("summary", "outcome"), [
-    (None, LandingOutcome.ABORTED),
-    ({"outcome": "aborted", "message": "m", "abort": {"reason": "never-feasible"}}, LandingOutcome.NEVER_FEASIBLE),
-    ({"outcome": "aborted", "message": "m", "abort": {"reason": "landing-timeout"}}, LandingOutcome.TIMEOUT),
-    ({"outcome": "aborted", "message": "m", "abort": {"reason": "geofence"}}, LandingOutcome.ABORTED),
-    ({"outcome": "missed-deck", "message": "m", "failed_criteria": ["off_deck"]}, LandingOutcome.MISSED_DECK),
-])
+@pytest.mark.parametrize(
+    ("summary", "outcome"),
+    [
+        (None, LandingOutcome.ABORTED),
+        (
+            {"outcome": "aborted", "message": "m", "abort": {"reason": "never-feasible"}},
+            LandingOutcome.NEVER_FEASIBLE,
+        ),
+        (
+            {"outcome": "aborted", "message": "m", "abort": {"reason": "landing-timeout"}},
+            LandingOutcome.TIMEOUT,
+        ),
+        ({"outcome": "aborted", "message": "m", "abort": {"reason": "geofence"}}, LandingOutcome.ABORTED),
+        (
+            {"outcome": "missed-deck", "message": "m", "failed_criteria": ["off_deck"]},
+            LandingOutcome.MISSED_DECK,
+        ),
+    ],
+)
 def test_how_a_flight_ended_maps_to_a_landing_outcome(landing, tubes, tmp_path, summary, outcome):
     back = landing_result_from_log(_write_log(tmp_path / "f.jsonl", landing, 0.0, summary), tubes)
     assert back.outcome is outcome and not back.success and back.reasons

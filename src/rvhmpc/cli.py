@@ -331,8 +331,11 @@ def _cmd_config(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------------------ fly
 def _add_fly(sub) -> None:
-    p = sub.add_parser("fly", help="land a PX4 vehicle through the MAVLink offboard bridge (docs/flying.md)",
-                       epilog="exit codes: 0 landed, 1 anything else (aborted, out of tolerance), 2 bad input")
+    p = sub.add_parser(
+        "fly",
+        help="land a PX4 vehicle through the MAVLink offboard bridge (docs/flying.md)",
+        epilog="exit codes: 0 landed, 1 anything else (aborted, out of tolerance), 2 bad input",
+    )
     p.add_argument("--connect", required=True,
                    help="MAVLink URL of the vehicle: udpout:127.0.0.1:14580, udpin:127.0.0.1:14540, "
                         "serial:/dev/ttyAMA0:921600")
@@ -364,7 +367,7 @@ def _add_vehicle(sub) -> None:
     p.add_argument("--deck", default="mocap",
                    help="deck pose output: mocap (ATT_POS_MOCAP), landing-target or udp-json:HOST:PORT "
                         "(default: mocap)")
-    p.add_argument("--config", help="TOML config file ([standin], [vehicle], [deck], ...), read over the default")
+    p.add_argument("--config", help="TOML config file ([standin], [deck], ...), read over the default")
     p.add_argument("--lockstep", action="store_true", help="advance when the bridge has answered each tick")
     p.add_argument("--fault", action="append", default=[], metavar="KIND@T[+D]",
                    help="simulate a fault T s after OFFBOARD for D s: state-stop, deck-stop, deck-nan, "

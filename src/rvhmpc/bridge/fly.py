@@ -40,6 +40,7 @@ import numpy as np
 from rvhmpc.bridge.abort import SafeModeRequest, mode_request
 from rvhmpc.bridge.clock import LinkTimeout, Tick, TimingStats, freeze_heap
 from rvhmpc.bridge.commands import MAV_CMD_COMPONENT_ARM_DISARM, CommandRequest, RequestStatus
+from rvhmpc.bridge.events import FlightRecorder
 from rvhmpc.bridge.frames import measurement_finite
 from rvhmpc.bridge.handshake import connect_vehicle, send_heartbeat
 from rvhmpc.bridge.outcome import BridgeInputError, FlyOutcome, FlyResult, Phase
@@ -50,7 +51,7 @@ from rvhmpc.bridge.telemetry import MAV_LANDED_STATE_IN_AIR, MAV_LANDED_STATE_ON
 from rvhmpc.bridge.touchdown import TouchdownWatch, touchdown_to_dict
 from rvhmpc.config import Config
 from rvhmpc.constants import GRAVITY
-from rvhmpc.mission import LandingPilot, PilotStep
+from rvhmpc.mission import LandingPilot
 from rvhmpc.mission import Phase as PilotPhase
 from rvhmpc.mpc.vhmpc import StepStatus
 from rvhmpc.plants.touchdown import TouchdownCriterion, TouchdownReport
@@ -90,13 +91,22 @@ class Bridge:
         Arm the vehicle if it is disarmed (``--arm``).
     """
 
-    def __init__(self, cfg: Config, pilot: LandingPilot, link: Any, telemetry: Telemetry, clock: Any, log: Any,
-                 arm: bool) -> None:
+    def __init__(
+        self,
+        cfg: Config,
+        pilot: LandingPilot,
+        link: Any,
+        telemetry: Telemetry,
+        clock: Any,
+        log: Any,
+        arm: bool,
+    ) -> None:
         self.cfg, self.bs = cfg, cfg.bridge
         self.pilot, self.link, self.tel = pilot, link, telemetry
         self.pending_deck: list[Any] = []
         self.pending_notes: list[str] = []
         self.clock, self.log, self.arm = clock, log, arm
+        self.recorder = FlightRecorder(log)
         self.supervisor = Supervisor.from_config(cfg)
         self.watch = TouchdownWatch.from_config(cfg)
         v = cfg.vehicle
@@ -114,9 +124,7 @@ class Bridge:
         self._took_control = self._offboard_seen = self._in_air_seen = False
         self._touchdown: TouchdownReport | None = None
         self._abort: Violation | None = None
-        self._last_mode: str | None = None
         self._disarm: CommandRequest | None = None
-        self._pilot_phase = PilotPhase.HOLD
 
     # ------------------------------------------------------------------ input
     def pump(self, timeout: float) -> None:
@@ -141,9 +149,17 @@ class Bridge:
     def connect(self) -> None:
         """Find the vehicle and check it can be flown (:func:`~rvhmpc.bridge.handshake.connect_vehicle`)."""
         hb = connect_vehicle(self.link, self.tel, self.pump, self.bs.heartbeat_timeout, self.arm)
-        self.log.event(self.clock.now(), "vehicle", f"vehicle found: {hb.describe()}", system=hb.system,
-                       component=hb.component, autopilot=hb.autopilot, type=hb.vehicle_type, armed=hb.armed,
-                       mode=hb.mode_name)
+        self.log.event(
+            self.clock.now(),
+            "vehicle",
+            f"vehicle found: {hb.describe()}",
+            system=hb.system,
+            component=hb.component,
+            autopilot=hb.autopilot,
+            type=hb.vehicle_type,
+            armed=hb.armed,
+            mode=hb.mode_name,
+        )
 
     # ------------------------------------------------------------------ main loop
     def run(self) -> FlyResult:
@@ -171,7 +187,9 @@ class Bridge:
         if t - self._hb_sent >= HEARTBEAT_PERIOD:
             send_heartbeat(self.link)
             self._hb_sent = t
-        self._watch_vehicle(t)
+        self.recorder.vehicle(t, self.tel)
+        if self.tel.landed_state == MAV_LANDED_STATE_IN_AIR and self._took_control:
+            self._in_air_seen = True
         phase = self.phase
         step, solve, sp, verdict = None, None, None, Verdict()
         if phase in CONTROLLING:
@@ -184,37 +202,18 @@ class Bridge:
             self._abort_step(t)
         sent = self._send(t, sp) if sp is not None and self.phase in STREAMING else False
         end = time.perf_counter()
-        self.log.step({
-            "k": tick.k,
-            "t": t,
-            "phase": phase.value,
-            "pilot": None if step is None else step.record.to_dict(),
-            "setpoint": None if sp is None else {**sp.as_dict(), "sent": sent},
-            "timing": self.timing.record(tick, end, solve),
-            "link": self._link_record(t),
-            "supervisor": {"ok": verdict.ok, "violations": [v.as_dict() for v in verdict.violations]},
-        })
-
-    def _link_record(self, t: float) -> dict[str, Any]:
-        hb = self.tel.heartbeat
-
-        def age(x: float | None) -> float | None:
-            return None if x is None else t - x
-
-        return {"state_age": age(self.tel.state_time), "deck_age": age(self._deck_time),
-                "heartbeat_age": age(self.tel.heartbeat_time), "mode": None if hb is None else hb.mode_name,
-                "armed": None if hb is None else hb.armed, "landed_state": self.tel.landed_state}
-
-    def _watch_vehicle(self, t: float) -> None:
-        hb = self.tel.heartbeat
-        if hb is not None and hb.mode_name != self._last_mode:
-            self.log.event(t, "mode", f"vehicle mode {hb.mode_name}, {'armed' if hb.armed else 'disarmed'}",
-                           mode=hb.mode_name, armed=hb.armed)
-            self._last_mode = hb.mode_name
-        while self.tel.texts:
-            self.log.event(t, "statustext", self.tel.texts.popleft())
-        if self.tel.landed_state == MAV_LANDED_STATE_IN_AIR and self._took_control:
-            self._in_air_seen = True
+        self.log.step(
+            {
+                "k": tick.k,
+                "t": t,
+                "phase": phase.value,
+                "pilot": None if step is None else step.record.to_dict(),
+                "setpoint": None if sp is None else {**sp.as_dict(), "sent": sent},
+                "timing": self.timing.record(tick, end, solve),
+                "link": self.recorder.link(t, self.tel, self._deck_time),
+                "supervisor": {"ok": verdict.ok, "violations": [v.as_dict() for v in verdict.violations]},
+            }
+        )
 
     # ------------------------------------------------------------------ control steps
     def _control_step(self, t: float, notes: tuple[str, ...]) -> tuple[Any, Any, Any, Verdict]:
@@ -224,25 +223,32 @@ class Bridge:
             if t - self._t_phase > self.bs.heartbeat_timeout:
                 what = "vehicle state (ODOMETRY)" if st is None else "deck pose"
                 reason = AbortReason.STATE_STALE if st is None else AbortReason.DECK_STALE
-                self._abort_now(t, Violation(reason, f"no {what} within {self.bs.heartbeat_timeout:.0f} s of "
-                                                     "connecting"))
+                self._abort_now(
+                    t, Violation(reason, f"no {what} within {self.bs.heartbeat_timeout:.0f} s of connecting")
+                )
             return None, None, None, Verdict()
         if self._t_first_input is None:
             self._t_first_input = t
             self.log.event(t, "inputs", "vehicle state and deck pose received; observing the deck")
         step, solve = None, None
         if self.phase is not Phase.OBSERVE:
-            if self.phase is Phase.FLY and self.pilot.phase is PilotPhase.HOLD \
-                    and t - self._t_phase >= self.cfg.scenario.hover_time - 1e-9:
+            if (
+                self.phase is Phase.FLY
+                and self.pilot.phase is PilotPhase.HOLD
+                and t - self._t_phase >= self.cfg.scenario.hover_time - 1e-9
+            ):
                 self.pilot.engage(t)
                 self.log.event(t, "engage", "landing engaged: approach, commit and land from now on")
             t0 = time.perf_counter()
             step = self.pilot.step(t, st)
             solve = time.perf_counter() - t0
-            self._pilot_events(t, step)
-            self.supervisor.record_step(step.phase is PilotPhase.LANDING and step.status is StepStatus.SAFE_INPUT)
-        verdict = self.supervisor.check(t, st, self.tel.state_time, self._deck_time, self.tel.heartbeat_time,
-                                        notes)
+            self.recorder.pilot(t, step, self.pilot)
+            self.supervisor.record_step(
+                step.phase is PilotPhase.LANDING and step.status is StepStatus.SAFE_INPUT
+            )
+        verdict = self.supervisor.check(
+            t, st, self.tel.state_time, self._deck_time, self.tel.heartbeat_time, notes
+        )
         if not verdict.ok:
             self._abort_now(t, verdict.primary)
             return step, solve, None, verdict
@@ -254,17 +260,6 @@ class Bridge:
         """The setpoint of ``command`` (``bridge.hover_thrust``, ``bridge.rate_limits``): see
         :func:`~rvhmpc.bridge.setpoint.rate_setpoint`."""
         return rate_setpoint(command, self.cfg.vehicle.mass, self.hover_thrust, self.rate_limits, GRAVITY)
-
-    def _pilot_events(self, t: float, step: PilotStep) -> None:
-        """Log the pilot's commits and go-arounds."""
-        if step.committed:
-            self.log.event(t, "commit", f"landing committed (N* = {step.record.N}) "
-                           f"{self.pilot.time_to_commit:.2f} s after the engage", N=step.record.N,
-                           time_to_commit=self.pilot.time_to_commit)
-        elif self._pilot_phase is PilotPhase.LANDING and step.phase is PilotPhase.APPROACH:
-            self.log.event(t, "go-around", "no feasible horizon: the pilot goes around",
-                           go_arounds=self.pilot.go_arounds)
-        self._pilot_phase = step.phase
 
     def _advance_phase(self, t: float) -> None:
         ph = self.phase
@@ -281,13 +276,24 @@ class Bridge:
             if status is RequestStatus.ACCEPTED:
                 self._take_vehicle(t)
             elif status is RequestStatus.FAILED:
-                self._abort_now(t, Violation(AbortReason.REFUSED, "arming refused: " + self.request.describe()))
+                self._abort_now(
+                    t, Violation(AbortReason.REFUSED, "arming refused: " + self.request.describe())
+                )
         elif ph is Phase.FLY:
             self._fly_checks(t)
 
     def _command(self, t: float, params: tuple[float, ...], what: str) -> CommandRequest:
-        return CommandRequest(self.link, self.tel.acks, self.tel.target, MAV_CMD_COMPONENT_ARM_DISARM, params, t,
-                              self.bs.command_timeout, self.bs.command_retries, what)
+        return CommandRequest(
+            self.link,
+            self.tel.acks,
+            self.tel.target,
+            MAV_CMD_COMPONENT_ARM_DISARM,
+            params,
+            t,
+            self.bs.command_timeout,
+            self.bs.command_retries,
+            what,
+        )
 
     def _poll_offboard(self, t: float) -> None:
         status = self.request.poll(t)
@@ -324,8 +330,13 @@ class Bridge:
             self._offboard_seen = True
         elif (self._offboard_seen and confirmed) or t - self._t_phase > OFFBOARD_CONFIRM_TIME:
             what = f"left OFFBOARD (now {hb.mode_name})" if hb.mode is not Px4Mode.OFFBOARD else "disarmed"
-            self._stop(t, Violation(AbortReason.MODE_CHANGED,
-                                    f"the vehicle {what}: the operator or a PX4 failsafe has it; streaming stopped"))
+            self._stop(
+                t,
+                Violation(
+                    AbortReason.MODE_CHANGED,
+                    f"the vehicle {what}: the operator or a PX4 failsafe has it; streaming stopped",
+                ),
+            )
             return
         t_engaged = self.pilot.t_engaged
         if t_engaged is None:
@@ -333,22 +344,34 @@ class Bridge:
         landed = self.tel.landed_state == MAV_LANDED_STATE_ON_GROUND and self._in_air_seen
         td = self.watch.update(self.tel.state, self._deck_estimate(t), landed)
         if td is not None:
-            self._on_touchdown(t, td, "vehicle reports ON_GROUND" if landed else "a foot reached the deck estimate")
+            self._on_touchdown(
+                t, td, "vehicle reports ON_GROUND" if landed else "a foot reached the deck estimate"
+            )
         elif t - t_engaged > self.cfg.scenario.t_max:
             never = self.pilot.t_commit is None
             reason = AbortReason.NEVER_FEASIBLE if never else AbortReason.LANDING_TIMEOUT
             what = "no feasible horizon (never committed)" if never else "no touchdown"
-            self._abort_now(t, Violation(reason, f"{what} within scenario.t_max = {self.cfg.scenario.t_max} s of "
-                                                 "the engage"))
+            self._abort_now(
+                t,
+                Violation(
+                    reason, f"{what} within scenario.t_max = {self.cfg.scenario.t_max} s of the engage"
+                ),
+            )
 
     # ------------------------------------------------------------------ touchdown
     def _on_touchdown(self, t: float, td: TouchdownReport, how: str) -> None:
         self._touchdown = td
         failed = [c.value for c in td.reasons(self.cfg.touchdown)]
         where = "on the deck" if td.on_deck else "ON THE DECK'S EDGE (a miss)"
-        self.log.event(t, "touchdown", f"touchdown {where} ({how}): position error {td.position_error:.3f} m, "
-                       f"normal speed {td.normal_speed:.2f} m/s, attitude error "
-                       f"{math.degrees(td.attitude_error):.1f} deg", **touchdown_to_dict(td), failed=failed)
+        self.log.event(
+            t,
+            "touchdown",
+            f"touchdown {where} ({how}): position error {td.position_error:.3f} m, "
+            f"normal speed {td.normal_speed:.2f} m/s, attitude error "
+            f"{math.degrees(td.attitude_error):.1f} deg",
+            **touchdown_to_dict(td),
+            failed=failed,
+        )
         self._enter(t, Phase.TOUCHDOWN)
 
     def _touchdown_step(self, t: float) -> RateSetpoint | None:
@@ -377,16 +400,19 @@ class Bridge:
             outcome = FlyOutcome.MISSED_DECK
         else:
             outcome = FlyOutcome.TOUCHDOWN_OUT_OF_TOLERANCE if failed else FlyOutcome.LANDED
-        msg = (f"touchdown: position error {td.position_error:.3f} m, normal speed {td.normal_speed:.2f} m/s, "
-               f"attitude error {math.degrees(td.attitude_error):.1f} deg")
+        msg = (
+            f"touchdown: position error {td.position_error:.3f} m, normal speed {td.normal_speed:.2f} m/s, "
+            f"attitude error {math.degrees(td.attitude_error):.1f} deg"
+        )
         if failed:
             msg += f"; failed: {', '.join(failed)}"
         self._finish(t, FlyResult(outcome, msg, touchdown=td, failed_criteria=failed))
 
     def _finish(self, t: float, result: FlyResult) -> None:
         p = self.pilot
-        self.result = dataclasses.replace(result, t_engaged=p.t_engaged, time_to_commit=p.time_to_commit,
-                                          go_arounds=p.go_arounds)
+        self.result = dataclasses.replace(
+            result, t_engaged=p.t_engaged, time_to_commit=p.time_to_commit, go_arounds=p.go_arounds
+        )
         self._enter(t, Phase.DONE)
 
     # ------------------------------------------------------------------ abort
@@ -395,11 +421,13 @@ class Bridge:
         self._abort = why
         mode = Px4Mode.HOLD if self.cfg.supervisor.abort_mode == "hold" else Px4Mode.LAND
         commanding = mode.name if self._took_control else None
-        self.log.event(t, "abort", f"{why.reason.value}: {why.message}", reason=why.reason.value,
-                       commanding=commanding)
+        self.log.event(
+            t, "abort", f"{why.reason.value}: {why.message}", reason=why.reason.value, commanding=commanding
+        )
         if not self._took_control:
-            self._finish(t, FlyResult(FlyOutcome.ABORTED, f"aborted before taking control: {why.message}",
-                                      abort=why))
+            self._finish(
+                t, FlyResult(FlyOutcome.ABORTED, f"aborted before taking control: {why.message}", abort=why)
+            )
             return
         self.safe_mode = SafeModeRequest(self.link, self.tel, mode, t, self.bs)
         self._enter(t, Phase.ABORT)
@@ -409,9 +437,15 @@ class Bridge:
             return
         sm = self.safe_mode
         self.log.event(t, "safe-mode", sm.message, confirmed=sm.confirmed, mode=sm.mode.name)
-        self._finish(t, FlyResult(FlyOutcome.ABORTED, f"aborted ({self._abort.reason.value}): "
-                                  f"{self._abort.message}; {sm.message}", abort=self._abort,
-                                  safe_mode_confirmed=sm.confirmed))
+        self._finish(
+            t,
+            FlyResult(
+                FlyOutcome.ABORTED,
+                f"aborted ({self._abort.reason.value}): {self._abort.message}; {sm.message}",
+                abort=self._abort,
+                safe_mode_confirmed=sm.confirmed,
+            ),
+        )
 
     def _stop(self, t: float, why: Violation) -> None:
         self.log.event(t, "stop", why.message, reason=why.reason.value)
@@ -421,8 +455,15 @@ class Bridge:
         t = self.clock.now()
         why = Violation(AbortReason.LINK_LOST, message)
         self.log.event(t, "abort", f"link-lost: {message}", reason=why.reason.value)
-        self._finish(t, FlyResult(FlyOutcome.ABORTED, f"aborted (link-lost): {message}", abort=why,
-                                  safe_mode_confirmed=False if self._took_control else None))
+        self._finish(
+            t,
+            FlyResult(
+                FlyOutcome.ABORTED,
+                f"aborted (link-lost): {message}",
+                abort=why,
+                safe_mode_confirmed=False if self._took_control else None,
+            ),
+        )
 
     # ------------------------------------------------------------------ output
     def _enter(self, t: float, phase: Phase) -> None:
@@ -437,7 +478,13 @@ class Bridge:
             self._abort_now(t, bad)
             return False
         tgt = self.tel.target
-        self.link.mav.set_attitude_target_send(round(t * 1000) & 0xFFFFFFFF, tgt[0], tgt[1], 128,
-                                               [1.0, 0.0, 0.0, 0.0], *(float(r) for r in sp.rates_frd),
-                                               float(sp.thrust))
+        self.link.mav.set_attitude_target_send(
+            round(t * 1000) & 0xFFFFFFFF,
+            tgt[0],
+            tgt[1],
+            128,
+            [1.0, 0.0, 0.0, 0.0],
+            *(float(r) for r in sp.rates_frd),
+            float(sp.thrust),
+        )
         return True

@@ -93,19 +93,36 @@ def landing_result_from_log(log: FlightLog, tubes: Mapping[str, AxisTube] | None
     t0 = summary.get("t_engaged")
     if t0 is None:
         t0 = next((e["t"] for e in log.events_of("engage")), 0.0)
-    records = tuple(dataclasses.replace(r, t=r.t - t0)
-                    for r in (StepRecord.from_dict(s["pilot"]) for s in log.steps if s.get("pilot")))
-    traj = np.array([[r.t, *r.position, *r.deck_position, *r.deck_euler] for r in records
-                     if np.all(np.isfinite(r.position))]).reshape(-1, 10)
+    records = tuple(
+        dataclasses.replace(r, t=r.t - t0)
+        for r in (StepRecord.from_dict(s["pilot"]) for s in log.steps if s.get("pilot"))
+    )
+    traj = np.array(
+        [
+            [r.t, *r.position, *r.deck_position, *r.deck_euler]
+            for r in records
+            if np.all(np.isfinite(r.position))
+        ]
+    ).reshape(-1, 10)
     td = summary.get("touchdown")
     td = None if td is None else dataclasses.replace(touchdown_from_dict(td), time=td["time"] - t0)
     outcome, message = _outcome(log.summary)
     reasons = tuple(summary.get("failed_criteria") or ())
     if outcome is not LandingOutcome.LANDED and not reasons:
         reasons = (message,)
-    return LandingResult(outcome, outcome is LandingOutcome.LANDED, td, reasons, records, message, cfg, tubes,
-                         trajectory=traj, time_to_commit=summary.get("time_to_commit"),
-                         go_arounds=int(summary.get("go_arounds") or 0))
+    return LandingResult(
+        outcome,
+        outcome is LandingOutcome.LANDED,
+        td,
+        reasons,
+        records,
+        message,
+        cfg,
+        tubes,
+        trajectory=traj,
+        time_to_commit=summary.get("time_to_commit"),
+        go_arounds=int(summary.get("go_arounds") or 0),
+    )
 
 
 def read_landing_result(path: str | Path, tubes: Mapping[str, AxisTube] | None = None) -> LandingResult:
@@ -118,7 +135,9 @@ def read_landing_result(path: str | Path, tubes: Mapping[str, AxisTube] | None =
     """
     p = Path(path)
     if not p.is_file():
-        raise ConfigError(f"LOG: {str(p)!r} is not a file; give a flight log written by `rvhmpc fly --log FILE`")
+        raise ConfigError(
+            f"LOG: {str(p)!r} is not a file; give a flight log written by `rvhmpc fly --log FILE`"
+        )
     try:
         log = read_flight_log(p)
     except (ValueError, UnicodeDecodeError) as exc:

@@ -100,8 +100,9 @@ class StandIn:
         start = self.state = world.start
         self.detector = TouchdownDetector.from_config(cfg)
         self.modes = ModeMachine(self.s, armed=self.s.start_armed)
-        self.position_loop = PositionController(self.vehicle.mass, self.vehicle.max_thrust,
-                                                self.vehicle.max_body_rates)
+        self.position_loop = PositionController(
+            self.vehicle.mass, self.vehicle.max_thrust, self.vehicle.max_body_rates
+        )
         self._loop_mode: Px4Mode | None = None
         self.flying = self.s.start_armed
         self.tick_dt = self.cfg.mpc.dt if lockstep else self.s.physics_dt
@@ -411,7 +412,9 @@ class StandIn:
         if not connected:
             outcome = "no-bridge"
         elif td is not None:
-            outcome = "missed-deck" if not td.on_deck else ("touchdown-out-of-tolerance" if failed else "landed")
+            outcome = (
+                "missed-deck" if not td.on_deck else ("touchdown-out-of-tolerance" if failed else "landed")
+            )
         else:
             outcome = "airborne" if self.flying else "never-armed"
         st = self.state

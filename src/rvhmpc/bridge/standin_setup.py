@@ -156,7 +156,8 @@ def build_world(cfg: Config) -> StandInWorld:
     sensor = DeckSensor.from_config(cfg, deck, np.random.default_rng(seed))
     wind = WindField(cfg.wind, streams[2])
     d0 = deck.state(0.0)
-    start = VehicleState.hover(np.asarray(d0.position) + np.asarray(cfg.scenario.initial_offset),
-                               yaw=float(d0.euler[2]), t=0.0)
+    start = VehicleState.hover(
+        np.asarray(d0.position) + np.asarray(cfg.scenario.initial_offset), yaw=float(d0.euler[2]), t=0.0
+    )
     plant = RotorPyPlant.from_config(cfg, wind=None if wind.calm else wind, seed=seed, initial_state=start)
     return StandInWorld(deck, sensor, wind, start, plant)

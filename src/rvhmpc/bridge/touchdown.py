@@ -66,8 +66,11 @@ class TouchdownWatch:
             self._last = (state, deck)
             return None
         report = self.detector.report(*self._last)
-        on_deck = bool(np.all(np.abs(report.position_offset_deck) <= self._half)) if contact is None \
+        on_deck = (
+            bool(np.all(np.abs(report.position_offset_deck) <= self._half))
+            if contact is None
             else contact.on_deck
+        )
         return dataclasses.replace(report, on_deck=on_deck)
 
 

@@ -85,8 +85,15 @@ class BridgeConfig:
     Off: anything on the network could otherwise inject a deck pose or a vehicle state."""
 
     def __post_init__(self) -> None:
-        _positive(self, "observe_time", "stream_lead_time", "heartbeat_timeout", "command_timeout",
-                  "abort_timeout", "lockstep_timeout")
+        _positive(
+            self,
+            "observe_time",
+            "stream_lead_time",
+            "heartbeat_timeout",
+            "command_timeout",
+            "abort_timeout",
+            "lockstep_timeout",
+        )
         if self.hover_thrust is not None and not (0.0 < self.hover_thrust < 1.0):
             raise ConfigError(f"hover_thrust: must be in (0, 1) or 'auto', got {self.hover_thrust!r}")
         if not (0 <= self.touchdown_idle_time <= 10):
@@ -96,7 +103,9 @@ class BridgeConfig:
         if rl is not None and (len(rl) != 3 or not all(math.isfinite(r) and r > 0 for r in rl)):
             raise ConfigError(f"rate_limits: need three positive finite rates [rad/s] or 'auto', got {rl!r}")
         if self.deadline is not None and not (math.isfinite(self.deadline) and self.deadline > 0):
-            raise ConfigError(f"deadline: must be a positive number of seconds or 'period', got {self.deadline!r}")
+            raise ConfigError(
+                f"deadline: must be a positive number of seconds or 'period', got {self.deadline!r}"
+            )
         _integer(self, "source_system", 1, 255, "a MAVLink id")
         _integer(self, "source_component", 1, 255, "a MAVLink id")
 
@@ -136,7 +145,9 @@ class SupervisorConfig:
         if len(lo) != 3 or len(hi) != 3 or not all(math.isfinite(v) for v in (*lo, *hi)):
             raise ConfigError("geofence_min/geofence_max: need three finite coordinates [m] each")
         if not all(a < b for a, b in zip(lo, hi)):
-            raise ConfigError(f"geofence_max: every coordinate must exceed geofence_min {list(lo)}, got {list(hi)}")
+            raise ConfigError(
+                f"geofence_max: every coordinate must exceed geofence_min {list(lo)}, got {list(hi)}"
+            )
         _integer(self, "max_infeasible_steps", 0, 100)
         if self.abort_mode not in ABORT_MODES:
             raise ConfigError(f"abort_mode: must be one of {ABORT_MODES}, got {self.abort_mode!r}")
@@ -180,11 +191,24 @@ class StandInConfig:
     ``rvhmpc land`` engages at."""
 
     def __post_init__(self) -> None:
-        _positive(self, "com_of_loss_t", "land_speed", "state_rate", "deck_rate", "physics_dt",
-                  "lockstep_timeout", "connect_timeout", "duration")
+        _positive(
+            self,
+            "com_of_loss_t",
+            "land_speed",
+            "state_rate",
+            "deck_rate",
+            "physics_dt",
+            "lockstep_timeout",
+            "connect_timeout",
+            "duration",
+        )
         _non_negative(self, "auto_disarm_time", "linger_after_disarm")
         if not math.isfinite(self.deck_time_offset):
-            raise ConfigError(f"deck_time_offset: must be a finite number of seconds, got {self.deck_time_offset!r}")
+            raise ConfigError(
+                f"deck_time_offset: must be a finite number of seconds, got {self.deck_time_offset!r}"
+            )
         if self.physics_dt > 0.05:
-            raise ConfigError(f"physics_dt: must be at most 0.05 s (one control period), got {self.physics_dt!r}")
+            raise ConfigError(
+                f"physics_dt: must be at most 0.05 s (one control period), got {self.physics_dt!r}"
+            )
         _integer(self, "deck_system", 2, 255, "a MAVLink id (1 is the vehicle)")
