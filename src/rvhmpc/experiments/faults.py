@@ -20,6 +20,7 @@ from rvhmpc.config import Config
 from rvhmpc.experiments.landing import check_reachable, delay_model, make_plant, start_state
 from rvhmpc.experiments.simulate import simulate
 from rvhmpc.mission import LandingPilot, LandingResult
+from rvhmpc.mpc.vhmpc import RobustVHMPC, make_solver
 from rvhmpc.plants import LinearPlant, UniformBoxDisturbance, WindField
 from rvhmpc.platform import make_deck
 from rvhmpc.platform.sensing import DeckSensor
@@ -178,7 +179,11 @@ def run_fault(cfg: Config, tubes: Mapping[str, AxisTube], fault: Fault, initial_
         plant = make_plant(cfg, start, streams[0], wind)
     pilot = LandingPilot.from_config(cfg, tubes, deck)
     if fault.solver is not None:
-        pilot.controller.mpc.inject_solver(lambda inner: _FaultySolver(inner, fault.solver))
+        mode = fault.solver
+        faulty = RobustVHMPC(pilot.controller.mpc.qps, gamma=cfg.mpc.gamma, dN=cfg.mpc.dN,
+                             solver=lambda qp: _FaultySolver(make_solver(qp, "fast"), mode),
+                             u_max={a: t.u_max for a, t in tubes.items()})
+        pilot.controller.mpc = faulty
     steps = {"k": 0}
 
     def state(t: float, s: VehicleState) -> VehicleState | None:
