@@ -286,7 +286,7 @@ class LandingPilot:
         slope = descent_slope(ref, cfg.mpc.dt) if cfg.mission.descent == "normal" else None
         out = ctl.step(v_plan, ref, x_plan, slope)
         res = out.mpc
-        infeasible = res.status is StepStatus.SAFE_INPUT
+        infeasible = res.N == 0  # no plan: nothing feasible, invalid input or a solver error
         committed = False
         if self.phase is Phase.APPROACH and not infeasible:
             self.phase, committed, self.t_commit = Phase.LANDING, True, t
