@@ -53,7 +53,6 @@ from rvhmpc.config import Config
 from rvhmpc.constants import GRAVITY
 from rvhmpc.mission import LandingPilot
 from rvhmpc.mission import Phase as PilotPhase
-from rvhmpc.mpc.vhmpc import StepStatus
 from rvhmpc.plants.touchdown import TouchdownCriterion, TouchdownReport
 from rvhmpc.types import Command
 
@@ -244,7 +243,7 @@ class Bridge:
             solve = time.perf_counter() - t0
             self.recorder.pilot(t, step, self.pilot)
             self.supervisor.record_step(
-                step.phase is PilotPhase.LANDING and step.status is StepStatus.SAFE_INPUT
+                step.phase is PilotPhase.LANDING and step.mpc is not None and step.mpc.N == 0  # no plan
             )
         verdict = self.supervisor.check(
             t, st, self.tel.state_time, self._deck_time, self.tel.heartbeat_time, notes

@@ -13,8 +13,9 @@ reason                    fires when
 ``geofence``              the vehicle's position leaves the box [``geofence_min``, ``geofence_max``]
 ``tilt``                  the thrust axis is more than ``max_tilt_deg`` from vertical
 ``body-rate``             a measured body rate exceeds ``max_body_rate``
-``infeasible``            more than ``max_infeasible_steps`` consecutive landing steps had no feasible
-                          horizon (the pilot committed; approach steps are planned and do not count)
+``infeasible``            more than ``max_infeasible_steps`` consecutive landing steps had no plan (no
+                          feasible horizon, an invalid input or a solver error: the pilot's own test
+                          for a go-around); approach steps are planned and do not count
 ``bad-setpoint``          a setpoint is non-finite or outside its bounds (it is then never sent)
 ========================  ==========================================================================
 

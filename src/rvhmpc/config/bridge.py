@@ -131,9 +131,10 @@ class SupervisorConfig:
     max_body_rate: float
     """Largest measured |p|, |q| or |r| [rad/s]."""
     max_infeasible_steps: int
-    """M: more than M consecutive *landing* steps (the pilot committed) with no feasible horizon abort.
-    Approach steps do not count: the approach is planned, not a failure. With M below
-    ``mission.go_around_steps`` the supervisor aborts before the pilot would go around."""
+    """M: more than M consecutive *landing* steps (the pilot committed) without a plan (no feasible
+    horizon, an invalid input or a solver error) abort. Approach steps do not count: the approach is
+    planned, not a failure. With M below ``mission.go_around_steps`` the supervisor aborts before the
+    pilot would go around."""
     abort_mode: str
     """PX4 mode commanded on abort: "hold" (AUTO_LOITER: stays in the air for the operator) or "land"."""
 
