@@ -180,3 +180,12 @@ def test_delay_on_the_linear_plant_is_simulated(cfg, tubes):
     late = run_landing(c, tubes, initial_offset=np.array([1.0, 0.0, 1.0]))
     assert late.touchdown is not None and base.touchdown is not None
     assert not np.allclose(late.trajectory[-1, 1:4], base.trajectory[-1, 1:4])
+
+
+def test_rotorpy_approach_commits_from_3_5_m_and_lands(cfg, tubes):
+    """Beyond the feasible set of Sec. V-B (2.93 m from hover), the X500 approaches, commits and lands."""
+    pytest.importorskip("rotorpy")
+    res = run_landing(cfg, tubes, initial_offset=np.array([3.5, 0.0, 2.0]))
+    assert res.time_to_commit is not None and res.time_to_commit > 0
+    assert any(r.phase == "approach" for r in res.records)
+    assert res.success, res.message
