@@ -3,8 +3,8 @@
 Every experiment is an :class:`Experiment`: a name, a one-line summary, the result type and a function
 ``run(request) -> result`` where the result is a frozen dataclass holding the set-up, the seed, one row
 per run and the aggregate rows beside the paper's numbers. :func:`get_experiment` looks one up;
-:func:`register_experiment` adds one (the envelope campaign of issue 9 plugs in this way, see
-:mod:`rvhmpc.experiments.paper.envelope`).
+:func:`register_experiment` adds one (or replaces a built-in, e.g. through
+:func:`rvhmpc.experiments.paper.envelope.install_envelope`).
 
 ============  ====================================================================================
 table2        Sec. V-A, Table II: linear plant, static 15/30 deg deck, dN in {0, 1, 2, 4, 10, all}
@@ -12,7 +12,7 @@ fig3          Fig. 3: cost of every candidate horizon over a landing, several ga
 feasibility   Sec. V-B: initial-position ranges (hover/flat and the moving case), by bisection
 table4        Sec. V-C, Table IV: RotorPy, Table III deck and starts, EKF, measured / Pi 5 delays
 hardware      Sec. V-D: the Stewart platform (pitch 15 deg, 7 s) from 0.75-1.4 m above
-envelope      issue 9's envelope campaign (a registered hook)
+envelope      issue 9's envelope campaign: deck phase, Stewart deck, wind, gust, noise, delay (RotorPy)
 ============  ====================================================================================
 """
 
@@ -26,7 +26,11 @@ from typing import Any
 from rvhmpc.config import Config
 from rvhmpc.errors import ConfigError
 
-__all__ = ["Experiment", "ExperimentRequest", "experiment_names", "get_experiment", "register_experiment"]
+__all__ = ["DEFAULT_SEED", "Experiment", "ExperimentRequest", "experiment_names", "get_experiment",
+           "register_experiment"]
+
+#: Campaign seed of the paper's experiments when none is given (the envelope has its own).
+DEFAULT_SEED = 0
 
 _MODULES = {
     "table2": "rvhmpc.experiments.paper.table2",
@@ -49,22 +53,37 @@ class ExperimentRequest:
         The base configuration (Table I); each experiment sets its scenario on top.
     runs : int or None
         Runs per configuration (None: the experiment's default, e.g. 1000 per dN for table2).
-    seed : int
-        Campaign seed; run i of a configuration is seeded by ``SeedSequence(seed).spawn(n)[i]``.
+    seed : int or None
+        Campaign seed; run i of a configuration is seeded by ``SeedSequence(seed).spawn(n)[i]``. None:
+        the experiment's default (:data:`DEFAULT_SEED`; the envelope campaign has its own).
     scheduler : str
         "processes", "dask" or a Dask address (:func:`rvhmpc.experiments.runner.run_tasks`).
     workers : int or None
         Worker processes (default: the machine's cores).
     progress : bool
         Progress bar / log lines.
+    scenarios : tuple of str or None
+        Envelope only: the scenarios to run (None: all).
+    steps_path : str or None
+        Envelope only: write the step log of every run to this JSON file
+        (:func:`rvhmpc.experiments.wdata.step_log`, read by ``rvhmpc tube --w-from``).
     """
 
     cfg: Config
     runs: int | None = None
-    seed: int = 0
+    seed: int | None = None
     scheduler: str = "processes"
     workers: int | None = None
     progress: bool = True
+    scenarios: tuple[str, ...] | None = None
+    steps_path: str | None = None
+
+    def seed_or(self, default: int) -> int:
+        """``seed`` or the experiment's ``default``, validated."""
+        seed = default if self.seed is None else self.seed
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ConfigError(f"--seed: must be an integer >= 0, got {seed!r}")
+        return seed
 
     def n_runs(self, default: int) -> int:
         """``runs`` or ``default``, validated."""

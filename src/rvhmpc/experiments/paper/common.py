@@ -1,4 +1,5 @@
-"""What the paper experiments share: mean +- std figures, JSON round trips of typed results, versions.
+"""What the paper experiments share: mean +- std figures, JSON round trips of typed results, versions,
+the configuration of a result.
 
 Results are frozen dataclasses of floats, ints, strings, tuples and nested dataclasses;
 :func:`to_jsonable` / :func:`from_jsonable` turn them into JSON (non-finite floats as the strings
@@ -13,6 +14,7 @@ import importlib.metadata
 import math
 import os
 import platform
+import sys
 import types
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -20,15 +22,26 @@ from typing import Any, Union, get_args, get_origin, get_type_hints
 
 import numpy as np
 
+from rvhmpc.config import Config, dump_config, parse_config
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
 __all__ = [
     "HORIZON_SETS",
     "MeanStd",
     "PaperMeanStd",
+    "Spread",
+    "config_from_text",
+    "config_text",
     "dN_label",
     "from_jsonable",
     "mean_std",
     "parse_dN",
     "software_versions",
+    "spread",
     "to_jsonable",
 ]
 
@@ -80,6 +93,39 @@ def mean_std(values: Sequence[float]) -> MeanStd:
     if arr.size == 0:
         return MeanStd(math.nan, math.nan, 0)
     return MeanStd(float(arr.mean()), float(arr.std()), int(arr.size))
+
+
+def config_text(cfg: Config) -> str:
+    """``cfg`` as TOML (every field): what a result stores of the configuration its runs used."""
+    return dump_config(cfg)
+
+
+def config_from_text(text: str) -> Config:
+    """Inverse of :func:`config_text` (an equal :class:`Config`)."""
+    return parse_config(tomllib.loads(text))
+
+
+@dataclass(frozen=True)
+class Spread:
+    """Median and maximum of ``n`` finite values (nan when n = 0)."""
+
+    median: float
+    max: float
+    n: int
+
+    def fmt(self, digits: int = 2, scale: float = 1.0) -> str:
+        """"median / max" with ``digits`` decimals after multiplying by ``scale``; "---" when empty."""
+        if self.n == 0:
+            return "---"
+        return f"{self.median * scale:.{digits}f} / {self.max * scale:.{digits}f}"
+
+
+def spread(values: Sequence[float]) -> Spread:
+    """Median and maximum over the finite entries of ``values``."""
+    arr = np.asarray([v for v in values if v is not None and math.isfinite(v)], float)
+    if arr.size == 0:
+        return Spread(math.nan, math.nan, 0)
+    return Spread(float(np.median(arr)), float(arr.max()), int(arr.size))
 
 
 def software_versions() -> dict[str, str]:

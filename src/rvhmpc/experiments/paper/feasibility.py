@@ -33,9 +33,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from rvhmpc.config import Config
+from rvhmpc.constants import GRAVITY
 from rvhmpc.experiments.paper import Experiment, ExperimentRequest
-from rvhmpc.experiments.paper.common import software_versions
-from rvhmpc.models import GRAVITY
+from rvhmpc.experiments.paper.common import config_text, software_versions
 from rvhmpc.mpc.vhmpc import RobustVHMPC, StepStatus
 from rvhmpc.platform import landing_reference
 from rvhmpc.platform.state import DeckState
@@ -92,10 +92,14 @@ class RangeRow:
 
 @dataclass(frozen=True)
 class FeasibilityResult:
+    """The feasible interval of every (case, variant, axis)."""
+
     rows: tuple[RangeRow, ...]
     paper_vz_max: float
     wall_time_s: float
     versions: dict[str, str]
+    config: str
+    """The configuration (TOML) whose bounds and tubes the ranges are of."""
 
 
 def variant_tubes(cfg: Config, tubes: Mapping[str, AxisTube], variant: str, floor: float,
@@ -228,7 +232,7 @@ def run_feasibility(req: ExperimentRequest, paper_vz_max: float = 4.0, cases: tu
                 rows.append(RangeRow(case.name, variant, axis, base[i] + lo, base[i] + hi, *case.paper[i], n_lo, n_hi, bad,
                                      tuple(float(b) for b in base)))
     quiet.setLevel(level)
-    return FeasibilityResult(tuple(rows), paper_vz_max, time.perf_counter() - t0, software_versions())
+    return FeasibilityResult(tuple(rows), paper_vz_max, time.perf_counter() - t0, software_versions(), config_text(cfg))
 
 
 EXPERIMENT = Experiment(

@@ -1,11 +1,15 @@
 """Fig. 3: the cost gamma N + J of every candidate horizon at every step of a landing, for several gamma.
 
 The paper's "simple 3D system" with a constant reference: here the UAV x axis of eq. (11) (p_x, v_x,
-theta; the packaged tube and Table I weights), from rest 1.5 m from a constant, non-equilibrium target
-r = (0 m, 0 m/s, 0.3) (a tilt at rest is not an equilibrium), disturbances drawn in W at random
+theta; the configuration's tube and Table I weights), from rest 1.5 m from a constant, non-equilibrium
+target r = (0 m, 0 m/s, 0.3) (a tilt at rest is not an equilibrium), disturbances drawn in W at random
 (vertices scaled by a uniform factor, from the run's seed; every gamma sees the same sequence), until the
-plan's arrival (N* = 1 executed). Each step records the cost of every evaluated horizon (inf when
-infeasible) and the chosen one: a larger gamma picks shorter horizons and arrives sooner.
+plan's arrival (N* = 1 executed) or ``scenario.t_max``. Each step records the cost of every evaluated
+horizon (inf when infeasible) and the chosen one: a larger gamma picks shorter horizons and arrives sooner.
+
+The horizon search is the configuration's (:func:`fig3_config`: ``mpc.dN = 2``, ``scenario.t_max = 4``
+s), with ``mpc.gamma`` set per run from the experiment's list (:class:`Fig3Settings`). This is a single
+axis, not a landing: the horizon search runs alone, without the pilot.
 """
 
 from __future__ import annotations
@@ -19,24 +23,31 @@ from typing import Any
 import numpy as np
 
 from rvhmpc.config import Config
-from rvhmpc.experiments.paper import Experiment, ExperimentRequest
-from rvhmpc.experiments.paper.common import parse_dN, software_versions
+from rvhmpc.experiments.paper import DEFAULT_SEED, Experiment, ExperimentRequest
+from rvhmpc.experiments.paper.common import config_text, software_versions
 from rvhmpc.experiments.runner import Kernel, Task, make_tasks, run_tasks, spawn_seeds
 from rvhmpc.mpc.vhmpc import RobustVHMPC, StepStatus
 from rvhmpc.tube import cached_tubes
 
-__all__ = ["EXPERIMENT", "Fig3Cost", "Fig3Result", "Fig3Run", "Fig3Settings", "run_fig3"]
+__all__ = ["EXPERIMENT", "Fig3Cost", "Fig3Result", "Fig3Run", "Fig3Settings", "fig3_config", "run_fig3"]
 
 
 @dataclass(frozen=True)
 class Fig3Settings:
+    """What Fig. 3 adds to its configuration (:func:`fig3_config`): the gammas, the start, the target."""
+
     gammas: tuple[float, ...] = (0.05, 0.5, 5.0, 50.0)
-    dN: str = "2"
+    """``mpc.gamma`` of each run."""
     x0: tuple[float, float, float] = (1.5, 0.0, 0.0)
     """Initial state (p_x [m], v_x [m/s], theta [-])."""
     target: tuple[float, float, float] = (0.0, 0.0, 0.3)
     """Constant reference r."""
-    k_max: int = 80
+
+
+def fig3_config(cfg: Config) -> Config:
+    """Fig. 3's horizon search on ``cfg``: ``mpc.dN = 2``, ``scenario.t_max = 4`` s."""
+    return dataclasses.replace(cfg, mpc=dataclasses.replace(cfg.mpc, dN=2),
+                               scenario=dataclasses.replace(cfg.scenario, t_max=4.0))
 
 
 @dataclass(frozen=True)
@@ -67,12 +78,16 @@ class Fig3Cost:
 
 @dataclass(frozen=True)
 class Fig3Result:
+    """One landing per gamma and the cost of every evaluated horizon at every step."""
+
     settings: Fig3Settings
     seed: int
     runs: tuple[Fig3Run, ...]
     costs: tuple[Fig3Cost, ...]
     wall_time_s: float
     versions: dict[str, str]
+    config: str
+    """The configuration (TOML); ``mpc.gamma`` varies per run."""
 
 
 @dataclass(frozen=True)
@@ -87,7 +102,7 @@ def _setup(shared: tuple[Config, Any, Fig3Settings]) -> tuple[Config, Any, Fig3S
 def _run(ctx: tuple[Config, Any, Fig3Settings], task: Task) -> tuple[Fig3Run, tuple[Fig3Cost, ...]]:
     cfg, tube, s = ctx
     gamma = task.params.gamma
-    mpc = dataclasses.replace(cfg.mpc, gamma=gamma, dN=parse_dN(s.dN))
+    mpc = dataclasses.replace(cfg.mpc, gamma=gamma)
     ctl = RobustVHMPC.from_tubes({"x": tube}, mpc)
     rng = task.rng()
     Wv = tube.W.vertices()
@@ -96,7 +111,7 @@ def _run(ctx: tuple[Config, Any, Fig3Settings], task: Task) -> tuple[Fig3Run, tu
     costs: list[Fig3Cost] = []
     horizons: list[int] = []
     total, outcome, arrival = 0.0, "timeout", math.nan
-    for k in range(s.k_max):
+    for k in range(math.ceil(cfg.scenario.t_max / mpc.dt)):
         res = ctl.step(x, r)
         if k == 0 and res.status is StepStatus.SAFE_INPUT:
             outcome = "infeasible-start"
@@ -119,11 +134,12 @@ def run_fig3(req: ExperimentRequest, settings: Fig3Settings | None = None) -> Fi
     """The Fig. 3 cost maps (module docstring); ``req.runs`` is ignored (one landing per gamma)."""
     t0 = time.perf_counter()
     s = settings or Fig3Settings()
-    parse_dN(s.dN)
-    tube = cached_tubes(req.cfg)["x"]
-    seeds = spawn_seeds(req.seed, 1) * len(s.gammas)
+    seed = req.seed_or(DEFAULT_SEED)
+    cfg = fig3_config(req.cfg)
+    tube = cached_tubes(cfg)["x"]
+    seeds = spawn_seeds(seed, 1) * len(s.gammas)
     tasks = make_tasks([_Params(float(g)) for g in s.gammas], seeds)
-    recs = run_tasks(KERNEL, tasks, (req.cfg, tube, s), scheduler=req.scheduler, workers=req.workers,
+    recs = run_tasks(KERNEL, tasks, (cfg, tube, s), scheduler=req.scheduler, workers=req.workers,
                      progress=req.progress, label="fig3")
     runs, costs = [], []
     for t, rec in zip(tasks, recs):
@@ -132,8 +148,8 @@ def run_fig3(req: ExperimentRequest, settings: Fig3Settings | None = None) -> Fi
             costs.extend(rec.row[1])
         else:
             runs.append(Fig3Run(t.index, t.seed, t.params.gamma, "error", 0, math.nan, math.nan, (), rec.error))
-    return Fig3Result(settings=s, seed=req.seed, runs=tuple(runs), costs=tuple(costs),
-                      wall_time_s=time.perf_counter() - t0, versions=software_versions())
+    return Fig3Result(settings=s, seed=seed, runs=tuple(runs), costs=tuple(costs),
+                      wall_time_s=time.perf_counter() - t0, versions=software_versions(), config=config_text(cfg))
 
 
 EXPERIMENT = Experiment(

@@ -1,10 +1,14 @@
 """The hardware case (Sec. V-D) in simulation: the Stewart platform, pure pitch 15 deg with a 7 s period.
 
 The paper flies a Holybro X500 by hand to a feasible hover 0.75-1.4 m above the pitching platform and
-then enables the controller. Here: RotorPy X500, ``deck.kind = "stewart_pitch"``, starts drawn uniformly
-with height in [0.75, 1.4] m and lateral offsets in [-1, 1] m on x and y (issue 9's hardware starts),
-the deck EKF, Table I's dN = 1 and the measured solve time as the delay. The paper reports trajectories,
-not a table; the report gives the success rate and the touchdown figures.
+then enables the controller. Here (:func:`hardware_config` on the base configuration): RotorPy X500
+(``scenario.plant = "rotorpy"``), the Stewart deck (``deck.kind = "stewart_pitch"``,
+``deck.stewart_pitch_deg = 15``, ``deck.stewart_period = 7``) predicted by the deck EKF, the measured
+solve time as the computation delay (``scenario.delay = "measured"``), touchdown at the first foot
+contact; the controller is the base configuration's (Table I: dN = 1). The experiment's own settings
+(:class:`HardwareSettings`): starts drawn uniformly with height in [0.75, 1.4] m and lateral offsets in
+[-1, 1] m on x and y (issue 9's hardware starts). The paper reports trajectories, not a table; the
+report gives the success rate and the touchdown figures.
 """
 
 from __future__ import annotations
@@ -15,20 +19,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rvhmpc.experiments.paper import Experiment, ExperimentRequest
-from rvhmpc.experiments.paper.common import MeanStd, mean_std, parse_dN, software_versions
+from rvhmpc.config import Config
+from rvhmpc.experiments.paper import DEFAULT_SEED, Experiment, ExperimentRequest
+from rvhmpc.experiments.paper.common import MeanStd, config_text, dN_label, mean_std, software_versions
 from rvhmpc.experiments.paper.rotorpy_runs import KERNEL, LandingParams, LandingRun, rows_of
 from rvhmpc.experiments.runner import make_tasks, run_tasks, spawn_seeds
 from rvhmpc.tube import cached_tubes
 
-__all__ = ["EXPERIMENT", "HardwareResult", "HardwareSettings", "run_hardware"]
+__all__ = ["EXPERIMENT", "HardwareResult", "HardwareSettings", "hardware_config", "run_hardware"]
 
 
 @dataclass(frozen=True)
 class HardwareSettings:
+    """What the hardware case adds to its configuration (:func:`hardware_config`): runs and starts."""
+
     runs: int = 20
-    dN: str = "1"
-    delay: str = "measured"
     height: tuple[float, float] = (0.75, 1.4)
     """Start height above the deck centre [m]."""
     lateral: float = 1.0
@@ -39,6 +44,9 @@ class HardwareSettings:
 
 @dataclass(frozen=True)
 class HardwareResult:
+    """The Stewart-platform landings: every run, the success rate and the touchdown figures of the
+    successful runs."""
+
     settings: HardwareSettings
     seed: int
     runs: tuple[LandingRun, ...]
@@ -50,6 +58,15 @@ class HardwareResult:
     outcomes: dict[str, int]
     wall_time_s: float
     versions: dict[str, str]
+    config: str
+    """The configuration of the runs (TOML; the seed varies per run)."""
+
+
+def hardware_config(cfg: Config) -> Config:
+    """The Sec. V-D scenario on ``cfg`` (module docstring): RotorPy, Stewart deck, EKF, measured delay."""
+    R = dataclasses.replace
+    return R(cfg, deck=R(cfg.deck, kind="stewart_pitch", stewart_pitch_deg=15.0, stewart_period=7.0, use_ekf=True),
+             scenario=R(cfg.scenario, plant="rotorpy", delay="measured"), touchdown=R(cfg.touchdown, event="contact"))
 
 
 def hardware_start(seed: int, s: HardwareSettings) -> tuple[float, float, float]:
@@ -59,20 +76,27 @@ def hardware_start(seed: int, s: HardwareSettings) -> tuple[float, float, float]
     return float(x), float(y), float(rng.uniform(*s.height))
 
 
-def run_hardware(req: ExperimentRequest, settings: HardwareSettings | None = None) -> HardwareResult:
-    """Run the Stewart-platform campaign (module docstring)."""
+def run_hardware(req: ExperimentRequest, settings: HardwareSettings | None = None, *,
+                 config: Config | None = None) -> HardwareResult:
+    """Run the Stewart-platform campaign (module docstring).
+
+    Parameters
+    ----------
+    req : ExperimentRequest
+    settings : HardwareSettings, optional
+    config : Config, optional
+        The configuration of the runs as it is (default: :func:`hardware_config` of ``req.cfg``), e.g. with
+        a fixed delay instead of the measured one.
+    """
     t0 = time.perf_counter()
     s = settings or HardwareSettings()
     s = dataclasses.replace(s, runs=req.n_runs(s.runs))
-    parse_dN(s.dN)
-    cfg = dataclasses.replace(
-        req.cfg,
-        deck=dataclasses.replace(req.cfg.deck, kind="stewart_pitch", use_ekf=True),
-        scenario=dataclasses.replace(req.cfg.scenario, plant="rotorpy"),
-    )
+    seed = req.seed_or(DEFAULT_SEED)
+    cfg = hardware_config(req.cfg) if config is None else config
     tubes = cached_tubes(cfg)
-    seeds = spawn_seeds(req.seed, s.runs)
-    params = [LandingParams("stewart", s.dN, s.delay, hardware_start(sd, s), "stewart_pitch") for sd in seeds]
+    seeds = spawn_seeds(seed, s.runs)
+    dN = dN_label(cfg.mpc.dN)
+    params = [LandingParams("stewart", dN, cfg.scenario.delay, hardware_start(sd, s)) for sd in seeds]
     tasks = make_tasks(params, seeds)
     recs = run_tasks(KERNEL, tasks, (cfg, tubes, s.initial_tube_scale), scheduler=req.scheduler, workers=req.workers,
                      progress=req.progress, label="hardware")
@@ -82,11 +106,12 @@ def run_hardware(req: ExperimentRequest, settings: HardwareSettings | None = Non
     for r in runs:
         outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1
     return HardwareResult(
-        settings=s, seed=req.seed, runs=runs, success_rate=len(ok) / len(runs),
+        settings=s, seed=seed, runs=runs, success_rate=len(ok) / len(runs),
         landing_time=mean_std([r.landing_time for r in ok]), accuracy=mean_std([r.position_error for r in ok]),
         normal_speed=mean_std([abs(r.normal_speed) for r in ok]),
         attitude_error_deg=mean_std([r.attitude_error_deg for r in ok]),
         outcomes=outcomes, wall_time_s=time.perf_counter() - t0, versions=software_versions(),
+        config=config_text(cfg),
     )
 
 

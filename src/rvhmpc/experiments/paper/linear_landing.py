@@ -1,26 +1,30 @@
-"""The paper's analytical simulation (Sec. V-A): eq. (11) discretised, disturbances in W, a static deck.
+"""Many landings on the linear plant under one deck (the paper's analytical simulation, Sec. V-A; the Table
+II campaign), with the pilot, the plant and the deck reused between runs.
 
-:class:`LinearLanding` is the worker-side simulator of the Table II campaign. It is built once per
-worker (one horizon search per dN, the reference) and reset between runs; one run reproduces the
-linear-plant branch of :func:`rvhmpc.experiments.landing.run_landing` step for step, without its
-per-step vehicle-state and command conversions:
+:class:`LinearLanding` is built once per worker from a configuration with ``scenario.plant = "linear"``
+and a fixed deck phase (every run sees the same deck motion). It keeps one pilot per horizon search width
+(:class:`~rvhmpc.experiments.paper.pilots.PilotPool`, reset before each run), the deck (memoised and
+checked once, :func:`~rvhmpc.experiments.landing.check_reachable`) and the linear plant (reset to the
+start, its generator re-seeded; it keeps its exact ZOH maps). A run's random draws follow from
+``scenario.seed`` as in :func:`~rvhmpc.experiments.landing.run_landing`.
 
-1. the vehicle starts at hover at ``offset`` from the deck centre, at t = 0;
-2. each step the horizon search (:class:`~rvhmpc.mpc.vhmpc.RobustVHMPC`, eq. 13) gets the exact axis
-   states of eq. (11) and the deck's reference r(k + j) with the tilt mapped as the UAV controller maps
-   it (a static deck: the same reference every step); the axes step x+ = A x + B u + w with the tubes'
-   ZOH models and a disturbance drawn uniformly in W (``rng.uniform(-1, 1) * w_max`` per axis, mapped
-   by G, in the order x, y, z; the generator is the run's);
-3. the landing is the arrival of the plan: the first step executed with N* = 1 and the nominal window
-   feasible. It is scored with the touchdown figures at the state reached (a point model has no gear);
-4. a first step with no feasible horizon is an infeasible start; no arrival within ``t_max`` a timeout.
+Two paths give the same landing:
 
-Resetting is exact: :meth:`RobustVHMPC.reset` clears the previous horizon and plan and
-:meth:`FastSolver.reset_warm_start` the active sets and certificates, whose reuse changes the rounding
-of a solution (1e-12 in the total cost) though not the solution, so a run's numbers do not depend on
-the runs its worker did before (a test compares a reused simulator with a fresh one bit for bit and with
-``run_landing``: same horizons, arrival time, position error and total cost). The yaw is
-left out: with the deck's yaw at 0 it changes none of the touchdown figures.
+- :meth:`LinearLanding.run`: :func:`~rvhmpc.experiments.simulate.simulate` (the deck predictor, the
+  reference, the phases, every step recorded), i.e. ``run_landing`` of the run's configuration;
+- :meth:`LinearLanding.run_fast`: the same pilot's :class:`~rvhmpc.control.UAVController` stepped on the
+  plant's exact axis states, for the case where the pilot's other work is constant or void: a static
+  deck predicted exactly (the landing reference and the descent slope are the same every step, so they
+  are computed once, by the functions the pilot uses), no delay and no delay compensation, no hold
+  before the landing, the plan's arrival as the landing event. The disturbance estimate does not enter
+  the linear plant (it steps the axis inputs). A step with no feasible horizon, where the pilot would
+  approach or go around, hands the run to :meth:`run`. One step costs about a tenth of a
+  ``simulate`` step (the pilot's per-step deck prediction and reference, the plant's touchdown
+  sub-steps and the records), which is what keeps Table II's 1000 runs per dN within a minute on two
+  cores (``benchmarks/bench_experiments.py``).
+
+Tests check that :meth:`run` equals ``run_landing``, that :meth:`run_fast` equals :meth:`run` (horizons,
+arrival, touchdown figures, total cost) and that a reused pilot gives the same landing as a fresh one.
 """
 
 from __future__ import annotations
@@ -34,152 +38,181 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rvhmpc.config import Config
-from rvhmpc.control.architecture import flat_tilt_reference
-from rvhmpc.experiments.landing import LandingOutcome, check_reachable
-from rvhmpc.models import AXES
-from rvhmpc.mpc.vhmpc import RobustVHMPC, StepStatus
-from rvhmpc.plants import TouchdownDetector, TouchdownTolerances, VehicleParams, VehicleState
-from rvhmpc.plants.linear import flat_tilt_attitude
-from rvhmpc.platform import landing_reference, sample_states, static_deck
+from rvhmpc.errors import ConfigError
+from rvhmpc.experiments.landing import check_reachable, delay_model, make_plant, start_state
+from rvhmpc.experiments.paper.pilots import MemoDeck, PilotPool
+from rvhmpc.experiments.simulate import simulate
+from rvhmpc.mission import LandingOutcome, LandingPilot, LandingResult
+from rvhmpc.mpc.vhmpc import StepStatus
+from rvhmpc.plants import TouchdownDetector, TouchdownReport
+from rvhmpc.platform import make_deck
+from rvhmpc.platform.reference import descent_slope, landing_reference
+from rvhmpc.platform.sensing import DeckSensor
 from rvhmpc.tube.design import AxisTube
+from rvhmpc.types import VehicleState
 
-__all__ = ["LinearLanding", "LinearLandingResult"]
+__all__ = ["ArrivalRun", "LinearLanding"]
 
 
-@dataclass(frozen=True)
-class LinearLandingResult:
-    """One analytical landing.
+@dataclass(frozen=True, eq=False)
+class ArrivalRun:
+    """What a Table II row needs of one landing (from either path of :class:`LinearLanding`).
 
     Attributes
     ----------
     outcome : LandingOutcome
-    success : bool
-        Arrival within every ``[touchdown]`` tolerance.
-    landing_time : float  [s]
-        Time of the arrival (nan without one).
-    position_error : float  [m]
-        In-plane distance of the centre of mass from the deck centre at arrival (nan without one).
-    total_cost : float
-        Sum over steps of gamma N* + sum_i J_i at the chosen horizon (the paper's total cost).
+    touchdown : TouchdownReport or None
+        At the plan's arrival (None: no arrival).
+    reasons : tuple of str
+        The ``[touchdown]`` criteria the arrival fails.
     horizons : tuple of int
-        N* per step.
+        N* of every landing step.
     evaluated : tuple of int
-        Number of horizons solved per step (window plus any widening).
+        Horizons solved at every landing step (the window and any widening).
+    costs : tuple of float
+        gamma N* + sum_i J_i of every landing step (inf without a plan).
+    statuses : tuple of str
+        The MPC status of every landing step.
     solve_times : tuple of float  [s]
-        Wall time of each controller step.
-    fallback_steps : int
-        Steps whose nominal window was infeasible.
+        Wall time of every landing step's horizon search.
+    simulated : bool
+        The run went through :func:`simulate` (:meth:`LinearLanding.run`).
     """
 
     outcome: LandingOutcome
-    success: bool
-    landing_time: float
-    position_error: float
-    total_cost: float
+    touchdown: TouchdownReport | None
+    reasons: tuple[str, ...]
     horizons: tuple[int, ...]
     evaluated: tuple[int, ...]
+    costs: tuple[float, ...]
+    statuses: tuple[str, ...]
     solve_times: tuple[float, ...]
-    fallback_steps: int
+    simulated: bool
+
+    @property
+    def success(self) -> bool:
+        return self.outcome is LandingOutcome.LANDED
+
+    @property
+    def total_cost(self) -> float:
+        """Sum of the finite step costs (:attr:`LandingResult.cumulative_cost`)."""
+        return float(sum(c for c in self.costs if math.isfinite(c)))
+
+    @classmethod
+    def from_result(cls, res: LandingResult) -> ArrivalRun:
+        steps = res.steps
+        return cls(res.outcome, res.touchdown, tuple(res.reasons) if res.touchdown is not None else (),
+                   tuple(int(s.N) for s in steps), tuple(len(s.cost) for s in steps), tuple(s.J for s in steps),
+                   tuple(s.status for s in steps), tuple(float(s.solve_time) for s in steps), True)
 
 
 class LinearLanding:
-    """Reusable analytical landing on a static deck (module docstring).
+    """Reusable landings on the linear plant under the deck of ``cfg`` (module docstring).
 
     Parameters
     ----------
     cfg : Config
-        Table I parameters, the vehicle (gear height) and the touchdown tolerances.
+        ``scenario.plant = "linear"``, ``deck.phase`` fixed; the runs may differ in ``mpc.dN`` and
+        ``scenario.seed`` (:meth:`run`).
     tubes : mapping of str -> AxisTube
-        The tubes; their (A, B) are the exact ZOH models of eq. (11) that the plant steps.
-    roll_deg, pitch_deg : float  [deg]
-        Deck attitude (Sec. V-A: 15 and 30).
-    t_max : float  [s]
-        Time limit of one run.
+
+    Raises
+    ------
+    ConfigError
+        When the plant is not the linear one, the deck phase is random, or the deck is unreachable.
     """
 
-    def __init__(self, cfg: Config, tubes: Mapping[str, AxisTube], roll_deg: float, pitch_deg: float,
-                 t_max: float) -> None:
-        self.cfg, self.tubes, self.t_max = cfg, dict(tubes), float(t_max)
-        self.deck = static_deck(np.radians([roll_deg, pitch_deg, 0.0]))
-        check_reachable(cfg, self.tubes, self.deck)
-        dt, N_max = cfg.mpc.dt, cfg.mpc.N_max
-        self.deck_now = self.deck.state(0.0)
-        ref = landing_reference(sample_states(self.deck, 0.0, dt, N_max), cfg.mpc.v_z_land, cfg.vehicle.gear_height)
-        rx, ry = flat_tilt_reference(ref)  # the controller's reference, constant for a static deck
-        self.ref = {"x": rx, "y": ry, "z": ref.z}
-        self.detector = TouchdownDetector.from_params(VehicleParams())  # a point model: only the report
-        td = cfg.touchdown
-        self.tol = TouchdownTolerances(td.position, td.normal_speed, td.tangential_speed,
-                                       math.radians(td.attitude_deg))
-        self._controllers: dict[int | None, RobustVHMPC] = {}
+    def __init__(self, cfg: Config, tubes: Mapping[str, AxisTube]) -> None:
+        if cfg.scenario.plant != "linear":
+            raise ConfigError(f"scenario.plant: LinearLanding simulates the linear plant, got {cfg.scenario.plant!r}")
+        if cfg.deck.phase is None:
+            raise ConfigError("deck.phase: LinearLanding shares one deck motion between runs; give a fixed phase")
+        self.cfg = cfg
+        self.deck = MemoDeck(make_deck(cfg))
+        check_reachable(cfg, tubes, self.deck)
+        self.pilots = PilotPool(tubes)
+        self._rng = np.random.default_rng(0)  # re-seeded before every run
+        self.plant = make_plant(cfg, VehicleState.hover(np.array([0.0, 0.0, 5.0])), self._rng)  # reset per run
+        self.detector = TouchdownDetector.from_config(cfg)
+        self.fast = _constant_pilot_work(cfg)
+        """:meth:`run_fast` applies (module docstring); else it is :meth:`run`."""
 
-    def controller(self, dN: int | None) -> RobustVHMPC:
-        """The horizon search of width ``dN`` (built once, reset before each run)."""
-        if dN not in self._controllers:
-            ctl = RobustVHMPC.from_tubes(self.tubes, dataclasses.replace(self.cfg.mpc, dN=dN))
-            # One step before the first run loads the compiled kernels, so no run's solve time includes it.
-            ctl.step({"x": np.zeros(3), "y": np.zeros(3), "z": np.array([1.0, 0.0])}, self.ref)
-            self._controllers[dN] = ctl
-        ctl = self._controllers[dN]
-        ctl.reset()
-        for solver in ctl.solvers.values():  # warm starts change rounding (1e-12), not solutions: clear them
-            reset_warm = getattr(solver, "reset_warm_start", None)
-            if reset_warm is not None:
-                reset_warm()
-        return ctl
+    def config(self, seed: int, dN: int | None) -> Config:
+        """The configuration of one run: ``cfg`` with ``scenario.seed`` and ``mpc.dN``."""
+        c = self.cfg
+        return dataclasses.replace(c, mpc=dataclasses.replace(c.mpc, dN=dN),
+                                   scenario=dataclasses.replace(c.scenario, seed=int(seed)))
 
-    def _disturbance(self, rng: np.random.Generator) -> list[NDArray[np.float64]]:
-        """w_i = G_i (d * w_max_i), d uniform in [-1, 1]^n, axes in the order x, y, z."""
-        return [t.W.G @ (rng.uniform(-1.0, 1.0, size=t.W.dim) * t.W.w_max) for t in self._axes]
+    def run(self, seed: int, offset: NDArray[np.float64], dN: int | None) -> LandingResult:
+        """One landing from hover at ``offset`` [m] from the deck centre.
 
-    @property
-    def _axes(self) -> list[AxisTube]:
-        return [self.tubes[a] for a in AXES]
+        Parameters
+        ----------
+        seed : int
+            ``scenario.seed`` of the run (the plant's disturbances, the deck sensor).
+        offset : (3,) ndarray  [m]
+        dN : int or None
+            ``mpc.dN`` of the run (None: every horizon).
 
-    def _vehicle(self, t: float, x: dict[str, NDArray[np.float64]]) -> VehicleState:
-        """The vehicle state the axis states stand for (as :class:`LinearPlant` reports it)."""
-        roll, pitch, _ = flat_tilt_attitude(float(x["x"][2]), float(x["y"][2]), 0.0)
-        pos = (x["x"][0], x["y"][0], x["z"][0])
-        vel = (x["x"][1], x["y"][1], x["z"][1])
-        return VehicleState.from_euler(t, pos, vel, (roll, pitch, 0.0), np.zeros(3))
+        Returns
+        -------
+        LandingResult
+            Its ``config`` is the run's.
+        """
+        cfg, pilot = self._prepare(seed, offset, dN)
+        sensor = DeckSensor.from_config(cfg, self.deck, np.random.default_rng(cfg.scenario.seed))
+        res = simulate(pilot, self.plant, self.deck, sensor, delay=delay_model(cfg))
+        return self.pilots.result_for(cfg, res)
 
-    def run(self, dN: int | None, offset: NDArray[np.float64], rng: np.random.Generator) -> LinearLandingResult:
-        """One landing from hover at ``offset`` [m] from the deck centre, disturbances from ``rng``."""
-        ctl = self.controller(dN)
-        p0 = np.asarray(self.deck_now.position) + np.asarray(offset, float)
-        x = {"x": np.array([p0[0], 0.0, 0.0]), "y": np.array([p0[1], 0.0, 0.0]), "z": np.array([p0[2], 0.0])}
-        dt = self.cfg.mpc.dt
-        total, horizons, evaluated, times, fallback = 0.0, [], [], [], 0
-        outcome, td = LandingOutcome.TIMEOUT, None
-        for k in range(math.ceil(self.t_max / dt)):
-            res = ctl.step(x, self.ref)
-            if k == 0 and res.status is StepStatus.SAFE_INPUT:
-                outcome = LandingOutcome.INFEASIBLE_START
+    def _prepare(self, seed: int, offset: NDArray[np.float64], dN: int | None) -> tuple[Config, LandingPilot]:
+        """The run's configuration and reset pilot; the plant reset to the start, its stream re-seeded."""
+        cfg = self.config(seed, dN)
+        streams = np.random.SeedSequence(cfg.scenario.seed).spawn(3)  # as run_landing: plant, deck, wind
+        self._rng.bit_generator.state = np.random.default_rng(streams[0]).bit_generator.state
+        self.plant.reset(start_state(cfg, self.deck, np.asarray(offset, float)))
+        return cfg, self.pilots.get(cfg, self.deck)
+
+    def run_fast(self, seed: int, offset: NDArray[np.float64], dN: int | None) -> ArrivalRun:
+        """The landing of :meth:`run` (same arguments), by the fast path when it applies (module docstring)."""
+        if self.fast:
+            cfg, pilot = self._prepare(seed, offset, dN)
+            out = self._fast(cfg, pilot)
+            if out is not None:
+                return out
+        return ArrivalRun.from_result(self.run(seed, offset, dN))
+
+    def _fast(self, cfg: Config, pilot: LandingPilot) -> ArrivalRun | None:
+        """The pilot's controller on the plant until the plan arrives; None at a step without a plan."""
+        dt, ctl = cfg.mpc.dt, pilot.controller
+        ref = landing_reference(pilot.predictor.predict(0.0, cfg.mpc.N_max), cfg.mpc.v_z_land,
+                                cfg.vehicle.gear_height)
+        slope = descent_slope(ref, dt) if cfg.mission.descent == "normal" else None
+        ctl.mpc.reset()  # as LandingPilot.engage
+        vehicle, td, steps = self.plant.state, None, []
+        for _ in range(math.ceil(cfg.scenario.t_max / dt)):
+            out = ctl.step(vehicle, ref, self.plant.exact_axis_states(), slope)
+            res = out.mpc
+            if res.status is StepStatus.SAFE_INPUT:
+                return None  # the pilot approaches or goes around from here: simulate it
+            steps.append(res)
+            vehicle = self.plant.step(out.command, dt)
+            if res.N == 1 and res.status is StepStatus.OPTIMAL:  # the plan arrives (touchdown.event = "arrival")
+                td = self.detector.report(vehicle, self.deck.state(vehicle.t))
                 break
-            if math.isfinite(res.J):
-                total += res.J
-            horizons.append(res.N)
-            evaluated.append(len(res.evaluated))
-            times.append(res.solve_time)
-            fallback += res.status is not StepStatus.OPTIMAL
-            w = self._disturbance(rng)
-            x = {a: t.A @ x[a] + t.B[:, 0] * res.u[a][0] + wa for (a, t), wa in zip(self.tubes.items(), w)}
-            if res.N == 1 and res.status is StepStatus.OPTIMAL:
-                t_arr = (k + 1) * dt
-                td = self.detector.report(self._vehicle(t_arr, x), self.deck.state(t_arr))
-                break
-        if td is not None:
-            ok = not td.reasons(self.tol)
-            outcome = LandingOutcome.LANDED if ok else LandingOutcome.TOUCHDOWN_OUT_OF_TOLERANCE
-        nan = math.nan
-        return LinearLandingResult(
-            outcome=outcome,
-            success=outcome is LandingOutcome.LANDED,
-            landing_time=td.time if td else nan,
-            position_error=td.position_error if td else nan,
-            total_cost=total,
-            horizons=tuple(horizons),
-            evaluated=tuple(evaluated),
-            solve_times=tuple(times),
-            fallback_steps=int(fallback),
-        )
+        reasons = () if td is None else tuple(r.value for r in td.reasons(cfg.touchdown))
+        if td is None:
+            outcome = LandingOutcome.TIMEOUT
+        elif not td.on_deck:
+            outcome = LandingOutcome.MISSED_DECK
+        else:
+            outcome = LandingOutcome.TOUCHDOWN_OUT_OF_TOLERANCE if reasons else LandingOutcome.LANDED
+        return ArrivalRun(outcome, td, reasons, tuple(int(r.N) for r in steps), tuple(len(r.cost) for r in steps),
+                          tuple(r.J for r in steps), tuple(r.status.value for r in steps),
+                          tuple(r.solve_time for r in steps), False)
+
+
+def _constant_pilot_work(cfg: Config) -> bool:
+    """The pilot's work besides its controller is constant or void (module docstring: the fast path)."""
+    return (cfg.deck.kind == "static" and not cfg.deck.use_ekf and cfg.scenario.delay == "none"
+            and cfg.control.delay_compensation == 0.0 and cfg.scenario.hover_time == 0.0
+            and cfg.touchdown.event == "arrival")

@@ -1,9 +1,13 @@
 """RotorPy landing campaigns (Table IV, the hardware case): one :func:`run_landing` per task, one row each.
 
-Each task holds the scenario of its run (dN, delay, deck, start); the worker context is the config, the
-tubes (designed once in the driver, shipped once per worker) and an optional diagnostic scaling of the
-initial-constraint set (:func:`initial_tube`). Besides the touchdown figures a row
-carries diagnostics of where an error comes from (:func:`tube_exits`, the plan's arrival time).
+The experiment's configuration (deck, plant, EKF, touchdown event) is the campaign's base; a task holds
+what varies between its runs (dN, the delay model, the start), and its configuration is the base with
+``mpc.dN``, ``scenario.delay`` and ``scenario.seed`` set (:func:`run_config`). The worker context is the
+base, the tubes (designed once in the driver, shipped once per worker), an optional diagnostic scaling of
+the initial-constraint set (:func:`initial_tube`) and a :class:`~rvhmpc.experiments.paper.pilots.PilotPool`:
+one pilot per (dN, controller settings), reset between runs, so a worker builds each controller once.
+Besides the touchdown figures a row carries diagnostics of where an error comes from (:func:`tube_exits`,
+the plan's arrival time).
 """
 
 from __future__ import annotations
@@ -17,9 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from rvhmpc.config import Config
-from rvhmpc.experiments.landing import LandingResult, run_landing
+from rvhmpc.experiments.landing import run_landing
 from rvhmpc.experiments.paper.common import parse_dN
+from rvhmpc.experiments.paper.pilots import PilotPool
 from rvhmpc.experiments.runner import Kernel, RunRecord, Task
+from rvhmpc.mission import LandingResult
 from rvhmpc.sets import Polytope
 from rvhmpc.tube.design import AxisTube
 
@@ -30,7 +36,9 @@ __all__ = [
     "LandingTrace",
     "error_run",
     "initial_tube",
+    "landing_row",
     "rows_of",
+    "run_config",
     "trace_landing",
     "tube_exits",
 ]
@@ -50,15 +58,20 @@ class LandingParams:
         ``scenario.delay``: "none", "measured" or seconds.
     offset : (3,) tuple  [m]
         Start (hover) relative to the deck centre.
-    deck_kind : str
-        ``deck.kind``.
     """
 
     group: str
     dN: str
     delay: str
     offset: tuple[float, float, float]
-    deck_kind: str = "table_iii"
+
+
+def run_config(base: Config, p: LandingParams, seed: int) -> Config:
+    """The configuration of one run: ``base`` with the run's ``mpc.dN``, ``scenario.delay`` and seed."""
+    return dataclasses.replace(
+        base, mpc=dataclasses.replace(base.mpc, dN=parse_dN(p.dN)),
+        scenario=dataclasses.replace(base.scenario, delay=p.delay, seed=int(seed)),
+    )
 
 
 @dataclass(frozen=True)
@@ -169,10 +182,7 @@ def trace_landing(cfg: Config, tubes: Mapping[str, AxisTube], dN: str, offset: t
     The landing runs with :func:`initial_tube` of ``initial_tube_scale``; offsets, half-widths and tube
     exits are measured against the full tubes.
     """
-    run = dataclasses.replace(
-        cfg, mpc=dataclasses.replace(cfg.mpc, dN=parse_dN(dN)),
-        scenario=dataclasses.replace(cfg.scenario, plant="rotorpy", delay=delay, seed=seed % 2**32),
-    )
+    run = run_config(cfg, LandingParams("trace", dN, delay, offset), seed)
     res = run_landing(run, initial_tube(tubes, initial_tube_scale), initial_offset=np.array(offset))
 
     def off(s, a: str) -> float:
@@ -189,21 +199,27 @@ def trace_landing(cfg: Config, tubes: Mapping[str, AxisTube], dN: str, offset: t
     )
 
 
-def _setup(shared: tuple[Config, Mapping[str, AxisTube], float]) -> tuple[Config, Mapping[str, AxisTube], dict]:
+@dataclass
+class _Context:
+    base: Config
+    tubes: Mapping[str, AxisTube]
+    pilots: PilotPool
+
+
+def _setup(shared: tuple[Config, Mapping[str, AxisTube], float]) -> _Context:
     cfg, tubes, scale = shared
-    return cfg, tubes, initial_tube(tubes, scale)
+    return _Context(cfg, tubes, PilotPool(initial_tube(tubes, scale)))
 
 
-def _run(ctx: tuple[Config, Mapping[str, AxisTube], dict], task: Task) -> LandingRun:
-    base, tubes, run_tubes = ctx
+def _run(ctx: _Context, task: Task) -> LandingRun:
     p: LandingParams = task.params
-    cfg = dataclasses.replace(
-        base,
-        mpc=dataclasses.replace(base.mpc, dN=parse_dN(p.dN)),
-        deck=dataclasses.replace(base.deck, kind=p.deck_kind),
-        scenario=dataclasses.replace(base.scenario, plant="rotorpy", delay=p.delay, seed=task.seed % 2**32),
-    )
-    res = run_landing(cfg, run_tubes, initial_offset=np.array(p.offset))
+    res = ctx.pilots.land(run_config(ctx.base, p, task.seed), np.array(p.offset))
+    return landing_row(task, res, ctx.tubes)
+
+
+def landing_row(task: Task, res: LandingResult, tubes: Mapping[str, AxisTube]) -> LandingRun:
+    """The row of ``task`` from its landing; tube exits against ``tubes``."""
+    p: LandingParams = task.params
     td = res.touchdown
     st = res.solve_times * 1e3
     status = [s.status for s in res.steps]

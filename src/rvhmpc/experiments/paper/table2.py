@@ -1,20 +1,28 @@
 """Table II (Sec. V-A): the effect of dN on solve time, landing time, accuracy and total cost.
 
-Set-up (the paper's, with our reading of what it leaves open):
+Set-up (the paper's, with our reading of what it leaves open), set on the base configuration by
+:func:`table2_config` (every other field, Table I and the bounds included, is the base's):
 
-- plant: eq. (11) discretised exactly (:mod:`rvhmpc.experiments.paper.linear_landing`), a static deck
-  rolled 15 deg and pitched 30 deg; the landing is the plan's arrival (N* = 1 executed);
-- starts: hover, 1.0 +- 0.5 m above the target and 1.0 +- 0.5 m away horizontally in a uniform
-  direction, drawn from each run's seed; a start less than ``min_clearance`` above the tilted deck plane
-  is redrawn (below the plane is inside the deck);
+- plant: eq. (11) discretised exactly (``scenario.plant = "linear"``), a static deck rolled 15 deg and
+  pitched 30 deg (``deck.kind = "static"``, ``deck.roll_deg``, ``deck.pitch_deg``), the true deck
+  motion as the prediction (``deck.use_ekf = false``), the paper's reference (the deck target at every
+  stage, ``mission.descent = "none"``), no delay, no hover before the landing and no deck observation
+  (``scenario.hover_time = observe_time = 0``), ``scenario.t_max = 5`` s; the landing is the plan's
+  arrival (``touchdown.event = "arrival"``: N* = 1 executed), scored with the ``[touchdown]`` figures;
+- the runs go through :func:`~rvhmpc.experiments.simulate.simulate` with one reused pilot per dN
+  (:class:`~rvhmpc.experiments.paper.linear_landing.LinearLanding`); a run equals
+  :func:`~rvhmpc.experiments.landing.run_landing` of its configuration;
+- starts (the experiment's, :class:`Table2Settings`): hover, 1.0 +- 0.5 m above the target and
+  1.0 +- 0.5 m away horizontally in a uniform direction, drawn from each run's seed; a start less than
+  ``min_clearance`` above the tilted deck plane is redrawn (below the plane is inside the deck);
 - disturbances: "bounded such that ||w_i,max|| <= 1.0". We read this as the disturbance normalised by
-  its bound: w_i = G (d * w_i,max) with d uniform in [-1, 1]^n, so ||d||_inf <= 1 and every w lies in
-  the tube's W (the hardware W of Sec. V-D, |w_1|, |w_2| <= (0, 0, 0.10), |w_3| <= (0, 0.15); their
-  Euclidean norms are <= 0.15 <= 1.0, the literal reading). A 1.0 rad/s tilt-rate bound cannot be
-  meant: :func:`disturbance_scale_limit` gives the largest scale of W for which the tubes exist and
-  the 30 deg deck stays inside X - E (1.07 with the packaged bounds), and the report prints it;
-- the same starts and disturbance seeds for every dN (common random numbers), so differences between
-  rows are the horizon search's alone;
+  its bound: every period the linear plant draws d uniformly in Box(w_max) of each axis (the tube's W,
+  the hardware W of Sec. V-D, |w_1|, |w_2| <= (0, 0, 0.10), |w_3| <= (0, 0.15); their Euclidean norms
+  are <= 0.15 <= 1.0, the literal reading). A 1.0 rad/s tilt-rate bound cannot be meant:
+  :func:`disturbance_scale_limit` gives the largest scale of W for which the tubes exist and the 30 deg
+  deck stays inside X - E, and the report prints it;
+- the same starts and seeds for every dN (common random numbers), so differences between rows are the
+  horizon search's alone;
 - figures: solve time = wall time of one controller step (3 axes, every evaluated horizon), mean +- std
   over all steps of all runs; landing time, accuracy (position error at arrival) and total cost,
   mean +- std over the runs that arrived.
@@ -27,27 +35,30 @@ import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from rvhmpc.config import Config
-from rvhmpc.experiments.paper import Experiment, ExperimentRequest
+from rvhmpc.experiments.landing import START_CLEARANCE
+from rvhmpc.experiments.paper import DEFAULT_SEED, Experiment, ExperimentRequest
 from rvhmpc.experiments.paper.common import (
     HORIZON_SETS,
     MeanStd,
     PaperMeanStd,
+    config_text,
     dN_label,
     mean_std,
     parse_dN,
     software_versions,
 )
-from rvhmpc.experiments.paper.linear_landing import LinearLanding
+from rvhmpc.experiments.paper.linear_landing import ArrivalRun, LinearLanding
 from rvhmpc.experiments.runner import Kernel, RunRecord, Task, make_tasks, run_tasks, spawn_seeds
+from rvhmpc.platform import make_deck
 from rvhmpc.tube import cached_tubes
 from rvhmpc.tube.design import AxisTube
 
-__all__ = ["EXPERIMENT", "PAPER_TABLE2", "Table2Result", "Table2Row", "Table2Run", "Table2Settings", "run_table2"]
+__all__ = ["EXPERIMENT", "PAPER_TABLE2", "Table2Result", "Table2Row", "Table2Run", "Table2Settings", "run_table2",
+           "table2_config"]
 
 #: Table II of the paper: dN -> (solve time [ms], landing time [s], accuracy [m], total cost [x 10^3]).
 PAPER_TABLE2: dict[str, tuple[PaperMeanStd, PaperMeanStd, PaperMeanStd, PaperMeanStd]] = {
@@ -62,22 +73,35 @@ PAPER_TABLE2: dict[str, tuple[PaperMeanStd, PaperMeanStd, PaperMeanStd, PaperMea
 
 @dataclass(frozen=True)
 class Table2Settings:
-    """The scenario of Sec. V-A (module docstring)."""
+    """What Table II adds to its configuration (:func:`table2_config`): the runs and the starts."""
 
     runs: int = 1000
     """Runs per dN."""
     dNs: tuple[str, ...] = tuple(dN_label(d) for d in HORIZON_SETS)
     """Horizon search widths ("all" = every horizon)."""
-    roll_deg: float = 15.0
-    pitch_deg: float = 30.0
     height: tuple[float, float] = (0.5, 1.5)
     """Start height above the target [m]."""
     lateral: tuple[float, float] = (0.5, 1.5)
     """Horizontal distance of the start from the target [m]."""
     min_clearance: float = 0.3
     """Starts closer than this to the tilted deck plane (or below it) are redrawn [m]."""
-    t_max: float = 5.0
-    """Time limit of a run [s]."""
+    simulate_all: bool = False
+    """Run every landing through :func:`~rvhmpc.experiments.simulate.simulate` instead of the fast path
+    (the same landings, about 4x slower: for checks and the benchmark)."""
+
+
+def table2_config(cfg: Config) -> Config:
+    """The Sec. V-A scenario on ``cfg`` (module docstring): linear plant, static 15/30 deg deck, arrival."""
+    R = dataclasses.replace
+    return R(
+        cfg,
+        deck=R(cfg.deck, kind="static", roll_deg=15.0, pitch_deg=30.0, phase=0.0, amplitude_scale=1.0,
+               use_ekf=False),
+        scenario=R(cfg.scenario, plant="linear", delay="none", t_max=5.0, hover_time=0.0, observe_time=0.0),
+        touchdown=R(cfg.touchdown, event="arrival"),
+        mission=R(cfg.mission, descent="none"),
+        control=R(cfg.control, delay_compensation=0.0),
+    )
 
 
 @dataclass(frozen=True)
@@ -143,21 +167,27 @@ class Table2Result:
     runs: tuple[Table2Run, ...]
     disturbance_scale_limit: float
     """Largest multiple of W for which the tubes exist and the deck tilt fits in X - E."""
-    solver: str
     wall_time_s: float
     versions: dict[str, str]
-    dt: float = 0.05
-    """Control period of the runs [s]."""
+    config: str
+    """The configuration of the runs (TOML, every field; ``mpc.dN`` and ``scenario.seed`` vary per run)."""
 
 
-def start_offset(rng: np.random.Generator, s: Table2Settings) -> tuple[float, float, float]:
-    """A Sec. V-A start drawn from ``rng`` (redrawn while within ``min_clearance`` of the deck plane)."""
-    r, p = math.radians(s.roll_deg), math.radians(s.pitch_deg)
-    n = np.array([math.cos(r) * math.sin(p), -math.sin(r), math.cos(r) * math.cos(p)])
+def deck_normal(cfg: Config) -> np.ndarray:
+    """(3,) unit normal of the deck of ``cfg`` at t = 0 (the static deck's, for Table II)."""
+    return np.asarray(make_deck(cfg).state(0.0).normal, float)
+
+
+def start_offset(rng: np.random.Generator, s: Table2Settings, n: np.ndarray,
+                 feet: np.ndarray | None = None) -> tuple[float, float, float]:
+    """A Sec. V-A start drawn from ``rng``, redrawn while the centre of mass is within ``min_clearance``
+    of the deck plane of unit normal ``n`` (through the deck centre), or a foot (``feet``, (k, 3) body
+    points of the level vehicle [m]) within :data:`~rvhmpc.experiments.landing.START_CLEARANCE` of it."""
+    low = np.zeros(1) if feet is None else np.asarray(feet, float) @ n
     while True:
         dist, ang, h = rng.uniform(*s.lateral), rng.uniform(0.0, 2.0 * math.pi), rng.uniform(*s.height)
         off = np.array([dist * math.cos(ang), dist * math.sin(ang), h])
-        if float(n @ off) >= s.min_clearance:
+        if float(n @ off) >= s.min_clearance and float(n @ off + low.min()) >= START_CLEARANCE:
             return float(off[0]), float(off[1]), float(off[2])
 
 
@@ -189,26 +219,35 @@ def disturbance_scale_limit(tubes: Mapping[str, AxisTube], tilt_ref: tuple[float
     return min(limits) if limits else math.inf
 
 
-def _setup(shared: tuple[Config, Any, Table2Settings]) -> LinearLanding:
-    cfg, tubes, s = shared
-    return LinearLanding(cfg, tubes, s.roll_deg, s.pitch_deg, s.t_max)
+def _setup(shared: tuple[Config, Mapping[str, AxisTube], bool]) -> LinearLanding:
+    cfg, tubes, simulate_all = shared
+    sim = LinearLanding(cfg, tubes)
+    sim.fast = sim.fast and not simulate_all
+    return sim
 
 
-def _run(sim: LinearLanding, task: Task) -> tuple[Table2Run, tuple[float, ...]]:
+def run_row(task: Task, res: ArrivalRun) -> Table2Run:
+    """The row of ``task`` from its landing."""
     p: Table2Params = task.params
-    res = sim.run(parse_dN(p.dN), np.array(p.offset), task.rng())
     st = np.asarray(res.solve_times) * 1e3
+    td = res.touchdown
     return Table2Run(
         index=task.index, seed=task.seed, dN=p.dN, start_x=p.offset[0], start_y=p.offset[1], start_z=p.offset[2],
-        outcome=res.outcome.value, success=res.success, landing_time=res.landing_time,
-        position_error=res.position_error, total_cost=res.total_cost,
+        outcome=res.outcome.value, success=res.success, landing_time=td.time if td else math.nan,
+        position_error=td.position_error if td else math.nan, total_cost=res.total_cost,
         first_horizon=res.horizons[0] if res.horizons else 0, steps=len(res.horizons),
-        fallback_steps=res.fallback_steps,
+        fallback_steps=sum(s != "optimal" for s in res.statuses),
         mean_horizons_solved=float(np.mean(res.evaluated)) if res.evaluated else math.nan,
         solve_ms_mean=float(st.mean()) if st.size else math.nan,
         solve_ms_std=float(st.std()) if st.size else math.nan,
         solve_ms_max=float(st.max()) if st.size else math.nan,
-    ), tuple(float(v) for v in st)
+    )
+
+
+def _run(sim: LinearLanding, task: Task) -> tuple[Table2Run, tuple[float, ...]]:
+    p: Table2Params = task.params
+    res = sim.run_fast(task.seed, np.array(p.offset), parse_dN(p.dN))
+    return run_row(task, res), tuple(1e3 * t for t in res.solve_times)
 
 
 KERNEL = Kernel(setup=_setup, run=_run)
@@ -262,25 +301,26 @@ def run_table2(req: ExperimentRequest, settings: Table2Settings | None = None) -
     s = dataclasses.replace(s, runs=req.n_runs(s.runs))
     for d in s.dNs:
         parse_dN(d)
-    cfg = dataclasses.replace(req.cfg, scenario=dataclasses.replace(req.cfg.scenario, plant="linear", delay="none"))
+    seed = req.seed_or(DEFAULT_SEED)
+    cfg = table2_config(req.cfg)
     tubes = cached_tubes(cfg)
-    seeds = spawn_seeds(req.seed, s.runs)
-    starts = [start_offset(np.random.default_rng(sd), s) for sd in seeds]
+    seeds = spawn_seeds(seed, s.runs)
+    n = deck_normal(cfg)
+    starts = [start_offset(np.random.default_rng(sd), s, n, cfg.vehicle.foot_points) for sd in seeds]
     params = [Table2Params(d, off) for d in s.dNs for off in starts]
     tasks = make_tasks(params, seeds * len(s.dNs))
-    recs = run_tasks(KERNEL, tasks, (cfg, tubes, s), scheduler=req.scheduler, workers=req.workers,
+    recs = run_tasks(KERNEL, tasks, (cfg, tubes, s.simulate_all), scheduler=req.scheduler, workers=req.workers,
                      progress=req.progress, label="table2")
     runs = tuple(r.row[0] if r.ok else _error_run(t, r) for t, r in zip(tasks, recs))
     step_ms: dict[str, list[float]] = {}
     for t, r in zip(tasks, recs):
         if r.ok:
             step_ms.setdefault(t.params.dN, []).extend(r.row[1])
-    r, p = math.radians(s.roll_deg), math.radians(s.pitch_deg)
-    tilt_ref = (math.tan(p), math.tan(r) / math.cos(p))  # n_x / n_z, -n_y / n_z of the deck normal
+    tilt_ref = (float(n[0] / n[2]), float(-n[1] / n[2]))  # the deck's tilt states theta, phi
     return Table2Result(
-        settings=s, seed=req.seed, rows=summarize(runs, s.dNs, step_ms), runs=runs,
-        disturbance_scale_limit=disturbance_scale_limit(tubes, tilt_ref), solver=cfg.mpc.solver,
-        wall_time_s=time.perf_counter() - t0, versions=software_versions(), dt=cfg.mpc.dt,
+        settings=s, seed=seed, rows=summarize(runs, s.dNs, step_ms), runs=runs,
+        disturbance_scale_limit=disturbance_scale_limit(tubes, tilt_ref),
+        wall_time_s=time.perf_counter() - t0, versions=software_versions(), config=config_text(cfg),
     )
 
 

@@ -1,9 +1,13 @@
 """Table IV (Sec. V-C): success rate, landing time, accuracy and total cost against dN with delays.
 
-Set-up: RotorPy X500 (our Gazebo stand-in), the Table III deck motion, starts drawn uniformly from
-Table III (x in [2.5, 3.0] m, y in [-1.0, 0.0] m, 2.5 m above the deck centre), the deck EKF, the
-vehicle hovering for ``scenario.hover_time`` before the landing is enabled, dN in {0, 1, 2, 4, 10, all},
-about 25 runs each, the same starts and seeds for every dN. Two delay models (``group``):
+Set-up (:func:`table4_config` on the base configuration): RotorPy X500 (our Gazebo stand-in,
+``scenario.plant = "rotorpy"``), the Table III deck motion (``deck.kind = "table_iii"``) predicted by the
+deck EKF (``deck.use_ekf``), touchdown at the first foot contact (``touchdown.event = "contact"``), the
+vehicle hovering for ``scenario.hover_time`` before the landing is enabled; the controller is the base
+configuration's. The experiment's own settings (:class:`Table4Settings`): starts drawn uniformly from
+Table III (x in [2.5, 3.0] m, y in [-1.0, 0.0] m, 2.5 m above the deck centre), dN in
+{0, 1, 2, 4, 10, all}, about 25 runs each, the same starts and seeds for every dN, and the delay models
+(``group``, each setting ``scenario.delay``):
 
 - "measured": each command takes effect after the step's measured solve time (our solver, this
   machine) and the previous command holds until then;
@@ -23,11 +27,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rvhmpc.experiments.paper import Experiment, ExperimentRequest
+from rvhmpc.config import Config
+from rvhmpc.experiments.campaign import TABLE_III_X, TABLE_III_Y, TABLE_III_Z
+from rvhmpc.experiments.paper import DEFAULT_SEED, Experiment, ExperimentRequest
 from rvhmpc.experiments.paper.common import (
     HORIZON_SETS,
     MeanStd,
     PaperMeanStd,
+    config_text,
     dN_label,
     mean_std,
     parse_dN,
@@ -45,7 +52,8 @@ from rvhmpc.experiments.paper.table2 import PAPER_TABLE2
 from rvhmpc.experiments.runner import make_tasks, run_tasks, spawn_seeds
 from rvhmpc.tube import cached_tubes
 
-__all__ = ["EXPERIMENT", "PAPER_TABLE4", "Table4Result", "Table4Row", "Table4Settings", "run_table4", "table_iii_start"]
+__all__ = ["EXPERIMENT", "PAPER_TABLE4", "Table4Result", "Table4Row", "Table4Settings", "run_table4", "table4_config",
+           "table_iii_start"]
 
 #: Table IV: dN -> (success rate, landing time [s], accuracy [m], total cost).
 PAPER_TABLE4: dict[str, tuple[float, PaperMeanStd, PaperMeanStd, PaperMeanStd]] = {
@@ -56,13 +64,13 @@ PAPER_TABLE4: dict[str, tuple[float, PaperMeanStd, PaperMeanStd, PaperMeanStd]] 
     "10": (0.500, PaperMeanStd(3.04, 2.18), PaperMeanStd(0.17, 0.01), PaperMeanStd(116.2, 71.3)),
     "all": (0.0, PaperMeanStd(None, None), PaperMeanStd(None, None), PaperMeanStd(None, None)),
 }
-#: Table III initial position ranges relative to the deck centre [m].
-TABLE_III_X, TABLE_III_Y, TABLE_III_Z = (2.5, 3.0), (-1.0, 0.0), 2.5
 DELAY_GROUPS = ("measured", "pi5")
 
 
 @dataclass(frozen=True)
 class Table4Settings:
+    """What Table IV adds to its configuration (:func:`table4_config`): runs, dN, delay models, traces."""
+
     runs: int = 25
     """Runs per (delay model, dN)."""
     dNs: tuple[str, ...] = tuple(dN_label(d) for d in HORIZON_SETS)
@@ -76,6 +84,9 @@ class Table4Settings:
 
 @dataclass(frozen=True)
 class Table4Row:
+    """One row of Table IV (a delay model and a dN), ours beside the paper's; figures over the successful
+    runs, fallback steps and tube exits over every run."""
+
     group: str
     dN: str
     delay_ms: float
@@ -97,6 +108,8 @@ class Table4Row:
 
 @dataclass(frozen=True)
 class Table4Result:
+    """Table IV: the rows, every run, the outcomes counted, the traced landings, the set-up."""
+
     settings: Table4Settings
     seed: int
     rows: tuple[Table4Row, ...]
@@ -104,8 +117,17 @@ class Table4Result:
     outcomes: dict[str, int]
     wall_time_s: float
     versions: dict[str, str]
-    traces: tuple[LandingTrace, ...] = ()
+    traces: tuple[LandingTrace, ...]
     """Traced landings (``settings.trace_dNs``): the tube offset x - z0 step by step."""
+    config: str
+    """The base configuration of the runs (TOML; ``mpc.dN``, ``scenario.delay`` and the seed vary)."""
+
+
+def table4_config(cfg: Config) -> Config:
+    """The Sec. V-C scenario on ``cfg`` (module docstring): RotorPy, Table III deck, EKF, foot contact."""
+    R = dataclasses.replace
+    return R(cfg, deck=R(cfg.deck, kind="table_iii", use_ekf=True),
+             scenario=R(cfg.scenario, plant="rotorpy"), touchdown=R(cfg.touchdown, event="contact"))
 
 
 def table_iii_start(seed: int) -> tuple[float, float, float]:
@@ -153,13 +175,10 @@ def run_table4(req: ExperimentRequest, settings: Table4Settings | None = None) -
     s = dataclasses.replace(s, runs=req.n_runs(s.runs))
     for d in s.dNs:
         parse_dN(d)
-    cfg = dataclasses.replace(
-        req.cfg,
-        deck=dataclasses.replace(req.cfg.deck, kind="table_iii", use_ekf=True),
-        scenario=dataclasses.replace(req.cfg.scenario, plant="rotorpy"),
-    )
+    seed = req.seed_or(DEFAULT_SEED)
+    cfg = table4_config(req.cfg)
     tubes = cached_tubes(cfg)
-    seeds = spawn_seeds(req.seed, s.runs)
+    seeds = spawn_seeds(seed, s.runs)
     starts = [table_iii_start(sd) for sd in seeds]
     params = [LandingParams(g, d, delay_of(g, d), off) for g in s.groups for d in s.dNs for off in starts]
     tasks = make_tasks(params, seeds * (len(s.groups) * len(s.dNs)))
@@ -171,8 +190,9 @@ def run_table4(req: ExperimentRequest, settings: Table4Settings | None = None) -
         outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1
     traces = tuple(trace_landing(cfg, tubes, d, starts[0], seeds[0], initial_tube_scale=s.initial_tube_scale)
                    for d in s.trace_dNs)
-    return Table4Result(settings=s, seed=req.seed, rows=summarize(runs, s), runs=runs, outcomes=outcomes,
-                        wall_time_s=time.perf_counter() - t0, versions=software_versions(), traces=traces)
+    return Table4Result(settings=s, seed=seed, rows=summarize(runs, s), runs=runs, outcomes=outcomes,
+                        wall_time_s=time.perf_counter() - t0, versions=software_versions(), traces=traces,
+                        config=config_text(cfg))
 
 
 EXPERIMENT = Experiment(
