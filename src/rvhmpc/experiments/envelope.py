@@ -2,10 +2,12 @@
 sensor noise and computation delay, each a scenario of seeded RotorPy landings.
 
 Every scenario starts from the default configuration and changes only what it is about; every run draws
-its own deck phase (``deck.phase = "random"``), start and wind direction from
-``numpy.random.SeedSequence(seed).spawn``, so a campaign re-runs to the same numbers and the runs are
-independent (they can go to worker processes). A scenario is data (:class:`Scenario`): a name, the
-config overrides as a TOML-like mapping, and the start region.
+its own deck phase (``deck.phase = "random"``), start and wind direction from its seed
+(:func:`scenario_config`), so a campaign re-runs to the same numbers and the runs are independent. A
+scenario is data (:class:`Scenario`): a name, the config overrides as a TOML-like mapping, the start
+region, the horizontal wind and issue 9's success target. The campaign itself (seeds from
+``SeedSequence(seed)``, the shared runner, the report) is ``rvhmpc experiment envelope``
+(:mod:`rvhmpc.experiments.paper.envelope`).
 
 Scenarios (the table of the issue):
 
@@ -24,22 +26,17 @@ delay120       120 ms computation delay, compensated
 from __future__ import annotations
 
 import dataclasses
-import logging
 import math
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from rvhmpc.config import Config
-from rvhmpc.experiments.landing import run_landing
-from rvhmpc.mission import LandingPilot, LandingResult
-from rvhmpc.tube.design import AxisTube
+from rvhmpc.mission import LandingResult
 
-__all__ = ["SCENARIOS", "EnvelopeRun", "Scenario", "run_scenario", "scenario_config"]
-
-log = logging.getLogger(__name__)
+__all__ = ["SCENARIOS", "EnvelopeRun", "Scenario", "scenario_config"]
 
 
 @dataclass(frozen=True)
@@ -56,6 +53,8 @@ class Scenario:
         The start offset from the deck centre is drawn uniformly in [low, high] per coordinate.
     wind_speed : tuple of (mean, sinusoid amplitude, gust peak) [m/s]
         Horizontal wind parts, along a direction drawn per run (uniform in [0, 2 pi)).
+    target : float or None
+        Issue 9's required success fraction (39/40 or 36/40); None where the issue sets none.
     """
 
     name: str
@@ -64,6 +63,11 @@ class Scenario:
     start_low: tuple[float, float, float] = (2.5, -1.0, 2.5)
     start_high: tuple[float, float, float] = (3.0, 0.0, 2.5)
     wind_speed: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    target: float | None = 39 / 40
+
+
+#: Issue 9's target for the hardest scenarios (a gust mid-descent, a 120 ms delay).
+TARGET_HARD = 36 / 40
 
 
 SCENARIOS: dict[str, Scenario] = {
@@ -77,21 +81,26 @@ SCENARIOS: dict[str, Scenario] = {
         Scenario("wind", "3 m/s mean + 1.5 m/s sinusoid at 0.3 Hz", {"wind": {"sinusoid_frequency": 0.3}},
                  wind_speed=(3.0, 1.5, 0.0)),
         Scenario("sinusoid", "1.5 m/s sinusoid at 0.3 Hz", {"wind": {"sinusoid_frequency": 0.3}},
-                 wind_speed=(0.0, 1.5, 0.0)),
+                 wind_speed=(0.0, 1.5, 0.0), target=None),
         Scenario("gust", "4 m/s 1 - cos gust (2 s) starting 0.8 s after the commit",
-                 {"wind": {"gust_start": 0.8, "gust_duration": 2.0}}, wind_speed=(0.0, 0.0, 4.0)),
+                 {"wind": {"gust_start": 0.8, "gust_duration": 2.0}}, wind_speed=(0.0, 0.0, 4.0), target=TARGET_HARD),
         Scenario("noise5x", "deck measurement noise 5x (0.05 m, 0.05 rad), EKF on",
                  {"deck": {"noise_position": 0.05, "noise_angle": 0.05}}),
         Scenario("delay80", "80 ms computation delay (compensated)",
                  {"scenario": {"delay": "0.08"}, "control": {"delay_compensation": 0.08}}),
         Scenario("delay120", "120 ms computation delay (compensated)",
-                 {"scenario": {"delay": "0.12"}, "control": {"delay_compensation": 0.12}}),
+                 {"scenario": {"delay": "0.12"}, "control": {"delay_compensation": 0.12}}, target=TARGET_HARD),
     )
 }
 
 
 def scenario_config(base: Config, scenario: Scenario, seed: int) -> tuple[Config, np.ndarray]:
-    """The configuration and start offset of run ``seed`` of ``scenario`` (deck phase random)."""
+    """The configuration and start offset [m] of run ``seed`` of ``scenario``.
+
+    ``base`` with the scenario's overrides, ``deck.phase = "random"`` and ``scenario.seed = seed`` (the
+    deck phase and every other draw of the run follow from it); the wind direction and the start are
+    drawn from ``SeedSequence(seed)``.
+    """
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     cfg = base
     over = {k: dict(v) for k, v in scenario.overrides.items()}
@@ -113,7 +122,33 @@ def scenario_config(base: Config, scenario: Scenario, seed: int) -> tuple[Config
 
 @dataclass(frozen=True)
 class EnvelopeRun:
-    """One run of a scenario: what the envelope table reports."""
+    """One run of a scenario: what the envelope table reports.
+
+    Attributes
+    ----------
+    scenario : str
+    seed : int
+    start : (3,) tuple of float  [m]
+        Start offset from the deck centre.
+    outcome : str
+        :class:`~rvhmpc.mission.LandingOutcome` value, or "error" (the run raised).
+    success : bool
+    reasons : tuple of str
+        The failed ``[touchdown]`` criteria of a touchdown.
+    position_error, normal_speed, tangential_speed : float  [m], [m/s], [m/s]
+        At touchdown (nan without one).
+    attitude_error_deg : float  [deg]
+    landing_time : float  [s]
+        From the commit to the touchdown (nan without one).
+    time_to_commit : float  [s]
+        From enabling the landing to committing (nan: never committed).
+    fallback_steps : int
+        Landing steps whose status was not "optimal".
+    go_arounds : int
+    message : str
+    error : str
+        The exception of a run that raised ("" otherwise).
+    """
 
     scenario: str
     seed: int
@@ -130,6 +165,14 @@ class EnvelopeRun:
     fallback_steps: int
     go_arounds: int
     message: str
+    error: str = ""
+
+    @property
+    def cause(self) -> str:
+        """Why the run failed: the outcome and the failed criteria ("" for a success)."""
+        if self.success:
+            return ""
+        return f"{self.outcome}: {' + '.join(self.reasons)}" if self.reasons else self.outcome
 
     @classmethod
     def from_result(cls, scenario: str, seed: int, start: np.ndarray, res: LandingResult) -> EnvelopeRun:
@@ -154,34 +197,9 @@ class EnvelopeRun:
             message=res.message,
         )
 
-
-_WORKER: dict[str, Any] = {}
-
-
-def _init(base: Config, tubes: Mapping[str, AxisTube]) -> None:
-    _WORKER.update(base=base, tubes=dict(tubes), pilot=None)
-
-
-def _one(job: tuple[str, int]) -> EnvelopeRun:
-    name, seed = job
-    base, tubes = _WORKER["base"], _WORKER["tubes"]
-    cfg, start = scenario_config(base, SCENARIOS[name], seed)
-    pilot = LandingPilot.from_config(cfg, tubes)  # a scenario may change the controller's settings
-    res = run_landing(cfg, tubes, initial_offset=start, pilot=pilot)
-    return EnvelopeRun.from_result(name, seed, start, res)
-
-
-def run_scenario(
-    base: Config,
-    tubes: Mapping[str, AxisTube],
-    name: str,
-    seeds: Sequence[int],
-    workers: int = 1,
-) -> list[EnvelopeRun]:
-    """Run ``scenario`` once per seed (in order), on ``workers`` processes."""
-    jobs = [(name, int(s)) for s in seeds]
-    if workers > 1:
-        with ProcessPoolExecutor(workers, initializer=_init, initargs=(base, dict(tubes))) as ex:
-            return list(ex.map(_one, jobs))
-    _init(base, tubes)
-    return [_one(j) for j in jobs]
+    @classmethod
+    def failed(cls, scenario: str, seed: int, start: np.ndarray, error: str) -> EnvelopeRun:
+        """The row of a run that raised ``error``."""
+        nan = math.nan
+        return cls(scenario, seed, tuple(float(v) for v in start), "error", False, (), nan, nan, nan, nan, nan, nan,
+                   0, 0, error, error)

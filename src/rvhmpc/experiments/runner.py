@@ -10,8 +10,8 @@ heavy shared data (tubes, config), and ``run(context, task)`` turns one task int
 2. ships the shared data to each worker once: as the initializer argument of the process pool, or as one
    broadcast ``scatter`` on Dask; each worker builds its context once and keeps it in a module-level
    cache keyed by the campaign's token (:func:`_context`), so nothing is redesigned per run;
-3. runs the tasks in chunks, with the controller's per-step warnings held back (:data:`QUIET_LOGGERS`;
-   the rows count fallback steps); an exception inside ``run`` is caught in the worker and recorded
+3. runs the tasks in chunks, with the controller's and the pilot's per-step messages held back
+   (:data:`QUIET_LOGGERS`; the rows count fallback steps and go-arounds); an exception inside ``run`` is caught in the worker and recorded
    (:class:`RunRecord` with ``ok=False`` and the exception text): a failed run never ends the campaign.
    A worker that dies (e.g. killed) fails only the tasks of the chunks it held;
 4. returns the records ordered by task index, with a tqdm bar on a terminal and plain periodic
@@ -175,9 +175,10 @@ def _context(token: str, kernel: Kernel, shared: Any) -> Any:
     return _CONTEXTS[token]
 
 
-#: Loggers whose per-step warnings (fallback, safe input) are held back inside a campaign: the rows
-#: count those events per run, and a campaign of thousands of runs would print them thousands of times.
-QUIET_LOGGERS = ("rvhmpc.mpc",)
+#: Loggers whose per-step and per-run messages (fallback, safe input, commit, go-around) are held back
+#: inside a campaign: the rows count those events per run, and a campaign of thousands of runs would
+#: print them thousands of times.
+QUIET_LOGGERS = ("rvhmpc.mpc", "rvhmpc.mission")
 
 
 @contextlib.contextmanager
