@@ -6,9 +6,11 @@
   :func:`load_experiment_result` reads back exactly, so ``rvhmpc experiment NAME --report-only DIR``
   re-renders without re-running;
 - ``runs.csv``: one row per run (seed, start, outcome, every figure; the exception text of a failed run);
+- ``config.toml``: the configuration of the runs (every field; what varies per run is in runs.csv);
 - ``report.md``: the set-up, the seed, the software versions and the tables with the paper's values
   side by side;
-- figures (matplotlib, written to files only).
+- figures (matplotlib, written to files only; :mod:`rvhmpc.report.experiment_figures`, and
+  :mod:`rvhmpc.report.envelope_report` for the envelope campaign).
 """
 
 from __future__ import annotations
@@ -22,91 +24,71 @@ from typing import Any
 
 import numpy as np
 
+from rvhmpc.errors import RvhmpcError
 from rvhmpc.experiments.paper import get_experiment
-from rvhmpc.experiments.paper.common import from_jsonable, mean_std, to_jsonable
+from rvhmpc.experiments.paper.common import dN_label, from_jsonable, mean_std, to_jsonable
+from rvhmpc.report import experiment_figures as figs
+from rvhmpc.report._experiment_common import (
+    CONFIG_FILE,
+    causes_line,
+    fail_note,
+    header,
+    md_table,
+    pct,
+    result_config,
+)
+from rvhmpc.report.envelope_report import envelope_figures, envelope_markdown
 
-__all__ = ["load_experiment_result", "write_experiment_report"]
+__all__ = ["ExperimentResultError", "load_experiment_result", "write_experiment_report"]
+
+
+class ExperimentResultError(RvhmpcError):
+    """A directory holds no readable experiment result (``--report-only``)."""
 
 FORMAT = "rvhmpc-experiment/1"
-
-
-def _md_table(header: list[str], rows: list[list[str]]) -> str:
-    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    out += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(out) + "\n"
-
-
-def _pct(x: float) -> str:
-    return "---" if x is None or not math.isfinite(x) else f"{100 * x:.1f} %"
-
-
-def _versions(v: dict[str, str]) -> str:
-    return ", ".join(f"{k} {val}" for k, val in v.items())
-
-
-def _header(name: str, result: Any, setup: str) -> str:
-    seed = getattr(result, "seed", None)
-    lines = [f"# rvhmpc experiment `{name}`\n", get_experiment(name).summary + ".\n", "## Set-up\n", setup.strip() + "\n"]
-    if seed is not None:
-        lines.append(f"Seed: `{seed}` (run i of each configuration seeded by `SeedSequence({seed}).spawn(n)[i]`).\n")
-    lines.append(f"Wall time: {result.wall_time_s:.1f} s. Environment: {_versions(result.versions)}.\n")
-    return "\n".join(lines)
-
-
-def _causes(runs: tuple) -> str:
-    """Counts of the failed tolerance criteria (or outcomes) of the runs that did not land."""
-    counts: dict[str, int] = {}
-    for r in runs:
-        if not r.success:
-            counts[r.reasons or r.outcome] = counts.get(r.reasons or r.outcome, 0) + 1
-    if not counts:
-        return ""
-    return "Failure causes: " + ", ".join(f"{k.replace(';', ' + ')}: {v}" for k, v in sorted(counts.items())) + ".\n"
-
-
-def _fail_note(runs: tuple) -> str:
-    errs = [r for r in runs if getattr(r, "error", "")]
-    if not errs:
-        return ""
-    return f"\n{len(errs)} run(s) raised and count as failures; first: `{errs[0].error}`.\n"
 
 
 # ----------------------------------------------------------------------------- per experiment
 
 
 def _md_table2(result: Any) -> str:
-    s = result.settings
-    setup = (f"Linear plant (eq. 11, exact ZOH), static deck roll {s.roll_deg:g} deg / pitch {s.pitch_deg:g} deg, "
+    s, cfg = result.settings, result_config(result)
+    setup = (f"Linear plant (eq. 11, exact ZOH), static deck roll {cfg.deck.roll_deg:g} deg / pitch "
+             f"{cfg.deck.pitch_deg:g} deg predicted exactly, the paper's reference (`mission.descent = "
+             f"\"{cfg.mission.descent}\"`), landing = the plan's arrival (`touchdown.event = \"{cfg.touchdown.event}\"`), "
              f"{s.runs} runs per dN, starts {s.height[0]:g}-{s.height[1]:g} m above and {s.lateral[0]:g}-"
              f"{s.lateral[1]:g} m beside the target (same starts and seeds for every dN), disturbances uniform in "
-             f"W (||w / w_max||_inf <= 1). Solver: `{result.solver}`, this machine (the paper: a Raspberry Pi 5). "
-             f"Largest multiple of W for which the tubes exist and the 30 deg deck fits X - E: "
-             f"{result.disturbance_scale_limit:.3f}.")
+             f"W (||w / w_max||_inf <= 1), t_max = {cfg.scenario.t_max:g} s. Solver: `{cfg.mpc.solver}`, this "
+             "machine (the paper: a Raspberry Pi 5). Largest multiple of W for which the tubes exist and the "
+             f"deck tilt fits X - E: {result.disturbance_scale_limit:.3f}.")
     rows = [[r.dN, f"{r.arrived}/{r.runs}", r.solve_ms.fmt(3), f"{r.solve_ms_median:.3f} / {r.solve_ms_p99:.3f}",
              r.paper_solve_ms.fmt(2), r.landing_time.fmt(2),
              r.paper_landing_time.fmt(2), r.accuracy.fmt(3), r.paper_accuracy.fmt(2), r.total_cost_k.fmt(2),
              r.paper_total_cost_k.fmt(2)] for r in result.rows]
-    table = _md_table(["dN", "arrived", "solve ms (ours)", "median / p99 ms (ours)", "solve ms (paper)", "landing s (ours)",
+    table = md_table(["dN", "arrived", "solve ms (ours)", "median / p99 ms (ours)", "solve ms (paper)", "landing s (ours)",
                        "landing s (paper)", "accuracy m (ours)", "accuracy m (paper)", "cost x1e3 (ours)",
                        "cost x1e3 (paper)"], rows)
-    return (_header("table2", result, setup) + "\n## Table II\n\n" + table + _fail_note(result.runs)
+    return (header("table2", result, setup) + "\n## Table II\n\n" + table + fail_note(result.runs)
             + _notes_table2(result) + "\n![Table II](table2.png)\n")
 
 
 def _notes_table2(result: Any) -> str:
     """Facts computed from the runs that explain the table."""
-    by = {}
+    dt = result_config(result).mpc.dt
+    by: dict[int, dict[str, Any]] = {}
     for r in result.runs:
         by.setdefault(r.index % result.settings.runs, {})[r.dN] = r
     zero = [r for r in result.runs if r.dN == "0" and math.isfinite(r.landing_time)]
     lines = ["\n## Reading the table\n"]
     if zero:
-        at_n0 = sum(abs(r.landing_time - r.first_horizon * result.dt) < 1e-9 and r.steps == r.first_horizon
+        at_n0 = sum(abs(r.landing_time - r.first_horizon * dt) < 1e-9 and r.steps == r.first_horizon
                     for r in zero)
-        n30 = sum(r.first_horizon == max(x.first_horizon for x in zero) for r in zero)
+        n0 = max(r.first_horizon for r in zero)
+        n30 = sum(r.first_horizon == n0 for r in zero)
+        why = ("" if n30 == len(zero) else
+               f" (a shorter N0 in the other {len(zero) - n30}, hence landing times below the paper's 1.50 ± 0.00 s)")
         lines.append(f"- dN = 0 (shrinking horizon) arrives after exactly N0 steps in {at_n0}/{len(zero)} runs; "
-                     f"the first step searches [1, N_max] and picks N0 = {max(r.first_horizon for r in zero)} in "
-                     f"{n30} runs (a shorter N0 otherwise), hence landing times below the paper's 1.50 ± 0.00 s.")
+                     f"the first step searches [1, N_max] and picks N0 = {n0} in {n30} runs{why}.")
     wide = [d for d in result.settings.dNs if d not in ("0", "1")]
     if "1" in result.settings.dNs and wide:
         same = sum(all(abs(g[d].total_cost - g["1"].total_cost) <= 1e-9 * abs(g["1"].total_cost) for d in wide
@@ -130,16 +112,16 @@ def _md_table4(result: Any) -> str:
              "after which the state left the predicted tube z_k(1) + E (a disturbance outside W).")
     if s.initial_tube_scale != 1.0:
         setup += f" Diagnostic: the initial constraint uses {s.initial_tube_scale:g} E (tightening unchanged)."
-    rows = [[r.group, r.dN, f"{r.delay_ms:.1f}", f"{r.landed}/{r.runs}", _pct(r.success_rate),
-             _pct(r.paper_success_rate), r.landing_time.fmt(2), r.paper_landing_time.fmt(2), r.accuracy.fmt(3),
+    rows = [[r.group, r.dN, f"{r.delay_ms:.1f}", f"{r.landed}/{r.runs}", pct(r.success_rate),
+             pct(r.paper_success_rate), r.landing_time.fmt(2), r.paper_landing_time.fmt(2), r.accuracy.fmt(3),
              r.paper_accuracy.fmt(2), r.total_cost.fmt(0), r.paper_total_cost.fmt(1), r.fallback_steps.fmt(1),
              r.tube_exits.fmt(1)] for r in result.rows]
-    table = _md_table(["delay", "dN", "delay ms", "landed", "success (ours)", "success (paper)", "landing s (ours)",
+    table = md_table(["delay", "dN", "delay ms", "landed", "success (ours)", "success (paper)", "landing s (ours)",
                        "landing s (paper)", "accuracy m (ours)", "accuracy m (paper)", "cost (ours)", "cost (paper)",
                        "fallback steps", "tube exits"], rows)
     outcomes = ", ".join(f"{k}: {v}" for k, v in sorted(result.outcomes.items()))
-    return (_header("table4", result, setup) + "\n## Table IV\n\n" + table + f"\nOutcomes: {outcomes}.\n"
-            + _causes(result.runs) + _fail_note(result.runs) + _notes_table4(result) + "\n![Table IV](table4.png)\n"
+    return (header("table4", result, setup) + "\n## Table IV\n\n" + table + f"\nOutcomes: {outcomes}.\n"
+            + causes_line(result.runs) + fail_note(result.runs) + _notes_table4(result) + "\n![Table IV](table4.png)\n"
             + _md_traces(result))
 
 
@@ -183,11 +165,12 @@ def _notes_table4(result: Any) -> str:
 def _md_fig3(result: Any) -> str:
     s = result.settings
     setup = (f"UAV x axis of eq. (11) (packaged tube, Table I weights), x0 = {list(s.x0)}, constant target "
-             f"r = {list(s.target)}, dN = {s.dN}, disturbances in W (same sequence for every gamma).")
+             f"r = {list(s.target)}, dN = {dN_label(result_config(result).mpc.dN)}, disturbances in W (same sequence "
+             "for every gamma).")
     rows = [[f"{r.gamma:g}", r.outcome, f"{r.arrival_time:.2f}", f"{r.total_cost:.1f}",
              " ".join(map(str, r.horizons[:12])) + (" ..." if len(r.horizons) > 12 else "")] for r in result.runs]
-    table = _md_table(["gamma", "outcome", "arrival s", "total cost", "chosen N per step"], rows)
-    return _header("fig3", result, setup) + "\n## Chosen horizons\n\n" + table + "\n![Fig. 3](fig3.png)\n"
+    table = md_table(["gamma", "outcome", "arrival s", "total cost", "chosen N per step"], rows)
+    return header("fig3", result, setup) + "\n## Chosen horizons\n\n" + table + "\n![Fig. 3](fig3.png)\n"
 
 
 def _md_feasibility(result: Any) -> str:
@@ -199,9 +182,9 @@ def _md_feasibility(result: Any) -> str:
     fmt = lambda v: "nan" if not math.isfinite(v) else f"{v:.3f}"
     rows = [[r.case, r.variant, r.axis, f"[{fmt(r.lo)}, {fmt(r.hi)}]", f"[{r.paper_lo:.2f}, {r.paper_hi:.2f}]",
              f"{r.first_horizon_lo} / {r.first_horizon_hi}", r.infeasible_axes or "-"] for r in result.rows]
-    table = _md_table(["case", "variant", "axis", "ours [m]", "paper [m]", "N at lo / hi",
+    table = md_table(["case", "variant", "axis", "ours [m]", "paper [m]", "N at lo / hi",
                        "infeasible axes at 0"], rows)
-    return (_header("feasibility", result, setup) + "\n## Ranges\n\n" + table + _notes_feasibility(result)
+    return (header("feasibility", result, setup) + "\n## Ranges\n\n" + table + _notes_feasibility(result)
             + "\n![ranges](feasibility.png)\n")
 
 
@@ -237,163 +220,44 @@ def _notes_feasibility(result: Any) -> str:
 
 
 def _md_hardware(result: Any) -> str:
-    s = result.settings
-    setup = (f"RotorPy X500, Stewart deck (pitch 15 deg, 7 s), starts {s.height[0]:g}-{s.height[1]:g} m above and "
-             f"+-{s.lateral:g} m lateral, deck EKF, dN = {s.dN}, delay `{s.delay}`, {s.runs} runs.")
-    rows = [[_pct(result.success_rate), result.landing_time.fmt(2), result.accuracy.fmt(3),
+    s, cfg = result.settings, result_config(result)
+    setup = (f"RotorPy X500, Stewart deck (pitch {cfg.deck.stewart_pitch_deg:g} deg, {cfg.deck.stewart_period:g} s, "
+             f"phase {cfg.deck.phase if cfg.deck.phase is not None else 'random'}), starts {s.height[0]:g}-"
+             f"{s.height[1]:g} m above and +-{s.lateral:g} m lateral, deck EKF, dN = {dN_label(cfg.mpc.dN)}, delay "
+             f"`{cfg.scenario.delay}`, {s.runs} runs.")
+    rows = [[pct(result.success_rate), result.landing_time.fmt(2), result.accuracy.fmt(3),
              result.normal_speed.fmt(2), result.attitude_error_deg.fmt(1)]]
-    table = _md_table(["success", "landing s", "accuracy m", "normal speed m/s", "attitude error deg"], rows)
+    table = md_table(["success", "landing s", "accuracy m", "normal speed m/s", "attitude error deg"], rows)
     outcomes = ", ".join(f"{k}: {v}" for k, v in sorted(result.outcomes.items()))
-    return (_header("hardware", result, setup) + "\n## Landings\n\n" + table + f"\nOutcomes: {outcomes}.\n"
-            + _causes(result.runs) + _fail_note(result.runs) + "\n![landings](hardware.png)\n")
+    return (header("hardware", result, setup) + "\n## Landings\n\n" + table + f"\nOutcomes: {outcomes}.\n"
+            + causes_line(result.runs) + fail_note(result.runs) + "\n![landings](hardware.png)\n")
 
 
-# ----------------------------------------------------------------------------- figures
+def _one_figure(draw: Callable[[Any, Path], None], png: str) -> Callable[[Any, Path], list[Path]]:
+    def figures(result: Any, out: Path) -> list[Path]:
+        draw(result, out / png)
+        return [out / png]
+
+    return figures
 
 
-def _plt():
-    import matplotlib
-
-    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg"):
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _fig_table2(result: Any, path: Path) -> None:
-    plt = _plt()
-    rows = result.rows
-    x = np.arange(len(rows))
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
-    pairs = [("solve_ms", "paper_solve_ms", "solve time [ms]"), ("landing_time", "paper_landing_time", "landing time [s]"),
-             ("total_cost_k", "paper_total_cost_k", r"total cost $\times 10^3$")]
-    for ax, (ours, paper, label) in zip(axes, pairs):
-        ax.errorbar(x - 0.1, [getattr(r, ours).mean for r in rows], [getattr(r, ours).std for r in rows], fmt="o",
-                    label="ours")
-        pm = [getattr(r, paper).mean for r in rows]
-        ax.errorbar(x + 0.1, [np.nan if v is None else v for v in pm],
-                    [np.nan if getattr(r, paper).std is None else getattr(r, paper).std for r in rows], fmt="s",
-                    label="paper (Pi 5)" if ours == "solve_ms" else "paper")
-        ax.set_xticks(x, [r.dN for r in rows])
-        ax.set_xlabel(r"$\Delta N$")
-        ax.set_ylabel(label)
-        ax.legend(fontsize=8)
-    axes[0].set_yscale("log")
-    fig.suptitle("Table II: ours beside the paper")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def _fig_table4(result: Any, path: Path) -> None:
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 4))
-    groups = list(dict.fromkeys(r.group for r in result.rows))
-    for g in groups:
-        rows = [r for r in result.rows if r.group == g]
-        ax.plot([r.dN for r in rows], [100 * r.success_rate for r in rows], "o-", label=f"ours, delay {g}")
-    rows = [r for r in result.rows if r.group == groups[0]]
-    ax.plot([r.dN for r in rows], [100 * r.paper_success_rate for r in rows], "ks--", label="paper (Gazebo)")
-    ax.set_xlabel(r"$\Delta N$")
-    ax.set_ylabel("success rate [%]")
-    ax.set_ylim(-5, 105)
-    ax.legend(fontsize=8)
-    ax.set_title("Table IV: success rate with computation delays")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def _fig_traces(result: Any, path: Path) -> None:
-    plt = _plt()
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    for i, tr in enumerate(result.traces):
-        c = f"C{i}"
-        ax1.plot(tr.t, tr.offset_x, "-", color=c, label=f"dN = {tr.dN}: x axis")
-        ax1.plot(tr.t, tr.offset_y, "--", color=c, label=f"dN = {tr.dN}: y axis")
-        ax2.step(tr.t, tr.N, where="post", color=c, label=f"dN = {tr.dN}")
+def _table4_figures(result: Any, out: Path) -> list[Path]:
+    files = [out / "table4.png"]
+    figs.fig_table4(result, files[0])
     if result.traces:
-        h = result.traces[0].tube_halfwidth_x
-        for v in (h, -h):
-            ax1.axhline(v, color="k", lw=0.8, ls=":")
-    ax1.set_ylabel(r"$x(k) - z_k(0)$, position [m]")
-    ax1.legend(fontsize=7, ncol=2)
-    ax1.set_title("Tube offset chosen by the optimiser (dotted: E's half-width)")
-    ax2.set_ylabel("chosen N")
-    ax2.set_xlabel("t [s]")
-    ax2.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+        files.append(out / "table4_traces.png")
+        figs.fig_traces(result, files[1])
+    return files
 
 
-def _fig_fig3(result: Any, path: Path) -> None:
-    plt = _plt()
-    gammas = [r.gamma for r in result.runs]
-    fig, axes = plt.subplots(1, len(gammas), figsize=(4.2 * len(gammas), 3.8), sharey=True, squeeze=False)
-    for ax, g in zip(axes[0], gammas):
-        cs = [c for c in result.costs if c.gamma == g]
-        ok = [c for c in cs if math.isfinite(c.cost)]
-        bad = [c for c in cs if not math.isfinite(c.cost)]
-        if ok:
-            sc = ax.scatter([c.k for c in ok], [c.N for c in ok], c=np.log10([max(c.cost, 1e-3) for c in ok]), s=12)
-            fig.colorbar(sc, ax=ax, label=r"$\log_{10}(J + \gamma N)$")
-        ch = [c for c in cs if c.chosen]
-        ax.plot([c.k for c in ch], [c.N for c in ch], "r.", ms=7, label="chosen $N_k$")
-        if bad:
-            ax.plot([c.k for c in bad], [c.N for c in bad], "mx", ms=5, label="infeasible")
-        ax.set_title(f"gamma = {g:g}")
-        ax.set_xlabel("step k")
-    axes[0][0].set_ylabel("horizon N")
-    axes[0][0].legend(fontsize=7)
-    fig.suptitle("Fig. 3: cost of every evaluated horizon")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def _fig_feasibility(result: Any, path: Path) -> None:
-    plt = _plt()
-    cases = list(dict.fromkeys(r.case for r in result.rows))
-    fig, axes = plt.subplots(1, len(cases), figsize=(6.5 * len(cases), 4), squeeze=False)
-    for ax, case in zip(axes[0], cases):
-        rows = [r for r in result.rows if r.case == case]
-        labels = []
-        for i, r in enumerate(rows):
-            labels.append(f"{r.variant} {r.axis}")
-            if math.isfinite(r.lo) and math.isfinite(r.hi):
-                ax.plot([r.lo, r.hi], [i, i], "-", lw=5, color="C0")
-            ax.plot([r.paper_lo, r.paper_hi], [i + 0.25, i + 0.25], "-", lw=2, color="k")
-        ax.set_yticks(range(len(rows)), labels, fontsize=7)
-        ax.set_xlabel("start offset from the target [m] (blue: ours, black: paper)")
-        ax.set_title(case)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def _fig_hardware(result: Any, path: Path) -> None:
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for ok, c, lab in ((True, "C2", "landed"), (False, "C3", "failed")):
-        rs = [r for r in result.runs if r.success == ok and math.isfinite(r.position_error)]
-        ax.scatter([r.landing_time for r in rs], [r.position_error for r in rs], c=c, label=lab, s=18)
-    ax.set_xlabel("landing time [s]")
-    ax.set_ylabel("position error [m]")
-    ax.legend()
-    ax.set_title("Stewart platform landings")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-_RENDER: dict[str, tuple[Callable[[Any], str], Callable[[Any, Path], None], str]] = {
-    "table2": (_md_table2, _fig_table2, "table2.png"),
-    "table4": (_md_table4, _fig_table4, "table4.png"),
-    "fig3": (_md_fig3, _fig_fig3, "fig3.png"),
-    "feasibility": (_md_feasibility, _fig_feasibility, "feasibility.png"),
-    "hardware": (_md_hardware, _fig_hardware, "hardware.png"),
+#: name -> (markdown of the result, figures written into a directory -> their paths)
+_RENDER: dict[str, tuple[Callable[[Any], str], Callable[[Any, Path], list[Path]]]] = {
+    "table2": (_md_table2, _one_figure(figs.fig_table2, "table2.png")),
+    "table4": (_md_table4, _table4_figures),
+    "fig3": (_md_fig3, _one_figure(figs.fig_fig3, "fig3.png")),
+    "feasibility": (_md_feasibility, _one_figure(figs.fig_feasibility, "feasibility.png")),
+    "hardware": (_md_hardware, _one_figure(figs.fig_hardware, "hardware.png")),
+    "envelope": (envelope_markdown, envelope_figures),
 }
 
 
@@ -414,7 +278,8 @@ def _write_csv(rows: list[Any], path: Path) -> None:
 
 
 def write_experiment_report(name: str, result: Any, out: str | Path, *, write_data: bool = True) -> list[Path]:
-    """Write report.md, the figure(s) and (unless ``write_data`` is False) results.json and runs.csv.
+    """Write report.md, the figure(s) and (unless ``write_data`` is False) results.json, runs.csv and
+    config.toml into ``out``.
 
     Returns
     -------
@@ -429,16 +294,16 @@ def write_experiment_report(name: str, result: Any, out: str | Path, *, write_da
         (out / "results.json").write_text(json.dumps(data, indent=1))
         _write_csv(_csv_rows(result), out / "runs.csv")
         files += [out / "results.json", out / "runs.csv"]
+        if isinstance(getattr(result, "config", None), str):
+            (out / CONFIG_FILE).write_text(result.config)
+            files.append(out / CONFIG_FILE)
     if name in _RENDER:
-        md, fig, png = _RENDER[name]
-        fig(result, out / png)
-        if getattr(result, "traces", ()):
-            _fig_traces(result, out / f"{name}_traces.png")
-            files.append(out / f"{name}_traces.png")
+        md, figures = _RENDER[name]
+        files += figures(result, out)
         (out / "report.md").write_text(md(result))
-        files += [out / png, out / "report.md"]
+        files.append(out / "report.md")
     else:  # a registered experiment without a renderer: its fields as JSON in a code block
-        body = json.dumps({k: v for k, v in to_jsonable(result).items() if k != "runs"}, indent=1)
+        body = json.dumps({k: v for k, v in to_jsonable(result).items() if k not in ("runs", "config")}, indent=1)
         (out / "report.md").write_text(f"# rvhmpc experiment `{name}`\n\n```json\n{body}\n```\n")
         files.append(out / "report.md")
     return files
@@ -449,16 +314,24 @@ def load_experiment_result(directory: str | Path) -> tuple[str, Any]:
 
     Raises
     ------
-    FileNotFoundError
-        When the directory has no results.json.
-    ValueError
-        When the file is not an rvhmpc experiment result.
+    ExperimentResultError
+        When the directory has no results.json, or it is not an rvhmpc experiment result of this version.
     """
     path = Path(directory) / "results.json"
     if not path.is_file():
-        raise FileNotFoundError(f"--report-only: {path} does not exist; give the --out directory of a previous run")
-    data = json.loads(path.read_text())
-    if data.get("format") != FORMAT:
-        raise ValueError(f"--report-only: {path} is not an rvhmpc experiment result (format {data.get('format')!r})")
-    name = data["experiment"]
-    return name, from_jsonable(get_experiment(name).result_type, data["result"])
+        raise ExperimentResultError(
+            f"--report-only: {path} does not exist; give the --out directory of a previous run")
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ExperimentResultError(f"--report-only: {path} is not readable JSON ({exc})") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        fmt = data.get("format") if isinstance(data, dict) else None
+        raise ExperimentResultError(f"--report-only: {path} is not an rvhmpc experiment result (format {fmt!r})")
+    name = data.get("experiment")
+    try:
+        return name, from_jsonable(get_experiment(name).result_type, data["result"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ExperimentResultError(
+            f"--report-only: {path} does not match this rvhmpc's {name!r} result ({type(exc).__name__}: {exc}); "
+            "re-run the experiment") from None

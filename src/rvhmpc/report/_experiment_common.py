@@ -1,0 +1,65 @@
+"""Markdown pieces shared by the experiment reports (:mod:`rvhmpc.report.experiment_report`,
+:mod:`rvhmpc.report.envelope_report`): tables, the header with the set-up and the environment, failures."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from rvhmpc.config import Config
+from rvhmpc.experiments.paper import get_experiment
+from rvhmpc.experiments.paper.common import config_from_text
+
+__all__ = ["CONFIG_FILE", "causes_line", "fail_note", "header", "md_table", "pct", "result_config"]
+
+#: The configuration of a result's runs, written beside its report (``rvhmpc land --config`` reads it).
+CONFIG_FILE = "config.toml"
+
+
+def md_table(head: list[str], rows: list[list[str]]) -> str:
+    """A markdown table."""
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(out) + "\n"
+
+
+def pct(x: float | None) -> str:
+    """A fraction as a percentage; "---" when undefined."""
+    return "---" if x is None or not math.isfinite(x) else f"{100 * x:.1f} %"
+
+
+def result_config(result: Any) -> Config:
+    """The configuration stored in ``result.config`` (TOML)."""
+    return config_from_text(result.config)
+
+
+def header(name: str, result: Any, setup: str) -> str:
+    """Title, summary, set-up, seed, configuration file, wall time and environment."""
+    seed = getattr(result, "seed", None)
+    lines = [f"# rvhmpc experiment `{name}`\n", get_experiment(name).summary + ".\n", "## Set-up\n", setup.strip() + "\n"]
+    if seed is not None:
+        lines.append(f"Seed: `{seed}` (run i of each configuration seeded by `SeedSequence({seed}).spawn(n)[i]`).\n")
+    if getattr(result, "config", None):
+        lines.append(f"Configuration of the runs: [`{CONFIG_FILE}`]({CONFIG_FILE}) (every field).\n")
+    versions = ", ".join(f"{k} {v}" for k, v in result.versions.items())
+    lines.append(f"Wall time: {result.wall_time_s:.1f} s. Environment: {versions}.\n")
+    return "\n".join(lines)
+
+
+def causes_line(runs: tuple) -> str:
+    """Counts of the failed tolerance criteria (or outcomes) of the runs that did not land."""
+    counts: dict[str, int] = {}
+    for r in runs:
+        if not r.success:
+            counts[r.reasons or r.outcome] = counts.get(r.reasons or r.outcome, 0) + 1
+    if not counts:
+        return ""
+    return "Failure causes: " + ", ".join(f"{k.replace(';', ' + ')}: {v}" for k, v in sorted(counts.items())) + ".\n"
+
+
+def fail_note(runs: tuple) -> str:
+    """How many runs raised, and the first exception."""
+    errs = [r for r in runs if getattr(r, "error", "")]
+    if not errs:
+        return ""
+    return f"\n{len(errs)} run(s) raised and count as failures; first: `{errs[0].error}`.\n"
