@@ -158,10 +158,11 @@ def _cmd_land(args: argparse.Namespace) -> int:
 def _add_experiment(sub) -> None:
     from rvhmpc.experiments.paper import experiment_names
 
-    p = sub.add_parser("experiment", help="run one of the paper's experiments and write its report")
+    p = sub.add_parser("experiment", help="run one of the paper's experiments (or the envelope) and write its report",
+                       epilog=EPILOG)
     p.add_argument("name", choices=experiment_names(), help="which experiment")
     p.add_argument("--runs", type=int, help="runs per configuration (default: the experiment's, e.g. 1000)")
-    p.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
+    p.add_argument("--seed", type=int, help="campaign seed (default: the experiment's; 0 for the paper's)")
     p.add_argument("--workers", type=int, help="worker processes (default: the machine's cores)")
     p.add_argument("--scheduler", default="processes",
                    help="'processes' (local pool, default), 'dask' (LocalCluster) or a Dask address tcp://HOST:PORT")
@@ -169,16 +170,45 @@ def _add_experiment(sub) -> None:
     p.add_argument("--out", help="report directory (default: out/experiment-NAME)")
     p.add_argument("--json", help="also write the result (every run) to this JSON file")
     p.add_argument("--report-only", metavar="DIR", help="re-render the report of DIR from its results.json")
+    p.add_argument("--scenarios", help="envelope: comma-separated scenarios to run (default: all)")
+    p.add_argument("--steps", metavar="STEPS.json",
+                   help="envelope: write every run's step log here (for `rvhmpc tube --w-from`)")
     p.set_defaults(func=_cmd_experiment)
+
+
+def _experiment_request(args: argparse.Namespace):
+    """The request of ``rvhmpc experiment``, every option checked before any work."""
+    from rvhmpc.experiments.envelope import SCENARIOS
+    from rvhmpc.experiments.paper import ExperimentRequest
+    from rvhmpc.experiments.runner import parse_scheduler
+
+    if args.runs is not None and args.runs < 1:
+        raise UsageError(f"--runs: must be >= 1, got {args.runs}")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers: must be >= 1, got {args.workers}")
+    if args.seed is not None and args.seed < 0:
+        raise UsageError(f"--seed: must be >= 0, got {args.seed}")
+    scenarios = None
+    if args.name != "envelope" and (args.scenarios is not None or args.steps is not None):
+        option = "--scenarios" if args.scenarios is not None else "--steps"
+        raise UsageError(f"{option}: only the envelope experiment has scenarios and step logs")
+    if args.scenarios is not None:
+        scenarios = tuple(n.strip() for n in args.scenarios.split(",") if n.strip())
+        unknown = [n for n in scenarios if n not in SCENARIOS]
+        if unknown or not scenarios:
+            raise UsageError(f"--scenarios: unknown scenario(s) {unknown or [args.scenarios]}; choose among "
+                             f"{', '.join(SCENARIOS)}")
+    steps = None if args.steps is None else str(_out_file(args.steps, "--steps"))
+    if args.json:
+        _out_file(args.json, "--json")
+    return ExperimentRequest(_config(args), args.runs, args.seed, parse_scheduler(args.scheduler), args.workers,
+                             progress=True, scenarios=scenarios, steps_path=steps)
 
 
 def _cmd_experiment(args: argparse.Namespace) -> int:
     import shutil
-    from pathlib import Path
 
-    from rvhmpc.config import load_config
-    from rvhmpc.experiments.paper import ExperimentRequest, get_experiment
-    from rvhmpc.experiments.runner import parse_scheduler
+    from rvhmpc.experiments.paper import get_experiment
     from rvhmpc.report.experiment_report import load_experiment_result, write_experiment_report
 
     if args.report_only:
@@ -188,23 +218,17 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         out = Path(args.out or args.report_only)
         files = write_experiment_report(name, result, out, write_data=out != Path(args.report_only))
         log.info("report re-rendered: %s", ", ".join(str(f) for f in files))
-        return 0
-    if args.runs is not None and args.runs < 1:
-        raise UsageError(f"--runs: must be >= 1, got {args.runs}")
-    if args.workers is not None and args.workers < 1:
-        raise UsageError(f"--workers: must be >= 1, got {args.workers}")
-    if args.seed < 0:
-        raise UsageError(f"--seed: must be >= 0, got {args.seed}")
-    exp = get_experiment(args.name)
-    req = ExperimentRequest(load_config(args.config), args.runs, args.seed, parse_scheduler(args.scheduler),
-                            args.workers, progress=True)
-    result = exp.run(req)
-    out = Path(args.out or f"out/experiment-{args.name}")
+        return EXIT_OK
+    out = _out_dir(args.out or f"out/experiment-{args.name}")
+    req = _experiment_request(args)
+    result = get_experiment(args.name).run(req)
     files = write_experiment_report(args.name, result, out)
     if args.json:
         shutil.copyfile(out / "results.json", args.json)
+    if req.steps_path:
+        log.info("step log written to %s", req.steps_path)
     log.info("%s: report written to %s (%s)", args.name, out, ", ".join(f.name for f in files))
-    return 0
+    return EXIT_OK
 
 
 # ------------------------------------------------------------------------------------------ tube
