@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from rvhmpc.experiments.paper import ExperimentRequest
-from rvhmpc.experiments.paper.common import to_jsonable
-from rvhmpc.experiments.paper.table2 import Table2Settings, run_table2
+from rvhmpc.experiments.paper.common import config_from_text, to_jsonable
+from rvhmpc.experiments.paper.table2 import Table2Settings, run_table2, table2_config
 
 TIMING = ("solve_ms_mean", "solve_ms_std", "solve_ms_max", "solve_ms_median")
 
@@ -55,40 +55,56 @@ def test_table2_trends(table2_small, cfg):
     assert rows["all"].solve_ms_median > 1.5 * rows["0"].solve_ms_median
 
 
-def test_reused_analytical_landing_matches_fresh_and_run_landing(cfg, tubes):
-    from rvhmpc.experiments.landing import run_landing
+def test_table2_config_is_the_paper_scenario_and_is_stored(cfg, table2_small):
+    c = config_from_text(table2_small.config)
+    assert c == dataclasses.replace(table2_config(cfg), mpc=c.mpc)  # the stored config is the runs' one
+    assert (c.scenario.plant, c.deck.kind, c.deck.roll_deg, c.deck.pitch_deg) == ("linear", "static", 15.0, 30.0)
+    assert (c.touchdown.event, c.mission.descent, c.scenario.hover_time) == ("arrival", "none", 0.0)
+    assert c.mpc == cfg.mpc  # the controller is the base configuration's
+
+
+@pytest.fixture(scope="module")
+def linear(cfg, tubes):
     from rvhmpc.experiments.paper.linear_landing import LinearLanding
 
+    return LinearLanding(table2_config(cfg), tubes)
+
+
+@pytest.mark.parametrize("dN", [0, 1, None])
+def test_linear_landing_is_run_landing_and_its_fast_path_the_same_landing(linear, tubes, dN):
+    from rvhmpc.experiments.landing import run_landing
+    from rvhmpc.experiments.paper.linear_landing import ArrivalRun
+
     off = np.array([0.8, -0.4, 1.1])
-    sim = LinearLanding(cfg, tubes, 15.0, 30.0, 5.0)
-    sim.run(1, np.array([-0.6, 0.7, 0.9]), np.random.default_rng(1))  # a different landing first
-    reused = sim.run(1, off, np.random.default_rng(42))
-    fresh = LinearLanding(cfg, tubes, 15.0, 30.0, 5.0).run(1, off, np.random.default_rng(42))
-    assert reused.horizons == fresh.horizons
-    assert reused.total_cost == fresh.total_cost and reused.position_error == fresh.position_error
-    lc = dataclasses.replace(
-        cfg,
-        deck=dataclasses.replace(cfg.deck, kind="static", roll_deg=15.0, pitch_deg=30.0, use_ekf=False),
-        scenario=dataclasses.replace(cfg.scenario, plant="linear", seed=42, t_max=5.0),
-    )
-    ref = run_landing(lc, tubes, initial_offset=off)
-    assert tuple(ref.horizons) == reused.horizons
-    assert ref.touchdown.time == pytest.approx(reused.landing_time, abs=1e-12)
-    assert ref.touchdown.position_error == pytest.approx(reused.position_error, abs=1e-9)
-    assert ref.cumulative_cost == pytest.approx(reused.total_cost, rel=1e-9)
+    linear.run(7, np.array([0.6, 0.7, 1.2]), 1)  # another landing first: the pilot and the plant are reused
+    reused = linear.run(42, off, dN)
+    ref = run_landing(linear.config(42, dN), tubes, initial_offset=off)
+    assert reused.config == ref.config
+    assert [r.N for r in reused.records] == [r.N for r in ref.records] and len(reused.steps) > 20
+    for a, b in zip(reused.records, ref.records):  # bit for bit: the reuse is exact
+        assert all(np.array_equal(a.x[k], b.x[k]) for k in "xyz") and a.cost == b.cost
+    assert reused.touchdown.position_error == ref.touchdown.position_error
+    fast = linear.run_fast(42, off, dN)
+    exact = ArrivalRun.from_result(reused)
+    assert not fast.simulated and exact.simulated
+    assert fast.horizons == exact.horizons and fast.evaluated == exact.evaluated and fast.statuses == exact.statuses
+    assert fast.outcome is exact.outcome is ref.outcome
+    assert fast.touchdown.time == pytest.approx(exact.touchdown.time, abs=1e-12)
+    assert fast.touchdown.position_error == pytest.approx(exact.touchdown.position_error, abs=1e-12)
+    assert fast.total_cost == pytest.approx(exact.total_cost, rel=1e-12)
 
 
 def test_a_landing_that_raises_is_a_failed_row(cfg, monkeypatch):
     from rvhmpc.experiments.paper import linear_landing
 
-    orig = linear_landing.LinearLanding.run
+    orig = linear_landing.LinearLanding.run_fast
 
-    def flaky(self, dN, offset, rng):
+    def flaky(self, seed, offset, dN):
         if offset[0] > 0:
             raise FloatingPointError("synthetic failure")
-        return orig(self, dN, offset, rng)
+        return orig(self, seed, offset, dN)
 
-    monkeypatch.setattr(linear_landing.LinearLanding, "run", flaky)
+    monkeypatch.setattr(linear_landing.LinearLanding, "run_fast", flaky)
     res = run_table2(ExperimentRequest(cfg, runs=6, seed=2, workers=2, progress=False), Table2Settings(dNs=("1",)))
     bad = [r for r in res.runs if r.start_x > 0]
     assert bad and all(r.outcome == "error" and "synthetic failure" in r.error for r in bad)
@@ -108,6 +124,7 @@ def test_fig3_identical_on_dask_and_gamma_shortens_the_landing(cfg, dask_address
     assert high.arrival_time < low.arrival_time
     chosen = [c for c in a.costs if c.chosen]
     assert all(math.isfinite(c.cost) for c in chosen)
+    assert config_from_text(a.config).mpc.dN == 2
 
 
 def test_feasibility_reproduces_the_horizontal_range_and_brackets_its_boundaries(cfg, tubes):
@@ -128,7 +145,7 @@ def test_feasibility_reproduces_the_horizontal_range_and_brackets_its_boundaries
 
 
 def test_table4_and_hardware_identical_on_dask(cfg, dask_address, tmp_path):
-    from rvhmpc.experiments.paper.hardware import HardwareSettings, run_hardware
+    from rvhmpc.experiments.paper.hardware import hardware_config, run_hardware
     from rvhmpc.experiments.paper.table4 import Table4Settings, run_table4
     from rvhmpc.report.experiment_report import write_experiment_report
 
@@ -137,35 +154,40 @@ def test_table4_and_hardware_identical_on_dask(cfg, dask_address, tmp_path):
     b = run_table4(ExperimentRequest(cfg, runs=2, seed=9, scheduler=dask_address, progress=False),
                    dataclasses.replace(s, trace_dNs=()))
     assert _strip(a.runs) == _strip(b.runs)
+    assert all(r.outcome != "error" for r in a.runs)
     (tr,) = a.traces
     offsets = np.abs(np.array([tr.offset_x, tr.offset_y], float))
     assert len(tr.t) == len(tr.N) == offsets.shape[1]
     # eq. (7b): x(k) in z_k(0) + E, so the offset never exceeds E's half-width (the box of E bounds it)
     assert np.nanmax(offsets[0]) <= tr.tube_halfwidth_x + 1e-6 and np.nanmax(offsets[1]) <= tr.tube_halfwidth_y + 1e-6
     assert a.rows[0].paper_success_rate == pytest.approx(0.708)
-    hs = HardwareSettings(delay="0.0151")
-    h1 = run_hardware(ExperimentRequest(cfg, runs=1, seed=4, workers=1, progress=False), hs)
-    h2 = run_hardware(ExperimentRequest(cfg, runs=1, seed=4, scheduler="dask", workers=1, progress=False), hs)
+    fixed = hardware_config(cfg)
+    fixed = dataclasses.replace(fixed, scenario=dataclasses.replace(fixed.scenario, delay="0.0151"))
+    h1 = run_hardware(ExperimentRequest(cfg, runs=1, seed=4, workers=1, progress=False), config=fixed)
+    h2 = run_hardware(ExperimentRequest(cfg, runs=1, seed=4, scheduler=dask_address, progress=False), config=fixed)
     assert _strip(h1.runs) == _strip(h2.runs)
-    assert all(r.outcome != "error" for r in h1.runs)
+    assert all(r.outcome != "error" and r.delay == "0.0151" for r in h1.runs)
+    assert config_from_text(h1.config).deck.kind == "stewart_pitch"
     write_experiment_report("table4", a, tmp_path / "t4")
     md = (tmp_path / "t4" / "report.md").read_text()
     assert "70.8 %" in md and "2.20 ± 1.24" in md and "Where the errors come from" in md
     assert "Traced landings" in md and (tmp_path / "t4" / "table4_traces.png").is_file()
     write_experiment_report("hardware", h1, tmp_path / "hw")
     assert (tmp_path / "hw" / "hardware.png").is_file()
+    assert "delay `0.0151`" in (tmp_path / "hw" / "report.md").read_text()
 
 
 def test_report_files_carry_the_paper_and_rerender(table2_small, tmp_path):
     from rvhmpc.report.experiment_report import load_experiment_result, write_experiment_report
 
     files = write_experiment_report("table2", table2_small, tmp_path)
-    assert {f.name for f in files} == {"results.json", "runs.csv", "report.md", "table2.png"}
+    assert {f.name for f in files} == {"results.json", "runs.csv", "config.toml", "report.md", "table2.png"}
     md = (tmp_path / "report.md").read_text()
     for paper in ("5.03 ± 0.10", "146.90 ± 2.40", "14.97 ± 9.90", "1.50 ± 0.00"):
         assert paper in md
-    assert "Seed: `5`" in md and "numpy" in md
+    assert "Seed: `5`" in md and "numpy" in md and "config.toml" in md
     assert len((tmp_path / "runs.csv").read_text().splitlines()) == 1 + len(table2_small.runs)
+    assert config_from_text((tmp_path / "config.toml").read_text()) == config_from_text(table2_small.config)
     name, back = load_experiment_result(tmp_path)
     assert name == "table2" and to_jsonable(back) == to_jsonable(table2_small)
 
@@ -175,13 +197,21 @@ def test_cli_experiment_runs_and_rejects_bad_input(tmp_path, capsys):
 
     out = tmp_path / "fig3"
     assert main(["experiment", "fig3", "--workers", "1", "--out", str(out), "--json", str(tmp_path / "r.json")]) == 0
-    assert (out / "report.md").is_file() and (tmp_path / "r.json").is_file()
+    assert (out / "report.md").is_file() and (tmp_path / "r.json").is_file() and (out / "config.toml").is_file()
     assert main(["experiment", "fig3", "--report-only", str(out)]) == 0
-    assert main(["experiment", "table2", "--scheduler", "threads"]) == 2
-    assert "--scheduler" in capsys.readouterr().err
-    assert main(["experiment", "table2", "--report-only", str(tmp_path / "nothing")]) == 2
-    assert main(["experiment", "envelope"]) == 2
-    assert "issue 9" in capsys.readouterr().err
+    capsys.readouterr()
+    for argv, option in ((["table2", "--scheduler", "threads"], "--scheduler"),
+                         (["table2", "--report-only", str(tmp_path / "nothing")], "--report-only"),
+                         (["table2", "--report-only", str(out)], "--report-only"),  # holds fig3
+                         (["table2", "--scenarios", "wind"], "--scenarios"),
+                         (["table4", "--steps", str(tmp_path / "s.json")], "--steps"),
+                         (["envelope", "--scenarios", "wind,typhoon"], "--scenarios"),
+                         (["envelope", "--steps", str(tmp_path)], "--steps"),
+                         (["table2", "--runs", "0"], "--runs"),
+                         (["table2", "--seed", "-1"], "--seed")):
+        assert main(["experiment", *argv]) == 2, argv
+        err = capsys.readouterr().err
+        assert option in err and "Traceback" not in err, argv
 
 
 def test_disturbance_scale_limit_is_where_the_deck_tilt_leaves_x_minus_e(cfg, tubes):
@@ -195,3 +225,17 @@ def test_disturbance_scale_limit_is_where_the_deck_tilt_leaves_x_minus_e(cfg, tu
         tc = dataclasses.replace(cfg.tube, disturbance_scale=s * factor)
         x = design_axis_tube("x", cfg.axes["x"], cfg.mpc, tc)  # designed from scratch at that scale
         assert sign * (x.z_hi[2] - tilt[0]) > 0
+
+
+def test_table2_starts_clear_the_deck_plane(cfg):
+    from rvhmpc.experiments.landing import START_CLEARANCE, start_state
+    from rvhmpc.experiments.paper.table2 import deck_normal, start_offset
+    from rvhmpc.platform import make_deck
+
+    c = table2_config(cfg)
+    n, s = deck_normal(c), Table2Settings()
+    deck = make_deck(c)
+    for seed in range(300):
+        off = np.array(start_offset(np.random.default_rng(seed), s, n, c.vehicle.foot_points))
+        assert n @ off >= s.min_clearance and np.min((off + c.vehicle.foot_points) @ n) >= START_CLEARANCE
+        start_state(c, deck, off)  # accepted by the landing (a start inside the deck raises)
