@@ -3,7 +3,7 @@
 Usage::
 
     python benchmarks/bench_experiments.py [--runs 1000] [--workers 2] [--scheduler processes]
-        [--skip-simulate] [--skip-table] [--out DIR]
+        [--skip-simulate] [--skip-table] [--simulate-table] [--out DIR]
 
 Times, each from a cold start of the workers and in this order:
 
@@ -13,7 +13,8 @@ Times, each from a cold start of the workers and in this order:
 2. ``table2`` for dN = 1 with every landing through :func:`~rvhmpc.experiments.simulate.simulate` and a
    reused pilot (``Table2Settings(simulate_all=True)``), unless ``--skip-simulate``;
 3. ``table2`` for dN = 1 (the fast path: the reused pilot's controller on the plant, the same landings);
-4. ``table2`` for the whole table (dN in {0, 1, 2, 4, 10, all}), unless ``--skip-table``.
+4. ``table2`` for the whole table (dN in {0, 1, 2, 4, 10, all}), unless ``--skip-table``; with
+   ``--simulate-table`` also the whole table through ``simulate`` (about 4x longer).
 
 It prints the wall times beside the targets (< 60 s for one dN and < 5 min for the table with 1000 runs per
 dN on 2 cores), the cost per run relative to the baseline measured in the same run, and the machine's load
@@ -101,6 +102,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--skip-simulate", action="store_true", help="do not time the simulate() path")
     ap.add_argument("--skip-table", action="store_true", help="do not time the whole table")
+    ap.add_argument("--simulate-table", action="store_true", help="also time the whole table through simulate()")
     ap.add_argument("--out", help="write the last campaign's report here")
     args = ap.parse_args()
     logging.basicConfig(level=logging.WARNING)
@@ -118,6 +120,8 @@ def main() -> None:
     cases.append(("table2, dN 1", one, 60.0))
     if not args.skip_table:
         cases.append(("table2, whole table", Table2Settings(), 300.0))
+    if args.simulate_table:
+        cases.append(("table2 via simulate, table", Table2Settings(simulate_all=True), 300.0))
     res = None
     for label, settings, target in cases:
         t0 = time.perf_counter()

@@ -106,6 +106,8 @@ def table2_config(cfg: Config) -> Config:
 
 @dataclass(frozen=True)
 class Table2Params:
+    """A task's parameters: its horizon search width and its start [m] from the deck centre."""
+
     dN: str
     offset: tuple[float, float, float]
 
