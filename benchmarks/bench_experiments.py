@@ -53,8 +53,9 @@ T_MAX_STEPS = 100
 def _old_setup(shared):
     cfg, tubes = shared
     deck = make_deck(cfg)
-    ref = landing_reference(sample_states(deck, 0.0, cfg.mpc.dt, cfg.mpc.N_max), cfg.mpc.v_z_land,
-                            cfg.vehicle.gear_height)
+    ref = landing_reference(
+        sample_states(deck, 0.0, cfg.mpc.dt, cfg.mpc.N_max), cfg.mpc.v_z_land, cfg.vehicle.gear_height
+    )
     rx, ry = flat_tilt_reference(ref)
     ctl = RobustVHMPC.from_tubes(tubes, cfg.mpc)
     ctl.step({"x": np.zeros(3), "y": np.zeros(3), "z": np.array([1.0, 0.0])}, {"x": rx, "y": ry, "z": ref.z})
@@ -72,8 +73,10 @@ def _old_run(ctx, task: Task) -> int:
     x = {"x": np.array([p0[0], 0.0, 0.0]), "y": np.array([p0[1], 0.0, 0.0]), "z": np.array([p0[2], 0.0])}
     for k in range(T_MAX_STEPS):
         res = ctl.step(x, ref)
-        x = {a: t.A @ x[a] + t.B[:, 0] * res.u[a][0] + t.W.G @ (rng.uniform(-1.0, 1.0, t.W.dim) * t.W.w_max)
-             for a, t in tubes.items()}
+        x = {
+            a: t.A @ x[a] + t.B[:, 0] * res.u[a][0] + t.W.G @ (rng.uniform(-1.0, 1.0, t.W.dim) * t.W.w_max)
+            for a, t in tubes.items()
+        }
         if res.N == 1 and res.status is StepStatus.OPTIMAL:
             return k + 1
     return T_MAX_STEPS
@@ -86,8 +89,15 @@ def _baseline(cfg, tubes, runs: int, seed: int, scheduler: str, workers: int) ->
     feet = cfg.vehicle.foot_points
     tasks = make_tasks([start_offset(np.random.default_rng(sd), s, n, feet) for sd in seeds], seeds)
     t0 = time.perf_counter()
-    recs = run_tasks(Kernel(_old_setup, _old_run), tasks, (cfg, tubes), scheduler=scheduler, workers=workers,
-                     progress=False, label="baseline")
+    recs = run_tasks(
+        Kernel(_old_setup, _old_run),
+        tasks,
+        (cfg, tubes),
+        scheduler=scheduler,
+        workers=workers,
+        progress=False,
+        label="baseline",
+    )
     wall = time.perf_counter() - t0
     if not all(r.ok for r in recs):
         raise RuntimeError(f"baseline: a run raised: {next(r.error for r in recs if not r.ok)}")
@@ -102,7 +112,9 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--skip-simulate", action="store_true", help="do not time the simulate() path")
     ap.add_argument("--skip-table", action="store_true", help="do not time the whole table")
-    ap.add_argument("--simulate-table", action="store_true", help="also time the whole table through simulate()")
+    ap.add_argument(
+        "--simulate-table", action="store_true", help="also time the whole table through simulate()"
+    )
     ap.add_argument("--out", help="write the last campaign's report here")
     args = ap.parse_args()
     logging.basicConfig(level=logging.WARNING)
@@ -111,12 +123,18 @@ def main() -> None:
     tubes = cached_tubes(cfg)
     print(f"load average before: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores", flush=True)
     old = _baseline(cfg, tubes, args.runs, args.seed, args.scheduler, args.workers)
-    print(f"{'baseline (old loop), dN 1':<30} {args.runs:>6} runs  {old:7.1f} s  ({1e3 * old / args.runs:6.1f} ms/run)",
-          flush=True)
+    print(
+        f"{'baseline (old loop), dN 1':<30} {args.runs:>6} runs  {old:7.1f} s  "
+        f"({1e3 * old / args.runs:6.1f} ms/run)",
+        flush=True,
+    )
     req = ExperimentRequest(base, args.runs, args.seed, args.scheduler, args.workers, progress=False)
     one = Table2Settings(dNs=("1",))
-    cases = [] if args.skip_simulate else [("table2 via simulate, dN 1", dataclasses.replace(one, simulate_all=True),
-                                            60.0)]
+    cases = (
+        []
+        if args.skip_simulate
+        else [("table2 via simulate, dN 1", dataclasses.replace(one, simulate_all=True), 60.0)]
+    )
     cases.append(("table2, dN 1", one, 60.0))
     if not args.skip_table:
         cases.append(("table2, whole table", Table2Settings(), 300.0))
@@ -128,11 +146,18 @@ def main() -> None:
         res = run_table2(req, settings)
         wall = time.perf_counter() - t0
         n = len(res.runs)
-        print(f"{label:<30} {n:>6} runs  {wall:7.1f} s  ({1e3 * wall / n:6.1f} ms/run, {wall / n / (old / args.runs):.1f}x "
-              f"the baseline per run; target < {target:.0f} s: {'met' if wall < target else 'MISSED'})", flush=True)
+        print(
+            f"{label:<30} {n:>6} runs  {wall:7.1f} s  ({1e3 * wall / n:6.1f} ms/run, "
+            f"{wall / n / (old / args.runs):.1f}x "
+            f"the baseline per run; target < {target:.0f} s: {'met' if wall < target else 'MISSED'})",
+            flush=True,
+        )
         for r in res.rows:
-            print(f"  dN {r.dN:>3}: {r.arrived}/{r.runs} arrived, step solve median {r.solve_ms_median:.3f} ms, "
-                  f"mean {r.solve_ms.fmt(3)} ms over {r.solve_ms.n} steps")
+            print(
+                f"  dN {r.dN:>3}: {r.arrived}/{r.runs} arrived, step solve median {r.solve_ms_median:.3f} "
+                "ms, "
+                f"mean {r.solve_ms.fmt(3)} ms over {r.solve_ms.n} steps"
+            )
     print(f"load average after: {os.getloadavg()[0]:.2f} (1 min)")
     if args.out and res is not None:
         from rvhmpc.report.experiment_report import write_experiment_report

@@ -27,7 +27,9 @@ SMALL = EnvelopeSettings(runs=2, scenarios=("table3", "delay80"))
 @pytest.fixture(scope="module")
 def dask_address():
     distributed = pytest.importorskip("distributed")
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0")
+    cluster = distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
+    )
     yield cluster.scheduler_address
     cluster.close()
 
@@ -59,8 +61,10 @@ def test_envelope_identical_on_dask_and_rows_match_their_scenarios(cfg, small, d
     assert rows["table3"].runs == 2 and rows["table3"].landed == sum(r.success for r in res.runs[:2])
     assert rows["delay80"].target == pytest.approx(39 / 40)
     landed = [r for r in res.runs if r.success]
-    assert all(r.position_error <= cfg.touchdown.position and r.normal_speed <= cfg.touchdown.normal_speed
-               for r in landed)
+    assert all(
+        r.position_error <= cfg.touchdown.position and r.normal_speed <= cfg.touchdown.normal_speed
+        for r in landed
+    )
 
 
 def test_step_log_is_written_and_read_by_w_from(cfg, small):
@@ -82,7 +86,14 @@ def test_report_has_the_table_the_causes_and_a_figure_per_scenario(small, tmp_pa
     files = {f.name for f in write_experiment_report("envelope", res, tmp_path)}
     assert {"envelope_table3.png", "envelope_delay80.png", "report.md", "config.toml"} <= files
     md = (tmp_path / "report.md").read_text()
-    for text in ("| table3 |", "| delay80 |", "target (issue 9)", "time to commit", "Failure causes", "2/2: "):
+    for text in (
+        "| table3 |",
+        "| delay80 |",
+        "target (issue 9)",
+        "time to commit",
+        "Failure causes",
+        "2/2: ",
+    ):
         assert text in md
     name, back = load_experiment_result(tmp_path)
     assert name == "envelope" and to_jsonable(back) == to_jsonable(res)
@@ -91,24 +102,41 @@ def test_report_has_the_table_the_causes_and_a_figure_per_scenario(small, tmp_pa
 def _run(scenario, i, outcome, reasons=(), pos=0.1):
     ok = outcome == "landed"
     nan = math.nan
-    return EnvelopeRun(scenario, i, (0.0, 0.0, 1.0), outcome, ok, tuple(reasons), pos if outcome != "timeout" else nan,
-                       0.4, 0.1, 2.0, 1.5, 0.2, 0, 0, "")
+    return EnvelopeRun(
+        scenario,
+        i,
+        (0.0, 0.0, 1.0),
+        outcome,
+        ok,
+        tuple(reasons),
+        pos if outcome != "timeout" else nan,
+        0.4,
+        0.1,
+        2.0,
+        1.5,
+        0.2,
+        0,
+        0,
+        "",
+    )
 
 
 def test_summary_counts_causes_and_targets():
-    runs = (
-        [_run("gust", i, "landed") for i in range(35)]
-        + [_run("gust", 35, "touchdown-out-of-tolerance", ("position",), 0.3),
-           _run("gust", 36, "touchdown-out-of-tolerance", ("position",), 0.4),
-           _run("gust", 37, "touchdown-out-of-tolerance", ("attitude", "position"), 0.5),
-           _run("gust", 38, "timeout"),
-           EnvelopeRun.failed("gust", 39, np.zeros(3), "RuntimeError: boom")]
-    )
+    runs = [_run("gust", i, "landed") for i in range(35)] + [
+        _run("gust", 35, "touchdown-out-of-tolerance", ("position",), 0.3),
+        _run("gust", 36, "touchdown-out-of-tolerance", ("position",), 0.4),
+        _run("gust", 37, "touchdown-out-of-tolerance", ("attitude", "position"), 0.5),
+        _run("gust", 38, "timeout"),
+        EnvelopeRun.failed("gust", 39, np.zeros(3), "RuntimeError: boom"),
+    ]
     (row,) = summarize(tuple(runs), ("gust",))
     assert (row.runs, row.landed, row.errors) == (40, 35, 1)
     assert [(c.cause, c.count) for c in row.causes] == [
-        ("touchdown-out-of-tolerance: position", 2), ("error", 1), ("timeout", 1),
-        ("touchdown-out-of-tolerance: attitude + position", 1)]
+        ("touchdown-out-of-tolerance: position", 2),
+        ("error", 1),
+        ("timeout", 1),
+        ("touchdown-out-of-tolerance: attitude + position", 1),
+    ]
     assert row.position_error.max == 0.5 and row.position_error.n == 38  # no touchdown: not counted
     assert row.target == pytest.approx(36 / 40) and row.meets_target is False  # 35 < 36
     (row,) = summarize(tuple(runs[:35]) + tuple(_run("gust", 35 + i, "landed") for i in range(5)), ("gust",))
@@ -122,8 +150,10 @@ def test_a_run_that_raises_is_recorded(cfg, monkeypatch):
         raise FloatingPointError("synthetic failure")
 
     monkeypatch.setattr(pilots.PilotPool, "land", boom)
-    res = run_envelope(ExperimentRequest(cfg, seed=3, workers=1, progress=False),
-                       EnvelopeSettings(runs=2, scenarios=("wind",)))
+    res = run_envelope(
+        ExperimentRequest(cfg, seed=3, workers=1, progress=False),
+        EnvelopeSettings(runs=2, scenarios=("wind",)),
+    )
     assert [r.outcome for r in res.runs] == ["error", "error"]
     assert all("synthetic failure" in r.error for r in res.runs) and res.rows[0].errors == 2
     assert res.rows[0].causes[0].cause == "error" and res.rows[0].causes[0].count == 2
@@ -160,10 +190,12 @@ def test_pilots_are_shared_only_between_equal_controller_settings(cfg, tubes):
     seed_only = dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, seed=7, delay="0.05"))
     windy = dataclasses.replace(cfg, wind=dataclasses.replace(cfg.wind, mean=(3.0, 0.0, 0.0)))
     assert pilot_key(seed_only) == pilot_key(windy) == pilot_key(cfg)
-    for changed in (dataclasses.replace(cfg, mpc=dataclasses.replace(cfg.mpc, dN=2)),
-                    dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, delay_compensation=0.08)),
-                    dataclasses.replace(cfg, deck=dataclasses.replace(cfg.deck, noise_position=0.05)),
-                    dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, hover_time=1.0))):
+    for changed in (
+        dataclasses.replace(cfg, mpc=dataclasses.replace(cfg.mpc, dN=2)),
+        dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, delay_compensation=0.08)),
+        dataclasses.replace(cfg, deck=dataclasses.replace(cfg.deck, noise_position=0.05)),
+        dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, hover_time=1.0)),
+    ):
         assert pilot_key(changed) != pilot_key(cfg)
     pool = PilotPool(tubes)
     assert pool.get(cfg) is pool.get(seed_only) is pool.get(windy) and pool.built == 1

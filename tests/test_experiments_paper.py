@@ -23,7 +23,9 @@ def _strip(rows):
 @pytest.fixture(scope="module")
 def dask_address():
     distributed = pytest.importorskip("distributed")
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0")
+    cluster = distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
+    )
     yield cluster.scheduler_address
     cluster.close()
 
@@ -58,7 +60,12 @@ def test_table2_trends(table2_small, cfg):
 def test_table2_config_is_the_paper_scenario_and_is_stored(cfg, table2_small):
     c = config_from_text(table2_small.config)
     assert c == dataclasses.replace(table2_config(cfg), mpc=c.mpc)  # the stored config is the runs' one
-    assert (c.scenario.plant, c.deck.kind, c.deck.roll_deg, c.deck.pitch_deg) == ("linear", "static", 15.0, 30.0)
+    assert (c.scenario.plant, c.deck.kind, c.deck.roll_deg, c.deck.pitch_deg) == (
+        "linear",
+        "static",
+        15.0,
+        30.0,
+    )
     assert (c.touchdown.event, c.mission.descent, c.scenario.hover_time) == ("arrival", "none", 0.0)
     assert c.mpc == cfg.mpc  # the controller is the base configuration's
 
@@ -87,7 +94,11 @@ def test_linear_landing_is_run_landing_and_its_fast_path_the_same_landing(linear
     fast = linear.run_fast(42, off, dN)
     exact = ArrivalRun.from_result(reused)
     assert not fast.simulated and exact.simulated
-    assert fast.horizons == exact.horizons and fast.evaluated == exact.evaluated and fast.statuses == exact.statuses
+    assert (
+        fast.horizons == exact.horizons
+        and fast.evaluated == exact.evaluated
+        and fast.statuses == exact.statuses
+    )
     assert fast.outcome is exact.outcome is ref.outcome
     assert fast.touchdown.time == pytest.approx(exact.touchdown.time, abs=1e-12)
     assert fast.touchdown.position_error == pytest.approx(exact.touchdown.position_error, abs=1e-12)
@@ -105,7 +116,9 @@ def test_a_landing_that_raises_is_a_failed_row(cfg, monkeypatch):
         return orig(self, seed, offset, dN)
 
     monkeypatch.setattr(linear_landing.LinearLanding, "run_fast", flaky)
-    res = run_table2(ExperimentRequest(cfg, runs=6, seed=2, workers=2, progress=False), Table2Settings(dNs=("1",)))
+    res = run_table2(
+        ExperimentRequest(cfg, runs=6, seed=2, workers=2, progress=False), Table2Settings(dNs=("1",))
+    )
     bad = [r for r in res.runs if r.start_x > 0]
     assert bad and all(r.outcome == "error" and "synthetic failure" in r.error for r in bad)
     assert all(r.outcome != "error" for r in res.runs if r.start_x <= 0)
@@ -149,22 +162,31 @@ def test_table4_and_hardware_identical_on_dask(cfg, dask_address, tmp_path):
     from rvhmpc.experiments.paper.table4 import Table4Settings, run_table4
     from rvhmpc.report.experiment_report import write_experiment_report
 
-    s = Table4Settings(dNs=("1",), groups=("pi5",), trace_dNs=("0",))  # fixed delays: runs do not depend on timing
+    s = Table4Settings(
+        dNs=("1",), groups=("pi5",), trace_dNs=("0",)
+    )  # fixed delays: runs do not depend on timing
     a = run_table4(ExperimentRequest(cfg, runs=2, seed=9, workers=2, progress=False), s)
-    b = run_table4(ExperimentRequest(cfg, runs=2, seed=9, scheduler=dask_address, progress=False),
-                   dataclasses.replace(s, trace_dNs=()))
+    b = run_table4(
+        ExperimentRequest(cfg, runs=2, seed=9, scheduler=dask_address, progress=False),
+        dataclasses.replace(s, trace_dNs=()),
+    )
     assert _strip(a.runs) == _strip(b.runs)
     assert all(r.outcome != "error" for r in a.runs)
     (tr,) = a.traces
     offsets = np.abs(np.array([tr.offset_x, tr.offset_y], float))
     assert len(tr.t) == len(tr.N) == offsets.shape[1]
     # eq. (7b): x(k) in z_k(0) + E, so the offset never exceeds E's half-width (the box of E bounds it)
-    assert np.nanmax(offsets[0]) <= tr.tube_halfwidth_x + 1e-6 and np.nanmax(offsets[1]) <= tr.tube_halfwidth_y + 1e-6
+    assert (
+        np.nanmax(offsets[0]) <= tr.tube_halfwidth_x + 1e-6
+        and np.nanmax(offsets[1]) <= tr.tube_halfwidth_y + 1e-6
+    )
     assert a.rows[0].paper_success_rate == pytest.approx(0.708)
     fixed = hardware_config(cfg)
     fixed = dataclasses.replace(fixed, scenario=dataclasses.replace(fixed.scenario, delay="0.0151"))
     h1 = run_hardware(ExperimentRequest(cfg, runs=1, seed=4, workers=1, progress=False), config=fixed)
-    h2 = run_hardware(ExperimentRequest(cfg, runs=1, seed=4, scheduler=dask_address, progress=False), config=fixed)
+    h2 = run_hardware(
+        ExperimentRequest(cfg, runs=1, seed=4, scheduler=dask_address, progress=False), config=fixed
+    )
     assert _strip(h1.runs) == _strip(h2.runs)
     assert all(r.outcome != "error" and r.delay == "0.0151" for r in h1.runs)
     assert config_from_text(h1.config).deck.kind == "stewart_pitch"
@@ -196,19 +218,26 @@ def test_cli_experiment_runs_and_rejects_bad_input(tmp_path, capsys):
     from rvhmpc.cli import main
 
     out = tmp_path / "fig3"
-    assert main(["experiment", "fig3", "--workers", "1", "--out", str(out), "--json", str(tmp_path / "r.json")]) == 0
-    assert (out / "report.md").is_file() and (tmp_path / "r.json").is_file() and (out / "config.toml").is_file()
+    assert (
+        main(["experiment", "fig3", "--workers", "1", "--out", str(out), "--json", str(tmp_path / "r.json")])
+        == 0
+    )
+    assert (
+        (out / "report.md").is_file() and (tmp_path / "r.json").is_file() and (out / "config.toml").is_file()
+    )
     assert main(["experiment", "fig3", "--report-only", str(out)]) == 0
     capsys.readouterr()
-    for argv, option in ((["table2", "--scheduler", "threads"], "--scheduler"),
-                         (["table2", "--report-only", str(tmp_path / "nothing")], "--report-only"),
-                         (["table2", "--report-only", str(out)], "--report-only"),  # holds fig3
-                         (["table2", "--scenarios", "wind"], "--scenarios"),
-                         (["table4", "--steps", str(tmp_path / "s.json")], "--steps"),
-                         (["envelope", "--scenarios", "wind,typhoon"], "--scenarios"),
-                         (["envelope", "--steps", str(tmp_path)], "--steps"),
-                         (["table2", "--runs", "0"], "--runs"),
-                         (["table2", "--seed", "-1"], "--seed")):
+    for argv, option in (
+        (["table2", "--scheduler", "threads"], "--scheduler"),
+        (["table2", "--report-only", str(tmp_path / "nothing")], "--report-only"),
+        (["table2", "--report-only", str(out)], "--report-only"),  # holds fig3
+        (["table2", "--scenarios", "wind"], "--scenarios"),
+        (["table4", "--steps", str(tmp_path / "s.json")], "--steps"),
+        (["envelope", "--scenarios", "wind,typhoon"], "--scenarios"),
+        (["envelope", "--steps", str(tmp_path)], "--steps"),
+        (["table2", "--runs", "0"], "--runs"),
+        (["table2", "--seed", "-1"], "--seed"),
+    ):
         assert main(["experiment", *argv]) == 2, argv
         err = capsys.readouterr().err
         assert option in err and "Traceback" not in err, argv

@@ -75,21 +75,48 @@ SCENARIOS: dict[str, Scenario] = {
     for s in (
         Scenario("table3", "Table III deck and starts, random deck phase"),
         Scenario(
-            "stewart", "Stewart platform, pitch 15 deg / 7 s, starts +-1 m lateral, 0.75-1.4 m above",
-            {"deck": {"kind": "stewart_pitch"}}, (-1.0, -1.0, 0.75), (1.0, 1.0, 1.4),
+            "stewart",
+            "Stewart platform, pitch 15 deg / 7 s, starts +-1 m lateral, 0.75-1.4 m above",
+            {"deck": {"kind": "stewart_pitch"}},
+            (-1.0, -1.0, 0.75),
+            (1.0, 1.0, 1.4),
         ),
-        Scenario("wind", "3 m/s mean + 1.5 m/s sinusoid at 0.3 Hz", {"wind": {"sinusoid_frequency": 0.3}},
-                 wind_speed=(3.0, 1.5, 0.0)),
-        Scenario("sinusoid", "1.5 m/s sinusoid at 0.3 Hz", {"wind": {"sinusoid_frequency": 0.3}},
-                 wind_speed=(0.0, 1.5, 0.0), target=None),
-        Scenario("gust", "4 m/s 1 - cos gust (2 s) starting 0.8 s after the commit",
-                 {"wind": {"gust_start": 0.8, "gust_duration": 2.0}}, wind_speed=(0.0, 0.0, 4.0), target=TARGET_HARD),
-        Scenario("noise5x", "deck measurement noise 5x (0.05 m, 0.05 rad), EKF on",
-                 {"deck": {"noise_position": 0.05, "noise_angle": 0.05}}),
-        Scenario("delay80", "80 ms computation delay (compensated)",
-                 {"scenario": {"delay": "0.08"}, "control": {"delay_compensation": 0.08}}),
-        Scenario("delay120", "120 ms computation delay (compensated)",
-                 {"scenario": {"delay": "0.12"}, "control": {"delay_compensation": 0.12}}, target=TARGET_HARD),
+        Scenario(
+            "wind",
+            "3 m/s mean + 1.5 m/s sinusoid at 0.3 Hz",
+            {"wind": {"sinusoid_frequency": 0.3}},
+            wind_speed=(3.0, 1.5, 0.0),
+        ),
+        Scenario(
+            "sinusoid",
+            "1.5 m/s sinusoid at 0.3 Hz",
+            {"wind": {"sinusoid_frequency": 0.3}},
+            wind_speed=(0.0, 1.5, 0.0),
+            target=None,
+        ),
+        Scenario(
+            "gust",
+            "4 m/s 1 - cos gust (2 s) starting 0.8 s after the commit",
+            {"wind": {"gust_start": 0.8, "gust_duration": 2.0}},
+            wind_speed=(0.0, 0.0, 4.0),
+            target=TARGET_HARD,
+        ),
+        Scenario(
+            "noise5x",
+            "deck measurement noise 5x (0.05 m, 0.05 rad), EKF on",
+            {"deck": {"noise_position": 0.05, "noise_angle": 0.05}},
+        ),
+        Scenario(
+            "delay80",
+            "80 ms computation delay (compensated)",
+            {"scenario": {"delay": "0.08"}, "control": {"delay_compensation": 0.08}},
+        ),
+        Scenario(
+            "delay120",
+            "120 ms computation delay (compensated)",
+            {"scenario": {"delay": "0.12"}, "control": {"delay_compensation": 0.12}},
+            target=TARGET_HARD,
+        ),
     )
 }
 
@@ -201,5 +228,21 @@ class EnvelopeRun:
     def failed(cls, scenario: str, seed: int, start: np.ndarray, error: str) -> EnvelopeRun:
         """The row of a run that raised ``error``."""
         nan = math.nan
-        return cls(scenario, seed, tuple(float(v) for v in start), "error", False, (), nan, nan, nan, nan, nan, nan,
-                   0, 0, error, error)
+        return cls(
+            scenario,
+            seed,
+            tuple(float(v) for v in start),
+            "error",
+            False,
+            (),
+            nan,
+            nan,
+            nan,
+            nan,
+            nan,
+            nan,
+            0,
+            0,
+            error,
+            error,
+        )

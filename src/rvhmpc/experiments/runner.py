@@ -11,8 +11,9 @@ heavy shared data (tubes, config), and ``run(context, task)`` turns one task int
    broadcast ``scatter`` on Dask; each worker builds its context once and keeps it in a module-level
    cache keyed by the campaign's token (:func:`_context`), so nothing is redesigned per run;
 3. runs the tasks in chunks, with the controller's and the pilot's per-step messages held back
-   (:data:`QUIET_LOGGERS`; the rows count fallback steps and go-arounds); an exception inside ``run`` is caught in the worker and recorded
-   (:class:`RunRecord` with ``ok=False`` and the exception text): a failed run never ends the campaign.
+   (:data:`QUIET_LOGGERS`; the rows count fallback steps and go-arounds); an exception inside ``run``
+   is caught in the worker and recorded (:class:`RunRecord` with ``ok=False`` and the exception text):
+   a failed run never ends the campaign.
    A worker that dies (e.g. killed) fails only the tasks of the chunks it held;
 4. returns the records ordered by task index, with a tqdm bar on a terminal and plain periodic
    ``logging`` lines otherwise (no carriage returns in logs).
@@ -389,6 +390,6 @@ def run_tasks(
     n_failed = sum(not r.ok for r in records)
     if n_failed:
         first = next(r for r in records if not r.ok)
-        log.warning("%s: %d of %d runs raised; first (task %d): %s", label, n_failed, len(records), first.index,
-                    first.error)
+        log.warning("%s: %d of %d runs raised; first (task %d): %s", label, n_failed, len(records),
+                    first.index, first.error)
     return tuple(records)

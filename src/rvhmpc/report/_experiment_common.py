@@ -36,9 +36,16 @@ def result_config(result: Any) -> Config:
 def header(name: str, result: Any, setup: str) -> str:
     """Title, summary, set-up, seed, configuration file, wall time and environment."""
     seed = getattr(result, "seed", None)
-    lines = [f"# rvhmpc experiment `{name}`\n", get_experiment(name).summary + ".\n", "## Set-up\n", setup.strip() + "\n"]
+    lines = [
+        f"# rvhmpc experiment `{name}`\n",
+        get_experiment(name).summary + ".\n",
+        "## Set-up\n",
+        setup.strip() + "\n",
+    ]
     if seed is not None:
-        lines.append(f"Seed: `{seed}` (run i of each configuration seeded by `SeedSequence({seed}).spawn(n)[i]`).\n")
+        lines.append(
+            f"Seed: `{seed}` (run i of each configuration seeded by `SeedSequence({seed}).spawn(n)[i]`).\n"
+        )
     if getattr(result, "config", None):
         lines.append(f"Configuration of the runs: [`{CONFIG_FILE}`]({CONFIG_FILE}) (every field).\n")
     versions = ", ".join(f"{k} {v}" for k, v in result.versions.items())
@@ -54,7 +61,11 @@ def causes_line(runs: tuple) -> str:
             counts[r.reasons or r.outcome] = counts.get(r.reasons or r.outcome, 0) + 1
     if not counts:
         return ""
-    return "Failure causes: " + ", ".join(f"{k.replace(';', ' + ')}: {v}" for k, v in sorted(counts.items())) + ".\n"
+    return (
+        "Failure causes: "
+        + ", ".join(f"{k.replace(';', ' + ')}: {v}" for k, v in sorted(counts.items()))
+        + ".\n"
+    )
 
 
 def fail_note(runs: tuple) -> str:

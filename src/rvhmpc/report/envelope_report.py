@@ -1,4 +1,4 @@
-"""The envelope campaign's report (issue 9): the table per scenario, the failure causes, a figure per scenario.
+"""The envelope campaign's report (issue 9): the table per scenario, the failure causes, a figure each.
 
 :func:`envelope_markdown` renders an :class:`~rvhmpc.experiments.paper.envelope.EnvelopeResult` (success
 against issue 9's target, the touchdown figures as median / maximum, landing time, time to commit,
@@ -33,12 +33,38 @@ def _target(row: Any) -> str:
 
 
 def _table(result: Any) -> str:
-    rows = [[r.scenario, f"{r.landed}/{r.runs}", _target(r), r.position_error.fmt(3), r.normal_speed.fmt(2),
-             r.tangential_speed.fmt(2), r.attitude_error_deg.fmt(1), r.landing_time.fmt(2), r.time_to_commit.fmt(2),
-             r.fallback_steps.fmt(1), str(r.go_arounds)] for r in result.rows]
-    return md_table(["scenario", "landed", "target (issue 9)", "position error m", "normal speed m/s",
-                     "tangential speed m/s", "attitude error deg", "landing s", "time to commit s",
-                     "fallback steps / run", "go-arounds"], rows)
+    rows = [
+        [
+            r.scenario,
+            f"{r.landed}/{r.runs}",
+            _target(r),
+            r.position_error.fmt(3),
+            r.normal_speed.fmt(2),
+            r.tangential_speed.fmt(2),
+            r.attitude_error_deg.fmt(1),
+            r.landing_time.fmt(2),
+            r.time_to_commit.fmt(2),
+            r.fallback_steps.fmt(1),
+            str(r.go_arounds),
+        ]
+        for r in result.rows
+    ]
+    return md_table(
+        [
+            "scenario",
+            "landed",
+            "target (issue 9)",
+            "position error m",
+            "normal speed m/s",
+            "tangential speed m/s",
+            "attitude error deg",
+            "landing s",
+            "time to commit s",
+            "fallback steps / run",
+            "go-arounds",
+        ],
+        rows,
+    )
 
 
 def _causes(result: Any) -> str:
@@ -60,27 +86,39 @@ def _scenarios(result: Any) -> str:
 def envelope_markdown(result: Any) -> str:
     """report.md of the envelope campaign."""
     td, s = result.touchdown, result.settings
-    setup = (f"RotorPy X500, the base configuration (`config.toml`) changed per scenario as listed below, every run "
-             f"with a random deck phase, {s.runs} runs per scenario, run i of every scenario with the same seed. "
-             f"Success: touchdown within every `[touchdown]` tolerance (position {td.position:g} m, normal speed "
-             f"{td.normal_speed:g} m/s, tangential speed {td.tangential_speed:g} m/s, attitude {td.attitude_deg:g} "
-             "deg) on the deck surface. Touchdown figures: median / maximum over the runs that touched down; "
-             "times and fallback steps: mean ± std.")
+    setup = (
+        "RotorPy X500, the base configuration (`config.toml`) changed per scenario as listed below, every "
+        "run "
+        f"with a random deck phase, {s.runs} runs per scenario, run i of every scenario with the same seed. "
+        f"Success: touchdown within every `[touchdown]` tolerance (position {td.position:g} m, normal speed "
+        f"{td.normal_speed:g} m/s, tangential speed {td.tangential_speed:g} m/s, attitude "
+        f"{td.attitude_deg:g} "
+        "deg) on the deck surface. Touchdown figures: median / maximum over the runs that touched down; "
+        "times and fallback steps: mean ± std."
+    )
     figures = "\n".join(f"![{r.scenario}]({figure_name(r.scenario)})" for r in result.rows)
     landed = sum(r.landed for r in result.rows)
     total = sum(r.runs for r in result.rows)
-    return (header("envelope", result, setup) + "\n## Envelope\n\n" + _table(result)
-            + f"\nOverall: {landed}/{total} landed ({pct(landed / total if total else math.nan)}).\n"
-            + fail_note(result.runs) + _causes(result) + _scenarios(result)
-            + "\n## Touchdowns per scenario\n\nEach run's touchdown figures against the tolerances (dashed); "
-            "a run without a touchdown is an x at the bottom.\n\n" + figures + "\n")
+    return (
+        header("envelope", result, setup)
+        + "\n## Envelope\n\n"
+        + _table(result)
+        + f"\nOverall: {landed}/{total} landed ({pct(landed / total if total else math.nan)}).\n"
+        + fail_note(result.runs)
+        + _causes(result)
+        + _scenarios(result)
+        + "\n## Touchdowns per scenario\n\nEach run's touchdown figures against the tolerances (dashed); "
+        "a run without a touchdown is an x at the bottom.\n\n" + figures + "\n"
+    )
 
 
 #: (run field, axis label, tolerance field of ``[touchdown]``) of each panel.
-_PANELS = (("position_error", "position error [m]", "position"),
-           ("normal_speed", "normal speed [m/s]", "normal_speed"),
-           ("tangential_speed", "tangential speed [m/s]", "tangential_speed"),
-           ("attitude_error_deg", "attitude error [deg]", "attitude_deg"))
+_PANELS = (
+    ("position_error", "position error [m]", "position"),
+    ("normal_speed", "normal speed [m/s]", "normal_speed"),
+    ("tangential_speed", "tangential speed [m/s]", "tangential_speed"),
+    ("attitude_error_deg", "attitude error [deg]", "attitude_deg"),
+)
 
 
 def _draw(result: Any, row: Any, path: Path) -> None:
@@ -103,7 +141,9 @@ def _draw(result: Any, row: Any, path: Path) -> None:
         ax.set_xlabel("run")
         ax.set_ylabel(label)
     axes[0].legend(fontsize=7)
-    fig.suptitle(f"envelope `{row.scenario}`: {row.landed}/{row.runs} landed ({row.description})", fontsize=10)
+    fig.suptitle(
+        f"envelope `{row.scenario}`: {row.landed}/{row.runs} landed ({row.description})", fontsize=10
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

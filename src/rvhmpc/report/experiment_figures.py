@@ -14,6 +14,7 @@ import numpy as np
 
 __all__ = ["fig_feasibility", "fig_fig3", "fig_hardware", "fig_table2", "fig_table4", "fig_traces", "pyplot"]
 
+
 def pyplot():
     """matplotlib.pyplot on a file backend (Agg unless a file backend is set)."""
     import matplotlib
@@ -31,15 +32,27 @@ def fig_table2(result: Any, path: Path) -> None:
     rows = result.rows
     x = np.arange(len(rows))
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
-    pairs = [("solve_ms", "paper_solve_ms", "solve time [ms]"), ("landing_time", "paper_landing_time", "landing time [s]"),
-             ("total_cost_k", "paper_total_cost_k", r"total cost $\times 10^3$")]
+    pairs = [
+        ("solve_ms", "paper_solve_ms", "solve time [ms]"),
+        ("landing_time", "paper_landing_time", "landing time [s]"),
+        ("total_cost_k", "paper_total_cost_k", r"total cost $\times 10^3$"),
+    ]
     for ax, (ours, paper, label) in zip(axes, pairs):
-        ax.errorbar(x - 0.1, [getattr(r, ours).mean for r in rows], [getattr(r, ours).std for r in rows], fmt="o",
-                    label="ours")
+        ax.errorbar(
+            x - 0.1,
+            [getattr(r, ours).mean for r in rows],
+            [getattr(r, ours).std for r in rows],
+            fmt="o",
+            label="ours",
+        )
         pm = [getattr(r, paper).mean for r in rows]
-        ax.errorbar(x + 0.1, [np.nan if v is None else v for v in pm],
-                    [np.nan if getattr(r, paper).std is None else getattr(r, paper).std for r in rows], fmt="s",
-                    label="paper (Pi 5)" if ours == "solve_ms" else "paper")
+        ax.errorbar(
+            x + 0.1,
+            [np.nan if v is None else v for v in pm],
+            [np.nan if getattr(r, paper).std is None else getattr(r, paper).std for r in rows],
+            fmt="s",
+            label="paper (Pi 5)" if ours == "solve_ms" else "paper",
+        )
         ax.set_xticks(x, [r.dN for r in rows])
         ax.set_xlabel(r"$\Delta N$")
         ax.set_ylabel(label)
@@ -105,7 +118,9 @@ def fig_fig3(result: Any, path: Path) -> None:
         ok = [c for c in cs if math.isfinite(c.cost)]
         bad = [c for c in cs if not math.isfinite(c.cost)]
         if ok:
-            sc = ax.scatter([c.k for c in ok], [c.N for c in ok], c=np.log10([max(c.cost, 1e-3) for c in ok]), s=12)
+            sc = ax.scatter(
+                [c.k for c in ok], [c.N for c in ok], c=np.log10([max(c.cost, 1e-3) for c in ok]), s=12
+            )
             fig.colorbar(sc, ax=ax, label=r"$\log_{10}(J + \gamma N)$")
         ch = [c for c in cs if c.chosen]
         ax.plot([c.k for c in ch], [c.N for c in ch], "r.", ms=7, label="chosen $N_k$")

@@ -26,8 +26,14 @@ from typing import Any
 from rvhmpc.config import Config
 from rvhmpc.errors import ConfigError
 
-__all__ = ["DEFAULT_SEED", "Experiment", "ExperimentRequest", "experiment_names", "get_experiment",
-           "register_experiment"]
+__all__ = [
+    "DEFAULT_SEED",
+    "Experiment",
+    "ExperimentRequest",
+    "experiment_names",
+    "get_experiment",
+    "register_experiment",
+]
 
 #: Campaign seed of the paper's experiments when none is given (the envelope has its own).
 DEFAULT_SEED = 0

@@ -50,7 +50,7 @@ HORIZON_SETS: tuple[int | None, ...] = (0, 1, 2, 4, 10, None)
 
 
 def dN_label(dN: int | None) -> str:
-    """"all" for None, else the integer."""
+    """ "all" for None, else the integer."""
     return "all" if dN is None else str(dN)
 
 
@@ -68,7 +68,7 @@ class MeanStd:
     n: int
 
     def fmt(self, digits: int = 2, scale: float = 1.0) -> str:
-        """"m +- s" with ``digits`` decimals after multiplying by ``scale``; "---" when empty."""
+        """ "m +- s" with ``digits`` decimals after multiplying by ``scale``; "---" when empty."""
         if self.n == 0:
             return "---"
         return f"{self.mean * scale:.{digits}f} ± {self.std * scale:.{digits}f}"
@@ -114,7 +114,7 @@ class Spread:
     n: int
 
     def fmt(self, digits: int = 2, scale: float = 1.0) -> str:
-        """"median / max" with ``digits`` decimals after multiplying by ``scale``; "---" when empty."""
+        """ "median / max" with ``digits`` decimals after multiplying by ``scale``; "---" when empty."""
         if self.n == 0:
             return "---"
         return f"{self.median * scale:.{digits}f} / {self.max * scale:.{digits}f}"
@@ -196,9 +196,14 @@ def from_jsonable(typ: Any, data: Any) -> Any:
             raise TypeError(f"expected a mapping for {typ.__name__}, got {type(data).__name__}")
         hints = get_type_hints(typ)
         # A field missing from older files takes its default (a field without one is an error).
-        return typ(**{f.name: from_jsonable(hints[f.name], data[f.name]) for f in dataclasses.fields(typ)
-                      if f.name in data or (f.default is dataclasses.MISSING
-                                            and f.default_factory is dataclasses.MISSING)})
+        return typ(
+            **{
+                f.name: from_jsonable(hints[f.name], data[f.name])
+                for f in dataclasses.fields(typ)
+                if f.name in data
+                or (f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING)
+            }
+        )
     if origin is tuple:
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(from_jsonable(args[0], v) for v in data)

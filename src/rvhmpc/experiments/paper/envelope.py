@@ -42,8 +42,16 @@ from rvhmpc.experiments.wdata import STEP_LOG_FORMAT, step_log
 from rvhmpc.tube import cached_tubes
 from rvhmpc.tube.design import AxisTube
 
-__all__ = ["ENVELOPE_SEED", "EXPERIMENT", "CauseCount", "EnvelopeResult", "EnvelopeRow", "EnvelopeSettings",
-           "install_envelope", "run_envelope"]
+__all__ = [
+    "ENVELOPE_SEED",
+    "EXPERIMENT",
+    "CauseCount",
+    "EnvelopeResult",
+    "EnvelopeRow",
+    "EnvelopeSettings",
+    "install_envelope",
+    "run_envelope",
+]
 
 #: Default campaign seed (the tests use other seeds).
 ENVELOPE_SEED = 1009
@@ -166,7 +174,9 @@ def _overrides_text(sc: Scenario) -> str:
     parts = [f"{sec}.{k} = {v!r}" for sec, fields in sc.overrides.items() for k, v in fields.items()]
     mean, amp, gust = sc.wind_speed
     if mean or amp or gust:
-        parts.append(f"horizontal wind {mean:g} m/s mean, {amp:g} m/s sinusoid, {gust:g} m/s gust (random direction)")
+        parts.append(
+            f"horizontal wind {mean:g} m/s mean, {amp:g} m/s sinusoid, {gust:g} m/s gust (random direction)"
+        )
     parts.append(f"start in {list(sc.start_low)} .. {list(sc.start_high)} m")
     return "; ".join(parts)
 
@@ -178,20 +188,28 @@ def summarize(runs: tuple[EnvelopeRun, ...], names: tuple[str, ...]) -> tuple[En
         sc = SCENARIOS[name]
         sel = [r for r in runs if r.scenario == name]
         causes = Counter(r.cause for r in sel if not r.success)
-        rows.append(EnvelopeRow(
-            scenario=name, description=sc.description, overrides=_overrides_text(sc), runs=len(sel),
-            landed=sum(r.success for r in sel), errors=sum(r.outcome == "error" for r in sel),
-            target=math.nan if sc.target is None else float(sc.target),
-            position_error=spread([r.position_error for r in sel]),
-            normal_speed=spread([r.normal_speed for r in sel]),
-            tangential_speed=spread([r.tangential_speed for r in sel]),
-            attitude_error_deg=spread([r.attitude_error_deg for r in sel]),
-            landing_time=mean_std([r.landing_time for r in sel]),
-            time_to_commit=mean_std([r.time_to_commit for r in sel]),
-            fallback_steps=mean_std([float(r.fallback_steps) for r in sel]),
-            go_arounds=sum(r.go_arounds for r in sel),
-            causes=tuple(CauseCount(c, n) for c, n in sorted(causes.items(), key=lambda kv: (-kv[1], kv[0]))),
-        ))
+        rows.append(
+            EnvelopeRow(
+                scenario=name,
+                description=sc.description,
+                overrides=_overrides_text(sc),
+                runs=len(sel),
+                landed=sum(r.success for r in sel),
+                errors=sum(r.outcome == "error" for r in sel),
+                target=math.nan if sc.target is None else float(sc.target),
+                position_error=spread([r.position_error for r in sel]),
+                normal_speed=spread([r.normal_speed for r in sel]),
+                tangential_speed=spread([r.tangential_speed for r in sel]),
+                attitude_error_deg=spread([r.attitude_error_deg for r in sel]),
+                landing_time=mean_std([r.landing_time for r in sel]),
+                time_to_commit=mean_std([r.time_to_commit for r in sel]),
+                fallback_steps=mean_std([float(r.fallback_steps) for r in sel]),
+                go_arounds=sum(r.go_arounds for r in sel),
+                causes=tuple(
+                    CauseCount(c, n) for c, n in sorted(causes.items(), key=lambda kv: (-kv[1], kv[0]))
+                ),
+            )
+        )
     return tuple(rows)
 
 
@@ -199,7 +217,9 @@ def _scenarios(req: ExperimentRequest, settings: EnvelopeSettings) -> tuple[str,
     names = tuple(req.scenarios) if req.scenarios else settings.scenarios
     unknown = [n for n in names if n not in SCENARIOS]
     if unknown or not names:
-        raise ConfigError(f"--scenarios: unknown scenario(s) {unknown or names}; choose among {', '.join(SCENARIOS)}")
+        raise ConfigError(
+            f"--scenarios: unknown scenario(s) {unknown or names}; choose among {', '.join(SCENARIOS)}"
+        )
     return tuple(dict.fromkeys(names))
 
 
@@ -229,26 +249,47 @@ def run_envelope(req: ExperimentRequest, settings: EnvelopeSettings | None = Non
     seeds = spawn_seeds(seed, s.runs)
     params = [_Params(name) for name in s.scenarios for _ in seeds]
     tasks = make_tasks(params, seeds * len(s.scenarios))
-    recs = run_tasks(KERNEL, tasks, (base, tubes, req.steps_path is not None), scheduler=req.scheduler,
-                     workers=req.workers, progress=req.progress, label="envelope")
-    runs = tuple(r.row[0] if r.ok else EnvelopeRun.failed(
-        t.params.scenario, t.seed, scenario_config(base, SCENARIOS[t.params.scenario], t.seed)[1], r.error)
-        for t, r in zip(tasks, recs))
+    recs = run_tasks(
+        KERNEL,
+        tasks,
+        (base, tubes, req.steps_path is not None),
+        scheduler=req.scheduler,
+        workers=req.workers,
+        progress=req.progress,
+        label="envelope",
+    )
+    runs = tuple(
+        r.row[0]
+        if r.ok
+        else EnvelopeRun.failed(
+            t.params.scenario, t.seed, scenario_config(base, SCENARIOS[t.params.scenario], t.seed)[1], r.error
+        )
+        for t, r in zip(tasks, recs)
+    )
     if req.steps_path is not None:
         _write_steps(req.steps_path, base, recs)
-    return EnvelopeResult(settings=s, seed=seed, rows=summarize(runs, s.scenarios), runs=runs,
-                          touchdown=base.touchdown, wall_time_s=time.perf_counter() - t0,
-                          versions=software_versions(), config=config_text(base))
+    return EnvelopeResult(
+        settings=s,
+        seed=seed,
+        rows=summarize(runs, s.scenarios),
+        runs=runs,
+        touchdown=base.touchdown,
+        wall_time_s=time.perf_counter() - t0,
+        versions=software_versions(),
+        config=config_text(base),
+    )
 
 
 EXPERIMENT = Experiment(
     name="envelope",
-    summary="Issue 9's envelope: deck phase, Stewart deck, wind, gust, deck noise and delay, RotorPy landings",
+    summary="Issue 9's envelope: deck phase, Stewart deck, wind, gust, deck noise, delay (RotorPy landings)",
     result_type=EnvelopeResult,
     run=run_envelope,
 )
 
 
-def install_envelope(run: Callable[[ExperimentRequest], Any], result_type: type, summary: str | None = None) -> None:
+def install_envelope(
+    run: Callable[[ExperimentRequest], Any], result_type: type, summary: str | None = None
+) -> None:
     """Replace the envelope campaign by ``run(request) -> result`` (a frozen dataclass ``result_type``)."""
     register_experiment(Experiment("envelope", summary or EXPERIMENT.summary, result_type, run), replace=True)

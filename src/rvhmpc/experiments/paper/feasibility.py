@@ -42,7 +42,15 @@ from rvhmpc.platform.state import DeckState
 from rvhmpc.tube import cached_tubes
 from rvhmpc.tube.design import AxisTube
 
-__all__ = ["CASES", "EXPERIMENT", "VARIANTS", "FeasibilityCase", "FeasibilityResult", "RangeRow", "run_feasibility"]
+__all__ = [
+    "CASES",
+    "EXPERIMENT",
+    "VARIANTS",
+    "FeasibilityCase",
+    "FeasibilityResult",
+    "RangeRow",
+    "run_feasibility",
+]
 
 SCAN_STEP, SCAN_MAX, BISECT_TOL = 0.05, 8.0, 1e-4
 VARIANTS = ("ours", "deck floor", "thrust input", "paper")
@@ -63,10 +71,26 @@ class FeasibilityCase:
 
 
 CASES = (
-    FeasibilityCase("hover, flat deck", 0.0, 0.0, (0.0, 0.0, 0.0), 0.0, 0.0, (0.0, 0.0, 0.0),
-                    ((-2.93, 2.93), (-2.93, 2.93), (-0.10, 3.47))),
-    FeasibilityCase("moving", 30.0, 15.0, (1.0, 2.0, 0.5), 15.0, 30.0, (2.0, -1.0, 0.0),
-                    ((-3.74, 1.31), (-2.93, 1.92), (-0.10, 3.35))),
+    FeasibilityCase(
+        "hover, flat deck",
+        0.0,
+        0.0,
+        (0.0, 0.0, 0.0),
+        0.0,
+        0.0,
+        (0.0, 0.0, 0.0),
+        ((-2.93, 2.93), (-2.93, 2.93), (-0.10, 3.47)),
+    ),
+    FeasibilityCase(
+        "moving",
+        30.0,
+        15.0,
+        (1.0, 2.0, 0.5),
+        15.0,
+        30.0,
+        (2.0, -1.0, 0.0),
+        ((-3.74, 1.31), (-2.93, 1.92), (-0.10, 3.35)),
+    ),
 )
 
 
@@ -102,8 +126,9 @@ class FeasibilityResult:
     """The configuration (TOML) whose bounds and tubes the ranges are of."""
 
 
-def variant_tubes(cfg: Config, tubes: Mapping[str, AxisTube], variant: str, floor: float,
-                  paper_vz_max: float) -> dict[str, AxisTube]:
+def variant_tubes(
+    cfg: Config, tubes: Mapping[str, AxisTube], variant: str, floor: float, paper_vz_max: float
+) -> dict[str, AxisTube]:
     """The tubes of ``variant`` (module docstring); ``floor`` is the deck's height (world z) [m]."""
     out = dict(tubes)
     z = tubes["z"]
@@ -126,7 +151,9 @@ def variant_tubes(cfg: Config, tubes: Mapping[str, AxisTube], variant: str, floo
 class _Problem:
     """First-step feasibility of one case and variant."""
 
-    def __init__(self, cfg: Config, tubes: Mapping[str, AxisTube], case: FeasibilityCase, h_gear: float) -> None:
+    def __init__(
+        self, cfg: Config, tubes: Mapping[str, AxisTube], case: FeasibilityCase, h_gear: float
+    ) -> None:
         dt, N = cfg.mpc.dt, cfg.mpc.N_max
         mpc = dataclasses.replace(cfg.mpc, dN=None)
         self.ctl = RobustVHMPC.from_tubes(tubes, mpc)
@@ -143,8 +170,11 @@ class _Problem:
 
     def _step(self, offset: np.ndarray):
         p = self.target + offset
-        x = {"x": np.array([p[0], self.v[0], self.tilt[0]]), "y": np.array([p[1], self.v[1], self.tilt[1]]),
-             "z": np.array([p[2], self.v[2]])}
+        x = {
+            "x": np.array([p[0], self.v[0], self.tilt[0]]),
+            "y": np.array([p[1], self.v[1], self.tilt[1]]),
+            "z": np.array([p[2], self.v[2]]),
+        }
         self.ctl.reset()
         return self.ctl.step(x, self.r)
 
@@ -213,8 +243,12 @@ def case_ranges(prob: _Problem) -> tuple[np.ndarray, list[tuple[float, float, in
     return base, out
 
 
-def run_feasibility(req: ExperimentRequest, paper_vz_max: float = 4.0, cases: tuple[FeasibilityCase, ...] = CASES,
-                    variants: tuple[str, ...] = VARIANTS) -> FeasibilityResult:
+def run_feasibility(
+    req: ExperimentRequest,
+    paper_vz_max: float = 4.0,
+    cases: tuple[FeasibilityCase, ...] = CASES,
+    variants: tuple[str, ...] = VARIANTS,
+) -> FeasibilityResult:
     """The Sec. V-B ranges of ``cases`` under ``variants`` (module docstring); ``req.runs`` is ignored."""
     t0 = time.perf_counter()
     cfg = req.cfg
@@ -229,10 +263,24 @@ def run_feasibility(req: ExperimentRequest, paper_vz_max: float = 4.0, cases: tu
             bad = prob.infeasible_axes(np.zeros(3))
             base, intervals = case_ranges(prob)
             for i, (axis, (lo, hi, n_lo, n_hi)) in enumerate(zip("xyz", intervals)):
-                rows.append(RangeRow(case.name, variant, axis, base[i] + lo, base[i] + hi, *case.paper[i], n_lo, n_hi, bad,
-                                     tuple(float(b) for b in base)))
+                rows.append(
+                    RangeRow(
+                        case.name,
+                        variant,
+                        axis,
+                        base[i] + lo,
+                        base[i] + hi,
+                        *case.paper[i],
+                        n_lo,
+                        n_hi,
+                        bad,
+                        tuple(float(b) for b in base),
+                    )
+                )
     quiet.setLevel(level)
-    return FeasibilityResult(tuple(rows), paper_vz_max, time.perf_counter() - t0, software_versions(), config_text(cfg))
+    return FeasibilityResult(
+        tuple(rows), paper_vz_max, time.perf_counter() - t0, software_versions(), config_text(cfg)
+    )
 
 
 EXPERIMENT = Experiment(

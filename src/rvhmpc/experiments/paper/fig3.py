@@ -46,8 +46,9 @@ class Fig3Settings:
 
 def fig3_config(cfg: Config) -> Config:
     """Fig. 3's horizon search on ``cfg``: ``mpc.dN = 2``, ``scenario.t_max = 4`` s."""
-    return dataclasses.replace(cfg, mpc=dataclasses.replace(cfg.mpc, dN=2),
-                               scenario=dataclasses.replace(cfg.scenario, t_max=4.0))
+    return dataclasses.replace(
+        cfg, mpc=dataclasses.replace(cfg.mpc, dN=2), scenario=dataclasses.replace(cfg.scenario, t_max=4.0)
+    )
 
 
 @dataclass(frozen=True)
@@ -139,17 +140,33 @@ def run_fig3(req: ExperimentRequest, settings: Fig3Settings | None = None) -> Fi
     tube = cached_tubes(cfg)["x"]
     seeds = spawn_seeds(seed, 1) * len(s.gammas)
     tasks = make_tasks([_Params(float(g)) for g in s.gammas], seeds)
-    recs = run_tasks(KERNEL, tasks, (cfg, tube, s), scheduler=req.scheduler, workers=req.workers,
-                     progress=req.progress, label="fig3")
+    recs = run_tasks(
+        KERNEL,
+        tasks,
+        (cfg, tube, s),
+        scheduler=req.scheduler,
+        workers=req.workers,
+        progress=req.progress,
+        label="fig3",
+    )
     runs, costs = [], []
     for t, rec in zip(tasks, recs):
         if rec.ok:
             runs.append(rec.row[0])
             costs.extend(rec.row[1])
         else:
-            runs.append(Fig3Run(t.index, t.seed, t.params.gamma, "error", 0, math.nan, math.nan, (), rec.error))
-    return Fig3Result(settings=s, seed=seed, runs=tuple(runs), costs=tuple(costs),
-                      wall_time_s=time.perf_counter() - t0, versions=software_versions(), config=config_text(cfg))
+            runs.append(
+                Fig3Run(t.index, t.seed, t.params.gamma, "error", 0, math.nan, math.nan, (), rec.error)
+            )
+    return Fig3Result(
+        settings=s,
+        seed=seed,
+        runs=tuple(runs),
+        costs=tuple(costs),
+        wall_time_s=time.perf_counter() - t0,
+        versions=software_versions(),
+        config=config_text(cfg),
+    )
 
 
 EXPERIMENT = Experiment(

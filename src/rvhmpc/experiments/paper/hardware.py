@@ -65,8 +65,12 @@ class HardwareResult:
 def hardware_config(cfg: Config) -> Config:
     """The Sec. V-D scenario on ``cfg`` (module docstring): RotorPy, Stewart deck, EKF, measured delay."""
     R = dataclasses.replace
-    return R(cfg, deck=R(cfg.deck, kind="stewart_pitch", stewart_pitch_deg=15.0, stewart_period=7.0, use_ekf=True),
-             scenario=R(cfg.scenario, plant="rotorpy", delay="measured"), touchdown=R(cfg.touchdown, event="contact"))
+    return R(
+        cfg,
+        deck=R(cfg.deck, kind="stewart_pitch", stewart_pitch_deg=15.0, stewart_period=7.0, use_ekf=True),
+        scenario=R(cfg.scenario, plant="rotorpy", delay="measured"),
+        touchdown=R(cfg.touchdown, event="contact"),
+    )
 
 
 def hardware_start(seed: int, s: HardwareSettings) -> tuple[float, float, float]:
@@ -76,8 +80,9 @@ def hardware_start(seed: int, s: HardwareSettings) -> tuple[float, float, float]
     return float(x), float(y), float(rng.uniform(*s.height))
 
 
-def run_hardware(req: ExperimentRequest, settings: HardwareSettings | None = None, *,
-                 config: Config | None = None) -> HardwareResult:
+def run_hardware(
+    req: ExperimentRequest, settings: HardwareSettings | None = None, *, config: Config | None = None
+) -> HardwareResult:
     """Run the Stewart-platform campaign (module docstring).
 
     Parameters
@@ -98,19 +103,32 @@ def run_hardware(req: ExperimentRequest, settings: HardwareSettings | None = Non
     dN = dN_label(cfg.mpc.dN)
     params = [LandingParams("stewart", dN, cfg.scenario.delay, hardware_start(sd, s)) for sd in seeds]
     tasks = make_tasks(params, seeds)
-    recs = run_tasks(KERNEL, tasks, (cfg, tubes, s.initial_tube_scale), scheduler=req.scheduler, workers=req.workers,
-                     progress=req.progress, label="hardware")
+    recs = run_tasks(
+        KERNEL,
+        tasks,
+        (cfg, tubes, s.initial_tube_scale),
+        scheduler=req.scheduler,
+        workers=req.workers,
+        progress=req.progress,
+        label="hardware",
+    )
     runs = rows_of(tasks, recs)
     ok = [r for r in runs if r.success]
     outcomes: dict[str, int] = {}
     for r in runs:
         outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1
     return HardwareResult(
-        settings=s, seed=seed, runs=runs, success_rate=len(ok) / len(runs),
-        landing_time=mean_std([r.landing_time for r in ok]), accuracy=mean_std([r.position_error for r in ok]),
+        settings=s,
+        seed=seed,
+        runs=runs,
+        success_rate=len(ok) / len(runs),
+        landing_time=mean_std([r.landing_time for r in ok]),
+        accuracy=mean_std([r.position_error for r in ok]),
         normal_speed=mean_std([abs(r.normal_speed) for r in ok]),
         attitude_error_deg=mean_std([r.attitude_error_deg for r in ok]),
-        outcomes=outcomes, wall_time_s=time.perf_counter() - t0, versions=software_versions(),
+        outcomes=outcomes,
+        wall_time_s=time.perf_counter() - t0,
+        versions=software_versions(),
         config=config_text(cfg),
     )
 

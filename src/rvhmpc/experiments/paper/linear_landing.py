@@ -17,11 +17,11 @@ Two paths give the same landing:
   deck predicted exactly (the landing reference and the descent slope are the same every step, so they
   are computed once, by the functions the pilot uses), no delay and no delay compensation, no hold
   before the landing, the plan's arrival as the landing event. The disturbance estimate does not enter
-  the linear plant (it steps the axis inputs). A step with no feasible horizon, where the pilot would
-  approach or go around, hands the run to :meth:`run`. One step costs about a tenth of a
-  ``simulate`` step (the pilot's per-step deck prediction and reference, the plant's touchdown
-  sub-steps and the records), which is what keeps Table II's 1000 runs per dN within a minute on two
-  cores (``benchmarks/bench_experiments.py``).
+  the linear plant (it steps the axis inputs). A step without a plan (no feasible horizon), where the
+  pilot would approach or go around, hands the run to :meth:`run`. A run costs about a quarter of a
+  ``simulate`` run (11.9 against 44.6 s for 1000 runs on two cores, the same run of the benchmark; the
+  rest is the pilot's per-step deck prediction and reference, the plant's touchdown sub-steps and the
+  records), which keeps Table II within its targets on a loaded machine (``benchmarks/bench_experiments.py``).
 
 Tests check that :meth:`run` equals ``run_landing``, that :meth:`run_fast` equals :meth:`run` (horizons,
 arrival, touchdown figures, total cost) and that a reused pilot gives the same landing as a fresh one.
@@ -52,6 +52,9 @@ from rvhmpc.tube.design import AxisTube
 from rvhmpc.types import VehicleState
 
 __all__ = ["ArrivalRun", "LinearLanding"]
+
+#: Step statuses with a plan (any other leaves the committed landing: the fast path hands over).
+_PLANNED = (StepStatus.OPTIMAL, StepStatus.FALLBACK_WIDENED)
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,9 +104,17 @@ class ArrivalRun:
     @classmethod
     def from_result(cls, res: LandingResult) -> ArrivalRun:
         steps = res.steps
-        return cls(res.outcome, res.touchdown, tuple(res.reasons) if res.touchdown is not None else (),
-                   tuple(int(s.N) for s in steps), tuple(len(s.cost) for s in steps), tuple(s.J for s in steps),
-                   tuple(s.status for s in steps), tuple(float(s.solve_time) for s in steps), True)
+        return cls(
+            res.outcome,
+            res.touchdown,
+            tuple(res.reasons) if res.touchdown is not None else (),
+            tuple(int(s.N) for s in steps),
+            tuple(len(s.cost) for s in steps),
+            tuple(s.J for s in steps),
+            tuple(s.status for s in steps),
+            tuple(float(s.solve_time) for s in steps),
+            True,
+        )
 
 
 class LinearLanding:
@@ -124,15 +135,21 @@ class LinearLanding:
 
     def __init__(self, cfg: Config, tubes: Mapping[str, AxisTube]) -> None:
         if cfg.scenario.plant != "linear":
-            raise ConfigError(f"scenario.plant: LinearLanding simulates the linear plant, got {cfg.scenario.plant!r}")
+            raise ConfigError(
+                f"scenario.plant: LinearLanding simulates the linear plant, got {cfg.scenario.plant!r}"
+            )
         if cfg.deck.phase is None:
-            raise ConfigError("deck.phase: LinearLanding shares one deck motion between runs; give a fixed phase")
+            raise ConfigError(
+                "deck.phase: LinearLanding shares one deck motion between runs; give a fixed phase"
+            )
         self.cfg = cfg
         self.deck = MemoDeck(make_deck(cfg))
         check_reachable(cfg, tubes, self.deck)
         self.pilots = PilotPool(tubes)
         self._rng = np.random.default_rng(0)  # re-seeded before every run
-        self.plant = make_plant(cfg, VehicleState.hover(np.array([0.0, 0.0, 5.0])), self._rng)  # reset per run
+        self.plant = make_plant(
+            cfg, VehicleState.hover(np.array([0.0, 0.0, 5.0])), self._rng
+        )  # reset per run
         self.detector = TouchdownDetector.from_config(cfg)
         self.fast = _constant_pilot_work(cfg)
         """:meth:`run_fast` applies (module docstring); else it is :meth:`run`."""
@@ -140,8 +157,9 @@ class LinearLanding:
     def config(self, seed: int, dN: int | None) -> Config:
         """The configuration of one run: ``cfg`` with ``scenario.seed`` and ``mpc.dN``."""
         c = self.cfg
-        return dataclasses.replace(c, mpc=dataclasses.replace(c.mpc, dN=dN),
-                                   scenario=dataclasses.replace(c.scenario, seed=int(seed)))
+        return dataclasses.replace(
+            c, mpc=dataclasses.replace(c.mpc, dN=dN), scenario=dataclasses.replace(c.scenario, seed=int(seed))
+        )
 
     def run(self, seed: int, offset: NDArray[np.float64], dN: int | None) -> LandingResult:
         """One landing from hover at ``offset`` [m] from the deck centre.
@@ -173,7 +191,8 @@ class LinearLanding:
         return cfg, self.pilots.get(cfg, self.deck)
 
     def run_fast(self, seed: int, offset: NDArray[np.float64], dN: int | None) -> ArrivalRun:
-        """The landing of :meth:`run` (same arguments), by the fast path when it applies (module docstring)."""
+        """The landing of :meth:`run` (same arguments), by the fast path when it applies (module "
+        "docstring)."""
         if self.fast:
             cfg, pilot = self._prepare(seed, offset, dN)
             out = self._fast(cfg, pilot)
@@ -184,19 +203,22 @@ class LinearLanding:
     def _fast(self, cfg: Config, pilot: LandingPilot) -> ArrivalRun | None:
         """The pilot's controller on the plant until the plan arrives; None at a step without a plan."""
         dt, ctl = cfg.mpc.dt, pilot.controller
-        ref = landing_reference(pilot.predictor.predict(0.0, cfg.mpc.N_max), cfg.mpc.v_z_land,
-                                cfg.vehicle.gear_height)
+        ref = landing_reference(
+            pilot.predictor.predict(0.0, cfg.mpc.N_max), cfg.mpc.v_z_land, cfg.vehicle.gear_height
+        )
         slope = descent_slope(ref, dt) if cfg.mission.descent == "normal" else None
         ctl.mpc.reset()  # as LandingPilot.engage
         vehicle, td, steps = self.plant.state, None, []
         for _ in range(math.ceil(cfg.scenario.t_max / dt)):
             out = ctl.step(vehicle, ref, self.plant.exact_axis_states(), slope)
             res = out.mpc
-            if res.status is StepStatus.SAFE_INPUT:
-                return None  # the pilot approaches or goes around from here: simulate it
+            if res.status not in _PLANNED:
+                return None  # no plan: the pilot approaches or goes around from here, so simulate it
             steps.append(res)
             vehicle = self.plant.step(out.command, dt)
-            if res.N == 1 and res.status is StepStatus.OPTIMAL:  # the plan arrives (touchdown.event = "arrival")
+            if (
+                res.N == 1 and res.status is StepStatus.OPTIMAL
+            ):  # the plan arrives (touchdown.event = "arrival")
                 td = self.detector.report(vehicle, self.deck.state(vehicle.t))
                 break
         reasons = () if td is None else tuple(r.value for r in td.reasons(cfg.touchdown))
@@ -206,13 +228,26 @@ class LinearLanding:
             outcome = LandingOutcome.MISSED_DECK
         else:
             outcome = LandingOutcome.TOUCHDOWN_OUT_OF_TOLERANCE if reasons else LandingOutcome.LANDED
-        return ArrivalRun(outcome, td, reasons, tuple(int(r.N) for r in steps), tuple(len(r.cost) for r in steps),
-                          tuple(r.J for r in steps), tuple(r.status.value for r in steps),
-                          tuple(r.solve_time for r in steps), False)
+        return ArrivalRun(
+            outcome,
+            td,
+            reasons,
+            tuple(int(r.N) for r in steps),
+            tuple(len(r.cost) for r in steps),
+            tuple(r.J for r in steps),
+            tuple(r.status.value for r in steps),
+            tuple(r.solve_time for r in steps),
+            False,
+        )
 
 
 def _constant_pilot_work(cfg: Config) -> bool:
     """The pilot's work besides its controller is constant or void (module docstring: the fast path)."""
-    return (cfg.deck.kind == "static" and not cfg.deck.use_ekf and cfg.scenario.delay == "none"
-            and cfg.control.delay_compensation == 0.0 and cfg.scenario.hover_time == 0.0
-            and cfg.touchdown.event == "arrival")
+    return (
+        cfg.deck.kind == "static"
+        and not cfg.deck.use_ekf
+        and cfg.scenario.delay == "none"
+        and cfg.control.delay_compensation == 0.0
+        and cfg.scenario.hover_time == 0.0
+        and cfg.touchdown.event == "arrival"
+    )

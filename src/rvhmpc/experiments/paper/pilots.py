@@ -41,8 +41,18 @@ __all__ = ["PLANT_SIDE_FIELDS", "MemoDeck", "PilotPool", "pilot_key"]
 #: listed here is part of the pilot's key, so a field added later errs on the safe side.
 PLANT_SIDE_FIELDS: dict[str, tuple[str, ...] | str] = {
     "scenario": ("seed", "initial_offset", "plant", "delay"),
-    "deck": ("kind", "amplitude_scale", "phase", "stewart_pitch_deg", "stewart_period", "significant_height",
-             "peak_period", "roll_deg", "pitch_deg", "seed"),
+    "deck": (
+        "kind",
+        "amplitude_scale",
+        "phase",
+        "stewart_pitch_deg",
+        "stewart_period",
+        "significant_height",
+        "peak_period",
+        "roll_deg",
+        "pitch_deg",
+        "seed",
+    ),
     "wind": "*",
 }
 #: Pilots kept per worker (each holds a controller of a few MB).
@@ -62,8 +72,16 @@ def pilot_key(cfg: Config) -> Hashable:
         skip = PLANT_SIDE_FIELDS.get(f.name, ())
         if skip == "*":
             continue
-        out.append((f.name, tuple((g.name, getattr(section, g.name)) for g in dataclasses.fields(section)
-                                  if g.name not in skip)))
+        out.append(
+            (
+                f.name,
+                tuple(
+                    (g.name, getattr(section, g.name))
+                    for g in dataclasses.fields(section)
+                    if g.name not in skip
+                ),
+            )
+        )
     return tuple(out)
 
 
@@ -139,14 +157,16 @@ def _warm_up(pilot: LandingPilot) -> None:
 
 
 def _forget_warm_starts(pilot: LandingPilot) -> None:
-    """Clear the horizon solvers' warm starts, which :meth:`LandingPilot.reset` keeps.
+    """Clear the horizon search's warm starts, which :meth:`LandingPilot.reset` keeps.
 
     A warm start changes the rounding of a solution (1e-16 relative in the total cost), not the solution;
     cleared, a run's numbers do not depend on the runs its worker did before, so a campaign gives the
-    same bits on any scheduler and number of workers.
+    same bits on any scheduler and number of workers. The search keeps them in its per-axis solvers or
+    in its compiled engine, whichever it has.
     """
-    for solver in pilot.controller.mpc.solvers.values():
-        forget = getattr(solver, "reset_warm_start", None)
+    mpc = pilot.controller.mpc
+    for part in (getattr(mpc, "engine", None), *mpc.solvers.values()):
+        forget = getattr(part, "reset_warm_start", None)
         if forget is not None:
             forget()
 

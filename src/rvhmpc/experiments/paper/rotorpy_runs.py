@@ -69,7 +69,8 @@ class LandingParams:
 def run_config(base: Config, p: LandingParams, seed: int) -> Config:
     """The configuration of one run: ``base`` with the run's ``mpc.dN``, ``scenario.delay`` and seed."""
     return dataclasses.replace(
-        base, mpc=dataclasses.replace(base.mpc, dN=parse_dN(p.dN)),
+        base,
+        mpc=dataclasses.replace(base.mpc, dN=parse_dN(p.dN)),
         scenario=dataclasses.replace(base.scenario, delay=p.delay, seed=int(seed)),
     )
 
@@ -175,8 +176,15 @@ def _exits(result: LandingResult, tubes: Mapping[str, AxisTube], tol: float = 1e
     return [*out, False]
 
 
-def trace_landing(cfg: Config, tubes: Mapping[str, AxisTube], dN: str, offset: tuple[float, float, float],
-                  seed: int, delay: str = "none", initial_tube_scale: float = 1.0) -> LandingTrace:
+def trace_landing(
+    cfg: Config,
+    tubes: Mapping[str, AxisTube],
+    dN: str,
+    offset: tuple[float, float, float],
+    seed: int,
+    delay: str = "none",
+    initial_tube_scale: float = 1.0,
+) -> LandingTrace:
     """One RotorPy landing with its tube offsets (:class:`LandingTrace`), for the Table IV report.
 
     The landing runs with :func:`initial_tube` of ``initial_tube_scale``; offsets, half-widths and tube
@@ -191,10 +199,16 @@ def trace_landing(cfg: Config, tubes: Mapping[str, AxisTube], dN: str, offset: t
 
     td = res.touchdown
     return LandingTrace(
-        dN=dN, seed=seed, outcome=res.outcome.value, position_error=td.position_error if td else math.nan,
-        t=tuple(float(s.t) for s in res.steps), N=tuple(int(s.N) for s in res.steps),
-        offset_x=tuple(off(s, "x") for s in res.steps), offset_y=tuple(off(s, "y") for s in res.steps),
-        tube_halfwidth_x=float(tubes["x"].E_bounds()[1][0]), tube_halfwidth_y=float(tubes["y"].E_bounds()[1][0]),
+        dN=dN,
+        seed=seed,
+        outcome=res.outcome.value,
+        position_error=td.position_error if td else math.nan,
+        t=tuple(float(s.t) for s in res.steps),
+        N=tuple(int(s.N) for s in res.steps),
+        offset_x=tuple(off(s, "x") for s in res.steps),
+        offset_y=tuple(off(s, "y") for s in res.steps),
+        tube_halfwidth_x=float(tubes["x"].E_bounds()[1][0]),
+        tube_halfwidth_y=float(tubes["y"].E_bounds()[1][0]),
         exits=tuple(_exits(res, tubes)),
     )
 
@@ -226,17 +240,30 @@ def landing_row(task: Task, res: LandingResult, tubes: Mapping[str, AxisTube]) -
     arrival = next((s.t for s in res.steps if s.N == 1), math.nan)
     nan = math.nan
     return LandingRun(
-        index=task.index, seed=task.seed, group=p.group, dN=p.dN, delay=p.delay,
-        start_x=p.offset[0], start_y=p.offset[1], start_z=p.offset[2],
-        outcome=res.outcome.value, success=res.success,
-        landing_time=td.time if td else nan, position_error=td.position_error if td else nan,
-        normal_speed=td.normal_speed if td else nan, tangential_speed=td.tangential_speed if td else nan,
+        index=task.index,
+        seed=task.seed,
+        group=p.group,
+        dN=p.dN,
+        delay=p.delay,
+        start_x=p.offset[0],
+        start_y=p.offset[1],
+        start_z=p.offset[2],
+        outcome=res.outcome.value,
+        success=res.success,
+        landing_time=td.time if td else nan,
+        position_error=td.position_error if td else nan,
+        normal_speed=td.normal_speed if td else nan,
+        tangential_speed=td.tangential_speed if td else nan,
         attitude_error_deg=math.degrees(td.attitude_error) if td else nan,
-        total_cost=res.cumulative_cost, steps=len(res.steps),
-        fallback_steps=sum(s != "optimal" for s in status), safe_input_steps=sum(s == "safe-input" for s in status),
-        tube_exits=tube_exits(res, tubes), arrival_time=arrival,
+        total_cost=res.cumulative_cost,
+        steps=len(res.steps),
+        fallback_steps=sum(s != "optimal" for s in status),
+        safe_input_steps=sum(s == "safe-input" for s in status),
+        tube_exits=tube_exits(res, tubes),
+        arrival_time=arrival,
         first_horizon=int(res.horizons[0]) if len(res.horizons) else 0,
-        solve_ms_median=float(np.median(st)) if st.size else nan, solve_ms_max=float(st.max()) if st.size else nan,
+        solve_ms_median=float(np.median(st)) if st.size else nan,
+        solve_ms_max=float(st.max()) if st.size else nan,
         reasons=";".join(res.reasons) if res.touchdown is not None else res.outcome.value,
     )
 
@@ -248,8 +275,32 @@ def error_run(task: Task, rec: RunRecord) -> LandingRun:
     """The row of a run that raised."""
     p: LandingParams = task.params
     nan = math.nan
-    return LandingRun(task.index, task.seed, p.group, p.dN, p.delay, *p.offset, "error", False, nan, nan, nan, nan,
-                      nan, nan, 0, 0, 0, 0, nan, 0, nan, nan, "error", rec.error)
+    return LandingRun(
+        task.index,
+        task.seed,
+        p.group,
+        p.dN,
+        p.delay,
+        *p.offset,
+        "error",
+        False,
+        nan,
+        nan,
+        nan,
+        nan,
+        nan,
+        nan,
+        0,
+        0,
+        0,
+        0,
+        nan,
+        0,
+        nan,
+        nan,
+        "error",
+        rec.error,
+    )
 
 
 def rows_of(tasks: list[Task], recs: tuple[RunRecord, ...]) -> tuple[LandingRun, ...]:

@@ -57,17 +57,55 @@ from rvhmpc.platform import make_deck
 from rvhmpc.tube import cached_tubes
 from rvhmpc.tube.design import AxisTube
 
-__all__ = ["EXPERIMENT", "PAPER_TABLE2", "Table2Result", "Table2Row", "Table2Run", "Table2Settings", "run_table2",
-           "table2_config"]
+__all__ = [
+    "EXPERIMENT",
+    "PAPER_TABLE2",
+    "Table2Result",
+    "Table2Row",
+    "Table2Run",
+    "Table2Settings",
+    "run_table2",
+    "table2_config",
+]
 
 #: Table II of the paper: dN -> (solve time [ms], landing time [s], accuracy [m], total cost [x 10^3]).
 PAPER_TABLE2: dict[str, tuple[PaperMeanStd, PaperMeanStd, PaperMeanStd, PaperMeanStd]] = {
-    "0": (PaperMeanStd(5.03, 0.10), PaperMeanStd(1.50, 0.00), PaperMeanStd(0.15, 0.03), PaperMeanStd(14.97, 9.9)),
-    "1": (PaperMeanStd(15.10, 1.09), PaperMeanStd(1.72, 0.20), PaperMeanStd(0.14, 0.04), PaperMeanStd(14.38, 8.7)),
-    "2": (PaperMeanStd(23.18, 1.30), PaperMeanStd(1.72, 0.21), PaperMeanStd(0.14, 0.04), PaperMeanStd(14.37, 8.7)),
-    "4": (PaperMeanStd(38.97, 1.78), PaperMeanStd(1.71, 0.21), PaperMeanStd(0.14, 0.04), PaperMeanStd(14.36, 8.8)),
-    "10": (PaperMeanStd(80.86, 2.43), PaperMeanStd(1.71, 0.22), PaperMeanStd(0.14, 0.04), PaperMeanStd(14.35, 8.8)),
-    "all": (PaperMeanStd(146.9, 2.4), PaperMeanStd(1.71, 0.22), PaperMeanStd(0.14, 0.04), PaperMeanStd(14.35, 8.8)),
+    "0": (
+        PaperMeanStd(5.03, 0.10),
+        PaperMeanStd(1.50, 0.00),
+        PaperMeanStd(0.15, 0.03),
+        PaperMeanStd(14.97, 9.9),
+    ),
+    "1": (
+        PaperMeanStd(15.10, 1.09),
+        PaperMeanStd(1.72, 0.20),
+        PaperMeanStd(0.14, 0.04),
+        PaperMeanStd(14.38, 8.7),
+    ),
+    "2": (
+        PaperMeanStd(23.18, 1.30),
+        PaperMeanStd(1.72, 0.21),
+        PaperMeanStd(0.14, 0.04),
+        PaperMeanStd(14.37, 8.7),
+    ),
+    "4": (
+        PaperMeanStd(38.97, 1.78),
+        PaperMeanStd(1.71, 0.21),
+        PaperMeanStd(0.14, 0.04),
+        PaperMeanStd(14.36, 8.8),
+    ),
+    "10": (
+        PaperMeanStd(80.86, 2.43),
+        PaperMeanStd(1.71, 0.22),
+        PaperMeanStd(0.14, 0.04),
+        PaperMeanStd(14.35, 8.8),
+    ),
+    "all": (
+        PaperMeanStd(146.9, 2.4),
+        PaperMeanStd(1.71, 0.22),
+        PaperMeanStd(0.14, 0.04),
+        PaperMeanStd(14.35, 8.8),
+    ),
 }
 
 
@@ -95,8 +133,15 @@ def table2_config(cfg: Config) -> Config:
     R = dataclasses.replace
     return R(
         cfg,
-        deck=R(cfg.deck, kind="static", roll_deg=15.0, pitch_deg=30.0, phase=0.0, amplitude_scale=1.0,
-               use_ekf=False),
+        deck=R(
+            cfg.deck,
+            kind="static",
+            roll_deg=15.0,
+            pitch_deg=30.0,
+            phase=0.0,
+            amplitude_scale=1.0,
+            use_ekf=False,
+        ),
         scenario=R(cfg.scenario, plant="linear", delay="none", t_max=5.0, hover_time=0.0, observe_time=0.0),
         touchdown=R(cfg.touchdown, event="arrival"),
         mission=R(cfg.mission, descent="none"),
@@ -180,8 +225,9 @@ def deck_normal(cfg: Config) -> np.ndarray:
     return np.asarray(make_deck(cfg).state(0.0).normal, float)
 
 
-def start_offset(rng: np.random.Generator, s: Table2Settings, n: np.ndarray,
-                 feet: np.ndarray | None = None) -> tuple[float, float, float]:
+def start_offset(
+    rng: np.random.Generator, s: Table2Settings, n: np.ndarray, feet: np.ndarray | None = None
+) -> tuple[float, float, float]:
     """A Sec. V-A start drawn from ``rng``, redrawn while the centre of mass is within ``min_clearance``
     of the deck plane of unit normal ``n`` (through the deck centre), or a foot (``feet``, (k, 3) body
     points of the level vehicle [m]) within :data:`~rvhmpc.experiments.landing.START_CLEARANCE` of it."""
@@ -234,10 +280,19 @@ def run_row(task: Task, res: ArrivalRun) -> Table2Run:
     st = np.asarray(res.solve_times) * 1e3
     td = res.touchdown
     return Table2Run(
-        index=task.index, seed=task.seed, dN=p.dN, start_x=p.offset[0], start_y=p.offset[1], start_z=p.offset[2],
-        outcome=res.outcome.value, success=res.success, landing_time=td.time if td else math.nan,
-        position_error=td.position_error if td else math.nan, total_cost=res.total_cost,
-        first_horizon=res.horizons[0] if res.horizons else 0, steps=len(res.horizons),
+        index=task.index,
+        seed=task.seed,
+        dN=p.dN,
+        start_x=p.offset[0],
+        start_y=p.offset[1],
+        start_z=p.offset[2],
+        outcome=res.outcome.value,
+        success=res.success,
+        landing_time=td.time if td else math.nan,
+        position_error=td.position_error if td else math.nan,
+        total_cost=res.total_cost,
+        first_horizon=res.horizons[0] if res.horizons else 0,
+        steps=len(res.horizons),
         fallback_steps=sum(s != "optimal" for s in res.statuses),
         mean_horizons_solved=float(np.mean(res.evaluated)) if res.evaluated else math.nan,
         solve_ms_mean=float(st.mean()) if st.size else math.nan,
@@ -258,8 +313,25 @@ KERNEL = Kernel(setup=_setup, run=_run)
 def _error_run(task: Task, rec: RunRecord) -> Table2Run:
     p: Table2Params = task.params
     nan = math.nan
-    return Table2Run(task.index, task.seed, p.dN, *p.offset, "error", False, nan, nan, nan, 0, 0, 0, nan, nan,
-                     nan, nan, rec.error)
+    return Table2Run(
+        task.index,
+        task.seed,
+        p.dN,
+        *p.offset,
+        "error",
+        False,
+        nan,
+        nan,
+        nan,
+        0,
+        0,
+        0,
+        nan,
+        nan,
+        nan,
+        nan,
+        rec.error,
+    )
 
 
 def pooled_solve_ms(runs: list[Table2Run]) -> MeanStd:
@@ -273,8 +345,9 @@ def pooled_solve_ms(runs: list[Table2Run]) -> MeanStd:
     return MeanStd(mean, math.sqrt(max(second - mean**2, 0.0)), n)
 
 
-def summarize(runs: tuple[Table2Run, ...], dNs: tuple[str, ...],
-              step_ms: dict[str, list[float]] | None = None) -> tuple[Table2Row, ...]:
+def summarize(
+    runs: tuple[Table2Run, ...], dNs: tuple[str, ...], step_ms: dict[str, list[float]] | None = None
+) -> tuple[Table2Row, ...]:
     """The Table II rows of ``runs``; ``step_ms`` (every step's solve time per dN) adds the percentiles."""
     rows = []
     for d in dNs:
@@ -282,17 +355,24 @@ def summarize(runs: tuple[Table2Run, ...], dNs: tuple[str, ...],
         sel = [r for r in runs if r.dN == d]
         arrived = [r for r in sel if math.isfinite(r.landing_time)]
         paper = PAPER_TABLE2.get(d, (PaperMeanStd(None, None),) * 4)
-        rows.append(Table2Row(
-            dN=d, runs=len(sel), arrived=len(arrived), errors=sum(r.outcome == "error" for r in sel),
-            solve_ms=pooled_solve_ms(sel),
-            landing_time=mean_std([r.landing_time for r in arrived]),
-            accuracy=mean_std([r.position_error for r in arrived]),
-            total_cost_k=mean_std([r.total_cost / 1e3 for r in arrived]),
-            paper_solve_ms=paper[0], paper_landing_time=paper[1], paper_accuracy=paper[2],
-            paper_total_cost_k=paper[3],
-            solve_ms_median=float(np.median(steps)) if steps.size else math.nan,
-            solve_ms_p99=float(np.percentile(steps, 99)) if steps.size else math.nan,
-        ))
+        rows.append(
+            Table2Row(
+                dN=d,
+                runs=len(sel),
+                arrived=len(arrived),
+                errors=sum(r.outcome == "error" for r in sel),
+                solve_ms=pooled_solve_ms(sel),
+                landing_time=mean_std([r.landing_time for r in arrived]),
+                accuracy=mean_std([r.position_error for r in arrived]),
+                total_cost_k=mean_std([r.total_cost / 1e3 for r in arrived]),
+                paper_solve_ms=paper[0],
+                paper_landing_time=paper[1],
+                paper_accuracy=paper[2],
+                paper_total_cost_k=paper[3],
+                solve_ms_median=float(np.median(steps)) if steps.size else math.nan,
+                solve_ms_p99=float(np.percentile(steps, 99)) if steps.size else math.nan,
+            )
+        )
     return tuple(rows)
 
 
@@ -311,8 +391,15 @@ def run_table2(req: ExperimentRequest, settings: Table2Settings | None = None) -
     starts = [start_offset(np.random.default_rng(sd), s, n, cfg.vehicle.foot_points) for sd in seeds]
     params = [Table2Params(d, off) for d in s.dNs for off in starts]
     tasks = make_tasks(params, seeds * len(s.dNs))
-    recs = run_tasks(KERNEL, tasks, (cfg, tubes, s.simulate_all), scheduler=req.scheduler, workers=req.workers,
-                     progress=req.progress, label="table2")
+    recs = run_tasks(
+        KERNEL,
+        tasks,
+        (cfg, tubes, s.simulate_all),
+        scheduler=req.scheduler,
+        workers=req.workers,
+        progress=req.progress,
+        label="table2",
+    )
     runs = tuple(r.row[0] if r.ok else _error_run(t, r) for t, r in zip(tasks, recs))
     step_ms: dict[str, list[float]] = {}
     for t, r in zip(tasks, recs):
@@ -320,9 +407,14 @@ def run_table2(req: ExperimentRequest, settings: Table2Settings | None = None) -
             step_ms.setdefault(t.params.dN, []).extend(r.row[1])
     tilt_ref = (float(n[0] / n[2]), float(-n[1] / n[2]))  # the deck's tilt states theta, phi
     return Table2Result(
-        settings=s, seed=seed, rows=summarize(runs, s.dNs, step_ms), runs=runs,
+        settings=s,
+        seed=seed,
+        rows=summarize(runs, s.dNs, step_ms),
+        runs=runs,
         disturbance_scale_limit=disturbance_scale_limit(tubes, tilt_ref),
-        wall_time_s=time.perf_counter() - t0, versions=software_versions(), config=config_text(cfg),
+        wall_time_s=time.perf_counter() - t0,
+        versions=software_versions(),
+        config=config_text(cfg),
     )
 
 

@@ -52,8 +52,16 @@ from rvhmpc.experiments.paper.table2 import PAPER_TABLE2
 from rvhmpc.experiments.runner import make_tasks, run_tasks, spawn_seeds
 from rvhmpc.tube import cached_tubes
 
-__all__ = ["EXPERIMENT", "PAPER_TABLE4", "Table4Result", "Table4Row", "Table4Settings", "run_table4", "table4_config",
-           "table_iii_start"]
+__all__ = [
+    "EXPERIMENT",
+    "PAPER_TABLE4",
+    "Table4Result",
+    "Table4Row",
+    "Table4Settings",
+    "run_table4",
+    "table4_config",
+    "table_iii_start",
+]
 
 #: Table IV: dN -> (success rate, landing time [s], accuracy [m], total cost).
 PAPER_TABLE4: dict[str, tuple[float, PaperMeanStd, PaperMeanStd, PaperMeanStd]] = {
@@ -126,8 +134,12 @@ class Table4Result:
 def table4_config(cfg: Config) -> Config:
     """The Sec. V-C scenario on ``cfg`` (module docstring): RotorPy, Table III deck, EKF, foot contact."""
     R = dataclasses.replace
-    return R(cfg, deck=R(cfg.deck, kind="table_iii", use_ekf=True),
-             scenario=R(cfg.scenario, plant="rotorpy"), touchdown=R(cfg.touchdown, event="contact"))
+    return R(
+        cfg,
+        deck=R(cfg.deck, kind="table_iii", use_ekf=True),
+        scenario=R(cfg.scenario, plant="rotorpy"),
+        touchdown=R(cfg.touchdown, event="contact"),
+    )
 
 
 def table_iii_start(seed: int) -> tuple[float, float, float]:
@@ -152,19 +164,29 @@ def summarize(runs: tuple[LandingRun, ...], s: Table4Settings) -> tuple[Table4Ro
             sel = [r for r in runs if r.group == g and r.dN == d]
             ok = [r for r in sel if r.success]
             paper = PAPER_TABLE4.get(d, (math.nan, *(PaperMeanStd(None, None),) * 3))
-            delay = float(delay_of(g, d)) * 1e3 if g == "pi5" else mean_std([r.solve_ms_median for r in sel]).mean
-            rows.append(Table4Row(
-                group=g, dN=d, delay_ms=0.0 if g == "none" else delay, runs=len(sel), landed=len(ok),
-                errors=sum(r.outcome == "error" for r in sel),
-                success_rate=len(ok) / len(sel) if sel else math.nan,
-                landing_time=mean_std([r.landing_time for r in ok]),
-                accuracy=mean_std([r.position_error for r in ok]),
-                total_cost=mean_std([r.total_cost for r in ok]),
-                fallback_steps=mean_std([r.fallback_steps for r in sel]),
-                tube_exits=mean_std([r.tube_exits for r in sel]),
-                paper_success_rate=paper[0], paper_landing_time=paper[1], paper_accuracy=paper[2],
-                paper_total_cost=paper[3],
-            ))
+            delay = (
+                float(delay_of(g, d)) * 1e3 if g == "pi5" else mean_std([r.solve_ms_median for r in sel]).mean
+            )
+            rows.append(
+                Table4Row(
+                    group=g,
+                    dN=d,
+                    delay_ms=0.0 if g == "none" else delay,
+                    runs=len(sel),
+                    landed=len(ok),
+                    errors=sum(r.outcome == "error" for r in sel),
+                    success_rate=len(ok) / len(sel) if sel else math.nan,
+                    landing_time=mean_std([r.landing_time for r in ok]),
+                    accuracy=mean_std([r.position_error for r in ok]),
+                    total_cost=mean_std([r.total_cost for r in ok]),
+                    fallback_steps=mean_std([r.fallback_steps for r in sel]),
+                    tube_exits=mean_std([r.tube_exits for r in sel]),
+                    paper_success_rate=paper[0],
+                    paper_landing_time=paper[1],
+                    paper_accuracy=paper[2],
+                    paper_total_cost=paper[3],
+                )
+            )
     return tuple(rows)
 
 
@@ -182,17 +204,34 @@ def run_table4(req: ExperimentRequest, settings: Table4Settings | None = None) -
     starts = [table_iii_start(sd) for sd in seeds]
     params = [LandingParams(g, d, delay_of(g, d), off) for g in s.groups for d in s.dNs for off in starts]
     tasks = make_tasks(params, seeds * (len(s.groups) * len(s.dNs)))
-    recs = run_tasks(KERNEL, tasks, (cfg, tubes, s.initial_tube_scale), scheduler=req.scheduler, workers=req.workers,
-                     progress=req.progress, label="table4")
+    recs = run_tasks(
+        KERNEL,
+        tasks,
+        (cfg, tubes, s.initial_tube_scale),
+        scheduler=req.scheduler,
+        workers=req.workers,
+        progress=req.progress,
+        label="table4",
+    )
     runs = rows_of(tasks, recs)
     outcomes: dict[str, int] = {}
     for r in runs:
         outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1
-    traces = tuple(trace_landing(cfg, tubes, d, starts[0], seeds[0], initial_tube_scale=s.initial_tube_scale)
-                   for d in s.trace_dNs)
-    return Table4Result(settings=s, seed=seed, rows=summarize(runs, s), runs=runs, outcomes=outcomes,
-                        wall_time_s=time.perf_counter() - t0, versions=software_versions(), traces=traces,
-                        config=config_text(cfg))
+    traces = tuple(
+        trace_landing(cfg, tubes, d, starts[0], seeds[0], initial_tube_scale=s.initial_tube_scale)
+        for d in s.trace_dNs
+    )
+    return Table4Result(
+        settings=s,
+        seed=seed,
+        rows=summarize(runs, s),
+        runs=runs,
+        outcomes=outcomes,
+        wall_time_s=time.perf_counter() - t0,
+        versions=software_versions(),
+        traces=traces,
+        config=config_text(cfg),
+    )
 
 
 EXPERIMENT = Experiment(
