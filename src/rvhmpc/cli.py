@@ -158,8 +158,11 @@ def _cmd_land(args: argparse.Namespace) -> int:
 def _add_experiment(sub) -> None:
     from rvhmpc.experiments.paper import experiment_names
 
-    p = sub.add_parser("experiment", help="run one of the paper's experiments (or the envelope) and write its report",
-                       epilog=EPILOG)
+    p = sub.add_parser(
+        "experiment",
+        help="run a paper experiment (or the envelope campaign) and write its report",
+        epilog=EPILOG,
+    )
     p.add_argument("name", choices=experiment_names(), help="which experiment")
     p.add_argument("--runs", type=int, help="runs per configuration (default: the experiment's, e.g. 1000)")
     p.add_argument("--seed", type=int, help="campaign seed (default: the experiment's; 0 for the paper's)")
@@ -201,8 +204,8 @@ def _experiment_request(args: argparse.Namespace):
     steps = None if args.steps is None else str(_out_file(args.steps, "--steps"))
     if args.json:
         _out_file(args.json, "--json")
-    return ExperimentRequest(_config(args), args.runs, args.seed, parse_scheduler(args.scheduler), args.workers,
-                             progress=True, scenarios=scenarios, steps_path=steps)
+    return ExperimentRequest(_config(args), args.runs, args.seed, parse_scheduler(args.scheduler),
+                             args.workers, progress=True, scenarios=scenarios, steps_path=steps)
 
 
 def _cmd_experiment(args: argparse.Namespace) -> int:
@@ -214,7 +217,9 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     if args.report_only:
         name, result = load_experiment_result(args.report_only)
         if name != args.name:
-            raise UsageError(f"--report-only: {args.report_only} holds experiment {name!r}, not {args.name!r}")
+            raise UsageError(
+                f"--report-only: {args.report_only} holds experiment {name!r}, not {args.name!r}"
+            )
         out = Path(args.out or args.report_only)
         files = write_experiment_report(name, result, out, write_data=out != Path(args.report_only))
         log.info("report re-rendered: %s", ", ".join(str(f) for f in files))
