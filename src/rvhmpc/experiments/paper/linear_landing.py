@@ -18,10 +18,11 @@ Two paths give the same landing:
   are computed once, by the functions the pilot uses), no delay and no delay compensation, no hold
   before the landing, the plan's arrival as the landing event. The disturbance estimate does not enter
   the linear plant (it steps the axis inputs). A step without a plan (no feasible horizon), where the
-  pilot would approach or go around, hands the run to :meth:`run`. A run costs about a quarter of a
-  ``simulate`` run (11.9 against 44.6 s for 1000 runs on two cores, the same run of the benchmark; the
-  rest is the pilot's per-step deck prediction and reference, the plant's touchdown sub-steps and the
-  records), which keeps Table II within its targets on a loaded machine (``benchmarks/bench_experiments.py``).
+  pilot would approach or go around, hands the run to :meth:`run`. A run costs about a third of a
+  ``simulate`` run (``benchmarks/bench_experiments.py`` on two idle cores: 12.0 against 37.4 s for 1000
+  runs of one dN; the whole table 89 s, against 361 s through ``simulate``, beyond Table II's 5 min);
+  the difference is the pilot's per-step deck prediction and reference, the plant's touchdown sub-steps
+  and the records.
 
 Tests check that :meth:`run` equals ``run_landing``, that :meth:`run_fast` equals :meth:`run` (horizons,
 arrival, touchdown figures, total cost) and that a reused pilot gives the same landing as a fresh one.
