@@ -9,9 +9,10 @@ Set-up (the paper's, with our reading of what it leaves open), set on the base c
   stage, ``mission.descent = "none"``), no delay, no hover before the landing and no deck observation
   (``scenario.hover_time = observe_time = 0``), ``scenario.t_max = 5`` s; the landing is the plan's
   arrival (``touchdown.event = "arrival"``: N* = 1 executed), scored with the ``[touchdown]`` figures;
-- the runs go through :func:`~rvhmpc.experiments.simulate.simulate` with one reused pilot per dN
-  (:class:`~rvhmpc.experiments.paper.linear_landing.LinearLanding`); a run equals
-  :func:`~rvhmpc.experiments.landing.run_landing` of its configuration;
+- each worker keeps one pilot per dN (:class:`~rvhmpc.experiments.paper.linear_landing.LinearLanding`),
+  and a run is the landing :func:`~rvhmpc.experiments.landing.run_landing` gives for its configuration,
+  computed by the fast path on that pilot's controller (``Table2Settings.simulate_all``: through
+  :func:`~rvhmpc.experiments.simulate.simulate`, the same landings, about 4x slower);
 - starts (the experiment's, :class:`Table2Settings`): hover, 1.0 +- 0.5 m above the target and
   1.0 +- 0.5 m away horizontally in a uniform direction, drawn from each run's seed; a start less than
   ``min_clearance`` above the tilted deck plane is redrawn (below the plane is inside the deck);
