@@ -6,394 +6,66 @@
   :func:`load_experiment_result` reads back exactly, so ``rvhmpc experiment NAME --report-only DIR``
   re-renders without re-running;
 - ``runs.csv``: one row per run (seed, start, outcome, every figure; the exception text of a failed run);
+- ``config.toml``: the configuration of the runs (every field; what varies per run is in runs.csv);
 - ``report.md``: the set-up, the seed, the software versions and the tables with the paper's values
   side by side;
-- figures (matplotlib, written to files only).
+- figures (matplotlib, written to files only; :mod:`rvhmpc.report.experiment_figures`, and
+  :mod:`rvhmpc.report.envelope_report` for the envelope campaign).
 """
 
 from __future__ import annotations
 
 import csv
 import json
-import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from rvhmpc.errors import RvhmpcError
 from rvhmpc.experiments.paper import get_experiment
-from rvhmpc.experiments.paper.common import from_jsonable, mean_std, to_jsonable
+from rvhmpc.experiments.paper.common import from_jsonable, to_jsonable
+from rvhmpc.report import experiment_figures as figs
+from rvhmpc.report import experiment_markdown as md
+from rvhmpc.report._experiment_common import (
+    CONFIG_FILE,
+)
+from rvhmpc.report.envelope_report import envelope_figures, envelope_markdown
 
-__all__ = ["load_experiment_result", "write_experiment_report"]
+__all__ = ["ExperimentResultError", "load_experiment_result", "write_experiment_report"]
+
+
+class ExperimentResultError(RvhmpcError):
+    """A directory holds no readable experiment result (``--report-only``)."""
+
 
 FORMAT = "rvhmpc-experiment/1"
 
 
-def _md_table(header: list[str], rows: list[list[str]]) -> str:
-    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    out += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(out) + "\n"
+def _one_figure(draw: Callable[[Any, Path], None], png: str) -> Callable[[Any, Path], list[Path]]:
+    def figures(result: Any, out: Path) -> list[Path]:
+        draw(result, out / png)
+        return [out / png]
+
+    return figures
 
 
-def _pct(x: float) -> str:
-    return "---" if x is None or not math.isfinite(x) else f"{100 * x:.1f} %"
-
-
-def _versions(v: dict[str, str]) -> str:
-    return ", ".join(f"{k} {val}" for k, val in v.items())
-
-
-def _header(name: str, result: Any, setup: str) -> str:
-    seed = getattr(result, "seed", None)
-    lines = [f"# rvhmpc experiment `{name}`\n", get_experiment(name).summary + ".\n", "## Set-up\n", setup.strip() + "\n"]
-    if seed is not None:
-        lines.append(f"Seed: `{seed}` (run i of each configuration seeded by `SeedSequence({seed}).spawn(n)[i]`).\n")
-    lines.append(f"Wall time: {result.wall_time_s:.1f} s. Environment: {_versions(result.versions)}.\n")
-    return "\n".join(lines)
-
-
-def _causes(runs: tuple) -> str:
-    """Counts of the failed tolerance criteria (or outcomes) of the runs that did not land."""
-    counts: dict[str, int] = {}
-    for r in runs:
-        if not r.success:
-            counts[r.reasons or r.outcome] = counts.get(r.reasons or r.outcome, 0) + 1
-    if not counts:
-        return ""
-    return "Failure causes: " + ", ".join(f"{k.replace(';', ' + ')}: {v}" for k, v in sorted(counts.items())) + ".\n"
-
-
-def _fail_note(runs: tuple) -> str:
-    errs = [r for r in runs if getattr(r, "error", "")]
-    if not errs:
-        return ""
-    return f"\n{len(errs)} run(s) raised and count as failures; first: `{errs[0].error}`.\n"
-
-
-# ----------------------------------------------------------------------------- per experiment
-
-
-def _md_table2(result: Any) -> str:
-    s = result.settings
-    setup = (f"Linear plant (eq. 11, exact ZOH), static deck roll {s.roll_deg:g} deg / pitch {s.pitch_deg:g} deg, "
-             f"{s.runs} runs per dN, starts {s.height[0]:g}-{s.height[1]:g} m above and {s.lateral[0]:g}-"
-             f"{s.lateral[1]:g} m beside the target (same starts and seeds for every dN), disturbances uniform in "
-             f"W (||w / w_max||_inf <= 1). Solver: `{result.solver}`, this machine (the paper: a Raspberry Pi 5). "
-             f"Largest multiple of W for which the tubes exist and the 30 deg deck fits X - E: "
-             f"{result.disturbance_scale_limit:.3f}.")
-    rows = [[r.dN, f"{r.arrived}/{r.runs}", r.solve_ms.fmt(3), f"{r.solve_ms_median:.3f} / {r.solve_ms_p99:.3f}",
-             r.paper_solve_ms.fmt(2), r.landing_time.fmt(2),
-             r.paper_landing_time.fmt(2), r.accuracy.fmt(3), r.paper_accuracy.fmt(2), r.total_cost_k.fmt(2),
-             r.paper_total_cost_k.fmt(2)] for r in result.rows]
-    table = _md_table(["dN", "arrived", "solve ms (ours)", "median / p99 ms (ours)", "solve ms (paper)", "landing s (ours)",
-                       "landing s (paper)", "accuracy m (ours)", "accuracy m (paper)", "cost x1e3 (ours)",
-                       "cost x1e3 (paper)"], rows)
-    return (_header("table2", result, setup) + "\n## Table II\n\n" + table + _fail_note(result.runs)
-            + _notes_table2(result) + "\n![Table II](table2.png)\n")
-
-
-def _notes_table2(result: Any) -> str:
-    """Facts computed from the runs that explain the table."""
-    by = {}
-    for r in result.runs:
-        by.setdefault(r.index % result.settings.runs, {})[r.dN] = r
-    zero = [r for r in result.runs if r.dN == "0" and math.isfinite(r.landing_time)]
-    lines = ["\n## Reading the table\n"]
-    if zero:
-        at_n0 = sum(abs(r.landing_time - r.first_horizon * result.dt) < 1e-9 and r.steps == r.first_horizon
-                    for r in zero)
-        n30 = sum(r.first_horizon == max(x.first_horizon for x in zero) for r in zero)
-        lines.append(f"- dN = 0 (shrinking horizon) arrives after exactly N0 steps in {at_n0}/{len(zero)} runs; "
-                     f"the first step searches [1, N_max] and picks N0 = {max(r.first_horizon for r in zero)} in "
-                     f"{n30} runs (a shorter N0 otherwise), hence landing times below the paper's 1.50 ± 0.00 s.")
-    wide = [d for d in result.settings.dNs if d not in ("0", "1")]
-    if "1" in result.settings.dNs and wide:
-        same = sum(all(abs(g[d].total_cost - g["1"].total_cost) <= 1e-9 * abs(g["1"].total_cost) for d in wide
-                       if d in g) for g in by.values() if "1" in g)
-        lines.append(f"- dN = 1 and every wider search give the same total cost (to 1e-9) in "
-                     f"{same}/{len(by)} paired runs; in the others a wider window changed some chosen horizons.")
-    slow = [r for r in result.runs if math.isfinite(r.solve_ms_max) and r.solve_ms_max > 1000.0]
-    if slow:
-        lines.append(f"- {len(slow)} run(s) had a step slower than 1 s (at most {max(r.solve_ms_max for r in slow):.0f} "
-                     "ms): the worker was stalled on the shared machine (see the load average above); such a step "
-                     "moves the mean and std, not the median and p99.")
-    return "\n".join(lines) + "\n"
-
-
-def _md_table4(result: Any) -> str:
-    s = result.settings
-    setup = (f"RotorPy X500, Table III deck and starts, deck EKF, {s.runs} runs per (delay model, dN), the same "
-             "starts and seeds for every dN. Delay models: `measured` = each command applied after its measured "
-             "solve time; `pi5` = the paper's Raspberry Pi 5 solve times (Table II) as fixed delays. Success: "
-             "touchdown within every `[touchdown]` tolerance; figures over successful runs. `tube exits`: steps "
-             "after which the state left the predicted tube z_k(1) + E (a disturbance outside W).")
-    if s.initial_tube_scale != 1.0:
-        setup += f" Diagnostic: the initial constraint uses {s.initial_tube_scale:g} E (tightening unchanged)."
-    rows = [[r.group, r.dN, f"{r.delay_ms:.1f}", f"{r.landed}/{r.runs}", _pct(r.success_rate),
-             _pct(r.paper_success_rate), r.landing_time.fmt(2), r.paper_landing_time.fmt(2), r.accuracy.fmt(3),
-             r.paper_accuracy.fmt(2), r.total_cost.fmt(0), r.paper_total_cost.fmt(1), r.fallback_steps.fmt(1),
-             r.tube_exits.fmt(1)] for r in result.rows]
-    table = _md_table(["delay", "dN", "delay ms", "landed", "success (ours)", "success (paper)", "landing s (ours)",
-                       "landing s (paper)", "accuracy m (ours)", "accuracy m (paper)", "cost (ours)", "cost (paper)",
-                       "fallback steps", "tube exits"], rows)
-    outcomes = ", ".join(f"{k}: {v}" for k, v in sorted(result.outcomes.items()))
-    return (_header("table4", result, setup) + "\n## Table IV\n\n" + table + f"\nOutcomes: {outcomes}.\n"
-            + _causes(result.runs) + _fail_note(result.runs) + _notes_table4(result) + "\n![Table IV](table4.png)\n"
-            + _md_traces(result))
-
-
-def _md_traces(result: Any) -> str:
-    if not result.traces:
-        return ""
-    intro = ("The position part of the tube offset x(k) - z_k(0), which the initial constraint x(k) in "
-             "z_k(0) + E (eq. 7b) allows up to E's half-width; compare the offset left at the plan's arrival "
-             "with the touchdown error.\n")
-    lines = ["\n## Traced landings (first start, no delay)\n", intro]
-    for tr in result.traces:
-        ox = np.abs(np.asarray(tr.offset_x, float))
-        at_edge = int(np.sum(ox >= 0.99 * tr.tube_halfwidth_x))
-        arrival = next((k for k, n in enumerate(tr.N) if n == 1), None)
-        left = f"{ox[arrival]:.3f} m" if arrival is not None else "never arrived"
-        lines.append(f"- dN = {tr.dN}: {tr.outcome}, position error {tr.position_error:.3f} m; |x - z0| on x at E's "
-                     f"half-width ({tr.tube_halfwidth_x:.3f} m) in {at_edge}/{len(ox)} steps; at the plan's arrival "
-                     f"{left}; {sum(tr.exits)} steps left the predicted tube.")
-    return "\n".join(lines) + "\n\n![traces](table4_traces.png)\n"
-
-
-def _notes_table4(result: Any) -> str:
-    """Where the touchdown errors come from, per delay model and dN (computed from the runs)."""
-    lines = ["\n## Where the errors come from\n",
-             ("| delay | dN | touchdowns | position error m | failed on position | plan arrival s | touchdown s |"
-             " tube exits / run |"), "|---|---|---|---|---|---|---|---|"]
-    for g in dict.fromkeys(r.group for r in result.runs):
-        for d in dict.fromkeys(r.dN for r in result.runs):
-            sel = [r for r in result.runs if r.group == g and r.dN == d]
-            td = [r for r in sel if math.isfinite(r.position_error)]
-            if not sel:
-                continue
-            pos = sum("position" in r.reasons.split(";") for r in td)
-            arr = mean_std([r.arrival_time for r in td])
-            lines.append(f"| {g} | {d} | {len(td)}/{len(sel)} | {mean_std([r.position_error for r in td]).fmt(3)} | "
-                         f"{pos} | {arr.fmt(2)} | {mean_std([r.landing_time for r in td]).fmt(2)} | "
-                         f"{mean_std([r.tube_exits for r in sel]).fmt(1)} |")
-    return "\n".join(lines) + "\n"
-
-
-def _md_fig3(result: Any) -> str:
-    s = result.settings
-    setup = (f"UAV x axis of eq. (11) (packaged tube, Table I weights), x0 = {list(s.x0)}, constant target "
-             f"r = {list(s.target)}, dN = {s.dN}, disturbances in W (same sequence for every gamma).")
-    rows = [[f"{r.gamma:g}", r.outcome, f"{r.arrival_time:.2f}", f"{r.total_cost:.1f}",
-             " ".join(map(str, r.horizons[:12])) + (" ..." if len(r.horizons) > 12 else "")] for r in result.runs]
-    table = _md_table(["gamma", "outcome", "arrival s", "total cost", "chosen N per step"], rows)
-    return _header("fig3", result, setup) + "\n## Chosen horizons\n\n" + table + "\n![Fig. 3](fig3.png)\n"
-
-
-def _md_feasibility(result: Any) -> str:
-    setup = ("First-step feasibility (some N in [1, 30] feasible on every axis) along each axis from the "
-             "landing target (offsets in m from it), by scan and bisection (1e-4 m). Tilt states and the reference tilt are the "
-             "Euler angles (eq. 11 at hover). Variants: `ours` (packaged bounds), `deck floor` (nominal plan "
-             "above the deck), `thrust input` (a_z in [-g, T_max/m - g]), `paper` (both, reference at the deck "
-             f"point, |v_z| <= {result.paper_vz_max:g} m/s).")
-    fmt = lambda v: "nan" if not math.isfinite(v) else f"{v:.3f}"
-    rows = [[r.case, r.variant, r.axis, f"[{fmt(r.lo)}, {fmt(r.hi)}]", f"[{r.paper_lo:.2f}, {r.paper_hi:.2f}]",
-             f"{r.first_horizon_lo} / {r.first_horizon_hi}", r.infeasible_axes or "-"] for r in result.rows]
-    table = _md_table(["case", "variant", "axis", "ours [m]", "paper [m]", "N at lo / hi",
-                       "infeasible axes at 0"], rows)
-    return (_header("feasibility", result, setup) + "\n## Ranges\n\n" + table + _notes_feasibility(result)
-            + "\n![ranges](feasibility.png)\n")
-
-
-def _notes_feasibility(result: Any) -> str:
-    """The vertical range from hover, variant by variant, against the paper's [-0.10, 3.47]."""
-    rows = {(r.case, r.variant, r.axis): r for r in result.rows}
-    z = {v: rows.get(("hover, flat deck", v, "z")) for v in ("ours", "deck floor", "thrust input", "paper")}
-    if any(r is None for r in z.values()):
-        return ""
-    moving = [r for r in result.rows if r.case == "moving" and r.variant == "ours"]
-    hx, hy = rows[("hover, flat deck", "ours", "x")], rows[("hover, flat deck", "ours", "y")]
-    lines = [
-        "\n## Reading the ranges\n",
-        (f"- Horizontal range from hover: x in [{hx.lo:.3f}, {hx.hi:.3f}] m, y in [{hy.lo:.3f}, {hy.hi:.3f}] m: "
-        "the paper's ±2.93 m, with every variant (the vertical bounds do not limit it)."),
-        (f"- Vertical upper limit: ours {z['ours'].hi:.3f} m with |a_z| <= u_max (braking at most u_max). Taking the "
-        "z input as the collective thrust, as eq. (11c) writes it (0 <= T <= T_max, so a_z in [-g, T_max/m - g]: "
-        f"free fall down, braking at T_max/m - g up) gives {z['thrust input'].hi:.3f} m: the paper's 3.47 m."),
-        (f"- Vertical lower limit: our positions are unbounded, so a start below the target climbs and comes "
-        f"down: {z['ours'].lo:.3f} m. A floor at the deck for the nominal plan gives {z['deck floor'].lo:.3f} m "
-        f"from our target (gear_height above the deck) and {z['paper'].lo:.3f} m with the target at the deck "
-        "point: the floor minus the vertical half-width of E (ZOH disturbance rates). The paper's -0.10 m is "
-        "a floor at the target with a vertical tube half-width of 0.10 m."),
-    ]
-    if moving and moving[0].infeasible_axes:
-        base = moving[0].base
-        lines.append(
-            f"- Moving case: with our bounds the start at the target is infeasible on axis "
-            f"{moving[0].infeasible_axes} (the vehicle moves at -1 m/s against the deck's +2 m/s and cannot catch "
-            f"up within N_max = 30 under |v| <= 4 m/s), so the lines pass through the offset "
-            f"({base[0]:.2f}, {base[1]:.2f}, {base[2]:.2f}) m.")
-    return "\n".join(lines) + "\n"
-
-
-def _md_hardware(result: Any) -> str:
-    s = result.settings
-    setup = (f"RotorPy X500, Stewart deck (pitch 15 deg, 7 s), starts {s.height[0]:g}-{s.height[1]:g} m above and "
-             f"+-{s.lateral:g} m lateral, deck EKF, dN = {s.dN}, delay `{s.delay}`, {s.runs} runs.")
-    rows = [[_pct(result.success_rate), result.landing_time.fmt(2), result.accuracy.fmt(3),
-             result.normal_speed.fmt(2), result.attitude_error_deg.fmt(1)]]
-    table = _md_table(["success", "landing s", "accuracy m", "normal speed m/s", "attitude error deg"], rows)
-    outcomes = ", ".join(f"{k}: {v}" for k, v in sorted(result.outcomes.items()))
-    return (_header("hardware", result, setup) + "\n## Landings\n\n" + table + f"\nOutcomes: {outcomes}.\n"
-            + _causes(result.runs) + _fail_note(result.runs) + "\n![landings](hardware.png)\n")
-
-
-# ----------------------------------------------------------------------------- figures
-
-
-def _plt():
-    import matplotlib
-
-    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg"):
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _fig_table2(result: Any, path: Path) -> None:
-    plt = _plt()
-    rows = result.rows
-    x = np.arange(len(rows))
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
-    pairs = [("solve_ms", "paper_solve_ms", "solve time [ms]"), ("landing_time", "paper_landing_time", "landing time [s]"),
-             ("total_cost_k", "paper_total_cost_k", r"total cost $\times 10^3$")]
-    for ax, (ours, paper, label) in zip(axes, pairs):
-        ax.errorbar(x - 0.1, [getattr(r, ours).mean for r in rows], [getattr(r, ours).std for r in rows], fmt="o",
-                    label="ours")
-        pm = [getattr(r, paper).mean for r in rows]
-        ax.errorbar(x + 0.1, [np.nan if v is None else v for v in pm],
-                    [np.nan if getattr(r, paper).std is None else getattr(r, paper).std for r in rows], fmt="s",
-                    label="paper (Pi 5)" if ours == "solve_ms" else "paper")
-        ax.set_xticks(x, [r.dN for r in rows])
-        ax.set_xlabel(r"$\Delta N$")
-        ax.set_ylabel(label)
-        ax.legend(fontsize=8)
-    axes[0].set_yscale("log")
-    fig.suptitle("Table II: ours beside the paper")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def _fig_table4(result: Any, path: Path) -> None:
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 4))
-    groups = list(dict.fromkeys(r.group for r in result.rows))
-    for g in groups:
-        rows = [r for r in result.rows if r.group == g]
-        ax.plot([r.dN for r in rows], [100 * r.success_rate for r in rows], "o-", label=f"ours, delay {g}")
-    rows = [r for r in result.rows if r.group == groups[0]]
-    ax.plot([r.dN for r in rows], [100 * r.paper_success_rate for r in rows], "ks--", label="paper (Gazebo)")
-    ax.set_xlabel(r"$\Delta N$")
-    ax.set_ylabel("success rate [%]")
-    ax.set_ylim(-5, 105)
-    ax.legend(fontsize=8)
-    ax.set_title("Table IV: success rate with computation delays")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def _fig_traces(result: Any, path: Path) -> None:
-    plt = _plt()
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    for i, tr in enumerate(result.traces):
-        c = f"C{i}"
-        ax1.plot(tr.t, tr.offset_x, "-", color=c, label=f"dN = {tr.dN}: x axis")
-        ax1.plot(tr.t, tr.offset_y, "--", color=c, label=f"dN = {tr.dN}: y axis")
-        ax2.step(tr.t, tr.N, where="post", color=c, label=f"dN = {tr.dN}")
+def _table4_figures(result: Any, out: Path) -> list[Path]:
+    files = [out / "table4.png"]
+    figs.fig_table4(result, files[0])
     if result.traces:
-        h = result.traces[0].tube_halfwidth_x
-        for v in (h, -h):
-            ax1.axhline(v, color="k", lw=0.8, ls=":")
-    ax1.set_ylabel(r"$x(k) - z_k(0)$, position [m]")
-    ax1.legend(fontsize=7, ncol=2)
-    ax1.set_title("Tube offset chosen by the optimiser (dotted: E's half-width)")
-    ax2.set_ylabel("chosen N")
-    ax2.set_xlabel("t [s]")
-    ax2.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+        files.append(out / "table4_traces.png")
+        figs.fig_traces(result, files[1])
+    return files
 
 
-def _fig_fig3(result: Any, path: Path) -> None:
-    plt = _plt()
-    gammas = [r.gamma for r in result.runs]
-    fig, axes = plt.subplots(1, len(gammas), figsize=(4.2 * len(gammas), 3.8), sharey=True, squeeze=False)
-    for ax, g in zip(axes[0], gammas):
-        cs = [c for c in result.costs if c.gamma == g]
-        ok = [c for c in cs if math.isfinite(c.cost)]
-        bad = [c for c in cs if not math.isfinite(c.cost)]
-        if ok:
-            sc = ax.scatter([c.k for c in ok], [c.N for c in ok], c=np.log10([max(c.cost, 1e-3) for c in ok]), s=12)
-            fig.colorbar(sc, ax=ax, label=r"$\log_{10}(J + \gamma N)$")
-        ch = [c for c in cs if c.chosen]
-        ax.plot([c.k for c in ch], [c.N for c in ch], "r.", ms=7, label="chosen $N_k$")
-        if bad:
-            ax.plot([c.k for c in bad], [c.N for c in bad], "mx", ms=5, label="infeasible")
-        ax.set_title(f"gamma = {g:g}")
-        ax.set_xlabel("step k")
-    axes[0][0].set_ylabel("horizon N")
-    axes[0][0].legend(fontsize=7)
-    fig.suptitle("Fig. 3: cost of every evaluated horizon")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def _fig_feasibility(result: Any, path: Path) -> None:
-    plt = _plt()
-    cases = list(dict.fromkeys(r.case for r in result.rows))
-    fig, axes = plt.subplots(1, len(cases), figsize=(6.5 * len(cases), 4), squeeze=False)
-    for ax, case in zip(axes[0], cases):
-        rows = [r for r in result.rows if r.case == case]
-        labels = []
-        for i, r in enumerate(rows):
-            labels.append(f"{r.variant} {r.axis}")
-            if math.isfinite(r.lo) and math.isfinite(r.hi):
-                ax.plot([r.lo, r.hi], [i, i], "-", lw=5, color="C0")
-            ax.plot([r.paper_lo, r.paper_hi], [i + 0.25, i + 0.25], "-", lw=2, color="k")
-        ax.set_yticks(range(len(rows)), labels, fontsize=7)
-        ax.set_xlabel("start offset from the target [m] (blue: ours, black: paper)")
-        ax.set_title(case)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def _fig_hardware(result: Any, path: Path) -> None:
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for ok, c, lab in ((True, "C2", "landed"), (False, "C3", "failed")):
-        rs = [r for r in result.runs if r.success == ok and math.isfinite(r.position_error)]
-        ax.scatter([r.landing_time for r in rs], [r.position_error for r in rs], c=c, label=lab, s=18)
-    ax.set_xlabel("landing time [s]")
-    ax.set_ylabel("position error [m]")
-    ax.legend()
-    ax.set_title("Stewart platform landings")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-_RENDER: dict[str, tuple[Callable[[Any], str], Callable[[Any, Path], None], str]] = {
-    "table2": (_md_table2, _fig_table2, "table2.png"),
-    "table4": (_md_table4, _fig_table4, "table4.png"),
-    "fig3": (_md_fig3, _fig_fig3, "fig3.png"),
-    "feasibility": (_md_feasibility, _fig_feasibility, "feasibility.png"),
-    "hardware": (_md_hardware, _fig_hardware, "hardware.png"),
+#: name -> (markdown of the result, figures written into a directory -> their paths)
+_RENDER: dict[str, tuple[Callable[[Any], str], Callable[[Any, Path], list[Path]]]] = {
+    "table2": (md.md_table2, _one_figure(figs.fig_table2, "table2.png")),
+    "table4": (md.md_table4, _table4_figures),
+    "fig3": (md.md_fig3, _one_figure(figs.fig_fig3, "fig3.png")),
+    "feasibility": (md.md_feasibility, _one_figure(figs.fig_feasibility, "feasibility.png")),
+    "hardware": (md.md_hardware, _one_figure(figs.fig_hardware, "hardware.png")),
+    "envelope": (envelope_markdown, envelope_figures),
 }
 
 
@@ -406,15 +78,23 @@ def _write_csv(rows: list[Any], path: Path) -> None:
     with path.open("w", newline="") as f:
         if not rows:
             return
-        flat = [{k: (" ".join(map(str, v)) if isinstance(v, (list, tuple)) else v)
-                 for k, v in to_jsonable(r).items()} for r in rows]
+        flat = [
+            {
+                k: (" ".join(map(str, v)) if isinstance(v, (list, tuple)) else v)
+                for k, v in to_jsonable(r).items()
+            }
+            for r in rows
+        ]
         w = csv.DictWriter(f, fieldnames=list(flat[0]))
         w.writeheader()
         w.writerows(flat)
 
 
-def write_experiment_report(name: str, result: Any, out: str | Path, *, write_data: bool = True) -> list[Path]:
-    """Write report.md, the figure(s) and (unless ``write_data`` is False) results.json and runs.csv.
+def write_experiment_report(
+    name: str, result: Any, out: str | Path, *, write_data: bool = True
+) -> list[Path]:
+    """Write report.md, the figure(s) and (unless ``write_data`` is False) results.json, runs.csv and
+    config.toml into ``out``.
 
     Returns
     -------
@@ -429,16 +109,18 @@ def write_experiment_report(name: str, result: Any, out: str | Path, *, write_da
         (out / "results.json").write_text(json.dumps(data, indent=1))
         _write_csv(_csv_rows(result), out / "runs.csv")
         files += [out / "results.json", out / "runs.csv"]
+        if isinstance(getattr(result, "config", None), str):
+            (out / CONFIG_FILE).write_text(result.config)
+            files.append(out / CONFIG_FILE)
     if name in _RENDER:
-        md, fig, png = _RENDER[name]
-        fig(result, out / png)
-        if getattr(result, "traces", ()):
-            _fig_traces(result, out / f"{name}_traces.png")
-            files.append(out / f"{name}_traces.png")
+        md, figures = _RENDER[name]
+        files += figures(result, out)
         (out / "report.md").write_text(md(result))
-        files += [out / png, out / "report.md"]
+        files.append(out / "report.md")
     else:  # a registered experiment without a renderer: its fields as JSON in a code block
-        body = json.dumps({k: v for k, v in to_jsonable(result).items() if k != "runs"}, indent=1)
+        body = json.dumps(
+            {k: v for k, v in to_jsonable(result).items() if k not in ("runs", "config")}, indent=1
+        )
         (out / "report.md").write_text(f"# rvhmpc experiment `{name}`\n\n```json\n{body}\n```\n")
         files.append(out / "report.md")
     return files
@@ -449,16 +131,29 @@ def load_experiment_result(directory: str | Path) -> tuple[str, Any]:
 
     Raises
     ------
-    FileNotFoundError
-        When the directory has no results.json.
-    ValueError
-        When the file is not an rvhmpc experiment result.
+    ExperimentResultError
+        When the directory has no results.json, or it is not an rvhmpc experiment result of this version.
     """
     path = Path(directory) / "results.json"
     if not path.is_file():
-        raise FileNotFoundError(f"--report-only: {path} does not exist; give the --out directory of a previous run")
-    data = json.loads(path.read_text())
-    if data.get("format") != FORMAT:
-        raise ValueError(f"--report-only: {path} is not an rvhmpc experiment result (format {data.get('format')!r})")
-    name = data["experiment"]
-    return name, from_jsonable(get_experiment(name).result_type, data["result"])
+        raise ExperimentResultError(
+            f"--report-only: {path} does not exist; give the --out directory of a previous run"
+        )
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ExperimentResultError(f"--report-only: {path} is not readable JSON ({exc})") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        fmt = data.get("format") if isinstance(data, dict) else None
+        raise ExperimentResultError(
+            f"--report-only: {path} is not an rvhmpc experiment result (format {fmt!r})"
+        )
+    name = data.get("experiment")
+    try:
+        return name, from_jsonable(get_experiment(name).result_type, data["result"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ExperimentResultError(
+            f"--report-only: {path} does not match this rvhmpc's {name!r} result ({type(exc).__name__}: "
+            f"{exc}); "
+            "re-run the experiment"
+        ) from None
