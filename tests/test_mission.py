@@ -106,7 +106,7 @@ def test_latency_prediction_matches_the_exact_model(cfg):
     assert pytest.approx(sum(h for _, h in segments)) == d
     for cmd, h in segments:
         plant.step(cmd, h)
-    t_p, v_p, x_p = pred.predict(t_now, start, x0, np.zeros(3))
+    t_p, v_p, x_p = pred.predict(t_now, start, x0, np.zeros(3), exact=True)
     assert t_p == pytest.approx(t_now + d)
     for a in "xyz":
         np.testing.assert_allclose(x_p[a], plant.exact_axis_states()[a], atol=1e-12)
@@ -160,3 +160,41 @@ def test_commands_stay_within_the_vehicle_limits(cfg, tubes):
         and 0 <= step.command.thrust <= cfg.vehicle.max_thrust
     )
     assert np.all(np.abs(step.record.body_rates) <= lim + 1e-12)
+
+
+def test_physical_latency_prediction_tracks_the_rotorpy_vehicle(cfg):
+    """The prediction of a physical vehicle (the commanded rates through the rate loop, the thrust along
+    the predicted axis) matches the RotorPy X500 flown through the same commands over a 0.12 s latency.
+    The axis inputs the commands were planned with are larger than what their (clipped) rates realise,
+    as when the rate limit bites: a prediction from the planned inputs is then far off."""
+    pytest.importorskip("rotorpy")
+    from rvhmpc.control import axis_states
+    from rvhmpc.plants import RotorPyPlant
+
+    d = 0.12
+    cfg = dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, delay_compensation=d))
+    pred = LatencyPredictor(cfg)
+    v = cfg.vehicle
+    start = VehicleState.from_euler(0.0, [1.0, -0.5, 2.0], [0.8, -0.3, -0.6], [0.1, -0.15, 0.3], [0.4, -0.6, 0.1])
+    plant = RotorPyPlant.from_config(cfg, initial_state=start)
+    cmds = [Command(v.hover_thrust * 1.2, [0.5, -1.0, 0.2], [-3.0, 1.5, 2.0]),
+            Command(v.hover_thrust * 0.9, [-1.0, 1.5, 0.0], [3.0, -2.5, -1.5]),
+            Command(v.hover_thrust * 1.05, [0.3, 0.4, -0.2], [0.8, 0.6, 0.5])]
+    for i, c in enumerate(cmds):
+        pred.issued(-0.05 * (len(cmds) - 1 - i), c)  # issued at -0.10, -0.05, 0.0
+    x0 = axis_states(start, 0.0, cfg.control.drag_rate, np.zeros(3), False)
+    for cmd, h in pred._segments(0.0):
+        plant.step(cmd, h)
+    truth = plant.state
+
+    def tilt_error(state):
+        return np.degrees(np.arccos(np.clip(state.rotation[:, 2] @ truth.rotation[:, 2], -1, 1)))
+
+    _, v_p, _ = pred.predict(0.0, start, x0, np.zeros(3))
+    np.testing.assert_allclose(v_p.position, truth.position, atol=0.01)
+    np.testing.assert_allclose(v_p.velocity, truth.velocity, atol=0.03)
+    np.testing.assert_allclose(v_p.body_rates, truth.body_rates, atol=0.3)
+    assert tilt_error(v_p) < 1.0  # the rate loop is second order (motor lag): 0.7 deg measured
+    naive = pred._predict_exact(0.0, start, {a: np.array(s) for a, s in x0.items()}, pred._segments(0.0),
+                                np.zeros(3))[1]
+    assert tilt_error(naive) > 5 * tilt_error(v_p)

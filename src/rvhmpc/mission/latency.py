@@ -3,15 +3,25 @@
 On an onboard computer the command computed from the measurement at t_k reaches the vehicle at
 t_k + d (solve time, link, autopilot). With ``control.delay_compensation = d`` > 0 the pilot plans from
 the state predicted at t_k + d: the commands already issued in the last d seconds are still to take
-effect over [t_k, t_k + d] (each at its own t_i + d), and the axis models of eq. (11) carry the measured
-axis states through them exactly (ZOH per segment). The reference is then built for t_k + d. A vehicle
-state consistent with the prediction (position, velocity, the thrust axis of the predicted tilt states,
-the heading turned at the commanded yaw rate) goes to the command mapping, which needs the attitude the
-command starts from.
+effect over [t_k, t_k + d] (each at its own t_i + d). The reference is then built for t_k + d, and the
+command mapping starts from the predicted vehicle state. Per segment of [t_k, t_k + d] with one command in
+force:
+
+* a plant that *is* eq. (11) (exact axis states given) realises the axis inputs exactly: the axis models
+  carry the states through them (ZOH);
+* a physical vehicle executes the commanded body rates through its rate loop (first-order, time constant
+  ``control.rate_time_constant``, the rates already clipped to the vehicle's limits by the pilot): the
+  attitude is rotated by the integrated rates, the tilt states' inputs are the realised change rates of
+  the thrust-axis ratios (theta_dot = d/dt(b3_x / b3_z) - c theta in the hover sense, with the known drag
+  rate c), the vertical input the acceleration of the commanded thrust along the predicted thrust axis;
+  the axis models then carry position and velocity through them. Using what the vehicle will do rather
+  than what was planned matters when a command saturates: a prediction that assumed the planned tilt
+  rate would mislead every following step.
 """
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from typing import Mapping
 
@@ -21,6 +31,8 @@ from numpy.typing import NDArray
 from rvhmpc.config import Config
 from rvhmpc.constants import GRAVITY
 from rvhmpc.models import AXES, axis_model, zoh
+from scipy.spatial.transform import Rotation
+
 from rvhmpc.rotations import euler_from_thrust_axis
 from rvhmpc.types import Command, VehicleState
 
@@ -41,6 +53,9 @@ class LatencyPredictor:
     def __init__(self, cfg: Config) -> None:
         self.delay = float(cfg.control.delay_compensation)
         self.drag_rate = float(cfg.control.drag_rate)
+        self.drag_rate_z = float(cfg.control.drag_rate_z)
+        self.rate_tau = float(cfg.control.rate_time_constant)
+        self.mass = float(cfg.vehicle.mass)
         self._models = {a: axis_model(a) for a in AXES}
         self._issued: deque[tuple[float, Command]] = deque()
 
@@ -76,6 +91,7 @@ class LatencyPredictor:
         vehicle: VehicleState,
         x: Mapping[str, NDArray[np.float64]],
         d_hat: NDArray[np.float64],
+        exact: bool = False,
     ) -> tuple[float, VehicleState, dict[str, NDArray[np.float64]]]:
         """(t + delay, predicted vehicle state, predicted axis states); the inputs unchanged when inactive.
 
@@ -88,28 +104,60 @@ class LatencyPredictor:
             Axis states of ``vehicle`` (eq. 11).
         d_hat : (3,) ndarray  [m/s^2]
             The disturbance estimate folded into the tilt states.
+        exact : bool
+            ``x`` are a plant's exact axis states (it realises the axis inputs): the ZOH prediction;
+            else the physical one (module docstring).
         """
         xs = {a: np.asarray(v, dtype=float).copy() for a, v in x.items()}
         if not self.active:
             return t, vehicle, xs
+        segments = self._segments(t)
+        if exact:
+            return self._predict_exact(t, vehicle, xs, segments, d_hat)
+        return self._predict_physical(t, vehicle, xs, segments, d_hat)
+
+    def _zoh(self, xs: dict[str, NDArray[np.float64]], u: NDArray[np.float64], h: float) -> None:
+        for i, a in enumerate(AXES):
+            m = self._models[a]
+            Ad, Bd = zoh(m.A, m.B, h)
+            xs[a] = Ad @ xs[a] + Bd[:, 0] * float(u[i])
+
+    def _predict_exact(self, t, vehicle, xs, segments, d_hat):
         yaw = float(vehicle.euler[2])
         rates = np.asarray(vehicle.body_rates, dtype=float)
-        for cmd, h in self._segments(t):
-            for i, a in enumerate(AXES):
-                m = self._models[a]
-                Ad, Bd = zoh(m.A, m.B, h)
-                xs[a] = Ad @ xs[a] + Bd[:, 0] * float(cmd.axis_inputs[i])
+        for cmd, h in segments:
+            self._zoh(xs, cmd.axis_inputs, h)
             yaw += float(cmd.body_rates[2]) * h
             rates = np.asarray(cmd.body_rates, dtype=float)
         p = np.array([xs["x"][0], xs["y"][0], xs["z"][0]])
         v = np.array([xs["x"][1], xs["y"][1], xs["z"][1]])
         c = self.drag_rate
-        b3 = np.array(
-            [
-                xs["x"][2] + (c * v[0] - d_hat[0]) / GRAVITY,
-                -xs["y"][2] + (c * v[1] - d_hat[1]) / GRAVITY,
-                1.0,
-            ]
-        )
+        b3 = np.array([xs["x"][2] + (c * v[0] - d_hat[0]) / GRAVITY, -xs["y"][2] + (c * v[1] - d_hat[1]) / GRAVITY, 1.0])
         euler = euler_from_thrust_axis(b3, yaw)
         return t + self.delay, VehicleState.from_euler(t + self.delay, p, v, euler, rates), xs
+
+    def _predict_physical(self, t, vehicle, xs, segments, d_hat):
+        R = vehicle.rotation
+        w = np.asarray(vehicle.body_rates, dtype=float)
+        c, cz, tau = self.drag_rate, self.drag_rate_z, self.rate_tau
+        for cmd, h in segments:
+            wc = np.asarray(cmd.body_rates, dtype=float)
+            if tau > 0.0:
+                e = math.exp(-h / tau)
+                rot, w_end = wc * h + (w - wc) * tau * (1.0 - e), wc + (w - wc) * e
+            else:
+                rot, w_end = wc * h, wc
+            R_end = R @ Rotation.from_rotvec(rot).as_matrix()
+            gx0, gy0 = R[0, 2] / R[2, 2], R[1, 2] / R[2, 2]
+            gx1, gy1 = R_end[0, 2] / R_end[2, 2], R_end[1, 2] / R_end[2, 2]
+            u = np.array([
+                (gx1 - gx0) / h - c * xs["x"][2],
+                -(gy1 - gy0) / h - c * xs["y"][2],
+                cmd.thrust * R[2, 2] / self.mass - GRAVITY - cz * xs["z"][1] + d_hat[2],
+            ])
+            self._zoh(xs, u, h)
+            R, w = R_end, w_end
+        p = np.array([xs["x"][0], xs["y"][0], xs["z"][0]])
+        v = np.array([xs["x"][1], xs["y"][1], xs["z"][1]])
+        q = Rotation.from_matrix(R).as_quat()
+        return t + self.delay, VehicleState.from_quaternion(t + self.delay, p, v, q, w), xs

@@ -280,7 +280,7 @@ class LandingPilot:
     def _mpc_step(self, t, vehicle, axis_states) -> PilotStep:
         cfg, ctl = self.cfg, self.controller
         x = ctl.axis_states(vehicle) if axis_states is None else dict(axis_states)
-        t_plan, v_plan, x_plan = self.latency.predict(t, vehicle, x, ctl.d_hat)
+        t_plan, v_plan, x_plan = self.latency.predict(t, vehicle, x, ctl.d_hat, exact=axis_states is not None)
         predicted = self.predictor.predict(t_plan, cfg.mpc.N_max)
         ref = landing_reference(predicted, cfg.mpc.v_z_land, cfg.vehicle.gear_height)
         slope = descent_slope(ref, cfg.mpc.dt) if cfg.mission.descent == "normal" else None
