@@ -2,7 +2,9 @@
 
 z and v are both variables, the dynamics are equality rows, the tube is the polytope E_H e <= E_h, and the
 cost runs against the stage reference r^N_j = r_j + (N - j) s_j of the approach slope, computed here in
-numpy (the fast layer condenses it into G_N). Solved by Clarabel with tight tolerances. Shared by
+numpy (the fast layer condenses it into G_N), plus the tube-offset term ||x - z_0||^2_{Qe} of the AxisQP
+(written as a sum of squares of L'(x - z_0) with Qe = L L'; the fast layer condenses it into H_N and Gx_N).
+Solved by Clarabel with tight tolerances. Shared by
 tests/test_fast_solver.py and tests/test_mpc_*.py.
 """
 
@@ -79,6 +81,10 @@ class SparseClarabel:
                     cons.append(v[:, i] >= qp.v_lo[i] - shift)
             Lq, Lr = np.linalg.cholesky(qp.Q), np.linalg.cholesky(qp.R)
             obj = cp.sum_squares((z - rp) @ Lq) + cp.sum_squares(v @ Lr)
+            if np.any(qp.Qe != 0.0):  # ||x - z_0||^2_Qe with Qe = L L' (eigen-factor: Qe may be singular)
+                lam, U = np.linalg.eigh(qp.Qe)
+                Le = U * np.sqrt(np.maximum(lam, 0.0))
+                obj = obj + cp.sum_squares(Le.T @ (xp - z[0]))
             self._probs[key] = (cp.Problem(cp.Minimize(obj), cons), z, v, xp, rp)
         return self._probs[key]
 

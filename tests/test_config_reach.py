@@ -37,10 +37,11 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     "mpc.dt": ("run", 0.04, {}),
     "mpc.N_max": ("run", 25, {}),
     "mpc.dN": ("run", 0, {}),
-    "mpc.gamma": ("run", 5.0, {}),
+    "mpc.gamma": ("run", 20.0, {}),  # 5.0 leaves this short run's horizons (all N_max) as they are at w = 1000
     "mpc.v_z_land": ("run", -0.6, {}),
     "mpc.solver": ("solver", "reference", {}),
     "mpc.deadline_ms": ("solver", 0.01, {}),
+    "mpc.tube_offset_weight": ("run", 0.0, {}),
     # [tube]
     "tube.n_rotations": ("tube", 8, {}),
     "tube.disturbance_model": ("tube", "euler", {}),

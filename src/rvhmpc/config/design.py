@@ -74,6 +74,11 @@ class MPCConfig:
     deadline_ms: float | None = field(metadata={"none": "none"})
     """Wall-time budget of one controller step [ms]; when it is reached the best feasible horizon found
     so far is applied and the step reports it. None (``"none"`` in TOML) = no deadline (exact search)."""
+    tube_offset_weight: float
+    """w >= 0 of the tube-offset cost ||x(k) - z_0||^2_{Qe}, Qe = w Q_i per axis, added to eq. (6): it keeps
+    the nominal start z_0 near the measured state instead of up to a tube's width ahead of it (the plan's
+    lag that shows as touchdown error). Only the cost changes: the feasible sets and Proposition 1 are
+    the paper's. 0 = the paper's cost (see docs/parameters.md)."""
 
     def __post_init__(self) -> None:
         if not (self.dt > 0 and math.isfinite(self.dt)):
@@ -97,6 +102,11 @@ class MPCConfig:
             )
         if not (self.gamma >= 0 and math.isfinite(self.gamma)):
             raise ConfigError("gamma: must be >= 0")
+        if not (self.tube_offset_weight >= 0 and math.isfinite(self.tube_offset_weight)):
+            raise ConfigError(
+                f"tube_offset_weight: must be a finite number >= 0 (0 = the paper's cost), got "
+                f"{self.tube_offset_weight}"
+            )
         if not math.isfinite(self.v_z_land) or self.v_z_land > 0:
             raise ConfigError("v_z_land: must be <= 0 (a speed towards the deck)")
         if self.solver not in SOLVERS:

@@ -138,7 +138,7 @@ class NumbaBackend:
         if code < HorizonStatus.INFEASIBLE:
             Y[i, : y.size] = y
             pk = self.packed
-            J = self._sk.axis_plan(pk.hdr, pk.F, pk.I, pk.SF, pk.SI, 0, self._Nm, h, Y[i], rf,
+            J = self._sk.axis_plan(pk.hdr, pk.F, pk.I, pk.SF, pk.SI, 0, self._Nm, h, Y[i], x, rf,
                                    self._zero_sf if sf is None else sf, sf is not None, Z[i : i + 1],
                                    U[i : i + 1])
             if np.isfinite(J):
@@ -154,9 +154,9 @@ class NumbaBackend:
         return dq
 
     def reset_warm_start(self) -> None:
+        """As constructed: cold kernel state, call counter 0, DAQP workspaces rebuilt on first use."""
         self.packed.reset_warm_start()
-        for dq in self._daqp.values():
-            dq.model.update(sense=dq.sense)
+        self._daqp.clear()
 
     def nbytes(self) -> int:
         return self.packed.nbytes()
@@ -170,7 +170,7 @@ def daqp_settle(owner, h: int, x, rf, sf) -> tuple[int, NDArray[np.float64] | No
     N = h + 1
     tb = qp.E_H @ x - qp.E_h
     rfN = stage_references(rf, sf, np.array([N]), n)[0]
-    out = solve_daqp(owner.daqp_horizon(h), rfN, tb, rf[N * n : (N + 1) * n], qp.name)
+    out = solve_daqp(owner.daqp_horizon(h), rfN, tb, rf[N * n : (N + 1) * n], x, qp.name)
     counts = owner.stats.counts
     if out.cold_retry:
         counts["daqp-cold"] += 1

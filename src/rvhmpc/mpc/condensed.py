@@ -8,12 +8,16 @@ with z_j = A^j z_0 + sum_{i<j} A^{j-1-i} B v_i = Phi_j y. Every horizon shares t
 (zero-padded to D columns: Phi_j never touches v_i for i >= j), so all horizons live in one padded
 space R^D and the online layer can stack them. Per horizon N:
 
-* cost  sum_{j<=N} ||Phi_j y - r_j||_Q^2 + sum_{i<N} ||v_i||_R^2 = 1/2 y' H_N y + f_N(r)' y + c_N(r), with
-  H_N = 2 (sum_{j<=N} Phi_j' Q Phi_j + blkdiag(0, R, ..., R)) and f_N = -2 sum_{j<=N} Phi_j' Q r_j;
+* cost  sum_{j<=N} ||Phi_j y - r_j||_Q^2 + sum_{i<N} ||v_i||_R^2 + ||x - z_0||_Qe^2
+  = 1/2 y' H_N y + f_N(r, x)' y + c_N(r, x), with
+  H_N = 2 (sum_{j<=N} Phi_j' Q Phi_j + blkdiag(Qe, R, ..., R)) and
+  f_N = -2 sum_{j<=N} Phi_j' Q r_j - 2 [Qe x; 0] (the tube-offset term of :mod:`rvhmpc.mpc.types`;
+  Qe = 0 is the paper's cost and leaves every array below bit for bit as without the term);
 * terminal equality C_N y = r_N with C_N = Phi_N;
 * the equality-constrained optimum (the KKT system [H_N, C_N'; C_N, 0] solved once, offline) is the
-  affine map y0_N = -P_N f_N + T_N r_N = G_N r_flat, with the projected inverse Hessian
-  P_N = Z (Z' H_N Z)^{-1} Z' (Z an orthonormal basis of null(C_N)) and T_N = (I - P_N H_N) C_N^+.
+  affine map y0_N = -P_N f_N + T_N r_N = G_N r_flat + Gx_N x, with the projected inverse Hessian
+  P_N = Z (Z' H_N Z)^{-1} Z' (Z an orthonormal basis of null(C_N)), T_N = (I - P_N H_N) C_N^+ and
+  Gx_N = 2 P_N [Qe; 0] (zero when Qe = 0).
 
 The inequality rows are collected in one "value vector" shared by all horizons,
 
@@ -66,7 +70,11 @@ class CondensedAxis:
     T : (N_max, D, n) ndarray
         Terminal maps of the equality-constrained optimum (zero-padded).
     G : (N_max, D, (N_max+1) n) ndarray
-        y0_N = G[N-1] @ r_flat, the equality-constrained optimum as a linear map of the reference.
+        Reference part of the equality-constrained optimum, y0_N = G[N-1] @ r_flat + Gx[N-1] @ x.
+    Gx : (N_max, D, n) ndarray
+        State part of y0_N (tube-offset term; zero when Qe = 0).
+    Qe : (n, n) ndarray
+        Tube-offset weight (:class:`rvhmpc.mpc.types.AxisQP`); ``has_qe``: bool, Qe != 0.
     Mv : (L1, D) ndarray
         Value-vector map (see module docstring); last row zero.
     MvT : (D, L1) ndarray
@@ -91,6 +99,8 @@ class CondensedAxis:
     P: NDArray[np.float64]
     T: NDArray[np.float64]
     G: NDArray[np.float64]
+    Gx: NDArray[np.float64]
+    Qe: NDArray[np.float64]
     Mv: NDArray[np.float64]
     MvT: NDArray[np.float64]
     lo: NDArray[np.float64]
@@ -100,6 +110,7 @@ class CondensedAxis:
     voff: int
     toff: int
     dummy: int
+    has_qe: bool
 
     @property
     def L1(self) -> int:
@@ -115,7 +126,7 @@ class CondensedAxis:
         return int(
             sum(
                 a.nbytes
-                for a in (self.Phi, self.PhiQ, self.H, self.P, self.T, self.G, self.Mv, self.MvT)
+                for a in (self.Phi, self.PhiQ, self.H, self.P, self.T, self.G, self.Gx, self.Mv, self.MvT)
                 + (self.lo, self.hi, self.lo_common, self.hi_common)
             )
         )
@@ -153,9 +164,12 @@ def _equality_maps(
         )
     Z = Vt[n:].T  # (d, d - n) orthonormal null-space basis
     Hr = Z.T @ Hn @ Z
-    if np.linalg.cond(Hr) > MAX_REDUCED_HESSIAN_COND:
+    cond = np.linalg.cond(Hr)
+    if cond > MAX_REDUCED_HESSIAN_COND:
         raise ValueError(
-            f"horizon N={N}: reduced Hessian condition number exceeds {MAX_REDUCED_HESSIAN_COND:g}"
+            f"horizon N={N}: reduced Hessian condition number {cond:.3g} exceeds "
+            f"{MAX_REDUCED_HESSIAN_COND:g} (ill-scaled Q, R, or a tube-offset weight Qe = w Q too large: "
+            "lower mpc.tube_offset_weight)"
         )
     cho = sla.cho_factor(Hr)
     P = Z @ sla.cho_solve(cho, Z.T)
@@ -226,10 +240,13 @@ def condense(qp: AxisQP) -> CondensedAxis:
 
     PhiQ = np.concatenate([Phi[j].T @ Q for j in range(N_max + 1)], axis=1)  # (D, (N_max+1) n)
     nr = (N_max + 1) * n
+    Qe = np.asarray(qp.Qe, dtype=float)
+    has_qe = bool(np.any(Qe != 0.0))
     Hs = np.zeros((N_max, D, D))
     Ps = np.zeros((N_max, D, D))
     Ts = np.zeros((N_max, D, n))
     Gs = np.zeros((N_max, D, nr))
+    Gx = np.zeros((N_max, D, n))
     Hcum = Phi[0].T @ Q @ Phi[0]
     for N in range(1, N_max + 1):
         Hcum = Hcum + Phi[N].T @ Q @ Phi[N]
@@ -238,6 +255,8 @@ def condense(qp: AxisQP) -> CondensedAxis:
         for i in range(N):
             sl = slice(n + i * m, n + (i + 1) * m)
             Hn[sl, sl] += 2.0 * R
+        if has_qe:  # + ||x - z_0||_Qe^2: 2 Qe on the z_0 block (skipped when Qe = 0: bit for bit the paper's)
+            Hn[:n, :n] += 2.0 * Qe
         Hn = 0.5 * (Hn + Hn.T)
         P, T = _equality_maps(Hn, Phi[N][:, :d], N)
         Hs[N - 1, :d, :d] = Hn
@@ -245,6 +264,8 @@ def condense(qp: AxisQP) -> CondensedAxis:
         Ts[N - 1, :d, :] = T
         Gs[N - 1, :d, : (N + 1) * n] = 2.0 * P @ PhiQ[:d, : (N + 1) * n]
         Gs[N - 1, :d, N * n : (N + 1) * n] += T
+        if has_qe:  # f_N gains -2 [Qe x; 0], so y0_N gains 2 P_N [Qe; 0] x
+            Gx[N - 1, :d, :] = 2.0 * P[:, :n] @ Qe
 
     voff = nr
     toff = voff + N_max * m
@@ -258,9 +279,10 @@ def condense(qp: AxisQP) -> CondensedAxis:
     lo_c, hi_c, lo, hi = _bounds(qp, n, m, N_max, voff, toff, dummy)
 
     arrays = {
-        "Phi": Phi, "PhiQ": PhiQ, "H": Hs, "P": Ps, "T": Ts, "G": Gs, "Mv": Mv, "MvT": np.ascontiguousarray(Mv.T),
-        "lo": lo, "hi": hi, "lo_common": lo_c, "hi_common": hi_c,
+        "Phi": Phi, "PhiQ": PhiQ, "H": Hs, "P": Ps, "T": Ts, "G": Gs, "Gx": Gx, "Qe": Qe.copy(), "Mv": Mv,
+        "MvT": np.ascontiguousarray(Mv.T), "lo": lo, "hi": hi, "lo_common": lo_c, "hi_common": hi_c,
     }
     for a in arrays.values():
         a.setflags(write=False)
-    return CondensedAxis(n=n, m=m, N_max=N_max, p=p, D=D, voff=voff, toff=toff, dummy=dummy, **arrays)
+    return CondensedAxis(n=n, m=m, N_max=N_max, p=p, D=D, voff=voff, toff=toff, dummy=dummy, has_qe=has_qe,
+                         **arrays)

@@ -6,7 +6,8 @@ Algorithm of one call (candidate horizons stacked along a leading axis):
 1. **Infeasibility certificates** (:mod:`rvhmpc.mpc.certificates`): a stored Farkas certificate that still
    proves a horizon infeasible settles it.
 2. **Guess and verify (batched, when more than ``direct_max`` horizons are pending).** The
-   equality-constrained optimum y0_N = G_N r^N of all horizons is one matrix product. Each horizon keeps its
+   equality-constrained optimum y0_N = G_N r^N (+ Gx_N x with the tube-offset term) of all horizons is one
+   matrix product. Each horizon keeps its
    last optimal active set W (rows of the value vector with a side) and the matrices K = (A_W P A_W')^{-1},
    P A_W'. The KKT point with W active is y = y0 - P A_W' mu, mu = K (A_W y0 - b_W); it is the QP optimum
    iff it is primal feasible, the rows of W sit at their bounds and the multipliers have the right sign
@@ -15,7 +16,8 @@ Algorithm of one call (candidate horizons stacked along a leading axis):
    (DAQP's own warm start); its optimal active set becomes the horizon's W for step 2; a horizon found
    infeasible at two consecutive calls gets a certificate.
 
-Costs are evaluated from the plan, sum ||z_j - r^N_j||_Q^2 + ||v_j||_R^2 (no cancellation error).
+Costs are evaluated from the plan, sum ||z_j - r^N_j||_Q^2 + ||v_j||_R^2 (+ ||x - z_0||_Qe^2), with no
+cancellation error.
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ class DaqpBackend:
                  iter_limit: int = 2000) -> None:
         c = cond
         self.qp, self.cond = qp, c
-        self.direct_max, self.certificates = direct_max, certificates
+        self.direct_max, self.certificates, self._iter_limit = direct_max, certificates, iter_limit
         self.stats = SolverStats(("certificate", "build", "verify", "daqp", "certgen", "output"))
         n, m, Nm = c.n, c.m, c.N_max
         self._n, self._m, self._Nm, self._D, self._L1 = n, m, Nm, c.D, c.L1
@@ -60,6 +62,7 @@ class DaqpBackend:
         self._Eh = np.asarray(qp.E_h, dtype=float).reshape(-1)
         self._Lq = np.linalg.cholesky(0.5 * (qp.Q + np.transpose(qp.Q)))  # x'Qx = ||x @ Lq||^2
         self._Lr = np.linalg.cholesky(0.5 * (qp.R + np.transpose(qp.R)))
+        self._Qe = np.array(c.Qe) if c.has_qe else None
         self._lo, self._hi = np.array(c.lo), np.array(c.hi)  # writable: tube entries set per call
         self._bnd2 = np.concatenate([c.lo_common, c.hi_common])  # lower | upper bound of each row
         stage = np.repeat(np.arange(Nm + 1), n)
@@ -105,7 +108,7 @@ class DaqpBackend:
         self.stats.add_time("certificate", t2 - t1)
         batched = npend > self.direct_max
         if batched:  # 2. guess and verify
-            self._batched(hs, RFN, tb, status, Y)
+            self._batched(hs, x, RFN, tb, status, Y)
         own = np.zeros(Hn)
         for i in np.flatnonzero(status == S.PENDING).tolist():  # 3. DAQP
             ta = perf_counter()
@@ -114,12 +117,12 @@ class DaqpBackend:
         self.stats.add_time("daqp", float(own.sum()))
         self._last_infeasible[hs] = status == S.INFEASIBLE
         t3 = perf_counter()
-        cost, Z, U = self._outputs(hs, RFN, Y, status)
+        cost, Z, U = self._outputs(hs, x, RFN, Y, status)
         self.stats.add_time("output", perf_counter() - t3)
         total = perf_counter() - t0
         return BackendResult(status, cost, Z, U, (total - own.sum()) / Hn + own)
 
-    def _batched(self, hs, RFN, tb, status, Y) -> None:
+    def _batched(self, hs, x, RFN, tb, status, Y) -> None:
         """Step 2 for the pending horizons; fills ``Y`` and ``status`` of the verified ones."""
         t1 = perf_counter()
         c = self.cond
@@ -128,6 +131,8 @@ class DaqpBackend:
         pos = np.flatnonzero(status == S.PENDING)
         hidx = hs[pos]
         Y0p = np.einsum("hdr,hr->hd", c.G[hidx], RFN[pos])
+        if c.has_qe:
+            Y0p += c.Gx[hidx] @ x
         need = ~self._map_ok[hidx]
         if need.any():
             self._build(np.unique(hidx[need]))
@@ -208,7 +213,7 @@ class DaqpBackend:
     def _solve_daqp(self, h, rfN, tb, rr, x, Y, i, record: bool) -> int:
         """DAQP on horizon index ``h``; writes Y[i]; ``record``: keep its active set for step 2."""
         dq = self.daqp[h]
-        out = solve_daqp(dq, rfN, tb, rr[h + 1], self.qp.name)
+        out = solve_daqp(dq, rfN, tb, rr[h + 1], x, self.qp.name)
         counts = self.stats.counts
         if out.cold_retry:
             counts["daqp-cold"] += 1
@@ -228,8 +233,9 @@ class DaqpBackend:
         counts["solver-error"] += 1
         return S.ERROR
 
-    def _outputs(self, hs, RFN, Y, status):
-        """Costs against r^N and the plans (Z, U) of the optimal horizons."""
+    def _outputs(self, hs, x, RFN, Y, status):
+        """Costs against r^N (with the tube-offset term at ``x``) and the plans (Z, U) of the optimal
+        horizons."""
         n, m, Nm, Hn = self._n, self._m, self._Nm, hs.size
         feas = (status >= S.UNCONSTRAINED) & (status <= S.OPTIMAL_DAQP)
         Y[~feas] = 0.0
@@ -239,6 +245,9 @@ class DaqpBackend:
         Uf = Y[:, n:]
         du = (Uf.reshape(-1, m) @ self._Lr).reshape(Hn, -1)
         J = np.einsum("hj,hj->h", dz * dz, self._zmask[hs]) + np.einsum("hj,hj->h", du * du, self._umask[hs])
+        if self._Qe is not None:
+            e0 = Zf[:, :n] - x
+            J = J + np.einsum("hi,ij,hj->h", e0, self._Qe, e0)
         bad = feas & ~np.isfinite(J)
         if bad.any():
             status[bad] = S.ERROR
@@ -259,8 +268,9 @@ class DaqpBackend:
         self._PAt[:] = 0.0
         self._ext[:] = 0
         self.certs.reset()
-        for dq in self.daqp:
-            dq.model.update(sense=dq.sense)
+        # fresh DAQP workspaces: a reset working set is not guaranteed to reproduce a new model bit for bit
+        self.daqp = [setup_daqp(self.cond, N, iter_limit=self._iter_limit, name=self.qp.name)
+                     for N in range(1, self._Nm + 1)]
 
     def nbytes(self) -> int:
         own = sum(a.nbytes for a in (self._lo, self._hi, self._bnd2, self._zmask, self._umask, self._w_idx,

@@ -3,8 +3,9 @@ solver of the "daqp" backend).
 
 Variables y = [z_0, v_0, ..., v_{N-1}] (see :mod:`rvhmpc.mpc.condensed`); DAQP's simple bounds carry the
 box rows of z_0 and v, general rows carry the tube (eq. 7b), the state boxes of z_1..z_{N-1} and the terminal
-equality z_N = r_N (eq. 7f, DAQP sense 5 = equality). Only f and the x/r-dependent bounds change online, so
-DAQP restarts from its own last working set.
+equality z_N = r_N (eq. 7f, DAQP sense 5 = equality). The Hessian is H_N, with the tube-offset block 2 Qe
+when the axis has one (:mod:`rvhmpc.mpc.condensed`); f then gains -2 Qe x on z_0. Only f and the
+x/r-dependent bounds change online, so DAQP restarts from its own last working set.
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ class DaqpHorizon:
     to_vals: NDArray[np.intp]  # DAQP constraint index -> value-vector index (-1 for equality rows)
     n_ineq: int  # constraints before the equality rows
     PhiQm2: NDArray[np.float64]  # -2 [Phi_0'Q, ..., Phi_N'Q] restricted to (d_N, (N+1) n)
+    Qem2: NDArray[np.float64] | None = None  # -2 Qe (n, n): f[:n] += Qem2 @ x; None without the term
 
 
 @dataclass(frozen=True)
@@ -108,12 +110,17 @@ def setup_daqp(c: CondensedAxis, N: int, primal_tol: float = DAQP_PRIMAL_TOL, it
         tube_sl=slice(d, d + c.p), eq_sl=slice(eq_start, eq_start + n),
         to_vals=np.r_[np.arange(n), c.voff + np.arange(N * m), np.array(to_vals)].astype(np.intp),
         n_ineq=int(eq_start), PhiQm2=np.ascontiguousarray(-2.0 * c.PhiQ[:d, : (N + 1) * n]),
+        Qem2=np.ascontiguousarray(-2.0 * c.Qe) if c.has_qe else None,
     )
 
 
 def solve_daqp(dq: DaqpHorizon, rfN: NDArray[np.float64], tb: NDArray[np.float64],
-               rN: NDArray[np.float64], name: str = "") -> DaqpOutcome:
-    """Solve with f_N = -2 sum_{j<=N} Phi_j'Q r^N_j, tube offsets ``tb`` = E_H x - E_h and terminal r_N.
+               rN: NDArray[np.float64], x: NDArray[np.float64] | None = None, name: str = "") -> DaqpOutcome:
+    """Solve with f_N = -2 sum_{j<=N} Phi_j'Q r^N_j (- 2 [Qe x; 0] with the tube-offset term), tube offsets
+    ``tb`` = E_H x - E_h and terminal r_N.
+
+    ``x`` (n,), the measured state, is needed when the horizon has the tube-offset term (ValueError
+    naming ``x`` otherwise).
 
     A flag other than optimal/infeasible triggers one cold solve (DAQP's working set reset); the outcome
     says which flag the last solve returned. A non-finite "optimal" plan is returned as flag 0.
@@ -122,6 +129,10 @@ def solve_daqp(dq: DaqpHorizon, rfN: NDArray[np.float64], tb: NDArray[np.float64
     dq.bu[dq.eq_sl] = rN
     dq.bl[dq.eq_sl] = rN
     f = dq.PhiQm2 @ rfN[: dq.PhiQm2.shape[1]]
+    if dq.Qem2 is not None:
+        if x is None:
+            raise ValueError(f"x: axis {name!r} has a tube-offset weight; solve_daqp needs the state")
+        f[: dq.Qem2.shape[0]] += dq.Qem2 @ x
     dq.model.update(f=f, bupper=dq.bu, blower=dq.bl)
     y, _, flag, info = dq.model.solve()
     cold = False

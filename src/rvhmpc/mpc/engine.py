@@ -156,6 +156,10 @@ class _AxisFallback:
         self._cond = None
         self._daqp: dict[int, DaqpHorizon] = {}
 
+    def reset(self) -> None:
+        """Drop the DAQP workspaces (and their working sets): rebuilt as new on first use."""
+        self._daqp.clear()
+
     def daqp_horizon(self, h: int) -> DaqpHorizon:
         if self._cond is None:
             self._cond = condense(self.qp)
@@ -213,7 +217,8 @@ class CompiledSearch:
                     self.solution(rec, a, int(N))
                 rec.status[a, Nm - 1] = HorizonStatus.SKIPPED  # the on-request solve of a skipped entry
                 self.entry(rec, a, Nm)
-        pk.reset_warm_start()
+        self._ticks0 = pk.ticks()  # a fresh search's call counters (restored by reset_warm_start)
+        self.reset_warm_start()
         pk.SI[:] = np.where(self._count_mask(), 0, pk.SI)
 
     def _count_mask(self) -> NDArray[np.bool_]:
@@ -259,7 +264,7 @@ class CompiledSearch:
         status[a, h] = code
         if is_feasible(code):
             Y[a, h, : y.size] = y
-            J = self._plan(a, h, Y[a, h], rf, SF[a, : (Nm + 1) * n], has_slope)[2]
+            J = self._plan(a, h, Y[a, h], x, rf, SF[a, : (Nm + 1) * n], has_slope)[2]
             if math.isfinite(J):
                 cost[a, h] = J
                 return
@@ -267,11 +272,11 @@ class CompiledSearch:
             self.stats.counts["solver-error"] += 1
         cost[a, h] = math.inf
 
-    def _plan(self, a, h, y, rf, sf, has_slope):
+    def _plan(self, a, h, y, x, rf, sf, has_slope):
         pk, Nm, n, m = self.packed, self.N_max, self._n[a], self._m[a]
         Z = np.zeros((1, Nm + 1, n))
         U = np.zeros((1, Nm, m))
-        J = sk.axis_plan(pk.hdr, pk.F, pk.I, pk.SF, pk.SI, a, Nm, h, y, rf, sf, has_slope, Z, U)
+        J = sk.axis_plan(pk.hdr, pk.F, pk.I, pk.SF, pk.SI, a, Nm, h, y, x, rf, sf, has_slope, Z, U)
         return Z[0, : h + 2], U[0, : h + 1], float(J)
 
     # ------------------------------------------------------------------ lazy access
@@ -302,8 +307,8 @@ class CompiledSearch:
         if not is_feasible(code):
             return HorizonSolution(N, False, math.inf, None, None, status_text(code))
         Nm, n = self.N_max, self._n[a]
-        z, v, _ = self._plan(a, N - 1, rec.Y[a, N - 1], rec.RF[a, : (Nm + 1) * n], rec.SL[a, : (Nm + 1) * n],
-                             rec.has_slope)
+        z, v, _ = self._plan(a, N - 1, rec.Y[a, N - 1], rec.X[a, :n], rec.RF[a, : (Nm + 1) * n],
+                             rec.SL[a, : (Nm + 1) * n], rec.has_slope)
         return HorizonSolution(N, True, J, z, v, status_text(code))
 
     def counts(self) -> dict[str, Counter]:
@@ -316,7 +321,11 @@ class CompiledSearch:
         return out
 
     def reset_warm_start(self) -> None:
-        self.packed.reset_warm_start()
+        """Forget every warm start (active sets, factors, certificates, DAQP working sets): the next steps
+        are bit for bit those of a freshly constructed search. Counters and timers are kept."""
+        self.packed.reset_warm_start(self._ticks0)
+        for fb in self._fallback:
+            fb.reset()
 
     def nbytes(self) -> int:
         """Bytes of the packed offline data and warm-start state of every axis."""

@@ -30,18 +30,18 @@ COUNT_NAMES = (
 N_COUNTS = len(COUNT_NAMES)
 
 # Header columns: dimensions, then offsets of each array into its buffer.
-(H_N, H_M, H_P, H_D, H_L1, H_CR, H_TOFF, H_NW, H_REACH, H_BACK,
+(H_N, H_M, H_P, H_D, H_L1, H_CR, H_TOFF, H_NW, H_REACH, H_BACK, H_QE,
  O_G, O_P, O_J0T, O_CP, O_MV, O_LO, O_HI, O_EH, O_EHV, O_Q, O_R, O_EBOX, O_VMAX, O_A, O_B, O_K, O_UMAX,
- O_ZLO, O_ZHI, O_VLO, O_VHI, O_AI, O_AIB,
+ O_ZLO, O_ZHI, O_VLO, O_VHI, O_AI, O_AIB, O_GX, O_QE,
  O_RS, O_RE, O_CROW, O_NCR,
  O_JT, O_RM, O_CW, O_CABS,
- O_W, O_WQ, O_NUPD, O_COK, O_CNT, O_ITER, O_STAMP, O_TICK) = range(49)
-HDR_LEN = 49
+ O_W, O_WQ, O_NUPD, O_COK, O_CNT, O_ITER, O_STAMP, O_TICK) = range(52)
+HDR_LEN = 52
 
 _STATIC_F = ("G", "P", "J0t", "Cp", "Mv", "lo", "hi", "EH", "Eh", "Q", "R", "ebox", "vmax", "A", "B", "K",
-             "u_max", "z_lo", "z_hi", "v_lo", "v_hi", "Ai", "AiB")
+             "u_max", "z_lo", "z_hi", "v_lo", "v_hi", "Ai", "AiB", "Gx", "Qe")
 _STATIC_F_COLS = (O_G, O_P, O_J0T, O_CP, O_MV, O_LO, O_HI, O_EH, O_EHV, O_Q, O_R, O_EBOX, O_VMAX, O_A, O_B,
-                  O_K, O_UMAX, O_ZLO, O_ZHI, O_VLO, O_VHI, O_AI, O_AIB)
+                  O_K, O_UMAX, O_ZLO, O_ZHI, O_VLO, O_VHI, O_AI, O_AIB, O_GX, O_QE)
 #: Largest condition number of A for which the backward reachability bound is used.
 MAX_COND_A = 1e8
 _STATIC_I = ("rows_s", "rows_e", "crow", "ncr")
@@ -54,9 +54,12 @@ class AxisKernelData:
 
     Attributes
     ----------
-    G : (N_max, D, (N_max+1) n)   equality-constrained optimum maps, y0_N = G[N-1] r_flat.
-    P : (N_max, D, D)             projected inverse Hessians.
+    G, Gx : (N_max, D, (N_max+1) n), (N_max, D, n)
+                                  equality-constrained optimum maps, y0_N = G[N-1] r_flat + Gx[N-1] x.
+    P : (N_max, D, D)             projected inverse Hessians (of H_N with the tube-offset block).
     J0t : (N_max, N_max m, D)     transposed Goldfarb-Idnani factors J = Z L^{-T} of the empty active set.
+    Qe : (n, n)                   tube-offset weight of :class:`rvhmpc.mpc.types.AxisQP`; ``qe``: Qe != 0
+                                  (without it the kernels skip the Gx x product and the offset cost).
     Cp : (N_max, D, n)            pseudo-inverses of the terminal maps C_N (certificates).
     Mv : (L1, D)                  value-vector map; rows_s, rows_e: (L1,) column support of each row.
     crow : (N_max, Cr)            value rows with a finite bound, per horizon; ncr: (N_max,) their count.
@@ -74,6 +77,8 @@ class AxisKernelData:
     """
 
     G: NDArray[np.float64]
+    Gx: NDArray[np.float64]
+    Qe: NDArray[np.float64]
     P: NDArray[np.float64]
     J0t: NDArray[np.float64]
     Cp: NDArray[np.float64]
@@ -108,6 +113,7 @@ class AxisKernelData:
     toff: int
     reach: bool
     backward: bool
+    qe: bool
 
 
 def tube_halfwidths(EH: NDArray[np.float64], Eh: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -180,12 +186,14 @@ def build_axis_data(c: CondensedAxis, qp, u_max: NDArray[np.float64] | None = No
     backward = bool(np.linalg.cond(A) <= MAX_COND_A)
     Ai = np.linalg.inv(A) if backward else np.zeros_like(A)
     return AxisKernelData(
-        G=f(c.G), P=f(c.P), J0t=J0t, Cp=Cp, Mv=f(c.Mv), lo=lo, hi=hi, EH=EH, Eh=Eh, Q=f(qp.Q), R=f(qp.R),
+        G=f(c.G), Gx=f(c.Gx), Qe=f(c.Qe), P=f(c.P), J0t=J0t, Cp=Cp, Mv=f(c.Mv), lo=lo, hi=hi, EH=EH, Eh=Eh,
+        Q=f(qp.Q), R=f(qp.R),
         ebox=ebox, vmax=vmax, A=A, B=f(qp.B), K=f(qp.K), Ai=Ai, AiB=Ai @ f(qp.B),
         u_max=np.full(m, np.inf) if u_max is None else f(u_max).reshape(m),
         z_lo=f(qp.z_lo).reshape(n), z_hi=f(qp.z_hi).reshape(n), v_lo=v_lo, v_hi=v_hi,
         rows_s=rows_s, rows_e=rows_e, crow=crow, ncr=ncr,
         n=n, m=m, p=EH.shape[0], D=D, L1=L1, toff=int(c.toff), reach=reach, backward=backward,
+        qe=bool(c.has_qe),
     )
 
 
@@ -212,17 +220,27 @@ class PackedAxes:
     m_max: int
     D_max: int
 
-    def reset_warm_start(self) -> None:
-        """Cold start for every horizon of every axis (results do not change, only speed)."""
+    def reset_warm_start(self, ticks: NDArray[np.int64] | None = None) -> None:
+        """Cold start for every horizon of every axis: the warm-start state as :func:`pack_axes` made it
+        (active sets, factors, certificates, stamps), so the next results are bit for bit those of fresh
+        buffers. ``ticks`` (n_axes,): the per-axis call counters to restore (default 0, as packed); the
+        path counters are kept."""
         for a in range(self.hdr.shape[0]):
             h = self.hdr[a]
             Nm, m, D = self.N_max, int(h[H_M]), int(h[H_D])
             size = Nm * Nm * m * D
             self.SF[h[O_JT] : h[O_JT] + size] = self.F[h[O_J0T] : h[O_J0T] + size]
             self.SF[h[O_RM] : h[O_RM] + Nm * (Nm * m) ** 2] = 0.0
+            self.SF[h[O_CW] : h[O_CW] + Nm * int(h[H_NW])] = 0.0
+            self.SF[h[O_CABS] : h[O_CABS] + Nm] = 0.0
             self.SI[h[O_W] : h[O_W] + Nm * Nm * m] = 0
             for col in (O_WQ, O_NUPD, O_COK, O_STAMP):
                 self.SI[h[col] : h[col] + Nm] = 0
+            self.SI[h[O_TICK]] = 0 if ticks is None else int(ticks[a])
+
+    def ticks(self) -> NDArray[np.int64]:
+        """(n_axes,) per-axis call counters of the kernels (a copy); warm starts use their differences."""
+        return self.SI[self.hdr[:, O_TICK]].copy()
 
     def counts(self, a: int) -> NDArray[np.int64]:
         """The path counters of axis ``a`` (a view)."""
@@ -256,8 +274,9 @@ def pack_axes(axes: list[AxisKernelData], N_max: int) -> PackedAxes:
         row = hdr[a]
         nzm = N_max * ax.m
         nw = 1 + ax.p + 2 * ax.n
-        row[[H_N, H_M, H_P, H_D, H_L1, H_CR, H_TOFF, H_NW, H_REACH, H_BACK]] = (
-            ax.n, ax.m, ax.p, ax.D, ax.L1, ax.crow.shape[1], ax.toff, nw, int(ax.reach), int(ax.backward))
+        row[[H_N, H_M, H_P, H_D, H_L1, H_CR, H_TOFF, H_NW, H_REACH, H_BACK, H_QE]] = (
+            ax.n, ax.m, ax.p, ax.D, ax.L1, ax.crow.shape[1], ax.toff, nw, int(ax.reach), int(ax.backward),
+            int(ax.qe))
         for name, col in zip(_STATIC_F, _STATIC_F_COLS):
             put(fparts, "F", np.asarray(getattr(ax, name), dtype=np.float64), col, row)
         for name, col in zip(_STATIC_I, _STATIC_I_COLS):

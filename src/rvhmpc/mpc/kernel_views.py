@@ -60,8 +60,10 @@ def axis_views(hdr, F, I, SF, SI, a, Nm):
     iters = iview(SI, h[kd.O_ITER], (1,))
     stamp = iview(SI, h[kd.O_STAMP], (Nm,))
     tick = iview(SI, h[kd.O_TICK], (1,))
+    Gx = fview(F, h[kd.O_GX], (Nm, D, n))
+    Qe = fview(F, h[kd.O_QE], (n, n))
     return (G, P, J0t, Cp, Mv, lo, hi, EH, Eh, Q, R, ebox, vmax, A, B, K, umax, zlo, zhi, vlo, vhi, rs, re,
-            crow, ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, Ai, AiB, stamp, tick)
+            crow, ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, Ai, AiB, stamp, tick, Gx, Qe)
 
 
 @jit

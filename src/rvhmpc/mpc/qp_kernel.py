@@ -3,17 +3,19 @@
 :func:`solve_horizon` solves the condensed per-horizon QP (eq. 6-7 with the dynamics eliminated, see
 :mod:`rvhmpc.mpc.condensed`) of one horizon of one axis:
 
-    min 1/2 y'H_N y + f_N(r^N)'y   s.t.   C_N y = r_N  (eq. 7f),   n_c'y >= b_c  (c in the horizon's rows),
+    min 1/2 y'H_N y + f_N(r^N, x)'y   s.t.   C_N y = r_N  (eq. 7f),   n_c'y >= b_c  (c in the horizon's rows),
 
 where the one-sided rows c are the finite lower (n_c = a_k, b_c = lo_k) and upper (n_c = -a_k,
 b_c = -hi_k) bounds of the value-vector rows a_k of the horizon (z_j, j < N, in X - E; v_j in U - KE;
 E_H z_0 >= E_H x - E_h, eq. 7b), and r^N is the stage reference of horizon N (the caller's r, or with an
-approach slope s, r^N_j = r_j + (N - j) s_j; r^N_N = r_N).
+approach slope s, r^N_j = r_j + (N - j) s_j; r^N_N = r_N). H_N and f_N carry the tube-offset term
+||x - z_0||_Qe^2 of :mod:`rvhmpc.mpc.types` (2 Qe in H_N, -2 Qe x in f_N; skipped for an axis with Qe = 0).
 
 **Terminal equality.** It is eliminated exactly by the null-space basis Z of C_N (computed offline):
 with the reduced Hessian Z'H_N Z = L L', the Goldfarb-Idnani factor is J = Z L^{-T} (d_N x (d_N - n)), so
-J J' = P_N, the projected inverse Hessian, and the equality-constrained optimum y0_N = G_N r^N_flat plays
-the role of the unconstrained minimiser. Every iterate satisfies C_N y = r_N to rounding.
+J J' = P_N, the projected inverse Hessian, and the equality-constrained optimum
+y0_N = G_N r^N_flat + Gx_N x (the state part only with the tube-offset term) plays the role of the
+unconstrained minimiser. Every iterate satisfies C_N y = r_N to rounding.
 
 **Dual active set (Goldfarb & Idnani, Math. Prog. 27, 1983; factor updates in**
 :mod:`rvhmpc.mpc.gi_factor`). From an S-pair (y optimal subject to the rows of W as equalities, mu >= 0)
@@ -35,13 +37,13 @@ continues from there.
   n_p'y <= r'b_W + nu'r_N + |rho|'ybound < b_p, where |y| <= ybound on the feasible set
   (|z_0| <= |x| + ebox by the tube, |v| <= vmax by the input box). The verdict is returned only if the
   margin exceeds ``TOL_CERT * (1 + scale)``. The certificate does not involve the cost, so it holds for
-  every approach slope;
+  every approach slope and tube-offset weight;
 * anything else (iteration limit, failed verification, inconclusive certificate) is retried once from a
   cold start by the caller and then handed back as ``PENDING`` (solved by DAQP).
 
-Costs sum ||z_j - r^N_j||_Q^2 + ||v_j||_R^2 are evaluated from the plan. :func:`solve_horizon` is one
-long function on purpose (a numba kernel): the state of the dual loop lives in ~40 arrays, and splitting
-the loop would pass them all on every iteration.
+Costs sum ||z_j - r^N_j||_Q^2 + ||v_j||_R^2 (+ ||x - z_0||_Qe^2) are evaluated from the plan.
+:func:`solve_horizon` is one long function on purpose (a numba kernel): the state of the dual loop lives
+in ~40 arrays, and splitting the loop would pass them all on every iteration.
 """
 
 from __future__ import annotations
@@ -190,9 +192,10 @@ def certificate(h, q, d, n, N, W, r, pc, pk, Mv, rs, re, crow, lo, hi, tb, toff,
 
 
 @jit
-def plan_cost(n, m, N, y, A, B, rf, Q, R, Z, U, i_out):
+def plan_cost(n, m, N, y, A, B, rf, Q, R, Z, U, i_out, x, Qe, qe):
     """z_0 = y[:n], z_{j+1} = A z_j + B v_j (j < N), v into Z[i_out], U[i_out]; returns the cost of eq. (6)
-    without gamma N, sum_{j<=N} ||z_j - r_j||_Q^2 + sum_{j<N} ||v_j||_R^2."""
+    without gamma N, sum_{j<=N} ||z_j - r_j||_Q^2 + sum_{j<N} ||v_j||_R^2, plus ||x - z_0||_Qe^2 if ``qe``
+    (the tube-offset term; x : (n,) measured state)."""
     for a in range(n):
         Z[i_out, 0, a] = y[a]
     for j in range(N):
@@ -218,19 +221,26 @@ def plan_cost(n, m, N, y, A, B, rf, Q, R, Z, U, i_out):
             for b in range(m):
                 s += R[a, b] * y[n + j * m + b]
             J += y[n + j * m + a] * s
+    if qe:
+        for a in range(n):
+            s = 0.0
+            for b in range(n):
+                s += Qe[a, b] * (Z[i_out, 0, b] - x[b])
+            J += (Z[i_out, 0, a] - x[a]) * s
     return J
 
 
 @jit  # shape: long because it is a numba kernel whose dual loop keeps its state in ~40 arrays
-def solve_horizon(h, x, rf, rfN, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q, R, ebox, vmax, A, B, EH,
-                  toff, Jt, Rm, W, wq, nupd, cok, cw, cabs, counts, iters, y0, y, V, dV, zdir, dv, r, mu, e,
-                  u, g, inw, warm):
+def solve_horizon(h, x, rf, rfN, tb, G, Gx, qe, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q, R, ebox,
+                  vmax, A, B, EH, toff, Jt, Rm, W, wq, nupd, cok, cw, cabs, counts, iters, y0, y, V, dV, zdir,
+                  dv, r, mu, e, u, g, inw, warm):
     """Solve horizon index h at (x, r); returns a status code (plan in ``y``).
 
     A numba kernel, long on purpose (see the module docstring): the dual loop's state is ~40 arrays.
 
     ``rf`` is the flattened reference r(k..k+N_max) (certificates: only r_N enters), ``rfN`` the stage
-    reference r^N of this horizon (the same array when there is no approach slope); the rest are the axis'
+    reference r^N of this horizon (the same array when there is no approach slope); ``Gx``, ``qe``: the
+    state map of y0_N and whether the axis has the tube-offset term; the rest are the axis'
     views (:func:`rvhmpc.mpc.step_kernel.axis_views`), its warm-start state and workspaces.
     """
     n = x.shape[0]
@@ -252,6 +262,9 @@ def solve_horizon(h, x, rf, rfN, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, h
         s = 0.0
         for b2 in range(nrN):
             s += G[h, a, b2] * rfN[b2]
+        if qe:
+            for b2 in range(n):
+                s += Gx[h, a, b2] * x[b2]
         y0[a] = s
     if not warm:
         cold(Jt, Rm, wq, nupd, J0t, h, nz, d)

@@ -2,7 +2,9 @@
 
 This is the correct, readable path that the fast layer (:mod:`rvhmpc.mpc.fast`) is tested against. The
 decision vector is y = [z_0, ..., z_N, v_0, ..., v_{N-1}] (the dynamics kept as equality rows); see
-:mod:`rvhmpc.mpc.types` for the problem and the approach slope. Clarabel minimises 1/2 y'Py + q'y
+:mod:`rvhmpc.mpc.types` for the problem, the approach slope and the tube-offset term ||x - z_0||_Qe^2
+(as n extra variables e = x - z_0 with cost e'Qe e, see :func:`_with_offset`; absent with Qe = 0, when
+the problem is exactly the paper's). Clarabel minimises 1/2 y'Py + q'y
 s.t. A y + s = b, s in K.
 
 Verdicts: ``Solved`` is optimal; ``AlmostSolved`` is accepted only if the returned point passes a KKT
@@ -12,8 +14,9 @@ anything else -- including ``AlmostPrimalInfeasible``, iteration limits and exce
 "solver-error (<status>)" (infeasible for the controller, never silently optimal). With
 ``CLARABEL_TOL`` the plans agree with the exact fast layer to 1e-7 in v_0: measured maximum 1.1e-7 over
 ~250 feasible instances on box tubes and 5e-8 over ~360 on the real tubes (landing-like states, with and
-without approach slope); the tests allow 1e-6. The gap comes from the interior-point solution sitting
-~1e-10 inside active bounds, amplified by multipliers up to ~1e4.
+without approach slope); with the tube-offset weight Qe = 1000 Q, 3.1e-7 (z tube) and 2.8e-8 (x tube)
+over ~190 feasible landing-like instances; the tests allow 1e-6. The gap comes from the interior-point
+solution sitting ~1e-10 inside active bounds, amplified by multipliers up to ~1e4.
 """
 
 from __future__ import annotations
@@ -98,13 +101,12 @@ class ReferenceSolver:
                 raise ValueError(f"slope: slope of axis {self.qp.name!r} contains NaN or inf")
         return [self._solve_one(x, r, s, N) for N in hs]
 
-    def _solve_one(self, x: NDArray[np.float64], r: NDArray[np.float64], s, N: int) -> HorizonSolution:
-        import clarabel
-
+    def _problem(self, x: NDArray[np.float64], r: NDArray[np.float64], s, N: int) -> tuple:
+        """Clarabel data (P, q, c, A, b, n_eq) of horizon N: min 1/2 y'Py + q'y + c, A y + s = b with the
+        first ``n_eq`` rows equalities and the rest ``A_i y <= b_i``; y = [z_0..z_N, v_0..v_{N-1}] (+ e)."""
         qp = self.qp
         n, m = qp.n, qp.m
         nz, nv = (N + 1) * n, N * m
-        t0 = time.perf_counter()
         rN = stage_reference(r, s, N)  # r^N_j = r_j + (N - j) s_j; r^N_N = r_N
         # Cost: sum (z_j - r^N_j)' Q (z_j - r^N_j) + sum v' R v = 1/2 y' P y + q' y + c
         P = sp.block_diag([sp.kron(sp.eye(N + 1), 2 * qp.Q), sp.kron(sp.eye(N), 2 * qp.R)], format="csc")
@@ -142,9 +144,19 @@ class ReferenceSolver:
                 g_rows.append(-lo_t[dn])
         G = sp.vstack(G_rows) if G_rows else sp.csr_matrix((0, nz + nv))
         g = np.concatenate(g_rows) if g_rows else np.zeros(0)
-        A = sp.vstack([Aeq, G], format="csc")
-        b = np.concatenate([beq, g])
-        cones = [clarabel.ZeroConeT(Aeq.shape[0]), clarabel.NonnegativeConeT(G.shape[0])]
+        if qp.has_tube_offset and self.tube:  # with z_0 = x the term is zero
+            P, q, Aeq, beq, G = _with_offset(qp.Qe, x, P, q, Aeq, beq, G)
+        return P, q, c, sp.vstack([Aeq, G], format="csc"), np.concatenate([beq, g]), Aeq.shape[0]
+
+    def _solve_one(self, x: NDArray[np.float64], r: NDArray[np.float64], s, N: int) -> HorizonSolution:
+        import clarabel
+
+        qp = self.qp
+        n, m = qp.n, qp.m
+        nz, nv = (N + 1) * n, N * m
+        t0 = time.perf_counter()
+        P, q, c, A, b, n_eq = self._problem(x, r, s, N)
+        cones = [clarabel.ZeroConeT(n_eq), clarabel.NonnegativeConeT(A.shape[0] - n_eq)]
         settings = clarabel.DefaultSettings()
         settings.verbose = False
         settings.tol_gap_abs = settings.tol_gap_rel = CLARABEL_TOL
@@ -161,15 +173,33 @@ class ReferenceSolver:
         y = np.asarray(sol.x, dtype=float)
         ok = st == clarabel.SolverStatus.Solved
         if st == clarabel.SolverStatus.AlmostSolved:
-            ok = _kkt_ok(P, q, A, b, Aeq.shape[0], y, np.asarray(sol.z, float))
+            ok = _kkt_ok(P, q, A, b, n_eq, y, np.asarray(sol.z, float))
             if not ok:
                 log.warning("axis %s N=%d: Clarabel AlmostSolved fails the KKT check at %g", qp.name, N, ALMOST_TOL)
         if ok and np.all(np.isfinite(y)):
             cost = float(0.5 * y @ (P @ y) + q @ y + c)
-            return HorizonSolution(N, True, max(cost, 0.0), y[:nz].reshape(N + 1, n), y[nz:].reshape(N, m),
-                                   "optimal", dt)
+            return HorizonSolution(N, True, max(cost, 0.0), y[:nz].reshape(N + 1, n),
+                                   y[nz : nz + nv].reshape(N, m), "optimal", dt)
         label = "infeasible" if st == clarabel.SolverStatus.PrimalInfeasible else f"solver-error ({st})"
         return HorizonSolution(N, False, float("inf"), None, None, label, dt)
+
+
+def _with_offset(Qe, x, P, q, Aeq, beq, G) -> tuple:
+    """The tube-offset term ||x - z_0||_Qe^2 as n extra variables e with z_0 + e = x and cost e'Qe e.
+
+    Written on e rather than expanded (z_0'Qe z_0 - 2 x'Qe z_0 + x'Qe x) so that the objective Clarabel
+    sees keeps the magnitude of J: the expanded form adds a linear term of size |Qe x| and a constant
+    x'Qe x that cancel at the optimum, and Clarabel's relative gap tolerance would then stop ~|x'Qe x| *
+    CLARABEL_TOL from the optimum (measured: 5e-6 in v_0 with Qe = 1000 Q on the z tube).
+    """
+    n = Qe.shape[0]
+    dim = P.shape[0]
+    P = sp.block_diag([P, 2 * sp.csc_matrix(Qe)], format="csc")
+    q = np.concatenate([q, np.zeros(n)])
+    link = sp.hstack([sp.eye(n, dim), sp.eye(n)])  # z_0 + e = x
+    Aeq = sp.vstack([sp.hstack([Aeq, sp.csr_matrix((Aeq.shape[0], n))]), link])
+    G = sp.hstack([G, sp.csr_matrix((G.shape[0], n))])
+    return P, q, Aeq, np.concatenate([beq, x]), G
 
 
 def _kkt_ok(P, q, A, b, n_eq: int, y, z) -> bool:

@@ -80,9 +80,11 @@ class StepResult:
     evaluated : tuple of int
         Every horizon evaluated (the window, plus any widening), ascending.
     cost : mapping of int -> float
-        gamma N + sum_i J_i per evaluated N (eq. 13); inf when infeasible.
+        gamma N + sum_i J_i per evaluated N (eq. 13, the pick); inf when infeasible.
     axis_cost : mapping of str -> mapping of int -> float
-        J_i per axis and evaluated N (eq. 6 without gamma N).
+        J_i per axis and evaluated N: the per-horizon QP's objective (eq. 6 without gamma N, including the
+        tube-offset term ||x_i - z_i(0)||^2_{Qe} when ``mpc.tube_offset_weight`` > 0; with 0 exactly the
+        paper's J_i).
     feasible : mapping of int -> bool
     status : StepStatus
     fallback_used : bool

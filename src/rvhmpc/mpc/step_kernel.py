@@ -116,13 +116,14 @@ def _tube_offsets(EH, Eh, x, tb):
 
 
 @jit_inline
-def _settle(ax, toff, h, x, rf, sf, has_slope, tb, ws, y):
+def _settle(ax, toff, qe, h, x, rf, sf, has_slope, tb, ws, y):
     """Solve horizon index h of one axis: dual active set, one cold retry; returns (status, cost).
 
-    The plan of an optimal horizon is in ``y`` and in the workspace plan arrays ``ws[11]``, ``ws[12]``.
+    ``qe``: the axis has the tube-offset term (header ``H_QE``). The plan of an optimal horizon is in ``y``
+    and in the workspace plan arrays ``ws[11]``, ``ws[12]``.
     """
     (G, P, J0t, Cp, Mv, lo, hi, EH, _Eh, Q, R, ebox, vmax, A, B, _K, _umax, _zlo, _zhi, _vlo, _vhi, rs, re, crow,
-     ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, _Ai, _AiB, stamp, tick) = ax
+     ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, _Ai, _AiB, stamp, tick, Gx, Qe) = ax
     y0, V, dV, zdir, dv, r, mu, e, u, g, inw, Zs, Us, rfN_buf, _tb, _l1, _l2, _l3, _l4, _fl, _fh, _buf = ws
     n = x.shape[0]
     m = R.shape[0]
@@ -144,9 +145,9 @@ def _settle(ax, toff, h, x, rf, sf, has_slope, tb, ws, y):
     stamp[h] = now
     st = _PENDING
     for warm in (True, False):
-        st = solve_horizon(h, x, rf, rfN, tb, G, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q, R, ebox, vmax,
-                           A, B, EH, toff, Jt, Rm, W, wq, nupd, cok, cw, cabs, counts, iters, y0, y, V,
-                           dV, zdir, dv, r, mu, e, u, g, inw, warm)
+        st = solve_horizon(h, x, rf, rfN, tb, G, Gx, qe, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q, R,
+                           ebox, vmax, A, B, EH, toff, Jt, Rm, W, wq, nupd, cok, cw, cabs, counts, iters, y0,
+                           y, V, dV, zdir, dv, r, mu, e, u, g, inw, warm)
         if st != _PENDING:
             break
         if warm:
@@ -156,7 +157,7 @@ def _settle(ax, toff, h, x, rf, sf, has_slope, tb, ws, y):
         cold(Jt, Rm, wq, nupd, J0t, h, N * m, n + N * m)
         return st, np.inf
     if st < _INFEASIBLE:
-        J = plan_cost(n, m, N, y, A, B, rfN, Q, R, Zs, Us, 0)
+        J = plan_cost(n, m, N, y, A, B, rfN, Q, R, Zs, Us, 0, x, Qe, qe)
         if np.isfinite(J):
             return st, J
         st = _ERROR
@@ -192,7 +193,7 @@ def solve_axis_packed(hdr, F, I, SF, SI, a, Nm, hs, x, rf, sf, has_slope, use_re
             cost[i] = np.inf
             y[:] = 0.0
             continue
-        st, J = _settle(ax, hdr[a, kd.H_TOFF], h, x, rf, sf, has_slope, tb, ws, y)
+        st, J = _settle(ax, hdr[a, kd.H_TOFF], hdr[a, kd.H_QE] != 0, h, x, rf, sf, has_slope, tb, ws, y)
         status[i] = st
         cost[i] = J
         if st < _INFEASIBLE and st != _PENDING:
@@ -252,8 +253,8 @@ def _evaluate(hdr, F, I, SF, SI, X, RF, SL, has_slope, reach, TB, ws, h, status,
         ax = axis_views(hdr, F, I, SF, SI, a, Nm)
         n = hdr[a, kd.H_N]
         p = hdr[a, kd.H_P]
-        st, J = _settle(ax, hdr[a, kd.H_TOFF], h, X[a, :n], RF[a, : (Nm + 1) * n], SL[a, : (Nm + 1) * n],
-                        has_slope, TB[a, :p], ws, Y[a, h])
+        st, J = _settle(ax, hdr[a, kd.H_TOFF], hdr[a, kd.H_QE] != 0, h, X[a, :n], RF[a, : (Nm + 1) * n],
+                        SL[a, : (Nm + 1) * n], has_slope, TB[a, :p], ws, Y[a, h])
         if st == _PENDING:
             return a
         status[a, h] = st
@@ -328,7 +329,7 @@ def _applied_input(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, Y, h, Zc, Vc, Uo
         n, m = hdr[a, kd.H_N], hdr[a, kd.H_M]
         rf = RF[a, : (Nm + 1) * n]
         rfN = _stage_reference(rf, SL[a, : (Nm + 1) * n], N, n, ws[13]) if has_slope else rf
-        plan_cost(n, m, N, Y[a, h], A, B, rfN, Q, R, Zc, Vc, a)
+        plan_cost(n, m, N, Y[a, h], A, B, rfN, Q, R, Zc, Vc, a, X[a, :n], ax[40], hdr[a, kd.H_QE] != 0)
         for i in range(m):
             s = Vc[a, 0, i]
             for j in range(n):
@@ -476,11 +477,12 @@ def control_step(hdr, F, I, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gamm
 
 
 @jit
-def axis_plan(hdr, F, I, SF, SI, a, Nm, h, y, rf, sf, has_slope, Z, U):
+def axis_plan(hdr, F, I, SF, SI, a, Nm, h, y, x, rf, sf, has_slope, Z, U):
     """Plan z_0..z_N, v_0..v_{N-1} of horizon index h of axis ``a`` from its decision vector ``y`` into
-    Z[0], U[0]; returns its cost (eq. 6 without gamma N, against r^N)."""
+    Z[0], U[0]; returns its cost (eq. 6 without gamma N, against r^N, with the tube-offset term at the
+    state ``x`` if the axis has one)."""
     ax = axis_views(hdr, F, I, SF, SI, a, Nm)
     n, m = hdr[a, kd.H_N], hdr[a, kd.H_M]
     N = h + 1
     rfN = _stage_reference(rf, sf, N, n, np.empty((Nm + 1) * n)) if has_slope else rf
-    return plan_cost(n, m, N, y, ax[13], ax[14], rfN, ax[9], ax[10], Z, U, 0)
+    return plan_cost(n, m, N, y, ax[13], ax[14], rfN, ax[9], ax[10], Z, U, 0, x, ax[40], hdr[a, kd.H_QE] != 0)

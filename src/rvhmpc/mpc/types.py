@@ -3,6 +3,7 @@
 The per-horizon nominal problem of one axis, eq. (6)-(7) of the paper, for horizon N:
 
     min_{z_0..z_N, v_0..v_{N-1}}  sum_{j=0}^{N} ||z_j - r_j||_Q^2 + sum_{j=0}^{N-1} ||v_j||_R^2
+                                  + ||x - z_0||_{Q_e}^2                      (tube offset, Q_e = w Q)
     s.t.  H_E (x - z_0) <= h_E                     (x in z_0 + E, eq. 7b)
           z_{j+1} = A z_j + B v_j,   j = 0..N-1     (nominal dynamics)
           z_lo <= z_j <= z_hi,        j = 0..N-1     (z_j in X - E)
@@ -10,7 +11,16 @@ The per-horizon nominal problem of one axis, eq. (6)-(7) of the paper, for horiz
           z_N = r_N                                  (terminal equality, eq. 7f)
 
 where r_j = r(k + j) is the caller's reference sequence. Bounds may be +-inf. The cost J reported by a
-solver excludes the gamma * N term, which the horizon search adds.
+solver is the QP's objective above -- including the tube-offset term -- without the gamma * N term, which
+the horizon search adds (eq. 13 picks N on it).
+
+**Tube offset.** Eq. (7b) lets the nominal start z_0 lie anywhere with x in z_0 + E. Without the last
+term (Q_e = 0, the paper's cost) the optimiser uses that freedom: it moves z_0 up to the tube's width
+from x towards the reference, which lowers the nominal cost, and the real state then lags the plan by up
+to the tube's width at the target. The term ||x - z_0||_{Q_e}^2 with Q_e = w Q (``mpc.tube_offset_weight``
+= w >= 0) prices that offset. It changes only the cost: the constraints, the tube and the terminal
+equality are untouched, so the feasible set of every horizon, recursive feasibility (Proposition 1) and
+every infeasibility proof are exactly the paper's. w = 0 is the paper's problem (bit for bit).
 
 **Approach slope (time-to-go offset).** A solver may be given a slope s (same shape as r); horizon N is
 then solved against the stage reference
@@ -25,6 +35,7 @@ the feasible set of every horizon -- and Proposition 1 -- are unchanged. s = 0 i
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
@@ -58,6 +69,9 @@ class AxisQP:
     Q : (n, n) ndarray
     R : (m, m) ndarray
     N_max : int
+    Qe : (n, n) ndarray, optional
+        Weight of the tube offset ||x - z_0||^2_{Qe} (module docstring): symmetric positive
+        semi-definite; None (the default) is stored as zeros, the paper's cost.
     """
 
     name: str
@@ -73,6 +87,23 @@ class AxisQP:
     Q: NDArray[np.float64]
     R: NDArray[np.float64]
     N_max: int
+    Qe: NDArray[np.float64] | None = None
+
+    def __post_init__(self) -> None:
+        n = np.shape(self.A)[0]
+        if self.Qe is None:
+            object.__setattr__(self, "Qe", np.zeros((n, n)))
+            return
+        Qe = np.array(self.Qe, dtype=float)
+        if Qe.shape != (n, n):
+            raise ValueError(f"Qe: expected shape ({n}, {n}) for axis {self.name!r}, got {Qe.shape}")
+        if not np.all(np.isfinite(Qe)):
+            raise ValueError(f"Qe: tube-offset weight of axis {self.name!r} contains NaN or inf")
+        if np.max(np.abs(Qe - Qe.T), initial=0.0) > 1e-12 * max(1.0, float(np.max(np.abs(Qe)))):
+            raise ValueError(f"Qe: tube-offset weight of axis {self.name!r} must be symmetric")
+        if n and np.linalg.eigvalsh(Qe)[0] < -1e-12 * max(1.0, float(np.max(np.abs(Qe)))):
+            raise ValueError(f"Qe: tube-offset weight of axis {self.name!r} must be positive semi-definite")
+        object.__setattr__(self, "Qe", Qe)
 
     @property
     def n(self) -> int:
@@ -82,9 +113,31 @@ class AxisQP:
     def m(self) -> int:
         return self.B.shape[1]
 
+    @property
+    def has_tube_offset(self) -> bool:
+        """True when the tube-offset term ||x - z_0||^2_{Qe} is present (Qe != 0)."""
+        return bool(np.any(self.Qe != 0.0))
+
     @classmethod
-    def from_tube(cls, tube: AxisTube, N_max: int) -> AxisQP:
-        """The online problem data of eq. (7) for one axis of a certified tube."""
+    def from_tube(cls, tube: AxisTube, N_max: int, tube_offset_weight: float = 0.0) -> AxisQP:
+        """The online problem data of eq. (7) for one axis of a certified tube.
+
+        Parameters
+        ----------
+        tube : AxisTube
+        N_max : int
+        tube_offset_weight : float
+            w >= 0 of the tube-offset weight Qe = w Q (module docstring); 0 = the paper's cost.
+
+        Raises
+        ------
+        ValueError
+            Naming ``tube_offset_weight`` if it is negative or not finite.
+        """
+        w = float(tube_offset_weight)
+        if not (math.isfinite(w) and w >= 0.0):
+            raise ValueError(
+                f"tube_offset_weight: must be a finite number >= 0 (0 = the paper's cost), got {w}")
         return cls(
             name=tube.axis,
             A=tube.A,
@@ -99,6 +152,7 @@ class AxisQP:
             Q=tube.Q,
             R=tube.R,
             N_max=int(N_max),
+            Qe=w * np.asarray(tube.Q, dtype=float),
         )
 
 
@@ -111,7 +165,8 @@ class HorizonSolution:
     N : int
     feasible : bool
     cost : float
-        J of eq. (6) without gamma N; ``inf`` when infeasible.
+        J of eq. (6) without gamma N, including the tube-offset term (module docstring); ``inf`` when
+        infeasible.
     z : (N+1, n) ndarray or None
         Nominal states; None when infeasible.
     v : (N, m) ndarray or None

@@ -5,9 +5,11 @@ At step k the candidate horizons are
     N in [N*_{k-1} - 1 - dN, N*_{k-1} - 1 + dN]  intersected with  [1, N_max]          (eq. 7g)
 
 and the controller picks the N minimising gamma N + sum_i J_i(x_i(k), N) (eq. 6 for one axis, eq. 13
-for the UAV's three axes); an axis infeasible at N makes N infeasible. Proposition 1: if the disturbance
-stays in W, N*_{k-1} - 1 is always feasible (recursive feasibility). The applied input of axis i is
-u_i = v_i(0) + K_i (x_i - z_i(0)) (eq. 3), clipped to U.
+for the UAV's three axes; J_i includes the tube-offset term ||x_i - z_i(0)||^2_{Qe} of
+:mod:`rvhmpc.mpc.types` when the axis has one); an axis infeasible at N makes N infeasible.
+Proposition 1: if the disturbance stays in W, N*_{k-1} - 1 is always feasible (recursive feasibility;
+the tube-offset term changes only the cost, so it holds for every weight). The applied input of axis i
+is u_i = v_i(0) + K_i (x_i - z_i(0)) (eq. 3), clipped to U.
 
 With ``solver="fast"`` the whole step runs in one compiled call (:mod:`rvhmpc.mpc.engine`); any other
 solver goes through the Python search of :mod:`rvhmpc.mpc.search`. Both follow these rules (the paper
@@ -144,11 +146,12 @@ class RobustVHMPC:
         else:
             self.solvers = {name: make_solver(qp, solver) for name, qp in self.qps.items()}
         self._dims = [(a, qp.n, qp.m) for a, qp in self.qps.items()]
-        self.reset()
+        self.reset_plan()
 
     @classmethod
     def from_tubes(cls, tubes: Mapping[str, AxisTube], mpc: MPCConfig) -> RobustVHMPC:
-        """The controller of ``mpc`` (Table I: gamma, dN, N_max, solver, deadline_ms) over certified tubes.
+        """The controller of ``mpc`` (Table I: gamma, dN, N_max, solver; deadline_ms, and the tube-offset
+        weight Qe_i = ``mpc.tube_offset_weight`` Q_i of :mod:`rvhmpc.mpc.types`) over certified tubes.
 
         Examples
         --------
@@ -156,7 +159,7 @@ class RobustVHMPC:
         >>> cfg = load_config()
         >>> ctl = RobustVHMPC.from_tubes(design_tubes(cfg), cfg.mpc)  # doctest: +SKIP
         """
-        qps = {a: AxisQP.from_tube(t, mpc.N_max) for a, t in tubes.items()}
+        qps = {a: AxisQP.from_tube(t, mpc.N_max, mpc.tube_offset_weight) for a, t in tubes.items()}
         return cls(qps, gamma=mpc.gamma, dN=mpc.dN, solver=mpc.solver, u_max={a: t.u_max for a, t in tubes.items()},
                    deadline_ms=getattr(mpc, "deadline_ms", None))
 
@@ -165,7 +168,20 @@ class RobustVHMPC:
         return len(self.qps) == 1
 
     def reset(self) -> None:
-        """Forget the previous horizon and plan (the next step is a first step); warm starts are kept."""
+        """Back to a freshly constructed controller: :meth:`reset_plan` and every solver's warm starts
+        (active sets, factorisations, certificates, DAQP working sets) cleared, so the next steps are bit
+        for bit those of a new controller. Path counters and timers keep counting."""
+        self.reset_plan()
+        if self.engine is not None:
+            self.engine.reset_warm_start()
+        for solver in self.solvers.values():
+            reset_warm = getattr(solver, "reset_warm_start", None)
+            if reset_warm is not None:
+                reset_warm()
+
+    def reset_plan(self) -> None:
+        """Forget the previous horizon and plan only (the next step is a first step over [1, N_max]); the
+        warm starts are kept (they change speed and rounding, ~1e-12, never a verdict)."""
         self.N_prev: int | None = None
         self._last_plan: tuple[Mapping[str, NDArray[np.float64]], Mapping[str, NDArray[np.float64]]] | None = None
         self._since_plan = 0
