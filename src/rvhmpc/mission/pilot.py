@@ -230,7 +230,7 @@ class LandingPilot:
     def _dropout_step(self, t: float, vehicle: VehicleState | None) -> PilotStep:
         """No valid, fresh state: the last command a few steps, then a blind hover (module docstring)."""
         self._dropouts += 1
-        self.controller.mpc.reset()  # the window of eq. (7g) refers to a step that did not happen
+        self.controller.mpc.reset_plan()  # the window of eq. (7g) refers to a step that did not happen
         repeat = self._last_cmd is not None and self._dropouts <= self.cfg.mission.max_dropout_steps
         cmd = self._last_cmd if repeat else self._blind_hover()
         status = "dropout" if repeat else "state-lost"
@@ -299,7 +299,7 @@ class LandingPilot:
                 self.phase, self._infeasible_run = Phase.APPROACH, 0
                 self.go_arounds += 1
         if self.phase is Phase.APPROACH:  # not (or no longer) committed: fly the approach instead
-            ctl.mpc.reset()
+            ctl.mpc.reset_plan()  # the next step is a first step again; warm starts kept
             deck = predicted[0]
             target = np.asarray(deck.position) + np.array([0.0, 0.0, cfg.mission.approach_height])
             cmd = ctl.hold_command(

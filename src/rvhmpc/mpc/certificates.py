@@ -67,7 +67,10 @@ class FarkasCertificates:
         self._models: dict[int, _CertModel] = {}
 
     def reset(self) -> None:
+        """Forget every certificate and the Farkas QPs' DAQP workspaces (as constructed)."""
         self.ok[:] = False
+        self.weights[:] = 0.0
+        self._models.clear()
 
     def margins(self, sel, hs: NDArray[np.intp], x, tb, rr) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(margin, scale) of the certificates of horizon indices ``hs`` (``sel`` selects their rows)."""
