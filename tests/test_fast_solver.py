@@ -312,14 +312,15 @@ def test_daqp_failure_falls_back_cold_then_reports_solver_error(qp_z, monkeypatc
                 return y * np.nan, fval, -2, info  # cycling
             return y, fval, flag, info
 
+    fast.reset_warm_start()  # (rebuilds the DAQP workspaces: patch the new one)
     dq = fast.backend_impl.daqp[19]
     monkeypatch.setattr(dq, "model", Failing(dq.model, 1))
-    fast.reset_warm_start()
     sol = fast.solve(x, r, [20])[0]
     assert sol.feasible and abs(sol.cost - good.cost) <= 1e-9 * good.cost
     assert fast.counts["daqp-cold"] == 1
-    monkeypatch.setattr(dq, "model", Failing(dq.model.inner, 2))
     fast.reset_warm_start()
+    dq = fast.backend_impl.daqp[19]
+    monkeypatch.setattr(dq, "model", Failing(dq.model, 2))
     sol = fast.solve(x, r, [20])[0]
     assert (sol.feasible, sol.status, sol.cost, sol.z, sol.v) == (False, "solver-error", np.inf, None, None)
 

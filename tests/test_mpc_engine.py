@@ -1,5 +1,6 @@
 """The compiled controller step (rvhmpc.mpc.engine) against the Python horizon search over the same exact
-per-horizon solver, the approach slope against cvxpy, the deadline, degraded inputs and the guarantee flag.
+per-horizon solver, the approach slope and the tube-offset term against cvxpy, the deadline, degraded
+inputs, the guarantee flag, and reset / reset_plan.
 
 Closed loops run the three real axes (tubes of the default config) on their linear models, with
 disturbances drawn in W (and at 8 W, to exercise the fallback widening and the safe input).
@@ -7,6 +8,7 @@ disturbances drawn in W (and at 8 W, to exercise the fallback widening and the s
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -23,6 +25,11 @@ DT = 0.05
 
 def _u_max(tubes):
     return {a: t.u_max for a, t in tubes.items()}
+
+
+def _with_offset(axis_qps, w: float):
+    """The axes with the tube-offset weight Qe = w Q."""
+    return {a: dataclasses.replace(qp, Qe=w * qp.Q) for a, qp in axis_qps.items()}
 
 
 def _reference(k: int, N_max: int, slope: bool):
@@ -71,14 +78,18 @@ def _assert_same_step(a, b, tol=1e-9):
             assert (math.isinf(ca) and math.isinf(cb)) or abs(ca - cb) <= tol * max(1.0, abs(cb))
 
 
-@pytest.mark.parametrize("dN, slope, scale", [(1, False, 1.0), (None, False, 1.0), (2, True, 1.0),
-                                              (1, False, 8.0)])
-def test_compiled_step_equals_the_python_search(tubes, axis_qps, dN, slope, scale):
+@pytest.mark.parametrize("dN, slope, scale, w", [(1, False, 1.0, 0.0), (None, False, 1.0, 0.0),
+                                                 (2, True, 1.0, 0.0), (1, False, 8.0, 0.0),
+                                                 (1, True, 1.0, 1000.0),
+                                                 (None, True, 1.0, 1.0), (2, False, 1.0, 1000.0),
+                                                 (1, False, 50.0, 1000.0)])
+def test_compiled_step_equals_the_python_search(tubes, axis_qps, dN, slope, scale, w):
     """Same horizons, statuses, inputs (1e-9) and tables as RobustVHMPC over FastSolver per horizon,
-    including the entries the compiled step skipped (solved on request)."""
+    including the entries the compiled step skipped (solved on request); w: the tube-offset weight."""
     um = _u_max(tubes)
-    fast = RobustVHMPC(axis_qps, dN=dN, solver="fast", u_max=um)
-    ref = RobustVHMPC(axis_qps, dN=dN, solver=lambda qp: FastSolver(qp), u_max=um)
+    qps = _with_offset(axis_qps, w)
+    fast = RobustVHMPC(qps, dN=dN, solver="fast", u_max=um)
+    ref = RobustVHMPC(qps, dN=dN, solver=lambda qp: FastSolver(qp), u_max=um)
     rng = np.random.default_rng(3)
     run = _closed_loop(tubes, [fast, ref], 60, rng, scale=scale, slope=slope)
     assert len(run) >= 20
@@ -127,12 +138,15 @@ def test_zero_slope_is_the_paper_problem_bit_for_bit(tubes, axis_qps):
         x = {ax: tubes[ax].A @ x[ax] + tubes[ax].B @ ra.u[ax] for ax in x}
 
 
+@pytest.mark.parametrize("w", [0.0, 1000.0])
 @pytest.mark.parametrize("solver", ["fast", "reference"])
-def test_slope_matches_cvxpy(tubes, axis_qps, solver):
-    """With a non-zero slope, the controller's joint costs (eq. 13 against r^N) and its pick agree with the
-    independent sparse model solved for every evaluated horizon."""
-    ctl = RobustVHMPC(axis_qps, dN=None, solver=solver, u_max=_u_max(tubes))
-    truth = {a: SparseClarabel(qp) for a, qp in axis_qps.items()}
+def test_slope_matches_cvxpy(tubes, axis_qps, solver, w):
+    """With a non-zero slope (and the tube-offset weight w), the controller's joint costs (eq. 13 against
+    r^N, with the offset term) and its pick agree with the independent sparse model solved for every
+    evaluated horizon."""
+    qps = _with_offset(axis_qps, w)
+    ctl = RobustVHMPC(qps, dN=None, solver=solver, u_max=_u_max(tubes))
+    truth = {a: SparseClarabel(qp) for a, qp in qps.items()}
     rng = np.random.default_rng(8)
     compared = 0
     for trial in range(4):
@@ -305,3 +319,60 @@ def test_single_axis_controller_with_arrays(tubes, axis_qps):
     ctl = RobustVHMPC(axis_qps["z"], dN=0, u_max={"z": tubes["z"].u_max})
     res = ctl.step(np.array([1.0, 0.0]), np.tile([0.0, -0.35], (31, 1)))
     assert res.status is StepStatus.OPTIMAL and res.z["z"].shape == (res.N + 1, 2)
+
+
+def _trace(run):
+    """Every number a step reports (horizon, inputs, joint and per-axis costs of the evaluated horizons)."""
+    out = []
+    for _, _, _, (res,) in run:
+        out.append((res.N, res.evaluated, res.status, [u.tolist() for u in res.u.values()],
+                    [res.cost[N] for N in res.evaluated],
+                    [[res.axis_cost[a][N] for N in res.evaluated] for a in res.u]))
+    return out
+
+
+@pytest.mark.parametrize("solver", ["fast", "fast-per-horizon", "daqp-per-horizon"])
+def test_reset_gives_a_fresh_controller_bit_for_bit(tubes, axis_qps, solver):
+    """After reset() a used controller repeats a fresh one exactly (no warm start survives); the same
+    controller after reset_plan() only keeps its warm starts and agrees to rounding."""
+    from rvhmpc.mpc.fast import FastSolverSettings
+
+    make = {"fast": "fast", "fast-per-horizon": lambda qp: FastSolver(qp),
+            "daqp-per-horizon": lambda qp: FastSolver(qp, FastSolverSettings(backend="daqp"))}[solver]
+    um = _u_max(tubes)
+    qps = _with_offset(axis_qps, 1000.0)
+    used = RobustVHMPC(qps, dN=1, solver=make, u_max=um)
+    _closed_loop(tubes, [used], 25, np.random.default_rng(11), slope=True, scale=4.0)  # warm it up
+    used.reset()
+    fresh = RobustVHMPC(qps, dN=1, solver=make, u_max=um)
+    steps = 20 if solver == "fast" else 8
+    a = _trace(_closed_loop(tubes, [used], steps, np.random.default_rng(12), slope=True))
+    b = _trace(_closed_loop(tubes, [fresh], steps, np.random.default_rng(12), slope=True))
+    assert a == b  # exact equality of every float
+    if solver == "fast":
+        fresh_buffers = RobustVHMPC(qps, dN=1, solver=make, u_max=um).engine.packed
+        used.reset()
+        mask = used.engine._count_mask()
+        np.testing.assert_array_equal(used.engine.packed.SF, fresh_buffers.SF)
+        np.testing.assert_array_equal(used.engine.packed.SI[~mask], fresh_buffers.SI[~mask])
+
+
+def test_reset_plan_keeps_warm_starts_and_restarts_the_search(tubes, axis_qps):
+    um = _u_max(tubes)
+    ctl = RobustVHMPC(axis_qps, dN=1, u_max=um)
+    run = _closed_loop(tubes, [ctl], 12, np.random.default_rng(13))
+    assert ctl.N_prev is not None
+    pk = ctl.engine.packed
+    SF, SI = pk.SF.copy(), pk.SI.copy()
+    ctl.reset_plan()
+    assert ctl.N_prev is None
+    np.testing.assert_array_equal(pk.SF, SF)  # warm starts untouched
+    np.testing.assert_array_equal(pk.SI, SI)
+    x, r, _, _ = run[-1]
+    res = ctl.step(x, r)
+    assert res.candidates == tuple(range(1, 31)) and not res.guarantee  # a first step
+    fresh = RobustVHMPC(axis_qps, dN=1, u_max=um).step(x, r)
+    assert res.N == fresh.N and res.evaluated == fresh.evaluated
+    for a in res.u:
+        np.testing.assert_allclose(res.u[a], fresh.u[a], atol=1e-9, rtol=0)
+    assert ctl.engine.counts()["x"]["seeded"] + ctl.engine.counts()["x"]["verified"] > 0
