@@ -37,7 +37,7 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     "mpc.dt": ("run", 0.04, {}),
     "mpc.N_max": ("run", 25, {}),
     "mpc.dN": ("run", 0, {}),
-    "mpc.gamma": ("run", 20.0, {}),  # 5.0 leaves this short run's horizons (all N_max) as they are at w = 1000
+    "mpc.gamma": ("run", 20.0, {}),  # 5.0 leaves this short run's horizons (all N_max) unchanged at w = 1000
     "mpc.v_z_land": ("run", -0.6, {}),
     "mpc.solver": ("solver", "reference", {}),
     "mpc.deadline_ms": ("solver", 0.01, {}),

@@ -133,7 +133,9 @@ class FastSolver:
             self.backend_impl.packed.counts(0)[:] = 0
 
     def reset_warm_start(self) -> None:
-        """Forget active sets, certificates and DAQP working sets (results do not change)."""
+        """Forget active sets, certificates and DAQP working sets: the solver is as constructed, and the
+        next results are bit for bit those of a new solver (warm starts change only speed and ~1e-12 of
+        rounding, never a verdict)."""
         self.backend_impl.reset_warm_start()
 
     def nbytes(self) -> int:
