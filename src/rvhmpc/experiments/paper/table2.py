@@ -130,7 +130,8 @@ class Table2Settings:
 
 
 def table2_config(cfg: Config) -> Config:
-    """The Sec. V-A scenario on ``cfg`` (module docstring): linear plant, static 15/30 deg deck, arrival."""
+    """The Sec. V-A scenario on ``cfg`` (module docstring): linear plant, static 15/30 deg deck, arrival,
+    and the paper's own problem (no tube-offset weight, the reference fixed on the deck)."""
     R = dataclasses.replace
     return R(
         cfg,
@@ -147,6 +148,7 @@ def table2_config(cfg: Config) -> Config:
         touchdown=R(cfg.touchdown, event="arrival"),
         mission=R(cfg.mission, descent="none"),
         control=R(cfg.control, delay_compensation=0.0),
+        mpc=R(cfg.mpc, tube_offset_weight=0.0),  # the paper's problem (Sec. III); ours: docs/parameters.md
     )
 
 
