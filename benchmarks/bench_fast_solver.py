@@ -196,7 +196,10 @@ def main() -> None:
 
     for mode, label in (("all", "30 horizons x 3 axes"), ("3", "3 horizons x 3 axes")):
         tf, solvers = replay_fast(axes, steps, mode, args.repeats, args.backend)
-        tb = replay_baseline(axes, steps, mode, args.baseline_steps) if args.baseline_steps else np.array([np.nan])
+        if args.baseline_steps:
+            tb = replay_baseline(axes, steps, mode, args.baseline_steps)
+        else:
+            tb = np.array([np.nan])
         med, p99 = np.median(tf) * 1e3, np.percentile(tf, 99) * 1e3
         bmed, bp99 = np.median(tb) * 1e3, np.percentile(tb, 99) * 1e3
         tmed, tp99 = TARGETS_MS[mode]

@@ -7,8 +7,15 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from rvhmpc.constants import GRAVITY
-from rvhmpc.control import UAVController, axis_inputs_to_command, axis_states
-from rvhmpc.types import VehicleState
+from rvhmpc.control import (
+    UAVController,
+    attitude_tilt_reference,
+    axis_inputs_to_command,
+    axis_states,
+    flat_tilt_reference,
+)
+from rvhmpc.rotations import axis_from_tilt
+from rvhmpc.types import LandingReference, VehicleState
 
 M, TMAX, DT = 2.064, 34.19, 0.05
 
@@ -16,7 +23,9 @@ M, TMAX, DT = 2.064, 34.19, 0.05
 def _rotate(vehicle: VehicleState, rates: np.ndarray, dt: float) -> VehicleState:
     """Ideal rate tracking: constant body rates for dt (exact rotation)."""
     R = Rotation.from_euler("xyz", vehicle.euler) * Rotation.from_rotvec(rates * dt)
-    return VehicleState.from_euler(vehicle.t + dt, vehicle.position, vehicle.velocity, R.as_euler("xyz"), rates)
+    return VehicleState.from_euler(
+        vehicle.t + dt, vehicle.position, vehicle.velocity, R.as_euler("xyz"), rates
+    )
 
 
 def test_hover_limit_matches_eq_11():
@@ -53,6 +62,38 @@ def test_tilt_states_are_thrust_axis_ratios():
     assert x["x"][2] == pytest.approx(b3[0] / b3[2]) and x["y"][2] == pytest.approx(-b3[1] / b3[2])
     xf = axis_states(v, 2.0, 0.0, None, True)
     assert xf["x"][2] == pytest.approx((1 + 2.0 / GRAVITY) * b3[0] / b3[2])
+
+
+@pytest.mark.parametrize("flat", [False, True])
+def test_attitude_reference_is_the_tilt_state_of_a_thrust_axis_along_the_deck_normal(flat):
+    """In wind, the reference tilt states are those :func:`axis_states` gives a vehicle whose thrust axis
+    is the deck normal, moving with the reference velocity; the deck tilt alone is off by d / g."""
+    theta_d, phi_d, c = 0.12, -0.07, 0.3
+    d = np.array([1.1, -0.6, 0.2])
+    vel = np.array([0.4, -0.3, -0.35])
+    n = axis_from_tilt(theta_d, phi_d)
+    one = np.ones(1)
+    ref = LandingReference(
+        t=np.zeros(1),
+        x=np.array([[0.0, vel[0], theta_d]]),
+        y=np.array([[0.0, vel[1], phi_d]]),
+        z=np.array([[0.0, vel[2]]]),
+        yaw=0 * one,
+        yaw_rate=0 * one,
+        normal=n[None, :],
+        v_z_land=-0.35,
+        h_gear=0.2,
+    )
+    rx, ry = attitude_tilt_reference(ref, c, d)
+    v = VehicleState.from_euler(0.0, [0, 0, 1], vel, [phi_d, theta_d, 0.0], np.zeros(3))
+    np.testing.assert_allclose(v.rotation[:, 2], n, atol=1e-12)
+    x = axis_states(v, 0.0, c, d, flat)
+    assert rx[0, 2] == pytest.approx(x["x"][2], abs=1e-12)
+    assert ry[0, 2] == pytest.approx(x["y"][2], abs=1e-12)
+    fx, fy = flat_tilt_reference(ref)
+    assert rx[0, 2] - fx[0, 2] == pytest.approx((d[0] - c * vel[0]) / GRAVITY)
+    assert ry[0, 2] - fy[0, 2] == pytest.approx(-(d[1] - c * vel[1]) / GRAVITY)
+    np.testing.assert_array_equal(rx[:, :2], ref.x[:, :2])
 
 
 def test_yaw_pd_turns_towards_the_deck(cfg, tubes):

@@ -63,8 +63,8 @@ def test_daqp_loop_peer_computes_the_controllers_step(axis_qps, tubes, replay):
 
 
 def test_bench_rows_and_verdicts(linear_cfg, tubes, replay):
-    res = run_bench(linear_cfg, tubes, replay[:25], BenchSettings(dN_values=(1, "all"), repeats=2, max_slow_steps=3,
-                                                                  first_step=False))
+    settings = BenchSettings(dN_values=(1, "all"), repeats=2, max_slow_steps=3, first_step=False)
+    res = run_bench(linear_cfg, tubes, replay[:25], settings)
     assert {(r.solver, r.dN) for r in res.rows} == {
         (s, d) for s in ("fast", "daqp-loop", "reference", "cvxpy") for d in (1, "all")}
     for r in res.rows:

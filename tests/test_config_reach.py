@@ -78,6 +78,7 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     "control.drag_rate": ("run", 0.0, {}),
     "control.drag_rate_z": ("run", 0.0, {}),
     "control.tilt_model": ("run", "flat", {}),
+    "control.tilt_reference": ("run", "acceleration", {"wind": {"mean": (2.0, 0.0, 0.0)}}),
     "control.disturbance_observer_tau": ("run", 0.2, {"wind": {"mean": (2.0, 0.0, 0.0)}}),
     "control.disturbance_max": ("run", 0.05, {"wind": {"mean": (3.0, 0.0, 0.0)}}),
     "control.estimate_while_landing": ("run", False, {"wind": {"sinusoid_amplitude": (2.0, 0.0, 0.0)}}),

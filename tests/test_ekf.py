@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from rvhmpc.config import load_config
-from rvhmpc.errors import ConfigError
 from rvhmpc.platform.deck import PeriodicDeck, table_iii_deck
 from rvhmpc.platform.ekf import DeckEKF, EKFConfig, UpdateStatus, wrap_angle
 

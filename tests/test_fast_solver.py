@@ -413,7 +413,8 @@ def test_numba_backend_equals_daqp_backend(axis):
                 n_feas += 1
                 max_dv = max(max_dv, float(np.max(np.abs(sa.v - sb.v))))
                 max_dJ = max(max_dJ, abs(sa.cost - sb.cost) / max(1.0, abs(sb.cost)))
-                assert sa.status == sb.status or {sa.status, sb.status} <= {"optimal", "unconstrained-optimal"}
+                assert (sa.status == sb.status
+                        or {sa.status, sb.status} <= {"optimal", "unconstrained-optimal"})
             else:
                 n_inf += 1
                 assert sa.status == "infeasible" and sa.cost == np.inf and sa.z is None

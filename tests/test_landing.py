@@ -88,7 +88,10 @@ def test_reference_at_touchdown_is_the_deck_with_landing_velocity(cfg, tubes):
     np.testing.assert_allclose(r0, -0.35 * n, atol=1e-9)  # static deck: velocity = v_z_land n
     p0 = np.array([last.ref["x"][0, 0], last.ref["y"][0, 0], last.ref["z"][0, 0]])
     np.testing.assert_allclose(p0, 0.2 * n, atol=1e-9)  # deck centre + gear height along n
-    np.testing.assert_allclose(last.ref["x"][0, 2], n[0] / n[2], atol=1e-9)  # flat tilt of the deck
+    # the linear plant is eq. (11) itself: its exact tilt states carry no drag or estimate, so the reference
+    # keeps the deck's flat tilt whatever control.tilt_reference says
+    np.testing.assert_allclose(last.ref["x"][0, 2], n[0] / n[2], atol=1e-9)
+    np.testing.assert_allclose(last.ref["y"][0, 2], -n[1] / n[2], atol=1e-9)
 
 
 def test_rotorpy_default_scenario_lands(cfg, tubes):

@@ -175,7 +175,8 @@ def test_physical_latency_prediction_tracks_the_rotorpy_vehicle(cfg):
     cfg = dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, delay_compensation=d))
     pred = LatencyPredictor(cfg)
     v = cfg.vehicle
-    start = VehicleState.from_euler(0.0, [1.0, -0.5, 2.0], [0.8, -0.3, -0.6], [0.1, -0.15, 0.3], [0.4, -0.6, 0.1])
+    start = VehicleState.from_euler(0.0, [1.0, -0.5, 2.0], [0.8, -0.3, -0.6], [0.1, -0.15, 0.3],
+                                    [0.4, -0.6, 0.1])
     plant = RotorPyPlant.from_config(cfg, initial_state=start)
     cmds = [Command(v.hover_thrust * 1.2, [0.5, -1.0, 0.2], [-3.0, 1.5, 2.0]),
             Command(v.hover_thrust * 0.9, [-1.0, 1.5, 0.0], [3.0, -2.5, -1.5]),

@@ -67,7 +67,8 @@ def _closed_loop(tubes, controllers, steps, rng, scale=1.0, slope=False, x0=None
 
 def _assert_same_step(a, b, tol=1e-9):
     assert (a.N, a.status, a.candidates, a.evaluated) == (b.N, b.status, b.candidates, b.evaluated)
-    assert (a.fallback_used, a.guarantee, a.target_reached) == (b.fallback_used, b.guarantee, b.target_reached)
+    assert ((a.fallback_used, a.guarantee, a.target_reached)
+            == (b.fallback_used, b.guarantee, b.target_reached))
     for ax in a.u:
         np.testing.assert_allclose(a.u[ax], b.u[ax], atol=tol, rtol=0)
     assert dict(a.feasible) == dict(b.feasible)
@@ -192,7 +193,8 @@ def test_a_passed_deadline_applies_the_best_found_so_far(tubes, axis_qps, solver
         assert len(res.order) == 1 and res.deadline_hit and not res.guarantee
         if prev is not None and prev.N >= 2:
             assert res.order[0] == prev.N - 1 and res.N == prev.N - 1 and res.status is StepStatus.OPTIMAL
-        assert all(np.isfinite(u).all() and np.all(np.abs(u) <= tubes[a].u_max + 1e-12) for a, u in res.u.items())
+        assert all(np.isfinite(u).all() and np.all(np.abs(u) <= tubes[a].u_max + 1e-12)
+                   for a, u in res.u.items())
         prev = res if res.N else None
 
 
@@ -242,11 +244,13 @@ class _Garbage:
         out = []
         for N in horizons:
             if N % 3 == 0:
-                out.append(HorizonSolution(N + 1, True, 1.0, np.zeros((N + 2, n)), np.zeros((N + 1, 1)), "optimal"))
+                out.append(HorizonSolution(N + 1, True, 1.0, np.zeros((N + 2, n)), np.zeros((N + 1, 1)),
+                                           "optimal"))
             elif N % 3 == 1:
                 out.append(HorizonSolution(N, True, 1.0, np.zeros((N, n)), np.zeros((N, 1)), "optimal"))
             else:
-                out.append(HorizonSolution(N, True, np.nan, np.zeros((N + 1, n)), np.zeros((N, 1)), "optimal"))
+                out.append(HorizonSolution(N, True, np.nan, np.zeros((N + 1, n)), np.zeros((N, 1)),
+                                           "optimal"))
         return out
 
 

@@ -100,7 +100,8 @@ def _reach_verdicts(data, x, r, backward=True) -> np.ndarray:
     w = [np.empty(x.size) for _ in range(4)]
     FL, FH = np.empty((Nm, x.size)), np.empty((Nm, x.size))
     reach_bound(x, np.ascontiguousarray(r).reshape(-1), data.A, data.B, data.Ai, data.AiB,
-                backward and data.backward, data.z_lo, data.z_hi, data.v_lo, data.v_hi, data.ebox, Nm, ok, FL, FH, *w)
+                backward and data.backward, data.z_lo, data.z_hi, data.v_lo, data.v_hi, data.ebox, Nm, ok,
+                FL, FH, *w)
     return ok.astype(bool)
 
 
@@ -140,7 +141,8 @@ def test_reachability_bound_never_rejects_a_feasible_horizon(axis_qps, axis):
 
 def test_reachability_bound_closed_form_double_integrator():
     """Closed form on z_{j+1} = z_j + v_j with |v| <= 1, no state bound, E = [-0.1, 0.1]: from x = 0 the
-    reach set of z_N is [-(N - 1) - 1 - 0.1, ...] = +-(N + 0.1), so r_N = 5.5 is rejected exactly for N <= 5."""
+    reach set of z_N is [-(N - 1) - 1 - 0.1, ...] = +-(N + 0.1), so r_N = 5.5 is rejected exactly for
+    N <= 5."""
     from rvhmpc.mpc.types import AxisQP
 
     one = np.ones((1, 1))
@@ -156,4 +158,5 @@ def test_reachability_bound_closed_form_double_integrator():
     datab = build_axis_data(condense(qpb), qpb)
     assert not _reach_verdicts(datab, np.zeros(1), r).any()
     # r_N = 1.5: N = 1 cannot (z_1 <= 0.1 + 1), N >= 2 can (z_{N-1} = 0.5 is within the box)
-    np.testing.assert_array_equal(_reach_verdicts(datab, np.zeros(1), np.full((11, 1), 1.5)), [False] + [True] * 9)
+    np.testing.assert_array_equal(_reach_verdicts(datab, np.zeros(1), np.full((11, 1), 1.5)),
+                                  [False] + [True] * 9)

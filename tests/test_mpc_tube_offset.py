@@ -287,25 +287,20 @@ def record_w0(tubes, qps) -> dict:
 
 def test_zero_weight_is_bit_for_bit_the_code_before_the_term(cfg, tubes):
     """w = 0 through the config (RobustVHMPC.from_tubes) and AxisQP.from_tube: every number equal to the
-    recording made before the term existed (commit ad799b9), bit for bit. The compiled kernels' rounding
-    depends on the numba/LLVM build and the CPU; on another build the comparison is at 1e-12."""
-    import numba
-
+    recording made before the term existed (commit ad799b9). The compiled kernels' rounding depends on the
+    numba/LLVM build and on the CPU's instruction set (the same numba differed by 2.5e-12 on another
+    machine), so the comparison is at 1e-10: far below any change the term could make (w = 1000)."""
     golden = json.loads((DATA / "tube_offset_w0.json").read_text())
     qps = {a: AxisQP.from_tube(t, cfg.mpc.N_max, 0.0) for a, t in tubes.items()}
     ctl = RobustVHMPC.from_tubes(tubes, dataclasses.replace(cfg.mpc, tube_offset_weight=0.0))
     assert all(not qp.has_tube_offset for qp in ctl.qps.values())
     got = record_w0(tubes, qps)
-    exact = golden["numba"] == numba.__version__
     assert got.keys() == golden["results"].keys()
     for key, rows in golden["results"].items():
         flat_a = np.array([float.fromhex(h) for h in _leaves(rows)])
         flat_b = np.array([float.fromhex(h) for h in _leaves(got[key])])
         assert flat_a.shape == flat_b.shape, key
-        if exact:
-            np.testing.assert_array_equal(flat_b, flat_a, err_msg=key)
-        else:
-            np.testing.assert_allclose(flat_b, flat_a, rtol=1e-12, atol=1e-12, err_msg=key)
+        np.testing.assert_allclose(flat_b, flat_a, rtol=1e-10, atol=1e-10, err_msg=key)
 
 
 def _leaves(obj):

@@ -595,7 +595,8 @@ def test_box_detection_tolerates_rounding() -> None:
     assert P.is_box and not P.is_empty()
     np.testing.assert_allclose(P.bounding_box()[0], P.bounding_box()[1])
     assert Polytope([[1.0], [-1.0]], [1.0, -1.1]).is_empty()
-    assert Polytope([[0.0, 0.0]], [-1.0]).is_empty() and Polytope([[0.0, 0.0]], [1.0]).support([1.0, 0.0]) == np.inf
+    assert Polytope([[0.0, 0.0]], [-1.0]).is_empty()
+    assert Polytope([[0.0, 0.0]], [1.0]).support([1.0, 0.0]) == np.inf
     M = Polytope.box([0.0, -np.inf], [1.0, 2.0]).minimal()
     assert M.is_box and M.n_constraints == 3
 
@@ -842,4 +843,5 @@ def test_sets_modules_import_only_those_below_them() -> None:
             for node in ast.walk(tree)
             if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("rvhmpc.sets.")
         }
-        assert used <= set(order[k + 1 :]), f"{name} imports {sorted(used - set(order[k + 1:]))} from above it"
+        later = set(order[k + 1 :])
+        assert used <= later, f"{name} imports {sorted(used - later)} from above it"

@@ -15,7 +15,7 @@ import pytest
 
 from rvhmpc.experiments.landing import run_landing
 from rvhmpc.experiments.wdata import StepLogError, load_step_log, propose_w, step_log
-from rvhmpc.tube.identify import box_coverage, propose_w_max
+from rvhmpc.tube.identify import box_coverage, component_coverage, propose_w_max
 
 
 @pytest.fixture(scope="module")
@@ -45,6 +45,23 @@ def test_residuals_are_the_plant_disturbance(linear_log):
     assert inside["linear"] == {"x": 1.0, "y": 1.0, "z": 1.0}
 
 
+def test_only_the_landing_steps_enter(linear_log):
+    cfg, path = linear_log
+    log = load_step_log(path)
+    landing = 0
+    for run in log["runs"]:
+        phase, t = np.asarray(run["phase"]), np.asarray(run["t"])
+        assert "hold" in phase  # the hover before the landing is in the log ...
+        consecutive = np.isclose(np.diff(t), cfg.mpc.dt, rtol=0, atol=1e-6)
+        landing += int(np.sum(consecutive & (phase[:-1] == "landing")))
+    proposals, _ = propose_w(cfg, log, coverage=1.0)
+    assert all(proposals[a].samples == landing for a in ("x", "y", "z"))  # ... and not in the residuals
+    for run in log["runs"]:
+        del run["phase"]  # an older log without phases: every consecutive step
+    older, _ = propose_w(cfg, log, coverage=1.0)
+    assert older["x"].samples > landing
+
+
 def test_a_tighter_w_in_use_is_reported(linear_log):
     cfg, path = linear_log
     half = dataclasses.replace(cfg, tube=dataclasses.replace(cfg.tube, disturbance_scale=0.5))
@@ -57,6 +74,8 @@ def test_quantile_and_coverage_closed_forms():
     np.testing.assert_allclose(propose_w_max(rates, 1.0), [1.0, 0.0])
     np.testing.assert_allclose(propose_w_max(rates, 0.5), [0.5, 0.0], atol=0.011)
     assert box_coverage(rates, [0.5, 0.0]) == pytest.approx(51 / 101)
+    np.testing.assert_allclose(component_coverage(rates, [0.5, 0.0]), [51 / 101, 1.0])
+    np.testing.assert_allclose(component_coverage(rates + 1e-3, [0.5, 0.0]), [50 / 101, 0.0])
 
 
 def test_bad_step_logs_are_named(tmp_path, cfg):
@@ -78,4 +97,5 @@ def test_cli_prints_the_proposal(linear_log, capsys):
     assert main(["tube", "--w-from", str(path), "--coverage", "1"]) == 0
     out = capsys.readouterr().out
     assert "proposed w_max" in out and "[axes.x]" in out and "linear" in out
+    assert "per component: p_x 100.0%" in out
     assert main(["tube", "--w-from", str(path), "--coverage", "2"]) == 2

@@ -4,7 +4,8 @@
 ``rvhmpc tube``      design the three certified tubes and write them to a JSON file
 ``rvhmpc example``   the paper's double-integrator example (Fig. 2 and Fig. 3)
 ``rvhmpc bench``     solver benchmark on a replayed landing
-``rvhmpc experiment`` the paper's experiments (Tables II and IV, Fig. 3, Sec. V-B, the hardware case, the envelope)
+``rvhmpc experiment`` the paper's experiments (Tables II and IV, Fig. 3, Sec. V-B, the hardware case,
+                     the envelope)
 ``rvhmpc config``    print the default configuration, or a resolved one
 ``rvhmpc fly``       land a PX4 vehicle through the MAVLink offboard bridge
 ``rvhmpc vehicle``   the loopback PX4 stand-in (simulated X500 and deck) for ``rvhmpc fly``
@@ -97,7 +98,8 @@ def _add_land(sub) -> None:
     p = sub.add_parser("land", help="run one landing simulation and write its report", epilog=EPILOG)
     p.add_argument("--config", help="TOML config file, read over the packaged default")
     p.add_argument("--plant", choices=["rotorpy", "linear"], help="override scenario.plant")
-    p.add_argument("--dN", type=_dn, default=argparse.SUPPRESS, help="override mpc.dN: an integer >= 0, or 'all'")
+    p.add_argument("--dN", type=_dn, default=argparse.SUPPRESS,
+                   help="override mpc.dN: an integer >= 0, or 'all'")
     p.add_argument("--seed", type=int, help="override scenario.seed")
     p.add_argument("--out", default="out/land", help="report directory (default: out/land)")
     p.add_argument("--no-figures", action="store_true", help="write only the summary")
@@ -111,7 +113,8 @@ def _progress(every: float = 0.5) -> Callable[[Any, Any], None]:
 
     def show(step, vehicle) -> None:
         height = vehicle.position[2] - step.record.deck_position[2]
-        text = f"t = {vehicle.t:5.2f} s  {step.phase.value:8s} N* = {step.record.N:2d}  height = {height:5.2f} m"
+        text = (f"t = {vehicle.t:5.2f} s  {step.phase.value:8s} N* = {step.record.N:2d}  "
+                f"height = {height:5.2f} m")
         if tty:
             sys.stderr.write("\r  " + text + " ")
             sys.stderr.flush()

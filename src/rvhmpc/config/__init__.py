@@ -28,7 +28,7 @@ from rvhmpc.config.scenario import (
     TouchdownConfig,
     WindConfig,
 )
-from rvhmpc.config.vehicle import TILT_MODELS, ControlConfig, MissionConfig, VehicleConfig
+from rvhmpc.config.vehicle import TILT_MODELS, TILT_REFERENCES, ControlConfig, MissionConfig, VehicleConfig
 
 __all__ = [
     "ABORT_MODES",
@@ -40,6 +40,7 @@ __all__ = [
     "SECTIONS",
     "SOLVERS",
     "TILT_MODELS",
+    "TILT_REFERENCES",
     "TOUCHDOWN_EVENTS",
     "AxisConfig",
     "BridgeConfig",

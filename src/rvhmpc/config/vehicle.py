@@ -21,9 +21,10 @@ from numpy.typing import NDArray
 from rvhmpc.constants import GRAVITY
 from rvhmpc.errors import ConfigError
 
-__all__ = ["TILT_MODELS", "ControlConfig", "MissionConfig", "VehicleConfig"]
+__all__ = ["TILT_MODELS", "TILT_REFERENCES", "ControlConfig", "MissionConfig", "VehicleConfig"]
 
 TILT_MODELS = ("hover", "flat")
+TILT_REFERENCES = ("attitude", "acceleration")
 DESCENTS = ("normal", "none")
 
 
@@ -184,6 +185,10 @@ class ControlConfig:
     tilt_model: str
     """Sense of the tilt states of eq. (11): "hover" (the paper's: b3_x / b3_z, the a_z tan(tilt) term left
     to W) or "flat" (horizontal acceleration over g, exact, but demands large rotations at low thrust)."""
+    tilt_reference: str
+    """Tilt states of the reference: "attitude" (those of a thrust axis along the deck normal, the drag
+    and the estimated acceleration included, :func:`rvhmpc.control.attitude_tilt_reference`) or
+    "acceleration" (v0.1: the deck tilt alone, so a steady wind d tilts the touchdown by ~ d / g)."""
     disturbance_observer_tau: float
     """Time constant of the unknown-acceleration (wind) estimator [s]; 0 = off."""
     disturbance_max: float
@@ -208,6 +213,10 @@ class ControlConfig:
         _positive("yaw_kp/yaw_kd", self.yaw_kp, self.yaw_kd, allow_zero=True)
         if self.tilt_model not in TILT_MODELS:
             raise ConfigError(f"tilt_model: must be one of {TILT_MODELS}, got {self.tilt_model!r}")
+        if self.tilt_reference not in TILT_REFERENCES:
+            raise ConfigError(
+                f"tilt_reference: must be one of {TILT_REFERENCES}, got {self.tilt_reference!r}"
+            )
         if not (self.disturbance_observer_tau == 0 or 0.05 <= self.disturbance_observer_tau <= 10):
             raise ConfigError(
                 "disturbance_observer_tau: must be 0 (off) or in [0.05, 10] s, "

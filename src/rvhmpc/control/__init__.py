@@ -39,7 +39,12 @@ Per step:
      p, q: psi_dot = (sin(phi) q + cos(phi) r) / cos(theta).
 """
 
-from rvhmpc.control.axes import axis_inputs_to_command, axis_states, flat_tilt_reference
+from rvhmpc.control.axes import (
+    attitude_tilt_reference,
+    axis_inputs_to_command,
+    axis_states,
+    flat_tilt_reference,
+)
 from rvhmpc.control.controller import ControlOutput, UAVController
 from rvhmpc.control.estimator import DisturbanceEstimator
 
@@ -49,5 +54,6 @@ __all__ = [
     "UAVController",
     "axis_inputs_to_command",
     "axis_states",
+    "attitude_tilt_reference",
     "flat_tilt_reference",
 ]

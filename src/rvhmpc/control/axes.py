@@ -5,7 +5,9 @@
   disturbance estimate folded in;
 * :func:`axis_inputs_to_command`: axis inputs (theta_dot, phi_dot, a_z) -> collective thrust and body
   rates (the thrust axis that realises the tilt states at the end of the period);
-* :func:`flat_tilt_reference`: the deck tilt of the reference mapped to tilt states.
+* :func:`flat_tilt_reference`: the deck tilt of the reference mapped to tilt states;
+* :func:`attitude_tilt_reference`: the same with the feed-forward terms of :func:`axis_states`, so the
+  tilt states of the reference are those of a thrust axis along the deck normal.
 """
 
 from __future__ import annotations
@@ -20,7 +22,13 @@ from rvhmpc.constants import GRAVITY
 from rvhmpc.rotations import axis_from_tilt
 from rvhmpc.types import Command, LandingReference, VehicleState
 
-__all__ = ["MIN_B3Z", "axis_inputs_to_command", "axis_states", "flat_tilt_reference"]
+__all__ = [
+    "MIN_B3Z",
+    "attitude_tilt_reference",
+    "axis_inputs_to_command",
+    "axis_states",
+    "flat_tilt_reference",
+]
 
 #: Smallest thrust-axis z component used in divisions (tilts beyond ~78 deg are clamped).
 MIN_B3Z = 0.2
@@ -70,6 +78,35 @@ def flat_tilt_reference(ref: LandingReference) -> tuple[NDArray[np.float64], NDA
     n = np.array([axis_from_tilt(th, ph) for th, ph in zip(rx[:, 2], ry[:, 2])])
     rx[:, 2] = n[:, 0] / n[:, 2]
     ry[:, 2] = -n[:, 1] / n[:, 2]
+    return rx, ry
+
+
+def attitude_tilt_reference(
+    ref: LandingReference,
+    drag_rate: float = 0.0,
+    d_hat: NDArray[np.float64] | None = None,
+    g: float = GRAVITY,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The x and y axis references whose tilt states are those of a thrust axis along the deck normal.
+
+    The tilt states of :func:`axis_states` carry the drag and the estimated acceleration,
+    theta = b3_x / b3_z + (d_x - c v_x) / g and phi = -b3_y / b3_z - (d_y - c v_y) / g (hover sense; at
+    the reference the vertical acceleration is 0, so the flat sense is the same). A reference built
+    from the deck tilt alone (:func:`flat_tilt_reference`) asks, in a steady wind d, for a thrust axis
+    tilted by about d / g from the deck normal at touchdown; this one asks for the normal itself.
+
+    Parameters
+    ----------
+    ref : LandingReference
+    drag_rate : float  [1/s]
+        Known linear horizontal drag rate c, applied to the reference velocity.
+    d_hat : (3,) ndarray  [m/s^2], optional
+        Estimated unknown acceleration (world frame); None = no estimate.
+    """
+    rx, ry = flat_tilt_reference(ref)
+    d = np.zeros(3) if d_hat is None else np.asarray(d_hat, float)
+    rx[:, 2] += (d[0] - drag_rate * rx[:, 1]) / g
+    ry[:, 2] -= (d[1] - drag_rate * ry[:, 1]) / g
     return rx, ry
 
 

@@ -17,7 +17,13 @@ from numpy.typing import NDArray
 
 from rvhmpc.config import Config
 from rvhmpc.constants import GRAVITY
-from rvhmpc.control.axes import MIN_B3Z, axis_inputs_to_command, axis_states, flat_tilt_reference
+from rvhmpc.control.axes import (
+    MIN_B3Z,
+    attitude_tilt_reference,
+    axis_inputs_to_command,
+    axis_states,
+    flat_tilt_reference,
+)
 from rvhmpc.control.estimator import DisturbanceEstimator
 from rvhmpc.mpc.vhmpc import RobustVHMPC, StepResult
 from rvhmpc.rotations import body_rates_to_euler_rates
@@ -202,6 +208,7 @@ class UAVController:
         ref: LandingReference,
         axis_states: Mapping[str, NDArray[np.float64]] | None = None,
         slope: Mapping[str, NDArray[np.float64]] | None = None,
+        exact: bool | None = None,
     ) -> ControlOutput:
         """Compute the command for the current vehicle state and landing reference (eq. 3, 6, 13).
 
@@ -214,10 +221,18 @@ class UAVController:
             Exact axis states (a plant that is eq. 11 itself) instead of those derived from ``vehicle``.
         slope : mapping of str -> ndarray, optional
             Time-to-go reference offset per axis (:meth:`RobustVHMPC.step`); None: the paper's problem.
+        exact : bool, optional
+            The axis states are those of a plant that is eq. (11) itself, without the drag and estimate
+            terms of :meth:`axis_states`, so the reference keeps the deck's flat tilt whatever
+            ``control.tilt_reference`` says. Default: ``axis_states`` was given.
         """
+        exact = axis_states is not None if exact is None else exact
         x = self.axis_states(vehicle) if axis_states is None else dict(axis_states)
         self.last_axis_states = x
-        rx, ry = flat_tilt_reference(ref)
+        if self.cfg.control.tilt_reference == "attitude" and not exact:
+            rx, ry = attitude_tilt_reference(ref, self.cfg.control.drag_rate, self.d_hat)
+        else:
+            rx, ry = flat_tilt_reference(ref)
         r = {"x": rx, "y": ry, "z": ref.z}
         res = self.mpc.step(x, r) if slope is None else self.mpc.step(x, r, slope=slope)
         u = np.array([res.u["x"][0], res.u["y"][0], res.u["z"][0]])

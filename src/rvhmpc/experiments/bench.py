@@ -1,4 +1,5 @@
-"""``rvhmpc bench``: wall time of the whole controller step on replayed landings, against peers in the same run.
+"""``rvhmpc bench``: wall time of the whole controller step on replayed landings, against peers in the
+same run.
 
 What is measured: seeded closed-loop landings (RotorPy if installed, else the linear plant) are recorded
 once (axis states x(k) and references r(k + j)); every row then replays those steps.
@@ -124,7 +125,8 @@ class BenchResult:
         return dataclasses.asdict(self)
 
 
-def record_replay(cfg: Config, tubes: Mapping[str, AxisTube], n_landings: int = 3, seed: int = 0) -> list[tuple]:
+def record_replay(cfg: Config, tubes: Mapping[str, AxisTube], n_landings: int = 3,
+                  seed: int = 0) -> list[tuple]:
     """States and references of seeded closed-loop landings (Table III starts), as (x, r) per step."""
     from rvhmpc.experiments.campaign import table_iii_offsets
     from rvhmpc.experiments.landing import run_landing
@@ -172,7 +174,8 @@ def _interleaved(cfg: Config, qps, u_max, replay: Replay, dN, repeats: int):
             td.append(1e3 * (t2 - t1))
             comp.append(1e3 * (eng.stats.times["kernel"] - k0))
             ev.append(res.evaluated)
-        reps.append((tf, td, ev, comp, {k: (v - c0.get(k, 0)) / len(replay) for k, v in _settled(eng).items()}))
+        settled = {k: (v - c0.get(k, 0)) / len(replay) for k, v in _settled(eng).items()}
+        reps.append((tf, td, ev, comp, settled))
     return reps, eng.nbytes()
 
 
@@ -202,7 +205,8 @@ def _slow_rows(qps, replay: Replay, evaluated, dN, med_fast: float, max_steps: i
             st.append(1e3 * (time.perf_counter() - t0))
         m, p, mx = _stats(st)
         nh = float(np.mean([len(evaluated[i]) for i in idx]))
-        rows.append(BenchRow(name, dN, nh, len(qps) * nh, len(st), m, p, mx, m / med_fast, m / med_fast, m / med_fast))
+        rows.append(BenchRow(name, dN, nh, len(qps) * nh, len(st), m, p, mx,
+                             m / med_fast, m / med_fast, m / med_fast))
     return rows
 
 
@@ -232,8 +236,8 @@ def _first_step(cfg_path: str | None, replay: Replay, dN, processes: int = 3) ->
     return out
 
 
-def run_bench(cfg: Config, tubes: Mapping[str, AxisTube], replay: Replay, settings: BenchSettings = BenchSettings(),
-              cfg_path: str | None = None) -> BenchResult:
+def run_bench(cfg: Config, tubes: Mapping[str, AxisTube], replay: Replay,
+              settings: BenchSettings = BenchSettings(), cfg_path: str | None = None) -> BenchResult:
     """Time the rows of the module docstring on ``replay`` for each dN of ``settings``."""
     qps = {a: AxisQP.from_tube(t, cfg.mpc.N_max) for a, t in tubes.items()}
     u_max = {a: t.u_max for a, t in tubes.items()}
@@ -249,8 +253,8 @@ def run_bench(cfg: Config, tubes: Mapping[str, AxisTube], replay: Replay, settin
         mf, pf, xf = _stats(tf)
         rows.append(BenchRow("fast", dN, nh, len(qps) * nh, len(tf), mf, pf, xf, 1.0, 1.0, 1.0))
         md, pd, xd = _stats(td)
-        rows.append(BenchRow("daqp-loop", dN, nh, len(qps) * nh, len(td), md, pd, xd, float(np.median(ratios)),
-                             min(ratios), max(ratios)))
+        rows.append(BenchRow("daqp-loop", dN, nh, len(qps) * nh, len(td), md, pd, xd,
+                             float(np.median(ratios)), min(ratios), max(ratios)))
         cm = float(np.median(comp))
         profiles.append(StepProfile(dN, cm, float(np.median(np.asarray(tf) - np.asarray(comp))), settled))
         if settings.max_slow_steps > 0:
@@ -283,8 +287,8 @@ def _verdicts(res: BenchResult) -> list[str]:
         out.append(f"first step of a fresh process {f['first_ms']:.3f} ms vs the first step of a new "
                    f"controller in a warm process {f['warm_ms']:.3f} ms ({ratio:.2f}x, target <= 2x: "
                    f"{'met' if ratio <= 2.0 else 'MISSED'}); the same step re-solved warm "
-                   f"{f.get('resolve_ms', float('nan')):.3f} ms; construction {f['construct_s']:.2f} s (loads "
-                   "the compiled kernels)")
+                   f"{f.get('resolve_ms', float('nan')):.3f} ms; construction {f['construct_s']:.2f} s "
+                   "(loads the compiled kernels)")
     out.append(f"offline data {res.fast_offline_bytes / 1e6:.2f} MB (target < 10 MB: "
                f"{'met' if res.fast_offline_bytes < 10e6 else 'MISSED'})")
     return out
@@ -300,7 +304,8 @@ def format_bench(res: BenchResult) -> str:
         lines.append(f"{r.solver:<11}{r.dN!s:>5}{r.horizons:>10.1f}{r.qps:>7.1f}{r.steps:>7d}{r.median_ms:>11.3f}"
                      f"{r.p99_ms:>10.3f}{r.max_ms:>10.3f}{r.ratio:>9.2f}{spread:>14}")
     lines.append("")
-    lines.append("fast step profile (median per step): compiled call | Python wrapper | horizons settled by (per step)")
+    lines.append("fast step profile (median per step): compiled call | Python wrapper | "
+                 "horizons settled by (per step)")
     for p in res.profiles:
         top = ", ".join(f"{k} {v:.1f}" for k, v in sorted(p.settled.items(), key=lambda kv: -kv[1]) if v)
         lines.append(f"  dN={p.dN!s:>4}: {p.compiled_ms:.3f} ms | {p.wrapper_ms:.3f} ms | {top}")

@@ -30,7 +30,8 @@ class DaqpLoop:
     eq. (13) and the input eq. (3), clipped to U.
     """
 
-    def __init__(self, qps: Mapping[str, AxisQP], gamma: float, u_max: Mapping[str, NDArray[np.float64]]) -> None:
+    def __init__(self, qps: Mapping[str, AxisQP], gamma: float,
+                 u_max: Mapping[str, NDArray[np.float64]]) -> None:
         self.qps, self.gamma, self.u_max = dict(qps), float(gamma), u_max
         self.models = {}
         for a, qp in qps.items():
@@ -94,12 +95,14 @@ class CvxpySolver:
         fin = np.isfinite(qp.z_hi)
         if fin.any():
             idx = np.flatnonzero(fin)
-            cons += [z[:-1, idx] <= np.tile(qp.z_hi[idx], (N, 1)), z[:-1, idx] >= np.tile(qp.z_lo[idx], (N, 1))]
+            cons += [z[:-1, idx] <= np.tile(qp.z_hi[idx], (N, 1)),
+                     z[:-1, idx] >= np.tile(qp.z_lo[idx], (N, 1))]
         cons += [v <= np.tile(qp.v_hi, (N, 1)), v >= np.tile(qp.v_lo, (N, 1))]
         cost = cp.sum_squares((z - r) @ Lq) + cp.sum_squares(v @ Lr)
         return cp.Problem(cp.Minimize(cost), cons), x, r, z, v
 
-    def solve(self, x: NDArray[np.float64], r: NDArray[np.float64], horizons: Sequence[int]) -> list[HorizonSolution]:
+    def solve(self, x: NDArray[np.float64], r: NDArray[np.float64],
+              horizons: Sequence[int]) -> list[HorizonSolution]:
         x, r, hs = check_inputs(self.qp, x, r, horizons)
         out = []
         for N in hs:

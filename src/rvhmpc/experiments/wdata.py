@@ -4,8 +4,10 @@ A *step log* holds, for each run, the control steps' times, axis states (as the 
 and axis inputs: :func:`step_log` makes one from landing results (e.g. an envelope campaign with
 ``--steps FILE``), :func:`load_step_log` reads it back. :func:`propose_w` turns it into a proposed
 ``axes.*.w_max`` per axis (:mod:`rvhmpc.tube.identify`) with its coverage, and the fraction of each
-scenario's residuals inside the W in use. Runs whose commands take effect late (a computation delay)
-do not hold u_k over [t_k, t_k+1] and are left out.
+scenario's residuals inside the W in use. Only steps flown by the robust VH-MPC (phase "landing") enter:
+W bounds what the tube must absorb, and the hold before the landing pins the simulated vehicle (its
+residuals are exactly 0 and would inflate the coverage). Runs whose commands take effect late (a
+computation delay) do not hold u_k over [t_k, t_k+1] and are left out.
 """
 
 from __future__ import annotations
@@ -20,15 +22,24 @@ import numpy as np
 
 from rvhmpc.config import Config
 from rvhmpc.errors import RvhmpcError
-from rvhmpc.mission import LandingResult
+from rvhmpc.mission import LandingResult, Phase
 from rvhmpc.models import axis_model, disturbance_map
-from rvhmpc.tube.identify import WProposal, axis_residuals, box_coverage, propose_w_max, residual_rates
+from rvhmpc.tube.identify import (
+    WProposal,
+    axis_residuals,
+    box_coverage,
+    component_coverage,
+    propose_w_max,
+    residual_rates,
+)
 
 __all__ = ["STEP_LOG_FORMAT", "StepLogError", "load_step_log", "propose_w", "step_log"]
 
 STEP_LOG_FORMAT = "rvhmpc-steps/1"
 AXES = ("x", "y", "z")
 INPUT_INDEX = {"x": 0, "y": 1, "z": 2}
+#: The phase whose steps the residuals come from (:class:`rvhmpc.mission.Phase`).
+LANDING_PHASE = Phase.LANDING.value
 
 
 class StepLogError(RvhmpcError):
@@ -49,6 +60,7 @@ def step_log(runs: Iterable[tuple[str, int, LandingResult]]) -> dict[str, Any]:
                 "seed": int(seed),
                 "delayed": cfg.scenario.delay != "none" or cfg.control.delay_compensation > 0,
                 "t": [r.t for r in recs],
+                "phase": [r.phase for r in recs],
                 "x": {a: [np.asarray(r.x[a]).tolist() for r in recs] for a in AXES},
                 "u": [np.asarray(r.u).tolist() for r in recs],
             }
@@ -115,6 +127,8 @@ def propose_w(
         if len(t) < 2:
             continue
         keep = _consecutive(t, dt)
+        if "phase" in run:  # logs without phases (older files): every step
+            keep &= np.asarray(run["phase"][:-1]) == LANDING_PHASE
         U = np.asarray(run["u"], float)
         for a in AXES:
             X = np.asarray(run["x"][a], float)
@@ -129,7 +143,13 @@ def propose_w(
         w = propose_w_max(rates, coverage)
         current = cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float)
         proposals[a] = WProposal(
-            a, len(rates), coverage, w, box_coverage(rates, w), box_coverage(rates, current)
+            a,
+            len(rates),
+            coverage,
+            w,
+            box_coverage(rates, w),
+            box_coverage(rates, current),
+            component_coverage(rates, current),
         )
     inside = {}
     for scen, axes in per_scen.items():

@@ -27,12 +27,11 @@ from typing import Mapping
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
 
 from rvhmpc.config import Config
 from rvhmpc.constants import GRAVITY
 from rvhmpc.models import AXES, axis_model, zoh
-from scipy.spatial.transform import Rotation
-
 from rvhmpc.rotations import euler_from_thrust_axis
 from rvhmpc.types import Command, VehicleState
 
@@ -132,7 +131,8 @@ class LatencyPredictor:
         p = np.array([xs["x"][0], xs["y"][0], xs["z"][0]])
         v = np.array([xs["x"][1], xs["y"][1], xs["z"][1]])
         c = self.drag_rate
-        b3 = np.array([xs["x"][2] + (c * v[0] - d_hat[0]) / GRAVITY, -xs["y"][2] + (c * v[1] - d_hat[1]) / GRAVITY, 1.0])
+        b3 = np.array([xs["x"][2] + (c * v[0] - d_hat[0]) / GRAVITY,
+                       -xs["y"][2] + (c * v[1] - d_hat[1]) / GRAVITY, 1.0])
         euler = euler_from_thrust_axis(b3, yaw)
         return t + self.delay, VehicleState.from_euler(t + self.delay, p, v, euler, rates), xs
 

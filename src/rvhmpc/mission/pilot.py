@@ -284,7 +284,7 @@ class LandingPilot:
         predicted = self.predictor.predict(t_plan, cfg.mpc.N_max)
         ref = landing_reference(predicted, cfg.mpc.v_z_land, cfg.vehicle.gear_height)
         slope = descent_slope(ref, cfg.mpc.dt) if cfg.mission.descent == "normal" else None
-        out = ctl.step(v_plan, ref, x_plan, slope)
+        out = ctl.step(v_plan, ref, x_plan, slope, exact=axis_states is not None)
         res = out.mpc
         infeasible = res.N == 0  # no plan: nothing feasible, invalid input or a solver error
         committed = False

@@ -116,7 +116,7 @@ class NumbaBackend:
         pk = self.packed
         if not self.certificates:
             pk.SI[pk.hdr[0, O_COK] : pk.hdr[0, O_COK] + Nm] = 0  # forget stored certificates
-        self._sk.solve_axis_packed(pk.hdr, pk.F, pk.I, pk.SF, pk.SI, 0, Nm, hs.astype(np.int64), x, rf,
+        self._sk.solve_axis_packed(pk.hdr, pk.F, pk.IX, pk.SF, pk.SI, 0, Nm, hs.astype(np.int64), x, rf,
                                    self._zero_sf if sf is None else sf, sf is not None, self.reach_bound,
                                    status, cost, Y, Z, U)
         t1 = perf_counter()
@@ -138,7 +138,7 @@ class NumbaBackend:
         if code < HorizonStatus.INFEASIBLE:
             Y[i, : y.size] = y
             pk = self.packed
-            J = self._sk.axis_plan(pk.hdr, pk.F, pk.I, pk.SF, pk.SI, 0, self._Nm, h, Y[i], x, rf,
+            J = self._sk.axis_plan(pk.hdr, pk.F, pk.IX, pk.SF, pk.SI, 0, self._Nm, h, Y[i], x, rf,
                                    self._zero_sf if sf is None else sf, sf is not None, Z[i : i + 1],
                                    U[i : i + 1])
             if np.isfinite(J):

@@ -72,7 +72,8 @@ class FarkasCertificates:
         self.weights[:] = 0.0
         self._models.clear()
 
-    def margins(self, sel, hs: NDArray[np.intp], x, tb, rr) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def margins(self, sel, hs: NDArray[np.intp], x, tb,
+                rr) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(margin, scale) of the certificates of horizon indices ``hs`` (``sel`` selects their rows)."""
         ph = self._phi[: hs.size]
         p, n = self.cond.p, self.cond.n

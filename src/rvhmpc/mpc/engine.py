@@ -243,14 +243,14 @@ class CompiledSearch:
         has_slope = slopes is not None
         ss = tuple(c(s) for s in slopes) if has_slope else rs
         t0 = perf_counter()
-        sk.control_step(pk.hdr, pk.F, pk.I, pk.SF, pk.SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, self.gamma)
+        sk.control_step(pk.hdr, pk.F, pk.IX, pk.SF, pk.SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, self.gamma)
         rec = CompiledStep(fb, ib, has_slope, self._shape, lay)
         while rec.code == sk.R_NEED_DAQP:  # rare: DAQP settles what the kernel could not
             t1 = perf_counter()
             self._settle_by_daqp(int(rec.info[kv.I_PEND_AXIS]), int(rec.info[kv.I_PEND_H]), rec.X, rec.RF,
                                  rec.SL, has_slope, rec.status, rec.cost, rec.Y)
             self.stats.add_time("daqp", perf_counter() - t1)
-            sk.control_step(pk.hdr, pk.F, pk.I, pk.SF, pk.SI, Nm, lay, fb, ib, xs, rs, ss, has_slope,
+            sk.control_step(pk.hdr, pk.F, pk.IX, pk.SF, pk.SI, Nm, lay, fb, ib, xs, rs, ss, has_slope,
                             self.gamma)
             rec = CompiledStep(fb, ib, has_slope, self._shape, lay)
         self.stats.add_time("kernel", perf_counter() - t0)
@@ -276,7 +276,7 @@ class CompiledSearch:
         pk, Nm, n, m = self.packed, self.N_max, self._n[a], self._m[a]
         Z = np.zeros((1, Nm + 1, n))
         U = np.zeros((1, Nm, m))
-        J = sk.axis_plan(pk.hdr, pk.F, pk.I, pk.SF, pk.SI, a, Nm, h, y, x, rf, sf, has_slope, Z, U)
+        J = sk.axis_plan(pk.hdr, pk.F, pk.IX, pk.SF, pk.SI, a, Nm, h, y, x, rf, sf, has_slope, Z, U)
         return Z[0, : h + 2], U[0, : h + 1], float(J)
 
     # ------------------------------------------------------------------ lazy access
@@ -290,7 +290,7 @@ class CompiledSearch:
             Y = np.zeros((1, int(pk.hdr[a, kv.kd.H_D])))
             Z = np.zeros((1, Nm + 1, n))
             U = np.zeros((1, Nm, self._m[a]))
-            sk.solve_axis_packed(pk.hdr, pk.F, pk.I, pk.SF, pk.SI, a, Nm, np.array([h], dtype=np.int64),
+            sk.solve_axis_packed(pk.hdr, pk.F, pk.IX, pk.SF, pk.SI, a, Nm, np.array([h], dtype=np.int64),
                                  rec.X[a, :n], rec.RF[a, : (Nm + 1) * n], rec.SL[a, : (Nm + 1) * n],
                                  rec.has_slope, bool(self._reach), st, J, Y, Z, U)
             if st[0] == HorizonStatus.PENDING:

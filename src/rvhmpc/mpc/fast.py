@@ -189,7 +189,8 @@ class FastSolver:
         if r.ndim != 2 or r.shape[1] != n or r.shape[0] < Nm + 1:
             raise ValueError(f"r: expected shape ({Nm + 1}, {n}) (row j is r(k + j)), got {r.shape}")
         rf = np.array(r[: Nm + 1], order="C").reshape(-1)
-        sf = None if slope is None else np.array(check_slope(slope, Nm, n, self.qp.name), order="C").reshape(-1)
+        sf = (None if slope is None
+              else np.array(check_slope(slope, Nm, n, self.qp.name), order="C").reshape(-1))
         if not math.isfinite(float(x.sum()) + float(rf.sum()) + (0.0 if sf is None else float(sf.sum()))):
             raise ValueError("x, r, slope: inputs must be finite")
         self._prep += perf_counter() - t0
@@ -201,5 +202,6 @@ class FastSolver:
                 out.append(HorizonSolution(N, True, float(res.cost[i]), res.Z[i, : N + 1].copy(),
                                            res.U[i, :N].copy(), status_text(s), float(res.times[i])))
             else:
-                out.append(HorizonSolution(N, False, math.inf, None, None, status_text(s), float(res.times[i])))
+                out.append(HorizonSolution(N, False, math.inf, None, None, status_text(s),
+                                           float(res.times[i])))
         return out

@@ -3,7 +3,7 @@
 Per axis, :func:`build_axis_data` derives from the condensed problem (:mod:`rvhmpc.mpc.condensed`) the
 arrays the Goldfarb-Idnani kernel (:mod:`rvhmpc.mpc.qp_kernel`) and the reachability bound need.
 :func:`pack_axes` concatenates the arrays of every axis into four flat buffers -- static floats ``F``,
-static integers ``I``, warm-start floats ``SF`` and warm-start integers ``SI`` -- and writes the offsets
+static integers ``IX``, warm-start floats ``SF`` and warm-start integers ``SI`` -- and writes the offsets
 and dimensions of every array into an integer header (one row per axis, columns named by the ``H_*``
 constants below). The compiled code rebuilds zero-copy views from the header (:func:`axis_views` in
 :mod:`rvhmpc.mpc.step_kernel`), so a control step over three axes is one call with a dozen arguments
@@ -25,7 +25,8 @@ __all__ = ["COUNT_NAMES", "AxisKernelData", "PackedAxes", "build_axis_data", "pa
 #: Names of the per-axis path counters (``counts`` in the integer warm-start buffer).
 COUNT_NAMES = (
     "verified", "dual-active-set", "dual-infeasible", "certificate", "kernel-fallback", "kernel-cold-retry",
-    "kernel-iter-limit", "kernel-verify-failed", "kernel-cert-inconclusive", "reach-bound", "skipped", "seeded",
+    "kernel-iter-limit", "kernel-verify-failed", "kernel-cert-inconclusive", "reach-bound", "skipped",
+    "seeded",
 )
 N_COUNTS = len(COUNT_NAMES)
 
@@ -176,7 +177,10 @@ def build_axis_data(c: CondensedAxis, qp, u_max: NDArray[np.float64] | None = No
     lo[c.toff : c.dummy] = 0.0  # placeholder: E_H x - E_h online
     hi[c.toff : c.dummy] = np.inf
     crow, ncr = _row_lists(c, lo, hi)
-    f = lambda a: np.ascontiguousarray(a, dtype=float)
+
+    def f(a):
+        return np.ascontiguousarray(a, dtype=float)
+
     EH, Eh = f(qp.E_H), f(qp.E_h).reshape(-1)
     ebox = tube_halfwidths(EH, Eh)
     v_lo, v_hi = f(qp.v_lo).reshape(m), f(qp.v_hi).reshape(m)
@@ -204,7 +208,7 @@ class PackedAxes:
     Attributes
     ----------
     hdr : (n_axes, HDR_LEN) int64
-    F, I : static float64 / int64 buffers (never written by the kernels).
+    F, IX : static float64 / int64 buffers (never written by the kernels).
     SF, SI : warm-start float64 / int64 buffers (mutated in place by the kernels).
     N_max, n_max, m_max, D_max : int
         Shared maximum horizon and the largest state, input and decision dimensions over the axes.
@@ -212,7 +216,7 @@ class PackedAxes:
 
     hdr: NDArray[np.int64]
     F: NDArray[np.float64]
-    I: NDArray[np.int64]
+    IX: NDArray[np.int64]
     SF: NDArray[np.float64]
     SI: NDArray[np.int64]
     N_max: int
@@ -252,7 +256,7 @@ class PackedAxes:
         return int(self.SI[self.hdr[a, O_ITER]])
 
     def nbytes(self) -> int:
-        return int(self.hdr.nbytes + self.F.nbytes + self.I.nbytes + self.SF.nbytes + self.SI.nbytes)
+        return int(self.hdr.nbytes + self.F.nbytes + self.IX.nbytes + self.SF.nbytes + self.SI.nbytes)
 
 
 def pack_axes(axes: list[AxisKernelData], N_max: int) -> PackedAxes:
@@ -260,7 +264,7 @@ def pack_axes(axes: list[AxisKernelData], N_max: int) -> PackedAxes:
     hdr = np.zeros((len(axes), HDR_LEN), dtype=np.int64)
     fparts: list[NDArray] = []
     iparts: list[NDArray] = []
-    sizes = {"F": 0, "I": 0, "SF": 0, "SI": 0}
+    sizes = {"F": 0, "IX": 0, "SF": 0, "SI": 0}
     sf_parts: list[NDArray] = []
     si_parts: list[NDArray] = []
 
@@ -280,7 +284,7 @@ def pack_axes(axes: list[AxisKernelData], N_max: int) -> PackedAxes:
         for name, col in zip(_STATIC_F, _STATIC_F_COLS):
             put(fparts, "F", np.asarray(getattr(ax, name), dtype=np.float64), col, row)
         for name, col in zip(_STATIC_I, _STATIC_I_COLS):
-            put(iparts, "I", np.asarray(getattr(ax, name), dtype=np.int64), col, row)
+            put(iparts, "IX", np.asarray(getattr(ax, name), dtype=np.int64), col, row)
         put(sf_parts, "SF", ax.J0t.copy(), O_JT, row)
         put(sf_parts, "SF", np.zeros((N_max, nzm, nzm)), O_RM, row)
         put(sf_parts, "SF", np.zeros((N_max, nw)), O_CW, row)
@@ -293,8 +297,8 @@ def pack_axes(axes: list[AxisKernelData], N_max: int) -> PackedAxes:
         put(si_parts, "SI", np.zeros(N_max, dtype=np.int64), O_STAMP, row)  # call at which h was last solved
         put(si_parts, "SI", np.zeros(1, dtype=np.int64), O_TICK, row)  # calls so far
     F = np.concatenate(fparts)
-    I = np.concatenate(iparts)
+    IX = np.concatenate(iparts)
     return PackedAxes(
-        hdr=hdr, F=F, I=I, SF=np.concatenate(sf_parts), SI=np.concatenate(si_parts), N_max=int(N_max),
+        hdr=hdr, F=F, IX=IX, SF=np.concatenate(sf_parts), SI=np.concatenate(si_parts), N_max=int(N_max),
         n_max=max(ax.n for ax in axes), m_max=max(ax.m for ax in axes), D_max=max(ax.D for ax in axes),
     )

@@ -15,7 +15,7 @@ __all__ = ["axis_views", "step_layout", "step_views", "workspace"]
 
 
 @jit_inline
-def axis_views(hdr, F, I, SF, SI, a, Nm):
+def axis_views(hdr, F, IX, SF, SI, a, Nm):
     """Zero-copy views of axis ``a``'s arrays in the packed buffers (layout of :mod:`kernel_data`)."""
     h = hdr[a]
     n, m, p, D, L1, Cr, nw = h[kd.H_N], h[kd.H_M], h[kd.H_P], h[kd.H_D], h[kd.H_L1], h[kd.H_CR], h[kd.H_NW]
@@ -44,10 +44,10 @@ def axis_views(hdr, F, I, SF, SI, a, Nm):
     vhi = fview(F, h[kd.O_VHI], (m,))
     Ai = fview(F, h[kd.O_AI], (n, n))
     AiB = fview(F, h[kd.O_AIB], (n, m))
-    rs = iview(I, h[kd.O_RS], (L1,))
-    re = iview(I, h[kd.O_RE], (L1,))
-    crow = iview(I, h[kd.O_CROW], (Nm, Cr))
-    ncr = iview(I, h[kd.O_NCR], (Nm,))
+    rs = iview(IX, h[kd.O_RS], (L1,))
+    re = iview(IX, h[kd.O_RE], (L1,))
+    crow = iview(IX, h[kd.O_CROW], (Nm, Cr))
+    ncr = iview(IX, h[kd.O_NCR], (Nm,))
     Jt = fview(SF, h[kd.O_JT], (Nm, nzm, D))
     Rm = fview(SF, h[kd.O_RM], (Nm, nzm, nzm))
     cw = fview(SF, h[kd.O_CW], (Nm, nw))
@@ -91,8 +91,8 @@ def workspace(hdr, Nm):
             fview(buf, o[7], (nzm + 1,)), fview(buf, o[8], (nzm + 1,)), fview(buf, o[9], (D,)),
             np.zeros(2 * Cr, np.bool_), fview(buf, o[10], (1, Nm + 1, n)), fview(buf, o[11], (1, Nm, m)),
             fview(buf, o[12], ((Nm + 1) * n,)), fview(buf, o[13], (p,)), fview(buf, o[14], (n,)),
-            fview(buf, o[15], (n,)), fview(buf, o[16], (n,)), fview(buf, o[17], (n,)), fview(buf, o[18], (Nm, n)),
-            fview(buf, o[19], (Nm, n)), buf)
+            fview(buf, o[15], (n,)), fview(buf, o[16], (n,)), fview(buf, o[17], (n,)),
+            fview(buf, o[18], (Nm, n)), fview(buf, o[19], (Nm, n)), buf)
 
 
 #: ``info`` entries.
@@ -127,7 +127,8 @@ def step_views(lay, fb, ib, na, Nm, nmax, mmax, Dmax):
     """The per-step arrays (views of ``fb``, ``ib`` without reference counts)."""
     nr = (Nm + 1) * nmax
     return (fview(fb, lay[L_X], (na, nmax)), fview(fb, lay[L_RF], (na, nr)), fview(fb, lay[L_SL], (na, nr)),
-            fview(fb, lay[L_COST], (na, Nm)), fview(fb, lay[L_Y], (na, Nm, Dmax)), fview(fb, lay[L_JC], (Nm,)),
-            fview(fb, lay[L_ZC], (na, Nm + 1, nmax)), fview(fb, lay[L_VC], (na, Nm, mmax)),
-            fview(fb, lay[L_UO], (na, mmax)), iview(ib, lay[L_ST], (na, Nm)), iview(ib, lay[L_EV], (Nm,)),
-            iview(ib, lay[L_ORD], (Nm,)), iview(ib, lay[L_INFO], (INFO_LEN,)), iview(ib, lay[L_CTL], (CTL_LEN,)))
+            fview(fb, lay[L_COST], (na, Nm)), fview(fb, lay[L_Y], (na, Nm, Dmax)),
+            fview(fb, lay[L_JC], (Nm,)), fview(fb, lay[L_ZC], (na, Nm + 1, nmax)),
+            fview(fb, lay[L_VC], (na, Nm, mmax)), fview(fb, lay[L_UO], (na, mmax)),
+            iview(ib, lay[L_ST], (na, Nm)), iview(ib, lay[L_EV], (Nm,)), iview(ib, lay[L_ORD], (Nm,)),
+            iview(ib, lay[L_INFO], (INFO_LEN,)), iview(ib, lay[L_CTL], (CTL_LEN,)))

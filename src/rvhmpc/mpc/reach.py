@@ -5,7 +5,7 @@ U - K E for j < N, z_{j+1} = A z_j + B v_j and z_N = r_N (eq. 7b-7f). Let box(E)
 bounding box of E (offline LPs) and V = [v_lo, v_hi]. Interval images are interval hulls (centre A c,
 radius |A| rho).
 
-*Forward:*  I_0 = [x - ebox, x + ebox] cap [z_lo, z_hi],   T_j = A I_j + B V,   I_{j+1} = T_j cap [z_lo, z_hi].
+*Forward:*  I_0 = [x - ebox, x + ebox] cap [z_lo, z_hi],  T_j = A I_j + B V,  I_{j+1} = T_j cap [z_lo, z_hi].
 *Backward from the target* (A invertible): J_N = {r_N},  J_j = (A^{-1} J_{j+1} - A^{-1} B V) cap [z_lo, z_hi].
 
 **Claim.** Horizon N is infeasible if r_N is not in T_{N-1}, if some I_j (j < N) is empty, or if

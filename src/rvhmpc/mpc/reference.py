@@ -41,7 +41,8 @@ CLARABEL_TOL = 1e-10
 ALMOST_TOL = 1e-7
 
 
-def check_inputs(qp: AxisQP, x: NDArray[np.float64], r: NDArray[np.float64], horizons: Sequence[int]) -> tuple:
+def check_inputs(qp: AxisQP, x: NDArray[np.float64], r: NDArray[np.float64],
+                 horizons: Sequence[int]) -> tuple:
     """Validate (x, r, horizons) for ``qp``; returns float arrays and a tuple of ints.
 
     Raises
@@ -132,15 +133,15 @@ class ReferenceSolver:
         beq = np.concatenate(eq_rhs)
         Iz = sp.hstack([sp.eye(N * n, nz), sp.csr_matrix((N * n, nv))])  # z_0..z_{N-1}
         Iv = sp.hstack([sp.csr_matrix((nv, nz)), sp.eye(nv)])
-        for I, lo, hi, cnt in ((Iz, qp.z_lo, qp.z_hi, N), (Iv, qp.v_lo, qp.v_hi, N)):
+        for sel, lo, hi, cnt in ((Iz, qp.z_lo, qp.z_hi, N), (Iv, qp.v_lo, qp.v_hi, N)):
             hi_t, lo_t = np.tile(hi, cnt), np.tile(lo, cnt)
             up, dn = np.isfinite(hi_t), np.isfinite(lo_t)
-            I = I.tocsr()
+            sel = sel.tocsr()
             if up.any():
-                G_rows.append(I[up])
+                G_rows.append(sel[up])
                 g_rows.append(hi_t[up])
             if dn.any():
-                G_rows.append(-I[dn])
+                G_rows.append(-sel[dn])
                 g_rows.append(-lo_t[dn])
         G = sp.vstack(G_rows) if G_rows else sp.csr_matrix((0, nz + nv))
         g = np.concatenate(g_rows) if g_rows else np.zeros(0)
@@ -175,7 +176,8 @@ class ReferenceSolver:
         if st == clarabel.SolverStatus.AlmostSolved:
             ok = _kkt_ok(P, q, A, b, n_eq, y, np.asarray(sol.z, float))
             if not ok:
-                log.warning("axis %s N=%d: Clarabel AlmostSolved fails the KKT check at %g", qp.name, N, ALMOST_TOL)
+                log.warning("axis %s N=%d: Clarabel AlmostSolved fails the KKT check at %g",
+                            qp.name, N, ALMOST_TOL)
         if ok and np.all(np.isfinite(y)):
             cost = float(0.5 * y @ (P @ y) + q @ y + c)
             return HorizonSolution(N, True, max(cost, 0.0), y[:nz].reshape(N + 1, n),

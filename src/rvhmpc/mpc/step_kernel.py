@@ -88,10 +88,11 @@ _C_SEED = kd.COUNT_NAMES.index("seeded")
 @jit_inline
 def _reach(ax, backward, x, rf, Nm, ok, ws):
     """The reachability bounds of :mod:`rvhmpc.mpc.reach` for one axis (views ``ax``) into ``ok``."""
-    A, B, zlo, zhi, vlo, vhi, ebox, Ai, AiB = ax[13], ax[14], ax[17], ax[18], ax[19], ax[20], ax[11], ax[35], ax[36]
+    A, B, zlo, zhi, vlo, vhi = ax[13], ax[14], ax[17], ax[18], ax[19], ax[20]
+    ebox, Ai, AiB = ax[11], ax[35], ax[36]
     n = x.shape[0]
-    reach_bound(x, rf, A, B, Ai, AiB, backward, zlo, zhi, vlo, vhi, ebox, Nm, ok, ws[19][:, :n], ws[20][:, :n],
-                ws[15], ws[16], ws[17], ws[18])
+    reach_bound(x, rf, A, B, Ai, AiB, backward, zlo, zhi, vlo, vhi, ebox, Nm, ok, ws[19][:, :n],
+                ws[20][:, :n], ws[15], ws[16], ws[17], ws[18])
 
 
 @jit_inline
@@ -122,8 +123,8 @@ def _settle(ax, toff, qe, h, x, rf, sf, has_slope, tb, ws, y):
     ``qe``: the axis has the tube-offset term (header ``H_QE``). The plan of an optimal horizon is in ``y``
     and in the workspace plan arrays ``ws[11]``, ``ws[12]``.
     """
-    (G, P, J0t, Cp, Mv, lo, hi, EH, _Eh, Q, R, ebox, vmax, A, B, _K, _umax, _zlo, _zhi, _vlo, _vhi, rs, re, crow,
-     ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, _Ai, _AiB, stamp, tick, Gx, Qe) = ax
+    (G, P, J0t, Cp, Mv, lo, hi, EH, _Eh, Q, R, ebox, vmax, A, B, _K, _umax, _zlo, _zhi, _vlo, _vhi, rs, re,
+     crow, ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, _Ai, _AiB, stamp, tick, Gx, Qe) = ax
     y0, V, dV, zdir, dv, r, mu, e, u, g, inw, Zs, Us, rfN_buf, _tb, _l1, _l2, _l3, _l4, _fl, _fh, _buf = ws
     n = x.shape[0]
     m = R.shape[0]
@@ -166,7 +167,7 @@ def _settle(ax, toff, qe, h, x, rf, sf, has_slope, tb, ws, y):
 
 
 @jit
-def solve_axis_packed(hdr, F, I, SF, SI, a, Nm, hs, x, rf, sf, has_slope, use_reach, status, cost, Y, Z,
+def solve_axis_packed(hdr, F, IX, SF, SI, a, Nm, hs, x, rf, sf, has_slope, use_reach, status, cost, Y, Z,
                       U):
     """Solve the horizon indices ``hs`` (N - 1, any order, duplicates allowed) of axis ``a`` at (x, r).
 
@@ -174,7 +175,7 @@ def solve_axis_packed(hdr, F, I, SF, SI, a, Nm, hs, x, rf, sf, has_slope, use_re
     the plans ``Y`` (H, D), and for optimal horizons ``Z`` (H, N_max+1, n) and ``U`` (H, N_max, m).
     ``sf``: flattened slope (read only if ``has_slope``); ``use_reach``: apply the reachability bound.
     """
-    ax = axis_views(hdr, F, I, SF, SI, a, Nm)
+    ax = axis_views(hdr, F, IX, SF, SI, a, Nm)
     ws = workspace(hdr[a : a + 1], Nm)
     EH, Eh = ax[7], ax[8]
     tb = _tube_offsets(EH, Eh, x, ws[14])
@@ -215,7 +216,7 @@ def _joint_cost(status, cost, h, gamma):
 
 
 @jit
-def _evaluate(hdr, F, I, SF, SI, X, RF, SL, has_slope, reach, TB, ws, h, status, cost, Y, Nm):
+def _evaluate(hdr, F, IX, SF, SI, X, RF, SL, has_slope, reach, TB, ws, h, status, cost, Y, Nm):
     """All axes of horizon index h (cheap proofs first, skip after the first infeasible axis).
 
     ``reach`` = (ok, FL, FH): forward verdicts (0 rejected, 1 kept, 2 kept by both passes) and intervals;
@@ -230,10 +231,11 @@ def _evaluate(hdr, F, I, SF, SI, X, RF, SL, has_slope, reach, TB, ws, h, status,
         if st == _PENDING and reach_ok[a, h] == 1:
             reach_ok[a, h] = 2
             if hdr[a, kd.H_BACK]:
-                ax = axis_views(hdr, F, I, SF, SI, a, Nm)
+                ax = axis_views(hdr, F, IX, SF, SI, a, Nm)
                 n = hdr[a, kd.H_N]
                 if reach_backward(h, RF[a, : (Nm + 1) * n], ax[35], ax[36], ax[17], ax[18], ax[19], ax[20],
-                                  FLa[a, :, :n], FHa[a, :, :n], ws[15][:n], ws[16][:n], ws[17][:n], ws[18][:n]):
+                                  FLa[a, :, :n], FHa[a, :, :n], ws[15][:n], ws[16][:n], ws[17][:n],
+                                  ws[18][:n]):
                     reach_ok[a, h] = 0
         if st == _PENDING and not reach_ok[a, h]:
             status[a, h] = _INFEASIBLE
@@ -250,7 +252,7 @@ def _evaluate(hdr, F, I, SF, SI, X, RF, SL, has_slope, reach, TB, ws, h, status,
             cost[a, h] = np.inf
             SI[hdr[a, kd.O_CNT] + _C_SKIP] += 1
             continue
-        ax = axis_views(hdr, F, I, SF, SI, a, Nm)
+        ax = axis_views(hdr, F, IX, SF, SI, a, Nm)
         n = hdr[a, kd.H_N]
         p = hdr[a, kd.H_P]
         st, J = _settle(ax, hdr[a, kd.H_TOFF], hdr[a, kd.H_QE] != 0, h, X[a, :n], RF[a, : (Nm + 1) * n],
@@ -302,29 +304,29 @@ def _inputs_finite(hdr, X, RF, SL, has_slope, Nm):
 
 
 @jit
-def _prepare(hdr, F, I, SF, SI, X, RF, use_reach, Nm, reach, TB, ws):
+def _prepare(hdr, F, IX, SF, SI, X, RF, use_reach, Nm, reach, TB, ws):
     """Per axis: tube offsets E_H x - E_h and the forward reachability verdict of every horizon."""
     reach_ok, FLa, FHa = reach
     for a in range(hdr.shape[0]):
-        ax = axis_views(hdr, F, I, SF, SI, a, Nm)
+        ax = axis_views(hdr, F, IX, SF, SI, a, Nm)
         ax[38][0] += 1  # tick: one more call of this axis
         n = hdr[a, kd.H_N]
         x = X[a, :n]
         _tube_offsets(ax[7], ax[8], x, TB[a])
         if use_reach and hdr[a, kd.H_REACH]:
-            reach_forward(x, RF[a, : (Nm + 1) * n], ax[13], ax[14], ax[17], ax[18], ax[19], ax[20], ax[11], Nm,
-                          reach_ok[a], FLa[a, :, :n], FHa[a, :, :n], ws[15][:n], ws[16][:n], ws[17][:n],
-                          ws[18][:n])
+            reach_forward(x, RF[a, : (Nm + 1) * n], ax[13], ax[14], ax[17], ax[18], ax[19], ax[20], ax[11],
+                          Nm, reach_ok[a], FLa[a, :, :n], FHa[a, :, :n], ws[15][:n], ws[16][:n],
+                          ws[17][:n], ws[18][:n])
         else:
             reach_ok[a, :] = 2
 
 
 @jit
-def _applied_input(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, Y, h, Zc, Vc, Uo, ws):
+def _applied_input(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, Y, h, Zc, Vc, Uo, ws):
     """Plan of the chosen horizon into Zc, Vc and u = v_0 + K (x - z_0) clipped to U (eq. 3) into Uo."""
     N = h + 1
     for a in range(hdr.shape[0]):
-        ax = axis_views(hdr, F, I, SF, SI, a, Nm)
+        ax = axis_views(hdr, F, IX, SF, SI, a, Nm)
         A, B, K, umax, Q, R = ax[13], ax[14], ax[15], ax[16], ax[9], ax[10]
         n, m = hdr[a, kd.H_N], hdr[a, kd.H_M]
         rf = RF[a, : (Nm + 1) * n]
@@ -355,13 +357,13 @@ def _best(evalm, status, cost, gamma, jcost):
 
 
 @jit
-def _visit(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, mark, status, cost, Y, evalm,
+def _visit(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, mark, status, cost, Y, evalm,
            order, info):
     """Evaluate horizon N (if not yet) and record it; returns 1 if an entry is left for DAQP, 2 if the
     evaluation was fresh, 0 if it was already done."""
     h = N - 1
     fresh = evalm[h] == 0
-    a = _evaluate(hdr, F, I, SF, SI, X, RF, SL, has_slope, reach, TB, ws, h, status, cost, Y, Nm)
+    a = _evaluate(hdr, F, IX, SF, SI, X, RF, SL, has_slope, reach, TB, ws, h, status, cost, Y, Nm)
     if a >= 0:
         info[I_PEND_AXIS] = a
         info[I_PEND_H] = h
@@ -395,12 +397,12 @@ def _centre(n_prev, lo, hi, reach_ok):
 
 
 @jit_exact
-def control_step(hdr, F, I, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gamma):
+def control_step(hdr, F, IX, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gamma):
     """One controller step over every axis (see the module docstring); results in ``fb`` / ``ib``.
 
     Parameters
     ----------
-    hdr, F, I, SF, SI, Nm : the packed axes (:class:`rvhmpc.mpc.kernel_data.PackedAxes`) and N_max.
+    hdr, F, IX, SF, SI, Nm : the packed axes (:class:`rvhmpc.mpc.kernel_data.PackedAxes`) and N_max.
     lay : (LAY_LEN,) int64  :func:`step_layout` of the per-step buffers.
     fb : float64 buffer with (views by ``step_views``) X (n_axes, n_max) states x_i(k); RF, SL
         (n_axes, (N_max+1) n_max) flattened references and slopes; cost (n_axes, N_max) J_i; Y
@@ -432,7 +434,7 @@ def control_step(hdr, F, I, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gamm
     ws = workspace(hdr, Nm)
     reach = (np.ones((na, Nm), np.int8), np.zeros((na, Nm, nmax)), np.zeros((na, Nm, nmax)))
     TB = np.empty((na, max(1, hdr[:, kd.H_P].max())))
-    _prepare(hdr, F, I, SF, SI, X, RF, ictl[C_REACH] != 0, Nm, reach, TB, ws)
+    _prepare(hdr, F, IX, SF, SI, X, RF, ictl[C_REACH] != 0, Nm, reach, TB, ws)
     c = _centre(n_prev, lo, hi, reach[0])
     hit = False
     for it in range(2 * (hi - lo) + 1):  # the window, from its centre outwards: c, c+1, c-1, c+2, ...
@@ -440,7 +442,7 @@ def control_step(hdr, F, I, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gamm
         N = c + d if it % 2 == 1 else c - d
         if N < lo or N > hi:
             continue
-        v = _visit(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, 1, status, cost, Y, evalm,
+        v = _visit(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, 1, status, cost, Y, evalm,
                    order, info)
         if v == 1:
             info[I_CODE] = R_NEED_DAQP
@@ -453,7 +455,7 @@ def control_step(hdr, F, I, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gamm
         for N in (lo - 1, hi + 1):
             if N < 1 or N > Nm:
                 continue
-            v = _visit(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, 2, status, cost, Y,
+            v = _visit(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, 2, status, cost, Y,
                        evalm, order, info)
             if v == 1:
                 info[I_CODE] = R_NEED_DAQP
@@ -473,15 +475,15 @@ def control_step(hdr, F, I, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gamm
         info[I_N] = 0
         return
     info[I_CODE], info[I_N] = R_FOUND, best + 1
-    _applied_input(hdr, F, I, SF, SI, Nm, X, RF, SL, has_slope, Y, best, Zc, Vc, Uo, ws)
+    _applied_input(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, Y, best, Zc, Vc, Uo, ws)
 
 
 @jit
-def axis_plan(hdr, F, I, SF, SI, a, Nm, h, y, x, rf, sf, has_slope, Z, U):
+def axis_plan(hdr, F, IX, SF, SI, a, Nm, h, y, x, rf, sf, has_slope, Z, U):
     """Plan z_0..z_N, v_0..v_{N-1} of horizon index h of axis ``a`` from its decision vector ``y`` into
     Z[0], U[0]; returns its cost (eq. 6 without gamma N, against r^N, with the tube-offset term at the
     state ``x`` if the axis has one)."""
-    ax = axis_views(hdr, F, I, SF, SI, a, Nm)
+    ax = axis_views(hdr, F, IX, SF, SI, a, Nm)
     n, m = hdr[a, kd.H_N], hdr[a, kd.H_M]
     N = h + 1
     rfN = _stage_reference(rf, sf, N, n, np.empty((Nm + 1) * n)) if has_slope else rf

@@ -67,7 +67,8 @@ log = logging.getLogger(__name__)
 
 
 def make_solver(qp: AxisQP, kind: str | Callable[[AxisQP], HorizonSolver] = "fast") -> HorizonSolver:
-    """A per-horizon solver for ``qp``: "reference" (Clarabel), "fast" (exact condensed layer) or a factory."""
+    """A per-horizon solver for ``qp``: "reference" (Clarabel), "fast" (exact condensed layer) or a
+    factory."""
     if callable(kind):
         return kind(qp)
     if kind == "reference":
@@ -118,7 +119,8 @@ class RobustVHMPC:
         if dN is not None and dN < 0:
             raise ValueError(f"dN: must be >= 0 (or None for all horizons), got {dN}")
         if deadline_ms is not None and not (math.isfinite(deadline_ms) and deadline_ms > 0):
-            raise ValueError(f"deadline_ms: must be a positive number of milliseconds or None, got {deadline_ms}")
+            raise ValueError("deadline_ms: must be a positive number of milliseconds or None, "
+                             f"got {deadline_ms}")
         n_max = {qp.N_max for qp in qps.values()}
         if len(n_max) != 1:
             raise ValueError(f"qps: every axis needs the same N_max, got {sorted(n_max)}")
@@ -140,8 +142,8 @@ class RobustVHMPC:
             from rvhmpc.mpc.numba_jit import CLOCK_SUPPORTED
 
             if deadline_ms is not None and not CLOCK_SUPPORTED:
-                raise ValueError("deadline_ms: the compiled search reads CLOCK_MONOTONIC, which this platform "
-                                 "lacks; use deadline_ms = None or solver = 'reference'")
+                raise ValueError("deadline_ms: the compiled search reads CLOCK_MONOTONIC, which this "
+                                 "platform lacks; use deadline_ms = None or solver = 'reference'")
             self.engine = CompiledSearch(self.qps, self.u_max, self.gamma)
         else:
             self.solvers = {name: make_solver(qp, solver) for name, qp in self.qps.items()}
@@ -160,7 +162,8 @@ class RobustVHMPC:
         >>> ctl = RobustVHMPC.from_tubes(design_tubes(cfg), cfg.mpc)  # doctest: +SKIP
         """
         qps = {a: AxisQP.from_tube(t, mpc.N_max, mpc.tube_offset_weight) for a, t in tubes.items()}
-        return cls(qps, gamma=mpc.gamma, dN=mpc.dN, solver=mpc.solver, u_max={a: t.u_max for a, t in tubes.items()},
+        return cls(qps, gamma=mpc.gamma, dN=mpc.dN, solver=mpc.solver,
+                   u_max={a: t.u_max for a, t in tubes.items()},
                    deadline_ms=getattr(mpc, "deadline_ms", None))
 
     @property
@@ -183,7 +186,9 @@ class RobustVHMPC:
         """Forget the previous horizon and plan only (the next step is a first step over [1, N_max]); the
         warm starts are kept (they change speed and rounding, ~1e-12, never a verdict)."""
         self.N_prev: int | None = None
-        self._last_plan: tuple[Mapping[str, NDArray[np.float64]], Mapping[str, NDArray[np.float64]]] | None = None
+        self._last_plan: (
+            tuple[Mapping[str, NDArray[np.float64]], Mapping[str, NDArray[np.float64]]] | None
+        ) = None
         self._since_plan = 0
 
     def nbytes(self) -> int:
@@ -314,8 +319,8 @@ class RobustVHMPC:
         u = {a: Uo[i, :m] for i, (a, n, m) in enumerate(dims)}
         z = LazyMapping(lambda: {a: rec.Z[i, : N + 1, :n] for i, (a, n, m) in enumerate(dims)})
         v = LazyMapping(lambda: {a: rec.V[i, :N, :m] for i, (a, n, m) in enumerate(dims)})
-        return self._applied(N, u, z, v, window, n_prev, order, rec.fallback, rec.deadline_hit, rec.n_errors > 0, t0,
-                             *tables)
+        return self._applied(N, u, z, v, window, n_prev, order, rec.fallback, rec.deadline_hit,
+                             rec.n_errors > 0, t0, *tables)
 
     def _applied(self, N, u, z, v, window, n_prev, order, fallback, hit, errors, t0, cost, axis_cost, feas,
                  sstat, solution) -> StepResult:
@@ -352,8 +357,8 @@ class RobustVHMPC:
         return StepResult(
             N=0, u=u, z={a: None for a in self.qps}, v={a: None for a in self.qps}, candidates=window,
             evaluated=(), cost={}, axis_cost={a: {} for a in self.qps}, feasible={}, status=status,
-            fallback_used=True, guarantee=False, target_reached=n_prev == 1, solver_status={a: {} for a in self.qps},
-            solve_time=(time.perf_counter_ns() - t0) * 1e-9,
+            fallback_used=True, guarantee=False, target_reached=n_prev == 1,
+            solver_status={a: {} for a in self.qps}, solve_time=(time.perf_counter_ns() - t0) * 1e-9,
         )
 
     def _clip(self, axis: str, u: NDArray[np.float64]) -> NDArray[np.float64]:

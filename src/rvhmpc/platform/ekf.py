@@ -162,7 +162,8 @@ class DeckEKF:
         if isinstance(horizon, bool) or int(horizon) != horizon or horizon < 0:
             raise ValueError(f"horizon: must be an integer >= 0, got {horizon!r}")
         if config.position_std is None or config.angle_std is None:
-            raise ValueError("config: position_std/angle_std are 'auto'; resolve them with DeckEKF.from_config")
+            raise ValueError("config: position_std/angle_std are 'auto'; "
+                             "resolve them with DeckEKF.from_config")
         self.config = config
         self.dt = float(dt)
         self.horizon = int(horizon)

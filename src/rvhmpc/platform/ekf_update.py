@@ -17,7 +17,8 @@ __all__ = ["EKFUpdate", "UpdateStatus"]
 
 
 class UpdateStatus(str, Enum):
-    """Outcome of :meth:`~rvhmpc.platform.ekf.DeckEKF.update`. Values compare equal to their strings (``status == "nan"``)."""
+    """Outcome of :meth:`~rvhmpc.platform.ekf.DeckEKF.update`. Values compare equal to their strings
+    (``status == "nan"``)."""
 
     ACCEPTED = "accepted"
     """Measurement fused."""

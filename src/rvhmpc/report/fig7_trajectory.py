@@ -146,7 +146,8 @@ def _touchdown_pose(result: LandingResult) -> tuple[float, NDArray[np.float64], 
         return float(last[0]), last[4:7].copy(), last[7:10].copy()
     if steps:
         last_step = steps[-1]
-        return float(last_step.t), np.asarray(last_step.deck_position, float), np.asarray(last_step.deck_euler, float)
+        return (float(last_step.t), np.asarray(last_step.deck_position, float),
+                np.asarray(last_step.deck_euler, float))
     return None
 
 

@@ -78,7 +78,8 @@ def plot_states(result: LandingResult) -> Figure:
     axs[0, 0].set_title("axis x (longitudinal)")
     axs[0, 1].set_title("axis z (vertical)")
     n_labels = _figure_legend(fig, axs.flat)
-    fig.suptitle(f"Fig. 8 - state evolution: measured x, nominal z(0) with tube E, reference r ({outcome_text(result)})")
+    fig.suptitle("Fig. 8 - state evolution: measured x, nominal z(0) with tube E, reference r "
+                 f"({outcome_text(result)})")
     n_rows = math.ceil(n_labels / _LEGEND_COLUMNS)
     fig.tight_layout(rect=(0, 0.035 * n_rows + 0.01, 1, 1))
     return fig
@@ -144,7 +145,8 @@ def _draw_state_panel(
     ax.autoscale_view()
     tube = (result.tubes or {}).get(axis)
     if tube is not None:
-        _bound_lines(ax, float(tube.z_lo[j]), float(tube.z_hi[j]), scale, unit, "tightened bound $X \\ominus E$")
+        _bound_lines(ax, float(tube.z_lo[j]), float(tube.z_hi[j]), scale, unit,
+                     "tightened bound $X \\ominus E$")
 
 
 def _draw_thrust_panel(ax: Axes, result: LandingResult) -> None:
@@ -159,7 +161,8 @@ def _draw_thrust_panel(ax: Axes, result: LandingResult) -> None:
     ax.step(times(steps), thrust, where="post", color=C_MEAS, lw=1.5, label="commanded thrust")
     try:
         mass = float(result.config.vehicle.mass)
-        ax.axhline(mass * GRAVITY, color="0.5", ls=":", lw=1.0, label=f"hover thrust m g = {mass * GRAVITY:.1f} N")
+        ax.axhline(mass * GRAVITY, color="0.5", ls=":", lw=1.0,
+                   label=f"hover thrust m g = {mass * GRAVITY:.1f} N")
         t_max = float(result.config.vehicle.max_thrust)
     except AttributeError:
         t_max = math.inf

@@ -13,7 +13,8 @@ __all__ = ["format_tube_report"]
 
 
 def _fmt(v: np.ndarray) -> str:
-    return "[" + ", ".join("inf" if np.isinf(x) and x > 0 else "-inf" if np.isinf(x) else f"{x:.4g}" for x in v) + "]"
+    items = ("inf" if np.isinf(x) and x > 0 else "-inf" if np.isinf(x) else f"{x:.4g}" for x in v)
+    return "[" + ", ".join(items) + "]"
 
 
 def format_tube_report(tubes: Mapping[str, AxisTube]) -> str:

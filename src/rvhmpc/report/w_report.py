@@ -33,6 +33,16 @@ def format_w_proposal(
         lines += [
             f"axis {a} ({', '.join(STATE_NAMES[a])}): {p.samples} residuals",
             f"  in use   w_max = {_vec(current)}  holds {_pct(p.inside_current)} of them",
+            *(
+                []
+                if p.inside_current_each is None
+                else [
+                    "           per component: "
+                    + ", ".join(
+                        f"{name} {_pct(f).strip()}" for name, f in zip(STATE_NAMES[a], p.inside_current_each)
+                    )
+                ]
+            ),
             f"  proposed w_max = {_vec(p.w_max)}  (the {100 * p.coverage:g} % quantile of each |component|; "
             f"holds {_pct(p.inside_proposed)} of the residual vectors)",
         ]

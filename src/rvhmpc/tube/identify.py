@@ -21,7 +21,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["WProposal", "axis_residuals", "box_coverage", "propose_w_max", "residual_rates"]
+__all__ = [
+    "WProposal",
+    "axis_residuals",
+    "box_coverage",
+    "component_coverage",
+    "propose_w_max",
+    "residual_rates",
+]
 
 
 def axis_residuals(
@@ -74,6 +81,21 @@ def box_coverage(rates: NDArray[np.float64], w_max: NDArray[np.float64], rel_tol
     return float(np.mean(inside))
 
 
+def component_coverage(
+    rates: NDArray[np.float64], w_max: NDArray[np.float64], rel_tol: float = 1e-9
+) -> NDArray[np.float64]:
+    """Per component, the fraction of residual rates with |d_k,i| <= w_max,i (NaN without data).
+
+    A W with a zero component (the paper's: no disturbance on positions) holds no residual vector of a
+    real plant, whose integration leaves ~1e-3 on every component; this says which components it misses.
+    """
+    rates = np.asarray(rates, dtype=float)
+    w = np.asarray(w_max, dtype=float)
+    if len(rates) == 0:
+        return np.full(w.shape, np.nan)
+    return np.mean(np.abs(rates) <= w * (1 + rel_tol) + 1e-12, axis=0)
+
+
 @dataclass(frozen=True)
 class WProposal:
     """A proposed W for one axis and how the data sit in it and in the W in use.
@@ -91,6 +113,8 @@ class WProposal:
         Fraction of residual vectors inside Box(w_max) (all components).
     inside_current : float
         Fraction inside the W in use.
+    inside_current_each : (n,) ndarray or None
+        Per component, the fraction inside the W in use (:func:`component_coverage`).
     """
 
     axis: str
@@ -99,3 +123,4 @@ class WProposal:
     w_max: NDArray[np.float64]
     inside_proposed: float
     inside_current: float
+    inside_current_each: NDArray[np.float64] | None = None

@@ -148,8 +148,8 @@ def _certify(f: Mapping[str, Any], pb: AxisProblem, w: Where, tol: float) -> tup
         raise w.error("E.H", f"row {int(np.argmin(norms))} is zero (no half-space)")
     bad = np.flatnonzero(h < -tol * norms)
     if bad.size:
-        raise w.error("E.h", f"E does not contain the origin (h[{bad[0]}] = {h[bad[0]]:.6g} < 0); an RPI set of "
-                      "a stable error system always does")  # fmt: skip
+        raise w.error("E.h", f"E does not contain the origin (h[{bad[0]}] = {h[bad[0]]:.6g} < 0); "
+                      "an RPI set of a stable error system always does")  # fmt: skip
     E = Polytope(H, h)
     try:
         lo, hi = E.bounding_box()
@@ -161,7 +161,8 @@ def _certify(f: Mapping[str, Any], pb: AxisProblem, w: Where, tol: float) -> tup
     if not cert.ok:
         i = int(np.argmin(cert.margins))
         raise w.error("E.h", f"E fails the RPI certificate (A + B K) E + W in E of the running config: "
-                      f"facet {i} is short by {-cert.margins[i]:.3e} > tube.certificate_tol = {tol:.1e}")  # fmt: skip
+                      f"facet {i} is short by {-cert.margins[i]:.3e} > "
+                      f"tube.certificate_tol = {tol:.1e}")  # fmt: skip
     return E, cert
 
 
@@ -202,7 +203,8 @@ def read_axis(d: Any, axis: str, cfg: Config, w: Where) -> AxisTube:
     lo, hi = E.bounding_box()
     lp = "the file's E (recomputed)"
     for field, want, src, atol in [
-        ("W.H", Wp.A, "the running config's W", MODEL_ATOL), ("W.h", Wp.b, "the running config's W", MODEL_ATOL),
+        ("W.H", Wp.A, "the running config's W", MODEL_ATOL),
+        ("W.h", Wp.b, "the running config's W", MODEL_ATOL),
         ("E_box.lo", lo, lp, tol), ("E_box.hi", hi, lp, tol),
         ("X_minus_E.lo", z_lo, lp, tol), ("X_minus_E.hi", z_hi, lp, tol),
         ("U_minus_KE.lo", v_lo, lp, tol), ("U_minus_KE.hi", v_hi, lp, tol),
