@@ -85,6 +85,11 @@ class SparseClarabel:
                 lam, U = np.linalg.eigh(qp.Qe)
                 Le = U * np.sqrt(np.maximum(lam, 0.0))
                 obj = obj + cp.sum_squares(Le.T @ (xp - z[0]))
+            j0 = max(0, N - qp.Nt)
+            if qp.has_terminal_phase and j0 < N:  # sum_{N-Nt<=j<N} ||z_j - r_j||^2_Qt (types.py)
+                lam, U = np.linalg.eigh(qp.Qt)
+                Lt = U * np.sqrt(np.maximum(lam, 0.0))
+                obj = obj + cp.sum_squares((z[j0:N] - rp[j0:N]) @ Lt)
             self._probs[key] = (cp.Problem(cp.Minimize(obj), cons), z, v, xp, rp)
         return self._probs[key]
 

@@ -189,7 +189,6 @@ def test_scan_sees_the_whole_package() -> None:
 
 
 # ---------------------------------------------------------------- the package
-@pytest.mark.xfail(strict=False, reason="lead turns it on when the wave's splits have landed")
 def test_every_module_and_function_is_small() -> None:
     found = package_offenders(SRC, base=SRC.parents[1])
     assert not found, report(found)

@@ -43,6 +43,8 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     "mpc.solver": ("solver", "reference", {}),
     "mpc.deadline_ms": ("solver", 0.01, {}),
     "mpc.tube_offset_weight": ("run", 0.0, {}),
+    "mpc.terminal_tilt_weight": ("run", 0.0, {}),
+    "mpc.terminal_tilt_steps": ("run", 0, {}),
     # [tube]
     "tube.n_rotations": ("tube", 8, {}),
     "tube.disturbance_model": ("tube", "euler", {}),

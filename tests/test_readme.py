@@ -36,3 +36,9 @@ def test_readme_example_runs(tmp_path):
     assert 1 <= int(N) <= 30 and status == "optimal"
     outcome, error = second.split()
     assert outcome == "landed" and float(error) <= 0.25
+
+
+def test_readme_has_no_placeholders():
+    """Every section is written out: no all-caps token such as ``SOME_SECTION`` or ``TODO`` left in."""
+    text = README.read_text()
+    assert not re.findall(r"\b[A-Z]{3,}_[A-Z_]{3,}\b|\bTODO\b|\bTBD\b", text)

@@ -79,6 +79,13 @@ class MPCConfig:
     the nominal start z_0 near the measured state instead of up to a tube's width ahead of it (the plan's
     lag that shows as touchdown error). Only the cost changes: the feasible sets and Proposition 1 are
     the paper's. 0 = the paper's cost (see docs/parameters.md)."""
+    terminal_tilt_weight: float
+    """Weight added to the tilt states of Q_1, Q_2 (theta, phi) on the last ``terminal_tilt_steps`` stages
+    before the terminal one (:mod:`rvhmpc.mpc.types`, terminal-phase weight): the thrust axis meets the
+    deck normal before the first foot touches, not at the plan's last step. Only the cost changes
+    (Proposition 1 untouched). 0 = the paper's cost (see docs/parameters.md)."""
+    terminal_tilt_steps: int
+    """Stages the terminal tilt weight covers (0 = none; at most N_max)."""
 
     def __post_init__(self) -> None:
         if not (self.dt > 0 and math.isfinite(self.dt)):
@@ -106,6 +113,17 @@ class MPCConfig:
             raise ConfigError(
                 f"tube_offset_weight: must be a finite number >= 0 (0 = the paper's cost), got "
                 f"{self.tube_offset_weight}"
+            )
+        if not (self.terminal_tilt_weight >= 0 and math.isfinite(self.terminal_tilt_weight)):
+            raise ConfigError(
+                f"terminal_tilt_weight: must be a finite number >= 0 (0 = the paper's cost), got "
+                f"{self.terminal_tilt_weight}"
+            )
+        steps = self.terminal_tilt_steps
+        if isinstance(steps, bool) or not isinstance(steps, int) or not 0 <= steps <= self.N_max:
+            raise ConfigError(
+                f"terminal_tilt_steps: must be an integer in [0, N_max = {self.N_max}] (0 = none), "
+                f"got {steps!r}"
             )
         if not math.isfinite(self.v_z_land) or self.v_z_land > 0:
             raise ConfigError("v_z_land: must be <= 0 (a speed towards the deck)")

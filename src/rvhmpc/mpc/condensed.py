@@ -8,11 +8,13 @@ with z_j = A^j z_0 + sum_{i<j} A^{j-1-i} B v_i = Phi_j y. Every horizon shares t
 (zero-padded to D columns: Phi_j never touches v_i for i >= j), so all horizons live in one padded
 space R^D and the online layer can stack them. Per horizon N:
 
-* cost  sum_{j<=N} ||Phi_j y - r_j||_Q^2 + sum_{i<N} ||v_i||_R^2 + ||x - z_0||_Qe^2
-  = 1/2 y' H_N y + f_N(r, x)' y + c_N(r, x), with
-  H_N = 2 (sum_{j<=N} Phi_j' Q Phi_j + blkdiag(Qe, R, ..., R)) and
-  f_N = -2 sum_{j<=N} Phi_j' Q r_j - 2 [Qe x; 0] (the tube-offset term of :mod:`rvhmpc.mpc.types`;
-  Qe = 0 is the paper's cost and leaves every array below bit for bit as without the term);
+* cost  sum_{j<=N} ||Phi_j y - r_j||_{Q_j}^2 + sum_{i<N} ||v_i||_R^2 + ||x - z_0||_Qe^2
+  = 1/2 y' H_N y + f_N(r, x)' y + c_N(r, x), with Q_j = Q + Qt on the terminal phase
+  max(0, N - Nt) <= j < N and Q elsewhere (:meth:`rvhmpc.mpc.types.AxisQP.stage_weight`),
+  H_N = 2 (sum_{j<=N} Phi_j' Q_j Phi_j + blkdiag(Qe, R, ..., R)) and
+  f_N = -2 sum_{j<=N} Phi_j' Q_j r_j - 2 [Qe x; 0] (the tube-offset and terminal-phase terms of
+  :mod:`rvhmpc.mpc.types`; Qe = 0 and Qt = 0 are the paper's cost and leave every array below bit for bit
+  as without the terms);
 * terminal equality C_N y = r_N with C_N = Phi_N;
 * the equality-constrained optimum (the KKT system [H_N, C_N'; C_N, 0] solved once, offline) is the
   affine map y0_N = -P_N f_N + T_N r_N = G_N r_flat + Gx_N x, with the projected inverse Hessian
@@ -75,6 +77,8 @@ class CondensedAxis:
         State part of y0_N (tube-offset term; zero when Qe = 0).
     Qe : (n, n) ndarray
         Tube-offset weight (:class:`rvhmpc.mpc.types.AxisQP`); ``has_qe``: bool, Qe != 0.
+    Qt : (n, n) ndarray
+        Terminal-phase weight on the stages max(0, N - Nt) .. N - 1 (zero: none); ``Nt``: int.
     Mv : (L1, D) ndarray
         Value-vector map (see module docstring); last row zero.
     MvT : (D, L1) ndarray
@@ -111,6 +115,26 @@ class CondensedAxis:
     toff: int
     dummy: int
     has_qe: bool
+    Qt: NDArray[np.float64]
+    Nt: int
+
+    @property
+    def has_qt(self) -> bool:
+        """The terminal-phase weight is present (Qt != 0 and Nt > 0)."""
+        return bool(self.Nt > 0 and np.any(self.Qt != 0.0))
+
+    def phiq(self, N: int) -> NDArray[np.float64]:
+        """[Phi_0' Q_0, ..., Phi_N' Q_N] of horizon N, (D, (N+1) n).
+
+        f_N = -2 phiq(N) @ r_flat - 2 [Qe x; 0]."""
+        n = self.n
+        out = self.PhiQ[:, : (N + 1) * n]
+        if not self.has_qt:
+            return out
+        out = out.copy()
+        for j in range(max(0, N - self.Nt), N):
+            out[:, j * n : (j + 1) * n] += self.Phi[j].T @ self.Qt
+        return out
 
     @property
     def L1(self) -> int:
@@ -242,6 +266,8 @@ def condense(qp: AxisQP) -> CondensedAxis:
     nr = (N_max + 1) * n
     Qe = np.asarray(qp.Qe, dtype=float)
     has_qe = bool(np.any(Qe != 0.0))
+    Qt = np.asarray(qp.Qt, dtype=float)
+    Nt = int(qp.Nt) if qp.has_terminal_phase else 0
     Hs = np.zeros((N_max, D, D))
     Ps = np.zeros((N_max, D, D))
     Ts = np.zeros((N_max, D, n))
@@ -257,12 +283,19 @@ def condense(qp: AxisQP) -> CondensedAxis:
             Hn[sl, sl] += 2.0 * R
         if has_qe:  # + ||x - z_0||_Qe^2: 2 Qe on the z_0 block (skipped when Qe = 0: bit for bit the paper's)
             Hn[:n, :n] += 2.0 * Qe
+        for j in range(max(0, N - Nt), N if Nt else 0):  # + the terminal phase (skipped without it)
+            Hn += 2.0 * (Phi[j].T @ Qt @ Phi[j])[:d, :d]
         Hn = 0.5 * (Hn + Hn.T)
         P, T = _equality_maps(Hn, Phi[N][:, :d], N)
         Hs[N - 1, :d, :d] = Hn
         Ps[N - 1, :d, :d] = P
         Ts[N - 1, :d, :] = T
-        Gs[N - 1, :d, : (N + 1) * n] = 2.0 * P @ PhiQ[:d, : (N + 1) * n]
+        PhiQ_N = PhiQ[:d, : (N + 1) * n]
+        if Nt:
+            PhiQ_N = PhiQ_N.copy()
+            for j in range(max(0, N - Nt), N):
+                PhiQ_N[:, j * n : (j + 1) * n] += (Phi[j].T @ Qt)[:d]
+        Gs[N - 1, :d, : (N + 1) * n] = 2.0 * P @ PhiQ_N
         Gs[N - 1, :d, N * n : (N + 1) * n] += T
         if has_qe:  # f_N gains -2 [Qe x; 0], so y0_N gains 2 P_N [Qe; 0] x
             Gx[N - 1, :d, :] = 2.0 * P[:, :n] @ Qe
@@ -285,4 +318,4 @@ def condense(qp: AxisQP) -> CondensedAxis:
     for a in arrays.values():
         a.setflags(write=False)
     return CondensedAxis(n=n, m=m, N_max=N_max, p=p, D=D, voff=voff, toff=toff, dummy=dummy, has_qe=has_qe,
-                         **arrays)
+                         Qt=Qt.copy(), Nt=Nt, **arrays)

@@ -63,6 +63,9 @@ class DaqpBackend:
         self._Lq = np.linalg.cholesky(0.5 * (qp.Q + np.transpose(qp.Q)))  # x'Qx = ||x @ Lq||^2
         self._Lr = np.linalg.cholesky(0.5 * (qp.R + np.transpose(qp.R)))
         self._Qe = np.array(c.Qe) if c.has_qe else None
+        self._Qt = np.array(c.Qt) if c.has_qt else None
+        Ns, js = np.arange(1, Nm + 1)[:, None], np.arange(Nm + 1)[None, :]
+        self._tmask = ((js >= Ns - c.Nt) & (js < Ns)).astype(float)  # terminal phase of horizon h + 1
         self._lo, self._hi = np.array(c.lo), np.array(c.hi)  # writable: tube entries set per call
         self._bnd2 = np.concatenate([c.lo_common, c.hi_common])  # lower | upper bound of each row
         stage = np.repeat(np.arange(Nm + 1), n)
@@ -248,6 +251,9 @@ class DaqpBackend:
         if self._Qe is not None:
             e0 = Zf[:, :n] - x
             J = J + np.einsum("hi,ij,hj->h", e0, self._Qe, e0)
+        if self._Qt is not None:
+            ez = (Zf - RFN).reshape(Hn, Nm + 1, n)
+            J = J + np.einsum("hj,hji,ik,hjk->h", self._tmask[hs], ez, self._Qt, ez)
         bad = feas & ~np.isfinite(J)
         if bad.any():
             status[bad] = S.ERROR

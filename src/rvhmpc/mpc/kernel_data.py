@@ -36,13 +36,13 @@ N_COUNTS = len(COUNT_NAMES)
  O_ZLO, O_ZHI, O_VLO, O_VHI, O_AI, O_AIB, O_GX, O_QE,
  O_RS, O_RE, O_CROW, O_NCR,
  O_JT, O_RM, O_CW, O_CABS,
- O_W, O_WQ, O_NUPD, O_COK, O_CNT, O_ITER, O_STAMP, O_TICK) = range(52)
-HDR_LEN = 52
+ O_W, O_WQ, O_NUPD, O_COK, O_CNT, O_ITER, O_STAMP, O_TICK, H_NT, O_QT) = range(54)
+HDR_LEN = 54
 
 _STATIC_F = ("G", "P", "J0t", "Cp", "Mv", "lo", "hi", "EH", "Eh", "Q", "R", "ebox", "vmax", "A", "B", "K",
-             "u_max", "z_lo", "z_hi", "v_lo", "v_hi", "Ai", "AiB", "Gx", "Qe")
+             "u_max", "z_lo", "z_hi", "v_lo", "v_hi", "Ai", "AiB", "Gx", "Qe", "Qt")
 _STATIC_F_COLS = (O_G, O_P, O_J0T, O_CP, O_MV, O_LO, O_HI, O_EH, O_EHV, O_Q, O_R, O_EBOX, O_VMAX, O_A, O_B,
-                  O_K, O_UMAX, O_ZLO, O_ZHI, O_VLO, O_VHI, O_AI, O_AIB, O_GX, O_QE)
+                  O_K, O_UMAX, O_ZLO, O_ZHI, O_VLO, O_VHI, O_AI, O_AIB, O_GX, O_QE, O_QT)
 #: Largest condition number of A for which the backward reachability bound is used.
 MAX_COND_A = 1e8
 _STATIC_I = ("rows_s", "rows_e", "crow", "ncr")
@@ -61,6 +61,8 @@ class AxisKernelData:
     J0t : (N_max, N_max m, D)     transposed Goldfarb-Idnani factors J = Z L^{-T} of the empty active set.
     Qe : (n, n)                   tube-offset weight of :class:`rvhmpc.mpc.types.AxisQP`; ``qe``: Qe != 0
                                   (without it the kernels skip the Gx x product and the offset cost).
+    Qt : (n, n)                   terminal-phase weight on stages max(0, N - Nt) .. N - 1 (its share of
+                                  H_N and G is offline; the kernels add it to the plan's cost); ``Nt``.
     Cp : (N_max, D, n)            pseudo-inverses of the terminal maps C_N (certificates).
     Mv : (L1, D)                  value-vector map; rows_s, rows_e: (L1,) column support of each row.
     crow : (N_max, Cr)            value rows with a finite bound, per horizon; ncr: (N_max,) their count.
@@ -115,6 +117,8 @@ class AxisKernelData:
     reach: bool
     backward: bool
     qe: bool
+    Qt: NDArray[np.float64]
+    Nt: int
 
 
 def tube_halfwidths(EH: NDArray[np.float64], Eh: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -197,7 +201,7 @@ def build_axis_data(c: CondensedAxis, qp, u_max: NDArray[np.float64] | None = No
         z_lo=f(qp.z_lo).reshape(n), z_hi=f(qp.z_hi).reshape(n), v_lo=v_lo, v_hi=v_hi,
         rows_s=rows_s, rows_e=rows_e, crow=crow, ncr=ncr,
         n=n, m=m, p=EH.shape[0], D=D, L1=L1, toff=int(c.toff), reach=reach, backward=backward,
-        qe=bool(c.has_qe),
+        qe=bool(c.has_qe), Qt=f(c.Qt), Nt=int(c.Nt) if c.has_qt else 0,
     )
 
 
@@ -278,9 +282,9 @@ def pack_axes(axes: list[AxisKernelData], N_max: int) -> PackedAxes:
         row = hdr[a]
         nzm = N_max * ax.m
         nw = 1 + ax.p + 2 * ax.n
-        row[[H_N, H_M, H_P, H_D, H_L1, H_CR, H_TOFF, H_NW, H_REACH, H_BACK, H_QE]] = (
+        row[[H_N, H_M, H_P, H_D, H_L1, H_CR, H_TOFF, H_NW, H_REACH, H_BACK, H_QE, H_NT]] = (
             ax.n, ax.m, ax.p, ax.D, ax.L1, ax.crow.shape[1], ax.toff, nw, int(ax.reach), int(ax.backward),
-            int(ax.qe))
+            int(ax.qe), int(ax.Nt))
         for name, col in zip(_STATIC_F, _STATIC_F_COLS):
             put(fparts, "F", np.asarray(getattr(ax, name), dtype=np.float64), col, row)
         for name, col in zip(_STATIC_I, _STATIC_I_COLS):

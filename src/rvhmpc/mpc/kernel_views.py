@@ -62,8 +62,9 @@ def axis_views(hdr, F, IX, SF, SI, a, Nm):
     tick = iview(SI, h[kd.O_TICK], (1,))
     Gx = fview(F, h[kd.O_GX], (Nm, D, n))
     Qe = fview(F, h[kd.O_QE], (n, n))
+    Qt = fview(F, h[kd.O_QT], (n, n))
     return (G, P, J0t, Cp, Mv, lo, hi, EH, Eh, Q, R, ebox, vmax, A, B, K, umax, zlo, zhi, vlo, vhi, rs, re,
-            crow, ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, Ai, AiB, stamp, tick, Gx, Qe)
+            crow, ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, Ai, AiB, stamp, tick, Gx, Qe, Qt)
 
 
 @jit

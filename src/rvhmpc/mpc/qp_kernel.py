@@ -192,10 +192,11 @@ def certificate(h, q, d, n, N, W, r, pc, pk, Mv, rs, re, crow, lo, hi, tb, toff,
 
 
 @jit
-def plan_cost(n, m, N, y, A, B, rf, Q, R, Z, U, i_out, x, Qe, qe):
+def plan_cost(n, m, N, y, A, B, rf, Q, R, Z, U, i_out, x, Qe, qe, Qt, nt):
     """z_0 = y[:n], z_{j+1} = A z_j + B v_j (j < N), v into Z[i_out], U[i_out]; returns the cost of eq. (6)
     without gamma N, sum_{j<=N} ||z_j - r_j||_Q^2 + sum_{j<N} ||v_j||_R^2, plus ||x - z_0||_Qe^2 if ``qe``
-    (the tube-offset term; x : (n,) measured state)."""
+    (the tube-offset term; x : (n,) measured state) and sum_{N-nt<=j<N} ||z_j - r_j||_Qt^2 (the
+    terminal-phase weight; nt = 0: none)."""
     for a in range(n):
         Z[i_out, 0, a] = y[a]
     for j in range(N):
@@ -227,6 +228,12 @@ def plan_cost(n, m, N, y, A, B, rf, Q, R, Z, U, i_out, x, Qe, qe):
             for b in range(n):
                 s += Qe[a, b] * (Z[i_out, 0, b] - x[b])
             J += (Z[i_out, 0, a] - x[a]) * s
+    for j in range(max(0, N - nt), N):
+        for a in range(n):
+            s = 0.0
+            for b in range(n):
+                s += Qt[a, b] * (Z[i_out, j, b] - rf[j * n + b])
+            J += (Z[i_out, j, a] - rf[j * n + a]) * s
     return J
 
 

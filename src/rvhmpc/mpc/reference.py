@@ -109,10 +109,16 @@ class ReferenceSolver:
         n, m = qp.n, qp.m
         nz, nv = (N + 1) * n, N * m
         rN = stage_reference(r, s, N)  # r^N_j = r_j + (N - j) s_j; r^N_N = r_N
-        # Cost: sum (z_j - r^N_j)' Q (z_j - r^N_j) + sum v' R v = 1/2 y' P y + q' y + c
-        P = sp.block_diag([sp.kron(sp.eye(N + 1), 2 * qp.Q), sp.kron(sp.eye(N), 2 * qp.R)], format="csc")
-        q = np.concatenate([(-2 * rN @ qp.Q.T).ravel(), np.zeros(nv)])
-        c = float(np.einsum("ij,jk,ik->", rN, qp.Q, rN))
+        # Cost: sum (z_j - r^N_j)' Q_j (z_j - r^N_j) + sum v' R v = 1/2 y' P y + q' y + c (Q_j: stage_weight)
+        if qp.has_terminal_phase:
+            Qs = [qp.stage_weight(N, j) for j in range(N + 1)]
+            P = sp.block_diag([*(2 * Qj for Qj in Qs), sp.kron(sp.eye(N), 2 * qp.R)], format="csc")
+            q = np.concatenate([*(-2 * Qj @ rN[j] for j, Qj in enumerate(Qs)), np.zeros(nv)])
+            c = float(sum(rN[j] @ Qj @ rN[j] for j, Qj in enumerate(Qs)))
+        else:
+            P = sp.block_diag([sp.kron(sp.eye(N + 1), 2 * qp.Q), sp.kron(sp.eye(N), 2 * qp.R)], format="csc")
+            q = np.concatenate([(-2 * rN @ qp.Q.T).ravel(), np.zeros(nv)])
+            c = float(np.einsum("ij,jk,ik->", rN, qp.Q, rN))
         # Equalities: z_{j+1} - A z_j - B v_j = 0 and z_N = r_N.
         Sz = sp.kron(sp.eye(N, N + 1, k=1), sp.eye(n)) - sp.kron(sp.eye(N, N + 1), qp.A)
         Sv = -sp.kron(sp.eye(N), qp.B)

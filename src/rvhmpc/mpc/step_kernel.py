@@ -117,14 +117,15 @@ def _tube_offsets(EH, Eh, x, tb):
 
 
 @jit_inline
-def _settle(ax, toff, qe, h, x, rf, sf, has_slope, tb, ws, y):
+def _settle(ax, toff, qe, nt, h, x, rf, sf, has_slope, tb, ws, y):
     """Solve horizon index h of one axis: dual active set, one cold retry; returns (status, cost).
 
-    ``qe``: the axis has the tube-offset term (header ``H_QE``). The plan of an optimal horizon is in ``y``
+    ``qe``: the axis has the tube-offset term (header ``H_QE``); ``nt``: the stages of its terminal-phase
+    weight (header ``H_NT``, 0 = none). The plan of an optimal horizon is in ``y``
     and in the workspace plan arrays ``ws[11]``, ``ws[12]``.
     """
     (G, P, J0t, Cp, Mv, lo, hi, EH, _Eh, Q, R, ebox, vmax, A, B, _K, _umax, _zlo, _zhi, _vlo, _vhi, rs, re,
-     crow, ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, _Ai, _AiB, stamp, tick, Gx, Qe) = ax
+     crow, ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, _Ai, _AiB, stamp, tick, Gx, Qe, Qt) = ax
     y0, V, dV, zdir, dv, r, mu, e, u, g, inw, Zs, Us, rfN_buf, _tb, _l1, _l2, _l3, _l4, _fl, _fh, _buf = ws
     n = x.shape[0]
     m = R.shape[0]
@@ -158,7 +159,7 @@ def _settle(ax, toff, qe, h, x, rf, sf, has_slope, tb, ws, y):
         cold(Jt, Rm, wq, nupd, J0t, h, N * m, n + N * m)
         return st, np.inf
     if st < _INFEASIBLE:
-        J = plan_cost(n, m, N, y, A, B, rfN, Q, R, Zs, Us, 0, x, Qe, qe)
+        J = plan_cost(n, m, N, y, A, B, rfN, Q, R, Zs, Us, 0, x, Qe, qe, Qt, nt)
         if np.isfinite(J):
             return st, J
         st = _ERROR
@@ -194,7 +195,8 @@ def solve_axis_packed(hdr, F, IX, SF, SI, a, Nm, hs, x, rf, sf, has_slope, use_r
             cost[i] = np.inf
             y[:] = 0.0
             continue
-        st, J = _settle(ax, hdr[a, kd.H_TOFF], hdr[a, kd.H_QE] != 0, h, x, rf, sf, has_slope, tb, ws, y)
+        st, J = _settle(ax, hdr[a, kd.H_TOFF], hdr[a, kd.H_QE] != 0, hdr[a, kd.H_NT], h, x, rf, sf, has_slope,
+                        tb, ws, y)
         status[i] = st
         cost[i] = J
         if st < _INFEASIBLE and st != _PENDING:
@@ -255,7 +257,8 @@ def _evaluate(hdr, F, IX, SF, SI, X, RF, SL, has_slope, reach, TB, ws, h, status
         ax = axis_views(hdr, F, IX, SF, SI, a, Nm)
         n = hdr[a, kd.H_N]
         p = hdr[a, kd.H_P]
-        st, J = _settle(ax, hdr[a, kd.H_TOFF], hdr[a, kd.H_QE] != 0, h, X[a, :n], RF[a, : (Nm + 1) * n],
+        st, J = _settle(ax, hdr[a, kd.H_TOFF], hdr[a, kd.H_QE] != 0, hdr[a, kd.H_NT], h, X[a, :n],
+                        RF[a, : (Nm + 1) * n],
                         SL[a, : (Nm + 1) * n], has_slope, TB[a, :p], ws, Y[a, h])
         if st == _PENDING:
             return a
@@ -331,7 +334,8 @@ def _applied_input(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, Y, h, Zc, Vc, U
         n, m = hdr[a, kd.H_N], hdr[a, kd.H_M]
         rf = RF[a, : (Nm + 1) * n]
         rfN = _stage_reference(rf, SL[a, : (Nm + 1) * n], N, n, ws[13]) if has_slope else rf
-        plan_cost(n, m, N, Y[a, h], A, B, rfN, Q, R, Zc, Vc, a, X[a, :n], ax[40], hdr[a, kd.H_QE] != 0)
+        plan_cost(n, m, N, Y[a, h], A, B, rfN, Q, R, Zc, Vc, a, X[a, :n], ax[40], hdr[a, kd.H_QE] != 0,
+                  ax[41], hdr[a, kd.H_NT])
         for i in range(m):
             s = Vc[a, 0, i]
             for j in range(n):
@@ -487,4 +491,5 @@ def axis_plan(hdr, F, IX, SF, SI, a, Nm, h, y, x, rf, sf, has_slope, Z, U):
     n, m = hdr[a, kd.H_N], hdr[a, kd.H_M]
     N = h + 1
     rfN = _stage_reference(rf, sf, N, n, np.empty((Nm + 1) * n)) if has_slope else rf
-    return plan_cost(n, m, N, y, ax[13], ax[14], rfN, ax[9], ax[10], Z, U, 0, x, ax[40], hdr[a, kd.H_QE] != 0)
+    return plan_cost(n, m, N, y, ax[13], ax[14], rfN, ax[9], ax[10], Z, U, 0, x, ax[40], hdr[a, kd.H_QE] != 0,
+                     ax[41], hdr[a, kd.H_NT])

@@ -22,6 +22,16 @@ to the tube's width at the target. The term ||x - z_0||_{Q_e}^2 with Q_e = w Q (
 equality are untouched, so the feasible set of every horizon, recursive feasibility (Proposition 1) and
 every infeasibility proof are exactly the paper's. w = 0 is the paper's problem (bit for bit).
 
+**Terminal-phase weight.** A weight Q_t on the last N_t stages before the terminal one,
+
+    sum_{j = max(0, N - N_t)}^{N-1} ||z_j - r_j||_{Q_t}^2        (added to the cost of horizon N),
+
+makes the plan converge over its final N_t steps rather than at the terminal step alone. For the UAV
+(``mpc.terminal_tilt_weight``, ``mpc.terminal_tilt_steps``) Q_t weights the tilt states: the thrust axis
+meets the deck normal a few steps before the plan ends, where the first foot touches a tilted deck.
+Like the tube-offset term it changes only the cost (Proposition 1 untouched); Q_t = 0 or N_t = 0 is the
+paper's problem (bit for bit).
+
 **Approach slope (time-to-go offset).** A solver may be given a slope s (same shape as r); horizon N is
 then solved against the stage reference
 
@@ -72,6 +82,11 @@ class AxisQP:
     Qe : (n, n) ndarray, optional
         Weight of the tube offset ||x - z_0||^2_{Qe} (module docstring): symmetric positive
         semi-definite; None (the default) is stored as zeros, the paper's cost.
+    Qt : (n, n) ndarray, optional
+        Terminal-phase weight on stages max(0, N - Nt) .. N - 1 (module docstring): symmetric positive
+        semi-definite; None (the default) is stored as zeros.
+    Nt : int
+        Number of stages the terminal-phase weight covers (0 = none).
     """
 
     name: str
@@ -88,22 +103,16 @@ class AxisQP:
     R: NDArray[np.float64]
     N_max: int
     Qe: NDArray[np.float64] | None = None
+    Qt: NDArray[np.float64] | None = None
+    Nt: int = 0
 
     def __post_init__(self) -> None:
         n = np.shape(self.A)[0]
-        if self.Qe is None:
-            object.__setattr__(self, "Qe", np.zeros((n, n)))
-            return
-        Qe = np.array(self.Qe, dtype=float)
-        if Qe.shape != (n, n):
-            raise ValueError(f"Qe: expected shape ({n}, {n}) for axis {self.name!r}, got {Qe.shape}")
-        if not np.all(np.isfinite(Qe)):
-            raise ValueError(f"Qe: tube-offset weight of axis {self.name!r} contains NaN or inf")
-        if np.max(np.abs(Qe - Qe.T), initial=0.0) > 1e-12 * max(1.0, float(np.max(np.abs(Qe)))):
-            raise ValueError(f"Qe: tube-offset weight of axis {self.name!r} must be symmetric")
-        if n and np.linalg.eigvalsh(Qe)[0] < -1e-12 * max(1.0, float(np.max(np.abs(Qe)))):
-            raise ValueError(f"Qe: tube-offset weight of axis {self.name!r} must be positive semi-definite")
-        object.__setattr__(self, "Qe", Qe)
+        object.__setattr__(self, "Qe", _psd_weight(self.Qe, n, "Qe", "tube-offset", self.name))
+        object.__setattr__(self, "Qt", _psd_weight(self.Qt, n, "Qt", "terminal-phase", self.name))
+        if int(self.Nt) != self.Nt or self.Nt < 0:
+            raise ValueError(f"Nt: terminal-phase steps of axis {self.name!r} must be an integer >= 0")
+        object.__setattr__(self, "Nt", int(self.Nt))
 
     @property
     def n(self) -> int:
@@ -114,12 +123,28 @@ class AxisQP:
         return self.B.shape[1]
 
     @property
+    def has_terminal_phase(self) -> bool:
+        """True when the terminal-phase weight is present (Qt != 0 and Nt > 0)."""
+        return bool(self.Nt > 0 and np.any(self.Qt != 0.0))
+
+    def stage_weight(self, N: int, j: int) -> NDArray[np.float64]:
+        """The weight of stage j of horizon N: Q, plus Qt on the terminal phase (module docstring)."""
+        return self.Q + self.Qt if self.has_terminal_phase and N - self.Nt <= j < N else self.Q
+
+    @property
     def has_tube_offset(self) -> bool:
         """True when the tube-offset term ||x - z_0||^2_{Qe} is present (Qe != 0)."""
         return bool(np.any(self.Qe != 0.0))
 
     @classmethod
-    def from_tube(cls, tube: AxisTube, N_max: int, tube_offset_weight: float = 0.0) -> AxisQP:
+    def from_tube(
+        cls,
+        tube: AxisTube,
+        N_max: int,
+        tube_offset_weight: float = 0.0,
+        terminal_weight: NDArray[np.float64] | None = None,
+        terminal_steps: int = 0,
+    ) -> AxisQP:
         """The online problem data of eq. (7) for one axis of a certified tube.
 
         Parameters
@@ -128,6 +153,10 @@ class AxisQP:
         N_max : int
         tube_offset_weight : float
             w >= 0 of the tube-offset weight Qe = w Q (module docstring); 0 = the paper's cost.
+        terminal_weight : (n, n) ndarray, optional
+            The terminal-phase weight Qt (module docstring); None = none.
+        terminal_steps : int
+            Nt, the stages it covers.
 
         Raises
         ------
@@ -153,7 +182,26 @@ class AxisQP:
             R=tube.R,
             N_max=int(N_max),
             Qe=w * np.asarray(tube.Q, dtype=float),
+            Qt=terminal_weight,
+            Nt=int(terminal_steps),
         )
+
+
+def _psd_weight(W, n: int, field: str, what: str, axis: str) -> NDArray[np.float64]:
+    """``W`` checked as a symmetric positive semi-definite (n, n) weight; None -> zeros."""
+    if W is None:
+        return np.zeros((n, n))
+    W = np.array(W, dtype=float)
+    if W.shape != (n, n):
+        raise ValueError(f"{field}: expected shape ({n}, {n}) for axis {axis!r}, got {W.shape}")
+    if not np.all(np.isfinite(W)):
+        raise ValueError(f"{field}: {what} weight of axis {axis!r} contains NaN or inf")
+    scale = 1e-12 * max(1.0, float(np.max(np.abs(W), initial=0.0)))
+    if np.max(np.abs(W - W.T), initial=0.0) > scale:
+        raise ValueError(f"{field}: {what} weight of axis {axis!r} must be symmetric")
+    if n and np.linalg.eigvalsh(W)[0] < -scale:
+        raise ValueError(f"{field}: {what} weight of axis {axis!r} must be positive semi-definite")
+    return W
 
 
 @dataclass(frozen=True)

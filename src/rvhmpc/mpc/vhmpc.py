@@ -152,8 +152,10 @@ class RobustVHMPC:
 
     @classmethod
     def from_tubes(cls, tubes: Mapping[str, AxisTube], mpc: MPCConfig) -> RobustVHMPC:
-        """The controller of ``mpc`` (Table I: gamma, dN, N_max, solver; deadline_ms, and the tube-offset
-        weight Qe_i = ``mpc.tube_offset_weight`` Q_i of :mod:`rvhmpc.mpc.types`) over certified tubes.
+        """The controller of ``mpc`` (Table I: gamma, dN, N_max, solver; deadline_ms, the tube-offset
+        weight Qe_i = ``mpc.tube_offset_weight`` Q_i and the terminal-phase weight on the tilt states,
+        ``mpc.terminal_tilt_weight`` over ``mpc.terminal_tilt_steps``, of :mod:`rvhmpc.mpc.types`) over
+        certified tubes.
 
         Examples
         --------
@@ -161,7 +163,16 @@ class RobustVHMPC:
         >>> cfg = load_config()
         >>> ctl = RobustVHMPC.from_tubes(design_tubes(cfg), cfg.mpc)  # doctest: +SKIP
         """
-        qps = {a: AxisQP.from_tube(t, mpc.N_max, mpc.tube_offset_weight) for a, t in tubes.items()}
+        qps = {
+            a: AxisQP.from_tube(
+                t,
+                mpc.N_max,
+                mpc.tube_offset_weight,
+                _tilt_weight(t, mpc),
+                getattr(mpc, "terminal_tilt_steps", 0),
+            )
+            for a, t in tubes.items()
+        }
         return cls(qps, gamma=mpc.gamma, dN=mpc.dN, solver=mpc.solver,
                    u_max={a: t.u_max for a, t in tubes.items()},
                    deadline_ms=getattr(mpc, "deadline_ms", None))
@@ -388,3 +399,15 @@ class RobustVHMPC:
                 ua = qp.K @ (xa - z[-1]) if feedback else np.zeros(qp.m)
             out[a] = self._clip(a, np.asarray(ua, dtype=float))
         return out
+
+
+#: Axes whose third state is a tilt (eq. 11a-b): the terminal tilt weight applies to it.
+TILT_AXES = ("x", "y")
+
+
+def _tilt_weight(tube: AxisTube, mpc: MPCConfig) -> NDArray[np.float64] | None:
+    """Qt of ``mpc.terminal_tilt_weight`` on the tilt state of an x or y axis tube; None otherwise."""
+    w = float(getattr(mpc, "terminal_tilt_weight", 0.0))
+    if w == 0.0 or tube.axis not in TILT_AXES or tube.A.shape[0] != 3:
+        return None
+    return np.diag([0.0, 0.0, w])

@@ -148,7 +148,8 @@ def table2_config(cfg: Config) -> Config:
         touchdown=R(cfg.touchdown, event="arrival"),
         mission=R(cfg.mission, descent="none"),
         control=R(cfg.control, delay_compensation=0.0),
-        mpc=R(cfg.mpc, tube_offset_weight=0.0),  # the paper's problem (Sec. III); ours: docs/parameters.md
+        # the paper's problem (Sec. III); ours: docs/parameters.md
+        mpc=R(cfg.mpc, tube_offset_weight=0.0, terminal_tilt_weight=0.0),
     )
 
 
