@@ -99,7 +99,7 @@ def test_supervisor_abort_mode_land_and_the_stand_ins_land_speed(cfg, tubes, tmp
             "lockstep_timeout": 0.5,
         },
     )
-    r, v, log = fly_pair(c, tubes, tmp_path, faults=[f"deck-stop@{0.6 + hover + 0.9}"])
+    r, v, log = fly_pair(c, tubes, tmp_path, faults=[f"deck-stop@{0.6 + hover + 0.5}"])
     (ev,) = log.events_of("abort")
     assert (
         ev["data"]["reason"] == "deck-stale" and ev["data"]["commanding"] == "LAND" and r.safe_mode_confirmed

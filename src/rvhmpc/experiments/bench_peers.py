@@ -57,7 +57,7 @@ class DaqpLoop:
                 if flag != DAQP_OPTIMAL:
                     total[N] = math.inf
                     continue
-                const = float(np.einsum("ij,jk,ik->", rr[: N + 1], qp.Q, rr[: N + 1]))
+                const = float(sum(rr[j] @ qp.stage_weight(N, j) @ rr[j] for j in range(N + 1)))
                 total[N] += fval + const
                 plans[a, N] = y
         feasible = [N for N in horizons if math.isfinite(total[N])]

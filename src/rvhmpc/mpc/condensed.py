@@ -232,6 +232,32 @@ def _bounds(qp: AxisQP, n: int, m: int, N_max: int, voff: int, toff: int, dummy:
     return lo_c, hi_c, lo, hi
 
 
+def _terminal_phase(Phi, Qt, Nt: int, N: int, d: int, n: int) -> tuple:
+    """The terminal phase's share of H_N / 2, sum_{N-Nt<=j<N} Phi_j' Qt Phi_j (d, d), and of
+    [Phi_0' Q_0, ..., Phi_N' Q_N], Phi_j' Qt in the blocks j of the phase (d, (N+1) n); None without it."""
+    if not Nt:
+        return None, None
+    dH = np.zeros((d, d))
+    dPhiQ = np.zeros((d, (N + 1) * n))
+    for j in range(max(0, N - Nt), N):
+        dH += (Phi[j].T @ Qt @ Phi[j])[:d, :d]
+        dPhiQ[:, j * n : (j + 1) * n] = (Phi[j].T @ Qt)[:d]
+    return dH, dPhiQ
+
+
+def _value_map(Phi, E_H, n: int, m: int, N_max: int) -> tuple:
+    """Offsets (voff, toff, dummy) and the value-vector map Mv of the module docstring."""
+    D, nr = Phi.shape[2], (N_max + 1) * n
+    voff = nr
+    toff = voff + N_max * m
+    dummy = toff + E_H.shape[0]
+    Mv = np.zeros((dummy + 1, D))
+    Mv[:nr] = Phi.reshape(nr, D)
+    Mv[voff:toff, n:] = np.eye(N_max * m)
+    Mv[toff:dummy] = E_H @ Phi[0]
+    return voff, toff, dummy, Mv
+
+
 def condense(qp: AxisQP) -> CondensedAxis:
     """Build the condensed data of every horizon of ``qp`` (offline; O(N_max^4) flops, a few ms).
 
@@ -283,31 +309,21 @@ def condense(qp: AxisQP) -> CondensedAxis:
             Hn[sl, sl] += 2.0 * R
         if has_qe:  # + ||x - z_0||_Qe^2: 2 Qe on the z_0 block (skipped when Qe = 0: bit for bit the paper's)
             Hn[:n, :n] += 2.0 * Qe
-        for j in range(max(0, N - Nt), N if Nt else 0):  # + the terminal phase (skipped without it)
-            Hn += 2.0 * (Phi[j].T @ Qt @ Phi[j])[:d, :d]
+        dH, dPhiQ = _terminal_phase(Phi, Qt, Nt, N, d, n)  # (skipped without it: bit for bit the paper's)
+        if Nt:
+            Hn += 2.0 * dH
         Hn = 0.5 * (Hn + Hn.T)
         P, T = _equality_maps(Hn, Phi[N][:, :d], N)
         Hs[N - 1, :d, :d] = Hn
         Ps[N - 1, :d, :d] = P
         Ts[N - 1, :d, :] = T
-        PhiQ_N = PhiQ[:d, : (N + 1) * n]
-        if Nt:
-            PhiQ_N = PhiQ_N.copy()
-            for j in range(max(0, N - Nt), N):
-                PhiQ_N[:, j * n : (j + 1) * n] += (Phi[j].T @ Qt)[:d]
+        PhiQ_N = PhiQ[:d, : (N + 1) * n] + dPhiQ if Nt else PhiQ[:d, : (N + 1) * n]
         Gs[N - 1, :d, : (N + 1) * n] = 2.0 * P @ PhiQ_N
         Gs[N - 1, :d, N * n : (N + 1) * n] += T
         if has_qe:  # f_N gains -2 [Qe x; 0], so y0_N gains 2 P_N [Qe; 0] x
             Gx[N - 1, :d, :] = 2.0 * P[:, :n] @ Qe
 
-    voff = nr
-    toff = voff + N_max * m
-    dummy = toff + p
-    L1 = dummy + 1
-    Mv = np.zeros((L1, D))
-    Mv[:nr] = Phi.reshape(nr, D)
-    Mv[voff:toff, n:] = np.eye(N_max * m)
-    Mv[toff:dummy] = E_H @ Phi[0]
+    voff, toff, dummy, Mv = _value_map(Phi, E_H, n, m, N_max)
 
     lo_c, hi_c, lo, hi = _bounds(qp, n, m, N_max, voff, toff, dummy)
 
