@@ -74,7 +74,7 @@ def test_step_log_is_written_and_read_by_w_from(cfg, small):
     log = load_step_log(steps)
     assert [(r["scenario"], r["seed"]) for r in log["runs"]] == [(r.scenario, r.seed) for r in res.runs]
     assert [r["delayed"] for r in log["runs"]] == [False, False, True, True]  # delay80 is left out of W
-    proposals, inside = propose_w(cfg, log, coverage=1.0)
+    proposals, inside, _ = propose_w(cfg, log, coverage=1.0)
     # the landing steps of the two table3 runs (~2.5 s each), not their hover
     assert set(inside) == {"table3"} and all(60 < p.samples < 150 for p in proposals.values())
     assert all(p.inside_proposed == 1.0 for p in proposals.values())

@@ -32,7 +32,7 @@ def linear_log(cfg, tubes, tmp_path_factory):
 
 def test_residuals_are_the_plant_disturbance(linear_log):
     cfg, path = linear_log
-    proposals, inside = propose_w(cfg, load_step_log(path), coverage=1.0)
+    proposals, inside, _ = propose_w(cfg, load_step_log(path), coverage=1.0)
     for a in ("x", "y", "z"):
         p = proposals[a]
         bound = np.asarray(cfg.axes[a].w_max, float)
@@ -54,19 +54,22 @@ def test_only_the_landing_steps_enter(linear_log):
         assert "hold" in phase  # the hover before the landing is in the log ...
         consecutive = np.isclose(np.diff(t), cfg.mpc.dt, rtol=0, atol=1e-6)
         landing += int(np.sum(consecutive & (phase[:-1] == "landing")))
-    proposals, _ = propose_w(cfg, log, coverage=1.0)
+    proposals, _, _ = propose_w(cfg, log, coverage=1.0)
     assert all(proposals[a].samples == landing for a in ("x", "y", "z"))  # ... and not in the residuals
     for run in log["runs"]:
         del run["phase"]  # an older log without phases: every consecutive step
-    older, _ = propose_w(cfg, log, coverage=1.0)
+    older, _, _ = propose_w(cfg, log, coverage=1.0)
     assert older["x"].samples > landing
 
 
 def test_a_tighter_w_in_use_is_reported(linear_log):
     cfg, path = linear_log
     half = dataclasses.replace(cfg, tube=dataclasses.replace(cfg.tube, disturbance_scale=0.5))
-    _, inside = propose_w(half, load_step_log(path), coverage=1.0)
+    _, inside, each = propose_w(half, load_step_log(path), coverage=1.0)
     assert 0.3 < inside["linear"]["x"] < 0.7  # half the box holds about half of uniform tilt-rate samples
+    # per component: positions and velocities carry no disturbance (all inside), the tilt rate the same half
+    np.testing.assert_array_equal(each["linear"]["x"][:2], [1.0, 1.0])
+    assert each["linear"]["x"][2] == pytest.approx(inside["linear"]["x"])
 
 
 def test_quantile_and_coverage_closed_forms():
@@ -97,5 +100,5 @@ def test_cli_prints_the_proposal(linear_log, capsys):
     assert main(["tube", "--w-from", str(path), "--coverage", "1"]) == 0
     out = capsys.readouterr().out
     assert "proposed w_max" in out and "[axes.x]" in out and "linear" in out
-    assert "per component: p_x 100.0%" in out
+    assert "per component: p_x 100.0%" in out and "the same per component:" in out and "x.theta" in out
     assert main(["tube", "--w-from", str(path), "--coverage", "2"]) == 2

@@ -262,8 +262,8 @@ def _cmd_w_from(args: argparse.Namespace) -> int:
     if not 0.0 < args.coverage <= 1.0:
         raise UsageError(f"--coverage: must be in (0, 1], got {args.coverage}")
     cfg = _config(args)
-    proposals, inside = propose_w(cfg, load_step_log(args.w_from), args.coverage)
-    sys.stdout.write(format_w_proposal(cfg, proposals, inside))
+    proposals, inside, inside_each = propose_w(cfg, load_step_log(args.w_from), args.coverage)
+    sys.stdout.write(format_w_proposal(cfg, proposals, inside, inside_each))
     return EXIT_OK
 
 

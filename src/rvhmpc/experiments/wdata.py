@@ -104,9 +104,11 @@ def _consecutive(t: np.ndarray, dt: float) -> np.ndarray:
 
 def propose_w(
     cfg: Config, log: Mapping[str, Any], coverage: float
-) -> tuple[dict[str, WProposal], dict[str, dict[str, float]]]:
-    """Proposed W per axis (all undelayed runs pooled) and, per scenario, the fraction of its residuals
-    inside the W in use (``cfg.axes.*.w_max`` and ``tube.disturbance_scale``).
+) -> tuple[dict[str, WProposal], dict[str, dict[str, float]], dict[str, dict[str, np.ndarray]]]:
+    """Proposed W per axis (all undelayed runs pooled) and, per scenario and axis, the fraction of its
+    residual vectors inside the W in use (``cfg.axes.*.w_max`` and ``tube.disturbance_scale``) and the
+    same per component (:func:`rvhmpc.tube.identify.component_coverage`: a W with a zero component holds
+    no residual vector of a real plant, so the per-component figures say which part it misses).
 
     Raises
     ------
@@ -151,12 +153,13 @@ def propose_w(
             box_coverage(rates, current),
             component_coverage(rates, current),
         )
-    inside = {}
+    inside: dict[str, dict[str, float]] = {}
+    inside_each: dict[str, dict[str, np.ndarray]] = {}
     for scen, axes in per_scen.items():
-        inside[scen] = {
-            a: box_coverage(
-                np.vstack(axes[a]), cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float)
-            )
-            for a in AXES
-        }
-    return proposals, inside
+        inside[scen], inside_each[scen] = {}, {}
+        for a in AXES:
+            rates = np.vstack(axes[a])
+            current = cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float)
+            inside[scen][a] = box_coverage(rates, current)
+            inside_each[scen][a] = component_coverage(rates, current)
+    return proposals, inside, inside_each

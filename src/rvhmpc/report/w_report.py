@@ -23,10 +23,14 @@ def _pct(x: float) -> str:
 
 
 def format_w_proposal(
-    cfg: Config, proposals: Mapping[str, WProposal], inside: Mapping[str, Mapping[str, float]]
+    cfg: Config,
+    proposals: Mapping[str, WProposal],
+    inside: Mapping[str, Mapping[str, float]],
+    inside_each: Mapping[str, Mapping[str, np.ndarray]] | None = None,
 ) -> str:
     """Per axis: samples, the proposed w_max (rates, ZOH model) and coverages; per scenario the fraction of
-    its residuals inside the W in use; a TOML snippet with the proposal."""
+    its residuals inside the W in use (and, with ``inside_each``, per component); a TOML snippet with the
+    proposal."""
     lines = ["W from data: residuals of eq. (11) after feed-forward, as disturbance rates (ZOH model)", ""]
     for a, p in proposals.items():
         current = cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float)
@@ -53,6 +57,12 @@ def format_w_proposal(
     ]
     for scen, by_axis in sorted(inside.items()):
         lines.append(f"  {scen:<14}" + "".join(f"{_pct(by_axis[a]):>9}" for a in proposals))
+    if inside_each:
+        names = [f"{a}.{name}" for a in proposals for name in STATE_NAMES[a]]
+        lines += ["", "the same per component:", f"  {'scenario':<14}" + "".join(f"{c:>9}" for c in names)]
+        for scen, by_axis in sorted(inside_each.items()):
+            cells = [f for a in proposals for f in by_axis[a]]
+            lines.append(f"  {scen:<14}" + "".join(f"{_pct(f):>9}" for f in cells))
     lines += ["", "# the proposal as config (read over the default):"]
     for a, p in proposals.items():
         lines += [f"[axes.{a}]", f"w_max = {_vec(p.w_max)}"]
