@@ -57,7 +57,10 @@ class DaqpLoop:
                 if flag != DAQP_OPTIMAL:
                     total[N] = math.inf
                     continue
-                const = float(sum(rr[j] @ qp.stage_weight(N, j) @ rr[j] for j in range(N + 1)))
+                const = float(np.einsum("ij,jk,ik->", rr[: N + 1], qp.Q, rr[: N + 1]))
+                if qp.has_terminal_phase:  # the stages max(0, N - Nt) .. N - 1 weigh Q + Qt
+                    rt = rr[max(0, N - qp.Nt) : N]
+                    const += float(np.einsum("ij,jk,ik->", rt, qp.Qt, rt))
                 total[N] += fval + const
                 plans[a, N] = y
         feasible = [N for N in horizons if math.isfinite(total[N])]
