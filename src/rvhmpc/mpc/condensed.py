@@ -127,14 +127,10 @@ class CondensedAxis:
         """[Phi_0' Q_0, ..., Phi_N' Q_N] of horizon N, (D, (N+1) n).
 
         f_N = -2 phiq(N) @ r_flat - 2 [Qe x; 0]."""
-        n = self.n
-        out = self.PhiQ[:, : (N + 1) * n]
+        out = self.PhiQ[:, : (N + 1) * self.n]
         if not self.has_qt:
             return out
-        out = out.copy()
-        for j in range(max(0, N - self.Nt), N):
-            out[:, j * n : (j + 1) * n] += self.Phi[j].T @ self.Qt
-        return out
+        return out + _terminal_phase(self.Phi, self.Qt, self.Nt, N, self.D, self.n)[1]
 
     @property
     def L1(self) -> int:
