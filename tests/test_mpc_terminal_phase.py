@@ -15,15 +15,13 @@ from importlib import resources
 import numpy as np
 import pytest
 import tomllib
-from mpc_truth import SparseClarabel, Tally, compare
 from test_mpc_real_tubes import landing_instance
-from test_mpc_tube_offset import _run_real
+from test_mpc_tube_offset import _run_real, _run_reference
 
 from rvhmpc.config import parse_config
 from rvhmpc.errors import ConfigError
 from rvhmpc.mpc.condensed import condense
 from rvhmpc.mpc.fast import FastSolver
-from rvhmpc.mpc.reference import ReferenceSolver
 from rvhmpc.mpc.types import AxisQP
 from rvhmpc.mpc.vhmpc import RobustVHMPC
 
@@ -100,14 +98,7 @@ def test_daqp_backend_with_terminal_weight_agrees_with_cvxpy(tubes):
 
 
 def test_reference_solver_with_terminal_weight_agrees_with_cvxpy(tubes):
-    qp = _qp(tubes["x"], w=1000.0)
-    ref, truth = ReferenceSolver(qp), SparseClarabel(qp)
-    rng = np.random.default_rng(6)
-    tally = Tally()
-    for _ in range(8):
-        x, r, s = landing_instance(qp, rng)
-        for sol in ref.solve(x, r, [4, 12, 30], slope=s):
-            compare(qp, sol, truth, x, r, tally, slope=s)
+    tally = _run_reference(_qp(tubes["x"], w=1000.0), seed=6, horizons=[4, 12, 30])
     assert tally.mismatches == 0 and tally.feasible >= 6, tally.summary()
 
 

@@ -199,16 +199,21 @@ def test_fast_layer_with_offset_agrees_with_cvxpy_thousands(tubes, axis, w):
     assert tally.degenerate <= 0.02 * tally.compared, tally.summary()
 
 
+def _run_reference(qp, seed: int, horizons: list[int], n_instances: int = 8) -> Tally:
+    """The reference (Clarabel) solver against the cvxpy model on landing instances with a slope."""
+    ref, truth = ReferenceSolver(qp), SparseClarabel(qp)
+    rng = np.random.default_rng(seed)
+    tally = Tally()
+    for _ in range(n_instances):
+        x, r, s = landing_instance(qp, rng)
+        for sol in ref.solve(x, r, horizons, slope=s):
+            compare(qp, sol, truth, x, r, tally, slope=s)
+    return tally
+
+
 @pytest.mark.parametrize("axis", ["x", "z"])
 def test_reference_solver_with_offset_agrees_with_cvxpy(tubes, axis):
-    qp = _qp(tubes[axis], 1000.0)
-    ref, truth = ReferenceSolver(qp), SparseClarabel(qp)
-    rng = np.random.default_rng(5)
-    tally = Tally()
-    for _ in range(8):
-        x, r, s = landing_instance(qp, rng)
-        for sol in ref.solve(x, r, [6, 20, 30], slope=s):
-            compare(qp, sol, truth, x, r, tally, slope=s)
+    tally = _run_reference(_qp(tubes[axis], 1000.0), seed=5, horizons=[6, 20, 30])
     assert tally.mismatches == 0 and tally.feasible >= 6, tally.summary()
 
 

@@ -139,11 +139,12 @@ def propose_w(
             ]
             pooled[a].append(rates)
             per_scen[run["scenario"]][a].append(rates)
+    in_use = {a: cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float) for a in AXES}
     proposals = {}
     for a in AXES:
         rates = np.vstack(pooled[a]) if pooled[a] else np.zeros((0, models[a].n))
         w = propose_w_max(rates, coverage)
-        current = cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float)
+        current = in_use[a]
         proposals[a] = WProposal(
             a,
             len(rates),
@@ -159,7 +160,6 @@ def propose_w(
         inside[scen], inside_each[scen] = {}, {}
         for a in AXES:
             rates = np.vstack(axes[a])
-            current = cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float)
-            inside[scen][a] = box_coverage(rates, current)
-            inside_each[scen][a] = component_coverage(rates, current)
+            inside[scen][a] = box_coverage(rates, in_use[a])
+            inside_each[scen][a] = component_coverage(rates, in_use[a])
     return proposals, inside, inside_each
