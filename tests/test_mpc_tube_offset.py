@@ -9,10 +9,8 @@ results of the code before the term existed (tests/data/tube_offset_w0.json, bit
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from importlib import resources
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -29,7 +27,6 @@ from rvhmpc.mpc.reference import ReferenceSolver
 from rvhmpc.mpc.types import AxisQP
 from rvhmpc.mpc.vhmpc import RobustVHMPC
 
-DATA = Path(__file__).parent / "data"
 WEIGHTS = (1.0, 1000.0)
 
 
@@ -261,61 +258,84 @@ def test_reduced_hessian_stays_well_conditioned_at_the_default_weight(tubes, axi
     assert worst < 1e4 < MAX_REDUCED_HESSIAN_COND
 
 
-# ------------------------------------------------------------------------- w = 0: today's results
-def record_w0(tubes, qps) -> dict:
-    """Results of every solver path on fixed data, as exact hex floats (also run on the code before the
-    tube-offset term to write tests/data/tube_offset_w0.json): the compiled step (closed loop, dN = 1 with
-    a slope and all horizons), the Python search over FastSolver (daqp backend) and the reference solver."""
-    from test_mpc_engine import _closed_loop
+# ------------------------------------------------------------------- w = 0: the paper's problem
+def _paper_cfg_qps(cfg, tubes):
+    """The QPs of the controller built through the config with both cost additions off."""
+    mpc = dataclasses.replace(
+        cfg.mpc, tube_offset_weight=0.0, terminal_tilt_weight=0.0, terminal_tilt_steps=0
+    )
+    return RobustVHMPC.from_tubes(tubes, mpc).qps
 
-    hexs = lambda a: [float(v).hex() for v in np.ravel(a)]  # noqa: E731
+
+def test_zero_weight_through_the_config_builds_the_papers_problem(cfg, tubes):
+    """w = 0 through the config (RobustVHMPC.from_tubes) gives exactly the QP data of eq. (7) that
+    AxisQP.from_tube builds without the term: Qe = 0, no terminal phase, every array equal."""
+    qps = _paper_cfg_qps(cfg, tubes)
+    for a, t in tubes.items():
+        ref = AxisQP.from_tube(t, cfg.mpc.N_max)
+        qp = qps[a]
+        assert not qp.has_tube_offset and not qp.has_terminal_phase and np.all(qp.Qe == 0.0)
+        for f in dataclasses.fields(AxisQP):
+            va, vb = getattr(qp, f.name), getattr(ref, f.name)
+            if isinstance(va, np.ndarray):
+                np.testing.assert_array_equal(va, vb, err_msg=f"{a}.{f.name}")
+            else:
+                assert va == vb, f"{a}.{f.name}"
+
+
+@pytest.mark.parametrize("case", ["compiled-d1-slope", "compiled-all", "daqp-d1"])
+def test_zero_weight_solves_the_papers_problem_in_closed_loop(cfg, tubes, case):
+    """w = 0: every solver path solves the paper's problem of eq. (6)-(7), checked in the same run on the
+    same tubes against two independent computations (no numbers recorded on another machine: the tubes
+    themselves differ between machines, see below).
+
+    Closed loops of the linear axes under disturbances from W (the compiled step at dN = 1 with an approach
+    slope, the compiled step over every horizon, the Python search over the DAQP backend at dN = 1). At every
+    step, (a) the compiled step and the Python horizon search over FastSolver with the DAQP backend give the
+    same horizon, statuses, inputs and cost tables (1e-9: both verify the KKT conditions at 1e-9); (b) on a
+    sample of horizons per axis, the plan and cost equal the sparse cvxpy model of the paper's problem without
+    the term (tests/mpc_truth.py, Clarabel at 1e-10; TOL_AGREE = 1e-6, the comparison's own tolerance).
+
+    Why no recording: the tube's facet normals come from the Kothare LMI, solved by Clarabel to its tolerance
+    with OpenBLAS linear algebra whose kernels are chosen per CPU (Haswell, SkylakeX, ...); across kernels the
+    normals differ by ~1.5e-7 and the offsets h by ~5e-7 (relative), so a recording of costs depends on the
+    machine that designed the tube at ~1e-6, far above rounding (issue 21)."""
+    from test_mpc_engine import _assert_same_step, _closed_loop
+
+    qps = _paper_cfg_qps(cfg, tubes)
     um = {a: t.u_max for a, t in tubes.items()}
-    out: dict = {}
-    cases = (("fast-d1-slope", 1, True, "fast", 30), ("fast-all", None, False, "fast", 8),
-             ("daqp-d1", 1, False, "daqp", 10))
-    for tag, dN, slope, solver, steps in cases:
-        make = "fast" if solver == "fast" else (lambda qp: FastSolver(qp, FastSolverSettings(backend="daqp")))
-        ctl = RobustVHMPC(qps, dN=dN, solver=make, u_max=um)
-        rows = []
-        for _, _, _, (res,) in _closed_loop(tubes, [ctl], steps, np.random.default_rng(3), slope=slope):
-            rows.append({"N": res.N, "u": {a: hexs(u) for a, u in res.u.items()},
-                         "cost": hexs([res.cost[N] for N in res.evaluated]),
-                         "axis_cost": {a: hexs([res.axis_cost[a][N] for N in res.evaluated]) for a in res.u}})
-        out[tag] = rows
+    daqp = lambda qp: FastSolver(qp, FastSolverSettings(backend="daqp"))  # noqa: E731
+    dN, slope, steps = {"compiled-d1-slope": (1, True, 30), "compiled-all": (None, False, 8),
+                        "daqp-d1": (1, False, 10)}[case]
+    first = RobustVHMPC(qps, dN=dN, solver=daqp if case == "daqp-d1" else "fast", u_max=um)
+    other = RobustVHMPC(qps, dN=dN, solver="fast" if case == "daqp-d1" else daqp, u_max=um)
+    truths = {a: SparseClarabel(qp) for a, qp in qps.items()}
+    kernels = {a: FastSolver(qp) for a, qp in qps.items()}  # the compiled kernel, one horizon at a time
+    rng = np.random.default_rng(3)
+    pick = np.random.default_rng(11)
+    tally = Tally()
+    loop = _closed_loop(tubes, [first, other], steps, rng, slope=slope)
+    assert len(loop) >= min(steps, 8)
+    for x, r, s, (a_res, b_res) in loop:
+        _assert_same_step(a_res, b_res, tol=1e-9)
+        for a, qp in qps.items():
+            sa = s[a] if s is not None else None
+            for N in pick.choice(a_res.evaluated, size=min(3, len(a_res.evaluated)), replace=False):
+                sol = kernels[a].solve(x[a], r[a], [int(N)], slope=sa)[0]
+                compare(qp, sol, truths[a], x[a], r[a], tally, slope=sa)
+                if sol.feasible:
+                    assert a_res.axis_cost[a][int(N)] == pytest.approx(sol.cost, rel=1e-9, abs=1e-9)
+    assert tally.mismatches == 0 and tally.feasible >= 10, tally.summary()
+
+
+def test_zero_weight_reference_solver_is_the_papers_problem(cfg, tubes):
+    """The reference (Clarabel on the sparse QP) path at w = 0 against the independent cvxpy model."""
+    qps = _paper_cfg_qps(cfg, tubes)
     rng = np.random.default_rng(12)
     for a, qp in qps.items():
+        ref, truth = ReferenceSolver(qp), SparseClarabel(qp)
+        tally = Tally()
         x, r, s = landing_instance(qp, rng)
-        sols = ReferenceSolver(qp).solve(x, r, [10, 25], slope=s)
-        out[f"reference-{a}"] = [hexs([q.cost]) + (hexs(q.z) if q.feasible else []) for q in sols]
-    return out
-
-
-def test_zero_weight_is_bit_for_bit_the_code_before_the_term(cfg, tubes):
-    """w = 0 through the config (RobustVHMPC.from_tubes) and AxisQP.from_tube: every number equal to the
-    recording made before the term existed (commit ad799b9). The compiled kernels' rounding depends on the
-    numba/LLVM build and on the CPU's instruction set (the same numba differed by 2.5e-12 on another
-    machine), so the comparison is at 1e-10: far below any change the term could make (w = 1000)."""
-    golden = json.loads((DATA / "tube_offset_w0.json").read_text())
-    qps = {a: AxisQP.from_tube(t, cfg.mpc.N_max, 0.0) for a, t in tubes.items()}
-    ctl = RobustVHMPC.from_tubes(tubes, dataclasses.replace(cfg.mpc, tube_offset_weight=0.0))
-    assert all(not qp.has_tube_offset for qp in ctl.qps.values())
-    got = record_w0(tubes, qps)
-    assert got.keys() == golden["results"].keys()
-    for key, rows in golden["results"].items():
-        flat_a = np.array([float.fromhex(h) for h in _leaves(rows)])
-        flat_b = np.array([float.fromhex(h) for h in _leaves(got[key])])
-        assert flat_a.shape == flat_b.shape, key
-        np.testing.assert_allclose(flat_b, flat_a, rtol=1e-10, atol=1e-10, err_msg=key)
-
-
-def _leaves(obj):
-    if isinstance(obj, dict):
-        for k in sorted(obj):
-            yield from _leaves(obj[k])
-    elif isinstance(obj, list):
-        for v in obj:
-            yield from _leaves(v)
-    elif isinstance(obj, str):
-        yield obj
-    else:
-        yield float(obj).hex()
+        for sol in ref.solve(x, r, [10, 25], slope=s):
+            compare(qp, sol, truth, x, r, tally, slope=s)
+        assert tally.mismatches == 0, tally.summary()
