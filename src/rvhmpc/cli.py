@@ -90,13 +90,22 @@ def _override(section, option: str, **values):
 def _config(args: argparse.Namespace):
     from rvhmpc.config import load_config
 
-    return load_config(getattr(args, "config", None))
+    return load_config(getattr(args, "config", None), method=getattr(args, "method", None))
+
+
+def _add_method(p) -> None:
+    from rvhmpc.config.method import METHODS
+
+    p.add_argument("--method", choices=METHODS, default=None,
+                   help="'paper': the paper's problem and reference (every departure of ours off, "
+                        "docs/parameters.md); 'rvhmpc': the packaged default. --config is read over it")
 
 
 # ------------------------------------------------------------------------------------------ land
 def _add_land(sub) -> None:
     p = sub.add_parser("land", help="run one landing simulation and write its report", epilog=EPILOG)
     p.add_argument("--config", help="TOML config file, read over the packaged default")
+    _add_method(p)
     p.add_argument("--plant", choices=["rotorpy", "linear"], help="override scenario.plant")
     p.add_argument("--dN", type=_dn, default=argparse.SUPPRESS,
                    help="override mpc.dN: an integer >= 0, or 'all'")
@@ -142,8 +151,10 @@ def _cmd_land(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     log.info("designing (or loading cached) tubes ...")
     tubes = cached_tubes(cfg)
-    log.info("landing: plant=%s deck=%s dN=%s solver=%s", scen.plant, cfg.deck.kind,
-             "all" if mpc.dN is None else mpc.dN, mpc.solver)
+    from rvhmpc.config.method import describe_method
+
+    log.info("landing: plant=%s deck=%s dN=%s solver=%s; %s", scen.plant, cfg.deck.kind,
+             "all" if mpc.dN is None else mpc.dN, mpc.solver, describe_method(cfg))
     result = run_landing(cfg, tubes, on_step=_progress())
     if sys.stderr.isatty():
         sys.stderr.write("\n")
@@ -177,6 +188,7 @@ def _add_experiment(sub) -> None:
     p.add_argument("--scheduler", default="processes",
                    help="'processes' (local pool, default), 'dask' (LocalCluster) or a Dask address tcp://HOST:PORT")
     p.add_argument("--config", help="TOML config file (default: the packaged one)")
+    _add_method(p)
     p.add_argument("--out", help="report directory (default: out/experiment-NAME)")
     p.add_argument("--json", help="also write the result (every run) to this JSON file")
     p.add_argument("--report-only", metavar="DIR", help="re-render the report of DIR from its results.json")
@@ -350,13 +362,15 @@ def _add_config(sub) -> None:
         epilog=EPILOG,
     )
     p.add_argument("--config", help="print this file read over the default, every field resolved")
+    _add_method(p)
     p.set_defaults(func=_cmd_config)
 
 
 def _cmd_config(args: argparse.Namespace) -> int:
     from rvhmpc.config import default_config_text, dump_config
 
-    text = dump_config(_config(args)) if args.config else default_config_text()
+    resolved = args.config or args.method
+    text = dump_config(_config(args)) if resolved else default_config_text()
     sys.stdout.write(text if text.endswith("\n") else text + "\n")
     return EXIT_OK
 
@@ -375,6 +389,7 @@ def _add_fly(sub) -> None:
                    help="deck pose source: mavlink:SYSID (on the vehicle link), mavlink:SYSID@URL or "
                         "udp-json:HOST:PORT (default: mavlink:2)")
     p.add_argument("--config", help="TOML config file ([bridge], [supervisor], ...), read over the default")
+    _add_method(p)
     p.add_argument("--arm", action="store_true", help="arm the vehicle (in OFFBOARD) if it is disarmed")
     p.add_argument("--log", help="flight log file (JSON lines, docs/flight-log.md)")
     p.add_argument("--lockstep", action="store_true", help="step with the loopback stand-in's clock")

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any, Mapping, get_args, get_origin, get_type_hints
 
 from rvhmpc.config.design import AxisConfig
+from rvhmpc.config.method import method_overrides
 from rvhmpc.config.root import SECTIONS, Config
 from rvhmpc.errors import ConfigError
 
@@ -128,18 +129,26 @@ def _merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def load_config(path: str | Path | None = None) -> Config:
+def load_config(path: str | Path | None = None, method: str | None = None) -> Config:
     """Load a TOML config; ``None`` loads the packaged default.
 
     A user file is read over the packaged default: it holds only the fields it changes (start from
-    ``rvhmpc config`` to see them all). Unknown sections and fields are refused, naming them.
+    ``rvhmpc config`` to see them all). Unknown sections and fields are refused, naming them. With
+    ``method`` (:data:`rvhmpc.config.method.METHODS`), its fields are read over the default first and the
+    user file over them: ``method="paper"`` is the paper's controller (:mod:`rvhmpc.config.method`).
 
     Raises
     ------
     ConfigError
-        A missing or unreadable file, invalid TOML, or a bad field (named, with the fix).
+        A missing or unreadable file, invalid TOML, an unknown method, or a bad field (named, with the
+        fix).
     """
     data = tomllib.loads(default_config_text())
+    if method is not None:
+        try:
+            data = _merge(data, method_overrides(method))
+        except ValueError as exc:
+            raise ConfigError(f"method: {exc}") from None
     if path is None:
         return parse_config(data)
     p = Path(path)

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rvhmpc.config import Config, config_to_dict
+from rvhmpc.config.method import method_summary
 from rvhmpc.plants.touchdown import TouchdownReport
 from rvhmpc.tube.design import AxisTube
 
@@ -237,6 +238,7 @@ class LandingResult:
             "plant": self.config.scenario.plant,
             "dN": "all" if self.config.mpc.dN is None else self.config.mpc.dN,
             "solver": self.config.mpc.solver,
+            "method": method_summary(self.config),
             "touchdown": None
             if td is None
             else {

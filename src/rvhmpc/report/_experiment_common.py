@@ -7,10 +7,13 @@ import math
 from typing import Any
 
 from rvhmpc.config import Config
+from rvhmpc.config.method import ARCHITECTURE, departures, method_name
 from rvhmpc.experiments.paper import get_experiment
 from rvhmpc.experiments.paper.common import config_from_text
 
-__all__ = ["CONFIG_FILE", "causes_line", "fail_note", "header", "md_table", "pct", "result_config"]
+__all__ = [
+    "CONFIG_FILE", "causes_line", "fail_note", "header", "md_table", "method_lines", "pct", "result_config",
+]
 
 #: The configuration of a result's runs, written beside its report (``rvhmpc land --config`` reads it).
 CONFIG_FILE = "config.toml"
@@ -47,10 +50,26 @@ def header(name: str, result: Any, setup: str) -> str:
             f"Seed: `{seed}` (run i of each configuration seeded by `SeedSequence({seed}).spawn(n)[i]`).\n"
         )
     if getattr(result, "config", None):
+        lines.append(method_lines(result_config(result)))
         lines.append(f"Configuration of the runs: [`{CONFIG_FILE}`]({CONFIG_FILE}) (every field).\n")
     versions = ", ".join(f"{k} {v}" for k, v in result.versions.items())
     lines.append(f"Wall time: {result.wall_time_s:.1f} s. Environment: {versions}.\n")
     return "\n".join(lines)
+
+
+def method_lines(cfg: Config) -> str:
+    """Which controller ran: the method, each departure from the paper's problem with what it changes,
+    and the architecture extensions both methods keep (:mod:`rvhmpc.config.method`)."""
+    found = departures(cfg)
+    if not found:
+        out = ["**Method: paper** (the paper's problem of eq. 7 and its reference; no departure)."]
+    else:
+        out = [f"**Method: {method_name(cfg)}**. Departures from the paper's problem:\n"]
+        out += [f"- `{d.name}`: {d.what}" for d in found]
+        out.append("")
+    out.append("Extensions of the paper's architecture in both methods: "
+               + ", ".join(f"`{name}`" for name, _ in ARCHITECTURE) + " (docs/parameters.md).\n")
+    return "\n".join(out)
 
 
 def causes_line(runs: tuple) -> str:

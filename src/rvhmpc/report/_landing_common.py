@@ -80,3 +80,13 @@ def legend(ax: Axes, **kwargs: Any) -> None:
     """A legend, only when something is labelled (avoids matplotlib's empty-legend warning)."""
     if ax.get_legend_handles_labels()[0]:
         ax.legend(**kwargs)
+
+
+def stamp_method(fig: Any, cfg: Any) -> None:
+    """Write which controller ran in the figure's top right corner: the method and how many departures
+    from the paper's problem it has (``summary.txt`` names them, :mod:`rvhmpc.config.method`)."""
+    from rvhmpc.config.method import departures, method_name
+
+    n = len(departures(cfg))
+    text = f"method: {method_name(cfg)}" + (f" ({n} departures from the paper)" if n else "")
+    fig.text(0.995, 0.995, text, ha="right", va="top", fontsize=8, color="0.25")

@@ -31,7 +31,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rvhmpc.report._landing_common import AXES, control_period, nominal0
+from rvhmpc.config.method import describe_method
+from rvhmpc.report._landing_common import AXES, control_period, nominal0, stamp_method
 from rvhmpc.report.fig7_trajectory import DECK_SIZE, plot_trajectory_3d
 from rvhmpc.report.fig8_states import plot_states
 from rvhmpc.report.fig9_cost import plot_cost_per_horizon
@@ -162,6 +163,7 @@ def format_landing_summary(result: LandingResult) -> str:
         "=====================",
         f"outcome      : {summ['outcome']} ({'SUCCESS' if summ['success'] else 'FAILURE'})",
         f"message      : {summ['message']}",
+        describe_method(cfg).replace("method: ", "method       : ", 1),
     ]
     if summ.get("reasons"):
         lines.append("reasons      : " + "; ".join(str(r) for r in summ["reasons"]))
@@ -228,6 +230,7 @@ def write_landing_report(result: LandingResult, out_dir: str | Path) -> list[Pat
         ("fig9_cost_per_horizon.png", plot_cost_per_horizon),
     ):
         fig = make(result)
+        stamp_method(fig, result.config)
         path = out / name
         try:
             fig.savefig(path, dpi=DPI)
