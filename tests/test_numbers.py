@@ -1,0 +1,145 @@
+"""Every number the README and docs/ quote from a campaign is read here from the committed result it
+cites (issue 17): editing a number by hand, or regenerating a result without updating the text, fails.
+
+Each :class:`Claim` is a place in a document (a regular expression whose groups are the quoted numbers)
+and a function that computes the same text from the committed result (docs/results/*/results.json or
+the report the same command wrote). The envelope table of the README is compared row by row with
+docs/results/envelope/results.json (``rvhmpc experiment envelope --runs 40 --seed 1009 --workers 2``).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "docs" / "results"
+
+
+@cache
+def envelope() -> dict:
+    return json.loads((RESULTS / "envelope" / "results.json").read_text())["result"]
+
+
+def _rows() -> dict[str, dict]:
+    return {r["scenario"]: r for r in envelope()["rows"]}
+
+
+def _report_value(path: str, pattern: str) -> str:
+    m = re.search(pattern, (RESULTS / path).read_text())
+    assert m, f"{path}: {pattern!r} not found"
+    return m.group(1)
+
+
+@dataclass(frozen=True)
+class Claim:
+    """Numbers quoted in ``doc`` (the groups of ``pattern``) and the same numbers from the result."""
+
+    doc: str
+    pattern: str
+    expected: Callable[[], tuple[str, ...]]
+
+
+def _totals() -> tuple[str, ...]:
+    rows = envelope()["rows"]
+    landed, runs = sum(r["landed"] for r in rows), sum(r["runs"] for r in rows)
+    return str(landed), str(runs), f"{100 * landed / runs:.1f}", f"{envelope()['wall_time_s']:.0f}"
+
+
+def _largest(field: str, fmt: str) -> str:
+    return format(max(r[field]["max"] for r in envelope()["rows"] if r[field]["n"]), fmt)
+
+
+CLAIMS = (
+    Claim("README.md", r"(\d+) of (\d+) landings \(([\d.]+) %\), (\d+) s on 2 cores", _totals),
+    Claim("README.md", r"none touched down faster than ([\d.]+) m/s along the normal",
+          lambda: (_largest("normal_speed", ".2f"),)),
+    Claim("README.md", r"the largest position error is ([\d.]+) m \(gust\)",
+          lambda: (_largest("position_error", ".2f"),)),
+    Claim("docs/parameters.md",
+          r"lands (\d+)/(\d+) in the gust, with a median attitude error of ([\d.]+) deg on Table III, a\s+"
+          r"median position error of ([\d.]+) m there, and a largest one of ([\d.]+) m \(gust\)",
+          lambda: (str(_rows()["gust"]["landed"]), str(_rows()["gust"]["runs"]),
+                   f"{_rows()['table3']['attitude_error_deg']['median']:.1f}",
+                   f"{_rows()['table3']['position_error']['median']:.3f}",
+                   _largest("position_error", ".2f"))),
+    Claim("docs/results/README.md", r"The campaign is (\d+) RotorPy landings: (\d+) s on this 2-core machine",
+          lambda: _totals()[1:4:2]),
+    Claim("docs/results/README.md", r"the whole table, 6000 runs, in ([\d.]+) s on 2 cores",
+          lambda: (_report_value("table2/report.md", r"Wall time: ([\d.]+) s"),)),
+    Claim("docs/results/README.md", r"The whole table \(6000 runs\) took ([\d.]+) s in this run",
+          lambda: (_report_value("table2/report.md", r"Wall time: ([\d.]+) s"),)),
+    Claim("docs/results/README.md", r"stays reachable is ([\d.]+) \(closed form",
+          lambda: (_report_value("table2/report.md", r"the deck tilt fits X - E: (\d+\.\d+)"),)),
+)
+
+
+def mismatches(claim: Claim, text: str) -> list[str]:
+    """What is wrong with ``claim`` in the document ``text`` (empty when every quote is right)."""
+    found = re.findall(claim.pattern, text)
+    if not found:
+        return [f"{claim.doc}: the sentence {claim.pattern!r} is gone; update the claim with the text"]
+    expected = claim.expected()
+    out = []
+    for got in found:
+        got = (got,) if isinstance(got, str) else tuple(got)
+        if got != expected:
+            out.append(f"{claim.doc}: quotes {got}, the committed result gives {expected}")
+    return out
+
+
+@pytest.mark.parametrize("claim", CLAIMS, ids=lambda c: f"{c.doc}:{c.pattern[:40]}")
+def test_quoted_numbers_come_from_the_committed_result(claim):
+    assert mismatches(claim, (ROOT / claim.doc).read_text()) == []
+
+
+@pytest.mark.parametrize("claim", CLAIMS, ids=lambda c: f"{c.doc}:{c.pattern[:40]}")
+def test_a_number_edited_by_hand_fails(claim):
+    """Each quote, its first number changed by hand in the document: the check reports it."""
+    text = (ROOT / claim.doc).read_text()
+    m = re.search(claim.pattern, text)
+    old = m.group(1)
+    new = str(int(old) + 1) if old.isdigit() else f"{float(old) + 0.1:.{len(old.split('.')[1])}f}"
+    edited = text[: m.start(1)] + new + text[m.end(1):]
+    assert mismatches(claim, edited)
+
+
+def _readme_envelope_table() -> list[list[str]]:
+    text = (ROOT / "README.md").read_text()
+    start = text.index("| scenario | landed | issue 9 target |")
+    lines = []
+    for line in text[start:].splitlines()[2:]:
+        if not line.startswith("|"):
+            break
+        lines.append([c.strip() for c in line.strip("|").split("|")])
+    return lines
+
+
+def test_readme_envelope_table_is_the_committed_campaign():
+    """Row by row, in the order of the campaign: landed/runs, the target verdict, the median position and
+    attitude errors, the mean landing time, the failure causes counted."""
+    rows = envelope()["rows"]
+    table = _readme_envelope_table()
+    assert len(table) == len(rows)
+    for cells, r in zip(table, rows):
+        landed, target, pos, att, t_land, failures = cells[1:7]
+        assert landed == f"{r['landed']}/{r['runs']}", r["scenario"]
+        if r["target"] in (None, "nan"):  # no target: stored as nan
+            assert target == "--", r["scenario"]
+        else:
+            need = round(r["target"] * r["runs"])
+            verdict = "met" if r["landed"] >= need else "missed"
+            assert target == f"{need}/{r['runs']} {verdict}", r["scenario"]
+        assert pos == f"{r['position_error']['median']:.3f}", r["scenario"]
+        assert att == f"{r['attitude_error_deg']['median']:.1f}", r["scenario"]
+        assert t_land == f"{r['landing_time']['mean']:.2f}", r["scenario"]
+        failed = r["runs"] - r["landed"]
+        assert (failures == "") == (failed == 0), r["scenario"]
+        if failed:
+            assert failures.startswith(f"{failed} "), r["scenario"]
