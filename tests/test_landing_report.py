@@ -118,3 +118,46 @@ def test_report_without_steps(landing, tmp_path):
 )
 def test_compress_horizons(horizons, expected):
     assert compress_horizons(horizons) == expected
+
+
+def test_fig7_draws_the_scored_deck_surface(landing):
+    """Fig. 7's deck is the surface the touchdown is scored on: deck.size (length x width) at the deck's
+    pose, its edges along the deck's axes (the touchdown detector's frame, DeckState.rotation)."""
+    import matplotlib.pyplot as plt
+
+    from rvhmpc.report.fig7_trajectory import deck_outline, plot_trajectory_3d
+    from rvhmpc.types import DeckState
+
+    euler = np.array([0.1, -0.3, 0.7])
+    c = np.array([1.0, -2.0, 0.5])
+    corners = deck_outline(c, euler, (1.4, 0.9))
+    local = (corners - c) @ DeckState(0.0, c, np.zeros(3), euler, np.zeros(3)).rotation
+    np.testing.assert_allclose(local, [[-0.7, -0.45, 0], [0.7, -0.45, 0], [0.7, 0.45, 0], [-0.7, 0.45, 0]],
+                               atol=1e-12)
+    cfg = dataclasses.replace(landing.config, deck=dataclasses.replace(landing.config.deck, size=(1.4, 0.9)))
+    fig = plot_trajectory_3d(dataclasses.replace(landing, config=cfg))
+    try:
+        assert "deck 1.4 x 0.9 m" in " ".join(t.get_text() for t in fig.axes[0].get_legend().get_texts())
+    finally:
+        plt.close(fig)
+
+
+def test_summary_and_figures_name_the_method(landing, report):
+    """summary.txt and each figure say which controller ran (the default: rvhmpc, its departures)."""
+    import matplotlib.pyplot as plt
+
+    from rvhmpc.config.method import DEPARTURES
+    from rvhmpc.report._landing_common import stamp_method
+    from rvhmpc.report.fig8_states import plot_states
+
+    out, _ = report
+    text = (out / "summary.txt").read_text()
+    names = ", ".join(d.name for d in DEPARTURES)
+    assert f"method       : rvhmpc; departures from the paper: {names}" in text
+    fig = plot_states(landing)
+    try:
+        stamp_method(fig, landing.config)
+        stamped = [t.get_text() for t in fig.texts]
+        assert f"method: rvhmpc ({len(DEPARTURES)} departures from the paper)" in stamped
+    finally:
+        plt.close(fig)

@@ -39,10 +39,8 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
     from rvhmpc.mission import LandingResult
     from rvhmpc.mission import StepRecord as StepLog
 
-__all__ = ["DECK_SIZE", "N_TUBE_BOXES", "plot_trajectory_3d"]
+__all__ = ["N_TUBE_BOXES", "deck_outline", "plot_trajectory_3d"]
 
-#: Side of the deck square drawn at touchdown [m].
-DECK_SIZE = 0.6
 #: Approximate number of tube boxes drawn along the 3D trajectory.
 N_TUBE_BOXES = 14
 
@@ -222,8 +220,19 @@ def _draw_reference(ax: Axes3D, steps: Sequence[StepLog]) -> _Points:
     return [r0[np.all(np.isfinite(r0), axis=1)]]
 
 
+def deck_outline(
+    center: NDArray[np.float64], euler: NDArray[np.float64], size: tuple[float, float]
+) -> NDArray[np.float64]:
+    """(4, 3) corners [m] of the deck surface ``size`` = (length, width) [m] centred at ``center`` with
+    the deck's Euler angles [rad]: its edges along the deck frame's x and y axes."""
+    hx, hy = size[0] / 2, size[1] / 2
+    local = np.array([[-hx, -hy, 0.0], [hx, -hy, 0.0], [hx, hy, 0.0], [-hx, hy, 0.0]])
+    return np.asarray(center, float) + local @ euler_to_matrix(euler).T
+
+
 def _draw_final_deck(ax: Axes3D, result: LandingResult) -> _Points:
-    """The deck square of side :data:`DECK_SIZE` at touchdown (or at the end of the run) and its normal."""
+    """The deck surface the landing is scored on (``deck.size``: length x width, in the deck frame) at
+    touchdown (or at the end of the run), and its normal."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     pose = _touchdown_pose(result)
@@ -231,15 +240,15 @@ def _draw_final_deck(ax: Axes3D, result: LandingResult) -> _Points:
         return []
     t_end, c, eul = pose
     R = euler_to_matrix(eul)
-    h = DECK_SIZE / 2
-    corners = c + (R @ np.array([[-h, -h, 0], [h, -h, 0], [h, h, 0], [-h, h, 0]]).T).T
+    length, width = (float(v) for v in result.config.deck.size)
+    corners = deck_outline(c, eul, (length, width))
     when = "touchdown" if result.touchdown is not None else "end of run"
     deck = Poly3DCollection([corners], facecolors="0.6", edgecolors="k", linewidths=1.0, alpha=0.45)
     ax.add_collection3d(deck)
     normal = R[:, 2] * 0.25
     ax.quiver(*c, *normal, color="k", lw=1.0, arrow_length_ratio=0.25)
     ax.plot([], [], color="0.6", lw=6, alpha=0.6,
-            label=f"deck {DECK_SIZE:.1f} m at {when} (t = {t_end:.2f} s), normal")
+            label=f"deck {length:g} x {width:g} m at {when} (t = {t_end:.2f} s), normal")
     return [corners]
 
 

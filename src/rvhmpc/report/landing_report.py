@@ -33,7 +33,7 @@ import numpy as np
 
 from rvhmpc.config.method import describe_method
 from rvhmpc.report._landing_common import AXES, control_period, nominal0, stamp_method
-from rvhmpc.report.fig7_trajectory import DECK_SIZE, plot_trajectory_3d
+from rvhmpc.report.fig7_trajectory import plot_trajectory_3d
 from rvhmpc.report.fig8_states import plot_states
 from rvhmpc.report.fig9_cost import plot_cost_per_horizon
 
@@ -41,7 +41,6 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
     from rvhmpc.mission import LandingResult
 
 __all__ = [
-    "DECK_SIZE",
     "DPI",
     "compress_horizons",
     "format_landing_summary",
