@@ -52,6 +52,8 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     "tube.rpi_inflation": ("tube", 1e-3, {}),
     "tube.certificate_tol": ("tube", 1e-6, {}),
     "tube.mrpi_epsilon": ("tube", 1e-2, {}),
+    "tube.gain": ("tube", "min-tube", {}),
+    "tube.input_share": ("tube", 0.1, {"tube": {"gain": "min-tube"}}),  # active: K E at 0.5 uses 0.12
     # [vehicle] (the simulated X500 and the controller's model of it)
     "vehicle.mass": ("run", 2.5, {}),
     "vehicle.inertia": ("run", (0.03, 0.03, 0.05), {}),

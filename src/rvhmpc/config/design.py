@@ -7,9 +7,10 @@ from dataclasses import dataclass, field
 
 from rvhmpc.errors import ConfigError
 
-__all__ = ["DISTURBANCE_MODES", "MAX_N_MAX", "SOLVERS", "AxisConfig", "MPCConfig", "TubeConfig"]
+__all__ = ["DISTURBANCE_MODES", "MAX_N_MAX", "SOLVERS", "TUBE_GAINS", "AxisConfig", "MPCConfig", "TubeConfig"]
 
 DISTURBANCE_MODES = ("zoh", "euler", "discrete")
+TUBE_GAINS = ("lqr", "min-tube")
 SOLVERS = ("fast", "reference")
 #: Largest accepted ``mpc.N_max`` (see :class:`MPCConfig`).
 MAX_N_MAX = 60
@@ -148,6 +149,12 @@ class TubeConfig:
     """Absolute tolerance of the RPI certificate LP, with unit-norm facet normals."""
     mrpi_epsilon: float
     """Accuracy alpha of the Rakovic et al. (2005) outer approximation of the minimal RPI set."""
+    gain: str
+    """Tube feedback K: "lqr" (the LQR gain of axes.*.Q / R, Sec. V) or "min-tube" (the LMI of
+    :mod:`rvhmpc.tube.gain`: the smallest tube in position with K E within ``input_share`` of U)."""
+    input_share: float
+    """With ``gain = "min-tube"``: the share of each input bound u_max that K E may use, in (0, 1); the
+    nominal plan keeps U - K E, at least (1 - share) u_max. Unused with the LQR gain."""
 
     def __post_init__(self) -> None:
         if self.n_rotations < 4:
@@ -162,3 +169,11 @@ class TubeConfig:
             raise ConfigError("certificate_tol: must be in (0, 1e-3)")
         if not (0 < self.mrpi_epsilon < 1):
             raise ConfigError("mrpi_epsilon: must be in (0, 1)")
+        if self.gain not in TUBE_GAINS:
+            raise ConfigError(f"gain: must be one of {TUBE_GAINS}, got {self.gain!r}")
+        share = self.input_share
+        if isinstance(share, bool) or not isinstance(share, (int, float)) or not 0.0 < share < 1.0:
+            raise ConfigError(
+                f"input_share: must be a number in (0, 1) (the share of u_max the tube feedback may use), "
+                f"got {share!r}"
+            )

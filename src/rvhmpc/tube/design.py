@@ -2,9 +2,13 @@
 
 The algorithm, for one axis with discrete model (A, B) and box disturbance bound:
 
-1. K = discrete LQR gain with (Q_i, R_i) (Sec. V), A_cl = A + B K (Schur).
-2. W_d = G Box(w_max) with G from the configured disturbance model (:mod:`rvhmpc.tube.disturbance`).
-   Steps 1-2 are :func:`axis_problem`, which the tube-file loader uses too.
+1. K = discrete LQR gain with (Q_i, R_i) (Sec. V) with ``tube.gain = "lqr"``, or with
+   ``tube.gain = "min-tube"`` the gain of the LMI of :mod:`rvhmpc.tube.gain` that minimises the tube's
+   position extent with K E inside ``tube.input_share`` of U; A_cl = A + B K (Schur).
+2. W_d = G Box(w_max) with G from the configured disturbance model (:mod:`rvhmpc.tube.disturbance`) and
+   w_max from ``axes.<axis>.w_max`` x ``tube.disturbance_scale``, or given (a W from data,
+   :mod:`rvhmpc.experiments.wdata`; the tube file then carries it). Steps 1-2 are :func:`axis_problem`
+   (and :func:`tube_gain` for the min-tube gain), which the tube-file loader uses too.
 3. Invariant ellipsoid S(P) of e+ = A_cl e + w from an LMI (:mod:`rvhmpc.tube.ellipsoid`).
 4. Facet normals H of supporting hyperplanes of S(P), sampled by rotations in each coordinate plane
    (:mod:`rvhmpc.tube.normals`).
@@ -38,6 +42,7 @@ from rvhmpc.sets import Polytope
 from rvhmpc.tube.certificate import RPICertificate, certify_rpi
 from rvhmpc.tube.disturbance import BoxImage
 from rvhmpc.tube.ellipsoid import invariant_ellipsoid
+from rvhmpc.tube.gain import SHARE_ITERATIONS, min_tube_gain
 from rvhmpc.tube.mrpi import MRPIOuter, mrpi_outer
 from rvhmpc.tube.normals import ellipsoid_normals
 from rvhmpc.tube.rpi import one_step_rpi
@@ -52,6 +57,7 @@ __all__ = [
     "design_rpi_set",
     "design_tubes",
     "tighten",
+    "tube_gain",
 ]
 
 log = logging.getLogger(__name__)
@@ -71,7 +77,7 @@ class AxisTube:
     A, B : (n, n), (n, m) ndarray
         Discrete model (ZOH at ``dt``).
     K : (m, n) ndarray
-        Tube feedback (LQR), u = v + K (x - z).
+        Tube feedback, u = v + K (x - z) (``gain``).
     Q, R : (n, n), (m, m) ndarray
     W : BoxImage
         Discrete disturbance set W_d.
@@ -88,6 +94,12 @@ class AxisTube:
     mrpi : MRPIOuter or None
     ellipsoid_P : (n, n) ndarray or None
     dt : float  [s]
+    gain : {"lqr", "min-tube"}
+        How K was chosen (``tube.gain``).
+    input_share : float or None
+        With the min-tube gain, the share of U that K E is kept within (``tube.input_share``).
+    w_source : {"config", "data"}
+        Where W's w_max came from: the configuration, or residual data (carried by the tube file).
     """
 
     axis: str
@@ -109,6 +121,9 @@ class AxisTube:
     mrpi: MRPIOuter | None
     ellipsoid_P: NDArray[np.float64] | None
     dt: float
+    gain: str = "lqr"
+    input_share: float | None = None
+    w_source: str = "config"
 
     @property
     def A_cl(self) -> NDArray[np.float64]:
@@ -263,6 +278,8 @@ class AxisProblem:
     x_max, u_max : (n,), (m,) ndarray
         Symmetric box bounds (inf = unbounded).
     dt : float  [s]
+    w_source : {"config", "data"}
+        "data" when w_max was given to :func:`axis_problem` instead of read from the config.
     """
 
     axis: str
@@ -275,14 +292,27 @@ class AxisProblem:
     x_max: NDArray[np.float64]
     u_max: NDArray[np.float64]
     dt: float
+    w_source: str = "config"
 
     @property
     def A_cl(self) -> NDArray[np.float64]:
         return self.A + self.B @ self.K
 
 
-def axis_problem(axis: str, ax: AxisConfig, mpc: MPCConfig, tube: TubeConfig) -> AxisProblem:
+def axis_problem(
+    axis: str, ax: AxisConfig, mpc: MPCConfig, tube: TubeConfig, w_max: NDArray[np.float64] | None = None
+) -> AxisProblem:
     """Model, LQR gain, disturbance set and bounds of one axis from its config (steps 1-2).
+
+    Parameters
+    ----------
+    axis : str
+    ax : AxisConfig
+    mpc : MPCConfig
+    tube : TubeConfig
+    w_max : (n,) ndarray, optional
+        A disturbance bound from data (units of ``tube.disturbance_model``) replacing
+        ``tube.disturbance_scale`` x ``axes.<axis>.w_max``.
 
     Raises
     ------
@@ -301,14 +331,60 @@ def axis_problem(axis: str, ax: AxisConfig, mpc: MPCConfig, tube: TubeConfig) ->
             f"give every state of the axis a positive weight in Q"
         ) from None
     G = disturbance_map(model.A, mpc.dt, tube.disturbance_model)
-    W = BoxImage(G, tube.disturbance_scale * np.asarray(ax.w_max, float))
+    source = "config" if w_max is None else "data"
+    w = tube.disturbance_scale * np.asarray(ax.w_max, float) if w_max is None else np.asarray(w_max, float)
+    W = BoxImage(G, w)
     x_max = np.asarray(ax.x_max, float)
     u_max = np.asarray(ax.u_max, float)
-    return AxisProblem(axis, d.A, d.B, K, Q, R, W, x_max, u_max, mpc.dt)
+    return AxisProblem(axis, d.A, d.B, K, Q, R, W, x_max, u_max, mpc.dt, source)
 
 
-def design_axis_tube(axis: str, ax: AxisConfig, mpc: MPCConfig, tube: TubeConfig) -> AxisTube:
+def ke_extent(E: Polytope, K: NDArray[np.float64]) -> NDArray[np.float64]:
+    """max_{e in E} |K_i e| per input, shape (m,)."""
+    return np.maximum(np.atleast_1d(E.support(K)), np.atleast_1d(E.support(-K)))
+
+
+def tube_gain(pb: AxisProblem, tube: TubeConfig) -> tuple[NDArray[np.float64], RPISet]:
+    """The tube gain of ``tube.gain`` and its certified RPI set (steps 1 and 3-6).
+
+    "lqr": ``pb.K``. "min-tube": the LMI of :mod:`rvhmpc.tube.gain`, re-solved with a smaller input
+    bound until the final E keeps max |K E| <= ``tube.input_share`` x u_max (E is the LP's polytope,
+    not the LMI's ellipsoid). An undisturbed axis (W = {0}) keeps the LQR gain: its tube is a point.
+
+    Raises
+    ------
+    InfeasibleSetError
+        When the min-tube LMI is infeasible or the share cannot be met.
+    TubeCertificateError
+        When a certificate fails.
+    """
+    name = f"axis {pb.axis}"
+    if tube.gain == "lqr" or np.max(pb.W.w_max) == 0.0:
+        return pb.K, design_rpi_set(pb.A_cl, pb.W, tube, name=name)
+    target = tube.input_share * pb.u_max
+    c = target.copy()
+    for _ in range(SHARE_ITERATIONS):
+        try:
+            K = min_tube_gain(pb.A, pb.B, pb.W.vertices(), c).K
+        except RuntimeError as exc:
+            raise InfeasibleSetError(f"tube.input_share ({name}): {exc}") from None
+        rpi = design_rpi_set(pb.A + pb.B @ K, pb.W, tube, name=name)
+        ke = ke_extent(rpi.E, K)
+        if np.all(ke <= target):
+            return K, rpi
+        c = c * 0.99 * float(np.min(target / ke))
+    raise InfeasibleSetError(
+        f"tube.input_share ({name}): K E stays above {tube.input_share:g} of axes.{pb.axis}.u_max after "
+        f"{SHARE_ITERATIONS} re-solves (last {ke.tolist()} > {target.tolist()}); raise the share"
+    )
+
+
+def design_axis_tube(
+    axis: str, ax: AxisConfig, mpc: MPCConfig, tube: TubeConfig, w_max: NDArray[np.float64] | None = None
+) -> AxisTube:
     """Design and certify the tube of one axis (steps 1-8 of the module docstring).
+
+    ``w_max`` (optional): a disturbance bound from data replacing the config's (:func:`axis_problem`).
 
     Raises
     ------
@@ -321,11 +397,11 @@ def design_axis_tube(axis: str, ax: AxisConfig, mpc: MPCConfig, tube: TubeConfig
     UnboundedTubeError
         When the one-step LP is unbounded for the normals.
     """
-    pb = axis_problem(axis, ax, mpc, tube)
-    A_cl = pb.A_cl
-    rpi = design_rpi_set(A_cl, pb.W, tube, name=f"axis {axis}")
+    pb = axis_problem(axis, ax, mpc, tube, w_max)
+    K, rpi = tube_gain(pb, tube)
+    A_cl = pb.A + pb.B @ K
     E = rpi.E
-    z_lo, z_hi, v_lo, v_hi = tighten(E, pb.K, pb.x_max, pb.u_max, axis)
+    z_lo, z_hi, v_lo, v_hi = tighten(E, K, pb.x_max, pb.u_max, axis)
     mrpi = mrpi_outer(
         A_cl, pb.W, np.asarray(E.A) / np.linalg.norm(E.A, axis=1, keepdims=True), tube.mrpi_epsilon
     )
@@ -333,7 +409,7 @@ def design_axis_tube(axis: str, ax: AxisConfig, mpc: MPCConfig, tube: TubeConfig
         axis=axis,
         A=pb.A,
         B=pb.B,
-        K=pb.K,
+        K=K,
         Q=pb.Q,
         R=pb.R,
         W=pb.W,
@@ -349,14 +425,20 @@ def design_axis_tube(axis: str, ax: AxisConfig, mpc: MPCConfig, tube: TubeConfig
         mrpi=mrpi,
         ellipsoid_P=rpi.ellipsoid_P,
         dt=pb.dt,
+        gain=tube.gain,
+        input_share=tube.input_share if tube.gain == "min-tube" else None,
+        w_source=pb.w_source,
     )
 
 
-def design_tubes(cfg: Config) -> Mapping[str, AxisTube]:
-    """Tubes of the three UAV axes, in the order x, y, z."""
+def design_tubes(
+    cfg: Config, w_max: Mapping[str, NDArray[np.float64]] | None = None
+) -> Mapping[str, AxisTube]:
+    """Tubes of the three UAV axes, in the order x, y, z (``w_max``: per axis, a W from data)."""
     out = {}
     for axis in ("x", "y", "z"):
         t0 = time.perf_counter()
-        out[axis] = design_axis_tube(axis, cfg.axes[axis], cfg.mpc, cfg.tube)
+        w = None if w_max is None else w_max[axis]
+        out[axis] = design_axis_tube(axis, cfg.axes[axis], cfg.mpc, cfg.tube, w)
         log.info("tube %s: %d facets in %.2f s", axis, out[axis].E.n_constraints, time.perf_counter() - t0)
     return out

@@ -4,8 +4,9 @@ A tube file holds, per axis, A, B, K, Q, R, W (as G and w_max, and in H-represen
 H-representation, its bounding box, the box bounds, the tightened sets, the certificate's tolerance and
 minimum margin and the config used: enough for anyone to check the certificate with their own LP.
 
-A file cannot lie: loading re-derives everything but E from the *running* configuration and compares
-the file's copies, then re-certifies E with the running ``tube.certificate_tol`` (never the file's); see
+A file cannot lie: loading re-derives everything but E (and, for a W from data or a min-tube gain, the
+file's w_max or K, which are the tube's own) from the *running* configuration and compares the file's
+copies, then re-certifies E with the running ``tube.certificate_tol`` (never the file's); see
 :mod:`rvhmpc.tube.validate`. Every problem is a :class:`~rvhmpc.errors.TubeFileError` naming the file,
 the axis and the field.
 """
@@ -45,8 +46,10 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 #: Format tag written into every tube file. /2: offsets designed with a certificate margin (the
-#: one-step LP of /1 left margins at rounding level); a /1 file or cache is refused and redesigned.
-FORMAT = "rvhmpc-tube/2"
+#: one-step LP of /1 left margins at rounding level). /3: each axis carries how its gain was chosen
+#: (``gain``) and where its W came from (``W.source``: a W from data travels with its tube). An older
+#: file or cache is refused and redesigned.
+FORMAT = "rvhmpc-tube/3"
 
 #: The axes a tube file must hold, in this order.
 AXES = ("x", "y", "z")
@@ -86,7 +89,8 @@ def tubes_to_dict(tubes: Mapping[str, AxisTube], cfg: Config) -> dict[str, Any]:
             "K": t.K,
             "Q": t.Q,
             "R": t.R,
-            "W": {"G": t.W.G, "w_max": t.W.w_max, "H": Wp.A, "h": Wp.b},
+            "W": {"G": t.W.G, "w_max": t.W.w_max, "H": Wp.A, "h": Wp.b, "source": t.w_source},
+            "gain": {"kind": t.gain, "input_share": t.input_share},
             "E": {"H": t.E.A, "h": t.E.b},
             "E_box": {"lo": e_lo, "hi": e_hi},
             "X": {"x_max": t.x_max},

@@ -7,8 +7,11 @@ file's copy must agree with it:
 1. shapes: A (n, n), B (n, m), K (m, n), Q (n, n), R (m, m), W.G (n, n), E.H (p, n), E.h (p,), ...,
    with n and m those of the running config's axis;
 2. the model: A + B K Schur; dt = mpc.dt; A, B = the ZOH model of eq. (11); Q, R = diag(axes.<a>.Q/R);
-   K = their LQR gain; W (G and w_max) from tube.disturbance_model, tube.disturbance_scale and
-   axes.<a>.w_max; X, U from axes.<a>.x_max / u_max;
+   K = their LQR gain (``gain.kind = "lqr"``) or, for ``"min-tube"``, the file's K, which must keep
+   max |K E| within the file's ``gain.input_share`` of u_max (checked by LP); W's G from
+   tube.disturbance_model, its w_max from tube.disturbance_scale and axes.<a>.w_max
+   (``W.source = "config"``) or the file's (``"data"``: a W from data travels with its tube, so that
+   ``rvhmpc land --tube FILE`` flies it with the running config); X, U from axes.<a>.x_max / u_max;
 3. E: no zero row, contains the origin, bounded, and passes the RPI certificate
    max_{e in E} H_i (A + B K) e + h_W(H_i) <= h_i + tol for every facet i, with tol =
    tube.certificate_tol of the running config (the file's own ``certificate.tol`` is provenance only);
@@ -16,10 +19,15 @@ file's copy must agree with it:
    the certificate's minimum margin and the mRPI outer approximation are recomputed and compared.
 
 Copies re-derived by LPs agree to ``tube.certificate_tol``; model data to :data:`MODEL_RTOL`.
+
+Proposition 1 needs only a stabilising K, a W the plant's residuals respect and an E certified RPI for
+(A + B K, W) with the tightened sets derived from them: a file's own K or W changes *which* guarantee
+holds (the report prints both), never whether it holds.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
@@ -27,10 +35,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rvhmpc.config import Config
+from rvhmpc.config.design import TUBE_GAINS
 from rvhmpc.errors import InfeasibleSetError
 from rvhmpc.sets import Polytope
 from rvhmpc.tube.certificate import RPICertificate, certify_rpi
-from rvhmpc.tube.design import AxisProblem, AxisTube, axis_problem, tighten
+from rvhmpc.tube.design import AxisProblem, AxisTube, axis_problem, ke_extent, tighten
 from rvhmpc.tube.fields import Where
 from rvhmpc.tube.mrpi import MRPIOuter, mrpi_outer
 
@@ -44,10 +53,13 @@ MODEL_ATOL = 1e-12
 #: Keys of one axis in a tube file, and of its sub-objects.
 AXIS_KEYS = {
     "dt", "A", "B", "K", "Q", "R", "W", "E", "E_box", "X", "U", "X_minus_E", "U_minus_KE",
-    "certificate", "lp_time_s", "ellipsoid_P", "mrpi_outer",
+    "certificate", "lp_time_s", "ellipsoid_P", "mrpi_outer", "gain",
 }  # fmt: skip
+#: Values of ``W.source``.
+W_SOURCES = ("config", "data")
 _SUB_KEYS = {
-    "W": {"G", "w_max", "H", "h"},
+    "W": {"G", "w_max", "H", "h", "source"},
+    "gain": {"kind", "input_share"},
     "E": {"H", "h"},
     "E_box": {"lo", "hi"},
     "X": {"x_max"},
@@ -84,7 +96,27 @@ def _parse(d: Any, w: Where, n: int, m: int) -> dict[str, Any]:
     w.text(sub["certificate"]["condition"], "certificate.condition")
     out["ellipsoid_P"] = None if top["ellipsoid_P"] is None else _ellipsoid(top["ellipsoid_P"], w, n)
     out["mrpi_outer"] = None if top["mrpi_outer"] is None else _mrpi(top["mrpi_outer"], w, n)
+    out["W.source"] = _choice(sub["W"]["source"], "W.source", W_SOURCES, w)
+    out["gain.kind"] = _choice(sub["gain"]["kind"], "gain.kind", TUBE_GAINS, w)
+    share = sub["gain"]["input_share"]
+    if out["gain.kind"] == "lqr":
+        if share is not None:
+            raise w.error("gain.input_share", "must be null with the LQR gain")
+        out["gain.input_share"] = None
+    else:
+        out["gain.input_share"] = w.number(share, "gain.input_share", low=0.0)
+        if not 0.0 < out["gain.input_share"] < 1.0:
+            raise w.error("gain.input_share", f"must be in (0, 1), got {out['gain.input_share']:g}")
+    if out["W.source"] == "data" and np.any(out["W.w_max"] < 0):
+        raise w.error("W.w_max", "a bound from data must be >= 0 in every component")
     return out
+
+
+def _choice(value: Any, field: str, choices: tuple[str, ...], w: Where) -> str:
+    text = w.text(value, field)
+    if text not in choices:
+        raise w.error(field, f"must be one of {list(choices)}, got {text!r}")
+    return text
 
 
 def _ellipsoid(value: Any, w: Where, n: int) -> NDArray[np.float64]:
@@ -121,6 +153,7 @@ def _check_model(f: Mapping[str, Any], pb: AxisProblem, w: Where, cfg: Config) -
     if not rho < 1.0:
         raise w.error("K", f"A + B K is not Schur stable (spectral radius {rho:.6g} >= 1)")
     a = pb.axis
+    lqr_gain = f["gain.kind"] == "lqr"
     if not np.isclose(f["dt"], pb.dt, rtol=MODEL_RTOL, atol=0.0):
         raise w.error("dt", f"is {f['dt']:g} s in the file but the running config has mpc.dt = {pb.dt:g} s")
     model = f"the ZOH model of eq. (11) at mpc.dt = {pb.dt:g} s"
@@ -131,7 +164,7 @@ def _check_model(f: Mapping[str, Any], pb: AxisProblem, w: Where, cfg: Config) -
     )
     pairs = [
         ("A", pb.A, model), ("B", pb.B, model), ("Q", pb.Q, f"diag(axes.{a}.Q) of the running config"),
-        ("R", pb.R, f"diag(axes.{a}.R) of the running config"), ("K", pb.K, lqr),
+        ("R", pb.R, f"diag(axes.{a}.R) of the running config"), *([("K", pb.K, lqr)] if lqr_gain else []),
         ("W.G", pb.W.G, wsrc), ("W.w_max", pb.W.w_max, wsrc),
         ("X.x_max", pb.x_max, f"axes.{a}.x_max of the running config"),
         ("U.u_max", pb.u_max, f"axes.{a}.u_max of the running config"),
@@ -193,8 +226,13 @@ def read_axis(d: Any, axis: str, cfg: Config, w: Where) -> AxisTube:
     tol = cfg.tube.certificate_tol
     pb = axis_problem(axis, cfg.axes[axis], cfg.mpc, cfg.tube)
     f = _parse(d, w, pb.A.shape[0], pb.B.shape[1])
+    if f["W.source"] == "data":
+        pb = axis_problem(axis, cfg.axes[axis], cfg.mpc, cfg.tube, w_max=f["W.w_max"])
     _check_model(f, pb, w, cfg)
+    if f["gain.kind"] == "min-tube":  # the file's own gain (Schur-checked above)
+        pb = dataclasses.replace(pb, K=f["K"])
     E, cert = _certify(f, pb, w, tol)
+    _check_share(f, pb, E, w, tol)
     try:
         z_lo, z_hi, v_lo, v_hi = tighten(E, pb.K, pb.x_max, pb.u_max, axis)
     except InfeasibleSetError as exc:
@@ -215,8 +253,21 @@ def read_axis(d: Any, axis: str, cfg: Config, w: Where) -> AxisTube:
     return AxisTube(
         axis=axis, A=pb.A, B=pb.B, K=pb.K, Q=pb.Q, R=pb.R, W=pb.W, E=E, x_max=pb.x_max, u_max=pb.u_max,
         z_lo=z_lo, z_hi=z_hi, v_lo=v_lo, v_hi=v_hi, certificate=cert, lp_time=f["lp_time_s"], mrpi=mrpi,
-        ellipsoid_P=f["ellipsoid_P"], dt=pb.dt,
+        ellipsoid_P=f["ellipsoid_P"], dt=pb.dt, gain=f["gain.kind"], input_share=f["gain.input_share"],
+        w_source=pb.w_source,
     )  # fmt: skip
+
+
+def _check_share(f: Mapping[str, Any], pb: AxisProblem, E: Polytope, w: Where, tol: float) -> None:
+    """A min-tube gain keeps max |K E| within its stated share of u_max (recomputed by LP)."""
+    share = f["gain.input_share"]
+    if share is None:
+        return
+    ke = ke_extent(E, pb.K)
+    bound = share * pb.u_max
+    if np.any(ke > bound + tol):
+        i = int(np.argmax(ke - bound))
+        raise w.error("gain.input_share", f"K E reaches {ke[i]:.6g} > {share:g} x u_max = {bound[i]:.6g}")
 
 
 def _check_mrpi(f: Mapping[str, Any], pb: AxisProblem, E: Polytope, w: Where, cfg: Config) -> MRPIOuter:
