@@ -101,6 +101,8 @@ def _add_land(sub) -> None:
     p.add_argument("--dN", type=_dn, default=argparse.SUPPRESS,
                    help="override mpc.dN: an integer >= 0, or 'all'")
     p.add_argument("--seed", type=int, help="override scenario.seed")
+    p.add_argument("--tube", metavar="TUBE.json",
+                   help="fly this tube file (its W and gain; re-certified on load) instead of the config's")
     p.add_argument("--out", default="out/land", help="report directory (default: out/land)")
     p.add_argument("--no-figures", action="store_true", help="write only the summary")
     p.set_defaults(func=_cmd_land)
@@ -127,7 +129,7 @@ def _progress(every: float = 0.5) -> Callable[[Any, Any], None]:
 
 def _cmd_land(args: argparse.Namespace) -> int:
     from rvhmpc.experiments.landing import run_landing
-    from rvhmpc.tube import cached_tubes
+    from rvhmpc.tube import cached_tubes, load_tubes
 
     out = _out_dir(args.out)
     cfg = _config(args)
@@ -140,8 +142,12 @@ def _cmd_land(args: argparse.Namespace) -> int:
         mpc = _override(mpc, "--dN", dN=args.dN)
     cfg = dataclasses.replace(cfg, scenario=scen, mpc=mpc)
     t0 = time.perf_counter()
-    log.info("designing (or loading cached) tubes ...")
-    tubes = cached_tubes(cfg)
+    if getattr(args, "tube", None):
+        tubes = load_tubes(args.tube, cfg)
+        log.info("tubes from %s (re-certified)", args.tube)
+    else:
+        log.info("designing (or loading cached) tubes ...")
+        tubes = cached_tubes(cfg)
     log.info("landing: plant=%s deck=%s dN=%s solver=%s", scen.plant, cfg.deck.kind,
              "all" if mpc.dN is None else mpc.dN, mpc.solver)
     result = run_landing(cfg, tubes, on_step=_progress())
@@ -251,35 +257,67 @@ def _add_tube(sub) -> None:
     p.add_argument("--w-from", metavar="STEPS.json",
                    help="propose W from the residuals of eq. (11) in a step log (no tube is designed)")
     p.add_argument("--coverage", type=float, default=0.99,
-                   help="with --w-from: per-component quantile of |residual| to bound (default 0.99)")
+                   help="with --w-from: share of the residual vectors W must hold (default 0.99)")
+    p.add_argument("--design", action="store_true",
+                   help="with --w-from: design and certify the tubes of that W, write them to --out")
+    p.add_argument("--gain", choices=["lqr", "min-tube"], help="override tube.gain")
+    p.add_argument("--input-share", type=float, help="override tube.input_share (with the min-tube gain)")
+    p.add_argument("--no-feasibility", action="store_true",
+                   help="skip the feasible region from hover (Sec. V-B) in the guarantee")
     p.set_defaults(func=_cmd_tube)
 
 
+def _tube_config(args: argparse.Namespace):
+    cfg = _config(args)
+    changes = {}
+    if args.gain is not None:
+        changes["gain"] = args.gain
+    if args.input_share is not None:
+        changes["input_share"] = args.input_share
+    if not changes:
+        return cfg
+    return dataclasses.replace(cfg, tube=_override(cfg.tube, "--gain / --input-share", **changes))
+
+
+def _write_tubes(args: argparse.Namespace, cfg, tubes, out: Path) -> None:
+    from rvhmpc.experiments.wdata import hover_feasible_region
+    from rvhmpc.report.tube_report import format_guarantee, format_tube_report
+    from rvhmpc.tube import save_tubes
+
+    sys.stdout.write(format_tube_report(tubes))
+    feasible = None if args.no_feasibility else hover_feasible_region(cfg, tubes)
+    sys.stdout.write(format_guarantee(tubes, dataclasses.asdict(cfg.touchdown), feasible))
+    path = save_tubes(tubes, cfg, out)
+    sys.stdout.write(f"tubes written to {path}\n")
+
+
 def _cmd_w_from(args: argparse.Namespace) -> int:
-    from rvhmpc.experiments.wdata import load_step_log, propose_w
+    from rvhmpc.experiments.wdata import design_from_data, load_step_log, propose_w
     from rvhmpc.report.w_report import format_w_proposal
 
     if not 0.0 < args.coverage <= 1.0:
         raise UsageError(f"--coverage: must be in (0, 1], got {args.coverage}")
-    cfg = _config(args)
+    out = _out_file(args.out, "--out") if args.design else None
+    cfg = _tube_config(args)
     proposals, inside, inside_each = propose_w(cfg, load_step_log(args.w_from), args.coverage)
     sys.stdout.write(format_w_proposal(cfg, proposals, inside, inside_each))
+    if args.design:
+        sys.stdout.write("\n# tubes of the proposed W\n")
+        _write_tubes(args, cfg, design_from_data(cfg, proposals), out)
     return EXIT_OK
 
 
 def _cmd_tube(args: argparse.Namespace) -> int:
-    from rvhmpc.report.tube_report import format_tube_report
-    from rvhmpc.tube import check_output_path, design_tubes, save_tubes
+    from rvhmpc.tube import check_output_path, design_tubes
 
     if args.w_from:
         return _cmd_w_from(args)
+    if args.design:
+        raise UsageError("--design: designs the tubes of a W from data; give --w-from STEPS.json")
     out = _out_file(args.out, "--out")
     check_output_path(out, "--out")
-    cfg = _config(args)
-    tubes = design_tubes(cfg)
-    sys.stdout.write(format_tube_report(tubes))
-    path = save_tubes(tubes, cfg, out)
-    sys.stdout.write(f"tubes written to {path}\n")
+    cfg = _tube_config(args)
+    _write_tubes(args, cfg, design_tubes(cfg), out)
     return EXIT_OK
 
 

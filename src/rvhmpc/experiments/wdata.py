@@ -3,8 +3,11 @@
 A *step log* holds, for each run, the control steps' times, axis states (as the controller used them)
 and axis inputs: :func:`step_log` makes one from landing results (e.g. an envelope campaign with
 ``--steps FILE``), :func:`load_step_log` reads it back. :func:`propose_w` turns it into a proposed
-``axes.*.w_max`` per axis (:mod:`rvhmpc.tube.identify`) with its coverage, and the fraction of each
-scenario's residuals inside the W in use. Only steps flown by the robust VH-MPC (phase "landing") enter:
+``axes.*.w_max`` per axis holding the stated share of the residual *vectors*
+(:func:`rvhmpc.tube.identify.propose_w_vectors`), and the fraction of each scenario's residuals inside
+the W in use. :func:`design_from_data` designs and certifies the tubes of that W (``rvhmpc tube --w-from
+STEPS --design``); the tube file carries the W, so ``rvhmpc land --tube FILE`` flies it.
+Only steps flown by the robust VH-MPC (phase "landing") enter:
 W bounds what the tube must absorb, and the hold before the landing pins the simulated vehicle (its
 residuals are exactly 0 and would inflate the coverage). Runs whose commands take effect late (a
 computation delay) do not hold u_k over [t_k, t_k+1] and are left out.
@@ -21,7 +24,7 @@ from typing import Any, Iterable, Mapping
 import numpy as np
 
 from rvhmpc.config import Config
-from rvhmpc.errors import RvhmpcError
+from rvhmpc.errors import ConfigError, RvhmpcError
 from rvhmpc.mission import LandingResult, Phase
 from rvhmpc.models import axis_model, disturbance_map
 from rvhmpc.tube.identify import (
@@ -30,10 +33,20 @@ from rvhmpc.tube.identify import (
     box_coverage,
     component_coverage,
     propose_w_max,
+    propose_w_vectors,
     residual_rates,
 )
 
-__all__ = ["STEP_LOG_FORMAT", "StepLogError", "load_step_log", "propose_w", "step_log"]
+__all__ = [
+    "STEP_LOG_FORMAT",
+    "StepLogError",
+    "design_from_data",
+    "hover_feasible_region",
+    "load_step_log",
+    "log_rates",
+    "propose_w",
+    "step_log",
+]
 
 STEP_LOG_FORMAT = "rvhmpc-steps/1"
 AXES = ("x", "y", "z")
@@ -102,13 +115,17 @@ def _consecutive(t: np.ndarray, dt: float) -> np.ndarray:
     return np.isclose(np.diff(t), dt, rtol=0, atol=1e-6)
 
 
-def propose_w(
-    cfg: Config, log: Mapping[str, Any], coverage: float
-) -> tuple[dict[str, WProposal], dict[str, dict[str, float]], dict[str, dict[str, np.ndarray]]]:
-    """Proposed W per axis (all undelayed runs pooled) and, per scenario and axis, the fraction of its
-    residual vectors inside the W in use (``cfg.axes.*.w_max`` and ``tube.disturbance_scale``) and the
-    same per component (:func:`rvhmpc.tube.identify.component_coverage`: a W with a zero component holds
-    no residual vector of a real plant, so the per-component figures say which part it misses).
+def log_rates(
+    cfg: Config, log: Mapping[str, Any]
+) -> tuple[dict[str, np.ndarray], dict[str, dict[str, np.ndarray]]]:
+    """The residual disturbance rates of a step log: pooled per axis, and per scenario and axis.
+
+    Returns
+    -------
+    pooled : dict
+        axis -> (K, n) ndarray of rates (ZOH model) of every undelayed run's landing steps.
+    per_scenario : dict
+        scenario -> axis -> (K_s, n) ndarray.
 
     Raises
     ------
@@ -139,11 +156,32 @@ def propose_w(
             ]
             pooled[a].append(rates)
             per_scen[run["scenario"]][a].append(rates)
+    out = {a: np.vstack(pooled[a]) if pooled[a] else np.zeros((0, models[a].n)) for a in AXES}
+    scen = {s: {a: np.vstack(v[a]) for a in AXES} for s, v in per_scen.items()}
+    return out, scen
+
+
+def propose_w(
+    cfg: Config, log: Mapping[str, Any], coverage: float
+) -> tuple[dict[str, WProposal], dict[str, dict[str, float]], dict[str, dict[str, np.ndarray]]]:
+    """Proposed W per axis (all undelayed runs pooled) holding ``coverage`` of the residual vectors
+    (:func:`rvhmpc.tube.identify.propose_w_vectors`) and, per scenario and axis, the fraction of its
+    residual vectors inside the W in use (``cfg.axes.*.w_max`` and ``tube.disturbance_scale``) and the
+    same per component (:func:`rvhmpc.tube.identify.component_coverage`: a W with a zero component holds
+    no residual vector of a real plant, so the per-component figures say which part it misses).
+
+    Raises
+    ------
+    StepLogError
+        When the log's period differs from ``cfg.mpc.dt``.
+    """
+    pooled, per_scen = log_rates(cfg, log)
     in_use = {a: cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float) for a in AXES}
     proposals = {}
     for a in AXES:
-        rates = np.vstack(pooled[a]) if pooled[a] else np.zeros((0, models[a].n))
-        w = propose_w_max(rates, coverage)
+        rates = pooled[a]
+        w = propose_w_vectors(rates, coverage)
+        w_each = propose_w_max(rates, coverage)
         current = in_use[a]
         proposals[a] = WProposal(
             a,
@@ -153,13 +191,52 @@ def propose_w(
             box_coverage(rates, w),
             box_coverage(rates, current),
             component_coverage(rates, current),
+            w_each,
+            box_coverage(rates, w_each),
         )
     inside: dict[str, dict[str, float]] = {}
     inside_each: dict[str, dict[str, np.ndarray]] = {}
     for scen, axes in per_scen.items():
-        inside[scen], inside_each[scen] = {}, {}
-        for a in AXES:
-            rates = np.vstack(axes[a])
-            inside[scen][a] = box_coverage(rates, in_use[a])
-            inside_each[scen][a] = component_coverage(rates, in_use[a])
+        inside[scen] = {a: box_coverage(axes[a], in_use[a]) for a in AXES}
+        inside_each[scen] = {a: component_coverage(axes[a], in_use[a]) for a in AXES}
     return proposals, inside, inside_each
+
+
+def design_from_data(cfg: Config, proposals: Mapping[str, WProposal]) -> dict[str, Any]:
+    """Certified tubes (``cfg.tube.gain``) for the W of ``proposals``: ``design_tubes`` with their w_max.
+
+    The residual rates are those of the ZOH disturbance model, so ``tube.disturbance_model`` must be
+    "zoh"; ``tube.disturbance_scale`` is not applied (the W is the data's).
+
+    Raises
+    ------
+    ConfigError
+        When ``tube.disturbance_model`` is not "zoh".
+    InfeasibleSetError
+        When X - E or U - K E is empty for that W (the data need a W the bounds cannot carry).
+    """
+    from rvhmpc.tube import design_tubes
+
+    if cfg.tube.disturbance_model != "zoh":
+        raise ConfigError(
+            f"tube.disturbance_model: a W from data is in the rates of the ZOH model; set it to 'zoh' "
+            f"(got {cfg.tube.disturbance_model!r})"
+        )
+    return dict(design_tubes(cfg, w_max={a: proposals[a].w_max for a in AXES}))
+
+
+def hover_feasible_region(cfg: Config, tubes: Mapping[str, Any]) -> list[tuple[float, float]]:
+    """The Sec. V-B measure for ``tubes``: per axis x, y, z, the interval of start offsets from the
+    target, at hover over a flat deck, from which the first problem is feasible [m]
+    (:mod:`rvhmpc.experiments.paper.feasibility`, the case "hover, flat deck", our bounds)."""
+    import logging
+
+    from rvhmpc.experiments.paper.feasibility import CASES, _Problem, case_ranges
+
+    quiet = logging.getLogger("rvhmpc.mpc.vhmpc")
+    level, quiet.level = quiet.level, logging.ERROR  # infeasible probes are the point, not warnings
+    try:
+        base, intervals = case_ranges(_Problem(cfg, tubes, CASES[0], cfg.vehicle.gear_height))
+    finally:
+        quiet.setLevel(level)
+    return [(float(b + lo), float(b + hi)) for b, (lo, hi, _, _) in zip(base, intervals)]

@@ -52,3 +52,51 @@ def format_tube_report(tubes: Mapping[str, AxisTube]) -> str:
             )
         lines.append("")
     return "\n".join(lines)
+
+
+def touchdown_bound(tubes: Mapping[str, AxisTube]) -> dict[str, float]:
+    """E's projection at touchdown: the largest offset of the state from its plan allowed by E.
+
+    At the plan's end z_N = r(k + N) exactly and x - z_N in E (Proposition 1, while the residuals stay
+    in W), so the state's offset from the reference at arrival is bounded by E's projections: the
+    horizontal position by the corner of E's x/y boxes, the tangential speed by that of the velocity
+    boxes, the normal speed by z's velocity box and the tilt by the larger x/y tilt box (deck-plane
+    frame = the axes' frame on a level deck). Not covered: the deck prediction error of r(k + N).
+
+    Returns
+    -------
+    dict
+        "position" [m], "tangential_speed" [m/s], "normal_speed" [m/s], "attitude_deg" [deg].
+    """
+    hx, hy, hz = (np.maximum(*np.abs(tubes[a].E_bounds())) for a in ("x", "y", "z"))
+    return {
+        "position": float(np.hypot(hx[0], hy[0])),
+        "tangential_speed": float(np.hypot(hx[1], hy[1])),
+        "normal_speed": float(hz[1]),
+        "attitude_deg": float(np.degrees(max(hx[2], hy[2]))),
+    }
+
+
+def format_guarantee(
+    tubes: Mapping[str, AxisTube],
+    tolerances: Mapping[str, float],
+    feasible: list[tuple[float, float]] | None = None,
+) -> str:
+    """The guarantee of a tube set: its gain and W source, the touchdown bound beside the tolerances
+    (``[touchdown]``: position, normal_speed, tangential_speed, attitude_deg) and, when given, the
+    feasible region from hover (Sec. V-B, per axis x, y, z) [m]."""
+    lines = ["guarantee (Proposition 1 while every residual stays in W):"]
+    for name, t in tubes.items():
+        share = "" if t.input_share is None else f", K E within {t.input_share:g} of U"
+        lines.append(f"  axis {name}: gain {t.gain}{share}; W from {t.w_source}")
+    bound = touchdown_bound(tubes)
+    lines.append("  guaranteed touchdown bound (E's projection; the deck prediction error is not in it):")
+    for key, unit in (("position", "m"), ("tangential_speed", "m/s"), ("normal_speed", "m/s"),
+                      ("attitude_deg", "deg")):  # fmt: skip
+        tol = tolerances[key]
+        verdict = "inside" if bound[key] <= tol else "OUTSIDE"
+        lines.append(f"    {key:<17} {bound[key]:8.4g} {unit:<4} tolerance {tol:g} {unit}: {verdict}")
+    if feasible is not None:
+        cells = ", ".join(f"{a} [{lo:.3g}, {hi:.3g}]" for a, (lo, hi) in zip("xyz", feasible))
+        lines.append(f"  feasible start offsets from hover over a flat deck (Sec. V-B) [m]: {cells}")
+    return "\n".join(lines) + "\n"

@@ -22,6 +22,11 @@ def _pct(x: float) -> str:
     return "  n/a" if math.isnan(x) else f"{100 * x:5.1f}%"
 
 
+def box_coverage_of(p: WProposal) -> float:
+    """The vector coverage of the per-component quantile box (NaN when not kept)."""
+    return p.inside_component if p.inside_component is not None else float("nan")
+
+
 def format_w_proposal(
     cfg: Config,
     proposals: Mapping[str, WProposal],
@@ -47,8 +52,16 @@ def format_w_proposal(
                     )
                 ]
             ),
-            f"  proposed w_max = {_vec(p.w_max)}  (the {100 * p.coverage:g} % quantile of each |component|; "
-            f"holds {_pct(p.inside_proposed)} of the residual vectors)",
+            f"  proposed w_max = {_vec(p.w_max)}  (the box of {100 * p.coverage:g} % of the residual "
+            f"vectors; holds {_pct(p.inside_proposed)} of them)",
+            *(
+                []
+                if p.w_component is None
+                else [
+                    f"           per-component {100 * p.coverage:g} % quantiles {_vec(p.w_component)} would "
+                    f"hold {_pct(box_coverage_of(p))} of the vectors"
+                ]
+            ),
         ]
     lines += [
         "",

@@ -11,7 +11,11 @@ period enters as w = G d, G = int_0^dt e^{A s} ds (invertible for the axes of eq
 maps back to the rate d_k = G^{-1} w_k, in the units of ``axes.*.w_max``. :func:`propose_w_max` takes, per
 component, the ``coverage`` quantile of |d_k|: the box Box(w_max) then holds that fraction of the
 residuals component-wise; :func:`box_coverage` gives the fraction of residual vectors inside a box
-(all components at once).
+(all components at once), which is smaller: a box of 99 % quantiles of 3 components holds about 97 % of
+independent residual vectors. :func:`propose_w_vectors` proposes the box that holds the stated share of
+the residual *vectors*: the per-component quantile box q, scaled by the ``coverage`` quantile s of the
+whitened residuals' largest component, r_k = max_i |d_k,i| / q_i; Box(s q) then holds at least that
+share of the vectors exactly (s >= 1 whenever several components miss at different steps).
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ __all__ = [
     "box_coverage",
     "component_coverage",
     "propose_w_max",
+    "propose_w_vectors",
     "residual_rates",
 ]
 
@@ -71,6 +76,42 @@ def propose_w_max(rates: NDArray[np.float64], coverage: float) -> NDArray[np.flo
     return np.quantile(np.abs(rates), coverage, axis=0)
 
 
+#: A per-component quantile at or below this is a component without disturbance (the linear plant's
+#: positions: rounding only); it is bounded by its largest value and left out of the whitening.
+ZERO_COMPONENT = 1e-12
+
+
+def propose_w_vectors(rates: NDArray[np.float64], coverage: float) -> NDArray[np.float64]:
+    """The box Box(s q) holding at least ``coverage`` of the residual vectors (module docstring).
+
+    Parameters
+    ----------
+    rates : (K, n) ndarray
+        Residual disturbance rates d_k.
+    coverage : float
+        Share of the vectors to hold, in (0, 1].
+
+    Returns
+    -------
+    (n,) ndarray
+        w_max (0 without data).
+    """
+    if not 0.0 < coverage <= 1.0:
+        raise ValueError(f"coverage: must be in (0, 1], got {coverage}")
+    rates = np.abs(np.asarray(rates, dtype=float))
+    if len(rates) == 0:
+        return np.zeros(rates.shape[1] if rates.ndim == 2 else 0)
+    q = np.quantile(rates, coverage, axis=0, method="higher")
+    live = q > ZERO_COMPONENT
+    w = np.where(live, q, np.max(rates, axis=0))
+    if not live.any():
+        return w
+    r = np.max(rates[:, live] / q[live], axis=1)
+    s = float(np.quantile(r, coverage, method="higher"))
+    w[live] = s * q[live]
+    return w
+
+
 def box_coverage(rates: NDArray[np.float64], w_max: NDArray[np.float64], rel_tol: float = 1e-9) -> float:
     """Fraction of residual rates d_k with |d_k| <= w_max in every component (NaN without data)."""
     rates = np.asarray(rates, dtype=float)
@@ -106,7 +147,7 @@ class WProposal:
     samples : int
         Residuals used.
     coverage : float
-        The per-component quantile the proposal was taken at.
+        The share of residual vectors the proposal holds (:func:`propose_w_vectors`).
     w_max : (n,) ndarray
         Proposed ``axes.<axis>.w_max`` (rates, ZOH model).
     inside_proposed : float
@@ -124,3 +165,7 @@ class WProposal:
     inside_proposed: float
     inside_current: float
     inside_current_each: NDArray[np.float64] | None = None
+    w_component: NDArray[np.float64] | None = None
+    """The per-component ``coverage`` quantiles (:func:`propose_w_max`), for comparison."""
+    inside_component: float | None = None
+    """Fraction of residual vectors inside Box(w_component)."""
