@@ -1,4 +1,4 @@
-"""A synthetic step log: eq. (11) driven by known disturbance rates, so its residuals are exactly those rates."""
+"""A synthetic step log: eq. (11) driven by known disturbance rates (its residuals are those rates)."""
 
 from __future__ import annotations
 

@@ -101,13 +101,13 @@ def propose_w_vectors(rates: NDArray[np.float64], coverage: float) -> NDArray[np
     rates = np.abs(np.asarray(rates, dtype=float))
     if len(rates) == 0:
         return np.zeros(rates.shape[1] if rates.ndim == 2 else 0)
-    q = np.quantile(rates, coverage, axis=0, method="higher")
+    q = np.quantile(rates, coverage, axis=0, method="inverted_cdf")
     live = q > ZERO_COMPONENT
     w = np.where(live, q, np.max(rates, axis=0))
     if not live.any():
         return w
     r = np.max(rates[:, live] / q[live], axis=1)
-    s = float(np.quantile(r, coverage, method="higher"))
+    s = float(np.quantile(r, coverage, method="inverted_cdf"))
     w[live] = s * q[live]
     return w
 
