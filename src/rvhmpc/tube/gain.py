@@ -40,7 +40,7 @@ __all__ = ["MinTubeGain", "min_tube_gain"]
 log = logging.getLogger(__name__)
 
 #: Grid of the S-procedure multiplier lam in (0, 1).
-LAMBDA_GRID = np.linspace(0.30, 0.995, 24)
+LAMBDA_GRID = np.linspace(0.10, 0.995, 24)
 #: Weight of trace(X) beside X[0, 0] in the objective (regularisation).
 TRACE_WEIGHT = 1e-3
 #: Re-solves of the LMI with a smaller input bound when E's K E exceeds the share.
