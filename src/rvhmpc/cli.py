@@ -142,12 +142,8 @@ def _cmd_land(args: argparse.Namespace) -> int:
         mpc = _override(mpc, "--dN", dN=args.dN)
     cfg = dataclasses.replace(cfg, scenario=scen, mpc=mpc)
     t0 = time.perf_counter()
-    if getattr(args, "tube", None):
-        tubes = load_tubes(args.tube, cfg)
-        log.info("tubes from %s (re-certified)", args.tube)
-    else:
-        log.info("designing (or loading cached) tubes ...")
-        tubes = cached_tubes(cfg)
+    log.info("tubes: %s", f"{args.tube} (re-certified)" if args.tube else "designed or loaded from the cache")
+    tubes = load_tubes(args.tube, cfg) if args.tube else cached_tubes(cfg)
     log.info("landing: plant=%s deck=%s dN=%s solver=%s", scen.plant, cfg.deck.kind,
              "all" if mpc.dN is None else mpc.dN, mpc.solver)
     result = run_landing(cfg, tubes, on_step=_progress())
@@ -267,57 +263,29 @@ def _add_tube(sub) -> None:
     p.set_defaults(func=_cmd_tube)
 
 
-def _tube_config(args: argparse.Namespace):
-    cfg = _config(args)
-    changes = {}
-    if args.gain is not None:
-        changes["gain"] = args.gain
-    if args.input_share is not None:
-        changes["input_share"] = args.input_share
-    if not changes:
-        return cfg
-    return dataclasses.replace(cfg, tube=_override(cfg.tube, "--gain / --input-share", **changes))
-
-
-def _write_tubes(args: argparse.Namespace, cfg, tubes, out: Path) -> None:
-    from rvhmpc.experiments.wdata import hover_feasible_region
-    from rvhmpc.report.tube_report import format_guarantee, format_tube_report
-    from rvhmpc.tube import save_tubes
-
-    sys.stdout.write(format_tube_report(tubes))
-    feasible = None if args.no_feasibility else hover_feasible_region(cfg, tubes)
-    sys.stdout.write(format_guarantee(tubes, dataclasses.asdict(cfg.touchdown), feasible))
-    path = save_tubes(tubes, cfg, out)
-    sys.stdout.write(f"tubes written to {path}\n")
-
-
-def _cmd_w_from(args: argparse.Namespace) -> int:
+def _cmd_tube(args: argparse.Namespace) -> int:
     from rvhmpc.experiments.wdata import design_from_data, load_step_log, propose_w
+    from rvhmpc.report.tube_report import tube_design_report
     from rvhmpc.report.w_report import format_w_proposal
+    from rvhmpc.tube import check_output_path, design_tubes, save_tubes
 
+    if args.design and not args.w_from:
+        raise UsageError("--design: designs the tubes of a W from data; give --w-from STEPS.json")
     if not 0.0 < args.coverage <= 1.0:
         raise UsageError(f"--coverage: must be in (0, 1], got {args.coverage}")
-    out = _out_file(args.out, "--out") if args.design else None
-    cfg = _tube_config(args)
-    proposals, inside, inside_each = propose_w(cfg, load_step_log(args.w_from), args.coverage)
-    sys.stdout.write(format_w_proposal(cfg, proposals, inside, inside_each))
-    if args.design:
-        sys.stdout.write("\n# tubes of the proposed W\n")
-        _write_tubes(args, cfg, design_from_data(cfg, proposals), out)
-    return EXIT_OK
-
-
-def _cmd_tube(args: argparse.Namespace) -> int:
-    from rvhmpc.tube import check_output_path, design_tubes
-
+    out = check_output_path(_out_file(args.out, "--out"), "--out") if args.design or not args.w_from else None
+    cfg = _config(args)
+    changes = {k: v for k, v in (("gain", args.gain), ("input_share", args.input_share)) if v is not None}
+    cfg = dataclasses.replace(cfg, tube=_override(cfg.tube, "--gain / --input-share", **changes))
     if args.w_from:
-        return _cmd_w_from(args)
-    if args.design:
-        raise UsageError("--design: designs the tubes of a W from data; give --w-from STEPS.json")
-    out = _out_file(args.out, "--out")
-    check_output_path(out, "--out")
-    cfg = _tube_config(args)
-    _write_tubes(args, cfg, design_tubes(cfg), out)
+        proposals, inside, inside_each = propose_w(cfg, load_step_log(args.w_from), args.coverage)
+        sys.stdout.write(format_w_proposal(cfg, proposals, inside, inside_each))
+        if not args.design:
+            return EXIT_OK
+        sys.stdout.write("\n# tubes of the proposed W\n")
+    tubes = design_from_data(cfg, proposals) if args.w_from else design_tubes(cfg)
+    sys.stdout.write(tube_design_report(cfg, tubes, feasibility=not args.no_feasibility))
+    sys.stdout.write(f"tubes written to {save_tubes(tubes, cfg, out)}\n")
     return EXIT_OK
 
 

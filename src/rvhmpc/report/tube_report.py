@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Mapping
 
 import numpy as np
 
+from rvhmpc.config import Config
 from rvhmpc.models import INPUT_NAMES, STATE_NAMES
 from rvhmpc.tube.design import AxisTube
 
-__all__ = ["format_tube_report"]
+__all__ = ["format_guarantee", "format_tube_report", "touchdown_bound", "tube_design_report"]
 
 
 def _fmt(v: np.ndarray) -> str:
@@ -100,3 +102,12 @@ def format_guarantee(
         cells = ", ".join(f"{a} [{lo:.3g}, {hi:.3g}]" for a, (lo, hi) in zip("xyz", feasible))
         lines.append(f"  feasible start offsets from hover over a flat deck (Sec. V-B) [m]: {cells}")
     return "\n".join(lines) + "\n"
+
+
+def tube_design_report(cfg: Config, tubes: Mapping[str, AxisTube], feasibility: bool = True) -> str:
+    """``rvhmpc tube``'s report: :func:`format_tube_report`, then :func:`format_guarantee` with the
+    ``[touchdown]`` tolerances and (``feasibility``) the feasible region from hover (Sec. V-B)."""
+    from rvhmpc.experiments.wdata import hover_feasible_region
+
+    feasible = hover_feasible_region(cfg, tubes) if feasibility else None
+    return format_tube_report(tubes) + format_guarantee(tubes, dataclasses.asdict(cfg.touchdown), feasible)
