@@ -25,10 +25,10 @@ import numpy as np
 
 from rvhmpc.config import load_config
 from rvhmpc.errors import RvhmpcError
-from rvhmpc.experiments.wdata import design_from_data, load_step_log, propose_w
+from rvhmpc.experiments.wdata import load_step_log, propose_w
 from rvhmpc.models import STATE_NAMES
 from rvhmpc.report.tube_report import touchdown_bound
-from rvhmpc.tube import save_tubes
+from rvhmpc.tube import design_axis_tube, save_tubes
 
 COVERAGES = (0.99, 0.9)
 GAINS = (("lqr", None), ("min-tube", 0.5), ("min-tube", 0.9))
@@ -53,25 +53,31 @@ def _steps(args) -> Path:
 
 
 def _design_rows(cfg, proposals, coverage: float, out: Path) -> list[str]:
+    """One row per (gain, axis): E's half-widths and U - KE, or why the axis has no tube; the touchdown
+    bound and a tube file when all three axes have one."""
     rows = []
     for gain, share in GAINS:
         tube = dataclasses.replace(cfg.tube, gain=gain, **({} if share is None else {"input_share": share}))
         c = dataclasses.replace(cfg, tube=tube)
         label = gain if share is None else f"{gain} {share:g}"
         t0 = time.perf_counter()
-        try:
-            tubes = design_from_data(c, proposals)
-        except RvhmpcError as exc:
-            rows.append(f"| {coverage:g} | {label} | no tube: {str(exc).split(';')[0]} | | | |")
-            continue
-        name = f"tube-{coverage:g}-{label.replace(' ', '-')}.json"
-        save_tubes(tubes, c, out / name)
-        box = "; ".join(f"{a} {_vec(t.E_bounds()[1])}" for a, t in tubes.items())
-        left = "; ".join(f"{a} {_vec(t.v_hi)}" for a, t in tubes.items())
-        b = touchdown_bound(tubes)
-        td = (f"{b['position']:.3g} m, {b['tangential_speed']:.3g} m/s, {b['normal_speed']:.3g} m/s, "
-              f"{b['attitude_deg']:.3g} deg")  # fmt: skip
-        rows.append(f"| {coverage:g} | {label} | `{name}` | {box} | {left} | {td} |")
+        tubes = {}
+        for a in ("x", "y", "z"):
+            try:
+                t = design_axis_tube(a, c.axes[a], c.mpc, c.tube, proposals[a].w_max)
+            except RvhmpcError as exc:
+                rows.append(f"| {coverage:g} | {label} | {a} | no tube: {str(exc).split(';')[0]} | | |")
+                continue
+            tubes[a] = t
+            rows.append(f"| {coverage:g} | {label} | {a} | {_vec(t.E_bounds()[1])} | {_vec(t.v_hi)} | |")
+        if len(tubes) == 3:
+            name = f"tube-{coverage:g}-{label.replace(' ', '-')}.json"
+            save_tubes(tubes, c, out / name)
+            b = touchdown_bound(tubes)
+            rows.append(
+                f"| {coverage:g} | {label} | all | `{name}` | | {b['position']:.3g} m, "
+                f"{b['tangential_speed']:.3g} m/s, {b['normal_speed']:.3g} m/s, {b['attitude_deg']:.3g} deg |"
+            )
         print(f"{coverage} {label}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     return rows
 
@@ -101,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         "in it).",
         "",
     ]
-    table = ["| coverage | gain | tube | E half-widths | U - KE (hi) | touchdown bound (pos, tang., normal, "
+    table = ["| coverage | gain | axis | E half-widths | U - KE (hi) | touchdown bound (pos, tang., normal, "
              "tilt) |", "|---|---|---|---|---|---|"]  # fmt: skip
     for coverage in COVERAGES:
         proposals, _, _ = propose_w(cfg, log, coverage)
