@@ -132,3 +132,19 @@ def test_cli_design_needs_w_from(capsys):
     from rvhmpc.cli import main
 
     assert main(["tube", "--design"]) == 2
+
+
+def test_land_flies_a_tube_file_and_refuses_a_bad_one(data_tubes, cfg, tmp_path):
+    from rvhmpc.cli import main
+    from rvhmpc.tube import save_tubes
+
+    _, tubes = data_tubes
+    path = save_tubes(tubes, cfg, tmp_path / "tube.json")
+    out = tmp_path / "land"
+    code = main(["land", "--plant", "linear", "--tube", str(path), "--no-figures", "--out", str(out)])
+    summary = json.loads((out / "summary.json").read_text())
+    assert code == (0 if summary["success"] else 1) and summary["steps"] > 10
+    data = json.loads(path.read_text())
+    data["axes"]["x"]["E"]["h"][0] *= 0.5
+    path.write_text(json.dumps(data))
+    assert main(["land", "--plant", "linear", "--tube", str(path), "--no-figures", "--out", str(out)]) == 2

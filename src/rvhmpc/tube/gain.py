@@ -109,25 +109,7 @@ def min_tube_gain(
         raise ValueError("w_vertices: the disturbance set is {0}; no tube feedback is needed")
     wv = wv / scale  # homogeneous: X scales by scale^2, Y too, K not; the input bound by scale
     cs = c / scale
-    lam = cp.Parameter(nonneg=True)
-    X = cp.Variable((n, n), symmetric=True)
-    Y = cp.Variable((m, n))
-    AXBY = A @ X + B @ Y
-    cons = [X >> MIN_EIG * np.eye(n)]
-    for w in wv:
-        w = w.reshape(n, 1)
-        M = cp.bmat(
-            [
-                [lam * X, np.zeros((n, 1)), AXBY.T],
-                [np.zeros((1, n)), cp.reshape(1 - lam, (1, 1), order="C"), w.T],
-                [AXBY, w, X],
-            ]
-        )
-        cons.append(0.5 * (M + M.T) >> 0)
-    for i in range(m):
-        Mi = cp.bmat([[np.array([[cs[i] ** 2]]), Y[i : i + 1, :]], [Y[i : i + 1, :].T, X]])
-        cons.append(0.5 * (Mi + Mi.T) >> 0)
-    prob = cp.Problem(cp.Minimize(X[0, 0] + TRACE_WEIGHT * cp.trace(X)), cons)
+    prob, lam, X, Y = _lmi(A, B, wv, cs)
     best: tuple[float, NDArray[np.float64], NDArray[np.float64], float] | None = None
     for value in LAMBDA_GRID:
         lam.value = float(value)
@@ -157,3 +139,31 @@ def min_tube_gain(
     P = np.linalg.inv(scale**2 * Xv)
     log.debug("min-tube gain: lambda=%.3f K=%s rho=%.4f", lam_best, K.ravel(), rho)
     return MinTubeGain(K=K, P=0.5 * (P + P.T), lam=lam_best, input_bound=c)
+
+
+def _lmi(A: NDArray[np.float64], B: NDArray[np.float64], wv: NDArray[np.float64], cs: NDArray[np.float64]):
+    """The parametrised problem of the module docstring: (problem, lam parameter, X, Y) for scaled
+    vertices ``wv`` and scaled input bounds ``cs``."""
+    import cvxpy as cp
+
+    n, m = B.shape
+    lam = cp.Parameter(nonneg=True)
+    X = cp.Variable((n, n), symmetric=True)
+    Y = cp.Variable((m, n))
+    AXBY = A @ X + B @ Y
+    cons = [X >> MIN_EIG * np.eye(n)]
+    for w in wv:
+        w = w.reshape(n, 1)
+        M = cp.bmat(
+            [
+                [lam * X, np.zeros((n, 1)), AXBY.T],
+                [np.zeros((1, n)), cp.reshape(1 - lam, (1, 1), order="C"), w.T],
+                [AXBY, w, X],
+            ]
+        )
+        cons.append(0.5 * (M + M.T) >> 0)
+    for i in range(m):
+        Mi = cp.bmat([[np.array([[cs[i] ** 2]]), Y[i : i + 1, :]], [Y[i : i + 1, :].T, X]])
+        cons.append(0.5 * (Mi + Mi.T) >> 0)
+    prob = cp.Problem(cp.Minimize(X[0, 0] + TRACE_WEIGHT * cp.trace(X)), cons)
+    return prob, lam, X, Y
