@@ -148,3 +148,24 @@ def test_land_flies_a_tube_file_and_refuses_a_bad_one(data_tubes, cfg, tmp_path)
     data["axes"]["x"]["E"]["h"][0] *= 0.5
     path.write_text(json.dumps(data))
     assert main(["land", "--plant", "linear", "--tube", str(path), "--no-figures", "--out", str(out)]) == 2
+
+
+def test_a_data_tube_holds_the_stated_share_of_held_out_runs(synth, data_tubes, cfg, tmp_path, capsys):
+    """W fitted on one log, measured on another with the same disturbances (``--w-in``): ~99 % held."""
+    from rvhmpc.cli import main
+    from rvhmpc.tube import save_tubes
+
+    _, tubes = data_tubes
+    tube = save_tubes(tubes, cfg, tmp_path / "tube.json")
+    log, _ = synthetic_log(runs=4, steps=500, seed=4)  # held out: other seeds
+    held = tmp_path / "held.json"
+    held.write_text(json.dumps(log))
+    w_in = {a: t.W.w_max for a, t in tubes.items()}
+    proposals, _, _ = propose_w(cfg, load_step_log(held), 0.99, in_use=w_in)
+    for a, p in proposals.items():
+        # binomial sd of a 99 % share over 1996 vectors is 0.0022; the fit's own sampling error adds ~as much
+        assert p.inside_current == pytest.approx(0.99, abs=0.012), (a, p.inside_current)
+        np.testing.assert_array_equal(p.w_current, w_in[a])
+    assert main(["tube", "--w-from", str(held), "--w-in", str(tube)]) == 0
+    text = capsys.readouterr().out
+    assert f"in use   w_max = [{', '.join(f'{x:.4g}' for x in w_in['x'])}]" in text

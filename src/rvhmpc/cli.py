@@ -256,6 +256,8 @@ def _add_tube(sub) -> None:
                    help="with --w-from: share of the residual vectors W must hold (default 0.99)")
     p.add_argument("--design", action="store_true",
                    help="with --w-from: design and certify the tubes of that W, write them to --out")
+    p.add_argument("--w-in", metavar="TUBE.json",
+                   help="with --w-from: measure the coverage of this tube file's W instead of the config's")
     p.add_argument("--gain", choices=["lqr", "min-tube"], help="override tube.gain")
     p.add_argument("--input-share", type=float, help="override tube.input_share (with the min-tube gain)")
     p.add_argument("--no-feasibility", action="store_true",
@@ -267,7 +269,7 @@ def _cmd_tube(args: argparse.Namespace) -> int:
     from rvhmpc.experiments.wdata import design_from_data, load_step_log, propose_w
     from rvhmpc.report.tube_report import tube_design_report
     from rvhmpc.report.w_report import format_w_proposal
-    from rvhmpc.tube import check_output_path, design_tubes, save_tubes
+    from rvhmpc.tube import check_output_path, design_tubes, load_tubes, save_tubes
 
     if args.design and not args.w_from:
         raise UsageError("--design: designs the tubes of a W from data; give --w-from STEPS.json")
@@ -278,7 +280,8 @@ def _cmd_tube(args: argparse.Namespace) -> int:
     changes = {k: v for k, v in (("gain", args.gain), ("input_share", args.input_share)) if v is not None}
     cfg = dataclasses.replace(cfg, tube=_override(cfg.tube, "--gain / --input-share", **changes))
     if args.w_from:
-        proposals, inside, inside_each = propose_w(cfg, load_step_log(args.w_from), args.coverage)
+        w_in = {a: t.W.w_max for a, t in load_tubes(args.w_in, cfg).items()} if args.w_in else None
+        proposals, inside, inside_each = propose_w(cfg, load_step_log(args.w_from), args.coverage, w_in)
         sys.stdout.write(format_w_proposal(cfg, proposals, inside, inside_each))
         if not args.design:
             return EXIT_OK

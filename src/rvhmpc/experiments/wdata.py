@@ -162,13 +162,18 @@ def log_rates(
 
 
 def propose_w(
-    cfg: Config, log: Mapping[str, Any], coverage: float
+    cfg: Config,
+    log: Mapping[str, Any],
+    coverage: float,
+    in_use: Mapping[str, np.ndarray] | None = None,
 ) -> tuple[dict[str, WProposal], dict[str, dict[str, float]], dict[str, dict[str, np.ndarray]]]:
     """Proposed W per axis (all undelayed runs pooled) holding ``coverage`` of the residual vectors
     (:func:`rvhmpc.tube.identify.propose_w_vectors`) and, per scenario and axis, the fraction of its
     residual vectors inside the W in use (``cfg.axes.*.w_max`` and ``tube.disturbance_scale``) and the
     same per component (:func:`rvhmpc.tube.identify.component_coverage`: a W with a zero component holds
     no residual vector of a real plant, so the per-component figures say which part it misses).
+    ``in_use`` (per axis, w_max in ZOH rates) replaces the config's W in use, e.g. a tube file's W
+    measured on held-out runs (``rvhmpc tube --w-from STEPS --w-in TUBE.json``).
 
     Raises
     ------
@@ -176,7 +181,9 @@ def propose_w(
         When the log's period differs from ``cfg.mpc.dt``.
     """
     pooled, per_scen = log_rates(cfg, log)
-    in_use = {a: cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float) for a in AXES}
+    if in_use is None:
+        in_use = {a: cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float) for a in AXES}
+    in_use = {a: np.asarray(in_use[a], float) for a in AXES}
     proposals = {}
     for a in AXES:
         rates = pooled[a]
@@ -193,6 +200,7 @@ def propose_w(
             component_coverage(rates, current),
             w_each,
             box_coverage(rates, w_each),
+            current,
         )
     inside: dict[str, dict[str, float]] = {}
     inside_each: dict[str, dict[str, np.ndarray]] = {}

@@ -38,7 +38,9 @@ def format_w_proposal(
     proposal."""
     lines = ["W from data: residuals of eq. (11) after feed-forward, as disturbance rates (ZOH model)", ""]
     for a, p in proposals.items():
-        current = cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float)
+        current = p.w_current
+        if current is None:
+            current = cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float)
         lines += [
             f"axis {a} ({', '.join(STATE_NAMES[a])}): {p.samples} residuals",
             f"  in use   w_max = {_vec(current)}  holds {_pct(p.inside_current)} of them",

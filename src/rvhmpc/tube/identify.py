@@ -169,3 +169,5 @@ class WProposal:
     """The per-component ``coverage`` quantiles (:func:`propose_w_max`), for comparison."""
     inside_component: float | None = None
     """Fraction of residual vectors inside Box(w_component)."""
+    w_current: NDArray[np.float64] | None = None
+    """The w_max in use the ``inside_current`` figures are of (None: the config's)."""
