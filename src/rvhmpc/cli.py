@@ -110,6 +110,8 @@ def _add_land(sub) -> None:
     p.add_argument("--dN", type=_dn, default=argparse.SUPPRESS,
                    help="override mpc.dN: an integer >= 0, or 'all'")
     p.add_argument("--seed", type=int, help="override scenario.seed")
+    p.add_argument("--tube", metavar="TUBE.json",
+                   help="fly this tube file (its W and gain; re-certified on load) instead of the config's")
     p.add_argument("--out", default="out/land", help="report directory (default: out/land)")
     p.add_argument("--no-figures", action="store_true", help="write only the summary")
     p.set_defaults(func=_cmd_land)
@@ -136,7 +138,7 @@ def _progress(every: float = 0.5) -> Callable[[Any, Any], None]:
 
 def _cmd_land(args: argparse.Namespace) -> int:
     from rvhmpc.experiments.landing import run_landing
-    from rvhmpc.tube import cached_tubes
+    from rvhmpc.tube import cached_tubes, load_tubes
 
     out = _out_dir(args.out)
     cfg = _config(args)
@@ -149,8 +151,8 @@ def _cmd_land(args: argparse.Namespace) -> int:
         mpc = _override(mpc, "--dN", dN=args.dN)
     cfg = dataclasses.replace(cfg, scenario=scen, mpc=mpc)
     t0 = time.perf_counter()
-    log.info("designing (or loading cached) tubes ...")
-    tubes = cached_tubes(cfg)
+    log.info("tubes: %s", f"{args.tube} (re-certified)" if args.tube else "designed or loaded from the cache")
+    tubes = load_tubes(args.tube, cfg) if args.tube else cached_tubes(cfg)
     from rvhmpc.config.method import describe_method
 
     log.info("landing: plant=%s deck=%s dN=%s solver=%s; %s", scen.plant, cfg.deck.kind,
@@ -263,35 +265,42 @@ def _add_tube(sub) -> None:
     p.add_argument("--w-from", metavar="STEPS.json",
                    help="propose W from the residuals of eq. (11) in a step log (no tube is designed)")
     p.add_argument("--coverage", type=float, default=0.99,
-                   help="with --w-from: per-component quantile of |residual| to bound (default 0.99)")
+                   help="with --w-from: share of the residual vectors W must hold (default 0.99)")
+    p.add_argument("--design", action="store_true",
+                   help="with --w-from: design and certify the tubes of that W, write them to --out")
+    p.add_argument("--w-in", metavar="TUBE.json",
+                   help="with --w-from: measure the coverage of this tube file's W instead of the config's")
+    p.add_argument("--gain", choices=["lqr", "min-tube"], help="override tube.gain")
+    p.add_argument("--input-share", type=float, help="override tube.input_share (with the min-tube gain)")
+    p.add_argument("--no-feasibility", action="store_true",
+                   help="skip the feasible region from hover (Sec. V-B) in the guarantee")
     p.set_defaults(func=_cmd_tube)
 
 
-def _cmd_w_from(args: argparse.Namespace) -> int:
-    from rvhmpc.experiments.wdata import load_step_log, propose_w
+def _cmd_tube(args: argparse.Namespace) -> int:
+    from rvhmpc.experiments.wdata import design_from_data, load_step_log, propose_w
+    from rvhmpc.report.tube_report import tube_design_report
     from rvhmpc.report.w_report import format_w_proposal
+    from rvhmpc.tube import check_output_path, design_tubes, load_tubes, save_tubes
 
+    if args.design and not args.w_from:
+        raise UsageError("--design: designs the tubes of a W from data; give --w-from STEPS.json")
     if not 0.0 < args.coverage <= 1.0:
         raise UsageError(f"--coverage: must be in (0, 1], got {args.coverage}")
+    out = check_output_path(_out_file(args.out, "--out"), "--out") if args.design or not args.w_from else None
     cfg = _config(args)
-    proposals, inside, inside_each = propose_w(cfg, load_step_log(args.w_from), args.coverage)
-    sys.stdout.write(format_w_proposal(cfg, proposals, inside, inside_each))
-    return EXIT_OK
-
-
-def _cmd_tube(args: argparse.Namespace) -> int:
-    from rvhmpc.report.tube_report import format_tube_report
-    from rvhmpc.tube import check_output_path, design_tubes, save_tubes
-
+    changes = {k: v for k, v in (("gain", args.gain), ("input_share", args.input_share)) if v is not None}
+    cfg = dataclasses.replace(cfg, tube=_override(cfg.tube, "--gain / --input-share", **changes))
     if args.w_from:
-        return _cmd_w_from(args)
-    out = _out_file(args.out, "--out")
-    check_output_path(out, "--out")
-    cfg = _config(args)
-    tubes = design_tubes(cfg)
-    sys.stdout.write(format_tube_report(tubes))
-    path = save_tubes(tubes, cfg, out)
-    sys.stdout.write(f"tubes written to {path}\n")
+        w_in = {a: t.W.w_max for a, t in load_tubes(args.w_in, cfg).items()} if args.w_in else None
+        proposals, inside, inside_each = propose_w(cfg, load_step_log(args.w_from), args.coverage, w_in)
+        sys.stdout.write(format_w_proposal(cfg, proposals, inside, inside_each))
+        if not args.design:
+            return EXIT_OK
+        sys.stdout.write("\n# tubes of the proposed W\n")
+    tubes = design_from_data(cfg, proposals) if args.w_from else design_tubes(cfg)
+    sys.stdout.write(tube_design_report(cfg, tubes, feasibility=not args.no_feasibility))
+    sys.stdout.write(f"tubes written to {save_tubes(tubes, cfg, out)}\n")
     return EXIT_OK
 
 

@@ -22,6 +22,11 @@ def _pct(x: float) -> str:
     return "  n/a" if math.isnan(x) else f"{100 * x:5.1f}%"
 
 
+def box_coverage_of(p: WProposal) -> float:
+    """The vector coverage of the per-component quantile box (NaN when not kept)."""
+    return p.inside_component if p.inside_component is not None else float("nan")
+
+
 def format_w_proposal(
     cfg: Config,
     proposals: Mapping[str, WProposal],
@@ -33,7 +38,9 @@ def format_w_proposal(
     proposal."""
     lines = ["W from data: residuals of eq. (11) after feed-forward, as disturbance rates (ZOH model)", ""]
     for a, p in proposals.items():
-        current = cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float)
+        current = p.w_current
+        if current is None:
+            current = cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float)
         lines += [
             f"axis {a} ({', '.join(STATE_NAMES[a])}): {p.samples} residuals",
             f"  in use   w_max = {_vec(current)}  holds {_pct(p.inside_current)} of them",
@@ -47,8 +54,16 @@ def format_w_proposal(
                     )
                 ]
             ),
-            f"  proposed w_max = {_vec(p.w_max)}  (the {100 * p.coverage:g} % quantile of each |component|; "
-            f"holds {_pct(p.inside_proposed)} of the residual vectors)",
+            f"  proposed w_max = {_vec(p.w_max)}  (the box of {100 * p.coverage:g} % of the residual "
+            f"vectors; holds {_pct(p.inside_proposed)} of them)",
+            *(
+                []
+                if p.w_component is None
+                else [
+                    f"           per-component {100 * p.coverage:g} % quantiles {_vec(p.w_component)} would "
+                    f"hold {_pct(box_coverage_of(p))} of the vectors"
+                ]
+            ),
         ]
     lines += [
         "",
