@@ -115,6 +115,7 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     "deck.use_ekf": ("run", False, {}),
     "deck.noise_position": ("run", 0.05, {}),
     "deck.noise_angle": ("run", 0.05, {}),
+    "deck.sensor": ("run", "camera", {}),
     # [ekf]
     "ekf.position_std": ("ekf", 0.2, {}),
     "ekf.angle_std": ("ekf", 0.2, {}),
@@ -196,9 +197,25 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     "standin.linger_after_disarm": ("behaviour", 0.3, {}),
     "standin.deck_system": ("behaviour", 7, {}),
     "standin.deck_time_offset": ("behaviour", 7.3, {}),
+    # [camera] (the camera deck sensor: tests/test_camera_reach.py)
+    "camera.resolution": ("behaviour", None, {}),
+    "camera.fov_deg": ("behaviour", None, {}),
+    "camera.calibration": ("behaviour", None, {}),
+    "camera.mount_offset": ("behaviour", None, {}),
+    "camera.mount_euler_deg": ("behaviour", None, {}),
+    "camera.frame_rate": ("behaviour", None, {}),
+    "camera.latency": ("behaviour", None, {}),
+    "camera.exposure": ("behaviour", None, {}),
+    "camera.pixel_noise": ("behaviour", None, {}),
+    "camera.dictionary": ("behaviour", None, {}),
+    "camera.marker_sizes": ("behaviour", None, {}),
+    "camera.marker_centers": ("behaviour", None, {}),
+    "camera.corner_std": ("behaviour", None, {}),
+    "camera.min_marker_pixels": ("behaviour", None, {}),
 }
 
 _REACH, _FLIGHT = "tests/test_bridge_reach.py::", "tests/test_bridge_flight.py::"
+_CAMERA = "tests/test_camera_reach.py::test_camera_field_reaches_the_sensor"
 
 #: Fields whose effect a behaviour test shows (a short run cannot): field -> the test.
 BEHAVIOUR = {
@@ -242,6 +259,20 @@ BEHAVIOUR = {
     "standin.linger_after_disarm": _REACH + "test_the_flight_sequence_timings",
     "standin.deck_system": _REACH + "test_the_flight_sequence_timings",
     "standin.deck_time_offset": _REACH + "test_deck_time_offset_shifts_the_stand_ins_deck",
+    "camera.resolution": _CAMERA + "[resolution]",
+    "camera.fov_deg": _CAMERA + "[fov_deg]",
+    "camera.calibration": _CAMERA + "[calibration]",
+    "camera.mount_offset": _CAMERA + "[mount_offset]",
+    "camera.mount_euler_deg": _CAMERA + "[mount_euler_deg]",
+    "camera.frame_rate": _CAMERA + "[frame_rate]",
+    "camera.latency": _CAMERA + "[latency]",
+    "camera.exposure": _CAMERA + "[exposure]",
+    "camera.pixel_noise": _CAMERA + "[pixel_noise]",
+    "camera.dictionary": _CAMERA + "[dictionary]",
+    "camera.marker_sizes": _CAMERA + "[marker_sizes]",
+    "camera.marker_centers": _CAMERA + "[marker_centers]",
+    "camera.corner_std": _CAMERA + "[corner_std]",
+    "camera.min_marker_pixels": _CAMERA + "[min_marker_pixels]",
 }
 
 

@@ -273,11 +273,15 @@ class DeckMeasurement:
         Deck centre, world frame (NaN entries mark an invalid measurement; the estimator rejects it).
     euler : (3,) ndarray  [rad]
         (roll, pitch, yaw), the convention of :mod:`rvhmpc.rotations`.
+    covariance : (6, 6) ndarray or None  [m^2, m rad, rad^2]
+        Covariance of (position, euler) of this measurement (a camera's follows its detection); None: the
+        estimator's configured noise (``ekf.position_std`` / ``ekf.angle_std``).
     """
 
     t: float
     position: NDArray[np.float64]
     euler: NDArray[np.float64]
+    covariance: NDArray[np.float64] | None = None
 
 
 @dataclass(frozen=True, eq=False)

@@ -15,6 +15,7 @@ Examples
 """
 
 from rvhmpc.config.bridge import ABORT_MODES, BridgeConfig, StandInConfig, SupervisorConfig
+from rvhmpc.config.camera import CAMERA_DICTIONARIES, DECK_SENSORS, CameraConfig
 from rvhmpc.config.design import DISTURBANCE_MODES, MAX_N_MAX, SOLVERS, AxisConfig, MPCConfig, TubeConfig
 from rvhmpc.config.loader import config_to_dict, default_config_text, dump_config, load_config, parse_config
 from rvhmpc.config.root import AXIS_DIMENSIONS, SECTIONS, Config
@@ -33,7 +34,9 @@ from rvhmpc.config.vehicle import TILT_MODELS, TILT_REFERENCES, ControlConfig, M
 __all__ = [
     "ABORT_MODES",
     "AXIS_DIMENSIONS",
+    "CAMERA_DICTIONARIES",
     "DECK_KINDS",
+    "DECK_SENSORS",
     "DISTURBANCE_MODES",
     "MAX_N_MAX",
     "PLANTS",
@@ -44,6 +47,7 @@ __all__ = [
     "TOUCHDOWN_EVENTS",
     "AxisConfig",
     "BridgeConfig",
+    "CameraConfig",
     "Config",
     "ControlConfig",
     "DeckConfig",

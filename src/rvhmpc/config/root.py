@@ -6,6 +6,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from rvhmpc.config.bridge import BridgeConfig, StandInConfig, SupervisorConfig
+from rvhmpc.config.camera import CameraConfig
 from rvhmpc.config.design import AxisConfig, MPCConfig, TubeConfig
 from rvhmpc.config.scenario import DeckConfig, EKFConfig, ScenarioConfig, TouchdownConfig, WindConfig
 from rvhmpc.config.vehicle import ControlConfig, MissionConfig, VehicleConfig
@@ -38,6 +39,7 @@ class Config:
     bridge: BridgeConfig
     supervisor: SupervisorConfig
     standin: StandInConfig
+    camera: CameraConfig
 
     def __post_init__(self) -> None:
         if set(self.axes) != set(AXIS_DIMENSIONS):
@@ -63,4 +65,5 @@ SECTIONS = {
     "bridge": BridgeConfig,
     "supervisor": SupervisorConfig,
     "standin": StandInConfig,
+    "camera": CameraConfig,
 }

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from rvhmpc.config.camera import DECK_SENSORS
 from rvhmpc.errors import ConfigError
 
 __all__ = [
@@ -57,8 +58,14 @@ class DeckConfig:
     """Standard deviation of the deck-position measurement noise [m] (motion capture: ~1 cm)."""
     noise_angle: float
     """Standard deviation of the deck-attitude measurement noise [rad]."""
+    sensor: str
+    """What measures the deck pose in a simulation: "mocap" (the true pose with the noise above) or
+    "camera" (the onboard camera of ``[camera]`` and the fiducial board on the deck; the ``camera``
+    extra)."""
 
     def __post_init__(self) -> None:
+        if self.sensor not in DECK_SENSORS:
+            raise ConfigError(f"sensor: must be one of {DECK_SENSORS}, got {self.sensor!r}")
         if self.kind not in DECK_KINDS:
             raise ConfigError(f"kind: must be one of {DECK_KINDS}, got {self.kind!r}")
         if not (self.amplitude_scale >= 0 and math.isfinite(self.amplitude_scale)):

@@ -21,7 +21,7 @@ from rvhmpc.experiments.simulate import simulate
 from rvhmpc.mission import LandingPilot, LandingResult, PilotStep
 from rvhmpc.plants import LinearPlant, Plant, UniformBoxDisturbance, WindField
 from rvhmpc.platform import DeckMotion, make_deck, motion_bounds
-from rvhmpc.platform.sensing import DeckSensor
+from rvhmpc.platform.sensing import make_deck_sensor
 from rvhmpc.tube import cached_tubes
 from rvhmpc.tube.design import AxisTube
 from rvhmpc.types import VehicleState
@@ -164,7 +164,7 @@ def run_landing(
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(cfg.scenario.seed).spawn(3)]
     deck = make_deck(cfg, streams[1])
     check_reachable(cfg, tubes, deck)
-    sensor = DeckSensor.from_config(cfg, deck, np.random.default_rng(cfg.scenario.seed))
+    sensor = make_deck_sensor(cfg, deck, np.random.default_rng(cfg.scenario.seed))
     start = start_state(cfg, deck, initial_offset)
     wind = WindField(cfg.wind, streams[2])
     plant = make_plant(cfg, start, streams[0], wind)

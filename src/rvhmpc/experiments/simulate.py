@@ -32,7 +32,7 @@ from rvhmpc.mission import LandingOutcome, LandingPilot, LandingResult, Phase, P
 from rvhmpc.mpc.vhmpc import StepStatus
 from rvhmpc.plants.base import Plant
 from rvhmpc.plants.touchdown import TouchdownDetector, TouchdownReport
-from rvhmpc.platform.sensing import DeckSensor
+from rvhmpc.platform.sensing import DeckSensor, read_deck
 from rvhmpc.platform.state import DeckMotion
 from rvhmpc.types import Command, VehicleState
 
@@ -106,7 +106,8 @@ def simulate(
     deck : DeckMotion
         The true deck motion (touchdown detection, the trajectory).
     sensor : DeckSensor
-        Measures the deck for the pilot.
+        Measures the deck for the pilot (:func:`~rvhmpc.platform.sensing.read_deck`: a camera sensor also
+        gets the vehicle's state and may deliver several frames, or none, per period).
     delay : callable, optional
         Computation delay [s] as a function of the measured solve time [s]; default none.
     on_step : callable, optional
@@ -135,7 +136,8 @@ def simulate(
     for k in range(-max(n_obs, n_hold), k_max):
         t = k * dt
         if k >= -n_obs:
-            pilot.observe(sensor.measure(t))
+            for meas in read_deck(sensor, t, run.vehicle):
+                pilot.observe(meas)
         if k < -n_hold:
             continue
         if k == 0:

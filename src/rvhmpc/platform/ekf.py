@@ -100,6 +100,16 @@ def _per_dof(position: float, angle: float) -> NDArray[np.float64]:
     return np.array([position] * 3 + [angle] * 3, dtype=float)
 
 
+def _variances(std: ArrayLike | None) -> NDArray[np.float64] | None:
+    """(6,) measurement variances of per-measurement standard deviations (None: the configured ones)."""
+    if std is None:
+        return None
+    r = np.asarray(std, dtype=float) ** 2
+    if r.shape != (N_DOF,) or not np.all(np.isfinite(r) & (r > 0)):
+        raise ValueError(f"std: expected 6 finite standard deviations > 0, got {std!r}")
+    return r
+
+
 def _oscillator(
     y: NDArray[np.float64], yd: NDArray[np.float64], w: NDArray[np.float64], h: float | NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], ...]:
@@ -266,25 +276,33 @@ class DeckEKF:
         self._P = F @ self._P @ np.swapaxes(F, -1, -2) + Q
         self._score *= math.exp(-h / self.config.likelihood_time_constant)
 
-    def _innovation(self, z: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """(M, 6) innovations (angles wrapped) and innovation variances."""
+    def _innovation(
+        self, z: NDArray[np.float64], r: NDArray[np.float64] | None = None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(M, 6) innovations (angles wrapped) and innovation variances (measurement variances ``r``,
+        default the configured ones)."""
         nu = z - (self._x[..., _IDX_C] + self._x[..., _IDX_Y])
         nu[:, _ANGLE] = wrap_angle(nu[:, _ANGLE])
-        S = self._P @ _H @ _H + self._r
+        S = self._P @ _H @ _H + (self._r if r is None else r)
         return nu, S
 
-    def _measurement_update(self, nu: NDArray[np.float64], S: NDArray[np.float64]) -> None:
+    def _measurement_update(
+        self, nu: NDArray[np.float64], S: NDArray[np.float64], r: NDArray[np.float64] | None = None
+    ) -> None:
+        r = self._r if r is None else r
         K = (self._P @ _H) / S[..., None]  # (M, 6, 4)
         self._x += K * nu[..., None]
         IKH = np.eye(N_STATE) - K[..., :, None] * _H
-        KRK = self._r[:, None, None] * (K[..., :, None] * K[..., None, :])
+        KRK = r[:, None, None] * (K[..., :, None] * K[..., None, :])
         P = IKH @ self._P @ np.swapaxes(IKH, -1, -2) + KRK
         self._P = 0.5 * (P + np.swapaxes(P, -1, -2))
         cfg = self.config
         self._x[..., _IDX_W] = np.clip(self._x[..., _IDX_W], cfg.min_frequency, cfg.max_frequency)
         self._x[:, _ANGLE, _IDX_C] = wrap_angle(self._x[:, _ANGLE, _IDX_C])
 
-    def _initialize(self, z: NDArray[np.float64], keep_frequency: bool) -> None:
+    def _initialize(
+        self, z: NDArray[np.float64], keep_frequency: bool, r: NDArray[np.float64] | None = None
+    ) -> None:
         m = self.n_models
         if keep_frequency:
             w = self._x[..., _IDX_W].copy()
@@ -301,11 +319,13 @@ class DeckEKF:
         self._P[..., _IDX_Y, _IDX_Y] = self._amp0**2
         self._P[..., _IDX_YD, _IDX_YD] = (self._amp0 * w) ** 2
         self._P[..., _IDX_W, _IDX_W] = var_w
-        nu, S = self._innovation(z)
-        self._measurement_update(nu, S)
+        nu, S = self._innovation(z, r)
+        self._measurement_update(nu, S, r)
         self._initialized = True
 
-    def update(self, t: float, position: ArrayLike, euler: ArrayLike) -> EKFUpdate:
+    def update(
+        self, t: float, position: ArrayLike, euler: ArrayLike, std: ArrayLike | None = None
+    ) -> EKFUpdate:
         """Predict to time ``t`` and fuse one pose measurement.
 
         Parameters
@@ -316,6 +336,8 @@ class DeckEKF:
             Measured deck-centre position.
         euler : (3,) array_like  [rad]
             Measured (roll, pitch, yaw); any branch (innovations are wrapped).
+        std : (6,) array_like  [m, m, m, rad, rad, rad], optional
+            This measurement's noise (a camera's follows its detection; default the configured ones).
 
         Returns
         -------
@@ -338,6 +360,7 @@ class DeckEKF:
             raise ValueError(f"euler: expected shape (3,), got {e.shape}")
         z = np.concatenate([p, e])
         nan6 = np.full(N_DOF, np.nan)
+        r = _variances(std)
 
         if self._initialized and t < self._t - TIME_TOL:
             logger.debug("stale measurement at t=%.3f < filter time %.3f", t, self._t)
@@ -350,14 +373,14 @@ class DeckEKF:
             return EKFUpdate(t, UpdateStatus.NAN, math.nan, nan6)
         if not self._initialized:
             self._t = t
-            self._initialize(z, keep_frequency=False)
+            self._initialize(z, keep_frequency=False, r=r)
             self._n_accepted = 1
             logger.debug("DeckEKF initialised at t=%.3f with %d models", t, self.n_models)
             return EKFUpdate(t, UpdateStatus.INITIALIZED, math.nan, nan6)
 
         self._time_update(t - self._t)
         self._t = max(self._t, t)
-        nu, S = self._innovation(z)
+        nu, S = self._innovation(z, r)
         nu_sel = nu[self._sel, _DOF]
         d2 = float(np.sum(np.min(nu**2 / S, axis=0)))
         if self._n_accepted >= self.config.gate_warmup and d2 > self.config.gate_chi2:
@@ -370,12 +393,12 @@ class DeckEKF:
                 self._n_consecutive_outliers,
                 t,
             )
-            self._initialize(z, keep_frequency=True)
+            self._initialize(z, keep_frequency=True, r=r)
             self._n_consecutive_outliers = 0
             self._n_accepted = 1
             return EKFUpdate(t, UpdateStatus.REINITIALIZED, d2, nu_sel)
         self._score -= 0.5 * (nu**2 / S + np.log(S))
-        self._measurement_update(nu, S)
+        self._measurement_update(nu, S, r)
         self._sel = np.argmax(self._score, axis=0)
         self._n_consecutive_outliers = 0
         self._n_accepted += 1

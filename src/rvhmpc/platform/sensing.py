@@ -19,7 +19,20 @@ from rvhmpc.platform.ekf import DeckEKF, EKFUpdate
 from rvhmpc.platform.state import DeckMotion
 from rvhmpc.types import DeckMeasurement, DeckState
 
-__all__ = ["DeckPredictor", "DeckSensor", "EKFPredictor", "TruthPredictor", "make_predictor"]
+__all__ = [
+    "DECK_SENSOR_FLOOR",
+    "DeckPredictor",
+    "DeckSensor",
+    "EKFPredictor",
+    "TruthPredictor",
+    "make_deck_sensor",
+    "make_predictor",
+    "read_deck",
+]
+
+#: Smallest per-measurement standard deviation passed to the EKF (position [m], angle [rad]): a camera
+#: measurement close to the board may claim sub-millimetre precision its model error does not have.
+DECK_SENSOR_FLOOR = (2e-3, 2e-3)
 
 
 class DeckSensor:
@@ -48,8 +61,8 @@ class DeckSensor:
     def from_config(cls, cfg: Config, deck: DeckMotion, rng: np.random.Generator) -> DeckSensor:
         return cls(deck, cfg.deck.noise_position, cfg.deck.noise_angle, rng)
 
-    def measure(self, t: float) -> DeckMeasurement:
-        """The measured pose at time ``t`` [s]."""
+    def measure(self, t: float, vehicle: object = None) -> DeckMeasurement:
+        """The measured pose at time ``t`` [s] (``vehicle`` is not needed by motion capture)."""
         s = self.deck.state(t)
         return DeckMeasurement(
             t=float(t),
@@ -81,7 +94,13 @@ class EKFPredictor:
         self.ekf = ekf
 
     def observe(self, meas: DeckMeasurement) -> EKFUpdate:
-        return self.ekf.update(meas.t, meas.position, meas.euler)
+        """Fuse ``meas`` with its own covariance's standard deviations when it has one (at least
+        :data:`DECK_SENSOR_FLOOR`)."""
+        std = None
+        if meas.covariance is not None:
+            floor = np.repeat(DECK_SENSOR_FLOOR, 3)
+            std = np.maximum(np.sqrt(np.clip(np.diag(meas.covariance), 0.0, None)), floor)
+        return self.ekf.update(meas.t, meas.position, meas.euler, std)
 
     def predict(self, t: float, n_steps: int) -> list[DeckState]:
         """States at ``t + j dt``, j = 0..n_steps, predicted from the last fused measurement (at
@@ -117,3 +136,22 @@ def make_predictor(cfg: Config, deck: DeckMotion | None = None) -> DeckPredictor
     if deck is None:
         raise ValueError("deck: the ideal predictor (deck.use_ekf = false) needs the true deck motion")
     return TruthPredictor(deck, cfg.mpc.dt)
+
+
+def make_deck_sensor(cfg: Config, deck: DeckMotion, rng: np.random.Generator):
+    """The deck sensor of ``cfg.deck.sensor``: motion capture (:class:`DeckSensor`) or the onboard camera
+    (:class:`~rvhmpc.platform.camera.CameraDeckSensor`, which needs the ``camera`` extra)."""
+    if cfg.deck.sensor == "camera":
+        from rvhmpc.platform.camera.sensor import CameraDeckSensor
+
+        return CameraDeckSensor.from_config(cfg, deck, rng)
+    return DeckSensor.from_config(cfg, deck, rng)
+
+
+def read_deck(sensor, t: float, vehicle: object) -> list[DeckMeasurement]:
+    """The measurements ``sensor`` delivers at time ``t`` [s], oldest first: a motion-capture sample, or
+    the camera frames whose latency elapsed (a sensor with ``wants_vehicle`` gets the vehicle's state)."""
+    got = sensor.measure(t, vehicle) if getattr(sensor, "wants_vehicle", False) else sensor.measure(t)
+    if got is None:
+        return []
+    return list(got) if isinstance(got, (list, tuple)) else [got]
