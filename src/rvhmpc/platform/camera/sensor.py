@@ -25,6 +25,7 @@ from rvhmpc.platform.camera.detect import BoardDetector, BoardPose
 from rvhmpc.platform.camera.geometry import matrix_to_euler, mount_rotation, project
 from rvhmpc.platform.camera.intrinsics import Intrinsics
 from rvhmpc.platform.camera.render import Frame, noise_bank, render_frame
+from rvhmpc.platform.camera.view import check_camera_view
 from rvhmpc.platform.state import DeckMotion
 from rvhmpc.rotations import euler_to_matrix
 from rvhmpc.types import DeckMeasurement, VehicleState
@@ -169,7 +170,11 @@ class CameraDeckSensor:
 
     @classmethod
     def from_config(cls, cfg: Config, deck: DeckMotion, rng: np.random.Generator) -> CameraDeckSensor:
-        return cls(cfg.camera, deck, cfg.deck.size, rng)
+        """The camera of ``cfg.camera`` on the deck of ``cfg.deck.size``; the approach must keep the deck in
+        view (:func:`~rvhmpc.platform.camera.view.check_camera_view`)."""
+        sensor = cls(cfg.camera, deck, cfg.deck.size, rng)
+        check_camera_view(cfg, sensor.intrinsics.K)
+        return sensor
 
     def reset(self) -> None:
         """Forget the vehicle history, the frames and the samples."""
