@@ -20,6 +20,10 @@ gust           a 4 m/s 1 - cos gust of 2 s that starts 0.8 s after the commit (m
 noise5x        deck measurement noise 5x the default (5 cm, 0.05 rad), EKF on
 delay80        80 ms computation delay, compensated (``control.delay_compensation``)
 delay120       120 ms computation delay, compensated
+camera         table3 measured by the onboard camera (``deck.sensor = "camera"``: 30 Hz, 40 ms latency,
+               3 grey levels of pixel noise) instead of motion capture
+camera-stewart stewart measured by the onboard camera; starts where it sees the deck (0-1 m behind,
+               +-0.5 m beside, 1.0-1.4 m above: the camera looks down and 20 deg backwards)
 ============== ===================================================================================
 """
 
@@ -116,6 +120,24 @@ SCENARIOS: dict[str, Scenario] = {
             "120 ms computation delay (compensated)",
             {"scenario": {"delay": "0.12"}, "control": {"delay_compensation": 0.12}},
             target=TARGET_HARD,
+        ),
+        Scenario(
+            "camera",
+            "Table III deck and starts, the onboard camera (30 Hz, 40 ms latency, pixel noise 3)",
+            {
+                "deck": {"sensor": "camera"},
+                "camera": {"frame_rate": 30.0, "latency": 0.04, "pixel_noise": 3.0},
+            },
+        ),
+        Scenario(
+            "camera-stewart",
+            "Stewart platform, the onboard camera; starts 0-1 m behind, +-0.5 m beside, 1.0-1.4 m above",
+            {
+                "deck": {"kind": "stewart_pitch", "sensor": "camera"},
+                "camera": {"frame_rate": 30.0, "latency": 0.04, "pixel_noise": 3.0},
+            },
+            (0.0, -0.5, 1.0),
+            (1.0, 0.5, 1.4),
         ),
     )
 }
