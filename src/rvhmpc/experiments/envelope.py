@@ -197,6 +197,11 @@ class EnvelopeRun:
     message : str
     error : str
         The exception of a run that raised ("" otherwise).
+    camera_heights, camera_errors : tuple of float  [m]
+        ``deck.sensor = "camera"``: each frame exposed from the engage on, its camera height above the deck
+        and the measured deck position's error (nan: a dropout); empty otherwise.
+    camera_dropout_time : float  [s]
+        Time without a deck measurement in those frames (nan without a camera).
     """
 
     scenario: str
@@ -215,6 +220,9 @@ class EnvelopeRun:
     go_arounds: int
     message: str
     error: str = ""
+    camera_heights: tuple[float, ...] = ()
+    camera_errors: tuple[float, ...] = ()
+    camera_dropout_time: float = math.nan
 
     @property
     def cause(self) -> str:
@@ -244,6 +252,7 @@ class EnvelopeRun:
             fallback_steps=sum(s.status != "optimal" for s in res.steps),
             go_arounds=res.go_arounds,
             message=res.message,
+            **_camera_fields(res),
         )
 
     @classmethod
@@ -268,3 +277,16 @@ class EnvelopeRun:
             error,
             error,
         )
+
+
+def _camera_fields(res: LandingResult) -> dict[str, Any]:
+    """The camera columns of a run (:class:`EnvelopeRun`): the frames exposed from the engage (t = 0) on."""
+    frames = [f for f in getattr(res, "deck_samples", ()) if f.t >= 0.0]
+    if not frames:
+        return {}
+    errors = tuple(float(f.position_error) for f in frames)
+    return {
+        "camera_heights": tuple(round(float(f.height), 4) for f in frames),
+        "camera_errors": errors,
+        "camera_dropout_time": sum(math.isnan(e) for e in errors) / res.config.camera.frame_rate,
+    }

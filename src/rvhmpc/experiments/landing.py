@@ -8,6 +8,7 @@ for ``scenario.hover_time`` before the landing is engaged at t = 0.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from typing import Callable, Mapping
@@ -172,6 +173,8 @@ def run_landing(
         pilot = LandingPilot.from_config(cfg, tubes, deck)
     else:
         pilot.reset(deck)
-    return simulate(
+    res = simulate(
         pilot, plant, deck, sensor, delay=delay_model(cfg), on_step=on_step, on_commit=wind.start_gust
     )
+    samples = getattr(sensor, "samples", None)  # a camera's per-frame pose errors
+    return dataclasses.replace(res, deck_samples=tuple(samples)) if samples else res

@@ -189,6 +189,9 @@ class LandingResult:
         From enabling the landing to committing to it (None: never committed).
     go_arounds : int
         Times the pilot went back to the approach after committing.
+    deck_samples : tuple
+        Per-frame records of a camera deck sensor
+        (:class:`~rvhmpc.platform.camera.CameraSample`: pose error, height, markers); empty otherwise.
     """
 
     outcome: LandingOutcome
@@ -202,6 +205,7 @@ class LandingResult:
     trajectory: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 10)))
     time_to_commit: float | None = None
     go_arounds: int = 0
+    deck_samples: tuple[Any, ...] = ()
 
     @property
     def steps(self) -> tuple[StepRecord, ...]:

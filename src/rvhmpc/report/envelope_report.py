@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from rvhmpc.report._experiment_common import fail_note, header, md_table, pct
+from rvhmpc.report.camera_report import camera_section
 from rvhmpc.report.experiment_figures import pyplot
 
 __all__ = ["envelope_figures", "envelope_markdown", "figure_name"]
@@ -107,6 +108,7 @@ def envelope_markdown(result: Any) -> str:
         + fail_note(result.runs)
         + _causes(result)
         + _scenarios(result)
+        + camera_section(result)
         + "\n## Touchdowns per scenario\n\nEach run's touchdown figures against the tolerances (dashed); "
         "a run without a touchdown is an x at the bottom.\n\n" + figures + "\n"
     )

@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rvhmpc.report._landing_common import AXES, control_period, nominal0
+from rvhmpc.report.camera_report import plot_camera
 from rvhmpc.report.fig7_trajectory import DECK_SIZE, plot_trajectory_3d
 from rvhmpc.report.fig8_states import plot_states
 from rvhmpc.report.fig9_cost import plot_cost_per_horizon
@@ -215,18 +216,22 @@ def write_landing_report(result: LandingResult, out_dir: str | Path) -> list[Pat
     Returns
     -------
     list of Path
-        The written files, in the order Fig. 7, Fig. 8, Fig. 9, summary.
+        The written files, in the order Fig. 7, Fig. 8, Fig. 9, (camera.png with a camera deck sensor,)
+        summary.
     """
     import matplotlib.pyplot as plt
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     files: list[Path] = []
-    for name, make in (
+    figures = [
         ("fig7_trajectory_3d.png", plot_trajectory_3d),
         ("fig8_states.png", plot_states),
         ("fig9_cost_per_horizon.png", plot_cost_per_horizon),
-    ):
+    ]
+    if getattr(result, "deck_samples", ()):  # a camera-measured deck: frames and camera vs truth
+        figures.append(("camera.png", plot_camera))
+    for name, make in figures:
         fig = make(result)
         path = out / name
         try:

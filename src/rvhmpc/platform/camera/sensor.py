@@ -11,6 +11,7 @@ dropout: no measurement, and the deck EKF predicts through it.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from dataclasses import dataclass
@@ -30,7 +31,7 @@ from rvhmpc.platform.state import DeckMotion
 from rvhmpc.rotations import euler_to_matrix
 from rvhmpc.types import DeckMeasurement, VehicleState
 
-__all__ = ["CameraDeckSensor", "CameraSample", "deck_measurement"]
+__all__ = ["CameraDeckSensor", "CameraSample", "annotated", "deck_measurement"]
 
 log = logging.getLogger(__name__)
 
@@ -38,7 +39,7 @@ log = logging.getLogger(__name__)
 EULER_JACOBIAN_STEP = 1e-6
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CameraSample:
     """One frame of the camera: what it measured against the truth (the report's rows).
 
@@ -56,6 +57,12 @@ class CameraSample:
         Largest |measured - true| Euler angle (nan for a dropout).
     position_std : float  [m]
         sqrt of the trace of the measurement's position covariance (nan for a dropout).
+    truth : (6,) ndarray  [m, rad]
+        True deck position and Euler angles.
+    measured : (6,) ndarray or None  [m, rad]
+        Measured ones (None for a dropout).
+    image : (h, w, 3) uint8 ndarray or None
+        The frame with the detected markers drawn (kept on a few frames only: the report's strip).
     """
 
     t: float
@@ -64,6 +71,24 @@ class CameraSample:
     position_error: float
     angle_error: float
     position_std: float
+    truth: NDArray[np.float64] | None = None
+    measured: NDArray[np.float64] | None = None
+    image: NDArray[np.uint8] | None = None
+
+
+def annotated(frame: Frame, pose: BoardPose | None) -> NDArray[np.uint8] | None:
+    """The frame in colour with the detected markers outlined and their ids (OpenCV's drawing); None for
+    an empty region of interest (the deck out of view)."""
+    from rvhmpc.platform.camera._cv import cv2
+
+    if frame.image.size == 0:
+        return None
+    cv = cv2()
+    img = cv.cvtColor(frame.image, cv.COLOR_GRAY2BGR)
+    if pose is not None and pose.n_markers:
+        c = (pose.corners + 0.5) * frame.scale - 0.5 - frame.offset
+        cv.aruco.drawDetectedMarkers(img, [x[None].astype(np.float32) for x in c], pose.ids.reshape(-1, 1))
+    return img
 
 
 def deck_measurement(
@@ -262,19 +287,41 @@ class CameraDeckSensor:
         self.last_frame = f
         pose = self.detector.detect(f.image, f.offset, f.scale)
         height = float(R_wd[:, 2] @ (p_wc - p_wd))
+        truth = np.r_[p_wd, np.asarray(d.euler)]
+        m = None if pose is None else deck_measurement(pose, R_wc, p_wc, t)
+        self._record(t, height, truth, pose, m, f)
+        return m
+
+    def _record(self, t: float, height: float, truth, pose: BoardPose | None, m, f: Frame) -> None:
+        """Append the frame's :class:`CameraSample`; the image stays on the latest sample and on the
+        milestones of the report's strip (the first frame from the engage on, the first below half its
+        height)."""
+        if self.samples and not self._milestone(self.samples[-1]):
+            self.samples[-1] = dataclasses.replace(self.samples[-1], image=None)
+        image = annotated(f, pose)
         if pose is None:
-            self.samples.append(CameraSample(t, height, 0, math.nan, math.nan, math.nan))
-            return None
-        m = deck_measurement(pose, R_wc, p_wc, t)
-        de = np.angle(np.exp(1j * (m.euler - np.asarray(d.euler))))
+            self.samples.append(CameraSample(t, height, 0, math.nan, math.nan, math.nan, truth, None, image))
+            return
+        de = np.angle(np.exp(1j * (m.euler - truth[3:])))
         self.samples.append(
             CameraSample(
                 t,
                 height,
                 pose.n_markers,
-                float(np.linalg.norm(m.position - p_wd)),
+                float(np.linalg.norm(m.position - truth[:3])),
                 float(np.max(np.abs(de))),
                 float(np.sqrt(np.trace(m.covariance[:3, :3]))),
+                truth,
+                np.r_[m.position, m.euler],
+                image,
             )
         )
-        return m
+
+    def _milestone(self, sample: CameraSample) -> bool:
+        if sample.t < 0 or sample.image is None:
+            return False
+        first = next(x for x in self.samples if x.t >= 0)
+        if sample is first:
+            return True
+        mid = next((x for x in self.samples if x.t >= 0 and x.height < 0.5 * first.height), None)
+        return sample is mid
