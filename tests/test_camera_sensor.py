@@ -138,3 +138,17 @@ def test_without_opencv_the_camera_is_a_named_error_and_mocap_runs(monkeypatch):
         make_deck_sensor(cam, static_deck(np.zeros(3)), np.random.default_rng(0))
     m = make_deck_sensor(CFG, static_deck(np.zeros(3)), np.random.default_rng(0)).measure(0.0)
     assert m.covariance is None
+
+
+def test_nothing_but_the_camera_needs_opencv():
+    """``pip install ".[sim]"`` (no OpenCV): every module imports, the camera package included."""
+    import subprocess
+
+    code = (
+        "import sys; sys.modules['cv2'] = None\n"
+        "import rvhmpc.cli, rvhmpc.experiments.landing, rvhmpc.experiments.envelope\n"
+        "import rvhmpc.report.landing_report\n"
+        "from rvhmpc.platform.camera import CameraDeckSensor\n"
+        "assert sys.modules['cv2'] is None\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
