@@ -116,6 +116,10 @@ def test_deck_sensor_is_validated_and_selects_the_sensor(tmp_path):
     bad.write_text('[deck]\nsensor = "lidar"\n')
     with pytest.raises(ConfigError, match="deck.sensor"):
         load_config(bad)
+    overlap = tmp_path / "overlap.toml"
+    overlap.write_text("[camera]\nmarker_sizes = [0.2, 0.2]\nmarker_centers = [[0.0, 0.0], [0.22, 0.0]]\n")
+    with pytest.raises(ConfigError, match="camera.marker_centers: markers 0 and 1 overlap"):
+        load_config(overlap)
     deck = static_deck(np.zeros(3))
     assert isinstance(make_deck_sensor(CFG, deck, np.random.default_rng(0)), DeckSensor)
     pytest.importorskip("cv2")

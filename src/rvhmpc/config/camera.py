@@ -12,6 +12,8 @@ __all__ = ["CAMERA_DICTIONARIES", "DECK_SENSORS", "CameraConfig"]
 
 #: Deck pose sources of the simulation (``deck.sensor``).
 DECK_SENSORS = ("mocap", "camera")
+#: White margin around each marker, as a fraction of its side (one cell of an 8-cell AprilTag 36h11).
+QUIET_ZONE = 1.0 / 8.0
 #: Marker dictionaries of ``camera.dictionary`` (OpenCV's ``cv2.aruco.DICT_*`` of the same name).
 CAMERA_DICTIONARIES = ("apriltag_36h11", "apriltag_25h9", "4x4_50", "5x5_100", "6x6_250")
 
@@ -65,6 +67,19 @@ class CameraConfig:
     min_marker_pixels: float
     """Markers whose projected side is shorter than this [px] are not rendered (too small to decode)."""
 
+    def _check_overlap(self) -> None:
+        """Markers with their white quiet zones (QUIET_ZONE of their side around them) must not overlap."""
+        n = len(self.marker_sizes)
+        for i in range(n):
+            for j in range(i + 1, n):
+                reach = (1 + 2 * QUIET_ZONE) * (self.marker_sizes[i] + self.marker_sizes[j]) / 2
+                (xi, yi), (xj, yj) = self.marker_centers[i], self.marker_centers[j]
+                if abs(xi - xj) < reach and abs(yi - yj) < reach:
+                    raise ConfigError(
+                        f"marker_centers: markers {i} and {j} overlap (with their quiet zones of "
+                        f"{QUIET_ZONE:g} of their side); move them apart or shrink marker_sizes"
+                    )
+
     def __post_init__(self) -> None:
         w, h = self.resolution
         if not all(isinstance(v, int) and not isinstance(v, bool) and 16 <= v <= 8192 for v in (w, h)):
@@ -95,6 +110,7 @@ class CameraConfig:
             )
         for c in self.marker_centers:
             _finite_tuple("marker_centers", tuple(c), -100.0, 100.0)
+        self._check_overlap()
         if not (0 < self.corner_std <= 10):
             raise ConfigError(f"corner_std: must be in (0, 10] px, got {self.corner_std}")
         if not (4 <= self.min_marker_pixels <= 1000):

@@ -29,7 +29,8 @@ Algorithm (one call of :meth:`DeckEKF.update`)
    (accurate for omega h << 1; omega h <= 0.25 at 20 Hz for omega <= 5 rad/s).
 2. Non-finite measurement -> status ``nan``: only step 1 is applied (the state is never touched by NaN).
 3. Innovation nu_i = z_i - (c_i + y_i), wrapped to (-pi, pi] for the angles (yaw wrap-around),
-   S_i = H P_i H^T + r_i; the squared Mahalanobis distance d2 = sum_i min_m nu_im^2 / S_im over the six
+   S_i = H P_i H^T + r_i (r_i the measurement's own variance when it brings one, e.g. a camera's);
+   the squared Mahalanobis distance d2 = sum_i min_m nu_im^2 / S_im over the six
    DOFs takes, per DOF, the member that finds the measurement most plausible (so a diverging selected
    member cannot gate out the data the better members need).
 4. Gate: after ``gate_warmup`` accepted updates, d2 > ``gate_chi2`` -> status ``outlier`` (step 1 only).

@@ -1,7 +1,9 @@
 """The deck as the controller sees it: a noisy pose sensor (simulation) and the deck predictors.
 
 * :class:`DeckSensor` measures the true deck pose with seeded Gaussian noise (``deck.noise_position``,
-  ``deck.noise_angle``), as motion capture or a vision system would;
+  ``deck.noise_angle``), as motion capture would; ``deck.sensor = "camera"`` measures it with the
+  onboard camera instead (:class:`~rvhmpc.platform.camera.CameraDeckSensor`, :func:`make_deck_sensor`),
+  whose measurements carry their own covariance; :func:`read_deck` reads either;
 * a predictor turns measurements into the N_max + 1 predicted deck states the landing reference needs:
   :class:`EKFPredictor` (the paper's: :class:`~rvhmpc.platform.ekf.DeckEKF`) or :class:`TruthPredictor`
   (the true future motion, ``deck.use_ekf = false``: an ideal prediction for studies).
