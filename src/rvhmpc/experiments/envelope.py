@@ -20,6 +20,10 @@ gust           a 4 m/s 1 - cos gust of 2 s that starts 0.8 s after the commit (m
 noise5x        deck measurement noise 5x the default (5 cm, 0.05 rad), EKF on
 delay80        80 ms computation delay, compensated (``control.delay_compensation``)
 delay120       120 ms computation delay, compensated
+camera         table3 measured by the onboard camera (``deck.sensor = "camera"``: 30 Hz, 40 ms latency,
+               3 grey levels of pixel noise) instead of motion capture
+camera-stewart stewart measured by the onboard camera; starts where it sees the deck (0-1 m behind,
+               +-0.5 m beside, 1.0-1.4 m above: the camera looks down and 20 deg backwards)
 ============== ===================================================================================
 """
 
@@ -117,6 +121,24 @@ SCENARIOS: dict[str, Scenario] = {
             {"scenario": {"delay": "0.12"}, "control": {"delay_compensation": 0.12}},
             target=TARGET_HARD,
         ),
+        Scenario(
+            "camera",
+            "Table III deck and starts, the onboard camera (30 Hz, 40 ms latency, pixel noise 3)",
+            {
+                "deck": {"sensor": "camera"},
+                "camera": {"frame_rate": 30.0, "latency": 0.04, "pixel_noise": 3.0},
+            },
+        ),
+        Scenario(
+            "camera-stewart",
+            "Stewart platform, the onboard camera; starts 0-1 m behind, +-0.5 m beside, 1.0-1.4 m above",
+            {
+                "deck": {"kind": "stewart_pitch", "sensor": "camera"},
+                "camera": {"frame_rate": 30.0, "latency": 0.04, "pixel_noise": 3.0},
+            },
+            (0.0, -0.5, 1.0),
+            (1.0, 0.5, 1.4),
+        ),
     )
 }
 
@@ -175,6 +197,11 @@ class EnvelopeRun:
     message : str
     error : str
         The exception of a run that raised ("" otherwise).
+    camera_heights, camera_errors : tuple of float  [m]
+        ``deck.sensor = "camera"``: each frame exposed from the engage on, its camera height above the deck
+        and the measured deck position's error (nan: a dropout); empty otherwise.
+    camera_dropout_time : float  [s]
+        Time without a deck measurement in those frames (nan without a camera).
     """
 
     scenario: str
@@ -193,6 +220,9 @@ class EnvelopeRun:
     go_arounds: int
     message: str
     error: str = ""
+    camera_heights: tuple[float, ...] = ()
+    camera_errors: tuple[float, ...] = ()
+    camera_dropout_time: float = math.nan
 
     @property
     def cause(self) -> str:
@@ -222,6 +252,7 @@ class EnvelopeRun:
             fallback_steps=sum(s.status != "optimal" for s in res.steps),
             go_arounds=res.go_arounds,
             message=res.message,
+            **_camera_fields(res),
         )
 
     @classmethod
@@ -246,3 +277,16 @@ class EnvelopeRun:
             error,
             error,
         )
+
+
+def _camera_fields(res: LandingResult) -> dict[str, Any]:
+    """The camera columns of a run (:class:`EnvelopeRun`): the frames exposed from the engage (t = 0) on."""
+    frames = [f for f in getattr(res, "deck_samples", ()) if f.t >= 0.0]
+    if not frames:
+        return {}
+    errors = tuple(float(f.position_error) for f in frames)
+    return {
+        "camera_heights": tuple(round(float(f.height), 4) for f in frames),
+        "camera_errors": errors,
+        "camera_dropout_time": sum(math.isnan(e) for e in errors) / res.config.camera.frame_rate,
+    }

@@ -8,6 +8,7 @@ for ``scenario.hover_time`` before the landing is engaged at t = 0.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from typing import Callable, Mapping
@@ -21,7 +22,7 @@ from rvhmpc.experiments.simulate import simulate
 from rvhmpc.mission import LandingPilot, LandingResult, PilotStep
 from rvhmpc.plants import LinearPlant, Plant, UniformBoxDisturbance, WindField
 from rvhmpc.platform import DeckMotion, make_deck, motion_bounds
-from rvhmpc.platform.sensing import DeckSensor
+from rvhmpc.platform.sensing import make_deck_sensor
 from rvhmpc.tube import cached_tubes
 from rvhmpc.tube.design import AxisTube
 from rvhmpc.types import VehicleState
@@ -164,7 +165,7 @@ def run_landing(
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(cfg.scenario.seed).spawn(3)]
     deck = make_deck(cfg, streams[1])
     check_reachable(cfg, tubes, deck)
-    sensor = DeckSensor.from_config(cfg, deck, np.random.default_rng(cfg.scenario.seed))
+    sensor = make_deck_sensor(cfg, deck, np.random.default_rng(cfg.scenario.seed))
     start = start_state(cfg, deck, initial_offset)
     wind = WindField(cfg.wind, streams[2])
     plant = make_plant(cfg, start, streams[0], wind)
@@ -172,6 +173,8 @@ def run_landing(
         pilot = LandingPilot.from_config(cfg, tubes, deck)
     else:
         pilot.reset(deck)
-    return simulate(
+    res = simulate(
         pilot, plant, deck, sensor, delay=delay_model(cfg), on_step=on_step, on_commit=wind.start_gust
     )
+    samples = getattr(sensor, "samples", None)  # a camera's per-frame pose errors
+    return dataclasses.replace(res, deck_samples=tuple(samples)) if samples else res
