@@ -184,7 +184,7 @@ def test_report_lists_every_offender_with_its_size(tmp_path: Path) -> None:
 
 def test_scan_sees_the_whole_package() -> None:
     files = {str(p.relative_to(SRC)) for p in SRC.rglob("*.py")}
-    assert {"__init__.py", "cli.py", "sets/polytope.py", "sets/algebra.py"} <= files
+    assert {"__init__.py", "cli/__init__.py", "sets/polytope.py", "sets/algebra.py"} <= files
     assert len(files) > 20
 
 
