@@ -196,6 +196,19 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     "standin.linger_after_disarm": ("behaviour", 0.3, {}),
     "standin.deck_system": ("behaviour", 7, {}),
     "standin.deck_time_offset": ("behaviour", 7.3, {}),
+    # [plant] (the simulated vehicle only; the controller reads [vehicle])
+    "plant.mass_scale": ("run", 1.2, {}),
+    "plant.thrust_scale": ("run", 0.85, {}),
+    "plant.drag_scale": ("run", 3.0, {}),
+    "plant.rate_gain_scale": ("run", 0.5, {}),
+    "plant.motor_time_constant_scale": ("run", 2.0, {}),
+    # [state_estimate] (what the controller sees)
+    "state_estimate.position_std": ("run", 0.02, {}),
+    "state_estimate.velocity_std": ("run", 0.05, {}),
+    "state_estimate.attitude_std_deg": ("run", 1.0, {}),
+    "state_estimate.latency": ("run", 0.03, {}),
+    "state_estimate.position_bias": ("run", (0.05, 0.0, 0.0), {}),
+    "state_estimate.velocity_bias": ("run", (0.0, 0.05, 0.0), {}),
 }
 
 _REACH, _FLIGHT = "tests/test_bridge_reach.py::", "tests/test_bridge_flight.py::"

@@ -17,6 +17,7 @@ Examples
 from rvhmpc.config.bridge import ABORT_MODES, BridgeConfig, StandInConfig, SupervisorConfig
 from rvhmpc.config.design import DISTURBANCE_MODES, MAX_N_MAX, SOLVERS, AxisConfig, MPCConfig, TubeConfig
 from rvhmpc.config.loader import config_to_dict, default_config_text, dump_config, load_config, parse_config
+from rvhmpc.config.plant import PlantConfig, StateEstimateConfig
 from rvhmpc.config.root import AXIS_DIMENSIONS, SECTIONS, Config
 from rvhmpc.config.scenario import (
     DECK_KINDS,
@@ -50,7 +51,9 @@ __all__ = [
     "EKFConfig",
     "MPCConfig",
     "MissionConfig",
+    "PlantConfig",
     "ScenarioConfig",
+    "StateEstimateConfig",
     "StandInConfig",
     "SupervisorConfig",
     "TouchdownConfig",

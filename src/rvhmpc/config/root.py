@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from rvhmpc.config.bridge import BridgeConfig, StandInConfig, SupervisorConfig
 from rvhmpc.config.design import AxisConfig, MPCConfig, TubeConfig
+from rvhmpc.config.plant import PlantConfig, StateEstimateConfig
 from rvhmpc.config.scenario import DeckConfig, EKFConfig, ScenarioConfig, TouchdownConfig, WindConfig
 from rvhmpc.config.vehicle import ControlConfig, MissionConfig, VehicleConfig
 from rvhmpc.errors import ConfigError
@@ -38,6 +39,8 @@ class Config:
     bridge: BridgeConfig
     supervisor: SupervisorConfig
     standin: StandInConfig
+    plant: PlantConfig
+    state_estimate: StateEstimateConfig
 
     def __post_init__(self) -> None:
         if set(self.axes) != set(AXIS_DIMENSIONS):
@@ -63,4 +66,6 @@ SECTIONS = {
     "bridge": BridgeConfig,
     "supervisor": SupervisorConfig,
     "standin": StandInConfig,
+    "plant": PlantConfig,
+    "state_estimate": StateEstimateConfig,
 }

@@ -1,7 +1,9 @@
 """One landing, composed from the configuration: ``run_landing(cfg) -> LandingResult``.
 
 config -> tubes (cached) -> :class:`~rvhmpc.mission.LandingPilot` -> plant (linear or RotorPy, from
-``cfg.vehicle``) -> :func:`~rvhmpc.experiments.simulate.simulate`. The vehicle starts hovering at
+``cfg.vehicle`` with the departures of ``cfg.plant``) -> :func:`~rvhmpc.experiments.simulate.simulate`,
+the pilot seeing the vehicle state through ``cfg.state_estimate``
+(:class:`~rvhmpc.plants.state_estimate.StateEstimate`). The vehicle starts hovering at
 ``scenario.initial_offset`` from the deck centre at t = 0, with the deck's heading, and holds that point
 for ``scenario.hover_time`` before the landing is engaged at t = 0.
 """
@@ -20,6 +22,7 @@ from rvhmpc.errors import ConfigError
 from rvhmpc.experiments.simulate import simulate
 from rvhmpc.mission import LandingPilot, LandingResult, PilotStep
 from rvhmpc.plants import LinearPlant, Plant, UniformBoxDisturbance, WindField
+from rvhmpc.plants.state_estimate import StateEstimate
 from rvhmpc.platform import DeckMotion, make_deck, motion_bounds
 from rvhmpc.platform.sensing import DeckSensor
 from rvhmpc.tube import cached_tubes
@@ -161,7 +164,7 @@ def run_landing(
     LandingResult
     """
     tubes = dict(tubes) if tubes is not None else cached_tubes(cfg)
-    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(cfg.scenario.seed).spawn(3)]
+    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(cfg.scenario.seed).spawn(4)]
     deck = make_deck(cfg, streams[1])
     check_reachable(cfg, tubes, deck)
     sensor = DeckSensor.from_config(cfg, deck, np.random.default_rng(cfg.scenario.seed))
@@ -173,5 +176,12 @@ def run_landing(
     else:
         pilot.reset(deck)
     return simulate(
-        pilot, plant, deck, sensor, delay=delay_model(cfg), on_step=on_step, on_commit=wind.start_gust
+        pilot,
+        plant,
+        deck,
+        sensor,
+        delay=delay_model(cfg),
+        on_step=on_step,
+        on_commit=wind.start_gust,
+        state_sensor=StateEstimate.from_config(cfg, streams[3]),
     )

@@ -43,7 +43,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rvhmpc.config import Config, VehicleConfig
-from rvhmpc.plants.vehicle import rotorpy_params
+from rvhmpc.plants.vehicle import plant_vehicle, rotorpy_params
 from rvhmpc.types import Command, VehicleState
 
 __all__ = ["Integrator", "RotorPyPlant", "WindKind", "WindProfile", "make_wind"]
@@ -176,10 +176,15 @@ class RotorPyPlant:
         Default: hover at the origin at t = 0.
     integrator : Integrator or str
         See :class:`Integrator`.
+    thrust_scale : float
+        Thrust of the simulated rotors at the same command over the one ``vehicle`` predicts [-]: the
+        mixer computes the rotor-speed commands with ``vehicle.k_eta / thrust_scale`` (the model's
+        coefficient when ``vehicle`` is :func:`~rvhmpc.plants.vehicle.plant_vehicle` of ``[plant]``), so
+        the collective thrust and the body moments come out ``thrust_scale`` times the commanded ones.
 
     Notes
     -----
-    Thrust commands are clipped to ``[0, vehicle.max_thrust]`` and body-rate commands to
+    Thrust commands are clipped to ``[0, vehicle.max_thrust / thrust_scale]`` and body-rate commands to
     ``+-vehicle.max_body_rates`` before they reach RotorPy (logged at DEBUG level); RotorPy then clips
     the rotor-speed commands of its mixer to ``[rotor_speed_min, rotor_speed_max]``, so near full
     thrust the rate authority shrinks. Ground contact is disabled in RotorPy: touchdown is detected by
@@ -195,10 +200,13 @@ class RotorPyPlant:
         *,
         initial_state: VehicleState | None = None,
         integrator: Integrator | str = Integrator.RK4,
+        thrust_scale: float = 1.0,
     ) -> None:
         multirotor_cls, winds = _import_rotorpy()
         if not (math.isfinite(physics_dt) and physics_dt > 0.0):
             raise ValueError(f"RotorPyPlant.physics_dt must be finite and > 0, got {physics_dt!r}")
+        if not (math.isfinite(thrust_scale) and thrust_scale > 0.0):
+            raise ValueError(f"RotorPyPlant.thrust_scale must be finite and > 0, got {thrust_scale!r}")
         self._params = vehicle
         self._physics_dt = float(physics_dt)
         self._wind: WindProfile = wind if wind is not None else winds.NoWind()
@@ -211,13 +219,19 @@ class RotorPyPlant:
             aero=self._params.aero,
             enable_ground=False,
         )
+        if thrust_scale != 1.0:
+            self._scale_mixer(math.sqrt(thrust_scale))
         self._pack = multirotor_cls._pack_state
         self._unpack = multirotor_cls._unpack_state
         if self._integrator is Integrator.RK4 and not hasattr(self._vehicle, "_s_dot_fn"):
             logger.warning("this RotorPy version has no Multirotor._s_dot_fn; falling back to solve_ivp")
             self._integrator = Integrator.SOLVE_IVP
         self._max_rates = np.asarray(self._params.max_body_rates, dtype=float)
-        self._last_applied: tuple[float, NDArray[np.float64]] = (self._params.hover_thrust, np.zeros(3))
+        self._max_thrust_cmd = self._params.max_thrust / thrust_scale
+        self._last_applied: tuple[float, NDArray[np.float64]] = (
+            self._params.hover_thrust / thrust_scale,
+            np.zeros(3),
+        )
         self.reset(initial_state if initial_state is not None else VehicleState.hover(np.zeros(3)))
 
     @classmethod
@@ -229,8 +243,15 @@ class RotorPyPlant:
         wind: WindProfile | None = None,
         seed: int | np.random.SeedSequence | None = None,
     ) -> RotorPyPlant:
-        """The plant of ``cfg.vehicle`` (mass, inertia, rotors, drag, rate loop, feet all from the config)."""
-        return cls(cfg.vehicle, wind=wind, seed=seed, initial_state=initial_state)
+        """The plant of ``cfg.vehicle`` (mass, inertia, rotors, drag, rate loop, feet all from the config)
+        with the departures of ``cfg.plant`` (:func:`~rvhmpc.plants.vehicle.plant_vehicle`)."""
+        return cls(
+            plant_vehicle(cfg.vehicle, cfg.plant),
+            wind=wind,
+            seed=seed,
+            initial_state=initial_state,
+            thrust_scale=cfg.plant.thrust_scale,
+        )
 
     # ------------------------------------------------------------------ properties
     @property
@@ -320,7 +341,7 @@ class RotorPyPlant:
             raise ValueError(f"RotorPyPlant.step: Command.thrust must be finite, got {cmd.thrust!r}")
         if not np.all(np.isfinite(cmd.body_rates)):
             raise ValueError(f"RotorPyPlant.step: Command.body_rates must be finite, got {cmd.body_rates}")
-        thrust = min(max(cmd.thrust, 0.0), self._params.max_thrust)
+        thrust = min(max(cmd.thrust, 0.0), self._max_thrust_cmd)
         rates = np.clip(cmd.body_rates, -self._max_rates, self._max_rates)
         if thrust != cmd.thrust or np.any(rates != cmd.body_rates):
             logger.debug(
@@ -354,6 +375,15 @@ class RotorPyPlant:
         return None
 
     # ------------------------------------------------------------------ internals
+    def _scale_mixer(self, factor: float) -> None:
+        """Multiply the mixer's rotor-speed commands by ``factor`` (RotorPy's own step and RK4 alike)."""
+        mixer = self._vehicle.get_cmd_motor_speeds
+
+        def scaled(state: dict[str, Any], control: dict[str, Any]) -> NDArray[np.float64]:
+            return factor * np.asarray(mixer(state, control), dtype=float)
+
+        self._vehicle.get_cmd_motor_speeds = scaled
+
     def _rk4_step(self, control: dict[str, Any], h: float) -> None:
         """One RK4 step of RotorPy's dynamics with the inner loop evaluated at the step start."""
         vehicle = self._vehicle

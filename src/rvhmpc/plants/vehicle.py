@@ -28,13 +28,52 @@ for CCW rotors.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
 
-from rvhmpc.config import VehicleConfig
+from rvhmpc.config import PlantConfig, VehicleConfig
+from rvhmpc.errors import ConfigError
 
-__all__ = ["rotorpy_params"]
+__all__ = ["plant_vehicle", "rotorpy_params"]
+
+
+def plant_vehicle(vehicle: VehicleConfig, plant: PlantConfig) -> VehicleConfig:
+    """The simulated vehicle: ``vehicle`` with the departures of ``plant`` applied.
+
+    Mass times ``mass_scale`` (inertia kept); the rotor thrust and torque coefficients ``k_eta`` times
+    ``thrust_scale`` (``moment_constant`` kept, so k_m scales too); parasitic and rotor drag
+    (``drag_coefficients``, ``k_d``, ``k_z``) times ``drag_scale``; ``rate_gains`` times
+    ``rate_gain_scale``; ``tau_m`` times ``motor_time_constant_scale``. ``thrust_scale`` is a thrust
+    *at the same command*: :class:`~rvhmpc.plants.RotorPyPlant` keeps the mixer of ``vehicle.k_eta``
+    (its ``thrust_scale`` argument), since a plant whose mixer knew the new k_eta would hover exactly as
+    the nominal one.
+
+    Raises
+    ------
+    ConfigError
+        When the simulated vehicle cannot hover (its weight reaches its thrust limit).
+    """
+    if plant.neutral:
+        return vehicle
+    d = plant.drag_scale
+    try:
+        return dataclasses.replace(
+            vehicle,
+            mass=vehicle.mass * plant.mass_scale,
+            k_eta=vehicle.k_eta * plant.thrust_scale,
+            drag_coefficients=tuple(d * c for c in vehicle.drag_coefficients),
+            k_d=vehicle.k_d * d,
+            k_z=vehicle.k_z * d,
+            rate_gains=tuple(plant.rate_gain_scale * g for g in vehicle.rate_gains),
+            tau_m=vehicle.tau_m * plant.motor_time_constant_scale,
+        )
+    except ConfigError as exc:
+        raise ConfigError(
+            f"plant.mass_scale / plant.thrust_scale: the simulated vehicle cannot fly ({exc}); lower "
+            "mass_scale or raise thrust_scale"
+        ) from None
 
 
 def rotorpy_params(vehicle: VehicleConfig) -> dict[str, Any]:
