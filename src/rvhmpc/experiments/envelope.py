@@ -20,7 +20,16 @@ gust           a 4 m/s 1 - cos gust of 2 s that starts 0.8 s after the commit (m
 noise5x        deck measurement noise 5x the default (5 cm, 0.05 rad), EKF on
 delay80        80 ms computation delay, compensated (``control.delay_compensation``)
 delay120       120 ms computation delay, compensated
+mismatch       the simulated vehicle 15 % heavier, 10 % less thrust at the same command, drag x2
+estimate       the controller sees the state with 2 cm / 5 cm/s / 1 deg noise, 30 ms late
+sea            the 6-DOF sea-state deck in 3 m/s wind with a 1 m/s sinusoid at 0.3 Hz
+combined       mass +10 %, thrust -5 %, drag x1.5, the noise above 20 ms late, 2 m/s wind
+payload        a 25 % payload the controller is not told of
+weak           20 % less thrust at the same command (weaker motors, battery sag)
 ============== ===================================================================================
+
+The last six (issue 22) change the simulated vehicle (``[plant]``) or what the controller sees of it
+(``[state_estimate]``); the controller's model stays ``[vehicle]``.
 """
 
 from __future__ import annotations
@@ -66,8 +75,11 @@ class Scenario:
     target: float | None = 39 / 40
 
 
-#: Issue 9's target for the hardest scenarios (a gust mid-descent, a 120 ms delay).
+#: Issue 9's target for the hardest scenarios (a gust mid-descent, a 120 ms delay; issue 22: combined).
 TARGET_HARD = 36 / 40
+
+#: Issue 22's state-estimate noise (position, velocity, attitude standard deviations).
+_NOISY = {"position_std": 0.02, "velocity_std": 0.05, "attitude_std_deg": 1.0}
 
 
 SCENARIOS: dict[str, Scenario] = {
@@ -117,6 +129,34 @@ SCENARIOS: dict[str, Scenario] = {
             {"scenario": {"delay": "0.12"}, "control": {"delay_compensation": 0.12}},
             target=TARGET_HARD,
         ),
+        Scenario(
+            "mismatch",
+            "simulated vehicle: mass +15 %, thrust -10 % at the same command, drag x2",
+            {"plant": {"mass_scale": 1.15, "thrust_scale": 0.9, "drag_scale": 2.0}},
+        ),
+        Scenario(
+            "estimate",
+            "state seen with 0.02 m / 0.05 m/s / 1 deg noise, 30 ms late",
+            {"state_estimate": _NOISY | {"latency": 0.03}},
+        ),
+        Scenario(
+            "sea",
+            "6-DOF sea-state deck, 3 m/s wind + 1 m/s sinusoid at 0.3 Hz",
+            {"deck": {"kind": "sea_state"}, "wind": {"sinusoid_frequency": 0.3}},
+            wind_speed=(3.0, 1.0, 0.0),
+        ),
+        Scenario(
+            "combined",
+            "mass +10 %, thrust -5 %, drag x1.5, the estimate's noise 20 ms late, 2 m/s wind",
+            {
+                "plant": {"mass_scale": 1.10, "thrust_scale": 0.95, "drag_scale": 1.5},
+                "state_estimate": _NOISY | {"latency": 0.02},
+            },
+            wind_speed=(2.0, 0.0, 0.0),
+            target=TARGET_HARD,
+        ),
+        Scenario("payload", "a 25 % payload the controller is not told of", {"plant": {"mass_scale": 1.25}}),
+        Scenario("weak", "20 % less thrust at the same command", {"plant": {"thrust_scale": 0.8}}),
     )
 }
 
