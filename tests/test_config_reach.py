@@ -31,6 +31,9 @@ SHORT = {
     "scenario": {"hover_time": 0.2, "observe_time": 1.0, "t_max": 0.4, "initial_offset": (1.0, -0.5, 1.2)}
 }
 
+#: A simulated vehicle 15 % short of thrust, the controller estimating its thrust gain.
+_THRUST_ERROR = {"control": {"thrust_estimate": True}, "plant": {"thrust_scale": 0.85}}
+
 # field -> (probe, perturbed value, context overrides). Probes: "run" (closed loop), "tube" (design of the
 # axis), "ekf" (the deck EKF on measured deck poses), "score" (the touchdown scoring of a landing).
 PERTURB: dict[str, tuple[str, object, dict]] = {
@@ -93,6 +96,10 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
         0.5,
         {"scenario": {"hover_time": 0.5}, "wind": {"mean": (2.0, 0.0, 0.0)}},
     ),
+    "control.thrust_estimate": ("run", True, {"plant": {"thrust_scale": 0.85}}),
+    "control.thrust_estimate_tau": ("run", 0.3, _THRUST_ERROR),
+    "control.thrust_gain_bounds": ("run", (0.95, 1.05), _THRUST_ERROR),
+    "control.thrust_gain_rate_max": ("run", 0.05, _THRUST_ERROR),
     # [mission]
     "mission.approach_height": ("run", 0.5, {"scenario": {"initial_offset": (4.0, 0.0, 2.0)}}),
     "mission.approach_speed": ("run", 0.5, {"scenario": {"initial_offset": (4.0, 0.0, 2.0)}}),

@@ -207,6 +207,16 @@ class ControlConfig:
     """Position-hold velocity gain [1/s]."""
     hold_tilt_tau: float
     """Time constant of the tilt states of the position hold [s]."""
+    thrust_estimate: bool
+    """Estimate the thrust gain (thrust obtained over thrust commanded, the thrust-to-weight error of
+    ``[vehicle]``) in flight and use it in the thrust map and the thrust model
+    (:mod:`rvhmpc.control.thrust_estimator`); the vertical disturbance estimate is then off."""
+    thrust_estimate_tau: float
+    """Time constant of the thrust-gain filter [s]."""
+    thrust_gain_bounds: tuple[float, float]
+    """Bounds (k_min, k_max) of the thrust-gain estimate [-] (1 = the model)."""
+    thrust_gain_rate_max: float
+    """Bound on the change rate of the thrust-gain estimate [1/s]."""
 
     def __post_init__(self) -> None:
         _positive("max_yaw_rate", self.max_yaw_rate)
@@ -231,6 +241,16 @@ class ControlConfig:
         if not (0 <= self.delay_compensation < 1):
             raise ConfigError(f"delay_compensation: must be in [0, 1) s, got {self.delay_compensation}")
         _positive("hold_kp/hold_kd/hold_tilt_tau", self.hold_kp, self.hold_kd, self.hold_tilt_tau)
+        if not isinstance(self.thrust_estimate, bool):
+            raise ConfigError(f"thrust_estimate: must be true or false, got {self.thrust_estimate!r}")
+        if not (0.1 <= self.thrust_estimate_tau <= 20):
+            raise ConfigError(f"thrust_estimate_tau: must be in [0.1, 20] s, got {self.thrust_estimate_tau}")
+        lo, hi = self.thrust_gain_bounds
+        if not (0.2 <= lo < 1 < hi <= 5):
+            raise ConfigError(
+                f"thrust_gain_bounds: need 0.2 <= k_min < 1 < k_max <= 5, got {self.thrust_gain_bounds}"
+            )
+        _positive("thrust_gain_rate_max", self.thrust_gain_rate_max)
 
 
 @dataclass(frozen=True)

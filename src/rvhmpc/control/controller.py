@@ -25,6 +25,7 @@ from rvhmpc.control.axes import (
     flat_tilt_reference,
 )
 from rvhmpc.control.estimator import DisturbanceEstimator
+from rvhmpc.control.thrust_estimator import ThrustEstimator
 from rvhmpc.mpc.vhmpc import RobustVHMPC, StepResult
 from rvhmpc.rotations import body_rates_to_euler_rates
 from rvhmpc.tube.design import AxisTube
@@ -81,6 +82,7 @@ class UAVController:
         self.flat = cfg.control.tilt_model == "flat"
         self.mpc = RobustVHMPC.from_tubes(self.tubes, cfg.mpc)
         self.estimator = DisturbanceEstimator.from_config(cfg)
+        self.thrust = ThrustEstimator.from_config(cfg)
         self._u_max = np.array([self.tubes[a].u_max[0] for a in ("x", "y", "z")])
         self.reset()
 
@@ -102,12 +104,22 @@ class UAVController:
         """Forget the previous horizon, plan, commanded acceleration and disturbance estimate."""
         self.mpc.reset()
         self.estimator.reset()
+        self.thrust.reset()
         self._a_z = 0.0
+        self._thrust_cmd = self.cfg.vehicle.hover_thrust
         self.last_axis_states: dict[str, NDArray[np.float64]] = {}
 
+    @property
+    def thrust_gain(self) -> float:
+        """Current thrust-gain estimate k [-] (1 = the model; :mod:`rvhmpc.control.thrust_estimator`)."""
+        return self.thrust.gain
+
     def _thrust_acc(self, vehicle: VehicleState) -> NDArray[np.float64]:
-        """World-frame acceleration of the thrust currently held, T b3 / m with T b3_z / m = g + a_z."""
+        """World-frame acceleration of the thrust currently held, T b3 / m with T b3_z / m = g + a_z
+        (with the thrust-gain estimate: k T_cmd b3 / m, the thrust commanded)."""
         b3 = vehicle.rotation[:, 2]
+        if self.thrust.enabled:
+            return self.thrust.gain * self._thrust_cmd * b3 / self.cfg.vehicle.mass
         return (GRAVITY + self._a_z) * b3 / max(float(b3[2]), MIN_B3Z)
 
     def axis_states(self, vehicle: VehicleState) -> dict[str, NDArray[np.float64]]:
@@ -127,7 +139,7 @@ class UAVController:
             x,
             vehicle,
             yaw_cmd,
-            v.mass,
+            v.mass / self.thrust.gain,
             v.max_thrust,
             self.cfg.mpc.dt,
             c.rate_time_constant,
@@ -137,11 +149,15 @@ class UAVController:
             self.flat,
         )
         self._a_z = float(u[2])
+        self._thrust_cmd = cmd.thrust
         return cmd
 
     def update_estimate(self, vehicle: VehicleState) -> NDArray[np.float64]:
         """One period's update of the disturbance estimate from ``vehicle`` (call once per control step,
-        before the command is computed); returns the estimate [m/s^2]."""
+        before the command is computed); returns the estimate [m/s^2]. The thrust-gain estimate, if on,
+        is updated first, from the thrust commanded over the period that ends now."""
+        if self.thrust.enabled:
+            self.thrust.update(vehicle.velocity[2], vehicle.rotation[2, 2], self._thrust_cmd)
         return self.estimator.update(vehicle.velocity, self._thrust_acc(vehicle))
 
     def hold_command(

@@ -38,16 +38,26 @@ class DisturbanceEstimator:
         Bound on each component of the estimate.
     rate_max : float  [m/s^3]
         Bound on the change of each component per second (inf: none).
+    vertical : bool
+        Estimate the vertical component too (False: it stays 0, the thrust-gain estimate of
+        :mod:`rvhmpc.control.thrust_estimator` takes the vertical residual).
     """
 
     def __init__(
-        self, dt: float, tau: float, drag_rates: NDArray[np.float64], bound: float, rate_max: float = np.inf
+        self,
+        dt: float,
+        tau: float,
+        drag_rates: NDArray[np.float64],
+        bound: float,
+        rate_max: float = np.inf,
+        vertical: bool = True,
     ) -> None:
         self.dt = float(dt)
         self.tau = float(tau)
         self.drag_rates = np.asarray(drag_rates, dtype=float)
         self.bound = float(bound)
         self.step_max = float(rate_max) * self.dt
+        self.vertical = bool(vertical)
         self.reset()
 
     @classmethod
@@ -59,6 +69,7 @@ class DisturbanceEstimator:
             np.array([c.drag_rate, c.drag_rate, c.drag_rate_z]),
             c.disturbance_max,
             c.disturbance_rate_max,
+            vertical=not c.thrust_estimate,
         )
 
     def reset(self) -> None:
@@ -90,5 +101,7 @@ class DisturbanceEstimator:
             resid = (vel - vel_prev) / self.dt - a_model
             step = np.clip(alpha * (resid - self.d_hat), -self.step_max, self.step_max)
             self.d_hat = np.clip(self.d_hat + step, -self.bound, self.bound)
+            if not self.vertical:
+                self.d_hat[2] = 0.0
         self._prev = (vel, thrust_acc)
         return self.d_hat

@@ -356,6 +356,7 @@ class LandingPilot:
             deck_position=nan3 if deck is None else np.asarray(deck.position),
             deck_euler=nan3 if deck is None else np.asarray(deck.euler),
             d_hat=self.controller.d_hat.copy(),
+            thrust_gain=self.controller.thrust_gain,
         )
         self.records.append(rec)
         return rec

@@ -80,6 +80,8 @@ class StepRecord:
         The pilot's deck estimate at t.
     d_hat : (3,) ndarray  [m/s^2]
         Disturbance estimate.
+    thrust_gain : float  [-]
+        Thrust-gain estimate (1 = the model; :mod:`rvhmpc.control.thrust_estimator`).
     """
 
     t: float
@@ -102,6 +104,7 @@ class StepRecord:
     deck_position: NDArray[np.float64]
     deck_euler: NDArray[np.float64]
     d_hat: NDArray[np.float64]
+    thrust_gain: float = 1.0
 
     @property
     def J(self) -> float:
@@ -139,6 +142,7 @@ class StepRecord:
             deck_position=_arr(d["deck_position"]),
             deck_euler=_arr(d["deck_euler"]),
             d_hat=_arr(d["d_hat"]),
+            thrust_gain=float(d.get("thrust_gain", 1.0)),
         )
 
 
