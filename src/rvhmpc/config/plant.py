@@ -45,7 +45,9 @@ class PlantConfig:
     thrust_scale: float
     """Thrust (and rotor torque) of the simulated rotors at the same command over the model's [-]: the
     rotor-speed command of the mixer is the one of ``vehicle.k_eta``, the rotors produce
-    ``thrust_scale k_eta omega^2`` (weaker motors, battery sag); the thrust limit scales with it."""
+    ``thrust_scale k_eta omega^2`` (weaker motors, battery sag); the thrust limit scales with it, and so
+    do the body moments and with them the gain of the body-rate loop (``rate_gain_scale = 1 /
+    thrust_scale`` keeps the loop's gain)."""
     drag_scale: float
     """Factor on the simulated parasitic drag (``vehicle.drag_coefficients``) and rotor drag
     (``vehicle.k_d``, ``vehicle.k_z``) [-]."""
