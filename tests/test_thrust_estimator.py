@@ -83,6 +83,9 @@ def test_the_estimate_finds_the_simulated_vehicles_thrust_to_weight_in_a_hover()
     hold = [r for r in res.records if r.phase == "hold"]
     assert hold[-1].thrust_gain == pytest.approx(0.9 / 1.1, abs=0.01)
     assert all(r.d_hat[2] == 0.0 for r in res.records)
+    from rvhmpc.mission.records import StepRecord
+
+    assert StepRecord.from_dict(hold[-1].to_dict()).thrust_gain == hold[-1].thrust_gain
 
 
 def test_switched_off_the_landing_ignores_the_estimators_settings():
