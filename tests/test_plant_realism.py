@@ -57,6 +57,14 @@ def test_fields_load_and_refuse(section, key, valid, invalid):
         parse_config(data)
 
 
+def test_a_simulated_vehicle_that_cannot_hover_is_refused_on_load():
+    data = _data()
+    data["plant"]["mass_scale"] = 1.5
+    data["plant"]["thrust_scale"] = 0.6
+    with pytest.raises(ConfigError, match=r"plant\.mass_scale: .* thrust limit"):
+        parse_config(data)
+
+
 def test_defaults_are_neutral_and_exact():
     cfg = load_config()
     assert cfg.plant.neutral and cfg.state_estimate.exact

@@ -49,6 +49,13 @@ class Config:
             n, m = AXIS_DIMENSIONS[name]
             if len(ax.Q) != n or len(ax.R) != m:
                 raise ConfigError(f"axes.{name}: Q needs {n} entries and R {m} (eq. 11)")
+        p, v = self.plant, self.vehicle
+        if p.mass_scale * v.hover_thrust >= p.thrust_scale * v.max_thrust:
+            raise ConfigError(
+                f"plant.mass_scale: the simulated vehicle's weight {p.mass_scale * v.hover_thrust:.2f} N "
+                f"reaches its thrust limit {p.thrust_scale * v.max_thrust:.2f} N; lower plant.mass_scale or "
+                "raise plant.thrust_scale"
+            )
 
 
 #: TOML section name -> dataclass (the axes are handled separately).
