@@ -31,6 +31,9 @@ SHORT = {
     "scenario": {"hover_time": 0.2, "observe_time": 1.0, "t_max": 0.4, "initial_offset": (1.0, -0.5, 1.2)}
 }
 
+#: A simulated vehicle 15 % short of thrust, the controller estimating its thrust gain.
+_THRUST_ERROR = {"control": {"thrust_estimate": True}, "plant": {"thrust_scale": 0.85}}
+
 # field -> (probe, perturbed value, context overrides). Probes: "run" (closed loop), "tube" (design of the
 # axis), "ekf" (the deck EKF on measured deck poses), "score" (the touchdown scoring of a landing).
 PERTURB: dict[str, tuple[str, object, dict]] = {
@@ -95,6 +98,10 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
         0.5,
         {"scenario": {"hover_time": 0.5}, "wind": {"mean": (2.0, 0.0, 0.0)}},
     ),
+    "control.thrust_estimate": ("run", True, {"plant": {"thrust_scale": 0.85}}),
+    "control.thrust_estimate_tau": ("run", 0.3, _THRUST_ERROR),
+    "control.thrust_gain_bounds": ("run", (0.95, 1.05), _THRUST_ERROR),
+    "control.thrust_gain_rate_max": ("run", 0.05, _THRUST_ERROR),
     # [mission]
     "mission.approach_height": ("run", 0.5, {"scenario": {"initial_offset": (4.0, 0.0, 2.0)}}),
     "mission.approach_speed": ("run", 0.5, {"scenario": {"initial_offset": (4.0, 0.0, 2.0)}}),
@@ -214,6 +221,19 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     "camera.marker_centers": ("behaviour", None, {}),
     "camera.corner_std": ("behaviour", None, {}),
     "camera.min_marker_pixels": ("behaviour", None, {}),
+    # [plant] (the simulated vehicle only; the controller reads [vehicle])
+    "plant.mass_scale": ("run", 1.2, {}),
+    "plant.thrust_scale": ("run", 0.85, {}),
+    "plant.drag_scale": ("run", 3.0, {}),
+    "plant.rate_gain_scale": ("run", 0.5, {}),
+    "plant.motor_time_constant_scale": ("run", 2.0, {}),
+    # [state_estimate] (what the controller sees)
+    "state_estimate.position_std": ("run", 0.02, {}),
+    "state_estimate.velocity_std": ("run", 0.05, {}),
+    "state_estimate.attitude_std_deg": ("run", 1.0, {}),
+    "state_estimate.latency": ("run", 0.03, {}),
+    "state_estimate.position_bias": ("run", (0.05, 0.0, 0.0), {}),
+    "state_estimate.velocity_bias": ("run", (0.0, 0.05, 0.0), {}),
 }
 
 _REACH, _FLIGHT = "tests/test_bridge_reach.py::", "tests/test_bridge_flight.py::"

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from rvhmpc.config.bridge import BridgeConfig, StandInConfig, SupervisorConfig
 from rvhmpc.config.camera import CameraConfig
 from rvhmpc.config.design import AxisConfig, MPCConfig, TubeConfig
+from rvhmpc.config.plant import PlantConfig, StateEstimateConfig
 from rvhmpc.config.scenario import DeckConfig, EKFConfig, ScenarioConfig, TouchdownConfig, WindConfig
 from rvhmpc.config.vehicle import ControlConfig, MissionConfig, VehicleConfig
 from rvhmpc.errors import ConfigError
@@ -40,6 +41,8 @@ class Config:
     supervisor: SupervisorConfig
     standin: StandInConfig
     camera: CameraConfig
+    plant: PlantConfig
+    state_estimate: StateEstimateConfig
 
     def __post_init__(self) -> None:
         if set(self.axes) != set(AXIS_DIMENSIONS):
@@ -48,6 +51,13 @@ class Config:
             n, m = AXIS_DIMENSIONS[name]
             if len(ax.Q) != n or len(ax.R) != m:
                 raise ConfigError(f"axes.{name}: Q needs {n} entries and R {m} (eq. 11)")
+        p, v = self.plant, self.vehicle
+        if p.mass_scale * v.hover_thrust >= p.thrust_scale * v.max_thrust:
+            raise ConfigError(
+                f"plant.mass_scale: the simulated vehicle's weight {p.mass_scale * v.hover_thrust:.2f} N "
+                f"reaches its thrust limit {p.thrust_scale * v.max_thrust:.2f} N; lower plant.mass_scale or "
+                "raise plant.thrust_scale"
+            )
 
 
 #: TOML section name -> dataclass (the axes are handled separately).
@@ -66,4 +76,6 @@ SECTIONS = {
     "supervisor": SupervisorConfig,
     "standin": StandInConfig,
     "camera": CameraConfig,
+    "plant": PlantConfig,
+    "state_estimate": StateEstimateConfig,
 }

@@ -24,7 +24,16 @@ camera         table3 measured by the onboard camera (``deck.sensor = "camera"``
                3 grey levels of pixel noise) instead of motion capture
 camera-stewart stewart measured by the onboard camera; starts where it sees the deck (0-1 m behind,
                +-0.5 m beside, 1.0-1.4 m above: the camera looks down and 20 deg backwards)
+mismatch       the simulated vehicle 15 % heavier, 10 % less thrust at the same command, drag x2
+estimate       the controller sees the state with 2 cm / 5 cm/s / 1 deg noise, 30 ms late
+sea            the 6-DOF sea-state deck in 3 m/s wind with a 1 m/s sinusoid at 0.3 Hz
+combined       mass +10 %, thrust -5 %, drag x1.5, the noise above 20 ms late, 2 m/s wind
+payload        a 25 % payload the controller is not told of
+weak           20 % less thrust at the same command (weaker motors, battery sag)
 ============== ===================================================================================
+
+The last six (issue 22) change the simulated vehicle (``[plant]``) or what the controller sees of it
+(``[state_estimate]``); the controller's model stays ``[vehicle]``.
 """
 
 from __future__ import annotations
@@ -70,8 +79,11 @@ class Scenario:
     target: float | None = 39 / 40
 
 
-#: Issue 9's target for the hardest scenarios (a gust mid-descent, a 120 ms delay).
+#: Issue 9's target for the hardest scenarios (a gust mid-descent, a 120 ms delay; issue 22: combined).
 TARGET_HARD = 36 / 40
+
+#: Issue 22's state-estimate noise (position, velocity, attitude standard deviations).
+_NOISY = {"position_std": 0.02, "velocity_std": 0.05, "attitude_std_deg": 1.0}
 
 
 SCENARIOS: dict[str, Scenario] = {
@@ -139,6 +151,34 @@ SCENARIOS: dict[str, Scenario] = {
             (0.0, -0.5, 1.0),
             (1.0, 0.5, 1.4),
         ),
+        Scenario(
+            "mismatch",
+            "simulated vehicle: mass +15 %, thrust -10 % at the same command, drag x2",
+            {"plant": {"mass_scale": 1.15, "thrust_scale": 0.9, "drag_scale": 2.0}},
+        ),
+        Scenario(
+            "estimate",
+            "state seen with 0.02 m / 0.05 m/s / 1 deg noise, 30 ms late",
+            {"state_estimate": _NOISY | {"latency": 0.03}},
+        ),
+        Scenario(
+            "sea",
+            "6-DOF sea-state deck, 3 m/s wind + 1 m/s sinusoid at 0.3 Hz",
+            {"deck": {"kind": "sea_state"}, "wind": {"sinusoid_frequency": 0.3}},
+            wind_speed=(3.0, 1.0, 0.0),
+        ),
+        Scenario(
+            "combined",
+            "mass +10 %, thrust -5 %, drag x1.5, the estimate's noise 20 ms late, 2 m/s wind",
+            {
+                "plant": {"mass_scale": 1.10, "thrust_scale": 0.95, "drag_scale": 1.5},
+                "state_estimate": _NOISY | {"latency": 0.02},
+            },
+            wind_speed=(2.0, 0.0, 0.0),
+            target=TARGET_HARD,
+        ),
+        Scenario("payload", "a 25 % payload the controller is not told of", {"plant": {"mass_scale": 1.25}}),
+        Scenario("weak", "20 % less thrust at the same command", {"plant": {"thrust_scale": 0.8}}),
     )
 }
 
