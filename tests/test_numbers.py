@@ -4,7 +4,8 @@ cites (issue 17): editing a number by hand, or regenerating a result without upd
 Each :class:`Claim` is a place in a document (a regular expression whose groups are the quoted numbers)
 and a function that computes the same text from the committed result (docs/results/*/results.json or
 the report the same command wrote). The envelope table of the README is compared row by row with
-docs/results/envelope/results.json (``rvhmpc experiment envelope --scenarios table3,...,delay120 --runs 40 --seed 1009 --workers 2``).
+docs/results/envelope/results.json (``rvhmpc experiment envelope --scenarios table3,...,delay120
+--runs 40 --seed 1009 --workers 2``).
 """
 
 from __future__ import annotations
