@@ -27,8 +27,9 @@ def _cfg(plant: str):
     cfg = load_config()
     if plant == "linear":
         deck = dataclasses.replace(cfg.deck, kind="static", roll_deg=15.0, pitch_deg=30.0)
-        scen = dataclasses.replace(cfg.scenario, plant="linear", hover_time=0.0)
-        return dataclasses.replace(cfg, deck=deck, scenario=scen), np.array([1.0, 0.0, 1.2])
+        scen = dataclasses.replace(cfg.scenario, plant="linear")
+        mission = dataclasses.replace(cfg.mission, hover_time=0.0)
+        return dataclasses.replace(cfg, deck=deck, scenario=scen, mission=mission), np.array([1.0, 0.0, 1.2])
     return cfg, None
 
 

@@ -7,7 +7,7 @@
   Hold after COM_OF_LOSS_T), the deck stream stopping, the state stream stopping, a NaN deck pose, the
   link dropping for 2 s, a geofence breach, a glitch of the position estimate that leaves the landing
   without a feasible horizon (the supervisor's rule, or the pilot's go-around first), and a landing
-  that never becomes feasible within scenario.t_max.
+  that never becomes feasible within mission.t_max.
 
 Timeline in lockstep (default config): the bridge observes the deck for 20 s, streams 0.5 s, OFFBOARD is
 entered at t = 20.5 s, arming is ACKed one tick later, the hold lasts 5 s and the landing is engaged at
@@ -126,7 +126,7 @@ def _replace(cfg, **sections):
 def _fault_config(cfg, **supervisor):
     return _replace(
         cfg,
-        scenario={"hover_time": F_HOVER},
+        mission={"hover_time": F_HOVER},
         bridge={"observe_time": F_OBSERVE},
         supervisor=supervisor,
         standin={"duration": T_FAULT + 5.0, "lockstep_timeout": 0.5, "deck_time_offset": -F_LAND_T},
@@ -282,9 +282,10 @@ def test_a_short_glitch_the_pilot_goes_around_before_the_supervisor_and_lands(cf
 @pytest.mark.parametrize("t_max", [20.0, 0.5])
 def test_a_start_beyond_the_feasible_region_approaches_first(cfg, tubes, tmp_path, t_max):
     """4.5 m out (beyond the 2.93 m of Sec. V-B): the pilot approaches until a horizon is feasible, then
-    commits and lands; the supervisor does not count the approach. Within scenario.t_max = 0.5 s it cannot:
+    commits and lands; the supervisor does not count the approach. Within mission.t_max = 0.5 s it cannot:
     the bridge aborts (never-feasible), as rvhmpc land ends such a run."""
-    fly = _replace(_fault_config(cfg), scenario={"initial_offset": (4.5, -0.5, 2.5), "t_max": t_max})
+    start = {"initial_offset": (4.5, -0.5, 2.5)}
+    fly = _replace(_fault_config(cfg), scenario=start, mission={"t_max": t_max})
     r, v, log = _fly_pair(fly, tubes, tmp_path)
     approach = [s for s in _landing_steps(log) if s["pilot"]["phase"] == "approach"]
     assert approach and all(s["pilot"]["status"] == "safe-input" for s in approach)

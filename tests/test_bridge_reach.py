@@ -89,7 +89,7 @@ def test_supervisor_abort_mode_land_and_the_stand_ins_land_speed(cfg, tubes, tmp
     engage = obs + 0.5 + 0.1 + hover
     c = _replace(
         cfg,
-        scenario={"hover_time": hover},
+        mission={"hover_time": hover},
         bridge={"observe_time": obs},
         supervisor={"abort_mode": "land"},
         standin={
@@ -213,7 +213,7 @@ def test_the_flight_sequence_timings(cfg, tubes, tmp_path, fly_pair):
     engage = obs + lead + 0.1 + hover
     c = _replace(
         cfg,
-        scenario={"hover_time": hover},
+        mission={"hover_time": hover},
         bridge={
             "observe_time": obs,
             "stream_lead_time": lead,

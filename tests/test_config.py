@@ -130,7 +130,7 @@ NEW_FIELDS = [
     ("mission", "approach_speed", 2.0, None, 50.0),
     ("mission", "go_around_steps", 0, None, -1),
     ("mission", "descent", "none", None, "spiral"),
-    ("scenario", "observe_time", 5.0, None, -1.0),
+    ("mission", "observe_time", 5.0, None, -1.0),
     ("touchdown", "event", "arrival", None, "bump"),
     ("touchdown", "position", 0.2, None, -1.0),
 ]
@@ -167,6 +167,22 @@ def test_user_file_is_read_over_the_default(tmp_path):
         load_config(f)
     with pytest.raises(ConfigError, match="is a directory"):
         load_config(tmp_path)
+
+
+def test_schedule_fields_moved_to_mission_are_still_read_from_scenario(tmp_path, caplog):
+    """A file of the time when [scenario] held the schedule: its values land in [mission], with a warning;
+    a bad one is refused under its new name."""
+    f = tmp_path / "old.toml"
+    f.write_text("[scenario]\nhover_time = 1.5\nt_max = 7.0\nobserve_time = 2.0\nseed = 3\n")
+    with caplog.at_level("WARNING", logger="rvhmpc.config.loader"):
+        cfg = load_config(f)
+    m = cfg.mission
+    assert (m.hover_time, m.t_max, m.observe_time, cfg.scenario.seed) == (1.5, 7.0, 2.0, 3)
+    assert "scenario.hover_time is now mission.hover_time" in caplog.text
+    assert not hasattr(cfg.scenario, "t_max")
+    f.write_text("[scenario]\nt_max = -1.0\n")
+    with pytest.raises(ConfigError, match=r"mission\.t_max: must be > 0"):
+        load_config(f)
 
 
 def test_dump_round_trips(cfg, tmp_path):

@@ -28,7 +28,8 @@ pytest.importorskip("rotorpy")
 
 #: A short run: 0.2 s hold, then 0.4 s of landing from 1 m beside and 1.2 m above the deck.
 SHORT = {
-    "scenario": {"hover_time": 0.2, "observe_time": 1.0, "t_max": 0.4, "initial_offset": (1.0, -0.5, 1.2)}
+    "mission": {"hover_time": 0.2, "observe_time": 1.0, "t_max": 0.4},
+    "scenario": {"initial_offset": (1.0, -0.5, 1.2)},
 }
 
 # field -> (probe, perturbed value, context overrides). Probes: "run" (closed loop), "tube" (design of the
@@ -86,12 +87,12 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     "control.estimate_while_landing": ("run", False, {"wind": {"sinusoid_amplitude": (2.0, 0.0, 0.0)}}),
     "control.disturbance_rate_max": ("run", 0.01, {"wind": {"mean": (3.0, 0.0, 0.0)}}),
     "control.delay_compensation": ("run", 0.06, {"scenario": {"delay": "0.06"}}),
-    "control.hold_kp": ("run", 6.0, {"scenario": {"hover_time": 0.5}, "wind": {"mean": (2.0, 0.0, 0.0)}}),
-    "control.hold_kd": ("run", 6.0, {"scenario": {"hover_time": 0.5}, "wind": {"mean": (2.0, 0.0, 0.0)}}),
+    "control.hold_kp": ("run", 6.0, {"mission": {"hover_time": 0.5}, "wind": {"mean": (2.0, 0.0, 0.0)}}),
+    "control.hold_kd": ("run", 6.0, {"mission": {"hover_time": 0.5}, "wind": {"mean": (2.0, 0.0, 0.0)}}),
     "control.hold_tilt_tau": (
         "run",
         0.5,
-        {"scenario": {"hover_time": 0.5}, "wind": {"mean": (2.0, 0.0, 0.0)}},
+        {"mission": {"hover_time": 0.5}, "wind": {"mean": (2.0, 0.0, 0.0)}},
     ),
     # [mission]
     "mission.approach_height": ("run", 0.5, {"scenario": {"initial_offset": (4.0, 0.0, 2.0)}}),
@@ -100,6 +101,9 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     "mission.max_state_age": ("behaviour", 0.01, {}),
     "mission.max_dropout_steps": ("behaviour", 0, {}),
     "mission.descent": ("run", "none", {}),
+    "mission.observe_time": ("run", 0.5, {}),
+    "mission.hover_time": ("run", 0.6, {}),
+    "mission.t_max": ("run", 0.3, {}),
     # [deck]
     "deck.kind": ("run", "stewart_pitch", {}),
     "deck.amplitude_scale": ("run", 0.5, {}),
@@ -145,9 +149,6 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     # [scenario]
     "scenario.plant": ("run", "linear", {}),
     "scenario.initial_offset": ("run", (1.5, 0.5, 1.5), {}),
-    "scenario.t_max": ("run", 0.3, {}),
-    "scenario.hover_time": ("run", 0.6, {}),
-    "scenario.observe_time": ("run", 0.5, {}),
     "scenario.delay": ("run", "0.03", {}),
     "scenario.seed": ("run", 5, {}),
     # [touchdown]
@@ -294,7 +295,7 @@ def _tube_fingerprint(cfg) -> np.ndarray:
 
 
 def _score(cfg) -> tuple:
-    res = run_landing(_apply(cfg, {"scenario": {"t_max": 4.0}}))
+    res = run_landing(_apply(cfg, {"mission": {"t_max": 4.0}}))
     td = res.touchdown
     return (
         res.outcome.value,

@@ -195,7 +195,7 @@ def test_pilots_are_shared_only_between_equal_controller_settings(cfg, tubes):
         dataclasses.replace(cfg, mpc=dataclasses.replace(cfg.mpc, dN=2)),
         dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, delay_compensation=0.08)),
         dataclasses.replace(cfg, deck=dataclasses.replace(cfg.deck, noise_position=0.05)),
-        dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, hover_time=1.0)),
+        dataclasses.replace(cfg, mission=dataclasses.replace(cfg.mission, hover_time=1.0)),
     ):
         assert pilot_key(changed) != pilot_key(cfg)
     pool = PilotPool(tubes)

@@ -66,7 +66,7 @@ def test_table2_config_is_the_paper_scenario_and_is_stored(cfg, table2_small):
         15.0,
         30.0,
     )
-    assert (c.touchdown.event, c.mission.descent, c.scenario.hover_time) == ("arrival", "none", 0.0)
+    assert (c.touchdown.event, c.mission.descent, c.mission.hover_time) == ("arrival", "none", 0.0)
     # the controller is the base configuration's, solving the paper's problem (no tube-offset weight, no
     # terminal tilt weight)
     assert c.mpc == dataclasses.replace(cfg.mpc, tube_offset_weight=0.0, terminal_tilt_weight=0.0)

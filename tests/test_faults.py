@@ -14,8 +14,9 @@ from rvhmpc.experiments.faults import FAULTS, check_commands, run_fault
 
 def _linear(cfg):
     deck = dataclasses.replace(cfg.deck, kind="static", roll_deg=15.0, pitch_deg=30.0)
-    scen = dataclasses.replace(cfg.scenario, plant="linear", hover_time=0.0, t_max=6.0)
-    return dataclasses.replace(cfg, deck=deck, scenario=scen)
+    scen = dataclasses.replace(cfg.scenario, plant="linear")
+    mission = dataclasses.replace(cfg.mission, hover_time=0.0, t_max=6.0)
+    return dataclasses.replace(cfg, deck=deck, scenario=scen, mission=mission)
 
 
 EXPECTED = {
@@ -43,7 +44,7 @@ def test_linear_plant_commands_stay_valid(cfg, tubes, name):
 @pytest.mark.parametrize("name", ["dropouts", "nan-deck", "solver-raises"])
 def test_rotorpy_commands_stay_valid(cfg, tubes, name):
     pytest.importorskip("rotorpy")
-    c = dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, t_max=4.0, hover_time=1.0))
+    c = dataclasses.replace(cfg, mission=dataclasses.replace(cfg.mission, t_max=4.0, hover_time=1.0))
     res = run_fault(c, tubes, FAULTS[name])
     chk = check_commands(c, res)
     assert chk.ok, chk

@@ -19,9 +19,14 @@ from rvhmpc.types import Command
 
 def _static_deck_cfg(cfg):
     deck = dataclasses.replace(cfg.deck, kind="static", roll_deg=15.0, pitch_deg=30.0)
-    scen = dataclasses.replace(cfg.scenario, plant="linear", hover_time=0.0)
+    scen = dataclasses.replace(cfg.scenario, plant="linear")
+    mission = dataclasses.replace(cfg.mission, hover_time=0.0)
     return dataclasses.replace(
-        cfg, deck=deck, scenario=scen, touchdown=dataclasses.replace(cfg.touchdown, event="arrival")
+        cfg,
+        deck=deck,
+        scenario=scen,
+        mission=mission,
+        touchdown=dataclasses.replace(cfg.touchdown, event="arrival"),
     )
 
 
@@ -153,7 +158,9 @@ def test_unreachable_deck_amplitude_is_refused(cfg, tubes):
 def test_never_feasible_is_its_own_outcome(cfg, tubes):
     """From 8 m the approach (1.5 m/s) cannot bring the state into the feasible set before a 2 s t_max."""
     c = dataclasses.replace(
-        cfg, scenario=dataclasses.replace(cfg.scenario, plant="linear", hover_time=0.0, t_max=2.0)
+        cfg,
+        scenario=dataclasses.replace(cfg.scenario, plant="linear"),
+        mission=dataclasses.replace(cfg.mission, hover_time=0.0, t_max=2.0),
     )
     res = run_landing(c, tubes, initial_offset=np.array([8.0, 0.0, 2.5]))
     assert res.outcome is LandingOutcome.NEVER_FEASIBLE and not res.success and res.time_to_commit is None
@@ -162,7 +169,11 @@ def test_never_feasible_is_its_own_outcome(cfg, tubes):
 
 def test_approach_commits_from_far_away(cfg, tubes):
     """From 3.5 m lateral (beyond the 2.93 m of Sec. V-B) the vehicle approaches, commits, and lands."""
-    c = dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, plant="linear", hover_time=0.0))
+    c = dataclasses.replace(
+        cfg,
+        scenario=dataclasses.replace(cfg.scenario, plant="linear"),
+        mission=dataclasses.replace(cfg.mission, hover_time=0.0),
+    )
     res = run_landing(c, tubes, initial_offset=np.array([3.5, 0.0, 2.0]))
     assert res.records[0].phase == "approach" and res.time_to_commit > 0
     assert res.success, res.message

@@ -1,4 +1,4 @@
-"""Tests of touchdown detection and the touchdown metrics (rvhmpc.plants.touchdown)."""
+"""Tests of touchdown detection and the touchdown metrics (rvhmpc.mission.touchdown)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rvhmpc.config import load_config
-from rvhmpc.plants import (
+from rvhmpc.mission.touchdown import (
     TouchdownCriterion,
     TouchdownDetector,
     TouchdownReport,

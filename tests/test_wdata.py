@@ -20,7 +20,11 @@ from rvhmpc.tube.identify import box_coverage, component_coverage, propose_w_max
 
 @pytest.fixture(scope="module")
 def linear_log(cfg, tubes, tmp_path_factory):
-    c = dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, plant="linear", hover_time=1.0))
+    c = dataclasses.replace(
+        cfg,
+        scenario=dataclasses.replace(cfg.scenario, plant="linear"),
+        mission=dataclasses.replace(cfg.mission, hover_time=1.0),
+    )
     runs = []
     for seed in (1, 2, 3):
         c2 = dataclasses.replace(c, scenario=dataclasses.replace(c.scenario, seed=seed))

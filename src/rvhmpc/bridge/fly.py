@@ -11,7 +11,7 @@ phase          what the bridge does
 ``offboard``   keep streaming; request OFFBOARD (MAV_CMD_DO_SET_MODE) until its COMMAND_ACK
 ``arm``        only with ``--arm``: request arming (MAV_CMD_COMPONENT_ARM_DISARM), keep streaming
 ``fly``        the pilot has the vehicle: it holds where it is, facing the deck's heading, for
-               ``scenario.hover_time`` (the disturbance estimate converges), then the bridge engages the
+               ``mission.hover_time`` (the disturbance estimate converges), then the bridge engages the
                landing: the pilot approaches until a horizon is feasible, commits and lands
                (:class:`~rvhmpc.mission.LandingPilot`: go-arounds, dropouts, guarded commands)
 ``touchdown``  the vehicle reports it landed, or a foot reached the deck estimate
@@ -23,7 +23,7 @@ phase          what the bridge does
 
 If the vehicle leaves OFFBOARD or disarms on its own during ``fly`` (a pilot took over, a PX4
 failsafe), the bridge stops streaming and does not command anything: the operator has the vehicle. No
-touchdown within ``scenario.t_max`` of the engage aborts (``never-feasible`` when the pilot never
+touchdown within ``mission.t_max`` of the engage aborts (``never-feasible`` when the pilot never
 committed, ``landing-timeout`` otherwise), as ``rvhmpc land`` ends such a run.
 """
 
@@ -43,7 +43,7 @@ from rvhmpc.bridge.commands import MAV_CMD_COMPONENT_ARM_DISARM, CommandRequest,
 from rvhmpc.bridge.events import FlightRecorder
 from rvhmpc.bridge.frames import measurement_finite
 from rvhmpc.bridge.handshake import connect_vehicle, send_heartbeat
-from rvhmpc.bridge.outcome import BridgeInputError, FlyOutcome, FlyResult, Phase
+from rvhmpc.bridge.outcome import BridgeInputError, Phase, flight_summary
 from rvhmpc.bridge.px4 import Px4Mode
 from rvhmpc.bridge.setpoint import RateSetpoint, rate_setpoint
 from rvhmpc.bridge.supervisor import AbortReason, Supervisor, Verdict, Violation, check_setpoint
@@ -51,12 +51,15 @@ from rvhmpc.bridge.telemetry import MAV_LANDED_STATE_IN_AIR, MAV_LANDED_STATE_ON
 from rvhmpc.bridge.touchdown import TouchdownWatch, touchdown_to_dict
 from rvhmpc.config import Config
 from rvhmpc.constants import GRAVITY
-from rvhmpc.mission import LandingPilot
+from rvhmpc.mission import LandingPilot, LandingResult
 from rvhmpc.mission import Phase as PilotPhase
-from rvhmpc.plants.touchdown import TouchdownCriterion, TouchdownReport
+from rvhmpc.mission.judge import Judgement, aborted, judge_no_touchdown, judge_touchdown, landing_result
+from rvhmpc.mission.records import records_trajectory
+from rvhmpc.mission.schedule import Schedule
+from rvhmpc.mission.touchdown import TouchdownReport
 from rvhmpc.types import Command
 
-__all__ = ["Bridge", "BridgeInputError", "FlyOutcome", "FlyResult", "Phase"]  # the last four from .outcome
+__all__ = ["Bridge", "BridgeInputError", "Phase"]  # the last two from .outcome
 
 logger = logging.getLogger(__name__)
 
@@ -108,6 +111,7 @@ class Bridge:
         self.recorder = FlightRecorder(log)
         self.supervisor = Supervisor.from_config(cfg)
         self.watch = TouchdownWatch.from_config(cfg)
+        self.schedule = Schedule.from_config(cfg.mission)  # its hold and t_max (the bridge observes itself)
         v = cfg.vehicle
         self.rate_limits = np.asarray(self.bs.rate_limits or v.max_body_rates, float)
         self.hover_thrust = self.bs.hover_thrust or v.hover_thrust / v.max_thrust
@@ -115,13 +119,13 @@ class Bridge:
         self.phase = Phase.OBSERVE
         self.request: CommandRequest | None = None
         self.safe_mode: SafeModeRequest | None = None
-        self.result: FlyResult | None = None
+        self.result: LandingResult | None = None
         self._t_phase = 0.0
         self._t_first_input: float | None = None
         self._deck_time: float | None = None
         self._hb_sent = -math.inf
         self._took_control = self._offboard_seen = self._in_air_seen = False
-        self._touchdown: TouchdownReport | None = None
+        self._judged: Judgement | None = None  # the judge's verdict on a touchdown or a timeout
         self._abort: Violation | None = None
         self._disarm: CommandRequest | None = None
 
@@ -161,7 +165,7 @@ class Bridge:
         )
 
     # ------------------------------------------------------------------ main loop
-    def run(self) -> FlyResult:
+    def run(self) -> LandingResult:
         """Fly: :meth:`connect`, then one step per clock tick until done. Returns the result."""
         self.connect()
         freeze_heap()  # no full garbage collection in flight (see freeze_heap)
@@ -177,7 +181,7 @@ class Bridge:
         assert self.result is not None
         timing = self.timing.summary(getattr(self.clock, "skipped", 0))
         self.result = dataclasses.replace(self.result, timing=timing)
-        self.log.summary(self.result.as_dict())
+        self.log.summary(flight_summary(self.result))
         return self.result
 
     def _step(self, tick: Tick) -> None:
@@ -234,7 +238,7 @@ class Bridge:
             if (
                 self.phase is Phase.FLY
                 and self.pilot.phase is PilotPhase.HOLD
-                and t - self._t_phase >= self.cfg.scenario.hover_time - 1e-9
+                and self.schedule.engage_due(t - self._t_phase)
             ):
                 self.pilot.engage(t)
                 self.log.event(t, "engage", "landing engaged: approach, commit and land from now on")
@@ -309,16 +313,13 @@ class Bridge:
         """OFFBOARD and armed: the vehicle follows the pilot now. The pilot's controller forgets the estimate
         it made while its commands were not flown, and holds here facing the deck's heading."""
         st = self.tel.state
-        self.pilot.controller.reset()
+        self.pilot.restart_control()
         deck = self._deck_estimate(t)
         self.pilot.hold_at(st.position, float(deck.euler[2]) if deck is not None else st.yaw)
         self._enter(t, Phase.FLY)
 
     def _deck_estimate(self, t: float):
-        try:
-            return self.pilot.predictor.predict(t, 0)[0]
-        except RuntimeError:  # no deck measurement fused yet
-            return None
+        return self.pilot.deck_estimate(t)
 
     def _fly_checks(self, t: float) -> None:
         hb = self.tel.heartbeat
@@ -346,30 +347,19 @@ class Bridge:
             self._on_touchdown(
                 t, td, "vehicle reports ON_GROUND" if landed else "a foot reached the deck estimate"
             )
-        elif t - t_engaged > self.cfg.scenario.t_max:
-            never = self.pilot.t_commit is None
+        elif self.schedule.expired(t - t_engaged):
+            p = self.pilot
+            committed = p.t_commit is not None
+            self._judged = judge_no_touchdown(committed, self.schedule.t_max, self.cfg.mpc, p.records)
+            never = p.t_commit is None
             reason = AbortReason.NEVER_FEASIBLE if never else AbortReason.LANDING_TIMEOUT
-            what = "no feasible horizon (never committed)" if never else "no touchdown"
-            self._abort_now(
-                t,
-                Violation(
-                    reason, f"{what} within scenario.t_max = {self.cfg.scenario.t_max} s of the engage"
-                ),
-            )
+            self._abort_now(t, Violation(reason, self._judged.message))
 
     # ------------------------------------------------------------------ touchdown
     def _on_touchdown(self, t: float, td: TouchdownReport, how: str) -> None:
-        self._touchdown = td
-        failed = [c.value for c in td.reasons(self.cfg.touchdown)]
-        where = "on the deck" if td.on_deck else "ON THE DECK'S EDGE (a miss)"
+        self._judged = judge_touchdown(td, self.cfg.touchdown, how)
         self.log.event(
-            t,
-            "touchdown",
-            f"touchdown {where} ({how}): position error {td.position_error:.3f} m, "
-            f"normal speed {td.normal_speed:.2f} m/s, attitude error "
-            f"{math.degrees(td.attitude_error):.1f} deg",
-            **touchdown_to_dict(td),
-            failed=failed,
+            t, "touchdown", self._judged.message, **touchdown_to_dict(td), failed=list(self._judged.reasons)
         )
         self._enter(t, Phase.TOUCHDOWN)
 
@@ -393,25 +383,13 @@ class Bridge:
         return idle
 
     def _finish_landed(self, t: float) -> None:
-        td = self._touchdown
-        failed = tuple(c.value for c in td.reasons(self.cfg.touchdown))
-        if TouchdownCriterion.OFF_DECK.value in failed:
-            outcome = FlyOutcome.MISSED_DECK
-        else:
-            outcome = FlyOutcome.TOUCHDOWN_OUT_OF_TOLERANCE if failed else FlyOutcome.LANDED
-        msg = (
-            f"touchdown: position error {td.position_error:.3f} m, normal speed {td.normal_speed:.2f} m/s, "
-            f"attitude error {math.degrees(td.attitude_error):.1f} deg"
-        )
-        if failed:
-            msg += f"; failed: {', '.join(failed)}"
-        self._finish(t, FlyResult(outcome, msg, touchdown=td, failed_criteria=failed))
+        self._finish(t, self._judged)
 
-    def _finish(self, t: float, result: FlyResult) -> None:
+    def _finish(self, t: float, judgement: Judgement, **flight: Any) -> None:
+        """The flight's result: the judge's ``judgement`` with the pilot's log (``flight``: ``abort``,
+        ``safe_mode_confirmed``)."""
         p = self.pilot
-        self.result = dataclasses.replace(
-            result, t_engaged=p.t_engaged, time_to_commit=p.time_to_commit, go_arounds=p.go_arounds
-        )
+        self.result = landing_result(judgement, p, records_trajectory(p.records), **flight)
         self._enter(t, Phase.DONE)
 
     # ------------------------------------------------------------------ abort
@@ -424,9 +402,7 @@ class Bridge:
             t, "abort", f"{why.reason.value}: {why.message}", reason=why.reason.value, commanding=commanding
         )
         if not self._took_control:
-            self._finish(
-                t, FlyResult(FlyOutcome.ABORTED, f"aborted before taking control: {why.message}", abort=why)
-            )
+            self._finish(t, aborted(f"aborted before taking control: {why.message}"), abort=why)
             return
         self.safe_mode = SafeModeRequest(self.link, self.tel, mode, t, self.bs)
         self._enter(t, Phase.ABORT)
@@ -436,19 +412,14 @@ class Bridge:
             return
         sm = self.safe_mode
         self.log.event(t, "safe-mode", sm.message, confirmed=sm.confirmed, mode=sm.mode.name)
-        self._finish(
-            t,
-            FlyResult(
-                FlyOutcome.ABORTED,
-                f"aborted ({self._abort.reason.value}): {self._abort.message}; {sm.message}",
-                abort=self._abort,
-                safe_mode_confirmed=sm.confirmed,
-            ),
-        )
+        msg = f"aborted ({self._abort.reason.value}): {self._abort.message}; {sm.message}"
+        # a timeout or a never-feasible landing keeps the judge's outcome; any other abort is ABORTED
+        judgement = aborted(msg) if self._judged is None else dataclasses.replace(self._judged, message=msg)
+        self._finish(t, judgement, abort=self._abort, safe_mode_confirmed=sm.confirmed)
 
     def _stop(self, t: float, why: Violation) -> None:
         self.log.event(t, "stop", why.message, reason=why.reason.value)
-        self._finish(t, FlyResult(FlyOutcome.ABORTED, why.message, abort=why))
+        self._finish(t, aborted(why.message), abort=why)
 
     def _finish_unreachable(self, message: str) -> None:
         t = self.clock.now()
@@ -456,12 +427,9 @@ class Bridge:
         self.log.event(t, "abort", f"link-lost: {message}", reason=why.reason.value)
         self._finish(
             t,
-            FlyResult(
-                FlyOutcome.ABORTED,
-                f"aborted (link-lost): {message}",
-                abort=why,
-                safe_mode_confirmed=False if self._took_control else None,
-            ),
+            aborted(f"aborted (link-lost): {message}"),
+            abort=why,
+            safe_mode_confirmed=False if self._took_control else None,
         )
 
     # ------------------------------------------------------------------ output

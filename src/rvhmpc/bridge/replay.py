@@ -16,24 +16,18 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from rvhmpc.bridge.flightlog import FlightLog, read_flight_log
 from rvhmpc.bridge.touchdown import touchdown_from_dict
 from rvhmpc.config import SECTIONS, Config, parse_config
 from rvhmpc.config.design import AxisConfig
 from rvhmpc.errors import ConfigError
 from rvhmpc.mission import LandingOutcome, LandingResult, StepRecord
+from rvhmpc.mission.judge import flight_log_outcome
+from rvhmpc.mission.records import records_trajectory
 from rvhmpc.tube.design import AxisTube
 
 __all__ = ["config_from_log", "landing_result_from_log", "read_landing_result"]
 
-_OUTCOMES = {
-    "landed": LandingOutcome.LANDED,
-    "touchdown-out-of-tolerance": LandingOutcome.TOUCHDOWN_OUT_OF_TOLERANCE,
-    "missed-deck": LandingOutcome.MISSED_DECK,
-}
-_ABORTS = {"never-feasible": LandingOutcome.NEVER_FEASIBLE, "landing-timeout": LandingOutcome.TIMEOUT}
 
 
 def _toml_table(values: Mapping[str, Any], cls: type) -> dict[str, Any]:
@@ -68,11 +62,8 @@ def config_from_log(log: FlightLog) -> Config:
 def _outcome(summary: Mapping[str, Any] | None) -> tuple[LandingOutcome, str]:
     if summary is None:
         return LandingOutcome.ABORTED, "the flight log ends without a summary (the bridge was killed?)"
-    outcome, message = summary["outcome"], summary["message"]
-    if outcome in _OUTCOMES:
-        return _OUTCOMES[outcome], message
     reason = (summary.get("abort") or {}).get("reason")
-    return _ABORTS.get(reason, LandingOutcome.ABORTED), message
+    return flight_log_outcome(summary["outcome"], reason), summary["message"]
 
 
 def landing_result_from_log(log: FlightLog, tubes: Mapping[str, AxisTube] | None = None) -> LandingResult:
@@ -97,13 +88,7 @@ def landing_result_from_log(log: FlightLog, tubes: Mapping[str, AxisTube] | None
         dataclasses.replace(r, t=r.t - t0)
         for r in (StepRecord.from_dict(s["pilot"]) for s in log.steps if s.get("pilot"))
     )
-    traj = np.array(
-        [
-            [r.t, *r.position, *r.deck_position, *r.deck_euler]
-            for r in records
-            if np.all(np.isfinite(r.position))
-        ]
-    ).reshape(-1, 10)
+    traj = records_trajectory(records)
     td = summary.get("touchdown")
     td = None if td is None else dataclasses.replace(touchdown_from_dict(td), time=td["time"] - t0)
     outcome, message = _outcome(log.summary)

@@ -14,7 +14,7 @@ import numpy as np
 
 from rvhmpc.bridge.clock import LockstepClock, RealTimeClock
 from rvhmpc.bridge.flightlog import FlightLogWriter
-from rvhmpc.bridge.fly import Bridge, FlyResult
+from rvhmpc.bridge.fly import Bridge
 from rvhmpc.bridge.link import check_listen_url, open_link
 from rvhmpc.bridge.sources import JsonUdpDeckSource, MavlinkDeckSource, parse_deck_source
 from rvhmpc.bridge.standin import StandIn
@@ -22,7 +22,7 @@ from rvhmpc.bridge.standin_setup import Fault, parse_deck_output
 from rvhmpc.bridge.telemetry import Telemetry
 from rvhmpc.config import Config, config_to_dict
 from rvhmpc.errors import ConfigError
-from rvhmpc.mission import LandingPilot
+from rvhmpc.mission import LandingPilot, LandingResult
 from rvhmpc.tube.design import AxisTube
 from rvhmpc.types import DeckMeasurement, VehicleState
 
@@ -82,7 +82,7 @@ def run_fly(
     log_path: str | Path | None = None,
     lockstep: bool = False,
     tubes: Mapping[str, AxisTube] | None = None,
-) -> FlyResult:
+) -> LandingResult:
     """Fly one landing through the vehicle at ``connect`` (see :mod:`rvhmpc.bridge.fly`).
 
     Parameters

@@ -43,7 +43,7 @@ from rvhmpc.bridge.px4_emulation import ModeMachine, PositionController
 from rvhmpc.bridge.sources import deck_json_line
 from rvhmpc.bridge.standin_setup import STATE_JUMP, DeckOutput, Fault, FaultKind, build_world
 from rvhmpc.config import Config
-from rvhmpc.plants.touchdown import TouchdownDetector, TouchdownReport, deck_angular_velocity
+from rvhmpc.mission.touchdown import TouchdownDetector, TouchdownReport, deck_angular_velocity
 from rvhmpc.types import Command, DeckState, VehicleState
 
 __all__ = ["StandIn"]

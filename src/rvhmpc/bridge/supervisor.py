@@ -62,9 +62,9 @@ class AbortReason(str, enum.Enum):
     REFUSED = "refused"
     """The vehicle refused OFFBOARD or arming (COMMAND_ACK not ACCEPTED, or none)."""
     LANDING_TIMEOUT = "landing-timeout"
-    """No touchdown within ``scenario.t_max`` of the engage (the pilot committed)."""
+    """No touchdown within ``mission.t_max`` of the engage (the pilot committed)."""
     NEVER_FEASIBLE = "never-feasible"
-    """The pilot never committed within ``scenario.t_max`` of the engage: no horizon became feasible."""
+    """The pilot never committed within ``mission.t_max`` of the engage: no horizon became feasible."""
     MODE_CHANGED = "mode-changed"
     """The vehicle left OFFBOARD or disarmed by itself (an operator or a PX4 failsafe took over)."""
 

@@ -1,7 +1,7 @@
 """The bridge's own touchdown estimate: the vehicle state against the pilot's deck estimate.
 
 A flight has no true deck motion; the bridge judges the touchdown as ``rvhmpc land`` does, with
-:class:`~rvhmpc.plants.touchdown.TouchdownDetector` of the config (the landing-gear feet of
+:class:`~rvhmpc.mission.touchdown.TouchdownDetector` of the config (the landing-gear feet of
 ``[vehicle]`` on the deck surface of ``deck.size``), against the deck EKF's estimate at the control
 time. Contact is a foot on or below the estimated deck plane over the deck surface or its edge (or the
 vehicle reporting ON_GROUND). The figures are those of the last control step *before* contact: after it
@@ -18,7 +18,7 @@ import dataclasses
 import numpy as np
 
 from rvhmpc.config import Config
-from rvhmpc.plants.touchdown import TouchdownDetector, TouchdownReport
+from rvhmpc.mission.touchdown import TouchdownDetector, TouchdownReport
 from rvhmpc.types import DeckState, VehicleState
 
 __all__ = ["TouchdownWatch", "touchdown_from_dict", "touchdown_to_dict"]

@@ -49,8 +49,8 @@ class BridgeConfig:
     is what the loopback stand-in implements."""
     observe_time: float
     """Deck observation by the EKF before the bridge takes control [s]: the bridge streams setpoints and
-    requests OFFBOARD only after it, and the vehicle then holds ``scenario.hover_time`` more before the
-    landing is engaged. (A simulation's ``scenario.observe_time`` counts to the engage instead; a flight
+    requests OFFBOARD only after it, and the vehicle then holds ``mission.hover_time`` more before the
+    landing is engaged. (A simulation's ``mission.observe_time`` counts to the engage instead; a flight
     observes before it commands anything, so the estimate has converged when it takes the vehicle.)"""
     stream_lead_time: float
     """Setpoints streamed before OFFBOARD is requested [s]: PX4 refuses OFFBOARD unless a setpoint
@@ -188,7 +188,7 @@ class StandInConfig:
     deck_time_offset: float
     """Deck-motion time at the stand-in's time 0 [s]: shifts the deck's phase. In lockstep the bridge
     engages the landing bridge.observe_time + bridge.stream_lead_time + two ACK periods +
-    scenario.hover_time after the start (25.6 s by default): minus that puts the deck at the phase
+    mission.hover_time after the start (25.6 s by default): minus that puts the deck at the phase
     ``rvhmpc land`` engages at."""
 
     def __post_init__(self) -> None:

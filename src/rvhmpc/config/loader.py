@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import sys
 from dataclasses import fields
@@ -22,6 +23,8 @@ else:  # pragma: no cover
 __all__ = ["config_to_dict", "default_config_text", "dump_config", "load_config", "parse_config"]
 
 DEFAULT_RESOURCE = "data/default.toml"
+
+log = logging.getLogger(__name__)
 
 
 def _coerce(value: Any, typ: Any, where: str, none: str | None = None) -> Any:
@@ -93,6 +96,27 @@ def _build(cls: type, table: Any, where: str) -> Any:
         raise ConfigError(f"{where}.{exc}") from None
 
 
+#: Fields that moved to another section: (old section, field) -> new section. A file (or a flight log's
+#: header) that still sets one in its old section is read, the value taking the new section's place.
+MOVED_FIELDS = {
+    ("scenario", "observe_time"): "mission",
+    ("scenario", "hover_time"): "mission",
+    ("scenario", "t_max"): "mission",
+}
+
+
+def _moved(data: Mapping[str, Any]) -> Mapping[str, Any]:
+    """``data`` with the fields of :data:`MOVED_FIELDS` in their new sections."""
+    hits = [(old, name, new) for (old, name), new in MOVED_FIELDS.items() if name in data.get(old, {})]
+    if not hits:
+        return data
+    out = {k: dict(v) if isinstance(v, Mapping) else v for k, v in data.items()}
+    for old, name, new in hits:
+        log.warning("config: %s.%s is now %s.%s; read it from there", old, name, new, name)
+        out.setdefault(new, {})[name] = out[old].pop(name)
+    return out
+
+
 def parse_config(data: Mapping[str, Any]) -> Config:
     """Build a validated :class:`Config` from a parsed TOML mapping holding every section.
 
@@ -103,6 +127,7 @@ def parse_config(data: Mapping[str, Any]) -> Config:
     """
     if not isinstance(data, Mapping):
         raise ConfigError(f"the configuration must be a TOML table, got {type(data).__name__}")
+    data = _moved(data)
     unknown = set(data) - set(SECTIONS) - {"axes"}
     if unknown:
         raise ConfigError(f"unknown section(s) {sorted(unknown)}; known: {sorted([*SECTIONS, 'axes'])}")
@@ -159,10 +184,6 @@ def load_config(path: str | Path | None = None) -> Config:
         return parse_config(_merge(data, user))
     except ConfigError as exc:
         raise ConfigError(f"{p}: {exc}") from None
-
-
-def _section_dict(obj: Any) -> dict[str, Any]:
-    return {f.name: getattr(obj, f.name) for f in fields(obj)}
 
 
 def config_to_dict(cfg: Config) -> dict[str, Any]:

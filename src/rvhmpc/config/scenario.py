@@ -241,21 +241,15 @@ class EKFConfig:
 
 @dataclass(frozen=True)
 class ScenarioConfig:
-    """A landing run: where the vehicle starts, the plant, limits, delays, the seed."""
+    """The simulated world of a landing run: where the vehicle starts, the plant, the computation delay, the
+    seed. (When the landing observes, holds, engages and gives up is ``[mission]``'s:
+    :class:`rvhmpc.mission.schedule.Schedule`.)"""
 
     plant: str
     """"rotorpy" (realistic quadrotor) or "linear" (the decoupled model with disturbances from W)."""
     initial_offset: tuple[float, float, float]
     """Initial hover position relative to the deck centre [m] (Table III: x in [2.5, 3], y in [-1, 0],
     z = 2.5)."""
-    t_max: float
-    """Abort the run after this much simulated time [s]."""
-    hover_time: float
-    """Position hold before the landing is enabled [s]: the disturbance estimate converges, as in the
-    paper's experiments where the vehicle is flown to a hover above the platform first."""
-    observe_time: float
-    """Deck observation by the EKF before the run starts [s] (the motion capture streams before the
-    vehicle is asked to land)."""
     delay: str
     """Computation delay: "none", "measured" (apply after the measured solve time) or a number of
     seconds as a string, e.g. "0.02"."""
@@ -265,12 +259,6 @@ class ScenarioConfig:
     def __post_init__(self) -> None:
         if self.plant not in PLANTS:
             raise ConfigError(f"plant: must be one of {PLANTS}, got {self.plant!r}")
-        if not (0 <= self.hover_time <= 60):
-            raise ConfigError("hover_time: must be in [0, 60] s")
-        if not (0 <= self.observe_time <= 600):
-            raise ConfigError("observe_time: must be in [0, 600] s")
-        if not (self.t_max > 0 and math.isfinite(self.t_max)):
-            raise ConfigError("t_max: must be > 0")
         if self.delay not in ("none", "measured"):
             try:
                 d = float(self.delay)

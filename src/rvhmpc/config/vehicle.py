@@ -253,6 +253,16 @@ class MissionConfig:
     """Reference of the final descent: "normal" (every candidate plan closes on the deck along its normal
     at the landing speed over its time to go, :func:`rvhmpc.platform.reference.descent_slope`) or "none"
     (the paper's: the reference sits on the deck at every stage)."""
+    observe_time: float
+    """Deck observation by the pilot's deck predictor before the engage [s] (a simulation: the motion
+    capture streams before the vehicle is asked to land; a flight observes ``bridge.observe_time`` before it
+    takes the vehicle instead). :class:`rvhmpc.mission.schedule.Schedule`."""
+    hover_time: float
+    """Position hold before the landing is engaged [s]: the disturbance estimate converges, as in the
+    paper's experiments where the vehicle is flown to a hover above the platform first."""
+    t_max: float
+    """Longest landing after the engage [s]: no touchdown by then ends the run (never feasible when the
+    pilot never committed, else a timeout; a flight aborts)."""
 
     def __post_init__(self) -> None:
         if not (0.2 <= self.approach_height <= 10):
@@ -267,3 +277,9 @@ class MissionConfig:
             raise ConfigError(f"descent: must be one of {DESCENTS}, got {self.descent!r}")
         if isinstance(self.go_around_steps, bool) or self.go_around_steps < 0:
             raise ConfigError(f"go_around_steps: must be an integer >= 0, got {self.go_around_steps}")
+        if not (0 <= self.hover_time <= 60):
+            raise ConfigError("hover_time: must be in [0, 60] s")
+        if not (0 <= self.observe_time <= 600):
+            raise ConfigError("observe_time: must be in [0, 600] s")
+        if not (self.t_max > 0 and math.isfinite(self.t_max)):
+            raise ConfigError("t_max: must be > 0")

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Callable, Mapping
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,6 +25,7 @@ from rvhmpc.control.axes import (
     flat_tilt_reference,
 )
 from rvhmpc.control.estimator import DisturbanceEstimator
+from rvhmpc.mpc.types import AxisQP, HorizonSolver
 from rvhmpc.mpc.vhmpc import RobustVHMPC, StepResult
 from rvhmpc.rotations import body_rates_to_euler_rates
 from rvhmpc.tube.design import AxisTube
@@ -97,6 +98,15 @@ class UAVController:
     def d_hat(self) -> NDArray[np.float64]:
         """(3,) current disturbance estimate [m/s^2] (world frame)."""
         return self.estimator.d_hat
+
+    def use_solver(self, solver: str | Callable[[AxisQP], HorizonSolver]) -> None:
+        """Solve each horizon's QP with ``solver`` (a name of ``mpc.solver`` or a factory of a
+        :class:`~rvhmpc.mpc.HorizonSolver` per axis QP, e.g. a faulty one), keeping everything else of
+        ``[mpc]`` (gamma, dN, the input bounds, ``deadline_ms``, the QPs with their weights)."""
+        m = self.mpc
+        self.mpc = RobustVHMPC(
+            m.qps, gamma=m.gamma, dN=m.dN, solver=solver, u_max=m.u_max, deadline_ms=m.deadline_ms
+        )
 
     def reset(self) -> None:
         """Forget the previous horizon, plan, commanded acceleration and disturbance estimate."""

@@ -17,12 +17,9 @@ from typing import Callable, Mapping
 import numpy as np
 
 from rvhmpc.config import Config
-from rvhmpc.experiments.landing import check_reachable, delay_model, make_plant, start_state
-from rvhmpc.experiments.simulate import simulate
-from rvhmpc.mission import LandingPilot, LandingResult
-from rvhmpc.mpc.vhmpc import RobustVHMPC, make_solver
-from rvhmpc.plants import LinearPlant, UniformBoxDisturbance, WindField
-from rvhmpc.platform import make_deck
+from rvhmpc.experiments.scenario import Scenario
+from rvhmpc.mission import LandingResult
+from rvhmpc.mpc.vhmpc import make_solver
 from rvhmpc.platform.sensing import DeckSensor
 from rvhmpc.tube.design import AxisTube
 from rvhmpc.types import DeckMeasurement, VehicleState
@@ -133,8 +130,8 @@ class _FaultySensor:
     def __init__(self, sensor: DeckSensor, fault: Callable[[int, DeckMeasurement], DeckMeasurement]) -> None:
         self.sensor, self.fault, self.k = sensor, fault, 0
 
-    def measure(self, t: float) -> DeckMeasurement:
-        m = self.fault(self.k, self.sensor.measure(t))
+    def measure(self, t: float, vehicle: VehicleState | None = None) -> DeckMeasurement:
+        m = self.fault(self.k, self.sensor.measure(t, vehicle))
         self.k += 1
         return m
 
@@ -161,41 +158,20 @@ class _FaultySolver:
 
 
 def run_fault(cfg: Config, tubes: Mapping[str, AxisTube], fault: Fault, initial_offset=None) -> LandingResult:
-    """One landing of ``cfg`` under ``fault``."""
-    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(cfg.scenario.seed).spawn(3)]
-    deck = make_deck(cfg, streams[1])
-    check_reachable(cfg, tubes, deck)
-    sensor = DeckSensor.from_config(cfg, deck, np.random.default_rng(cfg.scenario.seed))
-    start = start_state(cfg, deck, initial_offset)
-    wind = WindField(cfg.wind, streams[2])
-    if cfg.scenario.plant == "linear":
-        bounds = [
-            fault.w_scale * cfg.tube.disturbance_scale * np.asarray(cfg.axes[a].w_max, float) for a in "xyz"
-        ]
-        plant = LinearPlant.from_config(
-            cfg, disturbance=UniformBoxDisturbance(bounds, streams[0]), initial_state=start
-        )
-    else:
-        plant = make_plant(cfg, start, streams[0], wind)
-    pilot = LandingPilot.from_config(cfg, tubes, deck)
+    """One landing of ``cfg`` under ``fault`` (the run of :class:`~rvhmpc.experiments.scenario.Scenario`)."""
+    run = Scenario.compose(cfg, tubes, initial_offset, w_scale=fault.w_scale)
+    pilot = run.pilot(tubes)
     if fault.solver is not None:
         mode = fault.solver
-        faulty = RobustVHMPC(pilot.controller.mpc.qps, gamma=cfg.mpc.gamma, dN=cfg.mpc.dN,
-                             solver=lambda qp: _FaultySolver(make_solver(qp, "fast"), mode),
-                             u_max={a: t.u_max for a, t in tubes.items()})
-        pilot.controller.mpc = faulty
+        pilot.use_solver(lambda qp: _FaultySolver(make_solver(qp, "fast"), mode))
     steps = {"k": 0}
 
     def state(t: float, s: VehicleState) -> VehicleState | None:
         steps["k"] += 1
         return fault.state(steps["k"], s)
 
-    return simulate(
+    return run.fly(
         pilot,
-        plant,
-        deck,
-        sensor if fault.deck is None else _FaultySensor(sensor, fault.deck),
-        delay=delay_model(cfg),
-        on_commit=wind.start_gust,
+        sensor=None if fault.deck is None else _FaultySensor(run.sensor, fault.deck),
         state_sensor=None if fault.state is None else state,
     )

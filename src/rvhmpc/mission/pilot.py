@@ -36,7 +36,7 @@ import enum
 import logging
 import math
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Callable, Mapping
 
 import numpy as np
 from numpy.typing import NDArray
@@ -45,6 +45,7 @@ from rvhmpc.config import Config
 from rvhmpc.control import ControlOutput, UAVController
 from rvhmpc.mission.latency import LatencyPredictor
 from rvhmpc.mission.records import StepRecord
+from rvhmpc.mpc.types import AxisQP, HorizonSolver
 from rvhmpc.mpc.vhmpc import StepResult, StepStatus
 from rvhmpc.platform.ekf import EKFUpdate
 from rvhmpc.platform.reference import descent_slope, landing_reference
@@ -171,6 +172,34 @@ class LandingPilot:
         self._dropouts = 0
         self._last_cmd: Command | None = None
 
+    def restart_control(self) -> None:
+        """The controller starts afresh (disturbance estimate, plan, warm starts), the deck estimate and the
+        log kept: a flight calls it when it takes the vehicle, forgetting what the controller estimated
+        while its commands were not flown."""
+        self.controller.reset()
+
+    def use_solver(self, solver: str | Callable[[AxisQP], HorizonSolver]) -> None:
+        """Solve the horizons' QPs with ``solver`` (:meth:`rvhmpc.control.UAVController.use_solver`: a name
+        or a factory, e.g. a faulty solver of the fault table); the rest of ``[mpc]`` kept."""
+        self.controller.use_solver(solver)
+
+    def predict_deck(self, t: float, steps: int) -> list[DeckState]:
+        """The deck predicted at t + j mpc.dt, j = 0..steps (``t`` [s]).
+
+        Raises
+        ------
+        RuntimeError
+            No deck measurement fused yet.
+        """
+        return self.predictor.predict(t, steps)
+
+    def deck_estimate(self, t: float) -> DeckState | None:
+        """The deck estimated at ``t`` [s]; None before the first deck measurement."""
+        try:
+            return self.predictor.predict(t, 0)[0]
+        except RuntimeError:  # no deck measurement yet
+            return None
+
     # ------------------------------------------------------------------ inputs
     def observe(self, meas: DeckMeasurement) -> EKFUpdate | None:
         """Fuse one deck measurement (see :class:`~rvhmpc.platform.sensing.DeckPredictor`)."""
@@ -235,7 +264,8 @@ class LandingPilot:
         cmd = self._last_cmd if repeat else self._blind_hover()
         status = "dropout" if repeat else "state-lost"
         log.warning("t = %.2f s: no fresh vehicle state (%s)", t, status)
-        rec = self._record(t, self.phase, vehicle, {}, {}, {}, cmd, None, self._deck_now(t), status=status)
+        deck = self.deck_estimate(t)
+        rec = self._record(t, self.phase, vehicle, {}, {}, {}, cmd, None, deck, status=status)
         return PilotStep(cmd, self.phase, rec)
 
     def _guarded(self, out: PilotStep) -> PilotStep:
@@ -274,7 +304,8 @@ class LandingPilot:
         p_hold, yaw = self._hold
         ctl = self.controller
         cmd = ctl.hold_command(vehicle, p_hold, yaw, axis_states)
-        rec = self._record(t, Phase.HOLD, vehicle, ctl.last_axis_states, {}, {}, cmd, None, self._deck_now(t))
+        deck = self.deck_estimate(t)
+        rec = self._record(t, Phase.HOLD, vehicle, ctl.last_axis_states, {}, {}, cmd, None, deck)
         return PilotStep(cmd, Phase.HOLD, rec)
 
     def _mpc_step(self, t, vehicle, axis_states) -> PilotStep:
@@ -314,12 +345,6 @@ class LandingPilot:
             return PilotStep(cmd, Phase.APPROACH, rec, res, out)
         rec = self._record(t, Phase.LANDING, vehicle, out.x, out.ref, res.z, out.command, res, predicted[0])
         return PilotStep(out.command, Phase.LANDING, rec, res, out, committed)
-
-    def _deck_now(self, t: float) -> DeckState | None:
-        try:
-            return self.predictor.predict(t, 0)[0]
-        except RuntimeError:  # no deck measurement yet
-            return None
 
     def _record(
         self,

@@ -17,10 +17,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rvhmpc.config import Config, config_to_dict
-from rvhmpc.plants.touchdown import TouchdownReport
+from rvhmpc.mission.touchdown import TouchdownReport
 from rvhmpc.tube.design import AxisTube
 
-__all__ = ["LandingOutcome", "LandingResult", "StepRecord"]
+__all__ = ["LandingOutcome", "LandingResult", "StepRecord", "records_trajectory"]
 
 
 class LandingOutcome(str, enum.Enum):
@@ -31,11 +31,12 @@ class LandingOutcome(str, enum.Enum):
     TOUCHDOWN_OUT_OF_TOLERANCE = "touchdown-out-of-tolerance"
     """Touched the deck, but an error exceeded its tolerance (see ``reasons``)."""
     TIMEOUT = "timeout"
-    """No touchdown within ``scenario.t_max``."""
+    """Committed, but no touchdown within the schedule's ``t_max`` of the engage."""
     MISSED_DECK = "missed-deck"
     """A foot struck the deck outside its surface (``deck.size``): a miss."""
     NEVER_FEASIBLE = "never-feasible"
-    """The approach never reached a state from which a landing was feasible within ``scenario.t_max``."""
+    """The approach never reached a state from which a landing was feasible within the schedule's ``t_max``
+    of the engage (never committed)."""
     ABORTED = "aborted"
     """A flight stopped before a touchdown: the bridge's safety supervisor aborted it, the operator or a
     PX4 failsafe took the vehicle, or the flight log ends early (the bridge was killed)."""
@@ -166,6 +167,18 @@ def _plain(v: Any) -> Any:
     return v
 
 
+def records_trajectory(records: tuple[StepRecord, ...] | list[StepRecord]) -> NDArray[np.float64]:
+    """(k, 10) trajectory of :attr:`LandingResult.trajectory` from the control steps alone (a flight: the
+    vehicle positions the steps saw against the pilot's deck estimate; steps without a state left out)."""
+    return np.array(
+        [
+            [r.t, *r.position, *r.deck_position, *r.deck_euler]
+            for r in records
+            if np.all(np.isfinite(r.position))
+        ]
+    ).reshape(-1, 10)
+
+
 @dataclass(frozen=True, eq=False)
 class LandingResult:
     """One landing run (simulated or flown).
@@ -189,6 +202,16 @@ class LandingResult:
         From enabling the landing to committing to it (None: never committed).
     go_arounds : int
         Times the pilot went back to the approach after committing.
+    t_engaged : float or None  [s]
+        When the landing was engaged, on the run's clock (0 in a simulation; the bridge's clock in a
+        flight).
+    abort : object or None
+        A flight's abort reason (:class:`rvhmpc.bridge.supervisor.Violation`: ``reason``, ``message``,
+        ``as_dict()``); None in a simulation.
+    safe_mode_confirmed : bool or None
+        After a flight's abort that commanded a mode: whether the vehicle's HEARTBEAT showed it.
+    timing : dict
+        A flight's loop timing (:meth:`rvhmpc.bridge.clock.TimingStats.summary`); empty in a simulation.
     """
 
     outcome: LandingOutcome
@@ -202,6 +225,15 @@ class LandingResult:
     trajectory: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 10)))
     time_to_commit: float | None = None
     go_arounds: int = 0
+    t_engaged: float | None = None
+    abort: Any = None
+    safe_mode_confirmed: bool | None = None
+    timing: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def exit_code(self) -> int:
+        """The command line's exit code: 0 landed, 1 anything else."""
+        return 0 if self.outcome is LandingOutcome.LANDED else 1
 
     @property
     def steps(self) -> tuple[StepRecord, ...]:

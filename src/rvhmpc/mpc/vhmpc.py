@@ -169,13 +169,13 @@ class RobustVHMPC:
                 mpc.N_max,
                 mpc.tube_offset_weight,
                 _tilt_weight(t, mpc),
-                getattr(mpc, "terminal_tilt_steps", 0),
+                mpc.terminal_tilt_steps,
             )
             for a, t in tubes.items()
         }
         return cls(qps, gamma=mpc.gamma, dN=mpc.dN, solver=mpc.solver,
                    u_max={a: t.u_max for a, t in tubes.items()},
-                   deadline_ms=getattr(mpc, "deadline_ms", None))
+                   deadline_ms=mpc.deadline_ms)
 
     @property
     def single(self) -> bool:
@@ -407,7 +407,7 @@ TILT_AXES = ("x", "y")
 
 def _tilt_weight(tube: AxisTube, mpc: MPCConfig) -> NDArray[np.float64] | None:
     """Qt of ``mpc.terminal_tilt_weight`` on the tilt state of an x or y axis tube; None otherwise."""
-    w = float(getattr(mpc, "terminal_tilt_weight", 0.0))
+    w = float(mpc.terminal_tilt_weight)
     if w == 0.0 or tube.axis not in TILT_AXES or tube.A.shape[0] != 3:
         return None
     return np.diag([0.0, 0.0, w])

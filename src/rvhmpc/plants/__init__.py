@@ -1,4 +1,5 @@
-"""Plants: the simulated vehicles the controller drives, and touchdown detection on the moving deck.
+"""Plants: the simulated vehicles the controller drives (touchdown detection is the landing's:
+:mod:`rvhmpc.mission.touchdown`).
 
 * :class:`Plant` -- the protocol (``reset``, ``step(cmd, duration)``, ``state``, ``mass``,
   ``exact_axis_states``) (:mod:`rvhmpc.plants.base`); the value types :class:`VehicleState` and
@@ -9,7 +10,6 @@
   needs the ``sim`` extra, imported only when used).
 * :func:`rotorpy_params` -- the configured vehicle (``cfg.vehicle``) as RotorPy parameters
   (:mod:`rvhmpc.plants.vehicle`).
-* :class:`TouchdownDetector` and its :class:`TouchdownReport` (:mod:`rvhmpc.plants.touchdown`).
 """
 
 from rvhmpc.plants.base import (
@@ -21,12 +21,6 @@ from rvhmpc.plants.base import (
 )
 from rvhmpc.plants.linear import LinearPlant, UniformBoxDisturbance
 from rvhmpc.plants.rotorpy_plant import Integrator, RotorPyPlant, WindKind, make_wind
-from rvhmpc.plants.touchdown import (
-    TouchdownCriterion,
-    TouchdownDetector,
-    TouchdownReport,
-    deck_angular_velocity,
-)
 from rvhmpc.plants.vehicle import rotorpy_params
 from rvhmpc.plants.wind import WindField
 
@@ -36,15 +30,11 @@ __all__ = [
     "LinearPlant",
     "Plant",
     "RotorPyPlant",
-    "TouchdownCriterion",
-    "TouchdownDetector",
-    "TouchdownReport",
     "UniformBoxDisturbance",
     "VehicleState",
     "WindField",
     "WindKind",
     "body_rates_to_euler_rates",
-    "deck_angular_velocity",
     "euler_rates_to_body_rates",
     "make_wind",
     "rotorpy_params",

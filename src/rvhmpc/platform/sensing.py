@@ -17,7 +17,7 @@ from rvhmpc.config import Config
 from rvhmpc.platform.deck import sample_states
 from rvhmpc.platform.ekf import DeckEKF, EKFUpdate
 from rvhmpc.platform.state import DeckMotion
-from rvhmpc.types import DeckMeasurement, DeckState
+from rvhmpc.types import DeckMeasurement, DeckState, VehicleState
 
 __all__ = ["DeckPredictor", "DeckSensor", "EKFPredictor", "TruthPredictor", "make_predictor"]
 
@@ -48,8 +48,9 @@ class DeckSensor:
     def from_config(cls, cfg: Config, deck: DeckMotion, rng: np.random.Generator) -> DeckSensor:
         return cls(deck, cfg.deck.noise_position, cfg.deck.noise_angle, rng)
 
-    def measure(self, t: float) -> DeckMeasurement:
-        """The measured pose at time ``t`` [s]."""
+    def measure(self, t: float, vehicle: VehicleState | None = None) -> DeckMeasurement:
+        """The measured pose at time ``t`` [s] (``vehicle``: the vehicle's state then; a motion-capture
+        sensor does not need it)."""
         s = self.deck.state(t)
         return DeckMeasurement(
             t=float(t),

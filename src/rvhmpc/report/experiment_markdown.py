@@ -22,7 +22,7 @@ def md_table2(result: Any) -> str:
         f'(`touchdown.event = "{cfg.touchdown.event}"`), '
         f"{s.runs} runs per dN, starts {s.height[0]:g}-{s.height[1]:g} m above and {s.lateral[0]:g}-"
         f"{s.lateral[1]:g} m beside the target (same starts and seeds for every dN), disturbances uniform in "
-        f"W (||w / w_max||_inf <= 1), t_max = {cfg.scenario.t_max:g} s. Solver: `{cfg.mpc.solver}`, this "
+        f"W (||w / w_max||_inf <= 1), t_max = {cfg.mission.t_max:g} s. Solver: `{cfg.mpc.solver}`, this "
         "machine (the paper: a Raspberry Pi 5). Largest multiple of W for which the tubes exist and the "
         f"deck tilt fits X - E: {result.disturbance_scale_limit:.3f}."
     )

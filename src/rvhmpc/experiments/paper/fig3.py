@@ -4,10 +4,10 @@ The paper's "simple 3D system" with a constant reference: here the UAV x axis of
 theta; the configuration's tube and Table I weights), from rest 1.5 m from a constant, non-equilibrium
 target r = (0 m, 0 m/s, 0.3) (a tilt at rest is not an equilibrium), disturbances drawn in W at random
 (vertices scaled by a uniform factor, from the run's seed; every gamma sees the same sequence), until the
-plan's arrival (N* = 1 executed) or ``scenario.t_max``. Each step records the cost of every evaluated
+plan's arrival (N* = 1 executed) or ``mission.t_max``. Each step records the cost of every evaluated
 horizon (inf when infeasible) and the chosen one: a larger gamma picks shorter horizons and arrives sooner.
 
-The horizon search is the configuration's (:func:`fig3_config`: ``mpc.dN = 2``, ``scenario.t_max = 4``
+The horizon search is the configuration's (:func:`fig3_config`: ``mpc.dN = 2``, ``mission.t_max = 4``
 s), with ``mpc.gamma`` set per run from the experiment's list (:class:`Fig3Settings`). This is a single
 axis, not a landing: the horizon search runs alone, without the pilot.
 """
@@ -45,11 +45,11 @@ class Fig3Settings:
 
 
 def fig3_config(cfg: Config) -> Config:
-    """Fig. 3's horizon search on ``cfg``: ``mpc.dN = 2``, ``scenario.t_max = 4`` s, the paper's cost (no
+    """Fig. 3's horizon search on ``cfg``: ``mpc.dN = 2``, ``mission.t_max = 4`` s, the paper's cost (no
     tube-offset weight: Fig. 3 shows the costs of eq. 6)."""
     return dataclasses.replace(
         cfg, mpc=dataclasses.replace(cfg.mpc, dN=2, tube_offset_weight=0.0, terminal_tilt_weight=0.0),
-        scenario=dataclasses.replace(cfg.scenario, t_max=4.0),
+        mission=dataclasses.replace(cfg.mission, t_max=4.0),
     )
 
 
@@ -114,7 +114,7 @@ def _run(ctx: tuple[Config, Any, Fig3Settings], task: Task) -> tuple[Fig3Run, tu
     costs: list[Fig3Cost] = []
     horizons: list[int] = []
     total, outcome, arrival = 0.0, "timeout", math.nan
-    for k in range(math.ceil(cfg.scenario.t_max / mpc.dt)):
+    for k in range(math.ceil(cfg.mission.t_max / mpc.dt)):
         res = ctl.step(x, r)
         if k == 0 and res.status is StepStatus.SAFE_INPUT:
             outcome = "infeasible-start"

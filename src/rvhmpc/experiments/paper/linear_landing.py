@@ -4,7 +4,7 @@ II campaign), with the pilot, the plant and the deck reused between runs.
 :class:`LinearLanding` is built once per worker from a configuration with ``scenario.plant = "linear"``
 and a fixed deck phase (every run sees the same deck motion). It keeps one pilot per horizon search width
 (:class:`~rvhmpc.experiments.paper.pilots.PilotPool`, reset before each run), the deck (memoised and
-checked once, :func:`~rvhmpc.experiments.landing.check_reachable`) and the linear plant (reset to the
+checked once, :func:`~rvhmpc.experiments.scenario.check_reachable`) and the linear plant (reset to the
 start, its generator re-seeded; it keeps its exact ZOH maps). A run's random draws follow from
 ``scenario.seed`` as in :func:`~rvhmpc.experiments.landing.run_landing`.
 
@@ -40,15 +40,22 @@ from numpy.typing import NDArray
 
 from rvhmpc.config import Config
 from rvhmpc.errors import ConfigError
-from rvhmpc.experiments.landing import check_reachable, delay_model, make_plant, start_state
 from rvhmpc.experiments.paper.pilots import MemoDeck, PilotPool
+from rvhmpc.experiments.scenario import (
+    check_reachable,
+    deck_sensor,
+    delay_model,
+    make_plant,
+    run_streams,
+    start_state,
+)
 from rvhmpc.experiments.simulate import simulate
 from rvhmpc.mission import LandingOutcome, LandingPilot, LandingResult
+from rvhmpc.mission.judge import judge_no_touchdown, judge_touchdown
+from rvhmpc.mission.touchdown import TouchdownDetector, TouchdownReport
 from rvhmpc.mpc.vhmpc import StepStatus
-from rvhmpc.plants import TouchdownDetector, TouchdownReport
 from rvhmpc.platform import make_deck
 from rvhmpc.platform.reference import descent_slope, landing_reference
-from rvhmpc.platform.sensing import DeckSensor
 from rvhmpc.tube.design import AxisTube
 from rvhmpc.types import VehicleState
 
@@ -179,15 +186,13 @@ class LinearLanding:
             Its ``config`` is the run's.
         """
         cfg, pilot = self._prepare(seed, offset, dN)
-        sensor = DeckSensor.from_config(cfg, self.deck, np.random.default_rng(cfg.scenario.seed))
-        res = simulate(pilot, self.plant, self.deck, sensor, delay=delay_model(cfg))
+        res = simulate(pilot, self.plant, self.deck, deck_sensor(cfg, self.deck), delay=delay_model(cfg))
         return self.pilots.result_for(cfg, res)
 
     def _prepare(self, seed: int, offset: NDArray[np.float64], dN: int | None) -> tuple[Config, LandingPilot]:
         """The run's configuration and reset pilot; the plant reset to the start, its stream re-seeded."""
         cfg = self.config(seed, dN)
-        streams = np.random.SeedSequence(cfg.scenario.seed).spawn(3)  # as run_landing: plant, deck, wind
-        self._rng.bit_generator.state = np.random.default_rng(streams[0]).bit_generator.state
+        self._rng.bit_generator.state = run_streams(cfg).plant.bit_generator.state  # as Scenario.compose
         self.plant.reset(start_state(cfg, self.deck, np.asarray(offset, float)))
         return cfg, self.pilots.get(cfg, self.deck)
 
@@ -204,13 +209,12 @@ class LinearLanding:
     def _fast(self, cfg: Config, pilot: LandingPilot) -> ArrivalRun | None:
         """The pilot's controller on the plant until the plan arrives; None at a step without a plan."""
         dt, ctl = cfg.mpc.dt, pilot.controller
-        ref = landing_reference(
-            pilot.predictor.predict(0.0, cfg.mpc.N_max), cfg.mpc.v_z_land, cfg.vehicle.gear_height
-        )
+        deck = pilot.predict_deck(0.0, cfg.mpc.N_max)
+        ref = landing_reference(deck, cfg.mpc.v_z_land, cfg.vehicle.gear_height)
         slope = descent_slope(ref, dt) if cfg.mission.descent == "normal" else None
-        ctl.mpc.reset()  # as LandingPilot.engage
+        pilot.engage(0.0)  # the controller's first step over [1, N_max]
         vehicle, td, steps = self.plant.state, None, []
-        for _ in range(math.ceil(cfg.scenario.t_max / dt)):
+        for _ in range(math.ceil(cfg.mission.t_max / dt)):
             out = ctl.step(vehicle, ref, self.plant.exact_axis_states(), slope)
             res = out.mpc
             if res.status not in _PLANNED:
@@ -222,17 +226,14 @@ class LinearLanding:
             ):  # the plan arrives (touchdown.event = "arrival")
                 td = self.detector.report(vehicle, self.deck.state(vehicle.t))
                 break
-        reasons = () if td is None else tuple(r.value for r in td.reasons(cfg.touchdown))
-        if td is None:
-            outcome = LandingOutcome.TIMEOUT
-        elif not td.on_deck:
-            outcome = LandingOutcome.MISSED_DECK
+        if td is None:  # committed (every step had a plan) but no arrival: a timeout
+            judgement = judge_no_touchdown(True, cfg.mission.t_max, cfg.mpc)
         else:
-            outcome = LandingOutcome.TOUCHDOWN_OUT_OF_TOLERANCE if reasons else LandingOutcome.LANDED
+            judgement = judge_touchdown(td, cfg.touchdown)
         return ArrivalRun(
-            outcome,
+            judgement.outcome,
             td,
-            reasons,
+            judgement.reasons if td is not None else (),
             tuple(int(r.N) for r in steps),
             tuple(len(r.cost) for r in steps),
             tuple(r.J for r in steps),
@@ -249,6 +250,6 @@ def _constant_pilot_work(cfg: Config) -> bool:
         and not cfg.deck.use_ekf
         and cfg.scenario.delay == "none"
         and cfg.control.delay_compensation == 0.0
-        and cfg.scenario.hover_time == 0.0
+        and cfg.mission.hover_time == 0.0
         and cfg.touchdown.event == "arrival"
     )

@@ -7,7 +7,7 @@ Set-up (the paper's, with our reading of what it leaves open), set on the base c
   pitched 30 deg (``deck.kind = "static"``, ``deck.roll_deg``, ``deck.pitch_deg``), the true deck
   motion as the prediction (``deck.use_ekf = false``), the paper's reference (the deck target at every
   stage, ``mission.descent = "none"``), no delay, no hover before the landing and no deck observation
-  (``scenario.hover_time = observe_time = 0``), ``scenario.t_max = 5`` s; the landing is the plan's
+  (``mission.hover_time = observe_time = 0``), ``mission.t_max = 5`` s; the landing is the plan's
   arrival (``touchdown.event = "arrival"``: N* = 1 executed), scored with the ``[touchdown]`` figures;
 - each worker keeps one pilot per dN (:class:`~rvhmpc.experiments.paper.linear_landing.LinearLanding`),
   and a run is the landing :func:`~rvhmpc.experiments.landing.run_landing` gives for its configuration,
@@ -144,9 +144,9 @@ def table2_config(cfg: Config) -> Config:
             amplitude_scale=1.0,
             use_ekf=False,
         ),
-        scenario=R(cfg.scenario, plant="linear", delay="none", t_max=5.0, hover_time=0.0, observe_time=0.0),
+        scenario=R(cfg.scenario, plant="linear", delay="none"),
         touchdown=R(cfg.touchdown, event="arrival"),
-        mission=R(cfg.mission, descent="none"),
+        mission=R(cfg.mission, descent="none", t_max=5.0, hover_time=0.0, observe_time=0.0),
         control=R(cfg.control, delay_compensation=0.0),
         # the paper's problem (Sec. III); ours: docs/parameters.md
         mpc=R(cfg.mpc, tube_offset_weight=0.0, terminal_tilt_weight=0.0),

@@ -3,7 +3,7 @@
 Set-up (:func:`table4_config` on the base configuration): RotorPy X500 (our Gazebo stand-in,
 ``scenario.plant = "rotorpy"``), the Table III deck motion (``deck.kind = "table_iii"``) predicted by the
 deck EKF (``deck.use_ekf``), touchdown at the first foot contact (``touchdown.event = "contact"``), the
-vehicle hovering for ``scenario.hover_time`` before the landing is enabled; the controller is the base
+vehicle hovering for ``mission.hover_time`` before the landing is enabled; the controller is the base
 configuration's. The experiment's own settings (:class:`Table4Settings`): starts drawn uniformly from
 Table III (x in [2.5, 3.0] m, y in [-1.0, 0.0] m, 2.5 m above the deck centre), dN in
 {0, 1, 2, 4, 10, all}, about 25 runs each, the same starts and seeds for every dN, and the delay models
