@@ -61,6 +61,7 @@ def test_summary_text(landing, report):
 def _degenerate(landing, *, keep_steps: bool):
     """A timed-out run: no touchdown, no fine trajectory, every third step without a nominal plan."""
     from rvhmpc.mission import LandingOutcome, LandingResult
+    from rvhmpc.mpc.result import StepStatus
 
     steps = []
     if keep_steps:
@@ -69,11 +70,11 @@ def _degenerate(landing, *, keep_steps: bool):
                 s = dataclasses.replace(
                     s,
                     z={a: None for a in s.z},
-                    status="safe-input",
+                    solver_status=StepStatus.SAFE_INPUT,
                     cost={N: float("inf") for N in s.cost},
                 )
             elif i % 3 == 2:
-                s = dataclasses.replace(s, z={**s.z, "y": None}, status="fallback-widened")
+                s = dataclasses.replace(s, z={**s.z, "y": None}, solver_status=StepStatus.FALLBACK_WIDENED)
             steps.append(s)
     return LandingResult(
         LandingOutcome.TIMEOUT,

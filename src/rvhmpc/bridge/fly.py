@@ -43,7 +43,7 @@ from rvhmpc.bridge.commands import MAV_CMD_COMPONENT_ARM_DISARM, CommandRequest,
 from rvhmpc.bridge.events import FlightRecorder
 from rvhmpc.bridge.frames import measurement_finite
 from rvhmpc.bridge.handshake import connect_vehicle, send_heartbeat
-from rvhmpc.bridge.outcome import BridgeInputError, Phase, flight_summary
+from rvhmpc.bridge.outcome import BridgeInputError, FlightPhase, flight_summary
 from rvhmpc.bridge.px4 import Px4Mode
 from rvhmpc.bridge.setpoint import RateSetpoint, rate_setpoint
 from rvhmpc.bridge.supervisor import AbortReason, Supervisor, Verdict, Violation, check_setpoint
@@ -59,7 +59,7 @@ from rvhmpc.mission.schedule import Schedule
 from rvhmpc.mission.touchdown import TouchdownReport
 from rvhmpc.types import Command
 
-__all__ = ["Bridge", "BridgeInputError", "Phase"]  # the last two from .outcome
+__all__ = ["Bridge", "BridgeInputError", "FlightPhase"]  # the last two from .outcome
 
 logger = logging.getLogger(__name__)
 
@@ -68,9 +68,10 @@ OFFBOARD_CONFIRM_TIME = 3.0
 #: Bridge HEARTBEAT period [s] (a companion computer's 1 Hz).
 HEARTBEAT_PERIOD = 1.0
 #: Phases in which the pilot's command goes on the wire.
-STREAMING = (Phase.STREAM, Phase.OFFBOARD, Phase.ARM, Phase.FLY, Phase.TOUCHDOWN)
+_P = FlightPhase
+STREAMING = (_P.STREAM, _P.OFFBOARD, _P.ARM, _P.FLY, _P.TOUCHDOWN)
 #: Phases of the control loop (the pilot steps in all but ``observe``).
-CONTROLLING = (Phase.OBSERVE, Phase.STREAM, Phase.OFFBOARD, Phase.ARM, Phase.FLY)
+CONTROLLING = (_P.OBSERVE, _P.STREAM, _P.OFFBOARD, _P.ARM, _P.FLY)
 
 
 class Bridge:
@@ -116,7 +117,7 @@ class Bridge:
         self.rate_limits = np.asarray(self.bs.rate_limits or v.max_body_rates, float)
         self.hover_thrust = self.bs.hover_thrust or v.hover_thrust / v.max_thrust
         self.timing = TimingStats(cfg.mpc.dt, self.bs.deadline or cfg.mpc.dt)
-        self.phase = Phase.OBSERVE
+        self.phase = FlightPhase.OBSERVE
         self.request: CommandRequest | None = None
         self.safe_mode: SafeModeRequest | None = None
         self.result: LandingResult | None = None
@@ -170,7 +171,7 @@ class Bridge:
         self.connect()
         freeze_heap()  # no full garbage collection in flight (see freeze_heap)
         self.clock.start()
-        while self.phase is not Phase.DONE:
+        while self.phase is not FlightPhase.DONE:
             try:
                 tick = self.clock.next_tick()
             except LinkTimeout as exc:
@@ -197,11 +198,11 @@ class Bridge:
         step, solve, sp, verdict = None, None, None, Verdict()
         if phase in CONTROLLING:
             step, solve, sp, verdict = self._control_step(t, notes)
-            if self.phase is Phase.TOUCHDOWN:
+            if self.phase is FlightPhase.TOUCHDOWN:
                 sp = RateSetpoint(0.0, np.zeros(3))  # the contact step already gets zero thrust
-        elif phase is Phase.TOUCHDOWN:
+        elif phase is FlightPhase.TOUCHDOWN:
             sp = self._touchdown_step(t)
-        elif phase is Phase.ABORT:
+        elif phase is FlightPhase.ABORT:
             self._abort_step(t)
         sent = self._send(t, sp) if sp is not None and self.phase in STREAMING else False
         end = time.perf_counter()
@@ -234,9 +235,9 @@ class Bridge:
             self._t_first_input = t
             self.log.event(t, "inputs", "vehicle state and deck pose received; observing the deck")
         step, solve = None, None
-        if self.phase is not Phase.OBSERVE:
+        if self.phase is not FlightPhase.OBSERVE:
             if (
-                self.phase is Phase.FLY
+                self.phase is FlightPhase.FLY
                 and self.pilot.phase is PilotPhase.HOLD
                 and self.schedule.engage_due(t - self._t_phase)
             ):
@@ -266,15 +267,15 @@ class Bridge:
 
     def _advance_phase(self, t: float) -> None:
         ph = self.phase
-        if ph is Phase.OBSERVE and t - self._t_first_input >= self.bs.observe_time:
-            self._enter(t, Phase.STREAM)
-        elif ph is Phase.STREAM and t - self._t_phase >= self.bs.stream_lead_time:
+        if ph is FlightPhase.OBSERVE and t - self._t_first_input >= self.bs.observe_time:
+            self._enter(t, FlightPhase.STREAM)
+        elif ph is FlightPhase.STREAM and t - self._t_phase >= self.bs.stream_lead_time:
             self._took_control = True
             self.request = mode_request(self.link, self.tel, Px4Mode.OFFBOARD, t, self.bs)
-            self._enter(t, Phase.OFFBOARD)
-        elif ph is Phase.OFFBOARD:
+            self._enter(t, FlightPhase.OFFBOARD)
+        elif ph is FlightPhase.OFFBOARD:
             self._poll_offboard(t)
-        elif ph is Phase.ARM:
+        elif ph is FlightPhase.ARM:
             status = self.request.poll(t)
             if status is RequestStatus.ACCEPTED:
                 self._take_vehicle(t)
@@ -282,7 +283,7 @@ class Bridge:
                 self._abort_now(
                     t, Violation(AbortReason.REFUSED, "arming refused: " + self.request.describe())
                 )
-        elif ph is Phase.FLY:
+        elif ph is FlightPhase.FLY:
             self._fly_checks(t)
 
     def _command(self, t: float, params: tuple[float, ...], what: str) -> CommandRequest:
@@ -307,7 +308,7 @@ class Bridge:
                 self._take_vehicle(t)
             else:
                 self.request = self._command(t, (1.0,), "arm")
-                self._enter(t, Phase.ARM)
+                self._enter(t, FlightPhase.ARM)
 
     def _take_vehicle(self, t: float) -> None:
         """OFFBOARD and armed: the vehicle follows the pilot now. The pilot's controller forgets the estimate
@@ -316,7 +317,7 @@ class Bridge:
         self.pilot.restart_control()
         deck = self._deck_estimate(t)
         self.pilot.hold_at(st.position, float(deck.euler[2]) if deck is not None else st.yaw)
-        self._enter(t, Phase.FLY)
+        self._enter(t, FlightPhase.FLY)
 
     def _deck_estimate(self, t: float):
         return self.pilot.deck_estimate(t)
@@ -361,7 +362,7 @@ class Bridge:
         self.log.event(
             t, "touchdown", self._judged.message, **touchdown_to_dict(td), failed=list(self._judged.reasons)
         )
-        self._enter(t, Phase.TOUCHDOWN)
+        self._enter(t, FlightPhase.TOUCHDOWN)
 
     def _touchdown_step(self, t: float) -> RateSetpoint | None:
         idle = RateSetpoint(0.0, np.zeros(3))
@@ -390,7 +391,7 @@ class Bridge:
         ``safe_mode_confirmed``)."""
         p = self.pilot
         self.result = landing_result(judgement, p, records_trajectory(p.records), **flight)
-        self._enter(t, Phase.DONE)
+        self._enter(t, FlightPhase.DONE)
 
     # ------------------------------------------------------------------ abort
     def _abort_now(self, t: float, why: Violation) -> None:
@@ -405,7 +406,7 @@ class Bridge:
             self._finish(t, aborted(f"aborted before taking control: {why.message}"), abort=why)
             return
         self.safe_mode = SafeModeRequest(self.link, self.tel, mode, t, self.bs)
-        self._enter(t, Phase.ABORT)
+        self._enter(t, FlightPhase.ABORT)
 
     def _abort_step(self, t: float) -> None:
         if not self.safe_mode.step(t):
@@ -433,7 +434,7 @@ class Bridge:
         )
 
     # ------------------------------------------------------------------ output
-    def _enter(self, t: float, phase: Phase) -> None:
+    def _enter(self, t: float, phase: FlightPhase) -> None:
         if phase is not self.phase:
             self.log.event(t, "phase", f"{self.phase.value} -> {phase.value}", phase=phase.value)
         self.phase, self._t_phase = phase, t

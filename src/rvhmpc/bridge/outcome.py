@@ -15,15 +15,16 @@ from rvhmpc.bridge.touchdown import touchdown_to_dict
 from rvhmpc.errors import RvhmpcError
 from rvhmpc.mission import LandingResult
 
-__all__ = ["BridgeInputError", "Phase", "flight_summary"]
+__all__ = ["BridgeInputError", "FlightPhase", "flight_summary"]
 
 
 class BridgeInputError(RvhmpcError, ValueError):
     """The vehicle or the options do not allow a flight (exit code 2: fix the input)."""
 
 
-class Phase(str, enum.Enum):
-    """The bridge's phase (:mod:`rvhmpc.bridge.fly`)."""
+class FlightPhase(str, enum.Enum):
+    """The bridge's phase of a flight (:mod:`rvhmpc.bridge.fly`); the pilot's own is
+    :class:`rvhmpc.mission.Phase`."""
 
     OBSERVE = "observe"
     STREAM = "stream"

@@ -32,7 +32,6 @@ One object, built from the configuration (:meth:`LandingPilot.from_config`), ser
 from __future__ import annotations
 
 import dataclasses
-import enum
 import logging
 import math
 from dataclasses import dataclass
@@ -44,7 +43,7 @@ from numpy.typing import NDArray
 from rvhmpc.config import Config
 from rvhmpc.control import ControlOutput, UAVController
 from rvhmpc.mission.latency import LatencyPredictor
-from rvhmpc.mission.records import StepRecord
+from rvhmpc.mission.records import Phase, PilotEvent, StepRecord
 from rvhmpc.mpc.types import AxisQP, HorizonSolver
 from rvhmpc.mpc.vhmpc import StepResult, StepStatus
 from rvhmpc.platform.ekf import EKFUpdate
@@ -57,17 +56,6 @@ from rvhmpc.types import Command, DeckMeasurement, DeckState, VehicleState
 __all__ = ["LandingPilot", "Phase", "PilotStep"]
 
 log = logging.getLogger(__name__)
-
-
-class Phase(str, enum.Enum):
-    """What the pilot is doing."""
-
-    HOLD = "hold"
-    """Holding a position; the landing is not enabled yet (:meth:`LandingPilot.engage`)."""
-    APPROACH = "approach"
-    """Enabled, but no horizon is feasible yet: flying towards the deck until the landing is feasible."""
-    LANDING = "landing"
-    """Committed: robust VH-MPC landing on the predicted deck."""
 
 
 @dataclass(frozen=True)
@@ -248,6 +236,7 @@ class LandingPilot:
             else:
                 out = self._mpc_step(t, vehicle, axis_states)
             out = self._guarded(out)
+        self.records.append(out.record)  # once, as it stands after the guard
         self._last_cmd = out.command
         self.latency.issued(t, out.command)
         return out
@@ -262,10 +251,10 @@ class LandingPilot:
         self.controller.mpc.reset_plan()  # the window of eq. (7g) refers to a step that did not happen
         repeat = self._last_cmd is not None and self._dropouts <= self.cfg.mission.max_dropout_steps
         cmd = self._last_cmd if repeat else self._blind_hover()
-        status = "dropout" if repeat else "state-lost"
-        log.warning("t = %.2f s: no fresh vehicle state (%s)", t, status)
+        event = PilotEvent.DROPOUT if repeat else PilotEvent.STATE_LOST
+        log.warning("t = %.2f s: no fresh vehicle state (%s)", t, event.value)
         deck = self.deck_estimate(t)
-        rec = self._record(t, self.phase, vehicle, {}, {}, {}, cmd, None, deck, status=status)
+        rec = self._record(t, self.phase, vehicle, {}, {}, {}, cmd, None, deck, event=event)
         return PilotStep(cmd, self.phase, rec)
 
     def _guarded(self, out: PilotStep) -> PilotStep:
@@ -285,16 +274,14 @@ class LandingPilot:
                 thrust=safe.thrust,
                 body_rates=safe.body_rates,
                 u=safe.axis_inputs,
-                status="guarded",
+                event=PilotEvent.GUARDED,
             )
-            self.records[-1] = rec
             return dataclasses.replace(out, command=safe, record=rec)
         rates = np.clip(cmd.body_rates, -v.max_body_rates, v.max_body_rates)
         thrust = float(np.clip(cmd.thrust, 0.0, v.max_thrust))
         if thrust != cmd.thrust or np.any(rates != cmd.body_rates):
             cmd = Command(thrust=thrust, body_rates=rates, axis_inputs=cmd.axis_inputs)
             rec = dataclasses.replace(out.record, thrust=thrust, body_rates=rates)
-            self.records[-1] = rec
             return dataclasses.replace(out, command=cmd, record=rec)
         return out
 
@@ -357,12 +344,13 @@ class LandingPilot:
         cmd: Command,
         res: StepResult | None,
         deck: DeckState | None,
-        status: str | None = None,
+        event: PilotEvent | None = None,
     ) -> StepRecord:
+        """The step's record (appended to the log by :meth:`step`, after the guard)."""
         nan3 = np.full(3, math.nan)
-        rec = StepRecord(
+        return StepRecord(
             t=float(t),
-            phase=phase.value,
+            phase=phase,
             position=nan3 if vehicle is None else np.asarray(vehicle.position),
             velocity=nan3 if vehicle is None else np.asarray(vehicle.velocity),
             euler=nan3 if vehicle is None else np.asarray(vehicle.euler),
@@ -373,7 +361,8 @@ class LandingPilot:
             thrust=cmd.thrust,
             body_rates=cmd.body_rates,
             N=0 if res is None else res.N,
-            status=status if status is not None else (phase.value if res is None else res.status.value),
+            solver_status=None if res is None else res.status,
+            event=event,
             guarantee=False if res is None else bool(res.guarantee),
             candidates=() if res is None else tuple(res.candidates),
             cost={} if res is None else dict(res.cost),
@@ -382,5 +371,3 @@ class LandingPilot:
             deck_euler=nan3 if deck is None else np.asarray(deck.euler),
             d_hat=self.controller.d_hat.copy(),
         )
-        self.records.append(rec)
-        return rec

@@ -18,9 +18,38 @@ from numpy.typing import NDArray
 
 from rvhmpc.config import Config, config_to_dict
 from rvhmpc.mission.touchdown import TouchdownReport
+from rvhmpc.mpc.result import StepStatus
 from rvhmpc.tube.design import AxisTube
 
-__all__ = ["LandingOutcome", "LandingResult", "StepRecord", "records_trajectory"]
+__all__ = ["LandingOutcome", "LandingResult", "Phase", "PilotEvent", "StepRecord", "records_trajectory"]
+
+
+class Phase(str, enum.Enum):
+    """What the pilot is doing (:class:`~rvhmpc.mission.LandingPilot`)."""
+
+    HOLD = "hold"
+    """Holding a position; the landing is not enabled yet (:meth:`LandingPilot.engage`)."""
+    APPROACH = "approach"
+    """Enabled, but no horizon is feasible yet: flying towards the deck until the landing is feasible."""
+    LANDING = "landing"
+    """Committed: robust VH-MPC landing on the predicted deck."""
+
+    def __str__(self) -> str:  # the value, as a plain str would (numpy, f-strings)
+        return self.value
+
+
+class PilotEvent(str, enum.Enum):
+    """What the pilot did instead of (or to) the controller's command at a step."""
+
+    DROPOUT = "dropout"
+    """No valid, fresh vehicle state: the previous command sent again."""
+    STATE_LOST = "state-lost"
+    """No valid, fresh vehicle state for longer than ``mission.max_dropout_steps``: a blind hover."""
+    GUARDED = "guarded"
+    """A non-finite command replaced by the blind hover."""
+
+    def __str__(self) -> str:
+        return self.value
 
 
 class LandingOutcome(str, enum.Enum):
@@ -53,8 +82,8 @@ class StepRecord:
     Attributes
     ----------
     t : float  [s]
-    phase : str
-        The pilot's phase ("hold", "landing", ...).
+    phase : Phase
+        The pilot's phase (a ``str`` enum: ``phase == "landing"`` holds).
     position, velocity, euler : (3,) ndarray  [m], [m/s], [rad]
         The vehicle state the step saw.
     x : dict of str -> ndarray
@@ -69,8 +98,10 @@ class StepRecord:
     body_rates : (3,) ndarray  [rad/s]
     N : int
         Chosen horizon (0 without a plan, or when the MPC did not run).
-    status : str
-        The MPC step's status ("optimal", "fallback-widened", "safe-input", ...) or the phase's ("hold").
+    solver_status : StepStatus or None
+        The MPC step's status (None when the MPC did not run: a hold, a dropout).
+    event : PilotEvent or None
+        What the pilot did besides the controller (a dropout, a lost state, a guarded command), if anything.
     guarantee : bool
         Proposition 1 covers the step.
     candidates : tuple of int
@@ -84,7 +115,7 @@ class StepRecord:
     """
 
     t: float
-    phase: str
+    phase: Phase
     position: NDArray[np.float64]
     velocity: NDArray[np.float64]
     euler: NDArray[np.float64]
@@ -95,7 +126,8 @@ class StepRecord:
     thrust: float
     body_rates: NDArray[np.float64]
     N: int
-    status: str
+    solver_status: StepStatus | None
+    event: PilotEvent | None
     guarantee: bool
     candidates: tuple[int, ...]
     cost: dict[int, float]
@@ -103,6 +135,16 @@ class StepRecord:
     deck_position: NDArray[np.float64]
     deck_euler: NDArray[np.float64]
     d_hat: NDArray[np.float64]
+
+    @property
+    def status(self) -> str:
+        """One word for the step (the flight log's and the reports' ``status``): the pilot's event if any,
+        else the MPC step's status, else the phase ("hold")."""
+        if self.event is not None:
+            return self.event.value
+        if self.solver_status is not None:
+            return self.solver_status.value
+        return self.phase.value
 
     @property
     def J(self) -> float:
@@ -113,7 +155,9 @@ class StepRecord:
         """JSON-ready form (arrays as lists, inf as the string "inf", dict keys as strings)."""
         out: dict[str, Any] = {}
         for f in fields(self):
-            out[f.name] = _plain(getattr(self, f.name))
+            v = getattr(self, f.name)
+            out[f.name] = v.value if isinstance(v, enum.Enum) else _plain(v)
+        out["status"] = self.status  # the one word, for readers of flight logs
         return out
 
     @classmethod
@@ -121,7 +165,7 @@ class StepRecord:
         """Inverse of :meth:`to_dict`."""
         return cls(
             t=float(d["t"]),
-            phase=str(d["phase"]),
+            phase=Phase(d["phase"]),
             position=_arr(d["position"]),
             velocity=_arr(d["velocity"]),
             euler=_arr(d["euler"]),
@@ -132,7 +176,7 @@ class StepRecord:
             thrust=float(d["thrust"]),
             body_rates=_arr(d["body_rates"]),
             N=int(d["N"]),
-            status=str(d["status"]),
+            **_statuses(d),
             guarantee=bool(d["guarantee"]),
             candidates=tuple(int(c) for c in d["candidates"]),
             cost={int(k): _num(v) for k, v in d["cost"].items()},
@@ -141,6 +185,23 @@ class StepRecord:
             deck_euler=_arr(d["deck_euler"]),
             d_hat=_arr(d["d_hat"]),
         )
+
+
+def _statuses(d: Mapping[str, Any]) -> dict[str, Any]:
+    """``solver_status`` and ``event`` of a record's dict (a log written before them: from ``status``)."""
+    if "solver_status" in d:
+        s, e = d["solver_status"], d.get("event")
+        return {
+            "solver_status": None if s is None else StepStatus(s),
+            "event": None if e is None else PilotEvent(e),
+        }
+    status = str(d["status"])
+    events = {e.value for e in PilotEvent}
+    solver = {s.value for s in StepStatus}
+    return {
+        "solver_status": StepStatus(status) if status in solver else None,
+        "event": PilotEvent(status) if status in events else None,
+    }
 
 
 def _num(v: Any) -> float:

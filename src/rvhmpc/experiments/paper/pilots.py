@@ -5,9 +5,9 @@ horizon) and is exact to reset (:meth:`LandingPilot.reset`: a reset pilot gives 
 new one). A campaign's runs differ in what only the plant, the deck motion and the sensors read (the
 seed, the start, the deck's phase, the wind, the computation delay), so one pilot serves every run whose
 configuration agrees on the rest: :func:`pilot_key` drops the fields that only the plant side reads, and
-:class:`PilotPool` keeps one pilot per key in each worker. The pool also clears the horizon solvers' warm
-starts, which the pilot's reset keeps (they change the last bits of a result, so a run would otherwise
-depend on the runs its worker did before it).
+:class:`PilotPool` keeps one pilot per key in each worker. The pilot's reset clears the horizon solvers'
+warm starts too (they change the last bits of a result, so a run would otherwise depend on the runs its
+worker did before it).
 
 The pilot keeps the configuration it was built from, and a :class:`~rvhmpc.mission.LandingResult` carries
 the pilot's configuration; :meth:`PilotPool.result_for` puts the run's own configuration back.
@@ -119,8 +119,7 @@ class PilotPool:
                 self._pilots.popitem(last=False)
         else:
             self._pilots.move_to_end(key)
-            pilot.reset(deck)
-            _forget_warm_starts(pilot)
+            pilot.reset(deck)  # its controller's warm starts cleared too (RobustVHMPC.reset)
         return pilot
 
     def land(self, cfg: Config, initial_offset: NDArray[np.float64] | None = None) -> LandingResult:
@@ -152,23 +151,7 @@ def _warm_up(pilot: LandingPilot) -> None:
     r = {a: np.zeros((mpc.N_max + 1, qp.n)) for a, qp in mpc.qps.items()}
     mpc.reset()
     mpc.step(x, r)
-    mpc.reset()
-    _forget_warm_starts(pilot)
-
-
-def _forget_warm_starts(pilot: LandingPilot) -> None:
-    """Clear the horizon search's warm starts, which :meth:`LandingPilot.reset` keeps.
-
-    A warm start changes the rounding of a solution (1e-16 relative in the total cost), not the solution;
-    cleared, a run's numbers do not depend on the runs its worker did before, so a campaign gives the
-    same bits on any scheduler and number of workers. The search keeps them in its per-axis solvers or
-    in its compiled engine, whichever it has.
-    """
-    mpc = pilot.controller.mpc
-    for part in (getattr(mpc, "engine", None), *mpc.solvers.values()):
-        forget = getattr(part, "reset_warm_start", None)
-        if forget is not None:
-            forget()
+    mpc.reset()  # the warm starts too: a run's numbers do not depend on the runs its worker did before
 
 
 class MemoDeck:
