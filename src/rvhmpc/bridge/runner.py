@@ -18,7 +18,7 @@ from rvhmpc.bridge.fly import Bridge
 from rvhmpc.bridge.link import check_listen_url, open_link
 from rvhmpc.bridge.sources import JsonUdpDeckSource, MavlinkDeckSource, parse_deck_source
 from rvhmpc.bridge.standin import StandIn
-from rvhmpc.bridge.standin_setup import Fault, parse_deck_output
+from rvhmpc.bridge.standin_setup import VehicleFault, parse_deck_output
 from rvhmpc.bridge.telemetry import Telemetry
 from rvhmpc.config import Config, config_to_dict
 from rvhmpc.errors import ConfigError
@@ -172,7 +172,7 @@ def run_vehicle(
     deck: str = "mocap",
     *,
     lockstep: bool = False,
-    faults: Sequence[Fault] = (),
+    faults: Sequence[VehicleFault] = (),
     result_path: str | Path | None = None,
 ) -> dict[str, Any]:
     """Run the loopback PX4 stand-in on ``listen`` until the flight ends (see :mod:`rvhmpc.bridge.standin`).

@@ -41,7 +41,7 @@ from rvhmpc.bridge.link import MavlinkLink
 from rvhmpc.bridge.px4 import Px4Mode, TypeMask, encode_custom_mode
 from rvhmpc.bridge.px4_emulation import ModeMachine, PositionController
 from rvhmpc.bridge.sources import deck_json_line
-from rvhmpc.bridge.standin_setup import STATE_JUMP, DeckOutput, Fault, FaultKind, build_world
+from rvhmpc.bridge.standin_setup import STATE_JUMP, DeckOutput, FaultKind, VehicleFault, build_world
 from rvhmpc.config import Config
 from rvhmpc.mission.touchdown import TouchdownDetector, TouchdownReport, deck_angular_velocity
 from rvhmpc.types import Command, DeckState, VehicleState
@@ -79,7 +79,7 @@ class StandIn:
     link : MavlinkLink
     deck_out : DeckOutput
     lockstep : bool
-    faults : sequence of Fault
+    faults : sequence of VehicleFault
     """
 
     def __init__(
@@ -89,7 +89,7 @@ class StandIn:
         deck_out: DeckOutput | None = None,
         *,
         lockstep: bool = False,
-        faults: tuple[Fault, ...] = (),
+        faults: tuple[VehicleFault, ...] = (),
     ) -> None:
         self.cfg, self.s = cfg, cfg.standin
         self.link, self.lockstep, self.faults = link, lockstep, tuple(faults)

@@ -31,7 +31,7 @@ from rvhmpc.types import DeckState, VehicleState
 __all__ = [
     "STATE_JUMP",
     "DeckOutput",
-    "Fault",
+    "VehicleFault",
     "FaultKind",
     "ShiftedDeck",
     "StandInWorld",
@@ -57,7 +57,7 @@ STATE_JUMP = (0.0, 0.0, 4.0)
 
 
 @dataclass(frozen=True)
-class Fault:
+class VehicleFault:
     """A simulated fault: ``kind`` from ``at`` seconds after the first OFFBOARD entry, for ``duration`` s
     (``inf``: to the end; 0: one sample)."""
 
@@ -71,8 +71,8 @@ class Fault:
         return (not fired) if self.duration == 0 else t_rel < self.at + self.duration
 
 
-def parse_fault(spec: str) -> Fault:
-    """``KIND@T[+D]`` -> :class:`Fault` (e.g. ``deck-nan@6.5``, ``link-drop@6+2``)."""
+def parse_fault(spec: str) -> VehicleFault:
+    """``KIND@T[+D]`` -> :class:`VehicleFault` (e.g. ``deck-nan@6.5``, ``link-drop@6+2``)."""
     kind, _, when = spec.partition("@")
     at, _, dur = when.partition("+")
     try:
@@ -86,7 +86,7 @@ def parse_fault(spec: str) -> Fault:
         ) from None
     if not (math.isfinite(t) and t >= 0 and d >= 0):
         raise ConfigError(f"--fault: {spec!r}: T and D must be >= 0 seconds")
-    return Fault(k, t, d)
+    return VehicleFault(k, t, d)
 
 
 @dataclass(frozen=True)

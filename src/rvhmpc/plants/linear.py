@@ -37,14 +37,14 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rvhmpc.config import Config
+from rvhmpc.config import AXIS_DIMENSIONS, Config
 from rvhmpc.constants import GRAVITY
 from rvhmpc.models import AXES, ContinuousLTI, axis_model, zoh
 from rvhmpc.rotations import euler_from_thrust_axis
 from rvhmpc.types import Command, VehicleState
 
 __all__ = [
-    "AXIS_DIMENSIONS",
+    "STATE_DIMENSIONS",
     "DisturbanceFn",
     "LinearPlant",
     "UniformBoxDisturbance",
@@ -53,8 +53,8 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
-AXIS_DIMENSIONS: tuple[int, int, int] = (3, 3, 2)
-"""State dimensions of the x, y and z subsystems of eq. (11)."""
+STATE_DIMENSIONS: tuple[int, ...] = tuple(AXIS_DIMENSIONS[a][0] for a in AXES)
+"""State dimensions of the x, y and z subsystems of eq. (11) (:data:`rvhmpc.config.AXIS_DIMENSIONS`)."""
 
 TIME_EPS = 1e-9
 """Times closer than this are the same instant [s] (period boundaries of the disturbance)."""
@@ -84,7 +84,7 @@ class UniformBoxDisturbance:
         if len(bounds) != 3:
             raise ValueError(f"UniformBoxDisturbance.bounds needs one box per axis (3), got {len(bounds)}")
         self.bounds: tuple[NDArray[np.float64], ...] = tuple(
-            _axis_vector(f"bounds[{i}]", b, n) for i, (b, n) in enumerate(zip(bounds, AXIS_DIMENSIONS))
+            _axis_vector(f"bounds[{i}]", b, n) for i, (b, n) in enumerate(zip(bounds, STATE_DIMENSIONS))
         )
         for i, b in enumerate(self.bounds):
             if np.any(b < 0.0):
@@ -155,7 +155,7 @@ class LinearPlant:
         self._disturbance = disturbance
         self._models = tuple(axis_model(axis, self._gravity) for axis in AXES)
         self._maps: dict[float, tuple[tuple[NDArray[np.float64], NDArray[np.float64]], ...]] = {}
-        self._d: tuple[NDArray[np.float64], ...] = tuple(np.zeros(n) for n in AXIS_DIMENSIONS)
+        self._d: tuple[NDArray[np.float64], ...] = tuple(np.zeros(n) for n in STATE_DIMENSIONS)
         self.reset(initial_state if initial_state is not None else VehicleState.hover(np.zeros(3)))
 
     @classmethod
@@ -282,12 +282,12 @@ class LinearPlant:
 
     def _draw_disturbance(self) -> tuple[NDArray[np.float64], ...]:
         if self._disturbance is None:
-            return tuple(np.zeros(n) for n in AXIS_DIMENSIONS)
+            return tuple(np.zeros(n) for n in STATE_DIMENSIONS)
         w = self._disturbance(self._t)
         if len(w) != 3:
             raise ValueError(f"LinearPlant: the disturbance must return (d1, d2, d3), got {len(w)} items")
         out = tuple(
-            _axis_vector(f"disturbance d{i + 1}", wi, n) for i, (wi, n) in enumerate(zip(w, AXIS_DIMENSIONS))
+            _axis_vector(f"disturbance d{i + 1}", wi, n) for i, (wi, n) in enumerate(zip(w, STATE_DIMENSIONS))
         )
         for i, wi in enumerate(out):
             if not np.all(np.isfinite(wi)):

@@ -19,8 +19,6 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
     from rvhmpc.mission import LandingResult
     from rvhmpc.mission import StepRecord as StepLog
 
-#: The three translational axes of eq. (11), in the order of every per-axis loop.
-AXES = ("x", "y", "z")
 
 #: Colours: measured x, nominal z, reference r, terminal z(N), deck, constraint bounds.
 C_MEAS, C_NOM, C_REF, C_TERM, C_DECK, C_BOUND = (

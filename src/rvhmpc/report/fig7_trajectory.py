@@ -16,8 +16,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from rvhmpc.models import AXES
 from rvhmpc.report._landing_common import (
-    AXES,
     C_DECK,
     C_MEAS,
     C_NOM,

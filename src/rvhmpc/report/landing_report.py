@@ -31,7 +31,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rvhmpc.report._landing_common import AXES, control_period, nominal0
+from rvhmpc.models import AXES
+from rvhmpc.report._landing_common import control_period, nominal0
 from rvhmpc.report.fig7_trajectory import DECK_SIZE, plot_trajectory_3d
 from rvhmpc.report.fig8_states import plot_states
 from rvhmpc.report.fig9_cost import plot_cost_per_horizon

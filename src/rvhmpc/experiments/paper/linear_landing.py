@@ -159,8 +159,8 @@ class LinearLanding:
             cfg, VehicleState.hover(np.array([0.0, 0.0, 5.0])), self._rng
         )  # reset per run
         self.detector = TouchdownDetector.from_config(cfg)
-        self.fast = _constant_pilot_work(cfg)
-        """:meth:`run_fast` applies (module docstring); else it is :meth:`run`."""
+        self.controller_only = _constant_pilot_work(cfg)
+        """The controller-only path of :meth:`run_fast` applies (module docstring); else it is :meth:`run`."""
 
     def config(self, seed: int, dN: int | None) -> Config:
         """The configuration of one run: ``cfg`` with ``scenario.seed`` and ``mpc.dN``."""
@@ -199,14 +199,14 @@ class LinearLanding:
     def run_fast(self, seed: int, offset: NDArray[np.float64], dN: int | None) -> ArrivalRun:
         """The landing of :meth:`run` (same arguments), by the fast path when it applies (module "
         "docstring)."""
-        if self.fast:
+        if self.controller_only:
             cfg, pilot = self._prepare(seed, offset, dN)
-            out = self._fast(cfg, pilot)
+            out = self._controller_only(cfg, pilot)
             if out is not None:
                 return out
         return ArrivalRun.from_result(self.run(seed, offset, dN))
 
-    def _fast(self, cfg: Config, pilot: LandingPilot) -> ArrivalRun | None:
+    def _controller_only(self, cfg: Config, pilot: LandingPilot) -> ArrivalRun | None:
         """The pilot's controller on the plant until the plan arrives; None at a step without a plan."""
         dt, ctl = cfg.mpc.dt, pilot.controller
         deck = pilot.predict_deck(0.0, cfg.mpc.N_max)

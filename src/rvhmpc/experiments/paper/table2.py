@@ -274,7 +274,7 @@ def disturbance_scale_limit(tubes: Mapping[str, AxisTube], tilt_ref: tuple[float
 def _setup(shared: tuple[Config, Mapping[str, AxisTube], bool]) -> LinearLanding:
     cfg, tubes, simulate_all = shared
     sim = LinearLanding(cfg, tubes)
-    sim.fast = sim.fast and not simulate_all
+    sim.controller_only = sim.controller_only and not simulate_all
     return sim
 
 
