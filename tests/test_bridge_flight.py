@@ -293,6 +293,9 @@ def test_a_start_beyond_the_feasible_region_approaches_first(cfg, tubes, tmp_pat
         ev = _abort(log)
         assert ev["data"]["reason"] == "never-feasible" and ev["t"] == pytest.approx(F_LAND_T + t_max + DT)
         assert r.time_to_commit is None and v["final"]["mode"] == "HOLD"
+        # the judge's outcome, as rvhmpc land's, with the abort that ended the flight
+        assert r.outcome is LandingOutcome.NEVER_FEASIBLE and log.summary["outcome"] == "never-feasible"
+        assert r.abort.reason.value == "never-feasible" and "never feasible" in r.message and r.exit_code == 1
     else:
         assert len(approach) >= 5 and r.time_to_commit == pytest.approx(len(approach) * DT)
         assert r.exit_code == 0 and v["outcome"] == "landed" and not log.events_of("abort")

@@ -126,7 +126,8 @@ class Bridge:
         self._deck_time: float | None = None
         self._hb_sent = -math.inf
         self._took_control = self._offboard_seen = self._in_air_seen = False
-        self._judged: Judgement | None = None  # the judge's verdict on a touchdown or a timeout
+        self._judged: Judgement | None = None  # the judge's word on the touchdown
+        self._expired: Judgement | None = None  # ... on no touchdown within mission.t_max
         self._abort: Violation | None = None
         self._disarm: CommandRequest | None = None
 
@@ -351,10 +352,10 @@ class Bridge:
         elif self.schedule.expired(t - t_engaged):
             p = self.pilot
             committed = p.t_commit is not None
-            self._judged = judge_no_touchdown(committed, self.schedule.t_max, self.cfg.mpc, p.records)
+            self._expired = judge_no_touchdown(committed, self.schedule.t_max, self.cfg.mpc, p.records)
             never = p.t_commit is None
             reason = AbortReason.NEVER_FEASIBLE if never else AbortReason.LANDING_TIMEOUT
-            self._abort_now(t, Violation(reason, self._judged.message))
+            self._abort_now(t, Violation(reason, self._expired.message))
 
     # ------------------------------------------------------------------ touchdown
     def _on_touchdown(self, t: float, td: TouchdownReport, how: str) -> None:
@@ -415,7 +416,7 @@ class Bridge:
         self.log.event(t, "safe-mode", sm.message, confirmed=sm.confirmed, mode=sm.mode.name)
         msg = f"aborted ({self._abort.reason.value}): {self._abort.message}; {sm.message}"
         # a timeout or a never-feasible landing keeps the judge's outcome; any other abort is ABORTED
-        judgement = aborted(msg) if self._judged is None else dataclasses.replace(self._judged, message=msg)
+        judgement = aborted(msg) if self._expired is None else dataclasses.replace(self._expired, message=msg)
         self._finish(t, judgement, abort=self._abort, safe_mode_confirmed=sm.confirmed)
 
     def _stop(self, t: float, why: Violation) -> None:
