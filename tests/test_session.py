@@ -196,3 +196,19 @@ def test_the_judge_classifies_and_words_every_ending(cfg):
     assert flight_log_outcome("never-feasible") is LandingOutcome.NEVER_FEASIBLE
     assert flight_log_outcome("aborted", "landing-timeout") is LandingOutcome.TIMEOUT
     assert flight_log_outcome("aborted", "geofence") is LandingOutcome.ABORTED
+
+
+def test_the_pilot_swaps_its_solver_keeping_the_rest_of_mpc(world):
+    """The fault table's faulty solver goes in through the pilot, and [mpc]'s deadline stays (it was
+    dropped when the fault table rebuilt the controller itself)."""
+    c, tubes, deck = world
+    c = dataclasses.replace(c, mpc=dataclasses.replace(c.mpc, deadline_ms=7.5))
+    pilot = LandingPilot.from_config(c, tubes, deck)
+    before = pilot.controller.mpc
+    pilot.use_solver("reference")
+    after = pilot.controller.mpc
+    assert after is not before and after.engine is None and set(after.solvers) == {"x", "y", "z"}
+    assert (after.deadline_ms, after.gamma, after.dN, after.qps) == (7.5, before.gamma, before.dN, before.qps)
+    # deck.use_ekf = false here: the ideal predictor's estimate is the true deck
+    np.testing.assert_array_equal(pilot.deck_estimate(0.3).position, deck.state(0.3).position)
+    assert len(pilot.predict_deck(0.3, 4)) == 5
