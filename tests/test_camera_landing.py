@@ -23,7 +23,7 @@ def landing():
     cfg = dataclasses.replace(
         cfg,
         deck=dataclasses.replace(cfg.deck, sensor="camera"),
-        scenario=dataclasses.replace(cfg.scenario, observe_time=8.0),
+        mission=dataclasses.replace(cfg.mission, observe_time=8.0),
     )
     return run_landing(cfg)
 

@@ -71,7 +71,7 @@ def _short(**control):
         cfg,
         plant=dataclasses.replace(cfg.plant, thrust_scale=0.9, mass_scale=1.1),
         control=dataclasses.replace(cfg.control, **control),
-        scenario=dataclasses.replace(cfg.scenario, hover_time=4.0, observe_time=1.0, t_max=0.05),
+        mission=dataclasses.replace(cfg.mission, hover_time=4.0, observe_time=1.0, t_max=0.05),
     )
 
 

@@ -32,11 +32,10 @@ One object, built from the configuration (:meth:`LandingPilot.from_config`), ser
 from __future__ import annotations
 
 import dataclasses
-import enum
 import logging
 import math
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Callable, Mapping
 
 import numpy as np
 from numpy.typing import NDArray
@@ -44,7 +43,8 @@ from numpy.typing import NDArray
 from rvhmpc.config import Config
 from rvhmpc.control import ControlOutput, UAVController
 from rvhmpc.mission.latency import LatencyPredictor
-from rvhmpc.mission.records import StepRecord
+from rvhmpc.mission.records import Phase, PilotEvent, StepRecord
+from rvhmpc.mpc.types import AxisQP, HorizonSolver
 from rvhmpc.mpc.vhmpc import StepResult, StepStatus
 from rvhmpc.platform.ekf import EKFUpdate
 from rvhmpc.platform.reference import descent_slope, landing_reference
@@ -56,17 +56,6 @@ from rvhmpc.types import Command, DeckMeasurement, DeckState, VehicleState
 __all__ = ["LandingPilot", "Phase", "PilotStep"]
 
 log = logging.getLogger(__name__)
-
-
-class Phase(str, enum.Enum):
-    """What the pilot is doing."""
-
-    HOLD = "hold"
-    """Holding a position; the landing is not enabled yet (:meth:`LandingPilot.engage`)."""
-    APPROACH = "approach"
-    """Enabled, but no horizon is feasible yet: flying towards the deck until the landing is feasible."""
-    LANDING = "landing"
-    """Committed: robust VH-MPC landing on the predicted deck."""
 
 
 @dataclass(frozen=True)
@@ -171,6 +160,34 @@ class LandingPilot:
         self._dropouts = 0
         self._last_cmd: Command | None = None
 
+    def restart_control(self) -> None:
+        """The controller starts afresh (disturbance estimate, plan, warm starts), the deck estimate and the
+        log kept: a flight calls it when it takes the vehicle, forgetting what the controller estimated
+        while its commands were not flown."""
+        self.controller.reset()
+
+    def use_solver(self, solver: str | Callable[[AxisQP], HorizonSolver]) -> None:
+        """Solve the horizons' QPs with ``solver`` (:meth:`rvhmpc.control.UAVController.use_solver`: a name
+        or a factory, e.g. a faulty solver of the fault table); the rest of ``[mpc]`` kept."""
+        self.controller.use_solver(solver)
+
+    def predict_deck(self, t: float, steps: int) -> list[DeckState]:
+        """The deck predicted at t + j mpc.dt, j = 0..steps (``t`` [s]).
+
+        Raises
+        ------
+        RuntimeError
+            No deck measurement fused yet.
+        """
+        return self.predictor.predict(t, steps)
+
+    def deck_estimate(self, t: float) -> DeckState | None:
+        """The deck estimated at ``t`` [s]; None before the first deck measurement."""
+        try:
+            return self.predictor.predict(t, 0)[0]
+        except RuntimeError:  # no deck measurement yet
+            return None
+
     # ------------------------------------------------------------------ inputs
     def observe(self, meas: DeckMeasurement) -> EKFUpdate | None:
         """Fuse one deck measurement (see :class:`~rvhmpc.platform.sensing.DeckPredictor`)."""
@@ -219,6 +236,7 @@ class LandingPilot:
             else:
                 out = self._mpc_step(t, vehicle, axis_states)
             out = self._guarded(out)
+        self.records.append(out.record)  # once, as it stands after the guard
         self._last_cmd = out.command
         self.latency.issued(t, out.command)
         return out
@@ -233,9 +251,10 @@ class LandingPilot:
         self.controller.mpc.reset_plan()  # the window of eq. (7g) refers to a step that did not happen
         repeat = self._last_cmd is not None and self._dropouts <= self.cfg.mission.max_dropout_steps
         cmd = self._last_cmd if repeat else self._blind_hover()
-        status = "dropout" if repeat else "state-lost"
-        log.warning("t = %.2f s: no fresh vehicle state (%s)", t, status)
-        rec = self._record(t, self.phase, vehicle, {}, {}, {}, cmd, None, self._deck_now(t), status=status)
+        event = PilotEvent.DROPOUT if repeat else PilotEvent.STATE_LOST
+        log.warning("t = %.2f s: no fresh vehicle state (%s)", t, event.value)
+        deck = self.deck_estimate(t)
+        rec = self._record(t, self.phase, vehicle, {}, {}, {}, cmd, None, deck, event=event)
         return PilotStep(cmd, self.phase, rec)
 
     def _guarded(self, out: PilotStep) -> PilotStep:
@@ -255,16 +274,14 @@ class LandingPilot:
                 thrust=safe.thrust,
                 body_rates=safe.body_rates,
                 u=safe.axis_inputs,
-                status="guarded",
+                event=PilotEvent.GUARDED,
             )
-            self.records[-1] = rec
             return dataclasses.replace(out, command=safe, record=rec)
         rates = np.clip(cmd.body_rates, -v.max_body_rates, v.max_body_rates)
         thrust = float(np.clip(cmd.thrust, 0.0, v.max_thrust))
         if thrust != cmd.thrust or np.any(rates != cmd.body_rates):
             cmd = Command(thrust=thrust, body_rates=rates, axis_inputs=cmd.axis_inputs)
             rec = dataclasses.replace(out.record, thrust=thrust, body_rates=rates)
-            self.records[-1] = rec
             return dataclasses.replace(out, command=cmd, record=rec)
         return out
 
@@ -274,7 +291,8 @@ class LandingPilot:
         p_hold, yaw = self._hold
         ctl = self.controller
         cmd = ctl.hold_command(vehicle, p_hold, yaw, axis_states)
-        rec = self._record(t, Phase.HOLD, vehicle, ctl.last_axis_states, {}, {}, cmd, None, self._deck_now(t))
+        deck = self.deck_estimate(t)
+        rec = self._record(t, Phase.HOLD, vehicle, ctl.last_axis_states, {}, {}, cmd, None, deck)
         return PilotStep(cmd, Phase.HOLD, rec)
 
     def _mpc_step(self, t, vehicle, axis_states) -> PilotStep:
@@ -315,12 +333,6 @@ class LandingPilot:
         rec = self._record(t, Phase.LANDING, vehicle, out.x, out.ref, res.z, out.command, res, predicted[0])
         return PilotStep(out.command, Phase.LANDING, rec, res, out, committed)
 
-    def _deck_now(self, t: float) -> DeckState | None:
-        try:
-            return self.predictor.predict(t, 0)[0]
-        except RuntimeError:  # no deck measurement yet
-            return None
-
     def _record(
         self,
         t,
@@ -332,12 +344,13 @@ class LandingPilot:
         cmd: Command,
         res: StepResult | None,
         deck: DeckState | None,
-        status: str | None = None,
+        event: PilotEvent | None = None,
     ) -> StepRecord:
+        """The step's record (appended to the log by :meth:`step`, after the guard)."""
         nan3 = np.full(3, math.nan)
-        rec = StepRecord(
+        return StepRecord(
             t=float(t),
-            phase=phase.value,
+            phase=phase,
             position=nan3 if vehicle is None else np.asarray(vehicle.position),
             velocity=nan3 if vehicle is None else np.asarray(vehicle.velocity),
             euler=nan3 if vehicle is None else np.asarray(vehicle.euler),
@@ -348,7 +361,8 @@ class LandingPilot:
             thrust=cmd.thrust,
             body_rates=cmd.body_rates,
             N=0 if res is None else res.N,
-            status=status if status is not None else (phase.value if res is None else res.status.value),
+            solver_status=None if res is None else res.status,
+            event=event,
             guarantee=False if res is None else bool(res.guarantee),
             candidates=() if res is None else tuple(res.candidates),
             cost={} if res is None else dict(res.cost),
@@ -358,5 +372,3 @@ class LandingPilot:
             d_hat=self.controller.d_hat.copy(),
             thrust_gain=self.controller.thrust_gain,
         )
-        self.records.append(rec)
-        return rec

@@ -18,10 +18,39 @@ from numpy.typing import NDArray
 
 from rvhmpc.config import Config, config_to_dict
 from rvhmpc.config.method import method_summary
-from rvhmpc.plants.touchdown import TouchdownReport
+from rvhmpc.mission.touchdown import TouchdownReport
+from rvhmpc.mpc.result import StepStatus
 from rvhmpc.tube.design import AxisTube
 
-__all__ = ["LandingOutcome", "LandingResult", "StepRecord"]
+__all__ = ["LandingOutcome", "LandingResult", "Phase", "PilotEvent", "StepRecord", "records_trajectory"]
+
+
+class Phase(str, enum.Enum):
+    """What the pilot is doing (:class:`~rvhmpc.mission.LandingPilot`)."""
+
+    HOLD = "hold"
+    """Holding a position; the landing is not enabled yet (:meth:`LandingPilot.engage`)."""
+    APPROACH = "approach"
+    """Enabled, but no horizon is feasible yet: flying towards the deck until the landing is feasible."""
+    LANDING = "landing"
+    """Committed: robust VH-MPC landing on the predicted deck."""
+
+    def __str__(self) -> str:  # the value, as a plain str would (numpy, f-strings)
+        return self.value
+
+
+class PilotEvent(str, enum.Enum):
+    """What the pilot did instead of (or to) the controller's command at a step."""
+
+    DROPOUT = "dropout"
+    """No valid, fresh vehicle state: the previous command sent again."""
+    STATE_LOST = "state-lost"
+    """No valid, fresh vehicle state for longer than ``mission.max_dropout_steps``: a blind hover."""
+    GUARDED = "guarded"
+    """A non-finite command replaced by the blind hover."""
+
+    def __str__(self) -> str:
+        return self.value
 
 
 class LandingOutcome(str, enum.Enum):
@@ -32,11 +61,12 @@ class LandingOutcome(str, enum.Enum):
     TOUCHDOWN_OUT_OF_TOLERANCE = "touchdown-out-of-tolerance"
     """Touched the deck, but an error exceeded its tolerance (see ``reasons``)."""
     TIMEOUT = "timeout"
-    """No touchdown within ``scenario.t_max``."""
+    """Committed, but no touchdown within the schedule's ``t_max`` of the engage."""
     MISSED_DECK = "missed-deck"
     """A foot struck the deck outside its surface (``deck.size``): a miss."""
     NEVER_FEASIBLE = "never-feasible"
-    """The approach never reached a state from which a landing was feasible within ``scenario.t_max``."""
+    """The approach never reached a state from which a landing was feasible within the schedule's ``t_max``
+    of the engage (never committed)."""
     ABORTED = "aborted"
     """A flight stopped before a touchdown: the bridge's safety supervisor aborted it, the operator or a
     PX4 failsafe took the vehicle, or the flight log ends early (the bridge was killed)."""
@@ -53,8 +83,8 @@ class StepRecord:
     Attributes
     ----------
     t : float  [s]
-    phase : str
-        The pilot's phase ("hold", "landing", ...).
+    phase : Phase
+        The pilot's phase (a ``str`` enum: ``phase == "landing"`` holds).
     position, velocity, euler : (3,) ndarray  [m], [m/s], [rad]
         The vehicle state the step saw.
     x : dict of str -> ndarray
@@ -69,8 +99,10 @@ class StepRecord:
     body_rates : (3,) ndarray  [rad/s]
     N : int
         Chosen horizon (0 without a plan, or when the MPC did not run).
-    status : str
-        The MPC step's status ("optimal", "fallback-widened", "safe-input", ...) or the phase's ("hold").
+    solver_status : StepStatus or None
+        The MPC step's status (None when the MPC did not run: a hold, a dropout).
+    event : PilotEvent or None
+        What the pilot did besides the controller (a dropout, a lost state, a guarded command), if anything.
     guarantee : bool
         Proposition 1 covers the step.
     candidates : tuple of int
@@ -86,7 +118,7 @@ class StepRecord:
     """
 
     t: float
-    phase: str
+    phase: Phase
     position: NDArray[np.float64]
     velocity: NDArray[np.float64]
     euler: NDArray[np.float64]
@@ -97,7 +129,8 @@ class StepRecord:
     thrust: float
     body_rates: NDArray[np.float64]
     N: int
-    status: str
+    solver_status: StepStatus | None
+    event: PilotEvent | None
     guarantee: bool
     candidates: tuple[int, ...]
     cost: dict[int, float]
@@ -108,6 +141,16 @@ class StepRecord:
     thrust_gain: float = 1.0
 
     @property
+    def status(self) -> str:
+        """One word for the step (the flight log's and the reports' ``status``): the pilot's event if any,
+        else the MPC step's status, else the phase ("hold")."""
+        if self.event is not None:
+            return self.event.value
+        if self.solver_status is not None:
+            return self.solver_status.value
+        return self.phase.value
+
+    @property
     def J(self) -> float:
         """gamma N* + sum_i J_i at the chosen horizon (inf without a plan)."""
         return self.cost.get(self.N, math.inf)
@@ -116,7 +159,9 @@ class StepRecord:
         """JSON-ready form (arrays as lists, inf as the string "inf", dict keys as strings)."""
         out: dict[str, Any] = {}
         for f in fields(self):
-            out[f.name] = _plain(getattr(self, f.name))
+            v = getattr(self, f.name)
+            out[f.name] = v.value if isinstance(v, enum.Enum) else _plain(v)
+        out["status"] = self.status  # the one word, for readers of flight logs
         return out
 
     @classmethod
@@ -124,7 +169,7 @@ class StepRecord:
         """Inverse of :meth:`to_dict`."""
         return cls(
             t=float(d["t"]),
-            phase=str(d["phase"]),
+            phase=Phase(d["phase"]),
             position=_arr(d["position"]),
             velocity=_arr(d["velocity"]),
             euler=_arr(d["euler"]),
@@ -135,7 +180,7 @@ class StepRecord:
             thrust=float(d["thrust"]),
             body_rates=_arr(d["body_rates"]),
             N=int(d["N"]),
-            status=str(d["status"]),
+            **_statuses(d),
             guarantee=bool(d["guarantee"]),
             candidates=tuple(int(c) for c in d["candidates"]),
             cost={int(k): _num(v) for k, v in d["cost"].items()},
@@ -145,6 +190,23 @@ class StepRecord:
             d_hat=_arr(d["d_hat"]),
             thrust_gain=float(d.get("thrust_gain", 1.0)),
         )
+
+
+def _statuses(d: Mapping[str, Any]) -> dict[str, Any]:
+    """``solver_status`` and ``event`` of a record's dict (a log written before them: from ``status``)."""
+    if "solver_status" in d:
+        s, e = d["solver_status"], d.get("event")
+        return {
+            "solver_status": None if s is None else StepStatus(s),
+            "event": None if e is None else PilotEvent(e),
+        }
+    status = str(d["status"])
+    events = {e.value for e in PilotEvent}
+    solver = {s.value for s in StepStatus}
+    return {
+        "solver_status": StepStatus(status) if status in solver else None,
+        "event": PilotEvent(status) if status in events else None,
+    }
 
 
 def _num(v: Any) -> float:
@@ -169,6 +231,18 @@ def _plain(v: Any) -> Any:
     if isinstance(v, float) and math.isnan(v):
         return None
     return v
+
+
+def records_trajectory(records: tuple[StepRecord, ...] | list[StepRecord]) -> NDArray[np.float64]:
+    """(k, 10) trajectory of :attr:`LandingResult.trajectory` from the control steps alone (a flight: the
+    vehicle positions the steps saw against the pilot's deck estimate; steps without a state left out)."""
+    return np.array(
+        [
+            [r.t, *r.position, *r.deck_position, *r.deck_euler]
+            for r in records
+            if np.all(np.isfinite(r.position))
+        ]
+    ).reshape(-1, 10)
 
 
 @dataclass(frozen=True, eq=False)
@@ -197,6 +271,16 @@ class LandingResult:
     deck_samples : tuple
         Per-frame records of a camera deck sensor
         (:class:`~rvhmpc.platform.camera.CameraSample`: pose error, height, markers); empty otherwise.
+    t_engaged : float or None  [s]
+        When the landing was engaged, on the run's clock (0 in a simulation; the bridge's clock in a
+        flight).
+    abort : object or None
+        A flight's abort reason (:class:`rvhmpc.bridge.supervisor.Violation`: ``reason``, ``message``,
+        ``as_dict()``); None in a simulation.
+    safe_mode_confirmed : bool or None
+        After a flight's abort that commanded a mode: whether the vehicle's HEARTBEAT showed it.
+    timing : dict
+        A flight's loop timing (:meth:`rvhmpc.bridge.clock.TimingStats.summary`); empty in a simulation.
     """
 
     outcome: LandingOutcome
@@ -211,6 +295,15 @@ class LandingResult:
     time_to_commit: float | None = None
     go_arounds: int = 0
     deck_samples: tuple[Any, ...] = ()
+    t_engaged: float | None = None
+    abort: Any = None
+    safe_mode_confirmed: bool | None = None
+    timing: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def exit_code(self) -> int:
+        """The command line's exit code: 0 landed, 1 anything else."""
+        return 0 if self.outcome is LandingOutcome.LANDED else 1
 
     @property
     def steps(self) -> tuple[StepRecord, ...]:

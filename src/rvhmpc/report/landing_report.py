@@ -32,7 +32,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rvhmpc.config.method import describe_method
-from rvhmpc.report._landing_common import AXES, control_period, nominal0, stamp_method
+from rvhmpc.models import AXES
+from rvhmpc.report._landing_common import control_period, nominal0, stamp_method
 from rvhmpc.report.camera_report import plot_camera
 from rvhmpc.report.fig7_trajectory import plot_trajectory_3d
 from rvhmpc.report.fig8_states import plot_states
