@@ -151,10 +151,10 @@ def make_deck_sensor(cfg: Config, deck: DeckMotion, rng: np.random.Generator):
     return DeckSensor.from_config(cfg, deck, rng)
 
 
-def read_deck(sensor, t: float, vehicle: object) -> list[DeckMeasurement]:
-    """The measurements ``sensor`` delivers at time ``t`` [s], oldest first: a motion-capture sample, or
-    the camera frames whose latency elapsed (a sensor with ``wants_vehicle`` gets the vehicle's state)."""
-    got = sensor.measure(t, vehicle) if getattr(sensor, "wants_vehicle", False) else sensor.measure(t)
+def read_deck(sensor, t: float, vehicle: VehicleState | None) -> list[DeckMeasurement]:
+    """The measurements a deck source (``measure(t, vehicle)``) delivers at time ``t`` [s], oldest first:
+    a motion-capture sample, or the camera frames whose latency elapsed (none, one or several)."""
+    got = sensor.measure(t, vehicle)
     if got is None:
         return []
     return list(got) if isinstance(got, (list, tuple)) else [got]

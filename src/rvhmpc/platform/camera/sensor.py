@@ -162,9 +162,6 @@ class CameraDeckSensor:
         The last rendered image (the report's strip of frames keeps a few).
     """
 
-    wants_vehicle = True
-    """:func:`~rvhmpc.platform.sensing.read_deck` passes the vehicle state to :meth:`measure`."""
-
     def __init__(
         self,
         cam: CameraConfig,
