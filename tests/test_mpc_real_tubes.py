@@ -99,9 +99,10 @@ def _reach_verdicts(data, x, r, backward=True) -> np.ndarray:
     ok = np.ones(Nm, dtype=np.int8)
     w = [np.empty(x.size) for _ in range(4)]
     FL, FH = np.empty((Nm, x.size)), np.empty((Nm, x.size))
-    reach_bound(x, np.ascontiguousarray(r).reshape(-1), data.A, data.B, data.Ai, data.AiB,
-                backward and data.backward, data.z_lo, data.z_hi, data.v_lo, data.v_hi, data.ebox, Nm, ok,
-                FL, FH, *w)
+    c = np.array  # the kernel's one compiled signature takes writable C-contiguous arrays
+    reach_bound(c(x), np.ascontiguousarray(r).reshape(-1), c(data.A), c(data.B), c(data.Ai), c(data.AiB),
+                backward and data.backward, c(data.z_lo), c(data.z_hi), c(data.v_lo), c(data.v_hi),
+                c(data.ebox), Nm, ok, FL, FH, *w)
     return ok.astype(bool)
 
 

@@ -285,7 +285,7 @@ class CompiledSearch:
         h = N - 1
         if rec.status[a, h] == HorizonStatus.SKIPPED:
             pk, Nm, n = self.packed, self.N_max, self._n[a]
-            st = np.zeros(1, dtype=np.int8)
+            st = np.zeros(1, dtype=np.int64)
             J = np.full(1, math.inf)
             Y = np.zeros((1, int(pk.hdr[a, kv.kd.H_D])))
             Z = np.zeros((1, Nm + 1, n))

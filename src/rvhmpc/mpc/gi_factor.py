@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rvhmpc.mpc.numba_jit import jit
+from rvhmpc.mpc.numba_jit import BOOL, F1, F2, F3, FLOAT, I1, I2, INT, kernel
 from rvhmpc.mpc.tolerances import TOL_DEP, TOL_DROP
 
 __all__ = [
@@ -27,7 +27,7 @@ __all__ = [
 ]
 
 
-@jit
+@kernel(F2, I1, I1, INT, F1)
 def row_dot(Mv, rs, re, k, v):
     """a_k' v over the support of value row k."""
     s = 0.0
@@ -38,7 +38,7 @@ def row_dot(Mv, rs, re, k, v):
 
 
 
-@jit
+@kernel(INT, INT, F1, F1, F1, INT, INT)
 def bound(c, k, lo, hi, tb, toff, p):
     """(sign, b) of one-sided row id c on value row k: sign * a_k' y >= b."""
     if c & 1 == 0:
@@ -48,7 +48,7 @@ def bound(c, k, lo, hi, tb, toff, p):
     return -1.0, -hi[k]
 
 
-@jit
+@kernel(F3, F3, INT, INT, F1, INT, INT, F1)
 def add_factor(Jt, Rm, h, q, dv, nz, d, w):
     """Append a row with transformed normal dv = J'n to the factorisation.
 
@@ -90,7 +90,7 @@ def add_factor(Jt, Rm, h, q, dv, nz, d, w):
     return True
 
 
-@jit
+@kernel(F3, F3, I2, INT, INT, INT, INT, F1)
 def drop_factor(Jt, Rm, W, h, q, j, d, mu):
     """Remove active row j (of q) from W, mu and the factorisation (Givens restoring R triangular)."""
     for col in range(j, q - 1):
@@ -121,7 +121,7 @@ def drop_factor(Jt, Rm, W, h, q, j, d, mu):
             Jt[h, col + 1, c2] = -sn * ja + cs * jb
 
 
-@jit
+@kernel(F3, INT, INT, F2, I1, I1, INT, FLOAT, F1)
 def transform(Jt, h, nz, Mv, rs, re, k, sg, dv):
     """dv = J' n for the normal n = sg * a_k."""
     for i in range(nz):
@@ -131,7 +131,7 @@ def transform(Jt, h, nz, Mv, rs, re, k, sg, dv):
         dv[i] = sg * s
 
 
-@jit
+@kernel(F3, INT, INT, F1, F1, F1)
 def multipliers(Rm, h, q, e, u, mu):
     """mu = (R'R)^{-1} e by two triangular solves (u = R^{-T} e)."""
     for j in range(q):
@@ -146,7 +146,7 @@ def multipliers(Rm, h, q, e, u, mu):
         mu[j] = s / Rm[h, j, j]
 
 
-@jit
+@kernel(F3, F3, I2, I1, I1, F3, INT, INT, INT, F2, I1, I1, I2, F1, F1)
 def refactor(Jt, Rm, W, wq, nupd, J0t, h, nz, d, Mv, rs, re, crow, dv, g):
     """Fresh factorisation of the current active set (rows found dependent are dropped)."""
     q_old = wq[h]
@@ -166,7 +166,7 @@ def refactor(Jt, Rm, W, wq, nupd, J0t, h, nz, d, Mv, rs, re, crow, dv, g):
     nupd[h] = 0
 
 
-@jit
+@kernel(F3, F3, I1, I1, F3, INT, INT, INT)
 def cold(Jt, Rm, wq, nupd, J0t, h, nz, d):
     for i in range(nz):
         for col in range(d):
@@ -175,7 +175,8 @@ def cold(Jt, Rm, wq, nupd, J0t, h, nz, d):
     nupd[h] = 0
 
 
-@jit
+@kernel(INT, INT, INT, INT, I2, F1, F3, F2, I1, I1, I2, F1, F1, F1, INT, INT, F3, F1, F1, F1, F1, F1,
+        BOOL, F3, I1)
 def kkt_point(h, q, d, n, W, y0, P, Mv, rs, re, crow, lo, hi, tb, toff, p, Rm, e, u, mu, g, y, drop_ok,
                Jt, nupd):
     """Multipliers of W at y0 (dropping negative ones if ``drop_ok``), then y = y0 + P N_W mu.
@@ -223,7 +224,7 @@ def kkt_point(h, q, d, n, W, y0, P, Mv, rs, re, crow, lo, hi, tb, toff, p, Rm, e
 
 
 
-@jit
+@kernel(F3, F3, I2, I1, I1, F3, INT, INT, INT, INT, INT, INT, INT, I2, I1, F2, I1, I1, F1, F1)
 def seed(Jt, Rm, W, wq, nupd, J0t, h, src, shift, n, m, voff, toff, crow, ncr, Mv, rs, re, dv, g):
     """Warm start of horizon index h from the active set of horizon ``src`` (reuse across horizons).
 

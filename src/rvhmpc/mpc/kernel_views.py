@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from rvhmpc.mpc import kernel_data as kd
-from rvhmpc.mpc.numba_jit import fview, iview, jit, jit_inline
+from rvhmpc.mpc.numba_jit import I2, INT, fview, iview, jit_inline, kernel
 
 __all__ = ["axis_views", "step_layout", "step_views", "workspace"]
 
@@ -67,7 +67,7 @@ def axis_views(hdr, F, IX, SF, SI, a, Nm):
             crow, ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, Ai, AiB, stamp, tick, Gx, Qe, Qt)
 
 
-@jit
+@kernel(I2, INT)
 def workspace(hdr, Nm):
     """Scratch arrays sized for the largest axis: views (without reference counts, see
     :func:`rvhmpc.mpc.numba_jit.fview`) of one buffer, which is the last element and keeps them alive."""

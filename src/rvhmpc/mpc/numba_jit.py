@@ -2,8 +2,16 @@
 
 Importing this module imports numba (lazily imported by the layer above: ``rvhmpc.mpc`` itself never
 needs it). Every kernel is compiled with ``cache=True``: the machine code is stored beside the source in
-``__pycache__`` and loaded by later processes; :class:`rvhmpc.mpc.engine.CompiledSearch` loads (or, the
-very first time, compiles) it when a controller is constructed, never inside the control loop.
+``__pycache__`` (or under ``$NUMBA_CACHE_DIR``) and loaded by later processes.
+
+**One specialization per kernel.** Every kernel called from compiled code has an explicit signature
+(the array types below), so it is compiled (or loaded) exactly once, when its module is imported, and a
+call from compiled code with a literal argument (``f(x, 0)``) reuses that specialization instead of
+compiling a new one for ``Literal[int](0)`` -- which numba otherwise does, and which, with every caller
+linking its callees' code, multiplied the first compilation's time. Only the entry points whose types
+depend on the caller (the number of axes) are compiled on first call;
+:class:`rvhmpc.mpc.engine.CompiledSearch` makes that call when a controller is constructed, never inside
+the control loop.
 """
 
 from __future__ import annotations
@@ -16,7 +24,39 @@ from numba import carray, njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-__all__ = ["CLOCK_SUPPORTED", "fview", "iview", "jit", "jit_exact", "jit_inline", "monotonic_ns"]
+__all__ = [
+    "B1",
+    "BOOL",
+    "CLOCK_SUPPORTED",
+    "F1",
+    "F2",
+    "F3",
+    "FA2",
+    "FLOAT",
+    "I1",
+    "I2",
+    "INT",
+    "S1",
+    "S2",
+    "fview",
+    "iview",
+    "jit",
+    "jit_exact",
+    "jit_inline",
+    "kernel",
+    "kernel_exact",
+    "monotonic_ns",
+]
+
+#: Argument types of the kernels' explicit signatures: C-contiguous writable arrays (``F1``: float64 1-D,
+#: ``F2``/``F3``: 2-/3-D, ``FA2``: float64 2-D of any layout, ``I1``/``I2``: int64, ``S1``/``S2``: int8,
+#: ``B1``: bool 1-D) and scalars.
+F1, F2, F3 = types.float64[::1], types.float64[:, ::1], types.float64[:, :, ::1]
+FA2 = types.float64[:, :]
+I1, I2 = types.int64[::1], types.int64[:, ::1]
+S1, S2 = types.int8[::1], types.int8[:, ::1]
+B1 = types.bool_[::1]
+INT, FLOAT, BOOL = types.int64, types.float64, types.boolean
 
 #: LLVM fast-math flags of the QP kernels: reassociation (vectorised dot products) and FMA contraction
 #: only; no finite-math assumptions (bounds use +-inf).
@@ -29,6 +69,17 @@ jit_inline = njit(cache=True, fastmath=FASTMATH, inline="always")
 #: Decorator of code whose floating-point results must match the Python layer bit for bit (the joint
 #: cost of eq. 13 and the pick of N*): no reassociation.
 jit_exact = njit(cache=True)
+
+
+def kernel(*argtypes):
+    """:data:`jit` with the explicit signature ``argtypes`` (return type inferred): compiled (or loaded
+    from the cache) once, at import."""
+    return njit(argtypes, cache=True, fastmath=FASTMATH)
+
+
+def kernel_exact(*argtypes):
+    """:data:`jit_exact` with an explicit signature (see :func:`kernel`)."""
+    return njit(argtypes, cache=True)
 
 #: CLOCK_MONOTONIC of clock_gettime(2); the same clock as Python's ``time.perf_counter_ns`` on Linux.
 _CLOCK_IDS = {"linux": 1, "darwin": 6}

@@ -52,7 +52,7 @@ import numpy as np
 
 from rvhmpc.mpc.gi_factor import add_factor, bound, cold, drop_factor, kkt_point, refactor, transform
 from rvhmpc.mpc.kernel_data import COUNT_NAMES
-from rvhmpc.mpc.numba_jit import jit
+from rvhmpc.mpc.numba_jit import B1, BOOL, F1, F2, F3, I1, I2, INT, kernel
 from rvhmpc.mpc.status import HorizonStatus
 from rvhmpc.mpc.tolerances import (
     ITER_FACTOR,
@@ -78,7 +78,7 @@ ST_INFEASIBLE = int(HorizonStatus.INFEASIBLE)
     "kernel-iter-limit", "kernel-verify-failed", "kernel-cert-inconclusive"))
 
 
-@jit
+@kernel(F1, INT, INT, INT, INT, INT, F2, F2, F2, F1)
 def values(y, N, n, m, voff, toff, A, B, EH, out):
     """Value-vector entries of horizon N at the plan (or direction) y: z_j (j < N) by the dynamics
     recursion z_{j+1} = A z_j + B v_j, v_j, and E_H z_0 -- the rows a_k'y of the module docstring."""
@@ -103,7 +103,7 @@ def values(y, N, n, m, voff, toff, A, B, EH, out):
 
 
 
-@jit
+@kernel(INT, F2, F1, F1, F1, INT, F1)
 def cert_eval(h, cw, cabs, tb, rf, N, x):
     """(margin, scale) of the stored certificate of horizon index h at (x, r)."""
     n = x.shape[0]
@@ -124,7 +124,8 @@ def cert_eval(h, cw, cabs, tb, rf, N, x):
     return margin, scale
 
 
-@jit
+@kernel(INT, INT, INT, INT, INT, I2, F1, INT, INT, F2, I1, I1, I2, F1, F1, F1, INT, INT, F3, F1, F1, F1,
+        F1, F1, I1, F2, F1)
 def certificate(h, q, d, n, N, W, r, pc, pk, Mv, rs, re, crow, lo, hi, tb, toff, p, Cp, rf, x, ebox,
                  vmax, g, cok, cw, cabs):
     """Farkas certificate from the dual ray (r, row pc); stored and True iff it proves infeasibility.
@@ -191,7 +192,7 @@ def certificate(h, q, d, n, N, W, r, pc, pk, Mv, rs, re, crow, lo, hi, tb, toff,
     return ok
 
 
-@jit
+@kernel(INT, INT, INT, F1, F2, F2, F1, F2, F2, F3, F3, INT, F1, F2, BOOL, F2, INT)
 def plan_cost(n, m, N, y, A, B, rf, Q, R, Z, U, i_out, x, Qe, qe, Qt, nt):
     """z_0 = y[:n], z_{j+1} = A z_j + B v_j (j < N), v into Z[i_out], U[i_out]; returns the cost of eq. (6)
     without gamma N, sum_{j<=N} ||z_j - r_j||_Q^2 + sum_{j<N} ||v_j||_R^2, plus ||x - z_0||_Qe^2 if ``qe``
@@ -237,7 +238,10 @@ def plan_cost(n, m, N, y, A, B, rf, Q, R, Z, U, i_out, x, Qe, qe, Qt, nt):
     return J
 
 
-@jit  # shape: long because it is a numba kernel whose dual loop keeps its state in ~40 arrays
+# shape: long because it is a numba kernel whose dual loop keeps its state in ~40 arrays
+@kernel(INT, F1, F1, F1, F1, F3, F3, BOOL, F3, F3, F3, F2, I1, I1, I2, I1, F1, F1, F2, F2, F1, F1, F2, F2,
+        F2, INT, F3, F3, I2, I1, I1, I1, F2, F1, I1, I1, F1, F1, F1, F1, F1, F1, F1, F1, F1, F1, F1, B1,
+        BOOL)
 def solve_horizon(h, x, rf, rfN, tb, G, Gx, qe, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q, R, ebox,
                   vmax, A, B, EH, toff, Jt, Rm, W, wq, nupd, cok, cw, cabs, counts, iters, y0, y, V, dV, zdir,
                   dv, r, mu, e, u, g, inw, warm):

@@ -24,19 +24,19 @@ above the ~1e-14 relative error of the O(N_max^2 n^2) floating-point operations.
 
 from __future__ import annotations
 
-from rvhmpc.mpc.numba_jit import jit
+from rvhmpc.mpc.numba_jit import BOOL, F1, F2, FA2, FLOAT, INT, S1, kernel
 from rvhmpc.mpc.tolerances import TOL_REACH
 
 __all__ = ["reach_backward", "reach_bound", "reach_forward"]
 
 
-@jit
+@kernel(FLOAT, FLOAT)
 def _gap(lo, hi):
     """lo - hi beyond rounding (> 0: the interval [lo, hi] is empty)."""
     return lo - hi - TOL_REACH * (1.0 + abs(lo) + abs(hi))
 
 
-@jit
+@kernel(F2, F2, F1, F1, F1, F1, FLOAT, F1, F1)
 def _image(M, Bm, lo, hi, v_lo, v_hi, sign_b, c, rad):
     """Centre and radius of the interval hull of M [lo, hi] + sign_b Bm [v_lo, v_hi]."""
     n = M.shape[0]
@@ -57,7 +57,7 @@ def _image(M, Bm, lo, hi, v_lo, v_hi, sign_b, c, rad):
         rad[i] = ri
 
 
-@jit
+@kernel(F1, F1, F1, F1, F1, F1)
 def _clip(c, rad, z_lo, z_hi, lo, hi):
     """[c - rad, c + rad] cap [z_lo, z_hi] into (lo, hi); True if empty beyond rounding (an interval
     inverted only by rounding becomes a point)."""
@@ -73,7 +73,7 @@ def _clip(c, rad, z_lo, z_hi, lo, hi):
     return empty
 
 
-@jit
+@kernel(F1, F1, F2, F2, F1, F1, F1, F1, F1, INT, S1, FA2, FA2, F1, F1, F1, F1)
 def reach_forward(x, rf, A, B, z_lo, z_hi, v_lo, v_hi, ebox, N_max, ok, FL, FH, lo, hi, c, rad):
     """Forward pass: ok[N-1] = 0 where r_N is not in T_{N-1} or some I_j (j < N) is empty, else 1; the
     intervals I_j go to FL, FH ((N_max, n)) for :func:`reach_backward`. O(N_max n^2)."""
@@ -86,8 +86,9 @@ def reach_forward(x, rf, A, B, z_lo, z_hi, v_lo, v_hi, ebox, N_max, ok, FL, FH, 
         if empty:
             ok[h] = 0
             continue
-        FL[h, :n] = lo[:n]
-        FH[h, :n] = hi[:n]
+        for i in range(n):  # element loops: a slice assignment compiles numba's shape-error formatting
+            FL[h, i] = lo[i]
+            FH[h, i] = hi[i]
         _image(A, B, lo, hi, v_lo, v_hi, 1.0, c, rad)
         N = h + 1
         reject = False
@@ -99,7 +100,7 @@ def reach_forward(x, rf, A, B, z_lo, z_hi, v_lo, v_hi, ebox, N_max, ok, FL, FH, 
         empty = _clip(c, rad, z_lo, z_hi, lo, hi)
 
 
-@jit
+@kernel(INT, F1, F2, F2, F1, F1, F1, F1, FA2, FA2, F1, F1, F1, F1)
 def reach_backward(h, rf, Ai, AiB, z_lo, z_hi, v_lo, v_hi, FL, FH, lo, hi, c, rad):
     """Backward pass of horizon index h from r_N against the forward intervals: True if it proves the
     horizon infeasible (some J_j empty or disjoint from I_j). O(N n^2); call only where the forward pass
@@ -118,7 +119,7 @@ def reach_backward(h, rf, Ai, AiB, z_lo, z_hi, v_lo, v_hi, FL, FH, lo, hi, c, ra
     return False
 
 
-@jit
+@kernel(F1, F1, F2, F2, F2, F2, BOOL, F1, F1, F1, F1, F1, INT, S1, FA2, FA2, F1, F1, F1, F1)
 def reach_bound(x, rf, A, B, Ai, AiB, backward, z_lo, z_hi, v_lo, v_hi, ebox, N_max, ok, FL, FH, lo, hi, c,
                 rad):
     """ok[N-1] = 0 if the bounds of the module docstring prove horizon N infeasible, else 1, N = 1..N_max

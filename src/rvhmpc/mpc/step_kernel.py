@@ -55,7 +55,23 @@ from rvhmpc.mpc.kernel_views import (
     step_views,
     workspace,
 )
-from rvhmpc.mpc.numba_jit import jit, jit_exact, jit_inline, monotonic_ns
+from rvhmpc.mpc.numba_jit import (
+    BOOL,
+    F1,
+    F2,
+    F3,
+    FLOAT,
+    I1,
+    I2,
+    INT,
+    S2,
+    jit,
+    jit_exact,
+    jit_inline,
+    kernel,
+    kernel_exact,
+    monotonic_ns,
+)
 from rvhmpc.mpc.qp_kernel import plan_cost, solve_horizon
 from rvhmpc.mpc.reach import reach_backward, reach_bound, reach_forward
 from rvhmpc.mpc.status import HorizonStatus
@@ -167,7 +183,7 @@ def _settle(ax, toff, qe, nt, h, x, rf, sf, has_slope, tb, ws, y):
     return st, np.inf
 
 
-@jit
+@kernel(I2, F1, I1, F1, I1, INT, INT, I1, F1, F1, F1, BOOL, BOOL, I1, F1, F2, F3, F3)
 def solve_axis_packed(hdr, F, IX, SF, SI, a, Nm, hs, x, rf, sf, has_slope, use_reach, status, cost, Y, Z,
                       U):
     """Solve the horizon indices ``hs`` (N - 1, any order, duplicates allowed) of axis ``a`` at (x, r).
@@ -201,11 +217,15 @@ def solve_axis_packed(hdr, F, IX, SF, SI, a, Nm, hs, x, rf, sf, has_slope, use_r
         cost[i] = J
         if st < _INFEASIBLE and st != _PENDING:
             Zs, Us = ws[11], ws[12]
-            Z[i, : h + 2, :] = Zs[0, : h + 2, :n]
-            U[i, : h + 1, :] = Us[0, : h + 1, :]
+            for j in range(h + 2):  # element loops: a slice assignment compiles shape-error formatting
+                for c in range(n):
+                    Z[i, j, c] = Zs[0, j, c]
+            for j in range(h + 1):
+                for c in range(Us.shape[2]):
+                    U[i, j, c] = Us[0, j, c]
 
 
-@jit_exact
+@kernel_exact(I2, F2, INT, FLOAT)
 def _joint_cost(status, cost, h, gamma):
     """gamma N + sum_i J_i(N) in the order of eq. (13)'s Python reference (inf if an axis is infeasible)."""
     s = 0.0
@@ -217,7 +237,7 @@ def _joint_cost(status, cost, h, gamma):
     return gamma * (h + 1) + s
 
 
-@jit
+@jit_inline
 def _evaluate(hdr, F, IX, SF, SI, X, RF, SL, has_slope, reach, TB, ws, h, status, cost, Y, Nm):
     """All axes of horizon index h (cheap proofs first, skip after the first infeasible axis).
 
@@ -270,12 +290,6 @@ def _evaluate(hdr, F, IX, SF, SI, X, RF, SL, has_slope, reach, TB, ws, h, status
 
 
 @jit_exact
-def _better(jc, h, best_c, best_h):
-    """Eq. (13) pick: least joint cost, ties to the shorter horizon."""
-    return jc < best_c or (jc == best_c and best_h >= 0 and h < best_h)
-
-
-@jit_exact
 def _copy_inputs(hdr, Nm, xs, rs, ss, has_slope, X, RF, SL):
     """The caller's per-axis arrays into the packed input views (the first N_max + 1 rows of r, s)."""
     for a in range(hdr.shape[0]):
@@ -293,7 +307,7 @@ def _copy_inputs(hdr, Nm, xs, rs, ss, has_slope, X, RF, SL):
                     SL[a, j * n + i] = s[j, i]
 
 
-@jit_exact
+@kernel_exact(I2, F2, F2, F2, BOOL, INT)
 def _inputs_finite(hdr, X, RF, SL, has_slope, Nm):
     for a in range(hdr.shape[0]):
         n = hdr[a, kd.H_N]
@@ -306,7 +320,7 @@ def _inputs_finite(hdr, X, RF, SL, has_slope, Nm):
     return True
 
 
-@jit
+@jit_inline
 def _prepare(hdr, F, IX, SF, SI, X, RF, use_reach, Nm, reach, TB, ws):
     """Per axis: tube offsets E_H x - E_h and the forward reachability verdict of every horizon."""
     reach_ok, FLa, FHa = reach
@@ -324,7 +338,7 @@ def _prepare(hdr, F, IX, SF, SI, X, RF, use_reach, Nm, reach, TB, ws):
             reach_ok[a, :] = 2
 
 
-@jit
+@jit_inline
 def _applied_input(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, Y, h, Zc, Vc, Uo, ws):
     """Plan of the chosen horizon into Zc, Vc and u = v_0 + K (x - z_0) clipped to U (eq. 3) into Uo."""
     N = h + 1
@@ -345,7 +359,7 @@ def _applied_input(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, Y, h, Zc, Vc, U
             Uo[a, i] = min(max(s, -umax[i]), umax[i])
 
 
-@jit_exact
+@kernel_exact(I1, I2, F2, FLOAT, F1)
 def _best(evalm, status, cost, gamma, jcost):
     """Eq. (13): the evaluated horizon of least joint cost (ties: the shorter); -1 if none is feasible."""
     best_h = -1
@@ -360,7 +374,7 @@ def _best(evalm, status, cost, gamma, jcost):
     return best_h
 
 
-@jit
+@jit_inline
 def _visit(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, mark, status, cost, Y, evalm,
            order, info):
     """Evaluate horizon N (if not yet) and record it; returns 1 if an entry is left for DAQP, 2 if the
@@ -380,7 +394,37 @@ def _visit(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, mark,
     return 0
 
 
-@jit_exact
+@kernel_exact(I1, INT, INT, I1, I2, F2, FLOAT, F1, I1)
+def _next_horizon(sq, c, Nm, evalm, status, cost, gamma, jcost, info):
+    """The next horizon of the search: the window [lo, hi] of eq. (7g) from its centre ``c`` outwards
+    (c, c+1, c-1, c+2, ...), then, while no evaluated horizon is feasible, the fallback widening one step
+    on each side. Returns N, 0 (nothing at this position) or -1 (the search is over). ``sq`` (5,) int64:
+    the search position (iteration, phase: 1 window / 2 widening, side, lo, hi), updated in place."""
+    it, lo, hi = sq[0], sq[3], sq[4]
+    if sq[1] == 1:
+        if it < 2 * (hi - lo) + 1:
+            sq[0] = it + 1
+            d = (it + 1) // 2
+            N = c + d if it % 2 == 1 else c - d
+            return N if lo <= N <= hi else 0
+        sq[1] = 2
+    if sq[2] == 0:
+        if _best(evalm, status, cost, gamma, jcost) >= 0 or (lo <= 1 and hi >= Nm):
+            return -1
+        info[I_FALLBACK] = 1
+        sq[2] = 1
+        N = lo - 1
+    elif sq[2] == 1:
+        sq[2] = 2
+        N = hi + 1
+    else:
+        sq[2] = 0
+        sq[3], sq[4] = max(1, lo - 1), min(Nm, hi + 1)
+        return 0
+    return N if 1 <= N <= Nm else 0
+
+
+@kernel_exact(INT, INT, INT)
 def _window(n_prev, dN, Nm):
     """Eq. (7g): [N*_{k-1} - 1 - dN, N*_{k-1} - 1 + dN] cap [1, N_max]; everything on a first step (n_prev
     = 0) or in all-horizons mode (dN < 0); [1, max(1, dN)] when N*_{k-1} = 1."""
@@ -389,7 +433,7 @@ def _window(n_prev, dN, Nm):
     return max(1, n_prev - 1 - dN), min(Nm, max(n_prev - 1 + dN, 1))
 
 
-@jit_exact
+@kernel_exact(INT, INT, INT, S2)
 def _centre(n_prev, lo, hi, reach_ok):
     """N*_{k-1} - 1 in the window, or on a first step the shortest horizon no axis' bound rejects."""
     if n_prev > 0:
@@ -400,7 +444,7 @@ def _centre(n_prev, lo, hi, reach_ok):
     return lo
 
 
-@jit_exact
+@jit  # fastmath as its inlined evaluation helpers were; eq. 13's pick is in the exact _best
 def control_step(hdr, F, IX, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gamma):
     """One controller step over every axis (see the module docstring); results in ``fb`` / ``ib``.
 
@@ -440,34 +484,22 @@ def control_step(hdr, F, IX, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gam
     TB = np.empty((na, max(1, hdr[:, kd.H_P].max())))
     _prepare(hdr, F, IX, SF, SI, X, RF, ictl[C_REACH] != 0, Nm, reach, TB, ws)
     c = _centre(n_prev, lo, hi, reach[0])
+    sq = np.array([0, 1, 0, lo, hi])
     hit = False
-    for it in range(2 * (hi - lo) + 1):  # the window, from its centre outwards: c, c+1, c-1, c+2, ...
-        d = (it + 1) // 2
-        N = c + d if it % 2 == 1 else c - d
-        if N < lo or N > hi:
+    while True:  # one call site of the (inlined) evaluation: the window, then the fallback widening
+        N = _next_horizon(sq, c, Nm, evalm, status, cost, gamma, jcost, info)
+        if N < 0:
+            break
+        if N == 0:
             continue
-        v = _visit(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, 1, status, cost, Y, evalm,
-                   order, info)
+        v = _visit(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, sq[1], status, cost, Y,
+                   evalm, order, info)
         if v == 1:
             info[I_CODE] = R_NEED_DAQP
             return
         if v == 2 and deadline > 0 and monotonic_ns() >= deadline:
             hit = True
             break
-    while not hit and _best(evalm, status, cost, gamma, jcost) < 0 and (lo > 1 or hi < Nm):
-        info[I_FALLBACK] = 1  # fallback widening, one step on each side
-        for N in (lo - 1, hi + 1):
-            if N < 1 or N > Nm:
-                continue
-            v = _visit(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, 2, status, cost, Y,
-                       evalm, order, info)
-            if v == 1:
-                info[I_CODE] = R_NEED_DAQP
-                return
-            if v == 2 and deadline > 0 and monotonic_ns() >= deadline:
-                hit = True
-                break
-        lo, hi = max(1, lo - 1), min(Nm, hi + 1)
     info[I_DEADLINE] = 1 if hit else 0
     info[I_NERR] = 0
     for a in range(na):
@@ -482,7 +514,7 @@ def control_step(hdr, F, IX, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gam
     _applied_input(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, Y, best, Zc, Vc, Uo, ws)
 
 
-@jit
+@kernel(I2, F1, I1, F1, I1, INT, INT, INT, F1, F1, F1, F1, BOOL, F3, F3)
 def axis_plan(hdr, F, IX, SF, SI, a, Nm, h, y, x, rf, sf, has_slope, Z, U):
     """Plan z_0..z_N, v_0..v_{N-1} of horizon index h of axis ``a`` from its decision vector ``y`` into
     Z[0], U[0]; returns its cost (eq. 6 without gamma N, against r^N, with the tube-offset term at the
