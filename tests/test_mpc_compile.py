@@ -12,7 +12,7 @@ from rvhmpc.mpc.vhmpc import RobustVHMPC
 
 pytest.importorskip("numba")
 
-_MODULES = ("gi_factor", "qp_kernel", "reach", "kernel_views", "step_kernel")
+_MODULES = ("gi_factor", "qp_kernel", "reach", "kernel_views", "search_kernel", "step_kernel")
 #: Entry points whose argument types depend on the number of axes (a tuple per axis): one
 #: specialization per axis count used in the process.
 _PER_AXIS_COUNT = {"control_step", "_copy_inputs"}

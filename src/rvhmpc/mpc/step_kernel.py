@@ -42,7 +42,6 @@ from rvhmpc.mpc.kernel_views import (
     C_REACH,
     I_CODE,
     I_DEADLINE,
-    I_FALLBACK,
     I_HI,
     I_LO,
     I_N,
@@ -60,11 +59,9 @@ from rvhmpc.mpc.numba_jit import (
     F1,
     F2,
     F3,
-    FLOAT,
     I1,
     I2,
     INT,
-    S2,
     jit,
     jit_exact,
     jit_inline,
@@ -74,6 +71,8 @@ from rvhmpc.mpc.numba_jit import (
 )
 from rvhmpc.mpc.qp_kernel import plan_cost, solve_horizon
 from rvhmpc.mpc.reach import reach_backward, reach_bound, reach_forward
+from rvhmpc.mpc.search_kernel import best as pick_best
+from rvhmpc.mpc.search_kernel import centre, next_horizon, window
 from rvhmpc.mpc.status import HorizonStatus
 
 __all__ = [
@@ -225,18 +224,6 @@ def solve_axis_packed(hdr, F, IX, SF, SI, a, Nm, hs, x, rf, sf, has_slope, use_r
                     U[i, j, c] = Us[0, j, c]
 
 
-@kernel_exact(I2, F2, INT, FLOAT)
-def _joint_cost(status, cost, h, gamma):
-    """gamma N + sum_i J_i(N) in the order of eq. (13)'s Python reference (inf if an axis is infeasible)."""
-    s = 0.0
-    for a in range(status.shape[0]):
-        st = status[a, h]
-        if st == _PENDING or st >= _INFEASIBLE:
-            return np.inf
-        s += cost[a, h]
-    return gamma * (h + 1) + s
-
-
 @jit_inline
 def _evaluate(hdr, F, IX, SF, SI, X, RF, SL, has_slope, reach, TB, ws, h, status, cost, Y, Nm):
     """All axes of horizon index h (cheap proofs first, skip after the first infeasible axis).
@@ -359,21 +346,6 @@ def _applied_input(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, Y, h, Zc, Vc, U
             Uo[a, i] = min(max(s, -umax[i]), umax[i])
 
 
-@kernel_exact(I1, I2, F2, FLOAT, F1)
-def _best(evalm, status, cost, gamma, jcost):
-    """Eq. (13): the evaluated horizon of least joint cost (ties: the shorter); -1 if none is feasible."""
-    best_h = -1
-    best_c = np.inf
-    for h in range(evalm.shape[0]):
-        if evalm[h]:
-            jc = _joint_cost(status, cost, h, gamma)
-            jcost[h] = jc
-            if jc < best_c:
-                best_c = jc
-                best_h = h
-    return best_h
-
-
 @jit_inline
 def _visit(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, mark, status, cost, Y, evalm,
            order, info):
@@ -394,57 +366,7 @@ def _visit(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, mark,
     return 0
 
 
-@kernel_exact(I1, INT, INT, I1, I2, F2, FLOAT, F1, I1)
-def _next_horizon(sq, c, Nm, evalm, status, cost, gamma, jcost, info):
-    """The next horizon of the search: the window [lo, hi] of eq. (7g) from its centre ``c`` outwards
-    (c, c+1, c-1, c+2, ...), then, while no evaluated horizon is feasible, the fallback widening one step
-    on each side. Returns N, 0 (nothing at this position) or -1 (the search is over). ``sq`` (5,) int64:
-    the search position (iteration, phase: 1 window / 2 widening, side, lo, hi), updated in place."""
-    it, lo, hi = sq[0], sq[3], sq[4]
-    if sq[1] == 1:
-        if it < 2 * (hi - lo) + 1:
-            sq[0] = it + 1
-            d = (it + 1) // 2
-            N = c + d if it % 2 == 1 else c - d
-            return N if lo <= N <= hi else 0
-        sq[1] = 2
-    if sq[2] == 0:
-        if _best(evalm, status, cost, gamma, jcost) >= 0 or (lo <= 1 and hi >= Nm):
-            return -1
-        info[I_FALLBACK] = 1
-        sq[2] = 1
-        N = lo - 1
-    elif sq[2] == 1:
-        sq[2] = 2
-        N = hi + 1
-    else:
-        sq[2] = 0
-        sq[3], sq[4] = max(1, lo - 1), min(Nm, hi + 1)
-        return 0
-    return N if 1 <= N <= Nm else 0
-
-
-@kernel_exact(INT, INT, INT)
-def _window(n_prev, dN, Nm):
-    """Eq. (7g): [N*_{k-1} - 1 - dN, N*_{k-1} - 1 + dN] cap [1, N_max]; everything on a first step (n_prev
-    = 0) or in all-horizons mode (dN < 0); [1, max(1, dN)] when N*_{k-1} = 1."""
-    if n_prev <= 0 or dN < 0:
-        return 1, Nm
-    return max(1, n_prev - 1 - dN), min(Nm, max(n_prev - 1 + dN, 1))
-
-
-@kernel_exact(INT, INT, INT, S2)
-def _centre(n_prev, lo, hi, reach_ok):
-    """N*_{k-1} - 1 in the window, or on a first step the shortest horizon no axis' bound rejects."""
-    if n_prev > 0:
-        return min(max(n_prev - 1, lo), hi)
-    for h in range(lo - 1, hi):
-        if reach_ok[:, h].min() > 0:
-            return h + 1
-    return lo
-
-
-@jit  # fastmath as its inlined evaluation helpers were; eq. 13's pick is in the exact _best
+@jit  # fastmath as its inlined evaluation helpers were; eq. 13's pick is in the exact search_kernel
 def control_step(hdr, F, IX, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gamma):
     """One controller step over every axis (see the module docstring); results in ``fb`` / ``ib``.
 
@@ -477,17 +399,17 @@ def control_step(hdr, F, IX, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gam
         info[I_CODE] = R_INVALID
         return
     n_prev, deadline = ictl[C_NPREV], ictl[C_DEADLINE]
-    lo, hi = _window(n_prev, ictl[C_DN], Nm)
+    lo, hi = window(n_prev, ictl[C_DN], Nm)
     info[I_LO], info[I_HI] = lo, hi
     ws = workspace(hdr, Nm)
     reach = (np.ones((na, Nm), np.int8), np.zeros((na, Nm, nmax)), np.zeros((na, Nm, nmax)))
     TB = np.empty((na, max(1, hdr[:, kd.H_P].max())))
     _prepare(hdr, F, IX, SF, SI, X, RF, ictl[C_REACH] != 0, Nm, reach, TB, ws)
-    c = _centre(n_prev, lo, hi, reach[0])
+    c = centre(n_prev, lo, hi, reach[0])
     sq = np.array([0, 1, 0, lo, hi])
     hit = False
     while True:  # one call site of the (inlined) evaluation: the window, then the fallback widening
-        N = _next_horizon(sq, c, Nm, evalm, status, cost, gamma, jcost, info)
+        N = next_horizon(sq, c, Nm, evalm, status, cost, gamma, jcost, info)
         if N < 0:
             break
         if N == 0:
@@ -505,7 +427,7 @@ def control_step(hdr, F, IX, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gam
     for a in range(na):
         for h in range(Nm):
             info[I_NERR] += status[a, h] == _ERROR
-    best = _best(evalm, status, cost, gamma, jcost)
+    best = pick_best(evalm, status, cost, gamma, jcost)
     if best < 0:
         info[I_CODE] = R_NONE
         info[I_N] = 0
