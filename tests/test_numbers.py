@@ -53,6 +53,19 @@ def _totals() -> tuple[str, ...]:
     return str(landed), str(runs), f"{100 * landed / runs:.1f}", f"{envelope()['wall_time_s']:.0f}"
 
 
+@cache
+def camera() -> dict:
+    return json.loads((RESULTS / "envelope-camera" / "results.json").read_text())["result"]
+
+
+def _camera_claim() -> tuple[str, ...]:
+    rows = {r["scenario"]: r for r in camera()["rows"]}
+    landed = sum(r["landed"] for r in rows.values())
+    runs = sum(r["runs"] for r in rows.values())
+    return (str(landed), str(runs), f"{rows['camera']['position_error']['median']:.3f}",
+            f"{rows['camera-stewart']['position_error']['median']:.3f}")
+
+
 def _largest(field: str, fmt: str) -> str:
     return format(max(r[field]["max"] for r in envelope()["rows"] if r[field]["n"]), fmt)
 
@@ -70,6 +83,8 @@ CLAIMS = (
                    f"{_rows()['table3']['attitude_error_deg']['median']:.1f}",
                    f"{_rows()['table3']['position_error']['median']:.3f}",
                    _largest("position_error", ".2f"))),
+    Claim("README.md", r"landed\s+(\d+) of (\d+) runs, with a median position error of ([\d.]+) m "
+          r"\(camera\) and ([\d.]+) m \(camera-stewart\)", _camera_claim),
     Claim("docs/results/README.md", r"The campaign is (\d+) RotorPy landings: (\d+) s on this 2-core machine",
           lambda: _totals()[1:4:2]),
     Claim("docs/results/README.md", r"the whole table, 6000 runs, in ([\d.]+) s on 2 cores",
