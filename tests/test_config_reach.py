@@ -339,9 +339,14 @@ def _ekf_fingerprint(cfg) -> np.ndarray:
     return np.concatenate([np.r_[s.position, s.euler, s.velocity] for s in ekf.predict(20)])
 
 
-def _tube_fingerprint(cfg) -> np.ndarray:
+#: The axes whose tube designs a "tube" probe compares; the gain fields need only one (each min-tube
+#: design solves an LMI per lambda of its grid: the x axis alone took 20 s).
+TUBE_PROBE_AXES = {"tube.gain": ("z",), "tube.input_share": ("z",)}
+
+
+def _tube_fingerprint(cfg, axes: tuple[str, ...] = ("x", "z")) -> np.ndarray:
     parts = []
-    for a in ("x", "z"):
+    for a in axes:
         t = design_axis_tube(a, cfg.axes[a], cfg.mpc, cfg.tube)
         parts += [t.E.b, t.E.A.ravel(), t.W.G.ravel(), t.W.w_max, [t.certificate.tol], t.mrpi.h]
     return np.concatenate([np.ravel(p) for p in parts])
@@ -412,7 +417,8 @@ def test_field_reaches_its_component(base, name):
             f"{name}: EKF unchanged"
         )
     elif probe == "tube":
-        a, b = _tube_fingerprint(cfg), _tube_fingerprint(cfg2)
+        axes = TUBE_PROBE_AXES.get(name, ("x", "z"))
+        a, b = _tube_fingerprint(cfg, axes), _tube_fingerprint(cfg2, axes)
         assert a.shape != b.shape or not np.allclose(a, b, rtol=0, atol=1e-15), (
             f"{name} changed nothing in the tube"
         )

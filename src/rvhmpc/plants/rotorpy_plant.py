@@ -188,7 +188,7 @@ class RotorPyPlant:
     ``+-vehicle.max_body_rates`` before they reach RotorPy (logged at DEBUG level); RotorPy then clips
     the rotor-speed commands of its mixer to ``[rotor_speed_min, rotor_speed_max]``, so near full
     thrust the rate authority shrinks. Ground contact is disabled in RotorPy: touchdown is detected by
-    :class:`~rvhmpc.plants.touchdown.TouchdownDetector` against the moving deck.
+    :class:`~rvhmpc.mission.touchdown.TouchdownDetector` against the moving deck.
     """
 
     def __init__(
