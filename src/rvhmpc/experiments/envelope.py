@@ -321,7 +321,7 @@ class EnvelopeRun:
 
 def _camera_fields(res: LandingResult) -> dict[str, Any]:
     """The camera columns of a run (:class:`EnvelopeRun`): the frames exposed from the engage (t = 0) on."""
-    frames = [f for f in getattr(res, "deck_samples", ()) if f.t >= 0.0]
+    frames = [f for f in res.deck_samples if f.t >= 0.0]
     if not frames:
         return {}
     errors = tuple(float(f.position_error) for f in frames)

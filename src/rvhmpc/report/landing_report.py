@@ -231,7 +231,7 @@ def write_landing_report(result: LandingResult, out_dir: str | Path) -> list[Pat
         ("fig8_states.png", plot_states),
         ("fig9_cost_per_horizon.png", plot_cost_per_horizon),
     ]
-    if getattr(result, "deck_samples", ()):  # a camera-measured deck: frames and camera vs truth
+    if result.deck_samples:  # a camera-measured deck: frames and camera vs truth
         figures.append(("camera.png", plot_camera))
     for name, make in figures:
         fig = make(result)
