@@ -91,9 +91,7 @@ def main() -> None:
             cfg.camera, static_deck(np.zeros(3)), cfg.deck.size, np.random.default_rng(0), roi=roi
         )
         print(f"\n{'ROI, decimated' if roi else 'full frame'}:")
-        print(
-            f"{'pose':<16} {'markers':>7} {'render':>8} {'detect':>8} {'total':>8} {'wall':>8}  [ms/frame]"
-        )
+        print(f"{'pose':<16} {'markers':>7} {'render':>8} {'detect':>8} {'total':>8} {'wall':>8}  [ms/frame]")
         totals = []
         for label, pos, pitch in POSES:
             r, d, w, n = _time(sensor, pos, pitch, args.frames)

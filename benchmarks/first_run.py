@@ -66,8 +66,12 @@ def main(argv: list[str] | None = None) -> int:
             times[name] = _run(cmd, env)
             logger.info("%-5s landing: %6.1f s wall, %6.1f s CPU", name, *times[name])
         (fw, fc), (ww, wc) = times["first"], times["warm"]
-        logger.info("ratio first / warm: %.1fx wall, %.1fx CPU (load average %.1f)", fw / ww, fc / wc,
-                    os.getloadavg()[0])
+        logger.info(
+            "ratio first / warm: %.1fx wall, %.1fx CPU (load average %.1f)",
+            fw / ww,
+            fc / wc,
+            os.getloadavg()[0],
+        )
     finally:
         if tmp:
             shutil.rmtree(tmp, ignore_errors=True)

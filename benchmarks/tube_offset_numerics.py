@@ -89,8 +89,10 @@ def main() -> None:
     cfg = load_config()
     tubes = cached_tubes(cfg)
     ws = [float(w) for w in args.weights.split(",")]
-    print(f"{'axis':<5}{'w':>9}{'cond max':>10}{'horizons':>10}{'max viol':>10}{'stat res':>10}"
-          f"{'min mu':>10}{'max |mu|':>10}  kernel paths (verify-failed / cold-retry / DAQP fallback)")
+    print(
+        f"{'axis':<5}{'w':>9}{'cond max':>10}{'horizons':>10}{'max viol':>10}{'stat res':>10}"
+        f"{'min mu':>10}{'max |mu|':>10}  kernel paths (verify-failed / cold-retry / DAQP fallback)"
+    )
     for a, t in tubes.items():
         for w in ws:
             qp = AxisQP.from_tube(t, cfg.mpc.N_max, w)
@@ -106,14 +108,19 @@ def main() -> None:
                 for sol in fast.solve(x, r, hs, slope=s):
                     if sol.feasible:
                         v, res, mmin, mmax = margins(qp, c, x, r, s, sol)
-                        worst = np.array([max(worst[0], v), max(worst[1], res), min(worst[2], mmin),
-                                          max(worst[3], mmax)])
+                        worst = np.array(
+                            [max(worst[0], v), max(worst[1], res), min(worst[2], mmin), max(worst[3], mmax)]
+                        )
                         count += 1
             k = fast.counts
-            paths = (f"{k['kernel-verify-failed']} / {k['kernel-cold-retry']} / "
-                     f"{k['daqp'] + k['daqp-infeasible'] + k['solver-error']}")
-            print(f"{a:<5}{w:>9g}{cond:>10.3g}{count:>10d}{worst[0]:>10.1e}{worst[1]:>10.1e}{worst[2]:>10.1e}"
-                  f"{worst[3]:>10.3g}  {paths}")
+            paths = (
+                f"{k['kernel-verify-failed']} / {k['kernel-cold-retry']} / "
+                f"{k['daqp'] + k['daqp-infeasible'] + k['solver-error']}"
+            )
+            print(
+                f"{a:<5}{w:>9g}{cond:>10.3g}{count:>10d}{worst[0]:>10.1e}{worst[1]:>10.1e}{worst[2]:>10.1e}"
+                f"{worst[3]:>10.3g}  {paths}"
+            )
 
 
 if __name__ == "__main__":

@@ -25,8 +25,12 @@ DEGENERATE_SHIFT = 1e-7
 #: a constraint counts as active at distance below this.
 ACTIVE_TOL = 1e-6
 CLARABEL = {
-    "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10, "tol_infeas_abs": 1e-10,
-    "tol_infeas_rel": 1e-10, "max_iter": 300,
+    "tol_gap_abs": 1e-10,
+    "tol_gap_rel": 1e-10,
+    "tol_feas": 1e-10,
+    "tol_infeas_abs": 1e-10,
+    "tol_infeas_rel": 1e-10,
+    "max_iter": 300,
 }
 #: Refined truth for ill-conditioned instances (large multipliers: a 1e-12 constraint violation by the
 #: interior-point solution can move v_0 by ~1e-6); used only when the first comparison is off.
@@ -152,8 +156,9 @@ def compare(qp, sol, truth_solver: SparseClarabel, x, r, tally: Tally, slope=Non
         return
     if sol.feasible != (tr.status == "optimal"):
         # near-degenerate iff Clarabel's verdict flips when the bounds move by DEGENERATE_SHIFT
-        probe = truth_solver.solve(x, r, N, shift=DEGENERATE_SHIFT if not sol.feasible else -DEGENERATE_SHIFT,
-                                   slope=slope)
+        probe = truth_solver.solve(
+            x, r, N, shift=DEGENERATE_SHIFT if not sol.feasible else -DEGENERATE_SHIFT, slope=slope
+        )
         if (probe.status == "optimal") == sol.feasible:
             tally.degenerate += 1
             return

@@ -36,24 +36,42 @@ HOSTILE = [
     ("tube --out a directory", lambda p: ["tube", "--out", str(p)], "--out"),
     ("example --out a file", lambda p: ["example", "double-integrator", "--out", str(_file(p))], "--out"),
     ("bench --json a directory", lambda p: ["bench", "--quick", "--json", str(p)], "--json"),
-    ("N_max = 10000",
-     lambda p: ["tube", "--config", _toml(p, "[mpc]\nN_max = 10000\n"), "--out", str(p / "t.json")],
-     "mpc.N_max"),
+    (
+        "N_max = 10000",
+        lambda p: ["tube", "--config", _toml(p, "[mpc]\nN_max = 10000\n"), "--out", str(p / "t.json")],
+        "mpc.N_max",
+    ),
     ("--dN abc", lambda p: ["land", "--dN", "abc", "--out", str(p / "o")], "--dN"),
     ("--dN -1", lambda p: ["land", "--dN", "-1", "--out", str(p / "o")], "--dN"),
     ("--dN 1000", lambda p: ["land", "--dN", "1000", "--out", str(p / "o")], "--dN: dN: 1000 >= N_max"),
     ("--config a directory", lambda p: ["land", "--config", str(p), "--out", str(p / "o")], "is a directory"),
-    ("--config missing", lambda p: ["land", "--config", str(p / "nope.toml"), "--out", str(p / "o")],
-     "does not exist"),
-    ("touchdown.position = -1",
-     lambda p: ["land", "--config", _toml(p, "[touchdown]\nposition = -1.0\n"), "--out", str(p / "o")],
-     "touchdown.position"),
-    ("Q = 0",
-     lambda p: ["tube", "--config", _toml(p, "[axes.x]\nQ = [0.0, 0.0, 0.0]\n"), "--out", str(p / "t.json")],
-     "axes.x.Q"),
+    (
+        "--config missing",
+        lambda p: ["land", "--config", str(p / "nope.toml"), "--out", str(p / "o")],
+        "does not exist",
+    ),
+    (
+        "touchdown.position = -1",
+        lambda p: ["land", "--config", _toml(p, "[touchdown]\nposition = -1.0\n"), "--out", str(p / "o")],
+        "touchdown.position",
+    ),
+    (
+        "Q = 0",
+        lambda p: [
+            "tube",
+            "--config",
+            _toml(p, "[axes.x]\nQ = [0.0, 0.0, 0.0]\n"),
+            "--out",
+            str(p / "t.json"),
+        ],
+        "axes.x.Q",
+    ),
     ("not TOML", lambda p: ["land", "--config", _toml(p, "[mpc\n"), "--out", str(p / "o")], "not valid TOML"),
-    ("unknown field", lambda p: ["land", "--config", _toml(p, "[mpc]\ngama = 1.0\n"), "--out", str(p / "o")],
-     "gama"),
+    (
+        "unknown field",
+        lambda p: ["land", "--config", _toml(p, "[mpc]\ngama = 1.0\n"), "--out", str(p / "o")],
+        "gama",
+    ),
     ("--plant gazebo", lambda p: ["land", "--plant", "gazebo", "--out", str(p / "o")], "--plant"),
 ]
 
@@ -84,6 +102,10 @@ def test_exit_codes_are_documented():
 
 
 def test_console_script_exit_code_and_no_traceback(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "rvhmpc.cli", "land", "--dN", "abc", "--out", str(tmp_path)],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "rvhmpc.cli", "land", "--dN", "abc", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2 and "--dN" in proc.stderr and "Traceback" not in proc.stderr

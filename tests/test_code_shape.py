@@ -50,8 +50,11 @@ def _header_end(tree: ast.Module, n_lines: int) -> int:
     """Last line of the module header: the line before the first statement that is not the docstring."""
     body = tree.body
     first = body[0] if body else None
-    if (isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant)
-            and isinstance(first.value.value, str)):
+    if (
+        isinstance(first, ast.Expr)
+        and isinstance(first.value, ast.Constant)
+        and isinstance(first.value.value, str)
+    ):
         body = body[1:]
     return body[0].lineno - 1 if body else n_lines
 

@@ -17,6 +17,7 @@ BASE = dataclasses.replace(load_config().ekf, position_std=0.01, angle_std=0.01)
 def _ekf(config: EKFConfig = BASE) -> DeckEKF:
     return DeckEKF(config, dt=0.05, horizon=30)
 
+
 DT = 0.05
 POS_STD = 0.01  # [m] simulated measurement noise (the EKFConfig default)
 ANG_STD = 0.01  # [rad]

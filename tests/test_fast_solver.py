@@ -172,8 +172,9 @@ def test_random_instances_agree_with_sparse_clarabel(axis, backend):
     """Default-size random comparison (feasible, infeasible, active start/middle/terminal constraints)."""
     if backend == "daqp" and axis == "y":
         pytest.skip("the y axis mirrors x; covered for the default backend")
-    tally = run_random(axis, n_instances=35, per_instance=4, seed={"x": 11, "y": 13, "z": 12}[axis],
-                       backend=backend)
+    tally = run_random(
+        axis, n_instances=35, per_instance=4, seed={"x": 11, "y": 13, "z": 12}[axis], backend=backend
+    )
     assert tally.mismatches == 0
     assert tally.feasible >= 20 and tally.infeasible >= 10, tally.summary()
     assert tally.active_start and tally.active_middle, tally.summary()
@@ -186,8 +187,9 @@ def test_random_instances_agree_with_sparse_clarabel(axis, backend):
 @pytest.mark.parametrize("axis", ["x", "y", "z"])
 def test_random_instances_agree_with_sparse_clarabel_thousands(axis, backend):
     """Thousands of (x, r, N) per axis over all N in 1..30."""
-    tally = run_random(axis, n_instances=500, per_instance=5, seed={"x": 21, "y": 22, "z": 23}[axis],
-                       backend=backend)
+    tally = run_random(
+        axis, n_instances=500, per_instance=5, seed={"x": 21, "y": 22, "z": 23}[axis], backend=backend
+    )
     print(f"[axis {axis}, {backend}] {tally.summary()}")  # pytest -s report of the statistics
     assert tally.compared == 2500 and tally.mismatches == 0
     assert tally.degenerate <= 0.02 * tally.compared, tally.summary()
@@ -413,13 +415,22 @@ def test_numba_backend_equals_daqp_backend(axis):
                 n_feas += 1
                 max_dv = max(max_dv, float(np.max(np.abs(sa.v - sb.v))))
                 max_dJ = max(max_dJ, abs(sa.cost - sb.cost) / max(1.0, abs(sb.cost)))
-                assert (sa.status == sb.status
-                        or {sa.status, sb.status} <= {"optimal", "unconstrained-optimal"})
+                assert sa.status == sb.status or {sa.status, sb.status} <= {
+                    "optimal",
+                    "unconstrained-optimal",
+                }
             else:
                 n_inf += 1
                 assert sa.status == "infeasible" and sa.cost == np.inf and sa.z is None
-    logger.info("axis %s: numba vs daqp feasible=%d infeasible=%d max|dv|=%.1e max dJ=%.1e; paths %s",
-                axis, n_feas, n_inf, max_dv, max_dJ, dict(a.counts))
+    logger.info(
+        "axis %s: numba vs daqp feasible=%d infeasible=%d max|dv|=%.1e max dJ=%.1e; paths %s",
+        axis,
+        n_feas,
+        n_inf,
+        max_dv,
+        max_dJ,
+        dict(a.counts),
+    )
     assert max_dv <= 1e-8 and max_dJ <= 1e-8
     assert n_feas >= 300 and n_inf >= 300
     c = a.counts

@@ -133,8 +133,9 @@ def test_fig7_draws_the_scored_deck_surface(landing):
     c = np.array([1.0, -2.0, 0.5])
     corners = deck_outline(c, euler, (1.4, 0.9))
     local = (corners - c) @ DeckState(0.0, c, np.zeros(3), euler, np.zeros(3)).rotation
-    np.testing.assert_allclose(local, [[-0.7, -0.45, 0], [0.7, -0.45, 0], [0.7, 0.45, 0], [-0.7, 0.45, 0]],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        local, [[-0.7, -0.45, 0], [0.7, -0.45, 0], [0.7, 0.45, 0], [-0.7, 0.45, 0]], atol=1e-12
+    )
     cfg = dataclasses.replace(landing.config, deck=dataclasses.replace(landing.config.deck, size=(1.4, 0.9)))
     fig = plot_trajectory_3d(dataclasses.replace(landing, config=cfg))
     try:

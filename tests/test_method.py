@@ -121,7 +121,7 @@ def test_reports_say_which_controller_ran():
 def test_docs_table_lists_every_departure_and_extension():
     """docs/parameters.md's table of departures names each one of the data table, with its fields."""
     text = DOCS.read_text()
-    section = text[text.index("## The paper's controller and ours"):text.index("## Chosen by us")]
+    section = text[text.index("## The paper's controller and ours") : text.index("## Chosen by us")]
     for d in DEPARTURES:
         row = next((line for line in section.splitlines() if line.startswith(f"| `{d.name}` |")), None)
         assert row is not None, d.name

@@ -175,12 +175,15 @@ def test_physical_latency_prediction_tracks_the_rotorpy_vehicle(cfg):
     cfg = dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, delay_compensation=d))
     pred = LatencyPredictor(cfg)
     v = cfg.vehicle
-    start = VehicleState.from_euler(0.0, [1.0, -0.5, 2.0], [0.8, -0.3, -0.6], [0.1, -0.15, 0.3],
-                                    [0.4, -0.6, 0.1])
+    start = VehicleState.from_euler(
+        0.0, [1.0, -0.5, 2.0], [0.8, -0.3, -0.6], [0.1, -0.15, 0.3], [0.4, -0.6, 0.1]
+    )
     plant = RotorPyPlant.from_config(cfg, initial_state=start)
-    cmds = [Command(v.hover_thrust * 1.2, [0.5, -1.0, 0.2], [-3.0, 1.5, 2.0]),
-            Command(v.hover_thrust * 0.9, [-1.0, 1.5, 0.0], [3.0, -2.5, -1.5]),
-            Command(v.hover_thrust * 1.05, [0.3, 0.4, -0.2], [0.8, 0.6, 0.5])]
+    cmds = [
+        Command(v.hover_thrust * 1.2, [0.5, -1.0, 0.2], [-3.0, 1.5, 2.0]),
+        Command(v.hover_thrust * 0.9, [-1.0, 1.5, 0.0], [3.0, -2.5, -1.5]),
+        Command(v.hover_thrust * 1.05, [0.3, 0.4, -0.2], [0.8, 0.6, 0.5]),
+    ]
     for i, c in enumerate(cmds):
         pred.issued(-0.05 * (len(cmds) - 1 - i), c)  # issued at -0.10, -0.05, 0.0
     x0 = axis_states(start, 0.0, cfg.control.drag_rate, np.zeros(3), False)
@@ -196,6 +199,7 @@ def test_physical_latency_prediction_tracks_the_rotorpy_vehicle(cfg):
     np.testing.assert_allclose(v_p.velocity, truth.velocity, atol=0.03)
     np.testing.assert_allclose(v_p.body_rates, truth.body_rates, atol=0.3)
     assert tilt_error(v_p) < 1.0  # the rate loop is second order (motor lag): 0.7 deg measured
-    naive = pred._predict_exact(0.0, start, {a: np.array(s) for a, s in x0.items()}, pred._segments(0.0),
-                                np.zeros(3))[1]
+    naive = pred._predict_exact(
+        0.0, start, {a: np.array(s) for a, s in x0.items()}, pred._segments(0.0), np.zeros(3)
+    )[1]
     assert tilt_error(naive) > 5 * tilt_error(v_p)

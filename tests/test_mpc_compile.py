@@ -34,9 +34,11 @@ def _dispatchers():
 def _reference(k: int, slope: bool, dt: float = 0.05):
     """A deck drifting at 0.3 m/s with heave (as in test_mpc_engine), and optionally an approach slope."""
     t = dt * (k + np.arange(31))
-    r = {"x": np.c_[0.3 * t, np.full_like(t, 0.3), np.full_like(t, 0.05)],
-         "y": np.c_[-0.1 * t, np.full_like(t, -0.1), np.zeros_like(t)],
-         "z": np.c_[0.1 * np.sin(t), 0.1 * np.cos(t) - 0.35]}
+    r = {
+        "x": np.c_[0.3 * t, np.full_like(t, 0.3), np.full_like(t, 0.05)],
+        "y": np.c_[-0.1 * t, np.full_like(t, -0.1), np.zeros_like(t)],
+        "z": np.c_[0.1 * np.sin(t), 0.1 * np.cos(t) - 0.35],
+    }
     s = None
     if slope:
         s = {a: np.zeros_like(v) for a, v in r.items()}
@@ -50,8 +52,11 @@ def test_one_specialization_per_kernel(tubes, axis_qps):
     RobustVHMPC(axis_qps, dN=None, u_max={a: t.u_max for a, t in tubes.items()})
     disp = _dispatchers()
     assert len(disp) > 20  # the layer's kernels were found (the test cannot pass vacuously)
-    multi = {k: d.signatures for k, d in disp.items()
-             if len(d.signatures) > 1 and k.split(".")[1] not in _PER_AXIS_COUNT}
+    multi = {
+        k: d.signatures
+        for k, d in disp.items()
+        if len(d.signatures) > 1 and k.split(".")[1] not in _PER_AXIS_COUNT
+    }
     assert multi == {}
     assert all(d.signatures for k, d in disp.items() if not k.endswith(("_copy_inputs", "control_step")))
 

@@ -67,8 +67,11 @@ def _closed_loop(tubes, controllers, steps, rng, scale=1.0, slope=False, x0=None
 
 def _assert_same_step(a, b, tol=1e-9):
     assert (a.N, a.status, a.candidates, a.evaluated) == (b.N, b.status, b.candidates, b.evaluated)
-    assert ((a.fallback_used, a.guarantee, a.target_reached)
-            == (b.fallback_used, b.guarantee, b.target_reached))
+    assert (a.fallback_used, a.guarantee, a.target_reached) == (
+        b.fallback_used,
+        b.guarantee,
+        b.target_reached,
+    )
     for ax in a.u:
         np.testing.assert_allclose(a.u[ax], b.u[ax], atol=tol, rtol=0)
     assert dict(a.feasible) == dict(b.feasible)
@@ -79,11 +82,19 @@ def _assert_same_step(a, b, tol=1e-9):
             assert (math.isinf(ca) and math.isinf(cb)) or abs(ca - cb) <= tol * max(1.0, abs(cb))
 
 
-@pytest.mark.parametrize("dN, slope, scale, w", [(1, False, 1.0, 0.0), (None, False, 1.0, 0.0),
-                                                 (2, True, 1.0, 0.0), (1, False, 8.0, 0.0),
-                                                 (1, True, 1.0, 1000.0),
-                                                 (None, True, 1.0, 1.0), (2, False, 1.0, 1000.0),
-                                                 (1, False, 50.0, 1000.0)])
+@pytest.mark.parametrize(
+    "dN, slope, scale, w",
+    [
+        (1, False, 1.0, 0.0),
+        (None, False, 1.0, 0.0),
+        (2, True, 1.0, 0.0),
+        (1, False, 8.0, 0.0),
+        (1, True, 1.0, 1000.0),
+        (None, True, 1.0, 1.0),
+        (2, False, 1.0, 1000.0),
+        (1, False, 50.0, 1000.0),
+    ],
+)
 def test_compiled_step_equals_the_python_search(tubes, axis_qps, dN, slope, scale, w):
     """Same horizons, statuses, inputs (1e-9) and tables as RobustVHMPC over FastSolver per horizon,
     including the entries the compiled step skipped (solved on request); w: the tube-offset weight."""
@@ -151,8 +162,11 @@ def test_slope_matches_cvxpy(tubes, axis_qps, solver, w):
     rng = np.random.default_rng(8)
     compared = 0
     for trial in range(4):
-        x = {"x": np.array([rng.uniform(-1.5, 1.5), rng.uniform(-0.5, 0.5), 0.0]),
-             "y": np.array([rng.uniform(-1.0, 1.0), 0.0, 0.0]), "z": np.array([rng.uniform(0.6, 1.8), 0.0])}
+        x = {
+            "x": np.array([rng.uniform(-1.5, 1.5), rng.uniform(-0.5, 0.5), 0.0]),
+            "y": np.array([rng.uniform(-1.0, 1.0), 0.0, 0.0]),
+            "z": np.array([rng.uniform(0.6, 1.8), 0.0]),
+        }
         r, s = _reference(trial, 30, True)
         s["x"][:, 0] = 0.02  # a slope on a 42-facet axis too
         ctl.reset()
@@ -193,8 +207,9 @@ def test_a_passed_deadline_applies_the_best_found_so_far(tubes, axis_qps, solver
         assert len(res.order) == 1 and res.deadline_hit and not res.guarantee
         if prev is not None and prev.N >= 2:
             assert res.order[0] == prev.N - 1 and res.N == prev.N - 1 and res.status is StepStatus.OPTIMAL
-        assert all(np.isfinite(u).all() and np.all(np.abs(u) <= tubes[a].u_max + 1e-12)
-                   for a, u in res.u.items())
+        assert all(
+            np.isfinite(u).all() and np.all(np.abs(u) <= tubes[a].u_max + 1e-12) for a, u in res.u.items()
+        )
         prev = res if res.N else None
 
 
@@ -244,13 +259,15 @@ class _Garbage:
         out = []
         for N in horizons:
             if N % 3 == 0:
-                out.append(HorizonSolution(N + 1, True, 1.0, np.zeros((N + 2, n)), np.zeros((N + 1, 1)),
-                                           "optimal"))
+                out.append(
+                    HorizonSolution(N + 1, True, 1.0, np.zeros((N + 2, n)), np.zeros((N + 1, 1)), "optimal")
+                )
             elif N % 3 == 1:
                 out.append(HorizonSolution(N, True, 1.0, np.zeros((N, n)), np.zeros((N, 1)), "optimal"))
             else:
-                out.append(HorizonSolution(N, True, np.nan, np.zeros((N + 1, n)), np.zeros((N, 1)),
-                                           "optimal"))
+                out.append(
+                    HorizonSolution(N, True, np.nan, np.zeros((N + 1, n)), np.zeros((N, 1)), "optimal")
+                )
         return out
 
 
@@ -329,9 +346,16 @@ def _trace(run):
     """Every number a step reports (horizon, inputs, joint and per-axis costs of the evaluated horizons)."""
     out = []
     for _, _, _, (res,) in run:
-        out.append((res.N, res.evaluated, res.status, [u.tolist() for u in res.u.values()],
-                    [res.cost[N] for N in res.evaluated],
-                    [[res.axis_cost[a][N] for N in res.evaluated] for a in res.u]))
+        out.append(
+            (
+                res.N,
+                res.evaluated,
+                res.status,
+                [u.tolist() for u in res.u.values()],
+                [res.cost[N] for N in res.evaluated],
+                [[res.axis_cost[a][N] for N in res.evaluated] for a in res.u],
+            )
+        )
     return out
 
 
@@ -341,8 +365,11 @@ def test_reset_gives_a_fresh_controller_bit_for_bit(tubes, axis_qps, solver):
     controller after reset_plan() only keeps its warm starts and agrees to rounding."""
     from rvhmpc.mpc.fast import FastSolverSettings
 
-    make = {"fast": "fast", "fast-per-horizon": lambda qp: FastSolver(qp),
-            "daqp-per-horizon": lambda qp: FastSolver(qp, FastSolverSettings(backend="daqp"))}[solver]
+    make = {
+        "fast": "fast",
+        "fast-per-horizon": lambda qp: FastSolver(qp),
+        "daqp-per-horizon": lambda qp: FastSolver(qp, FastSolverSettings(backend="daqp")),
+    }[solver]
     um = _u_max(tubes)
     qps = _with_offset(axis_qps, 1000.0)
     used = RobustVHMPC(qps, dN=1, solver=make, u_max=um)

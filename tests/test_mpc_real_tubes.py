@@ -64,8 +64,13 @@ def run_real(qp, n_instances: int, per_instance: int, seed: int) -> Tally:
         sols = fast.solve(x, r, hs, slope=s)
         for N in rng.choice(hs, size=per_instance, replace=False):
             compare(qp, sols[N - 1], truth, x, r, tally, slope=s)
-    logger.info("axis %s (real tube, %d facets): %s; paths %s", qp.name, qp.E_H.shape[0], tally.summary(),
-                dict(fast.counts))
+    logger.info(
+        "axis %s (real tube, %d facets): %s; paths %s",
+        qp.name,
+        qp.E_H.shape[0],
+        tally.summary(),
+        dict(fast.counts),
+    )
     return tally
 
 
@@ -100,9 +105,25 @@ def _reach_verdicts(data, x, r, backward=True) -> np.ndarray:
     w = [np.empty(x.size) for _ in range(4)]
     FL, FH = np.empty((Nm, x.size)), np.empty((Nm, x.size))
     c = np.array  # the kernel's one compiled signature takes writable C-contiguous arrays
-    reach_bound(c(x), np.ascontiguousarray(r).reshape(-1), c(data.A), c(data.B), c(data.Ai), c(data.AiB),
-                backward and data.backward, c(data.z_lo), c(data.z_hi), c(data.v_lo), c(data.v_hi),
-                c(data.ebox), Nm, ok, FL, FH, *w)
+    reach_bound(
+        c(x),
+        np.ascontiguousarray(r).reshape(-1),
+        c(data.A),
+        c(data.B),
+        c(data.Ai),
+        c(data.AiB),
+        backward and data.backward,
+        c(data.z_lo),
+        c(data.z_hi),
+        c(data.v_lo),
+        c(data.v_hi),
+        c(data.ebox),
+        Nm,
+        ok,
+        FL,
+        FH,
+        *w,
+    )
     return ok.astype(bool)
 
 
@@ -134,8 +155,13 @@ def test_reachability_bound_never_rejects_a_feasible_horizon(axis_qps, axis):
                 if k < 15:
                     assert truth.solve(x, r, sol.N).status == "infeasible"
                     checked_truth += 1
-    logger.info("axis %s: reach bound rejected %d of %d infeasible horizons (forward pass alone: %d)", axis,
-                rejected, infeasible, forward_only)
+    logger.info(
+        "axis %s: reach bound rejected %d of %d infeasible horizons (forward pass alone: %d)",
+        axis,
+        rejected,
+        infeasible,
+        forward_only,
+    )
     assert infeasible > 300 and checked_truth > 20
     assert rejected >= 0.3 * infeasible
 
@@ -147,17 +173,44 @@ def test_reachability_bound_closed_form_double_integrator():
     from rvhmpc.mpc.types import AxisQP
 
     one = np.ones((1, 1))
-    qp = AxisQP("di", one, one, -0.5 * one, np.array([[1.0], [-1.0]]), np.array([0.1, 0.1]),
-                np.array([-np.inf]), np.array([np.inf]), -one[0], one[0], one, one, 10)
+    qp = AxisQP(
+        "di",
+        one,
+        one,
+        -0.5 * one,
+        np.array([[1.0], [-1.0]]),
+        np.array([0.1, 0.1]),
+        np.array([-np.inf]),
+        np.array([np.inf]),
+        -one[0],
+        one[0],
+        one,
+        one,
+        10,
+    )
     data = build_axis_data(condense(qp), qp)
     r = np.full((11, 1), 5.5)
     ok = _reach_verdicts(data, np.zeros(1), r)
     np.testing.assert_array_equal(ok, [False] * 5 + [True] * 5)
     # backward: with |z_j| <= 1 for j < N, z_N = 5.5 needs z_{N-1} >= 4.5: rejected for every N
-    qpb = AxisQP("di", one, one, -0.5 * one, np.array([[1.0], [-1.0]]), np.array([0.1, 0.1]),
-                 np.array([-1.0]), np.array([1.0]), -one[0], one[0], one, one, 10)
+    qpb = AxisQP(
+        "di",
+        one,
+        one,
+        -0.5 * one,
+        np.array([[1.0], [-1.0]]),
+        np.array([0.1, 0.1]),
+        np.array([-1.0]),
+        np.array([1.0]),
+        -one[0],
+        one[0],
+        one,
+        one,
+        10,
+    )
     datab = build_axis_data(condense(qpb), qpb)
     assert not _reach_verdicts(datab, np.zeros(1), r).any()
     # r_N = 1.5: N = 1 cannot (z_1 <= 0.1 + 1), N >= 2 can (z_{N-1} = 0.5 is within the box)
-    np.testing.assert_array_equal(_reach_verdicts(datab, np.zeros(1), np.full((11, 1), 1.5)),
-                                  [False] + [True] * 9)
+    np.testing.assert_array_equal(
+        _reach_verdicts(datab, np.zeros(1), np.full((11, 1), 1.5)), [False] + [True] * 9
+    )

@@ -58,9 +58,12 @@ def test_bad_weights_are_named(tubes):
             AxisQP.from_tube(t, 30, bad)
     qp = AxisQP.from_tube(t, 30)
     assert not qp.has_tube_offset and np.all(qp.Qe == 0.0)
-    for Qe, match in ((np.eye(3), r"Qe: expected shape \(2, 2\)"),
-                      (np.array([[1.0, 1.0], [0.0, 1.0]]), "symmetric"),
-                      (np.diag([1.0, -1.0]), "semi-definite"), (np.diag([1.0, np.nan]), "NaN")):
+    for Qe, match in (
+        (np.eye(3), r"Qe: expected shape \(2, 2\)"),
+        (np.array([[1.0, 1.0], [0.0, 1.0]]), "symmetric"),
+        (np.diag([1.0, -1.0]), "semi-definite"),
+        (np.diag([1.0, np.nan]), "NaN"),
+    ):
         with pytest.raises(ValueError, match=match):
             dataclasses.replace(qp, Qe=Qe)
     # a weight so large that the offline maps lose their digits is refused, naming the option to lower
@@ -75,8 +78,15 @@ def test_unconstrained_optimum_is_the_closed_form(backend):
     (z_0 and v free), assembled here densely from the dynamics."""
     base = make_axis("z")
     inf2 = np.full(2, np.inf)
-    qp = dataclasses.replace(base, z_lo=-inf2, z_hi=inf2, v_lo=np.array([-1e3]), v_hi=np.array([1e3]),
-                             E_h=10.0 * base.E_h, Qe=40.0 * base.Q)
+    qp = dataclasses.replace(
+        base,
+        z_lo=-inf2,
+        z_hi=inf2,
+        v_lo=np.array([-1e3]),
+        v_hi=np.array([1e3]),
+        E_h=10.0 * base.E_h,
+        Qe=40.0 * base.Q,
+    )
     N, n, m = 12, 2, 1
     x = np.array([0.9, -0.4])
     t = 0.05 * np.arange(31)
@@ -97,8 +107,11 @@ def test_unconstrained_optimum_is_the_closed_form(backend):
     K = np.block([[H, M[N].T], [M[N], np.zeros((n, n))]])
     y = np.linalg.solve(K, np.r_[-f, r[N]])[: n + N * m]
     z = np.array([Mj @ y for Mj in M])
-    J = sum((z[j] - r[j]) @ qp.Q @ (z[j] - r[j]) for j in range(N + 1)) + qp.R[0, 0] * y[n:] @ y[n:] + (
-        (x - z[0]) @ qp.Qe @ (x - z[0]))
+    J = (
+        sum((z[j] - r[j]) @ qp.Q @ (z[j] - r[j]) for j in range(N + 1))
+        + qp.R[0, 0] * y[n:] @ y[n:]
+        + ((x - z[0]) @ qp.Qe @ (x - z[0]))
+    )
     sol = FastSolver(qp, FastSolverSettings(backend=backend)).solve(x, r, [N])[0]
     assert sol.status == "unconstrained-optimal"
     np.testing.assert_allclose(sol.z, z, atol=1e-9)
@@ -305,8 +318,11 @@ def test_zero_weight_solves_the_papers_problem_in_closed_loop(cfg, tubes, case):
     qps = _paper_cfg_qps(cfg, tubes)
     um = {a: t.u_max for a, t in tubes.items()}
     daqp = lambda qp: FastSolver(qp, FastSolverSettings(backend="daqp"))  # noqa: E731
-    dN, slope, steps = {"compiled-d1-slope": (1, True, 30), "compiled-all": (None, False, 8),
-                        "daqp-d1": (1, False, 10)}[case]
+    dN, slope, steps = {
+        "compiled-d1-slope": (1, True, 30),
+        "compiled-all": (None, False, 8),
+        "daqp-d1": (1, False, 10),
+    }[case]
     first = RobustVHMPC(qps, dN=dN, solver=daqp if case == "daqp-d1" else "fast", u_max=um)
     other = RobustVHMPC(qps, dN=dN, solver="fast" if case == "daqp-d1" else daqp, u_max=um)
     truths = {a: SparseClarabel(qp) for a, qp in qps.items()}

@@ -62,8 +62,12 @@ def _camera_claim() -> tuple[str, ...]:
     rows = {r["scenario"]: r for r in camera()["rows"]}
     landed = sum(r["landed"] for r in rows.values())
     runs = sum(r["runs"] for r in rows.values())
-    return (str(landed), str(runs), f"{rows['camera']['position_error']['median']:.3f}",
-            f"{rows['camera-stewart']['position_error']['median']:.3f}")
+    return (
+        str(landed),
+        str(runs),
+        f"{rows['camera']['position_error']['median']:.3f}",
+        f"{rows['camera-stewart']['position_error']['median']:.3f}",
+    )
 
 
 def _largest(field: str, fmt: str) -> str:
@@ -72,27 +76,54 @@ def _largest(field: str, fmt: str) -> str:
 
 CLAIMS = (
     Claim("README.md", r"(\d+) of (\d+) landings \(([\d.]+) %\), (\d+) s on 2 cores", _totals),
-    Claim("README.md", r"none touched down faster than ([\d.]+) m/s along the normal",
-          lambda: (_largest("normal_speed", ".2f"),)),
-    Claim("README.md", r"the largest position error is ([\d.]+) m \(gust\)",
-          lambda: (_largest("position_error", ".2f"),)),
-    Claim("docs/parameters.md",
-          r"lands (\d+)/(\d+) in the gust, with a median attitude error of ([\d.]+) deg on Table III, a\s+"
-          r"median position error of ([\d.]+) m there, and a largest one of ([\d.]+) m \(gust\)",
-          lambda: (str(_rows()["gust"]["landed"]), str(_rows()["gust"]["runs"]),
-                   f"{_rows()['table3']['attitude_error_deg']['median']:.1f}",
-                   f"{_rows()['table3']['position_error']['median']:.3f}",
-                   _largest("position_error", ".2f"))),
-    Claim("README.md", r"landed\s+(\d+) of (\d+) runs, with a median position error of ([\d.]+) m "
-          r"\(camera\) and ([\d.]+) m \(camera-stewart\)", _camera_claim),
-    Claim("docs/results/README.md", r"The campaign is (\d+) RotorPy landings: (\d+) s on this 2-core machine",
-          lambda: _totals()[1:4:2]),
-    Claim("docs/results/README.md", r"the whole table, 6000 runs, in ([\d.]+) s on 2 cores",
-          lambda: (_report_value("table2/report.md", r"Wall time: ([\d.]+) s"),)),
-    Claim("docs/results/README.md", r"The whole table \(6000 runs\) took ([\d.]+) s in this run",
-          lambda: (_report_value("table2/report.md", r"Wall time: ([\d.]+) s"),)),
-    Claim("docs/results/README.md", r"stays reachable is ([\d.]+) \(closed form",
-          lambda: (_report_value("table2/report.md", r"the deck tilt fits X - E: (\d+\.\d+)"),)),
+    Claim(
+        "README.md",
+        r"none touched down faster than ([\d.]+) m/s along the normal",
+        lambda: (_largest("normal_speed", ".2f"),),
+    ),
+    Claim(
+        "README.md",
+        r"the largest position error is ([\d.]+) m \(gust\)",
+        lambda: (_largest("position_error", ".2f"),),
+    ),
+    Claim(
+        "docs/parameters.md",
+        r"lands (\d+)/(\d+) in the gust, with a median attitude error of ([\d.]+) deg on Table III, a\s+"
+        r"median position error of ([\d.]+) m there, and a largest one of ([\d.]+) m \(gust\)",
+        lambda: (
+            str(_rows()["gust"]["landed"]),
+            str(_rows()["gust"]["runs"]),
+            f"{_rows()['table3']['attitude_error_deg']['median']:.1f}",
+            f"{_rows()['table3']['position_error']['median']:.3f}",
+            _largest("position_error", ".2f"),
+        ),
+    ),
+    Claim(
+        "README.md",
+        r"landed\s+(\d+) of (\d+) runs, with a median position error of ([\d.]+) m "
+        r"\(camera\) and ([\d.]+) m \(camera-stewart\)",
+        _camera_claim,
+    ),
+    Claim(
+        "docs/results/README.md",
+        r"The campaign is (\d+) RotorPy landings: (\d+) s on this 2-core machine",
+        lambda: _totals()[1:4:2],
+    ),
+    Claim(
+        "docs/results/README.md",
+        r"the whole table, 6000 runs, in ([\d.]+) s on 2 cores",
+        lambda: (_report_value("table2/report.md", r"Wall time: ([\d.]+) s"),),
+    ),
+    Claim(
+        "docs/results/README.md",
+        r"The whole table \(6000 runs\) took ([\d.]+) s in this run",
+        lambda: (_report_value("table2/report.md", r"Wall time: ([\d.]+) s"),),
+    ),
+    Claim(
+        "docs/results/README.md",
+        r"stays reachable is ([\d.]+) \(closed form",
+        lambda: (_report_value("table2/report.md", r"the deck tilt fits X - E: (\d+\.\d+)"),),
+    ),
 )
 
 
@@ -122,7 +153,7 @@ def test_a_number_edited_by_hand_fails(claim):
     m = re.search(claim.pattern, text)
     old = m.group(1)
     new = str(int(old) + 1) if old.isdigit() else f"{float(old) + 0.1:.{len(old.split('.')[1])}f}"
-    edited = text[: m.start(1)] + new + text[m.end(1):]
+    edited = text[: m.start(1)] + new + text[m.end(1) :]
     assert mismatches(claim, edited)
 
 

@@ -109,6 +109,7 @@ def test_cli_writes_a_tube_file_load_tubes_accepts(synth, tmp_path, capsys):
         assert data["axes"][a]["W"]["source"] == "data"
         np.testing.assert_array_equal(tubes[a].W.w_max, data["axes"][a]["W"]["w_max"])
         assert not np.allclose(tubes[a].W.w_max, load_config().axes[a].w_max)
+
     # a changed number breaks it: a larger W is not what E was certified for, a smaller E is not RPI
     def scale(d, *keys, by):
         leaf = d

@@ -24,8 +24,9 @@ def test_candidate_window_rules():
 
 
 def _episode_starts(rng, n):
-    return [np.array([rng.uniform(-1.5, 1.5), rng.uniform(-0.5, 0.5), rng.uniform(-0.1, 0.1)])
-            for _ in range(n)]
+    return [
+        np.array([rng.uniform(-1.5, 1.5), rng.uniform(-0.5, 0.5), rng.uniform(-0.1, 0.1)]) for _ in range(n)
+    ]
 
 
 def _draw_w(t, rng, scale=1.0):
@@ -149,8 +150,12 @@ def test_joint_horizon_over_axes(tubes, axis_qps):
 
 @pytest.mark.parametrize(
     "kwargs, match",
-    [({"gamma": -1.0}, "gamma"), ({"dN": -1}, "dN"), ({"solver": "osqp"}, "solver"),
-     ({"deadline_ms": 0.0}, "deadline_ms")],
+    [
+        ({"gamma": -1.0}, "gamma"),
+        ({"dN": -1}, "dN"),
+        ({"solver": "osqp"}, "solver"),
+        ({"deadline_ms": 0.0}, "deadline_ms"),
+    ],
 )
 def test_bad_construction(axis_qps, kwargs, match):
     with pytest.raises(ValueError, match=match):
@@ -179,9 +184,10 @@ def test_a_nan_plan_never_reaches_the_output(axis_qps):
 
         def solve(self, x, r, horizons):
             n = self.qp.n
-            return [HorizonSolution(N, True, 1.0, np.full((N + 1, n), np.nan), np.full((N, 1), np.nan),
-                                    "optimal")
-                    for N in horizons]
+            return [
+                HorizonSolution(N, True, 1.0, np.full((N + 1, n), np.nan), np.full((N, 1), np.nan), "optimal")
+                for N in horizons
+            ]
 
     ctl = RobustVHMPC(axis_qps["x"], solver=NaNSolver, u_max={"x": [3.8]})
     res = ctl.step(np.zeros(3), np.zeros((31, 3)))

@@ -29,7 +29,6 @@ from rvhmpc.tube.design import AxisTube
 __all__ = ["config_from_log", "landing_result_from_log", "read_landing_result"]
 
 
-
 def _toml_table(values: Mapping[str, Any], cls: type) -> dict[str, Any]:
     """A section of ``config_to_dict`` back to its TOML form (None as the field's keyword)."""
     out = {}

@@ -29,7 +29,13 @@ from rvhmpc.cli.tube import _add_tube
 from rvhmpc.errors import RvhmpcError
 
 __all__ = [
-    "EPILOG", "EXIT_BAD_INPUT", "EXIT_FAILED", "EXIT_NEVER_FEASIBLE", "EXIT_OK", "build_parser", "main",
+    "EPILOG",
+    "EXIT_BAD_INPUT",
+    "EXIT_FAILED",
+    "EXIT_NEVER_FEASIBLE",
+    "EXIT_OK",
+    "build_parser",
+    "main",
 ]
 
 

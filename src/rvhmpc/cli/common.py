@@ -10,8 +10,18 @@ from pathlib import Path
 from rvhmpc.errors import RvhmpcError
 
 __all__ = [
-    "EPILOG", "EXIT_BAD_INPUT", "EXIT_FAILED", "EXIT_NEVER_FEASIBLE", "EXIT_OK", "UsageError", "add_method",
-    "config_of", "dn", "out_dir", "out_file", "override",
+    "EPILOG",
+    "EXIT_BAD_INPUT",
+    "EXIT_FAILED",
+    "EXIT_NEVER_FEASIBLE",
+    "EXIT_OK",
+    "UsageError",
+    "add_method",
+    "config_of",
+    "dn",
+    "out_dir",
+    "out_file",
+    "override",
 ]
 
 log = logging.getLogger("rvhmpc")
@@ -77,6 +87,10 @@ def config_of(args: argparse.Namespace):
 def add_method(p) -> None:
     from rvhmpc.config.method import METHODS
 
-    p.add_argument("--method", choices=METHODS, default=None,
-                   help="'paper': the paper's problem and reference (every departure of ours off, "
-                        "docs/parameters.md); 'rvhmpc': the packaged default. --config is read over it")
+    p.add_argument(
+        "--method",
+        choices=METHODS,
+        default=None,
+        help="'paper': the paper's problem and reference (every departure of ours off, "
+        "docs/parameters.md); 'rvhmpc': the packaged default. --config is read over it",
+    )

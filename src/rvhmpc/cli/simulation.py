@@ -32,11 +32,15 @@ def _add_land(sub) -> None:
     p.add_argument("--config", help="TOML config file, read over the packaged default")
     add_method(p)
     p.add_argument("--plant", choices=["rotorpy", "linear"], help="override scenario.plant")
-    p.add_argument("--dN", type=dn, default=argparse.SUPPRESS,
-                   help="override mpc.dN: an integer >= 0, or 'all'")
+    p.add_argument(
+        "--dN", type=dn, default=argparse.SUPPRESS, help="override mpc.dN: an integer >= 0, or 'all'"
+    )
     p.add_argument("--seed", type=int, help="override scenario.seed")
-    p.add_argument("--tube", metavar="TUBE.json",
-                   help="fly this tube file (its W and gain; re-certified on load) instead of the config's")
+    p.add_argument(
+        "--tube",
+        metavar="TUBE.json",
+        help="fly this tube file (its W and gain; re-certified on load) instead of the config's",
+    )
     p.add_argument("--out", default="out/land", help="report directory (default: out/land)")
     p.add_argument("--no-figures", action="store_true", help="write only the summary")
     p.set_defaults(func=_cmd_land)
@@ -49,8 +53,9 @@ def _progress(every: float = 0.5) -> Callable[[Any, Any], None]:
 
     def show(step, vehicle) -> None:
         height = vehicle.position[2] - step.record.deck_position[2]
-        text = (f"t = {vehicle.t:5.2f} s  {step.phase.value:8s} N* = {step.record.N:2d}  "
-                f"height = {height:5.2f} m")
+        text = (
+            f"t = {vehicle.t:5.2f} s  {step.phase.value:8s} N* = {step.record.N:2d}  height = {height:5.2f} m"
+        )
         if tty:
             sys.stderr.write("\r  " + text + " ")
             sys.stderr.flush()
@@ -80,8 +85,14 @@ def _cmd_land(args: argparse.Namespace) -> int:
     tubes = load_tubes(args.tube, cfg) if args.tube else cached_tubes(cfg)
     from rvhmpc.config.method import describe_method
 
-    log.info("landing: plant=%s deck=%s dN=%s solver=%s; %s", scen.plant, cfg.deck.kind,
-             "all" if mpc.dN is None else mpc.dN, mpc.solver, describe_method(cfg))
+    log.info(
+        "landing: plant=%s deck=%s dN=%s solver=%s; %s",
+        scen.plant,
+        cfg.deck.kind,
+        "all" if mpc.dN is None else mpc.dN,
+        mpc.solver,
+        describe_method(cfg),
+    )
     result = run_landing(cfg, tubes, on_step=_progress())
     if sys.stderr.isatty():
         sys.stderr.write("\n")
@@ -112,16 +123,22 @@ def _add_experiment(sub) -> None:
     p.add_argument("--runs", type=int, help="runs per configuration (default: the experiment's, e.g. 1000)")
     p.add_argument("--seed", type=int, help="campaign seed (default: the experiment's; 0 for the paper's)")
     p.add_argument("--workers", type=int, help="worker processes (default: the machine's cores)")
-    p.add_argument("--scheduler", default="processes",
-                   help="'processes' (local pool, default), 'dask' (LocalCluster) or a Dask address tcp://HOST:PORT")
+    p.add_argument(
+        "--scheduler",
+        default="processes",
+        help="'processes' (local pool, default), 'dask' (LocalCluster) or a Dask address tcp://HOST:PORT",
+    )
     p.add_argument("--config", help="TOML config file (default: the packaged one)")
     add_method(p)
     p.add_argument("--out", help="report directory (default: out/experiment-NAME)")
     p.add_argument("--json", help="also write the result (every run) to this JSON file")
     p.add_argument("--report-only", metavar="DIR", help="re-render the report of DIR from its results.json")
     p.add_argument("--scenarios", help="envelope: comma-separated scenarios to run (default: all)")
-    p.add_argument("--steps", metavar="STEPS.json",
-                   help="envelope: write every run's step log here (for `rvhmpc tube --w-from`)")
+    p.add_argument(
+        "--steps",
+        metavar="STEPS.json",
+        help="envelope: write every run's step log here (for `rvhmpc tube --w-from`)",
+    )
     p.set_defaults(func=_cmd_experiment)
 
 
@@ -145,13 +162,23 @@ def _experiment_request(args: argparse.Namespace):
         scenarios = tuple(n.strip() for n in args.scenarios.split(",") if n.strip())
         unknown = [n for n in scenarios if n not in SCENARIOS]
         if unknown or not scenarios:
-            raise UsageError(f"--scenarios: unknown scenario(s) {unknown or [args.scenarios]}; choose among "
-                             f"{', '.join(SCENARIOS)}")
+            raise UsageError(
+                f"--scenarios: unknown scenario(s) {unknown or [args.scenarios]}; choose among "
+                f"{', '.join(SCENARIOS)}"
+            )
     steps = None if args.steps is None else str(out_file(args.steps, "--steps"))
     if args.json:
         out_file(args.json, "--json")
-    return ExperimentRequest(config_of(args), args.runs, args.seed, parse_scheduler(args.scheduler),
-                             args.workers, progress=True, scenarios=scenarios, steps_path=steps)
+    return ExperimentRequest(
+        config_of(args),
+        args.runs,
+        args.seed,
+        parse_scheduler(args.scheduler),
+        args.workers,
+        progress=True,
+        scenarios=scenarios,
+        steps_path=steps,
+    )
 
 
 def _cmd_experiment(args: argparse.Namespace) -> int:
@@ -231,8 +258,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     cfg = config_of(args)
     tubes = cached_tubes(cfg)
     replay = record_replay(cfg, tubes, n_landings=1 if args.quick else 3)
-    settings = BenchSettings(dN_values=(1, "all") if args.quick else BenchSettings().dN_values,
-                             repeats=3, max_slow_steps=10 if args.quick else 40)
+    settings = BenchSettings(
+        dN_values=(1, "all") if args.quick else BenchSettings().dN_values,
+        repeats=3,
+        max_slow_steps=10 if args.quick else 40,
+    )
     res = run_bench(cfg, tubes, replay, settings, cfg_path=args.config)
     sys.stdout.write(format_bench(res))
     if args.json:
@@ -260,5 +290,3 @@ def _cmd_config(args: argparse.Namespace) -> int:
     text = dump_config(config_of(args)) if resolved else default_config_text()
     sys.stdout.write(text if text.endswith("\n") else text + "\n")
     return EXIT_OK
-
-

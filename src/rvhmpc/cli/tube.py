@@ -21,18 +21,34 @@ def _add_tube(sub) -> None:
     p = sub.add_parser("tube", help="design the certified RPI tubes and write them to JSON", epilog=EPILOG)
     p.add_argument("--config", help="TOML config file, read over the packaged default")
     p.add_argument("--out", default="tube.json", help="output JSON file (default: tube.json)")
-    p.add_argument("--w-from", metavar="STEPS.json",
-                   help="propose W from the residuals of eq. (11) in a step log (no tube is designed)")
-    p.add_argument("--coverage", type=float, default=0.99,
-                   help="with --w-from: share of the residual vectors W must hold (default 0.99)")
-    p.add_argument("--design", action="store_true",
-                   help="with --w-from: design and certify the tubes of that W, write them to --out")
-    p.add_argument("--w-in", metavar="TUBE.json",
-                   help="with --w-from: measure the coverage of this tube file's W instead of the config's")
+    p.add_argument(
+        "--w-from",
+        metavar="STEPS.json",
+        help="propose W from the residuals of eq. (11) in a step log (no tube is designed)",
+    )
+    p.add_argument(
+        "--coverage",
+        type=float,
+        default=0.99,
+        help="with --w-from: share of the residual vectors W must hold (default 0.99)",
+    )
+    p.add_argument(
+        "--design",
+        action="store_true",
+        help="with --w-from: design and certify the tubes of that W, write them to --out",
+    )
+    p.add_argument(
+        "--w-in",
+        metavar="TUBE.json",
+        help="with --w-from: measure the coverage of this tube file's W instead of the config's",
+    )
     p.add_argument("--gain", choices=["lqr", "min-tube"], help="override tube.gain")
     p.add_argument("--input-share", type=float, help="override tube.input_share (with the min-tube gain)")
-    p.add_argument("--no-feasibility", action="store_true",
-                   help="skip the feasible region from hover (Sec. V-B) in the guarantee")
+    p.add_argument(
+        "--no-feasibility",
+        action="store_true",
+        help="skip the feasible region from hover (Sec. V-B) in the guarantee",
+    )
     p.set_defaults(func=_cmd_tube)
 
 
@@ -61,5 +77,3 @@ def _cmd_tube(args: argparse.Namespace) -> int:
     sys.stdout.write(tube_design_report(cfg, tubes, feasibility=not args.no_feasibility))
     sys.stdout.write(f"tubes written to {save_tubes(tubes, cfg, out)}\n")
     return EXIT_OK
-
-

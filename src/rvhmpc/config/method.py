@@ -109,14 +109,26 @@ DEPARTURES: tuple[Departure, ...] = (
 
 #: Extensions the paper's architecture needs on a real vehicle; kept by both methods.
 ARCHITECTURE: tuple[tuple[str, str], ...] = (
-    ("rate-lead", "the body-rate command leads by the rate loop's time constant "
-     "(control.rate_time_constant): the paper treats rate tracking as instantaneous"),
-    ("hold-approach", "a position hold before the landing is enabled and an approach into the feasible "
-     "set (mission.*): the paper's vehicle was flown there by hand"),
-    ("widened-search", "the horizon window widens when every candidate is infeasible, then a safe input "
-     "(the paper's practical fallback, Sec. V-D)"),
-    ("delay-compensation", "with control.delay_compensation > 0 each step plans from the state predicted "
-     "at the time its command takes effect (0 by default)"),
+    (
+        "rate-lead",
+        "the body-rate command leads by the rate loop's time constant "
+        "(control.rate_time_constant): the paper treats rate tracking as instantaneous",
+    ),
+    (
+        "hold-approach",
+        "a position hold before the landing is enabled and an approach into the feasible "
+        "set (mission.*): the paper's vehicle was flown there by hand",
+    ),
+    (
+        "widened-search",
+        "the horizon window widens when every candidate is infeasible, then a safe input "
+        "(the paper's practical fallback, Sec. V-D)",
+    ),
+    (
+        "delay-compensation",
+        "with control.delay_compensation > 0 each step plans from the state predicted "
+        "at the time its command takes effect (0 by default)",
+    ),
 )
 
 
@@ -144,7 +156,7 @@ def departures(cfg: Any) -> tuple[Departure, ...]:
 
 
 def method_name(cfg: Any) -> str:
-    """"paper" when ``cfg`` has no departure, "rvhmpc" when it has all, else "rvhmpc (partial)"."""
+    """ "paper" when ``cfg`` has no departure, "rvhmpc" when it has all, else "rvhmpc (partial)"."""
     found = departures(cfg)
     if not found:
         return "paper"

@@ -45,8 +45,15 @@ from rvhmpc.mpc.types import AxisQP
 from rvhmpc.mpc.vhmpc import RobustVHMPC
 from rvhmpc.tube.design import AxisTube
 
-__all__ = ["BenchResult", "BenchRow", "BenchSettings", "CvxpySolver", "format_bench", "record_replay",
-           "run_bench"]
+__all__ = [
+    "BenchResult",
+    "BenchRow",
+    "BenchSettings",
+    "CvxpySolver",
+    "format_bench",
+    "record_replay",
+    "run_bench",
+]
 
 log = logging.getLogger(__name__)
 
@@ -125,8 +132,9 @@ class BenchResult:
         return dataclasses.asdict(self)
 
 
-def record_replay(cfg: Config, tubes: Mapping[str, AxisTube], n_landings: int = 3,
-                  seed: int = 0) -> list[tuple]:
+def record_replay(
+    cfg: Config, tubes: Mapping[str, AxisTube], n_landings: int = 3, seed: int = 0
+) -> list[tuple]:
     """States and references of seeded closed-loop landings (Table III starts), as (x, r) per step."""
     from rvhmpc.experiments.campaign import table_iii_offsets
     from rvhmpc.experiments.landing import run_landing
@@ -205,8 +213,9 @@ def _slow_rows(qps, replay: Replay, evaluated, dN, med_fast: float, max_steps: i
             st.append(1e3 * (time.perf_counter() - t0))
         m, p, mx = _stats(st)
         nh = float(np.mean([len(evaluated[i]) for i in idx]))
-        rows.append(BenchRow(name, dN, nh, len(qps) * nh, len(st), m, p, mx,
-                             m / med_fast, m / med_fast, m / med_fast))
+        rows.append(
+            BenchRow(name, dN, nh, len(qps) * nh, len(st), m, p, mx, m / med_fast, m / med_fast, m / med_fast)
+        )
     return rows
 
 
@@ -217,14 +226,27 @@ def _first_step(cfg_path: str | None, replay: Replay, dN, processes: int = 3) ->
     runs = []
     with tempfile.TemporaryDirectory() as tmp:
         inp = Path(tmp) / "step.json"
-        inp.write_text(json.dumps({"x": {a: v.tolist() for a, v in x0.items()},
-                                   "r": {a: np.asarray(v).tolist() for a, v in r0.items()},
-                                   "config": cfg_path, "dN": dN}))
+        inp.write_text(
+            json.dumps(
+                {
+                    "x": {a: v.tolist() for a, v in x0.items()},
+                    "r": {a: np.asarray(v).tolist() for a, v in r0.items()},
+                    "config": cfg_path,
+                    "dN": dN,
+                }
+            )
+        )
         code = "from rvhmpc.experiments.bench_peers import first_step_probe as f; f()"
         env = dict(os.environ, RVHMPC_BENCH_INPUT=str(inp))
         for _ in range(processes):
-            out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
-                                 timeout=900, check=False)
+            out = subprocess.run(
+                [sys.executable, "-c", code],
+                capture_output=True,
+                text=True,
+                env=env,
+                timeout=900,
+                check=False,
+            )
             if out.returncode != 0:
                 log.warning("first-step probe failed: %s", out.stderr.strip().splitlines()[-1:])
                 continue
@@ -236,8 +258,13 @@ def _first_step(cfg_path: str | None, replay: Replay, dN, processes: int = 3) ->
     return out
 
 
-def run_bench(cfg: Config, tubes: Mapping[str, AxisTube], replay: Replay,
-              settings: BenchSettings = BenchSettings(), cfg_path: str | None = None) -> BenchResult:
+def run_bench(
+    cfg: Config,
+    tubes: Mapping[str, AxisTube],
+    replay: Replay,
+    settings: BenchSettings = BenchSettings(),
+    cfg_path: str | None = None,
+) -> BenchResult:
     """Time the rows of the module docstring on ``replay`` for each dN of ``settings``."""
     qps = {a: AxisQP.from_tube(t, cfg.mpc.N_max) for a, t in tubes.items()}
     u_max = {a: t.u_max for a, t in tubes.items()}
@@ -253,8 +280,21 @@ def run_bench(cfg: Config, tubes: Mapping[str, AxisTube], replay: Replay,
         mf, pf, xf = _stats(tf)
         rows.append(BenchRow("fast", dN, nh, len(qps) * nh, len(tf), mf, pf, xf, 1.0, 1.0, 1.0))
         md, pd, xd = _stats(td)
-        rows.append(BenchRow("daqp-loop", dN, nh, len(qps) * nh, len(td), md, pd, xd,
-                             float(np.median(ratios)), min(ratios), max(ratios)))
+        rows.append(
+            BenchRow(
+                "daqp-loop",
+                dN,
+                nh,
+                len(qps) * nh,
+                len(td),
+                md,
+                pd,
+                xd,
+                float(np.median(ratios)),
+                min(ratios),
+                max(ratios),
+            )
+        )
         cm = float(np.median(comp))
         profiles.append(StepProfile(dN, cm, float(np.median(np.asarray(tf) - np.asarray(comp))), settled))
         if settings.max_slow_steps > 0:
@@ -275,37 +315,50 @@ def _verdicts(res: BenchResult) -> list[str]:
         if fast is None or peer is None:
             continue
         ok = fast.median_ms <= tmed and fast.p99_ms <= tp99 and peer.ratio >= tratio
-        line = (f"dN={dN}: median {fast.median_ms:.3f} ms (target {tmed}), p99 {fast.p99_ms:.3f} ms (target "
-                f"{tp99}), {peer.ratio:.2f}x the DAQP loop (target {tratio}x): {'met' if ok else 'MISSED'}")
+        line = (
+            f"dN={dN}: median {fast.median_ms:.3f} ms (target {tmed}), p99 {fast.p99_ms:.3f} ms (target "
+            f"{tp99}), {peer.ratio:.2f}x the DAQP loop (target {tratio}x): {'met' if ok else 'MISSED'}"
+        )
         if not ok and prof is not None:
-            line += (f"; bound by the compiled call {prof.compiled_ms:.3f} ms + Python wrapper "
-                     f"{prof.wrapper_ms:.3f} ms per step (median)")
+            line += (
+                f"; bound by the compiled call {prof.compiled_ms:.3f} ms + Python wrapper "
+                f"{prof.wrapper_ms:.3f} ms per step (median)"
+            )
         out.append(line)
     if res.first_step:
         f = res.first_step
         ratio = f["first_ms"] / f["warm_ms"]
-        out.append(f"first step of a fresh process {f['first_ms']:.3f} ms vs the first step of a new "
-                   f"controller in a warm process {f['warm_ms']:.3f} ms ({ratio:.2f}x, target <= 2x: "
-                   f"{'met' if ratio <= 2.0 else 'MISSED'}); the same step re-solved warm "
-                   f"{f.get('resolve_ms', float('nan')):.3f} ms; construction {f['construct_s']:.2f} s "
-                   "(loads the compiled kernels)")
-    out.append(f"offline data {res.fast_offline_bytes / 1e6:.2f} MB (target < 10 MB: "
-               f"{'met' if res.fast_offline_bytes < 10e6 else 'MISSED'})")
+        out.append(
+            f"first step of a fresh process {f['first_ms']:.3f} ms vs the first step of a new "
+            f"controller in a warm process {f['warm_ms']:.3f} ms ({ratio:.2f}x, target <= 2x: "
+            f"{'met' if ratio <= 2.0 else 'MISSED'}); the same step re-solved warm "
+            f"{f.get('resolve_ms', float('nan')):.3f} ms; construction {f['construct_s']:.2f} s "
+            "(loads the compiled kernels)"
+        )
+    out.append(
+        f"offline data {res.fast_offline_bytes / 1e6:.2f} MB (target < 10 MB: "
+        f"{'met' if res.fast_offline_bytes < 10e6 else 'MISSED'})"
+    )
     return out
 
 
 def format_bench(res: BenchResult) -> str:
     """The rows, the profile and the verdicts as text."""
-    head = (f"{'solver':<11}{'dN':>5}{'horizons':>10}{'QPs':>7}{'steps':>7}{'median ms':>11}{'p99 ms':>10}"
-            f"{'max ms':>10}{'x fast':>9}{'spread':>14}")
+    head = (
+        f"{'solver':<11}{'dN':>5}{'horizons':>10}{'QPs':>7}{'steps':>7}{'median ms':>11}{'p99 ms':>10}"
+        f"{'max ms':>10}{'x fast':>9}{'spread':>14}"
+    )
     lines = [head, "-" * len(head)]
     for r in res.rows:
         spread = f"{r.ratio_lo:.2f}-{r.ratio_hi:.2f}" if r.solver == "daqp-loop" else ""
-        lines.append(f"{r.solver:<11}{r.dN!s:>5}{r.horizons:>10.1f}{r.qps:>7.1f}{r.steps:>7d}{r.median_ms:>11.3f}"
-                     f"{r.p99_ms:>10.3f}{r.max_ms:>10.3f}{r.ratio:>9.2f}{spread:>14}")
+        lines.append(
+            f"{r.solver:<11}{r.dN!s:>5}{r.horizons:>10.1f}{r.qps:>7.1f}{r.steps:>7d}{r.median_ms:>11.3f}"
+            f"{r.p99_ms:>10.3f}{r.max_ms:>10.3f}{r.ratio:>9.2f}{spread:>14}"
+        )
     lines.append("")
-    lines.append("fast step profile (median per step): compiled call | Python wrapper | "
-                 "horizons settled by (per step)")
+    lines.append(
+        "fast step profile (median per step): compiled call | Python wrapper | horizons settled by (per step)"
+    )
     for p in res.profiles:
         top = ", ".join(f"{k} {v:.1f}" for k, v in sorted(p.settled.items(), key=lambda kv: -kv[1]) if v)
         lines.append(f"  dN={p.dN!s:>4}: {p.compiled_ms:.3f} ms | {p.wrapper_ms:.3f} ms | {top}")
@@ -328,5 +381,8 @@ def check_output_path(path: str | None) -> None:
 def write_json(res: BenchResult, path: str, wall_s: float) -> None:
     payload = res.to_json()
     payload["wall_time_s"] = wall_s
-    Path(path).write_text(json.dumps(payload, indent=1, default=lambda o: None if isinstance(o, float) and
-                                     math.isnan(o) else str(o)))
+    Path(path).write_text(
+        json.dumps(
+            payload, indent=1, default=lambda o: None if isinstance(o, float) and math.isnan(o) else str(o)
+        )
+    )

@@ -30,16 +30,18 @@ class DaqpLoop:
     eq. (13) and the input eq. (3), clipped to U.
     """
 
-    def __init__(self, qps: Mapping[str, AxisQP], gamma: float,
-                 u_max: Mapping[str, NDArray[np.float64]]) -> None:
+    def __init__(
+        self, qps: Mapping[str, AxisQP], gamma: float, u_max: Mapping[str, NDArray[np.float64]]
+    ) -> None:
         self.qps, self.gamma, self.u_max = dict(qps), float(gamma), u_max
         self.models = {}
         for a, qp in qps.items():
             c = condense(qp)
             self.models[a] = {N: setup_daqp(c, N, name=a) for N in range(1, qp.N_max + 1)}
 
-    def step(self, x: Mapping[str, NDArray], r: Mapping[str, NDArray],
-             horizons: Sequence[int]) -> tuple[int, dict[str, NDArray]]:
+    def step(
+        self, x: Mapping[str, NDArray], r: Mapping[str, NDArray], horizons: Sequence[int]
+    ) -> tuple[int, dict[str, NDArray]]:
         """Solve ``horizons`` on every axis, pick N (eq. 13) and compute u; returns (N, u) (N = 0: none)."""
         total = {N: self.gamma * N for N in horizons}
         plans = {}
@@ -98,14 +100,17 @@ class CvxpySolver:
         fin = np.isfinite(qp.z_hi)
         if fin.any():
             idx = np.flatnonzero(fin)
-            cons += [z[:-1, idx] <= np.tile(qp.z_hi[idx], (N, 1)),
-                     z[:-1, idx] >= np.tile(qp.z_lo[idx], (N, 1))]
+            cons += [
+                z[:-1, idx] <= np.tile(qp.z_hi[idx], (N, 1)),
+                z[:-1, idx] >= np.tile(qp.z_lo[idx], (N, 1)),
+            ]
         cons += [v <= np.tile(qp.v_hi, (N, 1)), v >= np.tile(qp.v_lo, (N, 1))]
         cost = cp.sum_squares((z - r) @ Lq) + cp.sum_squares(v @ Lr)
         return cp.Problem(cp.Minimize(cost), cons), x, r, z, v
 
-    def solve(self, x: NDArray[np.float64], r: NDArray[np.float64],
-              horizons: Sequence[int]) -> list[HorizonSolution]:
+    def solve(
+        self, x: NDArray[np.float64], r: NDArray[np.float64], horizons: Sequence[int]
+    ) -> list[HorizonSolution]:
         x, r, hs = check_inputs(self.qp, x, r, horizons)
         out = []
         for N in hs:
@@ -135,8 +140,10 @@ def acados_note() -> str:
     try:
         import acados_template  # noqa: F401
     except ImportError:
-        return ("acados row skipped: acados_template is not importable (it needs the acados C library, "
-                "which PyPI does not ship; see docs/bench.md)")
+        return (
+            "acados row skipped: acados_template is not importable (it needs the acados C library, "
+            "which PyPI does not ship; see docs/bench.md)"
+        )
     return "acados is importable, but its row is not implemented yet (one OCP per horizon, see docs/bench.md)"
 
 
@@ -169,6 +176,14 @@ def first_step_probe() -> None:
         ctl.reset()
         again.append(ctl.step(x, r).solve_time)
     fresh = [RobustVHMPC.from_tubes(tubes, cfg.mpc).step(x, r).solve_time for _ in range(5)]
-    print(json.dumps({"first_ms": 1e3 * first, "warm_ms": 1e3 * float(np.median(fresh)),
-                      "resolve_ms": 1e3 * float(np.median(again)), "construct_s": t1 - t0,
-                      "import_and_tubes_s": t0 - t_start}))
+    print(
+        json.dumps(
+            {
+                "first_ms": 1e3 * first,
+                "warm_ms": 1e3 * float(np.median(fresh)),
+                "resolve_ms": 1e3 * float(np.median(again)),
+                "construct_s": t1 - t0,
+                "import_and_tubes_s": t0 - t_start,
+            }
+        )
+    )

@@ -203,8 +203,14 @@ def _run_one(kernel: Kernel, ctx: Any, task: Task) -> RunRecord:
         tb = traceback.extract_tb(exc.__traceback__)
         where = f" (at {tb[-1].filename.rsplit(os.sep, 1)[-1]}:{tb[-1].lineno})" if tb else ""
         log.debug("task %d failed", task.index, exc_info=True)
-        return RunRecord(task.index, task.seed, False, None, f"{type(exc).__name__}: {exc}{where}",
-                         time.perf_counter() - t0)
+        return RunRecord(
+            task.index,
+            task.seed,
+            False,
+            None,
+            f"{type(exc).__name__}: {exc}{where}",
+            time.perf_counter() - t0,
+        )
     return RunRecord(task.index, task.seed, True, row, "", time.perf_counter() - t0)
 
 
@@ -258,19 +264,31 @@ class _Progress:
         now = time.perf_counter()
         if self.enabled and (now - self._last >= LOG_EVERY_S or self.done == self.total):
             self._last = now
-            log.info("%s: %d/%d runs (%d failed), %.0f s", self.label, self.done, self.total, self.failed,
-                     now - self.t0)
+            log.info(
+                "%s: %d/%d runs (%d failed), %.0f s",
+                self.label,
+                self.done,
+                self.total,
+                self.failed,
+                now - self.t0,
+            )
 
     def close(self) -> None:
         if self.bar is not None:  # the bar is erased; one summary line stays
             self.bar.close()
-            log.info("%s: %d/%d runs (%d failed), %.0f s", self.label, self.done, self.total, self.failed,
-                     time.perf_counter() - self.t0)
+            log.info(
+                "%s: %d/%d runs (%d failed), %.0f s",
+                self.label,
+                self.done,
+                self.total,
+                self.failed,
+                time.perf_counter() - self.t0,
+            )
 
 
 def _chunks(tasks: Sequence[Task], workers: int) -> list[list[Task]]:
     size = max(1, math.ceil(len(tasks) / max(1, workers * CHUNKS_PER_WORKER)))
-    return [list(tasks[i:i + size]) for i in range(0, len(tasks), size)]
+    return [list(tasks[i : i + size]) for i in range(0, len(tasks), size)]
 
 
 def _failed(chunk: Sequence[Task], exc: BaseException) -> list[RunRecord]:
@@ -285,8 +303,9 @@ def _run_processes(token, kernel, shared, chunks, workers, progress) -> Iterator
     # numba kernels already loaded); spawn elsewhere.
     method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
     ctx = multiprocessing.get_context(method)
-    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_pool_init,
-                             initargs=(token, kernel, shared)) as ex:
+    with ProcessPoolExecutor(
+        workers, mp_context=ctx, initializer=_pool_init, initargs=(token, kernel, shared)
+    ) as ex:
         futures = {ex.submit(_pool_chunk, c): c for c in chunks}
         pending = set(futures)
         while pending:
@@ -306,8 +325,13 @@ def _run_dask(token, kernel, shared, chunks, scheduler, workers) -> Iterator[lis
         ) from None
     cluster = None
     if scheduler == "dask":
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=logging.WARNING)
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=":0",
+            silence_logs=logging.WARNING,
+        )
         client = Client(cluster)
     else:
         try:
@@ -390,6 +414,12 @@ def run_tasks(
     n_failed = sum(not r.ok for r in records)
     if n_failed:
         first = next(r for r in records if not r.ok)
-        log.warning("%s: %d of %d runs raised; first (task %d): %s", label, n_failed, len(records),
-                    first.index, first.error)
+        log.warning(
+            "%s: %d of %d runs raised; first (task %d): %s",
+            label,
+            n_failed,
+            len(records),
+            first.index,
+            first.error,
+        )
     return tuple(records)

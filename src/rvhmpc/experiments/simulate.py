@@ -201,7 +201,5 @@ def simulate(
         delay=delay,
         state_sensor=state_sensor,
     )
-    session = LandingSession(
-        pilot, vehicle, sensor, schedule=schedule, on_step=on_step, on_commit=on_commit
-    )
+    session = LandingSession(pilot, vehicle, sensor, schedule=schedule, on_step=on_step, on_commit=on_commit)
     return session.run()

@@ -131,8 +131,9 @@ class LatencyPredictor:
         p = np.array([xs["x"][0], xs["y"][0], xs["z"][0]])
         v = np.array([xs["x"][1], xs["y"][1], xs["z"][1]])
         c = self.drag_rate
-        b3 = np.array([xs["x"][2] + (c * v[0] - d_hat[0]) / GRAVITY,
-                       -xs["y"][2] + (c * v[1] - d_hat[1]) / GRAVITY, 1.0])
+        b3 = np.array(
+            [xs["x"][2] + (c * v[0] - d_hat[0]) / GRAVITY, -xs["y"][2] + (c * v[1] - d_hat[1]) / GRAVITY, 1.0]
+        )
         euler = euler_from_thrust_axis(b3, yaw)
         return t + self.delay, VehicleState.from_euler(t + self.delay, p, v, euler, rates), xs
 
@@ -150,11 +151,13 @@ class LatencyPredictor:
             R_end = R @ Rotation.from_rotvec(rot).as_matrix()
             gx0, gy0 = R[0, 2] / R[2, 2], R[1, 2] / R[2, 2]
             gx1, gy1 = R_end[0, 2] / R_end[2, 2], R_end[1, 2] / R_end[2, 2]
-            u = np.array([
-                (gx1 - gx0) / h - c * xs["x"][2],
-                -(gy1 - gy0) / h - c * xs["y"][2],
-                cmd.thrust * R[2, 2] / self.mass - GRAVITY - cz * xs["z"][1] + d_hat[2],
-            ])
+            u = np.array(
+                [
+                    (gx1 - gx0) / h - c * xs["x"][2],
+                    -(gy1 - gy0) / h - c * xs["y"][2],
+                    cmd.thrust * R[2, 2] / self.mass - GRAVITY - cz * xs["z"][1] + d_hat[2],
+                ]
+            )
             self._zoh(xs, u, h)
             R, w = R_end, w_end
         p = np.array([xs["x"][0], xs["y"][0], xs["z"][0]])

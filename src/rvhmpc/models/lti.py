@@ -181,8 +181,9 @@ def dlqr(
     try:
         P = scipy.linalg.solve_discrete_are(A, B, Q, R)
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise ValueError(f"(A, B): no stabilising Riccati solution ({exc}); "
-                         "is (A, B) stabilisable?") from None
+        raise ValueError(
+            f"(A, B): no stabilising Riccati solution ({exc}); is (A, B) stabilisable?"
+        ) from None
     K = -np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
     rho = max(abs(np.linalg.eigvals(A + B @ K)))
     if rho >= SCHUR_MARGIN:

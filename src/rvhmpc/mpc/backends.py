@@ -57,8 +57,13 @@ class Backend(Protocol):
     name: str
     stats: SolverStats
 
-    def solve(self, hs: NDArray[np.intp], x: NDArray[np.float64], rf: NDArray[np.float64],
-              sf: NDArray[np.float64] | None) -> BackendResult:
+    def solve(
+        self,
+        hs: NDArray[np.intp],
+        x: NDArray[np.float64],
+        rf: NDArray[np.float64],
+        sf: NDArray[np.float64] | None,
+    ) -> BackendResult:
         """``hs``: horizon indices N - 1; ``rf``/``sf``: flattened reference/slope ((N_max+1) n,)."""
         ...
 
@@ -67,8 +72,9 @@ class Backend(Protocol):
     def nbytes(self) -> int: ...
 
 
-def stage_references(rf: NDArray[np.float64], sf: NDArray[np.float64] | None, Ns: NDArray[np.intp],
-                     n: int) -> NDArray[np.float64]:
+def stage_references(
+    rf: NDArray[np.float64], sf: NDArray[np.float64] | None, Ns: NDArray[np.intp], n: int
+) -> NDArray[np.float64]:
     """r^N_j = r_j + (N - j) s_j for each N in ``Ns``, flattened: (len(Ns), (N_max+1) n).
 
     Rows j > N are left as r_j + (N - j) s_j too (they never enter horizon N's problem).
@@ -89,8 +95,14 @@ class NumbaBackend:
 
     name = "numba"
 
-    def __init__(self, qp: AxisQP, cond: CondensedAxis, reach_bound: bool = True, certificates: bool = True,
-                 iter_limit: int = 2000) -> None:
+    def __init__(
+        self,
+        qp: AxisQP,
+        cond: CondensedAxis,
+        reach_bound: bool = True,
+        certificates: bool = True,
+        iter_limit: int = 2000,
+    ) -> None:
         from rvhmpc.mpc import step_kernel  # imports numba
 
         self._sk = step_kernel
@@ -116,9 +128,26 @@ class NumbaBackend:
         pk = self.packed
         if not self.certificates:
             pk.SI[pk.hdr[0, O_COK] : pk.hdr[0, O_COK] + Nm] = 0  # forget stored certificates
-        self._sk.solve_axis_packed(pk.hdr, pk.F, pk.IX, pk.SF, pk.SI, 0, Nm, hs.astype(np.int64), x, rf,
-                                   self._zero_sf if sf is None else sf, sf is not None, self.reach_bound,
-                                   status, cost, Y, Z, U)
+        self._sk.solve_axis_packed(
+            pk.hdr,
+            pk.F,
+            pk.IX,
+            pk.SF,
+            pk.SI,
+            0,
+            Nm,
+            hs.astype(np.int64),
+            x,
+            rf,
+            self._zero_sf if sf is None else sf,
+            sf is not None,
+            self.reach_bound,
+            status,
+            cost,
+            Y,
+            Z,
+            U,
+        )
         t1 = perf_counter()
         self.stats.add_time("kernel", t1 - t0)
         times = np.full(H, (t1 - t0) / max(H, 1))
@@ -138,9 +167,23 @@ class NumbaBackend:
         if code < HorizonStatus.INFEASIBLE:
             Y[i, : y.size] = y
             pk = self.packed
-            J = self._sk.axis_plan(pk.hdr, pk.F, pk.IX, pk.SF, pk.SI, 0, self._Nm, h, Y[i], x, rf,
-                                   self._zero_sf if sf is None else sf, sf is not None, Z[i : i + 1],
-                                   U[i : i + 1])
+            J = self._sk.axis_plan(
+                pk.hdr,
+                pk.F,
+                pk.IX,
+                pk.SF,
+                pk.SI,
+                0,
+                self._Nm,
+                h,
+                Y[i],
+                x,
+                rf,
+                self._zero_sf if sf is None else sf,
+                sf is not None,
+                Z[i : i + 1],
+                U[i : i + 1],
+            )
             if np.isfinite(J):
                 cost[i] = J
             else:

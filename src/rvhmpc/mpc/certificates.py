@@ -72,8 +72,9 @@ class FarkasCertificates:
         self.weights[:] = 0.0
         self._models.clear()
 
-    def margins(self, sel, hs: NDArray[np.intp], x, tb,
-                rr) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def margins(
+        self, sel, hs: NDArray[np.intp], x, tb, rr
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(margin, scale) of the certificates of horizon indices ``hs`` (``sel`` selects their rows)."""
         ph = self._phi[: hs.size]
         p, n = self.cond.p, self.cond.n
@@ -100,7 +101,9 @@ class FarkasCertificates:
         nv = Gt.shape[1]
         nl = nv - n
         got = _CertModel(
-            n_up=up.size, n_dn=dn.size, Gt=np.ascontiguousarray(Gt),
+            n_up=up.size,
+            n_dn=dn.size,
+            Gt=np.ascontiguousarray(Gt),
             cstat=np.concatenate([c.hi_common[up], -c.lo_common[dn]]),
             A=np.ascontiguousarray(np.vstack([Gt, np.zeros((1, nv))])),
             bu=np.concatenate([np.full(nv, np.inf), np.zeros(d), [-1.0]]),

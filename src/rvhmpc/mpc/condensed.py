@@ -254,6 +254,7 @@ def _value_map(Phi, E_H, n: int, m: int, N_max: int) -> tuple:
     return voff, toff, dummy, Mv
 
 
+# shape: long because the condensing of eq. (6-7) for all horizons is one recursion
 def condense(qp: AxisQP) -> CondensedAxis:
     """Build the condensed data of every horizon of ``qp`` (offline; O(N_max^4) flops, a few ms).
 
@@ -324,10 +325,34 @@ def condense(qp: AxisQP) -> CondensedAxis:
     lo_c, hi_c, lo, hi = _bounds(qp, n, m, N_max, voff, toff, dummy)
 
     arrays = {
-        "Phi": Phi, "PhiQ": PhiQ, "H": Hs, "P": Ps, "T": Ts, "G": Gs, "Gx": Gx, "Qe": Qe.copy(), "Mv": Mv,
-        "MvT": np.ascontiguousarray(Mv.T), "lo": lo, "hi": hi, "lo_common": lo_c, "hi_common": hi_c,
+        "Phi": Phi,
+        "PhiQ": PhiQ,
+        "H": Hs,
+        "P": Ps,
+        "T": Ts,
+        "G": Gs,
+        "Gx": Gx,
+        "Qe": Qe.copy(),
+        "Mv": Mv,
+        "MvT": np.ascontiguousarray(Mv.T),
+        "lo": lo,
+        "hi": hi,
+        "lo_common": lo_c,
+        "hi_common": hi_c,
     }
     for a in arrays.values():
         a.setflags(write=False)
-    return CondensedAxis(n=n, m=m, N_max=N_max, p=p, D=D, voff=voff, toff=toff, dummy=dummy, has_qe=has_qe,
-                         Qt=Qt.copy(), Nt=Nt, **arrays)
+    return CondensedAxis(
+        n=n,
+        m=m,
+        N_max=N_max,
+        p=p,
+        D=D,
+        voff=voff,
+        toff=toff,
+        dummy=dummy,
+        has_qe=has_qe,
+        Qt=Qt.copy(),
+        Nt=Nt,
+        **arrays,
+    )

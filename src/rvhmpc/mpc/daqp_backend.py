@@ -50,8 +50,14 @@ class DaqpBackend:
 
     name = "daqp"
 
-    def __init__(self, qp: AxisQP, cond: CondensedAxis, direct_max: int = 4, certificates: bool = True,
-                 iter_limit: int = 2000) -> None:
+    def __init__(
+        self,
+        qp: AxisQP,
+        cond: CondensedAxis,
+        direct_max: int = 4,
+        certificates: bool = True,
+        iter_limit: int = 2000,
+    ) -> None:
         c = cond
         self.qp, self.cond = qp, c
         self.direct_max, self.certificates, self._iter_limit = direct_max, certificates, iter_limit
@@ -275,11 +281,26 @@ class DaqpBackend:
         self._ext[:] = 0
         self.certs.reset()
         # fresh DAQP workspaces: a reset working set is not guaranteed to reproduce a new model bit for bit
-        self.daqp = [setup_daqp(self.cond, N, iter_limit=self._iter_limit, name=self.qp.name)
-                     for N in range(1, self._Nm + 1)]
+        self.daqp = [
+            setup_daqp(self.cond, N, iter_limit=self._iter_limit, name=self.qp.name)
+            for N in range(1, self._Nm + 1)
+        ]
 
     def nbytes(self) -> int:
-        own = sum(a.nbytes for a in (self._lo, self._hi, self._bnd2, self._zmask, self._umask, self._w_idx,
-                                     self._w_side, self._w_bidx, self._K, self._PAt))
+        own = sum(
+            a.nbytes
+            for a in (
+                self._lo,
+                self._hi,
+                self._bnd2,
+                self._zmask,
+                self._umask,
+                self._w_idx,
+                self._w_side,
+                self._w_bidx,
+                self._K,
+                self._PAt,
+            )
+        )
         dq = sum(h.bu.nbytes + h.bl.nbytes + h.PhiQm2.nbytes + 8 * self.cond.d(h.N) ** 2 for h in self.daqp)
         return int(self.cond.nbytes() + own + dq + self.certs.nbytes())

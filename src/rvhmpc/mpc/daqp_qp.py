@@ -66,8 +66,9 @@ class DaqpOutcome:
         return self.flag == DAQP_INFEASIBLE
 
 
-def setup_daqp(c: CondensedAxis, N: int, primal_tol: float = DAQP_PRIMAL_TOL, iter_limit: int = 2000,
-               name: str = "") -> DaqpHorizon:
+def setup_daqp(
+    c: CondensedAxis, N: int, primal_tol: float = DAQP_PRIMAL_TOL, iter_limit: int = 2000, name: str = ""
+) -> DaqpHorizon:
     """Condensed QP of horizon N in DAQP form (simple bounds on y, tube/box/terminal rows)."""
     n, m = c.n, c.m
     d = n + N * m
@@ -106,16 +107,28 @@ def setup_daqp(c: CondensedAxis, N: int, primal_tol: float = DAQP_PRIMAL_TOL, it
         raise RuntimeError(f"axis {name!r}, N={N}: DAQP setup failed with exit flag {flag}")
     model.settings = {"primal_tol": primal_tol, "eps_prox": 0.0, "iter_limit": iter_limit}
     return DaqpHorizon(
-        N=N, model=model, bu=bu_all, bl=bl_all, sense=sense,
-        tube_sl=slice(d, d + c.p), eq_sl=slice(eq_start, eq_start + n),
+        N=N,
+        model=model,
+        bu=bu_all,
+        bl=bl_all,
+        sense=sense,
+        tube_sl=slice(d, d + c.p),
+        eq_sl=slice(eq_start, eq_start + n),
         to_vals=np.r_[np.arange(n), c.voff + np.arange(N * m), np.array(to_vals)].astype(np.intp),
-        n_ineq=int(eq_start), PhiQm2=np.ascontiguousarray(-2.0 * c.phiq(N)[:d]),
+        n_ineq=int(eq_start),
+        PhiQm2=np.ascontiguousarray(-2.0 * c.phiq(N)[:d]),
         Qem2=np.ascontiguousarray(-2.0 * c.Qe) if c.has_qe else None,
     )
 
 
-def solve_daqp(dq: DaqpHorizon, rfN: NDArray[np.float64], tb: NDArray[np.float64],
-               rN: NDArray[np.float64], x: NDArray[np.float64] | None = None, name: str = "") -> DaqpOutcome:
+def solve_daqp(
+    dq: DaqpHorizon,
+    rfN: NDArray[np.float64],
+    tb: NDArray[np.float64],
+    rN: NDArray[np.float64],
+    x: NDArray[np.float64] | None = None,
+    name: str = "",
+) -> DaqpOutcome:
     """Solve with f_N = -2 sum_{j<=N} Phi_j'Q_j r^N_j (- 2 [Qe x; 0] with the tube-offset term), tube offsets
     ``tb`` = E_H x - E_h and terminal r_N.
 

@@ -180,8 +180,13 @@ class CompiledSearch:
         Reject horizons by the interval reachability bound (:mod:`rvhmpc.mpc.reach`) before any QP work.
     """
 
-    def __init__(self, qps: Mapping[str, AxisQP], u_max: Mapping[str, NDArray[np.float64]], gamma: float,
-                 reach_bound: bool = True) -> None:
+    def __init__(
+        self,
+        qps: Mapping[str, AxisQP],
+        u_max: Mapping[str, NDArray[np.float64]],
+        gamma: float,
+        reach_bound: bool = True,
+    ) -> None:
         self.names = list(qps)
         self.qps = dict(qps)
         self.N_max = next(iter(qps.values())).N_max
@@ -201,8 +206,11 @@ class CompiledSearch:
         t1 = perf_counter()
         self.warm_up()
         self.warm_up_time = perf_counter() - t1
-        logger.debug("compiled search: data %.0f ms, kernel load %.0f ms", 1e3 * self.build_time,
-                     1e3 * self.warm_up_time)
+        logger.debug(
+            "compiled search: data %.0f ms, kernel load %.0f ms",
+            1e3 * self.build_time,
+            1e3 * self.warm_up_time,
+        )
 
     # ------------------------------------------------------------------ the step
     def warm_up(self) -> None:
@@ -228,8 +236,15 @@ class CompiledSearch:
             mask[o : o + len(COUNT_NAMES) + 1] = True  # counters and the iteration count that follows
         return mask
 
-    def run(self, xs: Sequence[NDArray], rs: Sequence[NDArray], slopes: Sequence[NDArray] | None,
-            n_prev: int | None, dN: int | None, deadline_ns: int) -> CompiledStep:
+    def run(
+        self,
+        xs: Sequence[NDArray],
+        rs: Sequence[NDArray],
+        slopes: Sequence[NDArray] | None,
+        n_prev: int | None,
+        dN: int | None,
+        deadline_ns: int,
+    ) -> CompiledStep:
         """One step at states ``xs`` and references ``rs`` (per axis, in axis order; shapes checked by the
         caller). ``deadline_ns``: absolute CLOCK_MONOTONIC time [ns], 0 = none."""
         pk, lay, Nm = self.packed, self._lay, self.N_max
@@ -247,11 +262,21 @@ class CompiledSearch:
         rec = CompiledStep(fb, ib, has_slope, self._shape, lay)
         while rec.code == sk.R_NEED_DAQP:  # rare: DAQP settles what the kernel could not
             t1 = perf_counter()
-            self._settle_by_daqp(int(rec.info[kv.I_PEND_AXIS]), int(rec.info[kv.I_PEND_H]), rec.X, rec.RF,
-                                 rec.SL, has_slope, rec.status, rec.cost, rec.Y)
+            self._settle_by_daqp(
+                int(rec.info[kv.I_PEND_AXIS]),
+                int(rec.info[kv.I_PEND_H]),
+                rec.X,
+                rec.RF,
+                rec.SL,
+                has_slope,
+                rec.status,
+                rec.cost,
+                rec.Y,
+            )
             self.stats.add_time("daqp", perf_counter() - t1)
-            sk.control_step(pk.hdr, pk.F, pk.IX, pk.SF, pk.SI, Nm, lay, fb, ib, xs, rs, ss, has_slope,
-                            self.gamma)
+            sk.control_step(
+                pk.hdr, pk.F, pk.IX, pk.SF, pk.SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, self.gamma
+            )
             rec = CompiledStep(fb, ib, has_slope, self._shape, lay)
         self.stats.add_time("kernel", perf_counter() - t0)
         return rec
@@ -290,9 +315,26 @@ class CompiledSearch:
             Y = np.zeros((1, int(pk.hdr[a, kv.kd.H_D])))
             Z = np.zeros((1, Nm + 1, n))
             U = np.zeros((1, Nm, self._m[a]))
-            sk.solve_axis_packed(pk.hdr, pk.F, pk.IX, pk.SF, pk.SI, a, Nm, np.array([h], dtype=np.int64),
-                                 rec.X[a, :n], rec.RF[a, : (Nm + 1) * n], rec.SL[a, : (Nm + 1) * n],
-                                 rec.has_slope, bool(self._reach), st, J, Y, Z, U)
+            sk.solve_axis_packed(
+                pk.hdr,
+                pk.F,
+                pk.IX,
+                pk.SF,
+                pk.SI,
+                a,
+                Nm,
+                np.array([h], dtype=np.int64),
+                rec.X[a, :n],
+                rec.RF[a, : (Nm + 1) * n],
+                rec.SL[a, : (Nm + 1) * n],
+                rec.has_slope,
+                bool(self._reach),
+                st,
+                J,
+                Y,
+                Z,
+                U,
+            )
             if st[0] == HorizonStatus.PENDING:
                 self._settle_by_daqp(a, h, rec.X, rec.RF, rec.SL, rec.has_slope, rec.status, rec.cost, rec.Y)
             else:
@@ -307,8 +349,15 @@ class CompiledSearch:
         if not is_feasible(code):
             return HorizonSolution(N, False, math.inf, None, None, status_text(code))
         Nm, n = self.N_max, self._n[a]
-        z, v, _ = self._plan(a, N - 1, rec.Y[a, N - 1], rec.X[a, :n], rec.RF[a, : (Nm + 1) * n],
-                             rec.SL[a, : (Nm + 1) * n], rec.has_slope)
+        z, v, _ = self._plan(
+            a,
+            N - 1,
+            rec.Y[a, N - 1],
+            rec.X[a, :n],
+            rec.RF[a, : (Nm + 1) * n],
+            rec.SL[a, : (Nm + 1) * n],
+            rec.has_slope,
+        )
         return HorizonSolution(N, True, J, z, v, status_text(code))
 
     def counts(self) -> dict[str, Counter]:

@@ -156,8 +156,13 @@ class FastSolver:
             self._hcache[key] = hs
         return hs
 
-    def solve(self, x: NDArray[np.float64], r: NDArray[np.float64], horizons: Sequence[int],
-              slope: NDArray[np.float64] | None = None) -> list[HorizonSolution]:
+    def solve(
+        self,
+        x: NDArray[np.float64],
+        r: NDArray[np.float64],
+        horizons: Sequence[int],
+        slope: NDArray[np.float64] | None = None,
+    ) -> list[HorizonSolution]:
         """Solve the per-horizon problem for every N in ``horizons`` (returned in this order).
 
         Parameters
@@ -189,8 +194,11 @@ class FastSolver:
         if r.ndim != 2 or r.shape[1] != n or r.shape[0] < Nm + 1:
             raise ValueError(f"r: expected shape ({Nm + 1}, {n}) (row j is r(k + j)), got {r.shape}")
         rf = np.array(r[: Nm + 1], order="C").reshape(-1)
-        sf = (None if slope is None
-              else np.array(check_slope(slope, Nm, n, self.qp.name), order="C").reshape(-1))
+        sf = (
+            None
+            if slope is None
+            else np.array(check_slope(slope, Nm, n, self.qp.name), order="C").reshape(-1)
+        )
         if not math.isfinite(float(x.sum()) + float(rf.sum()) + (0.0 if sf is None else float(sf.sum()))):
             raise ValueError("x, r, slope: inputs must be finite")
         self._prep += perf_counter() - t0
@@ -199,9 +207,19 @@ class FastSolver:
         for i, (h, s) in enumerate(zip(hs.tolist(), res.status.tolist())):
             N = h + 1
             if is_feasible(s):
-                out.append(HorizonSolution(N, True, float(res.cost[i]), res.Z[i, : N + 1].copy(),
-                                           res.U[i, :N].copy(), status_text(s), float(res.times[i])))
+                out.append(
+                    HorizonSolution(
+                        N,
+                        True,
+                        float(res.cost[i]),
+                        res.Z[i, : N + 1].copy(),
+                        res.U[i, :N].copy(),
+                        status_text(s),
+                        float(res.times[i]),
+                    )
+                )
             else:
-                out.append(HorizonSolution(N, False, math.inf, None, None, status_text(s),
-                                           float(res.times[i])))
+                out.append(
+                    HorizonSolution(N, False, math.inf, None, None, status_text(s), float(res.times[i]))
+                )
         return out

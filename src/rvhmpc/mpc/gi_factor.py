@@ -36,8 +36,6 @@ def row_dot(Mv, rs, re, k, v):
     return s
 
 
-
-
 @kernel(INT, INT, F1, F1, F1, INT, INT)
 def bound(c, k, lo, hi, tb, toff, p):
     """(sign, b) of one-sided row id c on value row k: sign * a_k' y >= b."""
@@ -175,10 +173,12 @@ def cold(Jt, Rm, wq, nupd, J0t, h, nz, d):
     nupd[h] = 0
 
 
-@kernel(INT, INT, INT, INT, I2, F1, F3, F2, I1, I1, I2, F1, F1, F1, INT, INT, F3, F1, F1, F1, F1, F1,
-        BOOL, F3, I1)
-def kkt_point(h, q, d, n, W, y0, P, Mv, rs, re, crow, lo, hi, tb, toff, p, Rm, e, u, mu, g, y, drop_ok,
-               Jt, nupd):
+@kernel(
+    INT, INT, INT, INT, I2, F1, F3, F2, I1, I1, I2, F1, F1, F1, INT, INT, F3, F1, F1, F1, F1, F1, BOOL, F3, I1
+)
+def kkt_point(
+    h, q, d, n, W, y0, P, Mv, rs, re, crow, lo, hi, tb, toff, p, Rm, e, u, mu, g, y, drop_ok, Jt, nupd
+):
     """Multipliers of W at y0 (dropping negative ones if ``drop_ok``), then y = y0 + P N_W mu.
 
     Returns the new q.
@@ -220,8 +220,6 @@ def kkt_point(h, q, d, n, W, y0, P, Mv, rs, re, crow, lo, hi, tb, toff, p, Rm, e
             s += P[h, a, b2] * g[b2]
         y[a] = s
     return q
-
-
 
 
 @kernel(F3, F3, I2, I1, I1, F3, INT, INT, INT, INT, INT, INT, INT, I2, I1, F2, I1, I1, F1, F1)

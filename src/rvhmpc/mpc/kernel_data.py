@@ -24,25 +24,136 @@ __all__ = ["COUNT_NAMES", "AxisKernelData", "PackedAxes", "build_axis_data", "pa
 
 #: Names of the per-axis path counters (``counts`` in the integer warm-start buffer).
 COUNT_NAMES = (
-    "verified", "dual-active-set", "dual-infeasible", "certificate", "kernel-fallback", "kernel-cold-retry",
-    "kernel-iter-limit", "kernel-verify-failed", "kernel-cert-inconclusive", "reach-bound", "skipped",
+    "verified",
+    "dual-active-set",
+    "dual-infeasible",
+    "certificate",
+    "kernel-fallback",
+    "kernel-cold-retry",
+    "kernel-iter-limit",
+    "kernel-verify-failed",
+    "kernel-cert-inconclusive",
+    "reach-bound",
+    "skipped",
     "seeded",
 )
 N_COUNTS = len(COUNT_NAMES)
 
 # Header columns: dimensions, then offsets of each array into its buffer.
-(H_N, H_M, H_P, H_D, H_L1, H_CR, H_TOFF, H_NW, H_REACH, H_BACK, H_QE,
- O_G, O_P, O_J0T, O_CP, O_MV, O_LO, O_HI, O_EH, O_EHV, O_Q, O_R, O_EBOX, O_VMAX, O_A, O_B, O_K, O_UMAX,
- O_ZLO, O_ZHI, O_VLO, O_VHI, O_AI, O_AIB, O_GX, O_QE,
- O_RS, O_RE, O_CROW, O_NCR,
- O_JT, O_RM, O_CW, O_CABS,
- O_W, O_WQ, O_NUPD, O_COK, O_CNT, O_ITER, O_STAMP, O_TICK, H_NT, O_QT) = range(54)
+(
+    H_N,
+    H_M,
+    H_P,
+    H_D,
+    H_L1,
+    H_CR,
+    H_TOFF,
+    H_NW,
+    H_REACH,
+    H_BACK,
+    H_QE,
+    O_G,
+    O_P,
+    O_J0T,
+    O_CP,
+    O_MV,
+    O_LO,
+    O_HI,
+    O_EH,
+    O_EHV,
+    O_Q,
+    O_R,
+    O_EBOX,
+    O_VMAX,
+    O_A,
+    O_B,
+    O_K,
+    O_UMAX,
+    O_ZLO,
+    O_ZHI,
+    O_VLO,
+    O_VHI,
+    O_AI,
+    O_AIB,
+    O_GX,
+    O_QE,
+    O_RS,
+    O_RE,
+    O_CROW,
+    O_NCR,
+    O_JT,
+    O_RM,
+    O_CW,
+    O_CABS,
+    O_W,
+    O_WQ,
+    O_NUPD,
+    O_COK,
+    O_CNT,
+    O_ITER,
+    O_STAMP,
+    O_TICK,
+    H_NT,
+    O_QT,
+) = range(54)
 HDR_LEN = 54
 
-_STATIC_F = ("G", "P", "J0t", "Cp", "Mv", "lo", "hi", "EH", "Eh", "Q", "R", "ebox", "vmax", "A", "B", "K",
-             "u_max", "z_lo", "z_hi", "v_lo", "v_hi", "Ai", "AiB", "Gx", "Qe", "Qt")
-_STATIC_F_COLS = (O_G, O_P, O_J0T, O_CP, O_MV, O_LO, O_HI, O_EH, O_EHV, O_Q, O_R, O_EBOX, O_VMAX, O_A, O_B,
-                  O_K, O_UMAX, O_ZLO, O_ZHI, O_VLO, O_VHI, O_AI, O_AIB, O_GX, O_QE, O_QT)
+_STATIC_F = (
+    "G",
+    "P",
+    "J0t",
+    "Cp",
+    "Mv",
+    "lo",
+    "hi",
+    "EH",
+    "Eh",
+    "Q",
+    "R",
+    "ebox",
+    "vmax",
+    "A",
+    "B",
+    "K",
+    "u_max",
+    "z_lo",
+    "z_hi",
+    "v_lo",
+    "v_hi",
+    "Ai",
+    "AiB",
+    "Gx",
+    "Qe",
+    "Qt",
+)
+_STATIC_F_COLS = (
+    O_G,
+    O_P,
+    O_J0T,
+    O_CP,
+    O_MV,
+    O_LO,
+    O_HI,
+    O_EH,
+    O_EHV,
+    O_Q,
+    O_R,
+    O_EBOX,
+    O_VMAX,
+    O_A,
+    O_B,
+    O_K,
+    O_UMAX,
+    O_ZLO,
+    O_ZHI,
+    O_VLO,
+    O_VHI,
+    O_AI,
+    O_AIB,
+    O_GX,
+    O_QE,
+    O_QT,
+)
 #: Largest condition number of A for which the backward reachability bound is used.
 MAX_COND_A = 1e8
 _STATIC_I = ("rows_s", "rows_e", "crow", "ncr")
@@ -148,6 +259,7 @@ def _row_lists(c: CondensedAxis, lo: NDArray[np.float64], hi: NDArray[np.float64
     return crow, ncr
 
 
+# shape: long because one packed record per field of the layout, written in order
 def build_axis_data(c: CondensedAxis, qp, u_max: NDArray[np.float64] | None = None) -> AxisKernelData:
     """Offline data of one axis from its condensed problem (O(N_max^4) flops, a few ms).
 
@@ -194,14 +306,46 @@ def build_axis_data(c: CondensedAxis, qp, u_max: NDArray[np.float64] | None = No
     backward = bool(np.linalg.cond(A) <= MAX_COND_A)
     Ai = np.linalg.inv(A) if backward else np.zeros_like(A)
     return AxisKernelData(
-        G=f(c.G), Gx=f(c.Gx), Qe=f(c.Qe), P=f(c.P), J0t=J0t, Cp=Cp, Mv=f(c.Mv), lo=lo, hi=hi, EH=EH, Eh=Eh,
-        Q=f(qp.Q), R=f(qp.R),
-        ebox=ebox, vmax=vmax, A=A, B=f(qp.B), K=f(qp.K), Ai=Ai, AiB=Ai @ f(qp.B),
+        G=f(c.G),
+        Gx=f(c.Gx),
+        Qe=f(c.Qe),
+        P=f(c.P),
+        J0t=J0t,
+        Cp=Cp,
+        Mv=f(c.Mv),
+        lo=lo,
+        hi=hi,
+        EH=EH,
+        Eh=Eh,
+        Q=f(qp.Q),
+        R=f(qp.R),
+        ebox=ebox,
+        vmax=vmax,
+        A=A,
+        B=f(qp.B),
+        K=f(qp.K),
+        Ai=Ai,
+        AiB=Ai @ f(qp.B),
         u_max=np.full(m, np.inf) if u_max is None else f(u_max).reshape(m),
-        z_lo=f(qp.z_lo).reshape(n), z_hi=f(qp.z_hi).reshape(n), v_lo=v_lo, v_hi=v_hi,
-        rows_s=rows_s, rows_e=rows_e, crow=crow, ncr=ncr,
-        n=n, m=m, p=EH.shape[0], D=D, L1=L1, toff=int(c.toff), reach=reach, backward=backward,
-        qe=bool(c.has_qe), Qt=f(c.Qt), Nt=int(c.Nt) if c.has_qt else 0,
+        z_lo=f(qp.z_lo).reshape(n),
+        z_hi=f(qp.z_hi).reshape(n),
+        v_lo=v_lo,
+        v_hi=v_hi,
+        rows_s=rows_s,
+        rows_e=rows_e,
+        crow=crow,
+        ncr=ncr,
+        n=n,
+        m=m,
+        p=EH.shape[0],
+        D=D,
+        L1=L1,
+        toff=int(c.toff),
+        reach=reach,
+        backward=backward,
+        qe=bool(c.has_qe),
+        Qt=f(c.Qt),
+        Nt=int(c.Nt) if c.has_qt else 0,
     )
 
 
@@ -283,8 +427,19 @@ def pack_axes(axes: list[AxisKernelData], N_max: int) -> PackedAxes:
         nzm = N_max * ax.m
         nw = 1 + ax.p + 2 * ax.n
         row[[H_N, H_M, H_P, H_D, H_L1, H_CR, H_TOFF, H_NW, H_REACH, H_BACK, H_QE, H_NT]] = (
-            ax.n, ax.m, ax.p, ax.D, ax.L1, ax.crow.shape[1], ax.toff, nw, int(ax.reach), int(ax.backward),
-            int(ax.qe), int(ax.Nt))
+            ax.n,
+            ax.m,
+            ax.p,
+            ax.D,
+            ax.L1,
+            ax.crow.shape[1],
+            ax.toff,
+            nw,
+            int(ax.reach),
+            int(ax.backward),
+            int(ax.qe),
+            int(ax.Nt),
+        )
         for name, col in zip(_STATIC_F, _STATIC_F_COLS):
             put(fparts, "F", np.asarray(getattr(ax, name), dtype=np.float64), col, row)
         for name, col in zip(_STATIC_I, _STATIC_I_COLS):
@@ -303,6 +458,13 @@ def pack_axes(axes: list[AxisKernelData], N_max: int) -> PackedAxes:
     F = np.concatenate(fparts)
     IX = np.concatenate(iparts)
     return PackedAxes(
-        hdr=hdr, F=F, IX=IX, SF=np.concatenate(sf_parts), SI=np.concatenate(si_parts), N_max=int(N_max),
-        n_max=max(ax.n for ax in axes), m_max=max(ax.m for ax in axes), D_max=max(ax.D for ax in axes),
+        hdr=hdr,
+        F=F,
+        IX=IX,
+        SF=np.concatenate(sf_parts),
+        SI=np.concatenate(si_parts),
+        N_max=int(N_max),
+        n_max=max(ax.n for ax in axes),
+        m_max=max(ax.m for ax in axes),
+        D_max=max(ax.D for ax in axes),
     )

@@ -14,6 +14,7 @@ from rvhmpc.mpc.numba_jit import I2, INT, fview, iview, jit_inline, kernel
 __all__ = ["axis_views", "step_layout", "step_views", "workspace"]
 
 
+# shape: long because one view per packed array; the list is the packed layout of kernel_data
 @jit_inline
 def axis_views(hdr, F, IX, SF, SI, a, Nm):
     """Zero-copy views of axis ``a``'s arrays in the packed buffers (layout of :mod:`kernel_data`)."""
@@ -63,8 +64,50 @@ def axis_views(hdr, F, IX, SF, SI, a, Nm):
     Gx = fview(F, h[kd.O_GX], (Nm, D, n))
     Qe = fview(F, h[kd.O_QE], (n, n))
     Qt = fview(F, h[kd.O_QT], (n, n))
-    return (G, P, J0t, Cp, Mv, lo, hi, EH, Eh, Q, R, ebox, vmax, A, B, K, umax, zlo, zhi, vlo, vhi, rs, re,
-            crow, ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, Ai, AiB, stamp, tick, Gx, Qe, Qt)
+    return (
+        G,
+        P,
+        J0t,
+        Cp,
+        Mv,
+        lo,
+        hi,
+        EH,
+        Eh,
+        Q,
+        R,
+        ebox,
+        vmax,
+        A,
+        B,
+        K,
+        umax,
+        zlo,
+        zhi,
+        vlo,
+        vhi,
+        rs,
+        re,
+        crow,
+        ncr,
+        Jt,
+        Rm,
+        cw,
+        cabs,
+        W,
+        wq,
+        nupd,
+        cok,
+        counts,
+        iters,
+        Ai,
+        AiB,
+        stamp,
+        tick,
+        Gx,
+        Qe,
+        Qt,
+    )
 
 
 @kernel(I2, INT)
@@ -78,8 +121,28 @@ def workspace(hdr, Nm):
     Cr = hdr[:, kd.H_CR].max()
     p = hdr[:, kd.H_P].max()
     nzm = Nm * m
-    sizes = (D, L1, L1, D, nzm, nzm + 1, nzm + 1, nzm + 1, nzm + 1, D, (Nm + 1) * n, Nm * m, (Nm + 1) * n, p,
-             n, n, n, n, Nm * n, Nm * n)
+    sizes = (
+        D,
+        L1,
+        L1,
+        D,
+        nzm,
+        nzm + 1,
+        nzm + 1,
+        nzm + 1,
+        nzm + 1,
+        D,
+        (Nm + 1) * n,
+        Nm * m,
+        (Nm + 1) * n,
+        p,
+        n,
+        n,
+        n,
+        n,
+        Nm * n,
+        Nm * n,
+    )
     tot = 0
     for k in sizes:
         tot += k
@@ -87,13 +150,30 @@ def workspace(hdr, Nm):
     o = np.zeros(len(sizes) + 1, np.int64)
     for i in range(len(sizes)):
         o[i + 1] = o[i] + sizes[i]
-    return (fview(buf, o[0], (D,)), fview(buf, o[1], (L1,)), fview(buf, o[2], (L1,)), fview(buf, o[3], (D,)),
-            fview(buf, o[4], (nzm,)), fview(buf, o[5], (nzm + 1,)), fview(buf, o[6], (nzm + 1,)),
-            fview(buf, o[7], (nzm + 1,)), fview(buf, o[8], (nzm + 1,)), fview(buf, o[9], (D,)),
-            np.zeros(2 * Cr, np.bool_), fview(buf, o[10], (1, Nm + 1, n)), fview(buf, o[11], (1, Nm, m)),
-            fview(buf, o[12], ((Nm + 1) * n,)), fview(buf, o[13], (p,)), fview(buf, o[14], (n,)),
-            fview(buf, o[15], (n,)), fview(buf, o[16], (n,)), fview(buf, o[17], (n,)),
-            fview(buf, o[18], (Nm, n)), fview(buf, o[19], (Nm, n)), buf)
+    return (
+        fview(buf, o[0], (D,)),
+        fview(buf, o[1], (L1,)),
+        fview(buf, o[2], (L1,)),
+        fview(buf, o[3], (D,)),
+        fview(buf, o[4], (nzm,)),
+        fview(buf, o[5], (nzm + 1,)),
+        fview(buf, o[6], (nzm + 1,)),
+        fview(buf, o[7], (nzm + 1,)),
+        fview(buf, o[8], (nzm + 1,)),
+        fview(buf, o[9], (D,)),
+        np.zeros(2 * Cr, np.bool_),
+        fview(buf, o[10], (1, Nm + 1, n)),
+        fview(buf, o[11], (1, Nm, m)),
+        fview(buf, o[12], ((Nm + 1) * n,)),
+        fview(buf, o[13], (p,)),
+        fview(buf, o[14], (n,)),
+        fview(buf, o[15], (n,)),
+        fview(buf, o[16], (n,)),
+        fview(buf, o[17], (n,)),
+        fview(buf, o[18], (Nm, n)),
+        fview(buf, o[19], (Nm, n)),
+        buf,
+    )
 
 
 #: ``info`` entries.
@@ -106,16 +186,26 @@ CTL_LEN = 5
 
 
 #: Entries of the static step layout ``lay`` (offsets into the per-step buffers fb / ib).
-(L_X, L_RF, L_SL, L_COST, L_Y, L_JC, L_ZC, L_VC, L_UO, L_FLEN,
- L_ST, L_EV, L_ORD, L_INFO, L_CTL, L_ILEN) = range(16)
+(L_X, L_RF, L_SL, L_COST, L_Y, L_JC, L_ZC, L_VC, L_UO, L_FLEN, L_ST, L_EV, L_ORD, L_INFO, L_CTL, L_ILEN) = (
+    range(16)
+)
 LAY_LEN = 16
 
 
 def step_layout(na: int, Nm: int, nmax: int, mmax: int, Dmax: int) -> np.ndarray:
     """Offsets of the per-step arrays in the float buffer ``fb`` and the int buffer ``ib`` (static)."""
     nr = (Nm + 1) * nmax
-    fsz = (na * nmax, na * nr, na * nr, na * Nm, na * Nm * Dmax, Nm, na * (Nm + 1) * nmax, na * Nm * mmax,
-           na * mmax)
+    fsz = (
+        na * nmax,
+        na * nr,
+        na * nr,
+        na * Nm,
+        na * Nm * Dmax,
+        Nm,
+        na * (Nm + 1) * nmax,
+        na * Nm * mmax,
+        na * mmax,
+    )
     isz = (na * Nm, Nm, Nm, INFO_LEN, CTL_LEN)
     lay = np.zeros(LAY_LEN, dtype=np.int64)
     lay[: L_FLEN + 1] = np.concatenate([[0], np.cumsum(fsz)])
@@ -127,9 +217,19 @@ def step_layout(na: int, Nm: int, nmax: int, mmax: int, Dmax: int) -> np.ndarray
 def step_views(lay, fb, ib, na, Nm, nmax, mmax, Dmax):
     """The per-step arrays (views of ``fb``, ``ib`` without reference counts)."""
     nr = (Nm + 1) * nmax
-    return (fview(fb, lay[L_X], (na, nmax)), fview(fb, lay[L_RF], (na, nr)), fview(fb, lay[L_SL], (na, nr)),
-            fview(fb, lay[L_COST], (na, Nm)), fview(fb, lay[L_Y], (na, Nm, Dmax)),
-            fview(fb, lay[L_JC], (Nm,)), fview(fb, lay[L_ZC], (na, Nm + 1, nmax)),
-            fview(fb, lay[L_VC], (na, Nm, mmax)), fview(fb, lay[L_UO], (na, mmax)),
-            iview(ib, lay[L_ST], (na, Nm)), iview(ib, lay[L_EV], (Nm,)), iview(ib, lay[L_ORD], (Nm,)),
-            iview(ib, lay[L_INFO], (INFO_LEN,)), iview(ib, lay[L_CTL], (CTL_LEN,)))
+    return (
+        fview(fb, lay[L_X], (na, nmax)),
+        fview(fb, lay[L_RF], (na, nr)),
+        fview(fb, lay[L_SL], (na, nr)),
+        fview(fb, lay[L_COST], (na, Nm)),
+        fview(fb, lay[L_Y], (na, Nm, Dmax)),
+        fview(fb, lay[L_JC], (Nm,)),
+        fview(fb, lay[L_ZC], (na, Nm + 1, nmax)),
+        fview(fb, lay[L_VC], (na, Nm, mmax)),
+        fview(fb, lay[L_UO], (na, mmax)),
+        iview(ib, lay[L_ST], (na, Nm)),
+        iview(ib, lay[L_EV], (Nm,)),
+        iview(ib, lay[L_ORD], (Nm,)),
+        iview(ib, lay[L_INFO], (INFO_LEN,)),
+        iview(ib, lay[L_CTL], (CTL_LEN,)),
+    )

@@ -81,6 +81,7 @@ def kernel_exact(*argtypes):
     """:data:`jit_exact` with an explicit signature (see :func:`kernel`)."""
     return njit(argtypes, cache=True)
 
+
 #: CLOCK_MONOTONIC of clock_gettime(2); the same clock as Python's ``time.perf_counter_ns`` on Linux.
 _CLOCK_IDS = {"linux": 1, "darwin": 6}
 CLOCK_SUPPORTED = sys.platform in _CLOCK_IDS

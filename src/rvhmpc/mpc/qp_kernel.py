@@ -46,6 +46,8 @@ Costs sum ||z_j - r^N_j||_Q^2 + ||v_j||_R^2 (+ ||x - z_0||_Qe^2) are evaluated f
 in ~40 arrays, and splitting the loop would pass them all on every iteration.
 """
 
+# shape: long because the dual active-set method and its certificate are one algorithm (shared helpers)
+
 from __future__ import annotations
 
 import numpy as np
@@ -72,10 +74,20 @@ ST_PENDING = int(HorizonStatus.PENDING)
 ST_UNCONSTRAINED = int(HorizonStatus.UNCONSTRAINED)
 ST_OPTIMAL = int(HorizonStatus.OPTIMAL)
 ST_INFEASIBLE = int(HorizonStatus.INFEASIBLE)
-(_C_VERIFIED, _C_DUAL, _C_DINF, _C_CERT, _C_FALLBACK, _C_COLD, _C_ITER, _C_VERFAIL,
- _C_CERTFAIL) = (COUNT_NAMES.index(k) for k in (
-    "verified", "dual-active-set", "dual-infeasible", "certificate", "kernel-fallback", "kernel-cold-retry",
-    "kernel-iter-limit", "kernel-verify-failed", "kernel-cert-inconclusive"))
+(_C_VERIFIED, _C_DUAL, _C_DINF, _C_CERT, _C_FALLBACK, _C_COLD, _C_ITER, _C_VERFAIL, _C_CERTFAIL) = (
+    COUNT_NAMES.index(k)
+    for k in (
+        "verified",
+        "dual-active-set",
+        "dual-infeasible",
+        "certificate",
+        "kernel-fallback",
+        "kernel-cold-retry",
+        "kernel-iter-limit",
+        "kernel-verify-failed",
+        "kernel-cert-inconclusive",
+    )
+)
 
 
 @kernel(F1, INT, INT, INT, INT, INT, F2, F2, F2, F1)
@@ -101,8 +113,6 @@ def values(y, N, n, m, voff, toff, A, B, EH, out):
         out[toff + k] = s
 
 
-
-
 @kernel(INT, F2, F1, F1, F1, INT, F1)
 def cert_eval(h, cw, cabs, tb, rf, N, x):
     """(margin, scale) of the stored certificate of horizon index h at (x, r)."""
@@ -124,10 +134,65 @@ def cert_eval(h, cw, cabs, tb, rf, N, x):
     return margin, scale
 
 
-@kernel(INT, INT, INT, INT, INT, I2, F1, INT, INT, F2, I1, I1, I2, F1, F1, F1, INT, INT, F3, F1, F1, F1,
-        F1, F1, I1, F2, F1)
-def certificate(h, q, d, n, N, W, r, pc, pk, Mv, rs, re, crow, lo, hi, tb, toff, p, Cp, rf, x, ebox,
-                 vmax, g, cok, cw, cabs):
+@kernel(
+    INT,
+    INT,
+    INT,
+    INT,
+    INT,
+    I2,
+    F1,
+    INT,
+    INT,
+    F2,
+    I1,
+    I1,
+    I2,
+    F1,
+    F1,
+    F1,
+    INT,
+    INT,
+    F3,
+    F1,
+    F1,
+    F1,
+    F1,
+    F1,
+    I1,
+    F2,
+    F1,
+)
+# shape: long because the KKT certificate's checks share one pass over the active set
+def certificate(
+    h,
+    q,
+    d,
+    n,
+    N,
+    W,
+    r,
+    pc,
+    pk,
+    Mv,
+    rs,
+    re,
+    crow,
+    lo,
+    hi,
+    tb,
+    toff,
+    p,
+    Cp,
+    rf,
+    x,
+    ebox,
+    vmax,
+    g,
+    cok,
+    cw,
+    cabs,
+):
     """Farkas certificate from the dual ray (r, row pc); stored and True iff it proves infeasibility.
 
     With r~ = min(r, 0) and g = n_p - N_W r~ = C'nu + rho (nu = C^+' g), every feasible y satisfies
@@ -239,12 +304,108 @@ def plan_cost(n, m, N, y, A, B, rf, Q, R, Z, U, i_out, x, Qe, qe, Qt, nt):
 
 
 # shape: long because it is a numba kernel whose dual loop keeps its state in ~40 arrays
-@kernel(INT, F1, F1, F1, F1, F3, F3, BOOL, F3, F3, F3, F2, I1, I1, I2, I1, F1, F1, F2, F2, F1, F1, F2, F2,
-        F2, INT, F3, F3, I2, I1, I1, I1, F2, F1, I1, I1, F1, F1, F1, F1, F1, F1, F1, F1, F1, F1, F1, B1,
-        BOOL)
-def solve_horizon(h, x, rf, rfN, tb, G, Gx, qe, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q, R, ebox,
-                  vmax, A, B, EH, toff, Jt, Rm, W, wq, nupd, cok, cw, cabs, counts, iters, y0, y, V, dV, zdir,
-                  dv, r, mu, e, u, g, inw, warm):
+@kernel(
+    INT,
+    F1,
+    F1,
+    F1,
+    F1,
+    F3,
+    F3,
+    BOOL,
+    F3,
+    F3,
+    F3,
+    F2,
+    I1,
+    I1,
+    I2,
+    I1,
+    F1,
+    F1,
+    F2,
+    F2,
+    F1,
+    F1,
+    F2,
+    F2,
+    F2,
+    INT,
+    F3,
+    F3,
+    I2,
+    I1,
+    I1,
+    I1,
+    F2,
+    F1,
+    I1,
+    I1,
+    F1,
+    F1,
+    F1,
+    F1,
+    F1,
+    F1,
+    F1,
+    F1,
+    F1,
+    F1,
+    F1,
+    B1,
+    BOOL,
+)
+def solve_horizon(
+    h,
+    x,
+    rf,
+    rfN,
+    tb,
+    G,
+    Gx,
+    qe,
+    P,
+    J0t,
+    Cp,
+    Mv,
+    rs,
+    re,
+    crow,
+    ncr,
+    lo,
+    hi,
+    Q,
+    R,
+    ebox,
+    vmax,
+    A,
+    B,
+    EH,
+    toff,
+    Jt,
+    Rm,
+    W,
+    wq,
+    nupd,
+    cok,
+    cw,
+    cabs,
+    counts,
+    iters,
+    y0,
+    y,
+    V,
+    dV,
+    zdir,
+    dv,
+    r,
+    mu,
+    e,
+    u,
+    g,
+    inw,
+    warm,
+):
     """Solve horizon index h at (x, r); returns a status code (plan in ``y``).
 
     A numba kernel, long on purpose (see the module docstring): the dual loop's state is ~40 arrays.
@@ -287,8 +448,9 @@ def solve_horizon(h, x, rf, rfN, tb, G, Gx, qe, P, J0t, Cp, Mv, rs, re, crow, nc
     gi_steps = 0
     used_gi = False
     for _pass in range(3):
-        q = kkt_point(h, q, d, n, W, y0, P, Mv, rs, re, crow, lo, hi, tb, toff, p, Rm, e, u, mu, g, y,
-                       True, Jt, nupd)
+        q = kkt_point(
+            h, q, d, n, W, y0, P, Mv, rs, re, crow, lo, hi, tb, toff, p, Rm, e, u, mu, g, y, True, Jt, nupd
+        )
         wq[h] = q
         # --- KKT verification of (W, mu, y)
         for i in range(2 * nrow):
@@ -444,8 +606,35 @@ def solve_horizon(h, x, rf, rfN, tb, G, Gx, qe, P, J0t, Cp, Mv, rs, re, crow, nc
         iters[0] += gi_steps
         gi_steps = 0
         if infeasible:
-            if certificate(h, q, d, n, N, W, r, pc, pk, Mv, rs, re, crow, lo, hi, tb, toff, p, Cp, rf, x,
-                            ebox, vmax, g, cok, cw, cabs):
+            if certificate(
+                h,
+                q,
+                d,
+                n,
+                N,
+                W,
+                r,
+                pc,
+                pk,
+                Mv,
+                rs,
+                re,
+                crow,
+                lo,
+                hi,
+                tb,
+                toff,
+                p,
+                Cp,
+                rf,
+                x,
+                ebox,
+                vmax,
+                g,
+                cok,
+                cw,
+                cabs,
+            ):
                 counts[_C_DINF] += 1
                 return ST_INFEASIBLE
             counts[_C_CERTFAIL] += 1

@@ -120,8 +120,9 @@ def reach_backward(h, rf, Ai, AiB, z_lo, z_hi, v_lo, v_hi, FL, FH, lo, hi, c, ra
 
 
 @kernel(F1, F1, F2, F2, F2, F2, BOOL, F1, F1, F1, F1, F1, INT, S1, FA2, FA2, F1, F1, F1, F1)
-def reach_bound(x, rf, A, B, Ai, AiB, backward, z_lo, z_hi, v_lo, v_hi, ebox, N_max, ok, FL, FH, lo, hi, c,
-                rad):
+def reach_bound(
+    x, rf, A, B, Ai, AiB, backward, z_lo, z_hi, v_lo, v_hi, ebox, N_max, ok, FL, FH, lo, hi, c, rad
+):
     """ok[N-1] = 0 if the bounds of the module docstring prove horizon N infeasible, else 1, N = 1..N_max
     (both passes, every horizon).
 

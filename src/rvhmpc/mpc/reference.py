@@ -41,8 +41,9 @@ CLARABEL_TOL = 1e-10
 ALMOST_TOL = 1e-7
 
 
-def check_inputs(qp: AxisQP, x: NDArray[np.float64], r: NDArray[np.float64],
-                 horizons: Sequence[int]) -> tuple:
+def check_inputs(
+    qp: AxisQP, x: NDArray[np.float64], r: NDArray[np.float64], horizons: Sequence[int]
+) -> tuple:
     """Validate (x, r, horizons) for ``qp``; returns float arrays and a tuple of ints.
 
     Raises
@@ -173,8 +174,15 @@ class ReferenceSolver:
             sol = clarabel.DefaultSolver(sp.triu(P, format="csc"), q, A, b, cones, settings).solve()
         except Exception as exc:  # noqa: BLE001  (Clarabel raises on numerical breakdown: a solver error)
             log.warning("axis %s N=%d: Clarabel raised %s", qp.name, N, exc)
-            return HorizonSolution(N, False, float("inf"), None, None, f"solver-error ({type(exc).__name__})",
-                                   time.perf_counter() - t0)
+            return HorizonSolution(
+                N,
+                False,
+                float("inf"),
+                None,
+                None,
+                f"solver-error ({type(exc).__name__})",
+                time.perf_counter() - t0,
+            )
         dt = time.perf_counter() - t0
         st = sol.status
         y = np.asarray(sol.x, dtype=float)
@@ -182,12 +190,20 @@ class ReferenceSolver:
         if st == clarabel.SolverStatus.AlmostSolved:
             ok = _kkt_ok(P, q, A, b, n_eq, y, np.asarray(sol.z, float))
             if not ok:
-                log.warning("axis %s N=%d: Clarabel AlmostSolved fails the KKT check at %g",
-                            qp.name, N, ALMOST_TOL)
+                log.warning(
+                    "axis %s N=%d: Clarabel AlmostSolved fails the KKT check at %g", qp.name, N, ALMOST_TOL
+                )
         if ok and np.all(np.isfinite(y)):
             cost = float(0.5 * y @ (P @ y) + q @ y + c)
-            return HorizonSolution(N, True, max(cost, 0.0), y[:nz].reshape(N + 1, n),
-                                   y[nz : nz + nv].reshape(N, m), "optimal", dt)
+            return HorizonSolution(
+                N,
+                True,
+                max(cost, 0.0),
+                y[:nz].reshape(N + 1, n),
+                y[nz : nz + nv].reshape(N, m),
+                "optimal",
+                dt,
+            )
         label = "infeasible" if st == clarabel.SolverStatus.PrimalInfeasible else f"solver-error ({st})"
         return HorizonSolution(N, False, float("inf"), None, None, label, dt)
 

@@ -49,7 +49,7 @@ def search_order(window: Sequence[int], N_prev: int | None) -> list[int]:
     c = lo if N_prev is None else min(max(N_prev - 1, lo), hi)
     out = []
     for d in range(hi - lo + 1):
-        for N in ((c,) if d == 0 else (c + d, c - d)):
+        for N in (c,) if d == 0 else (c + d, c - d):
             if lo <= N <= hi:
                 out.append(N)
     return out
@@ -72,8 +72,12 @@ def _checked(sol, N: int, n: int, m: int) -> tuple[HorizonSolution, bool]:
     ok = isinstance(sol, HorizonSolution) and sol.N == N
     if ok and sol.feasible:
         z, v = np.asarray(sol.z, dtype=float), np.asarray(sol.v, dtype=float)
-        ok = (z.shape == (N + 1, n) and v.shape == (N, m) and math.isfinite(float(sol.cost))
-              and bool(np.isfinite(z).all() and np.isfinite(v).all()))
+        ok = (
+            z.shape == (N + 1, n)
+            and v.shape == (N, m)
+            and math.isfinite(float(sol.cost))
+            and bool(np.isfinite(z).all() and np.isfinite(v).all())
+        )
     if ok:
         return sol, True
     log.error("solver returned a malformed solution for N=%d: %r", N, sol)
@@ -122,9 +126,17 @@ class _Tables:
         return min(ok, key=lambda N: (self.joint_cost(N), N)) if ok else None
 
 
-def search(solvers: Mapping[str, HorizonSolver], xm: Mapping[str, NDArray], rm: Mapping[str, NDArray],
-           sm: Mapping[str, NDArray] | None, window: Sequence[int], N_prev: int | None, N_max: int,
-           gamma: float, deadline_ns: int = 0) -> GenericStep:
+def search(
+    solvers: Mapping[str, HorizonSolver],
+    xm: Mapping[str, NDArray],
+    rm: Mapping[str, NDArray],
+    sm: Mapping[str, NDArray] | None,
+    window: Sequence[int],
+    N_prev: int | None,
+    N_max: int,
+    gamma: float,
+    deadline_ns: int = 0,
+) -> GenericStep:
     """Eq. (7g) window, fallback widening and the eq. (13) pick with per-horizon solvers.
 
     Without a deadline (``deadline_ns = 0``) each axis' solver gets the whole window in one call; with one

@@ -28,6 +28,8 @@ pending entries by DAQP, writes them into the same arrays and calls again with t
 search is idempotent and resumes where it stopped.
 """
 
+# shape: long because one compiled step: its inlined helpers live in the module numba caches with it
+
 from __future__ import annotations
 
 import numpy as np
@@ -106,8 +108,28 @@ def _reach(ax, backward, x, rf, Nm, ok, ws):
     A, B, zlo, zhi, vlo, vhi = ax[13], ax[14], ax[17], ax[18], ax[19], ax[20]
     ebox, Ai, AiB = ax[11], ax[35], ax[36]
     n = x.shape[0]
-    reach_bound(x, rf, A, B, Ai, AiB, backward, zlo, zhi, vlo, vhi, ebox, Nm, ok, ws[19][:, :n],
-                ws[20][:, :n], ws[15], ws[16], ws[17], ws[18])
+    reach_bound(
+        x,
+        rf,
+        A,
+        B,
+        Ai,
+        AiB,
+        backward,
+        zlo,
+        zhi,
+        vlo,
+        vhi,
+        ebox,
+        Nm,
+        ok,
+        ws[19][:, :n],
+        ws[20][:, :n],
+        ws[15],
+        ws[16],
+        ws[17],
+        ws[18],
+    )
 
 
 @jit_inline
@@ -131,6 +153,7 @@ def _tube_offsets(EH, Eh, x, tb):
     return tb[: Eh.shape[0]]
 
 
+# shape: long because one inlined compiled unit: splitting it adds numba call boundaries inside the step
 @jit_inline
 def _settle(ax, toff, qe, nt, h, x, rf, sf, has_slope, tb, ws, y):
     """Solve horizon index h of one axis: dual active set, one cold retry; returns (status, cost).
@@ -139,8 +162,50 @@ def _settle(ax, toff, qe, nt, h, x, rf, sf, has_slope, tb, ws, y):
     weight (header ``H_NT``, 0 = none). The plan of an optimal horizon is in ``y``
     and in the workspace plan arrays ``ws[11]``, ``ws[12]``.
     """
-    (G, P, J0t, Cp, Mv, lo, hi, EH, _Eh, Q, R, ebox, vmax, A, B, _K, _umax, _zlo, _zhi, _vlo, _vhi, rs, re,
-     crow, ncr, Jt, Rm, cw, cabs, W, wq, nupd, cok, counts, iters, _Ai, _AiB, stamp, tick, Gx, Qe, Qt) = ax
+    (
+        G,
+        P,
+        J0t,
+        Cp,
+        Mv,
+        lo,
+        hi,
+        EH,
+        _Eh,
+        Q,
+        R,
+        ebox,
+        vmax,
+        A,
+        B,
+        _K,
+        _umax,
+        _zlo,
+        _zhi,
+        _vlo,
+        _vhi,
+        rs,
+        re,
+        crow,
+        ncr,
+        Jt,
+        Rm,
+        cw,
+        cabs,
+        W,
+        wq,
+        nupd,
+        cok,
+        counts,
+        iters,
+        _Ai,
+        _AiB,
+        stamp,
+        tick,
+        Gx,
+        Qe,
+        Qt,
+    ) = ax
     y0, V, dV, zdir, dv, r, mu, e, u, g, inw, Zs, Us, rfN_buf, _tb, _l1, _l2, _l3, _l4, _fl, _fh, _buf = ws
     n = x.shape[0]
     m = R.shape[0]
@@ -162,9 +227,57 @@ def _settle(ax, toff, qe, nt, h, x, rf, sf, has_slope, tb, ws, y):
     stamp[h] = now
     st = _PENDING
     for warm in (True, False):
-        st = solve_horizon(h, x, rf, rfN, tb, G, Gx, qe, P, J0t, Cp, Mv, rs, re, crow, ncr, lo, hi, Q, R,
-                           ebox, vmax, A, B, EH, toff, Jt, Rm, W, wq, nupd, cok, cw, cabs, counts, iters, y0,
-                           y, V, dV, zdir, dv, r, mu, e, u, g, inw, warm)
+        st = solve_horizon(
+            h,
+            x,
+            rf,
+            rfN,
+            tb,
+            G,
+            Gx,
+            qe,
+            P,
+            J0t,
+            Cp,
+            Mv,
+            rs,
+            re,
+            crow,
+            ncr,
+            lo,
+            hi,
+            Q,
+            R,
+            ebox,
+            vmax,
+            A,
+            B,
+            EH,
+            toff,
+            Jt,
+            Rm,
+            W,
+            wq,
+            nupd,
+            cok,
+            cw,
+            cabs,
+            counts,
+            iters,
+            y0,
+            y,
+            V,
+            dV,
+            zdir,
+            dv,
+            r,
+            mu,
+            e,
+            u,
+            g,
+            inw,
+            warm,
+        )
         if st != _PENDING:
             break
         if warm:
@@ -183,8 +296,7 @@ def _settle(ax, toff, qe, nt, h, x, rf, sf, has_slope, tb, ws, y):
 
 
 @kernel(I2, F1, I1, F1, I1, INT, INT, I1, F1, F1, F1, BOOL, BOOL, I1, F1, F2, F3, F3)
-def solve_axis_packed(hdr, F, IX, SF, SI, a, Nm, hs, x, rf, sf, has_slope, use_reach, status, cost, Y, Z,
-                      U):
+def solve_axis_packed(hdr, F, IX, SF, SI, a, Nm, hs, x, rf, sf, has_slope, use_reach, status, cost, Y, Z, U):
     """Solve the horizon indices ``hs`` (N - 1, any order, duplicates allowed) of axis ``a`` at (x, r).
 
     Writes ``status`` (H,) int64 (:class:`HorizonStatus` codes; ``PENDING`` = hand to DAQP), ``cost`` (H,),
@@ -210,8 +322,9 @@ def solve_axis_packed(hdr, F, IX, SF, SI, a, Nm, hs, x, rf, sf, has_slope, use_r
             cost[i] = np.inf
             y[:] = 0.0
             continue
-        st, J = _settle(ax, hdr[a, kd.H_TOFF], hdr[a, kd.H_QE] != 0, hdr[a, kd.H_NT], h, x, rf, sf, has_slope,
-                        tb, ws, y)
+        st, J = _settle(
+            ax, hdr[a, kd.H_TOFF], hdr[a, kd.H_QE] != 0, hdr[a, kd.H_NT], h, x, rf, sf, has_slope, tb, ws, y
+        )
         status[i] = st
         cost[i] = J
         if st < _INFEASIBLE and st != _PENDING:
@@ -242,9 +355,22 @@ def _evaluate(hdr, F, IX, SF, SI, X, RF, SL, has_slope, reach, TB, ws, h, status
             if hdr[a, kd.H_BACK]:
                 ax = axis_views(hdr, F, IX, SF, SI, a, Nm)
                 n = hdr[a, kd.H_N]
-                if reach_backward(h, RF[a, : (Nm + 1) * n], ax[35], ax[36], ax[17], ax[18], ax[19], ax[20],
-                                  FLa[a, :, :n], FHa[a, :, :n], ws[15][:n], ws[16][:n], ws[17][:n],
-                                  ws[18][:n]):
+                if reach_backward(
+                    h,
+                    RF[a, : (Nm + 1) * n],
+                    ax[35],
+                    ax[36],
+                    ax[17],
+                    ax[18],
+                    ax[19],
+                    ax[20],
+                    FLa[a, :, :n],
+                    FHa[a, :, :n],
+                    ws[15][:n],
+                    ws[16][:n],
+                    ws[17][:n],
+                    ws[18][:n],
+                ):
                     reach_ok[a, h] = 0
         if st == _PENDING and not reach_ok[a, h]:
             status[a, h] = _INFEASIBLE
@@ -264,9 +390,20 @@ def _evaluate(hdr, F, IX, SF, SI, X, RF, SL, has_slope, reach, TB, ws, h, status
         ax = axis_views(hdr, F, IX, SF, SI, a, Nm)
         n = hdr[a, kd.H_N]
         p = hdr[a, kd.H_P]
-        st, J = _settle(ax, hdr[a, kd.H_TOFF], hdr[a, kd.H_QE] != 0, hdr[a, kd.H_NT], h, X[a, :n],
-                        RF[a, : (Nm + 1) * n],
-                        SL[a, : (Nm + 1) * n], has_slope, TB[a, :p], ws, Y[a, h])
+        st, J = _settle(
+            ax,
+            hdr[a, kd.H_TOFF],
+            hdr[a, kd.H_QE] != 0,
+            hdr[a, kd.H_NT],
+            h,
+            X[a, :n],
+            RF[a, : (Nm + 1) * n],
+            SL[a, : (Nm + 1) * n],
+            has_slope,
+            TB[a, :p],
+            ws,
+            Y[a, h],
+        )
         if st == _PENDING:
             return a
         status[a, h] = st
@@ -318,9 +455,25 @@ def _prepare(hdr, F, IX, SF, SI, X, RF, use_reach, Nm, reach, TB, ws):
         x = X[a, :n]
         _tube_offsets(ax[7], ax[8], x, TB[a])
         if use_reach and hdr[a, kd.H_REACH]:
-            reach_forward(x, RF[a, : (Nm + 1) * n], ax[13], ax[14], ax[17], ax[18], ax[19], ax[20], ax[11],
-                          Nm, reach_ok[a], FLa[a, :, :n], FHa[a, :, :n], ws[15][:n], ws[16][:n],
-                          ws[17][:n], ws[18][:n])
+            reach_forward(
+                x,
+                RF[a, : (Nm + 1) * n],
+                ax[13],
+                ax[14],
+                ax[17],
+                ax[18],
+                ax[19],
+                ax[20],
+                ax[11],
+                Nm,
+                reach_ok[a],
+                FLa[a, :, :n],
+                FHa[a, :, :n],
+                ws[15][:n],
+                ws[16][:n],
+                ws[17][:n],
+                ws[18][:n],
+            )
         else:
             reach_ok[a, :] = 2
 
@@ -335,8 +488,25 @@ def _applied_input(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, Y, h, Zc, Vc, U
         n, m = hdr[a, kd.H_N], hdr[a, kd.H_M]
         rf = RF[a, : (Nm + 1) * n]
         rfN = _stage_reference(rf, SL[a, : (Nm + 1) * n], N, n, ws[13]) if has_slope else rf
-        plan_cost(n, m, N, Y[a, h], A, B, rfN, Q, R, Zc, Vc, a, X[a, :n], ax[40], hdr[a, kd.H_QE] != 0,
-                  ax[41], hdr[a, kd.H_NT])
+        plan_cost(
+            n,
+            m,
+            N,
+            Y[a, h],
+            A,
+            B,
+            rfN,
+            Q,
+            R,
+            Zc,
+            Vc,
+            a,
+            X[a, :n],
+            ax[40],
+            hdr[a, kd.H_QE] != 0,
+            ax[41],
+            hdr[a, kd.H_NT],
+        )
         for i in range(m):
             s = Vc[a, 0, i]
             for j in range(n):
@@ -347,8 +517,9 @@ def _applied_input(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, Y, h, Zc, Vc, U
 
 
 @jit_inline
-def _visit(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, mark, status, cost, Y, evalm,
-           order, info):
+def _visit(
+    hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, mark, status, cost, Y, evalm, order, info
+):
     """Evaluate horizon N (if not yet) and record it; returns 1 if an entry is left for DAQP, 2 if the
     evaluation was fresh, 0 if it was already done."""
     h = N - 1
@@ -366,6 +537,7 @@ def _visit(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, mark,
     return 0
 
 
+# shape: long because the compiled entry point lays out every axis's work in one call
 @jit  # fastmath as its inlined evaluation helpers were; eq. 13's pick is in the exact search_kernel
 def control_step(hdr, F, IX, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gamma):
     """One controller step over every axis (see the module docstring); results in ``fb`` / ``ib``.
@@ -389,7 +561,8 @@ def control_step(hdr, F, IX, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gam
     na = hdr.shape[0]
     nmax, mmax, Dmax = hdr[:, kd.H_N].max(), hdr[:, kd.H_M].max(), hdr[:, kd.H_D].max()
     X, RF, SL, cost, Y, jcost, Zc, Vc, Uo, status, evalm, order, info, ictl = step_views(
-        lay, fb, ib, na, Nm, nmax, mmax, Dmax)
+        lay, fb, ib, na, Nm, nmax, mmax, Dmax
+    )
     if ictl[C_INIT]:
         _copy_inputs(hdr, Nm, xs, rs, ss, has_slope, X, RF, SL)
         cost[:, :] = np.inf
@@ -414,8 +587,29 @@ def control_step(hdr, F, IX, SF, SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, gam
             break
         if N == 0:
             continue
-        v = _visit(hdr, F, IX, SF, SI, Nm, X, RF, SL, has_slope, reach, TB, ws, N, sq[1], status, cost, Y,
-                   evalm, order, info)
+        v = _visit(
+            hdr,
+            F,
+            IX,
+            SF,
+            SI,
+            Nm,
+            X,
+            RF,
+            SL,
+            has_slope,
+            reach,
+            TB,
+            ws,
+            N,
+            sq[1],
+            status,
+            cost,
+            Y,
+            evalm,
+            order,
+            info,
+        )
         if v == 1:
             info[I_CODE] = R_NEED_DAQP
             return
@@ -445,5 +639,22 @@ def axis_plan(hdr, F, IX, SF, SI, a, Nm, h, y, x, rf, sf, has_slope, Z, U):
     n, m = hdr[a, kd.H_N], hdr[a, kd.H_M]
     N = h + 1
     rfN = _stage_reference(rf, sf, N, n, np.empty((Nm + 1) * n)) if has_slope else rf
-    return plan_cost(n, m, N, y, ax[13], ax[14], rfN, ax[9], ax[10], Z, U, 0, x, ax[40], hdr[a, kd.H_QE] != 0,
-                     ax[41], hdr[a, kd.H_NT])
+    return plan_cost(
+        n,
+        m,
+        N,
+        y,
+        ax[13],
+        ax[14],
+        rfN,
+        ax[9],
+        ax[10],
+        Z,
+        U,
+        0,
+        x,
+        ax[40],
+        hdr[a, kd.H_QE] != 0,
+        ax[41],
+        hdr[a, kd.H_NT],
+    )

@@ -166,7 +166,8 @@ class AxisQP:
         w = float(tube_offset_weight)
         if not (math.isfinite(w) and w >= 0.0):
             raise ValueError(
-                f"tube_offset_weight: must be a finite number >= 0 (0 = the paper's cost), got {w}")
+                f"tube_offset_weight: must be a finite number >= 0 (0 = the paper's cost), got {w}"
+            )
         return cls(
             name=tube.axis,
             A=tube.A,

@@ -37,6 +37,8 @@ leaves them open):
 Wrong shapes are programming errors and raise ValueError naming the argument; values never raise.
 """
 
+# shape: long because the horizon search of eq. (7g) and its result types are one concept
+
 from __future__ import annotations
 
 import logging
@@ -119,8 +121,9 @@ class RobustVHMPC:
         if dN is not None and dN < 0:
             raise ValueError(f"dN: must be >= 0 (or None for all horizons), got {dN}")
         if deadline_ms is not None and not (math.isfinite(deadline_ms) and deadline_ms > 0):
-            raise ValueError("deadline_ms: must be a positive number of milliseconds or None, "
-                             f"got {deadline_ms}")
+            raise ValueError(
+                f"deadline_ms: must be a positive number of milliseconds or None, got {deadline_ms}"
+            )
         n_max = {qp.N_max for qp in qps.values()}
         if len(n_max) != 1:
             raise ValueError(f"qps: every axis needs the same N_max, got {sorted(n_max)}")
@@ -142,8 +145,10 @@ class RobustVHMPC:
             from rvhmpc.mpc.numba_jit import CLOCK_SUPPORTED
 
             if deadline_ms is not None and not CLOCK_SUPPORTED:
-                raise ValueError("deadline_ms: the compiled search reads CLOCK_MONOTONIC, which this "
-                                 "platform lacks; use deadline_ms = None or solver = 'reference'")
+                raise ValueError(
+                    "deadline_ms: the compiled search reads CLOCK_MONOTONIC, which this "
+                    "platform lacks; use deadline_ms = None or solver = 'reference'"
+                )
             self.engine = CompiledSearch(self.qps, self.u_max, self.gamma)
         else:
             self.solvers = {name: make_solver(qp, solver) for name, qp in self.qps.items()}
@@ -173,9 +178,14 @@ class RobustVHMPC:
             )
             for a, t in tubes.items()
         }
-        return cls(qps, gamma=mpc.gamma, dN=mpc.dN, solver=mpc.solver,
-                   u_max={a: t.u_max for a, t in tubes.items()},
-                   deadline_ms=mpc.deadline_ms)
+        return cls(
+            qps,
+            gamma=mpc.gamma,
+            dN=mpc.dN,
+            solver=mpc.solver,
+            u_max={a: t.u_max for a, t in tubes.items()},
+            deadline_ms=mpc.deadline_ms,
+        )
 
     @property
     def single(self) -> bool:
@@ -265,14 +275,27 @@ class RobustVHMPC:
         except SolverFailure:
             return self._degraded(StepStatus.SOLVER_ERROR, xm, window, n_prev, t0)
         if res.best is None:
-            return self._no_plan(xm, window, n_prev, res.order, res.fallback, res.deadline_hit, t0,
-                                 *self._generic_tables(res))
+            return self._no_plan(
+                xm, window, n_prev, res.order, res.fallback, res.deadline_hit, t0, *self._generic_tables(res)
+            )
         N = res.best
         z = {a: res.sols[a][N].z for a in self.qps}
         v = {a: res.sols[a][N].v for a in self.qps}
         u = {a: self._clip(a, v[a][0] + qp.K @ (xm[a] - z[a][0])) for a, qp in self.qps.items()}
-        return self._applied(N, u, z, v, window, n_prev, res.order, res.fallback, res.deadline_hit,
-                             res.solver_errors > 0, t0, *self._generic_tables(res))
+        return self._applied(
+            N,
+            u,
+            z,
+            v,
+            window,
+            n_prev,
+            res.order,
+            res.fallback,
+            res.deadline_hit,
+            res.solver_errors > 0,
+            t0,
+            *self._generic_tables(res),
+        )
 
     @staticmethod
     def _finite(x, r, s) -> bool:
@@ -283,9 +306,14 @@ class RobustVHMPC:
         sols, gamma = res.sols, self.gamma
         Ns = sorted(res.order)
         feas = LazyMapping(lambda: {N: all(sols[a][N].feasible for a in sols) for N in Ns})
-        cost = LazyMapping(lambda: {
-            N: (gamma * N + sum(sols[a][N].cost for a in sols)) if all(sols[a][N].feasible for a in sols)
-            else math.inf for N in Ns})
+        cost = LazyMapping(
+            lambda: {
+                N: (gamma * N + sum(sols[a][N].cost for a in sols))
+                if all(sols[a][N].feasible for a in sols)
+                else math.inf
+                for N in Ns
+            }
+        )
         axis_cost = {a: LazyMapping(lambda a=a: {N: sols[a][N].cost for N in Ns}) for a in sols}
         sstat = {a: LazyMapping(lambda a=a: {N: sols[a][N].status for N in Ns}) for a in sols}
         return cost, axis_cost, feas, sstat, lambda a, N: sols[a][N]
@@ -308,14 +336,25 @@ class RobustVHMPC:
         def sstat():
             return {a: {N: status_text(eng.entry(rec, i, N)[0]) for N in Ns} for i, a in enumerate(names)}
 
-        return (LazyMapping(cost), LazyMapping(axis_cost), LazyMapping(feas), LazyMapping(sstat),
-                lambda a, N: eng.solution(rec, names.index(a), N))
+        return (
+            LazyMapping(cost),
+            LazyMapping(axis_cost),
+            LazyMapping(feas),
+            LazyMapping(sstat),
+            lambda a, N: eng.solution(rec, names.index(a), N),
+        )
 
     def _step_compiled(self, xm, rm, sm, n_prev, window, deadline, t0) -> StepResult:
         names = list(self.qps)
         try:
-            rec = self.engine.run([xm[a] for a in names], [rm[a] for a in names],
-                                  None if sm is None else [sm[a] for a in names], n_prev, self.dN, deadline)
+            rec = self.engine.run(
+                [xm[a] for a in names],
+                [rm[a] for a in names],
+                None if sm is None else [sm[a] for a in names],
+                n_prev,
+                self.dN,
+                deadline,
+            )
         except Exception:  # a failure of the compiled layer must not stop a running controller
             log.exception("compiled horizon search failed")
             return self._degraded(StepStatus.SOLVER_ERROR, xm, window, n_prev, t0)
@@ -330,35 +369,84 @@ class RobustVHMPC:
         u = {a: Uo[i, :m] for i, (a, n, m) in enumerate(dims)}
         z = LazyMapping(lambda: {a: rec.Z[i, : N + 1, :n] for i, (a, n, m) in enumerate(dims)})
         v = LazyMapping(lambda: {a: rec.V[i, :N, :m] for i, (a, n, m) in enumerate(dims)})
-        return self._applied(N, u, z, v, window, n_prev, order, rec.fallback, rec.deadline_hit,
-                             rec.n_errors > 0, t0, *tables)
+        return self._applied(
+            N, u, z, v, window, n_prev, order, rec.fallback, rec.deadline_hit, rec.n_errors > 0, t0, *tables
+        )
 
-    def _applied(self, N, u, z, v, window, n_prev, order, fallback, hit, errors, t0, cost, axis_cost, feas,
-                 sstat, solution) -> StepResult:
+    def _applied(
+        self,
+        N,
+        u,
+        z,
+        v,
+        window,
+        n_prev,
+        order,
+        fallback,
+        hit,
+        errors,
+        t0,
+        cost,
+        axis_cost,
+        feas,
+        sstat,
+        solution,
+    ) -> StepResult:
         self.N_prev = N
         self._last_plan = (z, v)
         self._since_plan = 0
         status = _FALLBACK if fallback else _OPTIMAL
         guarantee = status is _OPTIMAL and n_prev is not None and n_prev >= 2 and not hit and not errors
         return StepResult._make(
-            N=N, u=u, z=z, v=v, candidates=window, evaluated=tuple(sorted(order)), cost=cost,
-            axis_cost=axis_cost, feasible=feas, status=status, fallback_used=fallback, guarantee=guarantee,
-            target_reached=n_prev == 1, solver_status=sstat, solve_time=(time.perf_counter_ns() - t0) * 1e-9,
-            deadline_hit=hit, order=order, _solution=solution,
+            N=N,
+            u=u,
+            z=z,
+            v=v,
+            candidates=window,
+            evaluated=tuple(sorted(order)),
+            cost=cost,
+            axis_cost=axis_cost,
+            feasible=feas,
+            status=status,
+            fallback_used=fallback,
+            guarantee=guarantee,
+            target_reached=n_prev == 1,
+            solver_status=sstat,
+            solve_time=(time.perf_counter_ns() - t0) * 1e-9,
+            deadline_hit=hit,
+            order=order,
+            _solution=solution,
         )
 
-    def _no_plan(self, xm, window, n_prev, order, fallback, hit, t0, cost, axis_cost, feas, sstat,
-                 solution) -> StepResult:
-        log.warning("no feasible horizon in [1, %d]%s: safe input applied", self.N_max,
-                    " before the deadline" if hit else "")
+    def _no_plan(
+        self, xm, window, n_prev, order, fallback, hit, t0, cost, axis_cost, feas, sstat, solution
+    ) -> StepResult:
+        log.warning(
+            "no feasible horizon in [1, %d]%s: safe input applied",
+            self.N_max,
+            " before the deadline" if hit else "",
+        )
         u = self._safe_input(xm)
         self.N_prev = None  # restart the search from the full range next step
         return StepResult(
-            N=0, u=u, z={a: None for a in self.qps}, v={a: None for a in self.qps}, candidates=window,
-            evaluated=tuple(sorted(order)), cost=cost, axis_cost=axis_cost, feasible=feas,
-            status=StepStatus.SAFE_INPUT, fallback_used=True, guarantee=False, target_reached=n_prev == 1,
-            solver_status=sstat, solve_time=(time.perf_counter_ns() - t0) * 1e-9, deadline_hit=hit,
-            order=order, _solution=solution,
+            N=0,
+            u=u,
+            z={a: None for a in self.qps},
+            v={a: None for a in self.qps},
+            candidates=window,
+            evaluated=tuple(sorted(order)),
+            cost=cost,
+            axis_cost=axis_cost,
+            feasible=feas,
+            status=StepStatus.SAFE_INPUT,
+            fallback_used=True,
+            guarantee=False,
+            target_reached=n_prev == 1,
+            solver_status=sstat,
+            solve_time=(time.perf_counter_ns() - t0) * 1e-9,
+            deadline_hit=hit,
+            order=order,
+            _solution=solution,
         )
 
     def _degraded(self, status: StepStatus, xm, window, n_prev, t0) -> StepResult:
@@ -366,10 +454,21 @@ class RobustVHMPC:
         u = self._safe_input(xm)
         self.N_prev = None
         return StepResult(
-            N=0, u=u, z={a: None for a in self.qps}, v={a: None for a in self.qps}, candidates=window,
-            evaluated=(), cost={}, axis_cost={a: {} for a in self.qps}, feasible={}, status=status,
-            fallback_used=True, guarantee=False, target_reached=n_prev == 1,
-            solver_status={a: {} for a in self.qps}, solve_time=(time.perf_counter_ns() - t0) * 1e-9,
+            N=0,
+            u=u,
+            z={a: None for a in self.qps},
+            v={a: None for a in self.qps},
+            candidates=window,
+            evaluated=(),
+            cost={},
+            axis_cost={a: {} for a in self.qps},
+            feasible={},
+            status=status,
+            fallback_used=True,
+            guarantee=False,
+            target_reached=n_prev == 1,
+            solver_status={a: {} for a in self.qps},
+            solve_time=(time.perf_counter_ns() - t0) * 1e-9,
         )
 
     def _clip(self, axis: str, u: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -245,7 +245,6 @@ def stewart_pitch_deck(
     )
 
 
-
 def sample_states(deck: DeckMotion, t0: float, dt: float, n_steps: int) -> list[DeckState]:
     """True deck states on the grid t0, t0 + dt, ..., t0 + n_steps dt (the "ideal prediction").
 

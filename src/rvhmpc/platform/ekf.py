@@ -173,8 +173,9 @@ class DeckEKF:
         if isinstance(horizon, bool) or int(horizon) != horizon or horizon < 0:
             raise ValueError(f"horizon: must be an integer >= 0, got {horizon!r}")
         if config.position_std is None or config.angle_std is None:
-            raise ValueError("config: position_std/angle_std are 'auto'; "
-                             "resolve them with DeckEKF.from_config")
+            raise ValueError(
+                "config: position_std/angle_std are 'auto'; resolve them with DeckEKF.from_config"
+            )
         self.config = config
         self.dt = float(dt)
         self.horizon = int(horizon)
@@ -420,8 +421,10 @@ class DeckEKF:
         out = self._states_at(np.asarray(offsets, dtype=float))
         if t0 is not None:
             base = float(offsets[0])
-            out = [DeckState(t0 + float(o) - base, s.position, s.velocity, s.euler, s.euler_rate)
-                   for o, s in zip(offsets, out)]
+            out = [
+                DeckState(t0 + float(o) - base, s.position, s.velocity, s.euler, s.euler_rate)
+                for o, s in zip(offsets, out)
+            ]
         return out
 
     def _states_at(self, offsets: NDArray[np.float64]) -> list[DeckState]:

@@ -189,4 +189,3 @@ class MultiSineDeck:
         if not (np.isfinite(factor) and factor >= 0.0):
             raise ValueError(f"factor: must be finite and >= 0, got {factor!r}")
         return replace(self, amplitude=factor * self.amplitude)
-

@@ -115,8 +115,7 @@ def sea_state_deck(
         Non-positive or non-finite H_s or T_p, K < 1, a non-finite heading, negative gains (the message
         names the argument).
     """
-    gains = {"heave_gain": heave_gain, "slope_gain": slope_gain, "surge_gain": surge_gain,
-             "yaw_gain": yaw_gain}
+    gains = dict(heave_gain=heave_gain, slope_gain=slope_gain, surge_gain=surge_gain, yaw_gain=yaw_gain)
     _check_sea_state(significant_height, peak_period, n_components, heading, gains)
     n = int(n_components)
     rng = np.random.default_rng(seed)
@@ -124,8 +123,9 @@ def sea_state_deck(
     a = _wave_amplitudes(w, dw, significant_height, peak_period)
     eps = _wave_phases(rng, n)
     amplitude, phase = _raft_response(a, w, eps, heading, **gains)
-    logger.debug("sea state Hs=%.3g m Tp=%.3g s: %d components, seed=%r",
-                 significant_height, peak_period, n, seed)
+    logger.debug(
+        "sea state Hs=%.3g m Tp=%.3g s: %d components, seed=%r", significant_height, peak_period, n, seed
+    )
     offset = np.zeros(3) if offset is None else offset
     return MultiSineDeck(amplitude=amplitude, frequency=np.tile(w, (N_DOF, 1)), phase=phase, offset=offset)
 

@@ -12,7 +12,14 @@ from rvhmpc.experiments.paper import get_experiment
 from rvhmpc.experiments.paper.common import config_from_text
 
 __all__ = [
-    "CONFIG_FILE", "causes_line", "fail_note", "header", "md_table", "method_lines", "pct", "result_config",
+    "CONFIG_FILE",
+    "causes_line",
+    "fail_note",
+    "header",
+    "md_table",
+    "method_lines",
+    "pct",
+    "result_config",
 ]
 
 #: The configuration of a result's runs, written beside its report (``rvhmpc land --config`` reads it).
@@ -67,8 +74,11 @@ def method_lines(cfg: Config) -> str:
         out = [f"**Method: {method_name(cfg)}**. Departures from the paper's problem:\n"]
         out += [f"- `{d.name}`: {d.what}" for d in found]
         out.append("")
-    out.append("Extensions of the paper's architecture in both methods: "
-               + ", ".join(f"`{name}`" for name, _ in ARCHITECTURE) + " (docs/parameters.md).\n")
+    out.append(
+        "Extensions of the paper's architecture in both methods: "
+        + ", ".join(f"`{name}`" for name, _ in ARCHITECTURE)
+        + " (docs/parameters.md).\n"
+    )
     return "\n".join(out)
 
 

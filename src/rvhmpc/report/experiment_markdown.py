@@ -13,6 +13,7 @@ from rvhmpc.report._experiment_common import causes_line, fail_note, header, md_
 
 __all__ = ["md_feasibility", "md_fig3", "md_hardware", "md_table2", "md_table4"]
 
+
 def md_table2(result: Any) -> str:
     s, cfg = result.settings, result_config(result)
     setup = (

@@ -144,8 +144,11 @@ def _touchdown_pose(result: LandingResult) -> tuple[float, NDArray[np.float64], 
         return float(last[0]), last[4:7].copy(), last[7:10].copy()
     if steps:
         last_step = steps[-1]
-        return (float(last_step.t), np.asarray(last_step.deck_position, float),
-                np.asarray(last_step.deck_euler, float))
+        return (
+            float(last_step.t),
+            np.asarray(last_step.deck_position, float),
+            np.asarray(last_step.deck_euler, float),
+        )
     return None
 
 
@@ -204,8 +207,16 @@ def _draw_first_plan(ax: Axes3D, result: LandingResult) -> _Points:
     if not all(first.ref.get(a) is not None and len(first.ref[a]) > n_plan for a in AXES):
         return []
     r_term = np.array([first.ref[a][n_plan][0] for a in AXES])
-    ax.scatter(*r_term, color=C_REF, marker="*", s=150, depthshade=False, edgecolors="k", linewidths=0.5,
-               label=f"target $r$ at t = {first.t + n_plan * control_period(result):.2f} s")
+    ax.scatter(
+        *r_term,
+        color=C_REF,
+        marker="*",
+        s=150,
+        depthshade=False,
+        edgecolors="k",
+        linewidths=0.5,
+        label=f"target $r$ at t = {first.t + n_plan * control_period(result):.2f} s",
+    )
     return [r_term[None]]
 
 
@@ -247,8 +258,14 @@ def _draw_final_deck(ax: Axes3D, result: LandingResult) -> _Points:
     ax.add_collection3d(deck)
     normal = R[:, 2] * 0.25
     ax.quiver(*c, *normal, color="k", lw=1.0, arrow_length_ratio=0.25)
-    ax.plot([], [], color="0.6", lw=6, alpha=0.6,
-            label=f"deck {length:g} x {width:g} m at {when} (t = {t_end:.2f} s), normal")
+    ax.plot(
+        [],
+        [],
+        color="0.6",
+        lw=6,
+        alpha=0.6,
+        label=f"deck {length:g} x {width:g} m at {when} (t = {t_end:.2f} s), normal",
+    )
     return [corners]
 
 
@@ -258,11 +275,19 @@ def _draw_start_end(ax: Axes3D, path: NDArray[np.float64], *, touched_down: bool
         return
     ax.scatter(*path[0], color="tab:green", marker="^", s=80, depthshade=False, edgecolors="k", label="start")
     if touched_down:
-        ax.scatter(*path[-1], color="tab:red", marker="X", s=90, depthshade=False, edgecolors="k",
-                   label="touchdown")
+        ax.scatter(
+            *path[-1], color="tab:red", marker="X", s=90, depthshade=False, edgecolors="k", label="touchdown"
+        )
     else:
-        ax.scatter(*path[-1], color="tab:red", marker="s", s=50, depthshade=False, edgecolors="k",
-                   label="end (no touchdown)")
+        ax.scatter(
+            *path[-1],
+            color="tab:red",
+            marker="s",
+            s=50,
+            depthshade=False,
+            edgecolors="k",
+            label="end (no touchdown)",
+        )
 
 
 def _set_limits(ax: Axes3D, pts: _Points) -> None:

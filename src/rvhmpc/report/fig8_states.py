@@ -78,8 +78,10 @@ def plot_states(result: LandingResult) -> Figure:
     axs[0, 0].set_title("axis x (longitudinal)")
     axs[0, 1].set_title("axis z (vertical)")
     n_labels = _figure_legend(fig, axs.flat)
-    fig.suptitle("Fig. 8 - state evolution: measured x, nominal z(0) with tube E, reference r "
-                 f"({outcome_text(result)})")
+    fig.suptitle(
+        "Fig. 8 - state evolution: measured x, nominal z(0) with tube E, reference r "
+        f"({outcome_text(result)})"
+    )
     n_rows = math.ceil(n_labels / _LEGEND_COLUMNS)
     fig.tight_layout(rect=(0, 0.035 * n_rows + 0.01, 1, 1))
     return fig
@@ -130,23 +132,44 @@ def _draw_state_panel(
     s = _series(steps, axis, n, control_period(result))
     lo, hi = e_box(result, axis, n)
     z0 = s["z0"][:, j] * scale
-    ax.fill_between(t, z0 + lo[j] * scale, z0 + hi[j] * scale, color=C_NOM, alpha=0.25, lw=0,
-                    label="tube $z_k(0) \\oplus E$")
+    ax.fill_between(
+        t,
+        z0 + lo[j] * scale,
+        z0 + hi[j] * scale,
+        color=C_NOM,
+        alpha=0.25,
+        lw=0,
+        label="tube $z_k(0) \\oplus E$",
+    )
     ax.plot(t, s["r"][:, j] * scale, color=C_REF, ls="-.", lw=1.4, label="reference $r(k)$")
     ax.plot(t, z0, color=C_NOM, lw=1.4, label="nominal $z_k(0)$")
     ax.plot(t, s["x"][:, j] * scale, color=C_MEAS, lw=1.6, marker=".", ms=3, label="measured $x(k)$")
-    ax.scatter(s["tN"], s["zN"][:, j] * scale, color=C_TERM, s=9, zorder=3,
-               label="terminal $z_k(N_k)$ at $t_k + N_k\\,dt$")
+    ax.scatter(
+        s["tN"],
+        s["zN"][:, j] * scale,
+        color=C_TERM,
+        s=9,
+        zorder=3,
+        label="terminal $z_k(N_k)$ at $t_k + N_k\\,dt$",
+    )
     none_idx = np.flatnonzero(~np.isfinite(s["z0"][:, j]))
     if len(none_idx):
-        ax.scatter(t[none_idx], s["x"][none_idx, j] * scale, color="tab:red", marker="x", s=25, zorder=4,
-                   label="no nominal plan (safe input)")
+        ax.scatter(
+            t[none_idx],
+            s["x"][none_idx, j] * scale,
+            color="tab:red",
+            marker="x",
+            s=25,
+            zorder=4,
+            label="no nominal plan (safe input)",
+        )
     ax.relim()
     ax.autoscale_view()
     tube = (result.tubes or {}).get(axis)
     if tube is not None:
-        _bound_lines(ax, float(tube.z_lo[j]), float(tube.z_hi[j]), scale, unit,
-                     "tightened bound $X \\ominus E$")
+        _bound_lines(
+            ax, float(tube.z_lo[j]), float(tube.z_hi[j]), scale, unit, "tightened bound $X \\ominus E$"
+        )
 
 
 def _draw_thrust_panel(ax: Axes, result: LandingResult) -> None:
@@ -161,8 +184,9 @@ def _draw_thrust_panel(ax: Axes, result: LandingResult) -> None:
     ax.step(times(steps), thrust, where="post", color=C_MEAS, lw=1.5, label="commanded thrust")
     try:
         mass = float(result.config.vehicle.mass)
-        ax.axhline(mass * GRAVITY, color="0.5", ls=":", lw=1.0,
-                   label=f"hover thrust m g = {mass * GRAVITY:.1f} N")
+        ax.axhline(
+            mass * GRAVITY, color="0.5", ls=":", lw=1.0, label=f"hover thrust m g = {mass * GRAVITY:.1f} N"
+        )
         t_max = float(result.config.vehicle.max_thrust)
     except AttributeError:
         t_max = math.inf
@@ -188,9 +212,17 @@ def _bound_lines(ax: Axes, lo: float, hi: float, scale: float, unit: str, label:
         else:
             off.append(v)
     if off:
-        ax.text(0.99, 0.96, f"{label}: " + ", ".join(f"{v:+.3g}" for v in off) + f" {unit} (off-scale)",
-                transform=ax.transAxes, ha="right", va="top", fontsize=7, color="0.3",
-                bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1.5})
+        ax.text(
+            0.99,
+            0.96,
+            f"{label}: " + ", ".join(f"{v:+.3g}" for v in off) + f" {unit} (off-scale)",
+            transform=ax.transAxes,
+            ha="right",
+            va="top",
+            fontsize=7,
+            color="0.3",
+            bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1.5},
+        )
 
 
 def _shade_fallbacks(ax: Axes, steps: Sequence[StepLog], dt: float) -> None:
@@ -199,8 +231,14 @@ def _shade_fallbacks(ax: Axes, steps: Sequence[StepLog], dt: float) -> None:
     for s in steps:
         if s.status != "optimal":
             color = "tab:red" if s.status == "safe-input" else "gold"
-            ax.axvspan(s.t, s.t + dt, color=color, alpha=0.15, lw=0,
-                       label="fallback step (widened / safe input)" if first else None)
+            ax.axvspan(
+                s.t,
+                s.t + dt,
+                color=color,
+                alpha=0.15,
+                lw=0,
+                label="fallback step (widened / safe input)" if first else None,
+            )
             first = False
 
 
@@ -213,6 +251,12 @@ def _figure_legend(fig: Figure, axes: Iterable[Axes]) -> int:
                 handles.append(h)
                 labels.append(lab)
     if handles:
-        fig.legend(handles, labels, loc="lower center", ncol=min(_LEGEND_COLUMNS, len(labels)), fontsize=8,
-                   framealpha=0.9)
+        fig.legend(
+            handles,
+            labels,
+            loc="lower center",
+            ncol=min(_LEGEND_COLUMNS, len(labels)),
+            fontsize=8,
+            framealpha=0.9,
+        )
     return len(labels)

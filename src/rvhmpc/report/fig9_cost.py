@@ -45,8 +45,14 @@ def plot_cost_per_horizon(result: LandingResult) -> Figure:
 
     steps = result.steps
     dt = control_period(result)
-    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(10.5, 7.5), sharex=True, layout="constrained",
-                                  gridspec_kw={"height_ratios": [2.2, 1.0]})
+    fig, (ax, ax2) = plt.subplots(
+        2,
+        1,
+        figsize=(10.5, 7.5),
+        sharex=True,
+        layout="constrained",
+        gridspec_kw={"height_ratios": [2.2, 1.0]},
+    )
     _draw_candidates(fig, ax, ax2, steps)
     if steps:
         _draw_chosen(ax, steps)
@@ -59,8 +65,9 @@ def plot_cost_per_horizon(result: LandingResult) -> Figure:
     ax.grid(True, alpha=0.3)
     if result.touchdown is not None:
         for a in (ax, ax2):
-            a.axvline(result.touchdown.time, color="tab:red", lw=0.9, ls=":",
-                      label="touchdown" if a is ax else None)
+            a.axvline(
+                result.touchdown.time, color="tab:red", lw=0.9, ls=":", label="touchdown" if a is ax else None
+            )
     legend(ax, loc="upper right", fontsize=8, framealpha=0.9)
     dN = getattr(getattr(result.config, "mpc", None), "dN", None)
     ax.set_title(f"Fig. 9 - cost per candidate horizon and selected horizon (dN = {dN})")
@@ -101,11 +108,19 @@ def _draw_chosen(ax: Axes, steps: Sequence[StepLog]) -> None:
     Ns = np.array([s.N for s in steps], dtype=float)
     ok = np.array([s.status != "safe-input" for s in steps])
     ax.plot(t[ok], Ns[ok], color="tab:red", lw=0.8, alpha=0.6)
-    ax.scatter(t[ok], Ns[ok], color="tab:red", s=26, zorder=3, edgecolors="k", linewidths=0.4,
-               label="chosen $N^*$")
+    ax.scatter(
+        t[ok], Ns[ok], color="tab:red", s=26, zorder=3, edgecolors="k", linewidths=0.4, label="chosen $N^*$"
+    )
     if np.any(~ok):
-        ax.scatter(t[~ok], Ns[~ok], facecolors="none", edgecolors="tab:red", s=40, zorder=3,
-                   label="safe input (no feasible N)")
+        ax.scatter(
+            t[~ok],
+            Ns[~ok],
+            facecolors="none",
+            edgecolors="tab:red",
+            s=40,
+            zorder=3,
+            label="safe input (no feasible N)",
+        )
 
 
 def _draw_solve_times(ax: Axes, steps: Sequence[StepLog], dt: float) -> None:

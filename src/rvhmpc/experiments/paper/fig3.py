@@ -48,7 +48,8 @@ def fig3_config(cfg: Config) -> Config:
     """Fig. 3's horizon search on ``cfg``: ``mpc.dN = 2``, ``mission.t_max = 4`` s, the paper's cost (no
     tube-offset weight: Fig. 3 shows the costs of eq. 6)."""
     return dataclasses.replace(
-        cfg, mpc=dataclasses.replace(cfg.mpc, dN=2, tube_offset_weight=0.0, terminal_tilt_weight=0.0),
+        cfg,
+        mpc=dataclasses.replace(cfg.mpc, dN=2, tube_offset_weight=0.0, terminal_tilt_weight=0.0),
         mission=dataclasses.replace(cfg.mission, t_max=4.0),
     )
 
