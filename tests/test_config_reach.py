@@ -9,6 +9,7 @@ without an entry in PERTURB fails ``test_every_field_has_a_probe``.
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import math
 from dataclasses import fields
@@ -371,6 +372,10 @@ def base():
 def test_every_field_has_a_probe():
     missing = sorted(set(_all_fields()) - set(PERTURB))
     assert not missing, f"add a probe for each new config field to PERTURB: {missing}"
+    shown = {n for n, p in PERTURB.items() if p[0] == "behaviour"}
+    assert shown == set(BEHAVIOUR), (
+        f"a 'behaviour' probe names its test in BEHAVIOUR: {shown ^ set(BEHAVIOUR)}"
+    )
     assert not sorted(set(PERTURB) - set(_all_fields())), "PERTURB names fields the config does not have"
 
 
@@ -398,13 +403,35 @@ def test_axis_fields_reach_the_tube(base, axis_field):
     assert not same, f"axes.x.{axis_field} changed nothing in the tube"
 
 
-@pytest.mark.parametrize("name", sorted(PERTURB))
+def _test_source(nodeid: str) -> tuple[str, str]:
+    """(source of the test function ``nodeid`` names, with its decorators; the source of its module)."""
+    path, _, test = nodeid.partition("::")
+    module = (Path(__file__).parents[1] / path).read_text()
+    name = test.split("[")[0]
+    for node in ast.walk(ast.parse(module)):
+        if isinstance(node, ast.FunctionDef) and node.name == name:
+            first = min([node.lineno] + [d.lineno for d in node.decorator_list])
+            return "\n".join(module.splitlines()[first - 1 : node.end_lineno]), module
+    raise AssertionError(f"{nodeid}: no such test")
+
+
+@pytest.mark.parametrize("name", sorted(BEHAVIOUR))
+def test_a_field_shown_elsewhere_names_a_test_that_sets_it(name):
+    """A field whose effect a short run cannot show is probed by the behaviour test BEHAVIOUR names (it
+    runs in the suite on its own); here: that test exists and sets the field (its name appears in the test,
+    its parameters, or the module table the test is parametrized with)."""
+    assert PERTURB[name][0] == "behaviour"
+    fn, module = _test_source(BEHAVIOUR[name])
+    field_name = name.split(".")[1]
+    param = BEHAVIOUR[name].partition("[")[2].rstrip("]")
+    assert field_name in fn or (param and param == field_name and field_name in module), (
+        f"{BEHAVIOUR[name]} does not set {name}"
+    )
+
+
+@pytest.mark.parametrize("name", sorted(n for n, p in PERTURB.items() if p[0] != "behaviour"))
 def test_field_reaches_its_component(base, name):
     probe, value, context = PERTURB[name]
-    if probe == "behaviour":
-        path, _, test = BEHAVIOUR[name].partition("::")
-        assert f"def {test.split('[')[0]}(" in (Path(__file__).parents[1] / path).read_text(), BEHAVIOUR[name]
-        return
     cfg = _apply(base, context)
     cfg2 = _with(cfg, name, value)
     if probe == "run":

@@ -107,6 +107,25 @@ def test_linear_landing_is_run_landing_and_its_fast_path_the_same_landing(linear
     assert fast.total_cost == pytest.approx(exact.total_cost, rel=1e-12)
 
 
+def test_both_paths_of_a_linear_landing_run_the_one_session(linear, monkeypatch):
+    """run and run_fast are compositions of LandingSession (issue 16: the loop written once)."""
+    from rvhmpc.mission import session
+
+    calls = []
+    orig = session.LandingSession.run
+
+    def spy(self):
+        calls.append(type(self.pilot).__name__)
+        return orig(self)
+
+    monkeypatch.setattr(session.LandingSession, "run", spy)
+    off = np.array([0.8, -0.4, 1.1])
+    fast = linear.run_fast(42, off, 1)
+    assert calls == ["ControllerPilot"] and not fast.simulated
+    linear.run(42, off, 1)
+    assert calls == ["ControllerPilot", "LandingPilot"]
+
+
 def test_a_landing_that_raises_is_a_failed_row(cfg, monkeypatch):
     from rvhmpc.experiments.paper import linear_landing
 

@@ -212,3 +212,18 @@ def test_the_pilot_swaps_its_solver_keeping_the_rest_of_mpc(world):
     # deck.use_ekf = false here: the ideal predictor's estimate is the true deck
     np.testing.assert_array_equal(pilot.deck_estimate(0.3).position, deck.state(0.3).position)
     assert len(pilot.predict_deck(0.3, 4)) == 5
+
+
+def test_a_trajectory_reads_by_column_name():
+    from rvhmpc.mission.records import TRAJECTORY_COLUMNS, Track
+
+    rows = np.arange(30.0).reshape(3, 10)
+    track = Track.of(rows)
+    assert len(TRAJECTORY_COLUMNS) == 10 and len(track) == 3
+    np.testing.assert_array_equal(track.t, rows[:, TRAJECTORY_COLUMNS.index("t")])
+    np.testing.assert_array_equal(track.position[:, 2], rows[:, TRAJECTORY_COLUMNS.index("z")])
+    np.testing.assert_array_equal(track.deck_position[:, 0], rows[:, TRAJECTORY_COLUMNS.index("deck_x")])
+    np.testing.assert_array_equal(track.deck_euler[:, 2], rows[:, TRAJECTORY_COLUMNS.index("deck_yaw")])
+    later = track.after(rows[1, 0])
+    assert len(later) == 2 and later.t[0] == rows[1, 0]
+    assert len(Track.of(None)) == 0

@@ -22,7 +22,16 @@ from rvhmpc.mission.touchdown import TouchdownReport
 from rvhmpc.mpc.result import StepStatus
 from rvhmpc.tube.design import AxisTube
 
-__all__ = ["LandingOutcome", "LandingResult", "Phase", "PilotEvent", "StepRecord", "records_trajectory"]
+__all__ = [
+    "TRAJECTORY_COLUMNS",
+    "LandingOutcome",
+    "LandingResult",
+    "Phase",
+    "PilotEvent",
+    "StepRecord",
+    "Track",
+    "records_trajectory",
+]
 
 
 class Phase(str, enum.Enum):
@@ -233,6 +242,57 @@ def _plain(v: Any) -> Any:
     return v
 
 
+#: The columns of :attr:`LandingResult.trajectory`, in order: time [s], vehicle position [m], deck-centre
+#: position [m], deck Euler angles (roll, pitch, yaw) [rad]. Read them by name through :class:`Track`.
+TRAJECTORY_COLUMNS = (
+    "t",
+    "x",
+    "y",
+    "z",
+    "deck_x",
+    "deck_y",
+    "deck_z",
+    "deck_roll",
+    "deck_pitch",
+    "deck_yaw",
+)
+
+
+@dataclass(frozen=True, eq=False)
+class Track:
+    """A trajectory's columns by name (:data:`TRAJECTORY_COLUMNS`; views of the (k, 10) array, no copies).
+
+    Attributes
+    ----------
+    t : (k,) ndarray  [s]
+    position : (k, 3) ndarray  [m]
+        The vehicle's position.
+    deck_position : (k, 3) ndarray  [m]
+        The deck centre (true in a simulation, the estimate in a flight).
+    deck_euler : (k, 3) ndarray  [rad]
+    """
+
+    t: NDArray[np.float64]
+    position: NDArray[np.float64]
+    deck_position: NDArray[np.float64]
+    deck_euler: NDArray[np.float64]
+
+    @classmethod
+    def of(cls, trajectory: NDArray[np.float64] | None) -> Track:
+        """The named columns of a (k, 10) trajectory (None or empty: k = 0)."""
+        a = np.zeros((0, 10)) if trajectory is None else np.asarray(trajectory, dtype=float)
+        a = a.reshape(-1, len(TRAJECTORY_COLUMNS))
+        return cls(a[:, 0], a[:, 1:4], a[:, 4:7], a[:, 7:10])
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def after(self, t0: float) -> Track:
+        """The samples from ``t0`` [s] on (the same instant within 1e-9 s included)."""
+        keep = self.t > t0 - 1e-9
+        return Track(self.t[keep], self.position[keep], self.deck_position[keep], self.deck_euler[keep])
+
+
 def records_trajectory(records: tuple[StepRecord, ...] | list[StepRecord]) -> NDArray[np.float64]:
     """(k, 10) trajectory of :attr:`LandingResult.trajectory` from the control steps alone (a flight: the
     vehicle positions the steps saw against the pilot's deck estimate; steps without a state left out)."""
@@ -262,8 +322,9 @@ class LandingResult:
     config : Config
     tubes : mapping of str -> AxisTube
     trajectory : (k, 10) ndarray
-        Fine-grained samples [t, vehicle position (3), deck position (3), deck Euler angles (3)]; in a
-        simulation the deck is the true one, in a flight the estimate.
+        Fine-grained samples, columns :data:`TRAJECTORY_COLUMNS` [t, vehicle position (3), deck position
+        (3), deck Euler angles (3)], by name in :attr:`track`; in a simulation the deck is the true one, in
+        a flight the estimate.
     time_to_commit : float or None  [s]
         From enabling the landing to committing to it (None: never committed).
     go_arounds : int
@@ -304,6 +365,11 @@ class LandingResult:
     def exit_code(self) -> int:
         """The command line's exit code: 0 landed, 1 anything else."""
         return 0 if self.outcome is LandingOutcome.LANDED else 1
+
+    @property
+    def track(self) -> Track:
+        """:attr:`trajectory` by column name."""
+        return Track.of(self.trajectory)
 
     @property
     def steps(self) -> tuple[StepRecord, ...]:

@@ -1,8 +1,9 @@
 """One landing session: the loop of a landing written once, talking to the world through small ports.
 
 :class:`LandingSession` owns the :class:`~rvhmpc.mission.schedule.Schedule` (observe, hold, engage, give
-up), steps the :class:`~rvhmpc.mission.LandingPilot` and asks the judge (:mod:`rvhmpc.mission.judge`) how
-the landing ended. What it flies and what it sees are ports:
+up), steps a :class:`Pilot` (the :class:`~rvhmpc.mission.LandingPilot`, or a lighter one with the same
+members, e.g. the paper's controller-only runs, :mod:`rvhmpc.experiments.paper.linear_landing`) and asks
+the judge (:mod:`rvhmpc.mission.judge`) how the landing ended. What it flies and what it sees are ports:
 
 * a :class:`Vehicle`: what the pilot sees of it at t (:meth:`Vehicle.sense`), a hold command applied for a
   period (:meth:`Vehicle.hold`), a landing command applied for a period with the vehicle's own touchdown
@@ -23,16 +24,17 @@ schedule's ``t_max`` is never feasible or a timeout.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
-from typing import Callable, Protocol
+from collections.abc import Iterator, Mapping, Sequence
+from typing import Any, Callable, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
+from rvhmpc.config import Config
 from rvhmpc.errors import RvhmpcError
 from rvhmpc.mission.judge import aborted, judge_no_touchdown, judge_touchdown, landing_result
-from rvhmpc.mission.pilot import LandingPilot, Phase, PilotStep
-from rvhmpc.mission.records import LandingResult
+from rvhmpc.mission.pilot import Phase, PilotStep
+from rvhmpc.mission.records import LandingResult, StepRecord
 from rvhmpc.mission.schedule import Schedule
 from rvhmpc.mission.touchdown import TouchdownReport
 from rvhmpc.mpc.vhmpc import StepStatus
@@ -44,6 +46,7 @@ __all__ = [
     "DeckSource",
     "LandingAborted",
     "LandingSession",
+    "Pilot",
     "SteppedClock",
     "Vehicle",
     "plan_arrives",
@@ -53,6 +56,44 @@ __all__ = [
 class LandingAborted(RvhmpcError):
     """Raised by a port when the landing cannot go on (the link is lost, the operator has the vehicle):
     the session ends with an ``ABORTED`` result carrying the message."""
+
+
+class Pilot(Protocol):
+    """What the session steps: the members of :class:`~rvhmpc.mission.LandingPilot` it uses."""
+
+    cfg: Config
+    records: Sequence[StepRecord]
+    t_commit: float | None
+    t_engaged: float | None
+    go_arounds: int
+
+    @property
+    def tubes(self) -> Mapping[str, Any]:
+        """The axes' tubes (for the result)."""
+        ...
+
+    @property
+    def time_to_commit(self) -> float | None:
+        """From the engage to the (first) commit [s]."""
+        ...
+
+    def hold_at(self, position: NDArray[np.float64], yaw: float) -> None:
+        """The position [m] and heading [rad] held before the engage."""
+        ...
+
+    def observe(self, meas: DeckMeasurement) -> object:
+        """Feed a deck measurement."""
+        ...
+
+    def engage(self, t: float | None = None) -> None:
+        """Enable the landing at ``t`` [s]."""
+        ...
+
+    def step(
+        self, t: float, vehicle: VehicleState | None, axis_states: Mapping[str, NDArray[np.float64]] | None
+    ) -> PilotStep:
+        """The command for ``vehicle`` at ``t`` [s]."""
+        ...
 
 
 class Vehicle(Protocol):
@@ -129,8 +170,9 @@ class LandingSession:
 
     Parameters
     ----------
-    pilot : LandingPilot
-        Reset and in ``HOLD``; its hold point defaults to the vehicle's state.
+    pilot : Pilot
+        A :class:`~rvhmpc.mission.LandingPilot` reset and in ``HOLD``; its hold point defaults to the
+        vehicle's state.
     vehicle : Vehicle
     deck : DeckSource
     clock : Clock, optional
@@ -145,7 +187,7 @@ class LandingSession:
 
     def __init__(
         self,
-        pilot: LandingPilot,
+        pilot: Pilot,
         vehicle: Vehicle,
         deck: DeckSource,
         *,

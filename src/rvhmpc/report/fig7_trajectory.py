@@ -89,13 +89,6 @@ def plot_trajectory_3d(result: LandingResult) -> Figure:
 
 
 # ------------------------------------------------------------------------------------------- the data
-def _trajectory(result: LandingResult) -> NDArray[np.float64]:
-    """The fine trajectory as a (k, 10) array [t, p (3), deck p (3), deck Euler (3)] (possibly empty)."""
-    if result.trajectory is None:
-        return np.zeros((0, 10))
-    return np.asarray(result.trajectory, dtype=float).reshape(-1, 10)
-
-
 def _paths(
     result: LandingResult,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
@@ -105,15 +98,15 @@ def _paths(
     prefixed with the first step's position; from the control steps when there is no fine trajectory.
     """
     steps = result.steps
-    traj = _trajectory(result)
-    if len(traj) and steps:  # the landing only (not the hold before it)
-        traj = traj[traj[:, 0] > steps[0].t - 1e-9]
+    track = result.track
+    if len(track) and steps:  # the landing only (not the hold before it)
+        track = track.after(steps[0].t)
     step_pos = np.array([s.position for s in steps], dtype=float).reshape(-1, 3)
-    if len(traj):
-        path = traj[:, 1:4]
+    if len(track):
+        path = track.position
         if len(step_pos):
             path = np.vstack([step_pos[:1], path])  # the fine trajectory starts after the first step
-        deck_path = traj[:, 4:7]
+        deck_path = track.deck_position
     else:
         path = step_pos
         deck_path = np.array([s.deck_position for s in steps], dtype=float).reshape(-1, 3)
@@ -137,11 +130,10 @@ def _touchdown_pose(result: LandingResult) -> tuple[float, NDArray[np.float64], 
     From the last trajectory sample (a touchdown ends the run at a sample), else from the last step's
     deck estimate.
     """
-    traj = _trajectory(result)
+    track = result.track
     steps = result.steps
-    if len(traj):
-        last = traj[-1]
-        return float(last[0]), last[4:7].copy(), last[7:10].copy()
+    if len(track):
+        return float(track.t[-1]), track.deck_position[-1].copy(), track.deck_euler[-1].copy()
     if steps:
         last_step = steps[-1]
         return (

@@ -12,8 +12,9 @@ Two paths give the same landing:
 
 - :meth:`LinearLanding.run`: :func:`~rvhmpc.experiments.simulate.simulate` (the deck predictor, the
   reference, the phases, every step recorded), i.e. ``run_landing`` of the run's configuration;
-- :meth:`LinearLanding.run_fast`: the same pilot's :class:`~rvhmpc.control.UAVController` stepped on the
-  plant's exact axis states, for the case where the pilot's other work is constant or void: a static
+- :meth:`LinearLanding.run_fast`: the same :class:`~rvhmpc.mission.session.LandingSession`, with the
+  pilot's :class:`~rvhmpc.control.UAVController` alone (:class:`ControllerPilot`) stepped on the plant's
+  exact axis states, for the case where the pilot's other work is constant or void: a static
   deck predicted exactly (the landing reference and the descent slope are the same every step, so they
   are computed once, by the functions the pilot uses), no delay and no delay compensation, no hold
   before the landing, the plan's arrival as the landing event. The disturbance estimate does not enter
@@ -50,16 +51,20 @@ from rvhmpc.experiments.scenario import (
     start_state,
 )
 from rvhmpc.experiments.simulate import simulate
-from rvhmpc.mission import LandingOutcome, LandingPilot, LandingResult
-from rvhmpc.mission.judge import judge_no_touchdown, judge_touchdown
+from rvhmpc.mission import LandingOutcome, LandingPilot, LandingResult, Phase, PilotStep
+from rvhmpc.mission.records import StepRecord
+from rvhmpc.mission.schedule import Schedule
+from rvhmpc.mission.session import LandingSession
 from rvhmpc.mission.touchdown import TouchdownDetector, TouchdownReport
 from rvhmpc.mpc.vhmpc import StepStatus
+from rvhmpc.plants.base import Plant
 from rvhmpc.platform import make_deck
 from rvhmpc.platform.reference import descent_slope, landing_reference
+from rvhmpc.platform.state import DeckMotion
 from rvhmpc.tube.design import AxisTube
-from rvhmpc.types import VehicleState
+from rvhmpc.types import Command, DeckMeasurement, VehicleState
 
-__all__ = ["ArrivalRun", "LinearLanding"]
+__all__ = ["ArrivalRun", "ControllerPilot", "LinearLanding"]
 
 #: Step statuses with a plan (any other leaves the committed landing: the fast path hands over).
 _PLANNED = (StepStatus.OPTIMAL, StepStatus.FALLBACK_WIDENED)
@@ -110,7 +115,8 @@ class ArrivalRun:
         return float(sum(c for c in self.costs if math.isfinite(c)))
 
     @classmethod
-    def from_result(cls, res: LandingResult) -> ArrivalRun:
+    def from_result(cls, res: LandingResult, simulated: bool = True) -> ArrivalRun:
+        """The row of ``res`` (``simulated``: it came from :func:`simulate`, not the fast path)."""
         steps = res.steps
         return cls(
             res.outcome,
@@ -121,7 +127,7 @@ class ArrivalRun:
             tuple(s.J for s in steps),
             tuple(s.status for s in steps),
             tuple(float(s.solve_time) for s in steps),
-            True,
+            simulated,
         )
 
 
@@ -207,40 +213,137 @@ class LinearLanding:
         return ArrivalRun.from_result(self.run(seed, offset, dN))
 
     def _controller_only(self, cfg: Config, pilot: LandingPilot) -> ArrivalRun | None:
-        """The pilot's controller on the plant until the plan arrives; None at a step without a plan."""
-        dt, ctl = cfg.mpc.dt, pilot.controller
+        """The pilot's controller on the plant until the plan arrives, a :class:`LandingSession` of a
+        :class:`ControllerPilot`; None at a step without a plan."""
+        fast = ControllerPilot(pilot)
+        vehicle = _StepVehicle(self.plant, self.deck, self.detector)
+        schedule = Schedule(observe=0.0, hold=0.0, t_max=cfg.mission.t_max)
+        try:
+            res = LandingSession(fast, vehicle, _NO_DECK, schedule=schedule).run()
+        except _NoPlan:
+            return None  # no plan: the pilot approaches or goes around from here, so simulate it
+        return ArrivalRun.from_result(res, simulated=False)
+
+
+class _NoPlan(Exception):
+    """A step of :class:`ControllerPilot` without a plan (the run leaves the fast path)."""
+
+
+class ControllerPilot:
+    """The session's :class:`~rvhmpc.mission.session.Pilot` of the fast path: ``pilot``'s controller on the
+    constant landing reference of a static deck predicted exactly (module docstring).
+
+    The reference r(k + j) and the descent slope are those the pilot computes (the same functions), once;
+    the landing is engaged and committed at the engage; a step without a plan raises (the run is then
+    simulated). Every step is recorded as the pilot records it.
+    """
+
+    def __init__(self, pilot: LandingPilot) -> None:
+        cfg = pilot.cfg
+        self.cfg, self._pilot, self.controller = cfg, pilot, pilot.controller
         deck = pilot.predict_deck(0.0, cfg.mpc.N_max)
-        ref = landing_reference(deck, cfg.mpc.v_z_land, cfg.vehicle.gear_height)
-        slope = descent_slope(ref, dt) if cfg.mission.descent == "normal" else None
-        pilot.engage(0.0)  # the controller's first step over [1, N_max]
-        vehicle, td, steps = self.plant.state, None, []
-        for _ in range(math.ceil(cfg.mission.t_max / dt)):
-            out = ctl.step(vehicle, ref, self.plant.exact_axis_states(), slope)
-            res = out.mpc
-            if res.status not in _PLANNED:
-                return None  # no plan: the pilot approaches or goes around from here, so simulate it
-            steps.append(res)
-            vehicle = self.plant.step(out.command, dt)
-            if (
-                res.N == 1 and res.status is StepStatus.OPTIMAL
-            ):  # the plan arrives (touchdown.event = "arrival")
-                td = self.detector.report(vehicle, self.deck.state(vehicle.t))
-                break
-        if td is None:  # committed (every step had a plan) but no arrival: a timeout
-            judgement = judge_no_touchdown(True, cfg.mission.t_max, cfg.mpc)
-        else:
-            judgement = judge_touchdown(td, cfg.touchdown)
-        return ArrivalRun(
-            judgement.outcome,
-            td,
-            judgement.reasons if td is not None else (),
-            tuple(int(r.N) for r in steps),
-            tuple(len(r.cost) for r in steps),
-            tuple(r.J for r in steps),
-            tuple(r.status.value for r in steps),
-            tuple(r.solve_time for r in steps),
-            False,
+        self._deck = deck[0]
+        self._ref = landing_reference(deck, cfg.mpc.v_z_land, cfg.vehicle.gear_height)
+        self._slope = descent_slope(self._ref, cfg.mpc.dt) if cfg.mission.descent == "normal" else None
+        self.records: list[StepRecord] = []
+        self.t_engaged: float | None = None
+        self.t_commit: float | None = None
+        self.go_arounds = 0
+
+    @property
+    def tubes(self) -> dict[str, AxisTube]:
+        return self._pilot.tubes
+
+    @property
+    def time_to_commit(self) -> float | None:
+        return 0.0 if self.t_commit is not None else None
+
+    def hold_at(self, position: NDArray[np.float64], yaw: float) -> None:
+        """No hold on the fast path (``mission.hover_time = 0``)."""
+
+    def observe(self, meas: DeckMeasurement) -> None:
+        """The deck is static and known: nothing to estimate."""
+
+    def engage(self, t: float | None = None) -> None:
+        """The controller's first step is over [1, N_max]; the landing is committed from here."""
+        self._pilot.engage(t)
+        self.t_engaged = self.t_commit = t
+
+    def step(
+        self, t: float, vehicle: VehicleState | None, axis_states: Mapping[str, NDArray[np.float64]] | None
+    ) -> PilotStep:
+        if vehicle is None:  # pragma: no cover - the plant's own state is always there
+            raise _NoPlan
+        out = self.controller.step(vehicle, self._ref, axis_states, self._slope)
+        res = out.mpc
+        if res.status not in _PLANNED:
+            raise _NoPlan
+        cmd, d = out.command, self._deck
+        rec = StepRecord(
+            t=float(t),
+            phase=Phase.LANDING,
+            position=vehicle.position,
+            velocity=vehicle.velocity,
+            euler=vehicle.euler,
+            x={k: np.asarray(v) for k, v in out.x.items()},
+            ref=dict(out.ref),
+            z=dict(res.z),
+            u=cmd.axis_inputs,
+            thrust=cmd.thrust,
+            body_rates=cmd.body_rates,
+            N=res.N,
+            solver_status=res.status,
+            event=None,
+            guarantee=bool(res.guarantee),
+            candidates=tuple(res.candidates),
+            cost=dict(res.cost),
+            solve_time=res.solve_time,
+            deck_position=d.position,
+            deck_euler=d.euler,
+            d_hat=self.controller.d_hat.copy(),
+            thrust_gain=self.controller.thrust_gain,
         )
+        self.records.append(rec)
+        return PilotStep(cmd, Phase.LANDING, rec, res, out)
+
+
+class _StepVehicle:
+    """The session's vehicle port of the fast path: the plant stepped once per control period (no contact
+    sub-steps: the plan's arrival is the landing event), no trajectory kept."""
+
+    def __init__(self, plant: Plant, deck: DeckMotion, detector: TouchdownDetector) -> None:
+        self.plant, self.deck, self.detector = plant, deck, detector
+
+    @property
+    def state(self) -> VehicleState:
+        return self.plant.state
+
+    def sense(self, t: float) -> tuple[VehicleState, Mapping[str, NDArray[np.float64]]]:
+        return self.plant.state, self.plant.exact_axis_states()
+
+    def hold(self, command: Command, dt: float) -> None:
+        self.plant.step(command, dt)
+
+    def land(self, t: float, step: PilotStep, dt: float) -> TouchdownReport | None:
+        self.plant.step(step.command, dt)
+        return None
+
+    def arrival(self) -> TouchdownReport:
+        v = self.plant.state
+        return self.detector.report(v, self.deck.state(v.t))
+
+    def trajectory(self) -> NDArray[np.float64]:
+        return np.zeros((0, 10))
+
+
+class _NoDeck:
+    """The fast path's deck source: nothing to measure (the deck is static and known)."""
+
+    def measure(self, t: float, vehicle: VehicleState | None = None) -> None:
+        return None
+
+
+_NO_DECK = _NoDeck()
 
 
 def _constant_pilot_work(cfg: Config) -> bool:
