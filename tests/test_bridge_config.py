@@ -40,10 +40,11 @@ def test_bad_values_name_the_field(cfg, section, kwargs, field):
 
 
 def test_the_stand_in_defaults_are_px4s(cfg):
-    """The stand-in emulates PX4's default parameters (PX4 v1.14 - v1.16 parameter files)."""
+    """The stand-in emulates PX4's default parameters (PX4 v1.14 - v1.16 parameter files), but for
+    COM_OF_LOSS_T, set as docs/flying.md asks: PX4's default is more than the bridge accepts."""
     s = cfg.standin
-    assert (s.com_of_loss_t, s.land_speed, s.auto_disarm_time) == (
-        px4.COM_OF_LOSS_T_DEFAULT,
+    assert px4.COM_OF_LOSS_T_DEFAULT > cfg.bridge.max_offboard_loss_t >= s.com_of_loss_t == 0.3
+    assert (s.land_speed, s.auto_disarm_time) == (
         px4.MPC_LAND_SPEED_DEFAULT,
         px4.COM_DISARM_LAND_DEFAULT,
     )

@@ -39,6 +39,7 @@ pytest.importorskip("rotorpy")
 
 import rvhmpc
 from rvhmpc.bridge.flightlog import read_flight_log
+from rvhmpc.bridge.px4 import COM_OF_LOSS_T_DEFAULT
 from rvhmpc.bridge.replay import landing_result_from_log
 from rvhmpc.bridge.runner import run_fly, run_vehicle, warm_up
 from rvhmpc.bridge.standin_setup import STATE_JUMP, parse_fault
@@ -212,7 +213,7 @@ def test_vehicle_leaves_the_geofence(cfg, tubes, tmp_path):
     _assert_no_bad_setpoint(log, v)
 
 
-@pytest.mark.parametrize("com_of_loss_t", [STANDIN.com_of_loss_t, 0.3])
+@pytest.mark.parametrize("com_of_loss_t", [COM_OF_LOSS_T_DEFAULT, 0.3])
 def test_link_drops_for_two_seconds(cfg, tubes, tmp_path, com_of_loss_t):
     """Both sides act: the bridge aborts on the stale state, the stand-in leaves OFFBOARD after
     COM_OF_LOSS_T and the bridge confirms Hold once the link is back.
@@ -222,7 +223,11 @@ def test_link_drops_for_two_seconds(cfg, tubes, tmp_path, com_of_loss_t):
     the deck's phase of the stand-in's time 0 a foot strikes the deck's edge: the hazard docs/flying.md
     warns about); with the 0.3 s it recommends they stay 0.63 m above.
     """
-    fly = _replace(_fault_config(cfg), standin={"com_of_loss_t": com_of_loss_t})
+    fly = _replace(
+        _fault_config(cfg),
+        standin={"com_of_loss_t": com_of_loss_t},
+        bridge={"allow_unsafe_params": com_of_loss_t > cfg.bridge.max_offboard_loss_t},  # PX4's 1 s
+    )
     r, v, log = _fly_pair(fly, tubes, tmp_path, faults=[f"link-drop@{MID_DESCENT}+2"])
     ev = _abort(log)
     assert ev["data"]["reason"] == "state-stale"
@@ -235,7 +240,7 @@ def test_link_drops_for_two_seconds(cfg, tubes, tmp_path, com_of_loss_t):
     assert r.safe_mode_confirmed and v["final"]["mode"] == "HOLD"
     closest = v["final"]["min_clearance_since_last_setpoint_m"]
     assert v["touchdown"] is None and v["final"]["armed"]
-    if com_of_loss_t == STANDIN.com_of_loss_t:
+    if com_of_loss_t == COM_OF_LOSS_T_DEFAULT:
         assert 0.0 < closest < 0.35, closest
     else:
         assert closest > 0.5, closest

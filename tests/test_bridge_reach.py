@@ -225,6 +225,7 @@ def test_the_flight_sequence_timings(cfg, tubes, tmp_path, fly_pair):
             "linger_after_disarm": 0.3,
             "physics_dt": 0.025,
             "deck_system": 7,
+            "offboard_min_stream": lead,  # the stand-in holds the bridge to its own lead
             "duration": 20.0,
             "deck_time_offset": -engage,
         },

@@ -48,14 +48,14 @@ def test_offboard_needs_a_recent_setpoint_and_falls_back_to_hold_after_com_of_lo
 def test_arming_and_disarming_rules():
     mm = ModeMachine(S, armed=False)
     mm.setpoint_received(0.0)
-    mm.command(0.1, MAV_CMD_DO_SET_MODE, OFFBOARD)
+    assert mm.command(S.offboard_min_stream, MAV_CMD_DO_SET_MODE, OFFBOARD) == MAV_RESULT_ACCEPTED
     assert mm.command(0.2, MAV_CMD_COMPONENT_ARM_DISARM, (1,)) == MAV_RESULT_ACCEPTED and mm.armed
     assert mm.command(0.3, MAV_CMD_COMPONENT_ARM_DISARM, (0,)) == MAV_RESULT_DENIED  # in the air
     mm.on_touchdown(5.0)
     assert mm.command(5.1, MAV_CMD_COMPONENT_ARM_DISARM, (0,)) == MAV_RESULT_ACCEPTED and not mm.armed
     mm2 = ModeMachine(S, armed=False)
     mm2.setpoint_received(0.0)
-    mm2.command(0.1, MAV_CMD_DO_SET_MODE, OFFBOARD)
+    assert mm2.command(S.offboard_min_stream, MAV_CMD_DO_SET_MODE, OFFBOARD) == MAV_RESULT_ACCEPTED
     assert (
         mm2.command(5.0, MAV_CMD_COMPONENT_ARM_DISARM, (1,)) == MAV_RESULT_TEMPORARILY_REJECTED
     )  # stream stale
@@ -155,7 +155,7 @@ def test_standin_refuses_offboard_without_a_stream_over_mavlink(cfg):
         client.mav.command_long_send(1, 1, MAV_CMD_DO_SET_MODE, 0, 1, 6, 0, 0, 0, 0, 0)
         pump(0.3)
         assert acks == [MAV_RESULT_TEMPORARILY_REJECTED]
-        pump(0.3, stream=True)
+        pump(0.6, stream=True)  # a stream of standin.offboard_min_stream (0.5 s) first
         client.mav.command_long_send(1, 1, MAV_CMD_DO_SET_MODE, 0, 1, 6, 0, 0, 0, 0, 0)
         pump(1.2, stream=True)
         assert acks[-1] == MAV_RESULT_ACCEPTED and modes[-1] == 6  # HEARTBEAT main mode OFFBOARD

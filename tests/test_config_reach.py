@@ -183,6 +183,14 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     "bridge.source_system": ("behaviour", 5, {}),
     "bridge.source_component": ("behaviour", 190, {}),
     "bridge.allow_remote": ("behaviour", True, {}),
+    "bridge.offboard_retry_s": ("behaviour", 1.0, {}),
+    "bridge.deck_max_tilt_deg": ("behaviour", 45.0, {}),
+    "bridge.deck_height_range": ("behaviour", (-3.0, 3.0), {}),
+    "bridge.param_timeout": ("behaviour", 0.3, {}),
+    "bridge.max_offboard_loss_t": ("behaviour", 1.0, {}),
+    "bridge.allow_unsafe_params": ("behaviour", True, {}),
+    "bridge.setpoint": ("behaviour", "attitude", {}),
+    "bridge.attitude_lead": ("behaviour", (0.1, 0.1, 0.2), {}),
     # [supervisor] (the flight: a short run has no bridge; tests/test_bridge_reach.py)
     "supervisor.state_max_age": ("behaviour", 0.5, {}),
     "supervisor.deck_max_age": ("behaviour", 0.6, {}),
@@ -207,6 +215,9 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     "standin.linger_after_disarm": ("behaviour", 0.3, {}),
     "standin.deck_system": ("behaviour", 7, {}),
     "standin.deck_time_offset": ("behaviour", 7.3, {}),
+    "standin.offboard_min_stream": ("behaviour", 0.3, {}),
+    "standin.offboard_rejects": ("behaviour", 2, {}),
+    "standin.odometry_velocity": ("behaviour", "body", {}),
     # [camera] (the camera deck sensor: tests/test_camera_reach.py)
     "camera.resolution": ("behaviour", None, {}),
     "camera.fov_deg": ("behaviour", None, {}),
@@ -238,6 +249,7 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
 }
 
 _REACH, _FLIGHT = "tests/test_bridge_reach.py::", "tests/test_bridge_flight.py::"
+_SAFETY = "tests/test_bridge_safety.py::"
 _CAMERA = "tests/test_camera_reach.py::test_camera_field_reaches_the_sensor"
 
 #: Fields whose effect a behaviour test shows (a short run cannot): field -> the test.
@@ -282,6 +294,19 @@ BEHAVIOUR = {
     "standin.linger_after_disarm": _REACH + "test_the_flight_sequence_timings",
     "standin.deck_system": _REACH + "test_the_flight_sequence_timings",
     "standin.deck_time_offset": _REACH + "test_deck_time_offset_shifts_the_stand_ins_deck",
+    "bridge.offboard_retry_s": _SAFETY + "test_offboard_retries_end_after_the_window",
+    "bridge.deck_max_tilt_deg": _SAFETY + "test_deck_pose_sanity_check",
+    "bridge.deck_height_range": _SAFETY + "test_deck_pose_sanity_check",
+    "bridge.param_timeout": _SAFETY + "test_a_vehicle_that_does_not_answer_parameters_is_refused",
+    "bridge.max_offboard_loss_t": _SAFETY + "test_px4_parameters_are_checked",
+    "bridge.allow_unsafe_params": _SAFETY
+    + "test_the_override_flies_with_a_warning_and_mpc_thr_hover_is_used",
+    "bridge.setpoint": _SAFETY + "test_attitude_setpoints_land",
+    "bridge.attitude_lead": _SAFETY
+    + "test_attitude_setpoint_turns_the_measured_attitude_by_the_rates_over_the_lead",
+    "standin.offboard_min_stream": _REACH + "test_the_flight_sequence_timings",
+    "standin.offboard_rejects": _SAFETY + "test_offboard_is_retried_when_temporarily_rejected",
+    "standin.odometry_velocity": _SAFETY + "test_a_disarm_with_the_touchdown_is_a_landing",
     "camera.resolution": _CAMERA + "[resolution]",
     "camera.fov_deg": _CAMERA + "[fov_deg]",
     "camera.calibration": _CAMERA + "[calibration]",

@@ -14,6 +14,7 @@ from typing import Any
 __all__ = [
     "MAV_CMD_COMPONENT_ARM_DISARM",
     "MAV_CMD_DO_SET_MODE",
+    "MAV_RESULT_TEMPORARILY_REJECTED",
     "CommandRequest",
     "RequestStatus",
     "result_name",
@@ -24,6 +25,7 @@ logger = logging.getLogger(__name__)
 MAV_CMD_DO_SET_MODE = 176
 MAV_CMD_COMPONENT_ARM_DISARM = 400
 MAV_RESULT_ACCEPTED = 0
+MAV_RESULT_TEMPORARILY_REJECTED = 1
 MAV_RESULT_IN_PROGRESS = 5
 _RESULTS = {
     0: "ACCEPTED",

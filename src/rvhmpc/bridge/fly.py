@@ -37,16 +37,25 @@ from typing import Any
 
 import numpy as np
 
-from rvhmpc.bridge.abort import SafeModeRequest, mode_request
+from rvhmpc.bridge.abort import SafeModeRequest
 from rvhmpc.bridge.clock import LinkTimeout, Tick, TimingStats, freeze_heap
-from rvhmpc.bridge.commands import MAV_CMD_COMPONENT_ARM_DISARM, CommandRequest, RequestStatus
+from rvhmpc.bridge.commands import CommandRequest, RequestStatus
 from rvhmpc.bridge.events import FlightRecorder
 from rvhmpc.bridge.frames import measurement_finite
 from rvhmpc.bridge.handshake import connect_vehicle, send_heartbeat
 from rvhmpc.bridge.outcome import BridgeInputError, FlightPhase, flight_summary
-from rvhmpc.bridge.px4 import Px4Mode
-from rvhmpc.bridge.setpoint import RateSetpoint, rate_setpoint
-from rvhmpc.bridge.supervisor import AbortReason, Supervisor, Verdict, Violation, check_setpoint
+from rvhmpc.bridge.params import vehicle_params
+from rvhmpc.bridge.px4 import ATTITUDE_AND_THRUST_TYPE_MASK, RATES_AND_THRUST_TYPE_MASK, Px4Mode
+from rvhmpc.bridge.setpoint import RateSetpoint, attitude_setpoint, rate_setpoint
+from rvhmpc.bridge.supervisor import (
+    AbortReason,
+    Supervisor,
+    Verdict,
+    Violation,
+    check_setpoint,
+    deck_pose_problem,
+)
+from rvhmpc.bridge.takeover import Takeover, TakeoverStatus, arm_request
 from rvhmpc.bridge.telemetry import MAV_LANDED_STATE_IN_AIR, MAV_LANDED_STATE_ON_GROUND, Telemetry
 from rvhmpc.bridge.touchdown import TouchdownWatch, touchdown_to_dict
 from rvhmpc.config import Config
@@ -57,7 +66,7 @@ from rvhmpc.mission.judge import Judgement, aborted, judge_no_touchdown, judge_t
 from rvhmpc.mission.records import records_trajectory
 from rvhmpc.mission.schedule import Schedule
 from rvhmpc.mission.touchdown import TouchdownReport
-from rvhmpc.types import Command
+from rvhmpc.types import Command, VehicleState
 
 __all__ = ["Bridge", "BridgeInputError", "FlightPhase"]  # the last two from .outcome
 
@@ -118,7 +127,7 @@ class Bridge:
         self.hover_thrust = self.bs.hover_thrust or v.hover_thrust / v.max_thrust
         self.timing = TimingStats(cfg.mpc.dt, self.bs.deadline or cfg.mpc.dt)
         self.phase = FlightPhase.OBSERVE
-        self.request: CommandRequest | None = None
+        self.takeover = Takeover(link, telemetry, self.bs)
         self.safe_mode: SafeModeRequest | None = None
         self.result: LandingResult | None = None
         self._t_phase = 0.0
@@ -130,6 +139,7 @@ class Bridge:
         self._expired: Judgement | None = None  # ... on no touchdown within mission.t_max
         self._abort: Violation | None = None
         self._disarm: CommandRequest | None = None
+        self._implausible: str | None = None  # the first implausible deck pose (deck_pose_problem)
 
     # ------------------------------------------------------------------ input
     def pump(self, timeout: float) -> None:
@@ -147,12 +157,17 @@ class Bridge:
         self.pending_notes.clear()
         for m in measurements:
             if measurement_finite(m):
+                problem = deck_pose_problem(m, self.bs.deck_max_tilt_deg, self.bs.deck_height_range)
+                if problem is not None:
+                    self._implausible = self._implausible or problem
+                    continue
                 self.pilot.observe(m)
                 self._deck_time = m.t if self._deck_time is None else max(self._deck_time, m.t)
         return tuple(notes)
 
     def connect(self) -> None:
-        """Find the vehicle and check it can be flown (:func:`~rvhmpc.bridge.handshake.connect_vehicle`)."""
+        """Find the vehicle and check it can be flown (:func:`~rvhmpc.bridge.handshake.connect_vehicle`),
+        then read and check its parameters (:mod:`~rvhmpc.bridge.params`)."""
         hb = connect_vehicle(self.link, self.tel, self.pump, self.bs.heartbeat_timeout, self.arm)
         self.log.event(
             self.clock.now(),
@@ -165,6 +180,12 @@ class Bridge:
             armed=hb.armed,
             mode=hb.mode_name,
         )
+        check = vehicle_params(self.link, self.tel, self.pump, self.bs, self._connect_event)
+        if self.bs.hover_thrust is None and check.hover_thrust is not None:
+            self.hover_thrust = check.hover_thrust  # PX4's own, rather than the linear-curve guess
+
+    def _connect_event(self, kind: str, message: str, **data: Any) -> None:
+        self.log.event(self.clock.now(), kind, message, **data)
 
     # ------------------------------------------------------------------ main loop
     def run(self) -> LandingResult:
@@ -197,7 +218,9 @@ class Bridge:
             self._in_air_seen = True
         phase = self.phase
         step, solve, sp, verdict = None, None, None, Verdict()
-        if phase in CONTROLLING:
+        if phase in CONTROLLING and self._implausible is not None:
+            self._abort_now(t, Violation(AbortReason.DECK_IMPLAUSIBLE, self._implausible))
+        elif phase in CONTROLLING:
             step, solve, sp, verdict = self._control_step(t, notes)
             if self.phase is FlightPhase.TOUCHDOWN:
                 sp = RateSetpoint(0.0, np.zeros(3))  # the contact step already gets zero thrust
@@ -206,6 +229,8 @@ class Bridge:
         elif phase is FlightPhase.ABORT:
             self._abort_step(t)
         sent = self._send(t, sp) if sp is not None and self.phase in STREAMING else False
+        if sent:
+            self._streamed(t)
         end = time.perf_counter()
         self.log.step(
             {
@@ -235,6 +260,8 @@ class Bridge:
         if self._t_first_input is None:
             self._t_first_input = t
             self.log.event(t, "inputs", "vehicle state and deck pose received; observing the deck")
+        if self.phase is FlightPhase.OBSERVE and t - self._t_first_input >= self.bs.observe_time:
+            self._enter(t, FlightPhase.STREAM)  # this step's setpoint is the stream's first
         step, solve = None, None
         if self.phase is not FlightPhase.OBSERVE:
             if (
@@ -257,59 +284,39 @@ class Bridge:
         if not verdict.ok:
             self._abort_now(t, verdict.primary)
             return step, solve, None, verdict
-        sp = None if step is None else self.setpoint(step.command)
+        sp = None if step is None else self.setpoint(step.command, st)
         self._advance_phase(t)
         return step, solve, sp, verdict
 
-    def setpoint(self, command: Command) -> RateSetpoint:
+    def setpoint(self, command: Command, state: VehicleState | None = None) -> RateSetpoint:
         """The setpoint of ``command`` (``bridge.hover_thrust``, ``bridge.rate_limits``): see
-        :func:`~rvhmpc.bridge.setpoint.rate_setpoint`."""
-        return rate_setpoint(command, self.cfg.vehicle.mass, self.hover_thrust, self.rate_limits, GRAVITY)
+        :func:`~rvhmpc.bridge.setpoint.rate_setpoint`; with ``bridge.setpoint = "attitude"`` and the
+        ``state`` it was computed from, :func:`~rvhmpc.bridge.setpoint.attitude_setpoint`."""
+        sp = rate_setpoint(command, self.cfg.vehicle.mass, self.hover_thrust, self.rate_limits, GRAVITY)
+        if self.bs.setpoint == "attitude" and state is not None:
+            sp = attitude_setpoint(sp, state, self.bs.attitude_lead)
+        return sp
 
     def _advance_phase(self, t: float) -> None:
         ph = self.phase
-        if ph is FlightPhase.OBSERVE and t - self._t_first_input >= self.bs.observe_time:
-            self._enter(t, FlightPhase.STREAM)
-        elif ph is FlightPhase.STREAM and t - self._t_phase >= self.bs.stream_lead_time:
-            self._took_control = True
-            self.request = mode_request(self.link, self.tel, Px4Mode.OFFBOARD, t, self.bs)
-            self._enter(t, FlightPhase.OFFBOARD)
-        elif ph is FlightPhase.OFFBOARD:
-            self._poll_offboard(t)
-        elif ph is FlightPhase.ARM:
-            status = self.request.poll(t)
-            if status is RequestStatus.ACCEPTED:
+        if ph in (FlightPhase.OFFBOARD, FlightPhase.ARM):
+            status = self.takeover.poll(t)
+            if status is TakeoverStatus.DONE:
                 self._take_vehicle(t)
-            elif status is RequestStatus.FAILED:
-                self._abort_now(
-                    t, Violation(AbortReason.REFUSED, "arming refused: " + self.request.describe())
-                )
+            elif status is TakeoverStatus.FAILED:
+                self._abort_now(t, Violation(AbortReason.REFUSED, self.takeover.failure))
+            elif status is TakeoverStatus.ARMING:
+                self._enter(t, FlightPhase.ARM)
         elif ph is FlightPhase.FLY:
             self._fly_checks(t)
 
-    def _command(self, t: float, params: tuple[float, ...], what: str) -> CommandRequest:
-        return CommandRequest(
-            self.link,
-            self.tel.acks,
-            self.tel.target,
-            MAV_CMD_COMPONENT_ARM_DISARM,
-            params,
-            t,
-            self.bs.command_timeout,
-            self.bs.command_retries,
-            what,
-        )
-
-    def _poll_offboard(self, t: float) -> None:
-        status = self.request.poll(t)
-        if status is RequestStatus.FAILED:
-            self._abort_now(t, Violation(AbortReason.REFUSED, "OFFBOARD refused: " + self.request.describe()))
-        elif status is RequestStatus.ACCEPTED:
-            if self.tel.heartbeat is not None and self.tel.heartbeat.armed:
-                self._take_vehicle(t)
-            else:
-                self.request = self._command(t, (1.0,), "arm")
-                self._enter(t, FlightPhase.ARM)
+    def _streamed(self, t: float) -> None:
+        """A setpoint went out at ``t``: in ``stream``, OFFBOARD is requested once the lead is met."""
+        if self.phase is FlightPhase.STREAM:
+            self.takeover.setpoint_sent(t)
+            if self.takeover.requested:
+                self._took_control = True
+                self._enter(t, FlightPhase.OFFBOARD)
 
     def _take_vehicle(self, t: float) -> None:
         """OFFBOARD and armed: the vehicle follows the pilot now. The pilot's controller forgets the estimate
@@ -328,9 +335,21 @@ class Bridge:
         # PX4 sends HEARTBEAT at 1 Hz: the first ones after the ACKs may predate the switch, so a mode or
         # arming state counts as lost only once it was seen, or OFFBOARD_CONFIRM_TIME after engaging.
         confirmed = self.tel.heartbeat_time > self._t_phase
-        if hb.mode is Px4Mode.OFFBOARD and hb.armed and confirmed:
-            self._offboard_seen = True
-        elif (self._offboard_seen and confirmed) or t - self._t_phase > OFFBOARD_CONFIRM_TIME:
+        flying = hb.mode is Px4Mode.OFFBOARD and hb.armed and confirmed
+        self._offboard_seen = self._offboard_seen or flying
+        late = t - self._t_phase > OFFBOARD_CONFIRM_TIME
+        lost = not flying and ((self._offboard_seen and confirmed) or late)
+        t_engaged = self.pilot.t_engaged
+        if t_engaged is not None:
+            # the touchdown first: a disarm that comes with it (PX4's auto-disarm, a kill switch at
+            # touchdown) ends a landing, it does not abort one
+            landed = self.tel.landed_state == MAV_LANDED_STATE_ON_GROUND and self._in_air_seen
+            td = self.watch.update(self.tel.state, self._deck_estimate(t), landed)
+            if td is not None:
+                how = "vehicle reports ON_GROUND" if landed else "a foot reached the deck estimate"
+                self._on_touchdown(t, td, how)
+                return
+        if lost:
             what = f"left OFFBOARD (now {hb.mode_name})" if hb.mode is not Px4Mode.OFFBOARD else "disarmed"
             self._stop(
                 t,
@@ -339,22 +358,11 @@ class Bridge:
                     f"the vehicle {what}: the operator or a PX4 failsafe has it; streaming stopped",
                 ),
             )
-            return
-        t_engaged = self.pilot.t_engaged
-        if t_engaged is None:
-            return
-        landed = self.tel.landed_state == MAV_LANDED_STATE_ON_GROUND and self._in_air_seen
-        td = self.watch.update(self.tel.state, self._deck_estimate(t), landed)
-        if td is not None:
-            self._on_touchdown(
-                t, td, "vehicle reports ON_GROUND" if landed else "a foot reached the deck estimate"
-            )
-        elif self.schedule.expired(t - t_engaged):
+        elif t_engaged is not None and self.schedule.expired(t - t_engaged):
             p = self.pilot
             committed = p.t_commit is not None
             self._expired = judge_no_touchdown(committed, self.schedule.t_max, self.cfg.mpc, p.records)
-            never = p.t_commit is None
-            reason = AbortReason.NEVER_FEASIBLE if never else AbortReason.LANDING_TIMEOUT
+            reason = AbortReason.LANDING_TIMEOUT if committed else AbortReason.NEVER_FEASIBLE
             self._abort_now(t, Violation(reason, self._expired.message))
 
     # ------------------------------------------------------------------ touchdown
@@ -367,13 +375,18 @@ class Bridge:
 
     def _touchdown_step(self, t: float) -> RateSetpoint | None:
         idle = RateSetpoint(0.0, np.zeros(3))
+        hb = self.tel.heartbeat
+        if self._disarm is None and hb is not None and not hb.armed:
+            self.log.event(t, "disarm", "the vehicle disarmed itself after the touchdown", disarmed=True)
+            self._finish_landed(t)
+            return None
         if t - self._t_phase < self.bs.touchdown_idle_time:
             return idle
         if not self.bs.disarm_after_touchdown:
             self._finish_landed(t)
             return None
         if self._disarm is None:
-            self._disarm = self._command(t, (0.0,), "disarm")
+            self._disarm = arm_request(self.link, self.tel, t, self.bs, False)
             return idle
         status = self._disarm.poll(t)
         hb = self.tel.heartbeat
@@ -447,13 +460,14 @@ class Bridge:
             self._abort_now(t, bad)
             return False
         tgt = self.tel.target
+        attitude = sp.q_wxyz is not None
         self.link.mav.set_attitude_target_send(
             round(t * 1000) & 0xFFFFFFFF,
             tgt[0],
             tgt[1],
-            128,
-            [1.0, 0.0, 0.0, 0.0],
-            *(float(r) for r in sp.rates_frd),
+            ATTITUDE_AND_THRUST_TYPE_MASK if attitude else RATES_AND_THRUST_TYPE_MASK,
+            [float(v) for v in sp.q_wxyz] if attitude else [1.0, 0.0, 0.0, 0.0],
+            *((0.0, 0.0, 0.0) if attitude else (float(r) for r in sp.rates_frd)),
             float(sp.thrust),
         )
         return True

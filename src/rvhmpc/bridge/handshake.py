@@ -8,8 +8,17 @@ from typing import Any
 
 from rvhmpc.bridge.outcome import BridgeInputError
 from rvhmpc.bridge.telemetry import Heartbeat, Telemetry
+from rvhmpc.errors import ConfigError
 
-__all__ = ["connect_vehicle", "send_heartbeat"]
+__all__ = ["connect_vehicle", "deck_is_vehicle_error", "send_heartbeat"]
+
+
+def deck_is_vehicle_error(system: int, why: str) -> ConfigError:
+    """The named error for a ``--deck mavlink:N`` whose N is the vehicle's own system id."""
+    return ConfigError(
+        f"--deck mavlink:{system}: system {system} is the vehicle ({why}); the deck's motion-capture "
+        f"system needs its own MAVLink system id: --deck mavlink:2 (or the id your mocap bridge sends as)"
+    )
 
 
 def send_heartbeat(link: Any) -> None:
@@ -41,6 +50,8 @@ def connect_vehicle(
     """
     t_end = time.perf_counter() + timeout
     while telemetry.heartbeat is None:
+        if telemetry.deck_autopilot is not None:
+            raise deck_is_vehicle_error(telemetry.deck_autopilot[0], "its HEARTBEAT is an autopilot's")
         if time.perf_counter() > t_end:
             raise BridgeInputError(
                 f"--connect: no HEARTBEAT from a vehicle on {link.url} within {timeout:g} s; check the "

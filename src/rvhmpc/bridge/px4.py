@@ -18,6 +18,7 @@ __all__ = [
     "COM_DISARM_LAND_DEFAULT",
     "COM_OF_LOSS_T_DEFAULT",
     "MPC_LAND_SPEED_DEFAULT",
+    "ATTITUDE_AND_THRUST_TYPE_MASK",
     "RATES_AND_THRUST_TYPE_MASK",
     "Px4Mode",
     "TypeMask",
@@ -56,6 +57,11 @@ class TypeMask(enum.IntFlag):
 
 RATES_AND_THRUST_TYPE_MASK = int(TypeMask.ATTITUDE_IGNORE)
 """Body rates and normalised thrust used, attitude ignored: PX4 then publishes a rates setpoint."""
+
+ATTITUDE_AND_THRUST_TYPE_MASK = int(
+    TypeMask.BODY_ROLL_RATE_IGNORE | TypeMask.BODY_PITCH_RATE_IGNORE | TypeMask.BODY_YAW_RATE_IGNORE
+)
+"""Attitude and normalised thrust used, body rates ignored: PX4 then publishes an attitude setpoint."""
 
 
 class Px4Mode(enum.Enum):

@@ -2,9 +2,12 @@
 
 :class:`ModeMachine` (PX4's commander, as far as the bridge relies on it)
     * MAV_CMD_DO_SET_MODE to OFFBOARD is TEMPORARILY_REJECTED unless a setpoint arrived within
-      COM_OF_LOSS_T (``offboardCheck``: the offboard signal must be recent); HOLD and LAND are always
-      accepted while armed (LAND always, as PX4 allows it as an emergency mode); other modes are DENIED
-      (the stand-in has no RC, no mission, no GPS);
+      COM_OF_LOSS_T (``offboardCheck``: the offboard signal must be recent) and the stream (no gap
+      longer than COM_OF_LOSS_T) has lasted ``standin.offboard_min_stream`` (PX4's docs: the vehicle
+      must already receive a setpoint stream before the switch); the first ``standin.offboard_rejects``
+      requests are TEMPORARILY_REJECTED regardless (a commander still busy: "try again"); HOLD and
+      LAND are always accepted while armed (LAND always, as PX4 allows it as an emergency mode);
+      other modes are DENIED (the stand-in has no RC, no mission, no GPS);
     * MAV_CMD_COMPONENT_ARM_DISARM: arming is accepted in OFFBOARD with a recent signal or in HOLD;
       disarming only when landed, or with PX4's force magic 21196;
     * in OFFBOARD, a setpoint stream silent for longer than COM_OF_LOSS_T switches to HOLD (PX4 with
@@ -17,6 +20,8 @@
     2.8). Hold holds the position where it began; Land holds x, y and descends at MPC_LAND_SPEED. No
     feed-forward and no jerk-limited trajectory: it stops and holds a vehicle, it is not PX4's
     trajectory generator.
+:func:`attitude_rates` (PX4's attitude control of an offboard attitude setpoint)
+    The same P gains on the body-frame rotation error to the target attitude.
 """
 
 from __future__ import annotations
@@ -27,14 +32,16 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.spatial.transform import Rotation
 
 from rvhmpc.bridge.commands import MAV_CMD_COMPONENT_ARM_DISARM, MAV_CMD_DO_SET_MODE
 from rvhmpc.bridge.px4 import ARM_FORCE_MAGIC, Px4Mode
-from rvhmpc.config import StandInConfig
+from rvhmpc.bridge.telemetry import MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32
+from rvhmpc.config import Config, StandInConfig
 from rvhmpc.constants import GRAVITY
 from rvhmpc.types import Command, VehicleState
 
-__all__ = ["ModeChange", "ModeMachine", "PositionController"]
+__all__ = ["ModeChange", "ModeMachine", "PositionController", "attitude_rates", "px4_params"]
 
 logger = logging.getLogger(__name__)
 
@@ -74,6 +81,8 @@ class ModeMachine:
         self.armed = bool(armed)
         self.landed = False
         self.last_setpoint_t = -math.inf
+        self.stream_start_t = -math.inf
+        self.offboard_requests = 0
         self.offboard_entered_t: float | None = None
         self.touchdown_t: float | None = None
         self.history: list[ModeChange] = [ModeChange(0.0, self.mode.name, self.armed, "boot")]
@@ -90,6 +99,8 @@ class ModeMachine:
 
     def setpoint_received(self, t: float) -> None:
         """A valid offboard setpoint arrived at ``t`` [s] (refreshes PX4's offboard signal)."""
+        if not self.signal_fresh(t):
+            self.stream_start_t = t  # a new stream begins
         self.last_setpoint_t = t
 
     def signal_fresh(self, t: float) -> bool:
@@ -113,7 +124,13 @@ class ModeMachine:
         if mode is self.mode:
             return MAV_RESULT_ACCEPTED
         if mode is Px4Mode.OFFBOARD:
-            if not self.signal_fresh(t):
+            self.offboard_requests += 1
+            streamed = t - self.stream_start_t >= self.settings.offboard_min_stream - 1e-9
+            if (
+                self.offboard_requests <= self.settings.offboard_rejects
+                or not self.signal_fresh(t)
+                or not streamed
+            ):
                 return MAV_RESULT_TEMPORARILY_REJECTED
         elif mode not in (Px4Mode.HOLD, Px4Mode.LAND):
             return MAV_RESULT_DENIED
@@ -137,13 +154,15 @@ class ModeMachine:
         return MAV_RESULT_ACCEPTED
 
     def update(self, t: float) -> str | None:
-        """Apply the time-driven rules at ``t`` [s]; returns a STATUSTEXT for what changed, if anything."""
+        """Apply the time-driven rules at ``t`` [s]; returns a STATUSTEXT for what changed, if anything
+        (both rules may apply in the same step: the offboard loss and the auto-disarm)."""
         s = self.settings
+        texts = []
         if self.mode is Px4Mode.OFFBOARD and not self.signal_fresh(t):
             self._set(
                 t, mode=Px4Mode.HOLD, why=f"offboard lost: no setpoint for {t - self.last_setpoint_t:.2f} s"
             )
-            return "Failsafe: offboard lost, Hold"
+            texts.append("Failsafe: offboard lost, Hold")
         if (
             self.armed
             and self.landed
@@ -151,14 +170,43 @@ class ModeMachine:
             and t - self.touchdown_t >= s.auto_disarm_time
         ):
             self._set(t, armed=False, why="landed: auto disarm (COM_DISARM_LAND)")
-            return "Disarmed by landing"
-        return None
+            texts.append("Disarmed by landing")
+        return "; ".join(texts) or None
 
     def on_touchdown(self, t: float) -> None:
         """The landing gear touched the deck at ``t`` [s]."""
         self.landed = True
         self.touchdown_t = t
         self.history.append(ModeChange(t, self.mode.name, self.armed, "touchdown"))
+
+
+def px4_params(cfg: Config) -> dict[str, tuple[float, int]]:
+    """The PX4 parameters the stand-in answers: name -> (value, MAV_PARAM_TYPE), from its config: what it
+    implements (``standin.com_of_loss_t``, Hold on offboard loss, the hover thrust of the simulated
+    vehicle's linear thrust curve with ``[plant]``'s scales, ``vehicle.max_body_rates_deg``,
+    ``standin.auto_disarm_time``, ``standin.land_speed``)."""
+    s, v, p = cfg.standin, cfg.vehicle, cfg.plant
+    rates = v.max_body_rates_deg
+    hover = p.mass_scale * v.hover_thrust / (p.thrust_scale * v.max_thrust)  # the simulated vehicle's
+    return {
+        "COM_OF_LOSS_T": (s.com_of_loss_t, MAV_PARAM_TYPE_REAL32),
+        "COM_OBL_RC_ACT": (5, MAV_PARAM_TYPE_INT32),
+        "MPC_THR_HOVER": (hover, MAV_PARAM_TYPE_REAL32),
+        "MC_ROLLRATE_MAX": (rates[0], MAV_PARAM_TYPE_REAL32),
+        "MC_PITCHRATE_MAX": (rates[1], MAV_PARAM_TYPE_REAL32),
+        "MC_YAWRATE_MAX": (rates[2], MAV_PARAM_TYPE_REAL32),
+        "COM_DISARM_LAND": (s.auto_disarm_time, MAV_PARAM_TYPE_REAL32),
+        "MPC_LAND_SPEED": (s.land_speed, MAV_PARAM_TYPE_REAL32),
+    }
+
+
+def attitude_rates(state: VehicleState, target: np.ndarray) -> np.ndarray:
+    """PX4's attitude loop for an offboard attitude setpoint: FLU body rates [rad/s] that turn the
+    vehicle towards the ``target`` attitude (FLU -> ENU matrix), a P law on the body-frame rotation error
+    with MC_ROLL_P = MC_PITCH_P = 6.5 and MC_YAW_P = 2.8 (PX4's reduced-attitude split and rate limits
+    are not modelled; the caller clips the rates)."""
+    err = Rotation.from_matrix(state.rotation.T @ np.asarray(target, float)).as_rotvec()
+    return np.array([MC_ATT_P, MC_ATT_P, MC_YAW_P]) * err
 
 
 def _wrap(a: float) -> float:

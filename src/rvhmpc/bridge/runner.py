@@ -15,6 +15,7 @@ import numpy as np
 from rvhmpc.bridge.clock import LockstepClock, RealTimeClock
 from rvhmpc.bridge.flightlog import FlightLogWriter
 from rvhmpc.bridge.fly import Bridge
+from rvhmpc.bridge.handshake import deck_is_vehicle_error
 from rvhmpc.bridge.link import check_listen_url, open_link
 from rvhmpc.bridge.sources import JsonUdpDeckSource, MavlinkDeckSource, parse_deck_source
 from rvhmpc.bridge.standin import StandIn
@@ -109,6 +110,10 @@ def run_fly(
     """
     bs = cfg.bridge
     spec = parse_deck_source(deck, bs.allow_remote)
+    if spec.kind == "mavlink" and spec.system == bs.source_system:
+        raise deck_is_vehicle_error(
+            spec.system, f"bridge.source_system = {bs.source_system}: a companion shares its vehicle's id"
+        )
     check_listen_url(connect, "--connect", bs.allow_remote)  # bad input fails before the slow set-up
     if not cfg.deck.use_ekf:
         raise ConfigError("deck.use_ekf: a flight has no true deck motion to read; set deck.use_ekf = true")

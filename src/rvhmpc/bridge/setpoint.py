@@ -6,6 +6,14 @@ map from newtons is PX4's hover-thrust model: ``u = u_hover T / (m g)``, exact f
 through hover (PX4's THR_MDL_FAC linearises the motor curve; its hover-thrust estimator provides
 u_hover). The result is saturated to what PX4 accepts anyway: u in [0, 1] and each rate within the
 vehicle's rate limits.
+
+``bridge.setpoint = "attitude"`` (:func:`attitude_setpoint`) sends instead the attitude the command
+reaches: the measured attitude turned by the (saturated) body rates over ``bridge.attitude_lead`` per
+axis, as an FRD -> NED quaternion, with the body rates ignored (PX4 uses the attitude and the thrust of
+such a SET_ATTITUDE_TARGET and does not take rate feed-forward with it). With PX4's P attitude loop of
+gain K the vehicle then turns by the planned rotation within the period dt when the lead is
+``dt / (1 - exp(-K dt))``; if the stream stops, PX4 holds that attitude (a few degrees from the plan),
+not the rotation.
 """
 
 from __future__ import annotations
@@ -15,11 +23,18 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
 
-from rvhmpc.bridge.frames import body_from_frd, body_to_frd
-from rvhmpc.types import Command
+from rvhmpc.bridge.frames import attitude_to_mavlink, body_from_frd, body_to_frd
+from rvhmpc.types import Command, VehicleState
 
-__all__ = ["RateSetpoint", "rate_setpoint", "thrust_from_normalised", "thrust_to_normalised"]
+__all__ = [
+    "RateSetpoint",
+    "attitude_setpoint",
+    "rate_setpoint",
+    "thrust_from_normalised",
+    "thrust_to_normalised",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -34,11 +49,15 @@ class RateSetpoint:
         Body rates (roll, pitch, yaw) in FRD.
     saturated : bool
         The command was clipped (thrust or a rate) to produce it.
+    q_wxyz : (4,) ndarray or None
+        Attitude target (FRD -> NED, scalar-first) of an attitude setpoint; None: a rate setpoint. An
+        attitude setpoint keeps the rates it was made from in ``rates_frd`` (checked, not sent).
     """
 
     thrust: float
     rates_frd: NDArray[np.float64]
     saturated: bool = False
+    q_wxyz: NDArray[np.float64] | None = None
 
     @property
     def rates_flu(self) -> NDArray[np.float64]:
@@ -47,11 +66,14 @@ class RateSetpoint:
 
     def as_dict(self) -> dict:
         """JSON-ready view (for the flight log)."""
-        return {
+        out = {
             "thrust": float(self.thrust),
             "rates_frd": [float(v) for v in self.rates_frd],
             "saturated": bool(self.saturated),
         }
+        if self.q_wxyz is not None:
+            out["q_wxyz"] = [float(v) for v in self.q_wxyz]
+        return out
 
 
 def thrust_to_normalised(thrust: float, mass: float, hover_thrust: float, gravity: float) -> float:
@@ -96,3 +118,30 @@ def rate_setpoint(
     rates_sat = np.clip(rates, -limits, limits)
     saturated = bool(u_sat != u or np.any(rates_sat != rates))
     return RateSetpoint(thrust=float(u_sat), rates_frd=rates_sat, saturated=saturated)
+
+
+def attitude_setpoint(rate_sp: RateSetpoint, state: VehicleState, lead: ArrayLike) -> RateSetpoint:
+    """The attitude setpoint of a rate setpoint (module docstring).
+
+    Parameters
+    ----------
+    rate_sp : RateSetpoint
+        From :func:`rate_setpoint` (saturated rates, normalised thrust).
+    state : VehicleState
+        The measured state the command was computed from.
+    lead : (3,) array_like  [s]
+        ``bridge.attitude_lead``: how long each body rate (roll, pitch, yaw) is integrated.
+
+    Returns
+    -------
+    RateSetpoint
+        The same thrust and rates, with ``q_wxyz`` the target attitude. Non-finite rates give a
+        non-finite quaternion (the supervisor's to reject).
+    """
+    turn = rate_sp.rates_flu * np.asarray(lead, dtype=float).reshape(3)
+    if not np.all(np.isfinite(turn)):
+        q = np.full(4, math.nan)
+    else:
+        target = Rotation.from_quat(state.quaternion) * Rotation.from_rotvec(turn)  # body-frame turn
+        q = attitude_to_mavlink(target.as_quat())
+    return RateSetpoint(rate_sp.thrust, rate_sp.rates_frd, rate_sp.saturated, q)

@@ -7,11 +7,15 @@
 ``mavlink:SYSID@URL``
     The same messages on a separate MAVLink link ``URL`` (e.g. ``mavlink:2@udpin:127.0.0.1:14600``).
 ``udp-json:HOST:PORT``
-    UDP datagrams on HOST:PORT, each one or more lines ``{"t": s, "p": [x, y, z], "q": [x, y, z, w]}``
-    in the project's frames (ENU world, FLU deck body, scalar-last quaternion). ``t`` is the sender's
-    time [s]; it orders the samples and, in lockstep, stamps them.
+    UDP datagrams on HOST:PORT, each one or more lines ``{"t": s, "p": [x, y, z], "q": [...]}``, with an
+    optional ``"frame"``: ``"ENU"`` (the default: ENU world, FLU deck body, ``q`` scalar-last
+    ``[x, y, z, w]``) or ``"NED"`` (NED world, FRD deck body, ``q`` scalar-first ``[w, x, y, z]`` as
+    MAVLink's); an optional ``"q_order"`` (``"xyzw"`` or ``"wxyz"``) overrides the frame's order. ``t``
+    is the sender's time [s]; it orders the samples and, in lockstep, stamps them.
 
-A malformed JSON line counts as a non-finite deck pose: the supervisor aborts on it, as on a NaN.
+A malformed JSON line (or an unknown frame or order) counts as a non-finite deck pose: the supervisor
+aborts on it, as on a NaN. A well-formed pose in the wrong frame is caught by the bridge's deck pose
+sanity check (:func:`rvhmpc.bridge.supervisor.deck_pose_problem`).
 """
 
 from __future__ import annotations
@@ -26,12 +30,26 @@ from typing import Any
 
 import numpy as np
 
-from rvhmpc.bridge.frames import deck_measurement, measurement_finite
+from rvhmpc.bridge.frames import (
+    attitude_from_mavlink,
+    deck_measurement,
+    measurement_finite,
+    quat_wxyz_to_xyzw,
+    quat_xyzw_to_wxyz,
+    world_from_ned,
+)
 from rvhmpc.bridge.link import MavlinkLink, check_listen_url, open_link
 from rvhmpc.errors import ConfigError
 from rvhmpc.types import DeckMeasurement
 
-__all__ = ["DeckSourceSpec", "JsonUdpDeckSource", "MavlinkDeckSource", "deck_json_line", "parse_deck_source"]
+__all__ = [
+    "JSON_FRAMES",
+    "DeckSourceSpec",
+    "JsonUdpDeckSource",
+    "MavlinkDeckSource",
+    "deck_json_line",
+    "parse_deck_source",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -77,11 +95,40 @@ def parse_deck_source(spec: str, allow_remote: bool = False) -> DeckSourceSpec:
     raise ConfigError(f"--deck: {spec!r} is not a deck source; use {forms}")
 
 
-def deck_json_line(t: float, position: Any, q_xyzw: Any) -> str:
-    """One line of the ``udp-json`` format (non-finite values as JSON's NaN token, which the reader takes)."""
-    return (
-        json.dumps({"t": float(t), "p": [float(v) for v in position], "q": [float(v) for v in q_xyzw]}) + "\n"
-    )
+#: ``"frame"`` of the udp-json format -> its default quaternion order.
+JSON_FRAMES = {"ENU": "xyzw", "NED": "wxyz"}
+JSON_Q_ORDERS = ("xyzw", "wxyz")
+
+
+def deck_json_line(t: float, position: Any, q: Any, frame: str | None = None) -> str:
+    """One line of the ``udp-json`` format (non-finite values as JSON's NaN token, which the reader takes).
+
+    ``position`` and ``q`` are in ``frame``'s axes and order (module docstring); ``frame`` None writes no
+    ``"frame"`` key (read as ENU).
+    """
+    obj: dict[str, Any] = {"t": float(t), "p": [float(v) for v in position], "q": [float(v) for v in q]}
+    if frame is not None:
+        obj["frame"] = frame
+    return json.dumps(obj) + "\n"
+
+
+def _json_pose(obj: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Position (ENU) and quaternion (FLU -> ENU, xyzw) of a parsed udp-json object."""
+    p, q = np.asarray(obj["p"], float), np.asarray(obj["q"], float)
+    if p.shape != (3,) or q.shape != (4,):
+        raise ValueError("p needs 3 numbers and q 4")
+    frame = str(obj.get("frame", "ENU")).upper()
+    if frame not in JSON_FRAMES:
+        raise ValueError(f"frame {obj.get('frame')!r} is not one of {sorted(JSON_FRAMES)}")
+    order = str(obj.get("q_order", JSON_FRAMES[frame])).lower()
+    if order not in JSON_Q_ORDERS:
+        raise ValueError(f"q_order {obj.get('q_order')!r} is not one of {list(JSON_Q_ORDERS)}")
+    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(q)) and np.linalg.norm(q) > 1e-9):
+        return p, q  # the non-finite sample is the supervisor's (in either frame)
+    if frame == "ENU":
+        return p, (q if order == "xyzw" else quat_wxyz_to_xyzw(q))
+    q_wxyz = q if order == "wxyz" else quat_xyzw_to_wxyz(q)
+    return world_from_ned(p), attitude_from_mavlink(q_wxyz)
 
 
 class JsonUdpDeckSource:
@@ -128,9 +175,8 @@ class JsonUdpDeckSource:
     def _parse(self, line: str) -> DeckMeasurement | None:
         try:
             obj = json.loads(line)
-            t, p, q = float(obj["t"]), np.asarray(obj["p"], float), np.asarray(obj["q"], float)
-            if p.shape != (3,) or q.shape != (4,):
-                raise ValueError("p needs 3 numbers and q 4")
+            t = float(obj["t"])
+            p, q = _json_pose(obj)
         except (ValueError, KeyError, TypeError) as exc:
             self.non_finite.append(f"deck pose (malformed udp-json line: {exc})")
             return None

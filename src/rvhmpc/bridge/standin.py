@@ -3,10 +3,13 @@
 It is not PX4 (``docs/px4-standin.md`` lists what it emulates and what it does not). It speaks the
 subset of PX4's MAVLink behaviour the bridge relies on: HEARTBEAT with PX4 custom modes, COMMAND_LONG
 mode changes and arming answered by COMMAND_ACK, PX4's offboard rules (:mod:`~rvhmpc.bridge.px4_emulation`),
-SET_ATTITUDE_TARGET body rates + normalised thrust, ODOMETRY (NED, FRD body velocity, as PX4 streams
-it), EXTENDED_SYS_STATE landed state and STATUSTEXT. The world is ``rvhmpc land``'s
-(:func:`~rvhmpc.bridge.standin_setup.build_world`): the vehicle is :class:`RotorPyPlant` of ``[vehicle]`` in
-the wind of ``[wind]``, the deck is ``[deck]`` and its pose, with the noise of ``deck.noise_position`` and
+SET_ATTITUDE_TARGET body rates (or an attitude) + normalised thrust, ODOMETRY (NED; the velocity in
+LOCAL_NED as PX4 >= 1.14 streams it, or in FRD body axes as older PX4 did: ``standin.odometry_velocity``),
+PARAM_REQUEST_READ answered by PARAM_VALUE (:func:`~rvhmpc.bridge.px4_emulation.px4_params`),
+EXTENDED_SYS_STATE landed state and
+STATUSTEXT. The world is ``rvhmpc land``'s (:func:`~rvhmpc.bridge.standin_setup.build_world`): the
+vehicle is :class:`RotorPyPlant` of ``[vehicle]`` in the wind of ``[wind]``, the deck is ``[deck]`` and
+its pose, with the noise of ``deck.noise_position`` and
 ``deck.noise_angle``, is published as motion capture would: ATT_POS_MOCAP or LANDING_TARGET from MAVLink
 system ``standin.deck_system`` on the same link, or ``udp-json`` lines.
 
@@ -39,9 +42,10 @@ from rvhmpc.bridge import frames
 from rvhmpc.bridge.clock import freeze_heap
 from rvhmpc.bridge.link import MavlinkLink
 from rvhmpc.bridge.px4 import Px4Mode, TypeMask, encode_custom_mode
-from rvhmpc.bridge.px4_emulation import ModeMachine, PositionController
+from rvhmpc.bridge.px4_emulation import ModeMachine, PositionController, attitude_rates, px4_params
 from rvhmpc.bridge.sources import deck_json_line
 from rvhmpc.bridge.standin_setup import STATE_JUMP, DeckOutput, FaultKind, VehicleFault, build_world
+from rvhmpc.bridge.telemetry import param_to_wire
 from rvhmpc.config import Config
 from rvhmpc.mission.touchdown import TouchdownDetector, TouchdownReport, deck_angular_velocity
 from rvhmpc.types import Command, DeckState, VehicleState
@@ -52,6 +56,7 @@ logger = logging.getLogger(__name__)
 
 _NAN_COV = [math.nan] + [0.0] * 20
 _LANDED_ON_GROUND, _LANDED_IN_AIR = 1, 2
+_MAV_FRAME_LOCAL_NED, _MAV_FRAME_BODY_FRD = 1, 12
 _RATES_NEEDED = TypeMask.BODY_ROLL_RATE_IGNORE | TypeMask.BODY_PITCH_RATE_IGNORE | TypeMask.THROTTLE_IGNORE
 
 
@@ -110,7 +115,8 @@ class StandIn:
         self._json_sock = (
             socket.socket(socket.AF_INET, socket.SOCK_DGRAM) if self.deck_out.kind == "udp-json" else None
         )
-        self.setpoint: tuple[float, np.ndarray] | None = None
+        self.setpoint: tuple[float, np.ndarray, np.ndarray | None] | None = None
+        """(normalised thrust, FRD rates, target attitude matrix FLU -> ENU or None for rates)."""
         self.sp_stats = {
             "received": 0,
             "invalid": 0,
@@ -119,6 +125,9 @@ class StandIn:
             "max_abs_rates_frd": [0.0, 0.0, 0.0],
         }
         self.touchdown: TouchdownReport | None = None
+        self.params = px4_params(cfg)
+        self.track: list[list[float]] = []
+        """Per tick: [t, height of the centre of mass above the deck centre, least foot clearance, speed]."""
         self.min_clearance_since_setpoint = math.inf
         self._attached: tuple[np.ndarray, np.ndarray] | None = None
         self._hold_sp: tuple[np.ndarray, float] | None = (
@@ -126,6 +135,7 @@ class StandIn:
         )
         self._texts: list[str] = []
         self._last_pub: dict[str, float] = {}
+        self._hb_armed: bool | None = None
         self._landed_reported: int | None = None
         self._fired: set[int] = set()
         self._replied: float | None = None
@@ -165,6 +175,8 @@ class StandIn:
                 continue
             if kind == "SET_ATTITUDE_TARGET":
                 self._on_setpoint(msg, t)
+            elif kind == "PARAM_REQUEST_READ" and msg.target_system in (0, 1):
+                self._answer_param(msg)
             elif kind == "COMMAND_LONG" and msg.target_system in (0, 1):
                 params = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
                 result = self.modes.command(t, msg.command, params)
@@ -172,6 +184,20 @@ class StandIn:
                     msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
                 )
                 self._after_command(t)
+
+    def _answer_param(self, msg: Any) -> None:
+        name = (
+            msg.param_id if isinstance(msg.param_id, str) else bytes(msg.param_id).decode("ascii", "replace")
+        )
+        name = name.rstrip("\x00")
+        names = list(self.params)
+        if name not in self.params:
+            logger.info("stand-in: PARAM_REQUEST_READ of %r, a parameter it does not emulate", name)
+            return
+        value, ptype = self.params[name]
+        self.link.mav.param_value_send(
+            name.encode(), param_to_wire(value, ptype), ptype, len(names), names.index(name)
+        )
 
     def _after_command(self, t: float) -> None:
         if self.modes.armed and not self.flying and not self.modes.landed:
@@ -188,11 +214,15 @@ class StandIn:
             return
         u = float(msg.thrust)
         rates = np.array([msg.body_roll_rate, msg.body_pitch_rate, msg.body_yaw_rate], dtype=float)
+        attitude = not msg.type_mask & TypeMask.ATTITUDE_IGNORE
+        q = np.asarray(msg.q, dtype=float) if attitude else None
         problem = None
-        if not (msg.type_mask & TypeMask.ATTITUDE_IGNORE) or (msg.type_mask & _RATES_NEEDED):
-            problem = f"type_mask {msg.type_mask}: expected body rates + thrust with the attitude ignored"
-        elif not (math.isfinite(u) and np.all(np.isfinite(rates))):
-            problem = f"non-finite setpoint (thrust {u}, rates {rates.tolist()})"
+        if msg.type_mask & TypeMask.THROTTLE_IGNORE or (not attitude and msg.type_mask & _RATES_NEEDED):
+            problem = f"type_mask {msg.type_mask}: expected body rates or an attitude, with the thrust"
+        elif not (math.isfinite(u) and np.all(np.isfinite(rates)) and (q is None or np.all(np.isfinite(q)))):
+            problem = f"non-finite setpoint (thrust {u}, rates {rates.tolist()}, q {q})"
+        elif q is not None and abs(float(np.linalg.norm(q)) - 1.0) > 1e-3:
+            problem = f"attitude q {q.tolist()} is not a unit quaternion"
         elif not 0.0 <= u <= 1.0:
             problem = f"thrust {u} outside [0, 1]"
         st = self.sp_stats
@@ -203,9 +233,12 @@ class StandIn:
                 st["invalid_examples"].append(f"t={t:.2f}: {problem}")
             logger.warning("stand-in: invalid setpoint ignored: %s", problem)
             return
+        st["attitude"] = st.get("attitude", 0) + int(attitude)
         st["max_thrust"] = max(st["max_thrust"], u)
-        st["max_abs_rates_frd"] = np.maximum(st["max_abs_rates_frd"], np.abs(rates)).tolist()
-        self.setpoint = (u, rates)
+        if not attitude:
+            st["max_abs_rates_frd"] = np.maximum(st["max_abs_rates_frd"], np.abs(rates)).tolist()
+        target = None if q is None else Rotation.from_quat(frames.attitude_from_mavlink(q)).as_matrix()
+        self.setpoint = (u, rates, target)
         self.modes.setpoint_received(t)
         self.min_clearance_since_setpoint = math.inf
 
@@ -214,8 +247,9 @@ class StandIn:
         mode, v = self.modes.mode, self.vehicle
         if mode is Px4Mode.OFFBOARD and self.setpoint is not None:
             self._loop_mode = None
-            u, rates = self.setpoint
-            return Command(u * v.max_thrust, frames.body_from_frd(rates), np.zeros(3))
+            u, rates, target = self.setpoint
+            body = frames.body_from_frd(rates) if target is None else attitude_rates(self.state, target)
+            return Command(u * v.max_thrust, np.clip(body, -v.max_body_rates, v.max_body_rates), np.zeros(3))
         if self._hold_sp is None:
             self._hold_sp = (np.asarray(self.state.position, float).copy(), self.state.yaw)
         if mode is not self._loop_mode:
@@ -257,6 +291,9 @@ class StandIn:
         )
         self.state = self._attached_state(td.time)
         failed = [c.value for c in td.reasons(self.cfg.touchdown)]
+        text = self.modes.update(td.time)  # COM_DISARM_LAND = 0: disarmed at the touchdown itself
+        if text is not None:
+            self._texts.append(text)
         self._texts.append(f"Touchdown: err {td.position_error:.2f} m, vn {td.normal_speed:.2f} m/s")
         logger.info(
             "stand-in: touchdown at t=%.2f s, position error %.3f m, normal speed %.2f m/s%s",
@@ -285,7 +322,8 @@ class StandIn:
         if self._fault(FaultKind.LINK_DROP, t):
             return
         mav, lock = self.link.mav, self.lockstep
-        if self._due("heartbeat", t, 1.0):
+        if self._due("heartbeat", t, 1.0) or self.modes.armed != self._hb_armed:
+            self._last_pub["heartbeat"], self._hb_armed = t, self.modes.armed  # at once on (dis)arming
             base = 1 | (128 if self.modes.armed else 0)
             mav.heartbeat_send(2, 12, base, encode_custom_mode(self.modes.mode), 4 if self.modes.armed else 3)
         if not self._fault(FaultKind.STATE_STOP, t) and self._due(
@@ -309,23 +347,25 @@ class StandIn:
         if self._fault(FaultKind.STATE_JUMP, t):
             state = dataclasses.replace(state, position=state.position + np.asarray(STATE_JUMP))
         p, v, q, w = frames.vehicle_state_to_ned(state)
-        v_body = (
-            Rotation.from_quat(frames.quat_wxyz_to_xyzw(q)).as_matrix().T @ v
-        )  # PX4 sends FRD body velocity
-        self.link.mav.odometry_send(round(t * 1e6), 1, 12, *p, q, *v_body, *w, _NAN_COV, _NAN_COV, 0, 8, 100)
+        child = _MAV_FRAME_LOCAL_NED  # PX4 >= 1.14: the velocity in LOCAL_NED
+        if self.s.odometry_velocity == "body":  # older PX4: in FRD body axes
+            v, child = Rotation.from_quat(frames.quat_wxyz_to_xyzw(q)).as_matrix().T @ v, _MAV_FRAME_BODY_FRD
+        self.link.mav.odometry_send(round(t * 1e6), 1, child, *p, q, *v, *w, _NAN_COV, _NAN_COV, 0, 8, 100)
 
     def _send_deck(self, t: float) -> None:
         m = self.sensor.measure(t)
         p, q_enu = m.position, Rotation.from_euler("xyz", m.euler).as_quat()
         if self._fault(FaultKind.DECK_NAN, t, consume=True):
             p, q_enu = np.full(3, math.nan), np.full(4, math.nan)
-        if self.deck_out.kind == "udp-json":
-            self._json_sock.sendto(
-                deck_json_line(t, p, q_enu).encode(), (self.deck_out.host, self.deck_out.port)
-            )
-            return
         q_ned = frames.attitude_to_mavlink(q_enu) if np.all(np.isfinite(q_enu)) else q_enu[[3, 0, 1, 2]]
         p_ned = frames.world_to_ned(p)
+        if self.deck_out.kind == "udp-json":
+            frame = self.deck_out.frame
+            ned = frame is not None and frame.startswith("NED")
+            label = frame if frame in ("ENU", "NED") else None  # "NED-unlabelled": NED without the key
+            line = deck_json_line(t, p_ned if ned else p, q_ned if ned else q_enu, label)
+            self._json_sock.sendto(line.encode(), (self.deck_out.host, self.deck_out.port))
+            return
         usec = round(t * 1e6)
         if self.deck_out.kind == "landing-target":
             self.deck_enc.landing_target_send(usec, 0, 1, 0.0, 0.0, 0.0, 0.0, 0.0, *p_ned, q_ned, 0, 1)
@@ -399,14 +439,23 @@ class StandIn:
                 self._texts.append(text)
             self._after_command(t)
             self._advance(t)
+            self._record_track()
             k += 1
             t = k * self.tick_dt
             if not self.lockstep:
                 self._idle_until(wall_start + t, t)
         return self.result(t, time.perf_counter() - wall0)
 
+    def _record_track(self) -> None:
+        st = self.state
+        deck = self.deck.state(st.t)
+        clearance = float(np.min(self.detector.clearances(st, deck)))
+        height = float(st.position[2] - deck.position[2])
+        self.track.append([round(st.t, 6), height, clearance, float(np.linalg.norm(st.velocity))])
+
     def result(self, t: float, wall: float, connected: bool = True) -> dict[str, Any]:
-        """JSON-ready result: outcome, touchdown (and the [touchdown] verdict), modes, setpoint figures."""
+        """JSON-ready result: outcome, touchdown (and the [touchdown] verdict), modes, setpoint figures,
+        the track of the vehicle over the deck."""
         td = self.touchdown
         failed = [] if td is None else [c.value for c in td.reasons(self.cfg.touchdown)]
         if not connected:
@@ -445,5 +494,6 @@ class StandIn:
             },
             "sim_time": t,
             "wall_time": wall,
+            "track": self.track,
             "lockstep": self.lockstep,
         }

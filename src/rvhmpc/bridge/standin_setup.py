@@ -96,17 +96,28 @@ class DeckOutput:
     kind: str = "mocap"
     host: str | None = None
     port: int | None = None
+    frame: str | None = None
+    """udp-json: None (ENU, no ``"frame"`` key), "ENU" or "NED" (with the key), or "NED-unlabelled" (NED
+    poses without the key: a sender in the wrong frame, for tests)."""
+
+
+#: ``rvhmpc vehicle --deck`` prefixes of the udp-json outputs -> their :attr:`DeckOutput.frame`.
+_JSON_OUTPUTS = {"udp-json:": None, "udp-json-ned:": "NED", "udp-json-ned-unlabelled:": "NED-unlabelled"}
 
 
 def parse_deck_output(spec: str) -> DeckOutput:
-    """``mocap``, ``landing-target`` or ``udp-json:HOST:PORT`` (``rvhmpc vehicle --deck``)."""
+    """``mocap``, ``landing-target``, ``udp-json:HOST:PORT`` (ENU), ``udp-json-ned:HOST:PORT`` (NED with
+    ``"frame": "NED"``) or ``udp-json-ned-unlabelled:HOST:PORT`` (``rvhmpc vehicle --deck``)."""
     if spec in ("mocap", "landing-target"):
         return DeckOutput(spec)
-    if spec.startswith("udp-json:"):
-        host, _, port = spec[len("udp-json:") :].rpartition(":")
-        if host and port.isdigit() and 0 < int(port) < 65536:
-            return DeckOutput("udp-json", host, int(port))
-    raise ConfigError(f"--deck: {spec!r}; use mocap, landing-target or udp-json:HOST:PORT")
+    for prefix, frame in _JSON_OUTPUTS.items():
+        if spec.startswith(prefix):
+            host, _, port = spec[len(prefix) :].rpartition(":")
+            if host and port.isdigit() and 0 < int(port) < 65536:
+                return DeckOutput("udp-json", host, int(port), frame)
+    raise ConfigError(
+        f"--deck: {spec!r}; use mocap, landing-target, udp-json:HOST:PORT or udp-json-ned:HOST:PORT"
+    )
 
 
 @dataclass(frozen=True)

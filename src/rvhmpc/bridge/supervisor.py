@@ -17,6 +17,10 @@ reason                    fires when
                           feasible horizon, an invalid input or a solver error: the pilot's own test
                           for a go-around); approach steps are planned and do not count
 ``bad-setpoint``          a setpoint is non-finite or outside its bounds (it is then never sent)
+``deck-implausible``      a deck pose whose normal points down or tilts beyond
+                          ``bridge.deck_max_tilt_deg``, or whose height is outside
+                          ``bridge.deck_height_range`` (:func:`deck_pose_problem`: a stream in another
+                          frame or quaternion order)
 ========================  ==========================================================================
 
 Any violation means abort: the bridge stops the offboard stream and commands ``abort_mode``.
@@ -34,9 +38,9 @@ from numpy.typing import ArrayLike
 
 from rvhmpc.bridge.setpoint import RateSetpoint
 from rvhmpc.config import Config, SupervisorConfig
-from rvhmpc.types import VehicleState
+from rvhmpc.types import DeckMeasurement, VehicleState
 
-__all__ = ["AbortReason", "Supervisor", "Verdict", "Violation", "check_setpoint"]
+__all__ = ["AbortReason", "Supervisor", "Verdict", "Violation", "check_setpoint", "deck_pose_problem"]
 
 logger = logging.getLogger(__name__)
 
@@ -58,6 +62,7 @@ class AbortReason(str, enum.Enum):
     BODY_RATE = "body-rate"
     INFEASIBLE = "infeasible"
     BAD_SETPOINT = "bad-setpoint"
+    DECK_IMPLAUSIBLE = "deck-implausible"
     # Raised by the bridge's flight sequence, not by a supervisor rule:
     REFUSED = "refused"
     """The vehicle refused OFFBOARD or arming (COMMAND_ACK not ACCEPTED, or none)."""
@@ -128,6 +133,16 @@ def check_setpoint(sp: RateSetpoint, rate_limits: ArrayLike) -> Violation | None
     for name, v, w in zip(names, values, wire):
         if not (math.isfinite(v) and np.isfinite(w)):
             return Violation(AbortReason.BAD_SETPOINT, f"setpoint {name} is {v!r} (not finite as float32)")
+    if sp.q_wxyz is not None:
+        q = np.asarray(sp.q_wxyz, float)
+        if (
+            q.shape != (4,)
+            or not np.all(np.isfinite(q.astype(np.float32)))
+            or abs(np.linalg.norm(q) - 1) > 1e-3
+        ):
+            return Violation(
+                AbortReason.BAD_SETPOINT, f"setpoint attitude {q.tolist()} is not a unit quaternion"
+            )
     if not (-SETPOINT_BOUND_TOL <= values[0] <= 1.0 + SETPOINT_BOUND_TOL):
         return Violation(AbortReason.BAD_SETPOINT, f"setpoint thrust {values[0]:.4f} outside [0, 1]")
     limits = np.asarray(rate_limits, float).reshape(3)
@@ -136,6 +151,43 @@ def check_setpoint(sp: RateSetpoint, rate_limits: ArrayLike) -> Violation | None
             return Violation(
                 AbortReason.BAD_SETPOINT, f"setpoint {name} {v:.3f} rad/s beyond +-{lim:.3f} rad/s"
             )
+    return None
+
+
+def deck_pose_problem(
+    m: DeckMeasurement, max_tilt_deg: float, height_range: tuple[float, float]
+) -> str | None:
+    """Why a finite deck pose is implausible, or None (``bridge.deck_max_tilt_deg``, ``deck_height_range``).
+
+    Parameters
+    ----------
+    m : DeckMeasurement
+        Project frames: ENU world, FLU deck body, Euler (phi, theta, psi) [rad].
+    max_tilt_deg : float  [deg]
+    height_range : (float, float)  [m]
+
+    Returns
+    -------
+    str or None
+        A sentence with the measured value, the limit and the likely cause.
+    """
+    phi, theta = float(m.euler[0]), float(m.euler[1])
+    normal_z = math.cos(phi) * math.cos(theta)  # z of the deck normal R e3 (R = Rz Ry Rx)
+    tilt = math.degrees(math.acos(max(-1.0, min(1.0, normal_z))))
+    hint = "is the stream in another frame (NED?) or quaternion order (w first?)"
+    if normal_z <= 0.0:
+        return f"deck pose implausible: its normal points down (tilt {tilt:.1f} deg); {hint}"
+    if tilt > max_tilt_deg:
+        return (
+            f"deck pose implausible: tilt {tilt:.1f} deg beyond bridge.deck_max_tilt_deg = "
+            f"{max_tilt_deg:g} deg; {hint}"
+        )
+    z, (lo, hi) = float(m.position[2]), height_range
+    if not lo <= z <= hi:
+        return (
+            f"deck pose implausible: height {z:.2f} m outside bridge.deck_height_range [{lo:g}, {hi:g}] m; "
+            f"{hint} (or the origin not at the deck)"
+        )
     return None
 
 

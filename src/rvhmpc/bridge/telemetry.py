@@ -8,6 +8,7 @@ component of its HEARTBEAT):
   LOCAL_NED) -> :class:`VehicleState`; LOCAL_POSITION_NED + ATTITUDE_QUATERNION are used instead while
   no ODOMETRY arrives;
 * EXTENDED_SYS_STATE -> landed state; COMMAND_ACK -> per-command results; STATUSTEXT -> texts;
+* PARAM_VALUE -> :attr:`Telemetry.params` (:mod:`~rvhmpc.bridge.params`);
 * SYSTEM_TIME -> the lockstep clock tick (only in lockstep).
 
 From the deck system (``deck_system``): ATT_POS_MOCAP, or LANDING_TARGET with ``position_valid`` in
@@ -19,6 +20,7 @@ in :attr:`Telemetry.non_finite` for the supervisor. Each received input is stamp
 from __future__ import annotations
 
 import logging
+import struct
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -31,7 +33,7 @@ from rvhmpc.bridge import frames
 from rvhmpc.bridge.px4 import Px4Mode, decode_custom_mode, mode_name
 from rvhmpc.types import DeckMeasurement, VehicleState
 
-__all__ = ["Heartbeat", "Telemetry"]
+__all__ = ["Heartbeat", "Telemetry", "param_from_wire", "param_name", "param_to_wire"]
 
 logger = logging.getLogger(__name__)
 
@@ -42,6 +44,7 @@ MAV_FRAME_BODY_FRD = 12
 MAV_MODE_FLAG_SAFETY_ARMED = 128
 MAV_LANDED_STATE_ON_GROUND = 1
 MAV_LANDED_STATE_IN_AIR = 2
+MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32 = 6, 9
 MULTICOPTER_TYPES = {2, 3, 4, 13, 14, 15}  # quad, coaxial, heli, hexa, octo, tri
 #: LOCAL_POSITION_NED and ATTITUDE_QUATERNION closer than this are combined into one state [s].
 ATTITUDE_MATCH = 0.05
@@ -115,6 +118,10 @@ class Telemetry:
         self.non_finite: list[str] = []
         self.ticks: deque[float] = deque()
         self._odometry_seen = False
+        self.params: dict[str, float] = {}
+        """PARAM_VALUE answers: name -> value (integers decoded from PX4's byte-wise encoding)."""
+        self.deck_autopilot: tuple[int, int] | None = None
+        """(system, component) of an autopilot HEARTBEAT from the deck's system id (a wrong ``--deck``)."""
         self._attitude: tuple[float, Any] | None = None
 
     # ------------------------------------------------------------------ dispatch
@@ -125,6 +132,8 @@ class Telemetry:
         if self.deck_system is not None and src[0] == self.deck_system:
             if kind in ("ATT_POS_MOCAP", "LANDING_TARGET"):
                 self._deck(kind, msg)
+            elif kind == "HEARTBEAT" and msg.autopilot != 8 and self.deck_autopilot is None:
+                self.deck_autopilot = src  # an autopilot on the deck's system id: --deck names the vehicle
             return
         if kind == "HEARTBEAT":
             self._heartbeat(msg, src)
@@ -139,6 +148,7 @@ class Telemetry:
             "COMMAND_ACK": self._ack,
             "STATUSTEXT": self._statustext,
             "SYSTEM_TIME": self._system_time,
+            "PARAM_VALUE": self._param_value,
         }.get(kind)
         if handler is not None:
             handler(msg)
@@ -231,6 +241,12 @@ class Telemetry:
         text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode("utf-8", "replace")
         self.texts.append(text.rstrip("\x00"))
 
+    def _param_value(self, msg: Any) -> None:
+        name = (
+            msg.param_id if isinstance(msg.param_id, str) else bytes(msg.param_id).decode("ascii", "replace")
+        )
+        self.params[name.rstrip("\x00")] = param_from_wire(msg.param_value, msg.param_type)
+
     def _system_time(self, msg: Any) -> None:
         if self.lockstep:
             self.ticks.append(msg.time_boot_ms * 1e-3)
@@ -251,6 +267,28 @@ class Telemetry:
         self.deck.append(
             frames.deck_measurement(t, frames.world_from_ned(p), frames.attitude_from_mavlink(q))
         )
+
+
+def param_name(msg: Any) -> str:
+    """The parameter name of a PARAM_VALUE or PARAM_REQUEST_READ (16 chars, NUL-padded on the wire)."""
+    name = msg.param_id
+    if not isinstance(name, str):
+        name = bytes(name).decode("ascii", "replace")
+    return name.rstrip("\x00")
+
+
+def param_to_wire(value: float, param_type: int) -> float:
+    """PARAM_VALUE.param_value of ``value``: PX4 sends integers byte-wise (the int's bytes as a float)."""
+    if param_type == MAV_PARAM_TYPE_INT32:
+        return struct.unpack("<f", struct.pack("<i", int(round(value))))[0]
+    return float(value)
+
+
+def param_from_wire(raw: float, param_type: int) -> float:
+    """Inverse of :func:`param_to_wire`."""
+    if param_type == MAV_PARAM_TYPE_INT32:
+        return float(struct.unpack("<i", struct.pack("<f", float(raw)))[0])
+    return float(raw)
 
 
 def _rotation_wxyz(q: Any) -> np.ndarray:

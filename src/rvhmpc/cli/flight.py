@@ -42,6 +42,12 @@ def _add_fly(sub) -> None:
     p.add_argument("--arm", action="store_true", help="arm the vehicle (in OFFBOARD) if it is disarmed")
     p.add_argument("--log", help="flight log file (JSON lines, docs/flight-log.md)")
     p.add_argument("--lockstep", action="store_true", help="step with the loopback stand-in's clock")
+    p.add_argument(
+        "--allow-unsafe-params",
+        action="store_true",
+        help="fly although a PX4 parameter makes the failsafe unsafe (e.g. COM_OF_LOSS_T above "
+        "bridge.max_offboard_loss_t); logged as a warning (bridge.allow_unsafe_params)",
+    )
     p.set_defaults(func=_cmd_fly)
 
 
@@ -50,9 +56,11 @@ def _cmd_fly(args: argparse.Namespace) -> int:
 
     if args.log:
         out_file(args.log, "--log")
-    result = run_fly(
-        config_of(args), args.connect, args.deck, arm=args.arm, log_path=args.log, lockstep=args.lockstep
-    )
+    cfg = config_of(args)
+    if args.allow_unsafe_params:
+        bridge = override(cfg.bridge, "--allow-unsafe-params", allow_unsafe_params=True)
+        cfg = dataclasses.replace(cfg, bridge=bridge)
+    result = run_fly(cfg, args.connect, args.deck, arm=args.arm, log_path=args.log, lockstep=args.lockstep)
     sys.stdout.write(f"{result.outcome.value}: {result.message}\n")
     return result.exit_code
 

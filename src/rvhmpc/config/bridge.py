@@ -13,9 +13,18 @@ from dataclasses import dataclass, field
 
 from rvhmpc.errors import ConfigError
 
-__all__ = ["ABORT_MODES", "BridgeConfig", "StandInConfig", "SupervisorConfig"]
+__all__ = [
+    "ABORT_MODES",
+    "ODOMETRY_VELOCITIES",
+    "SETPOINT_MODES",
+    "BridgeConfig",
+    "StandInConfig",
+    "SupervisorConfig",
+]
 
 ABORT_MODES = ("hold", "land")
+SETPOINT_MODES = ("rates", "attitude")
+ODOMETRY_VELOCITIES = ("ned", "body")
 
 
 def _positive(obj: object, *names: str) -> None:
@@ -83,6 +92,30 @@ class BridgeConfig:
     allow_remote: bool
     """Allow listening sockets (``udpin:``, ``tcpin:``, the JSON deck stream) on non-loopback addresses.
     Off: anything on the network could otherwise inject a deck pose or a vehicle state."""
+    offboard_retry_s: float
+    """Window [s] from the first OFFBOARD request within which a TEMPORARILY_REJECTED answer (MAVLink's
+    "try again") is retried, every ``command_timeout``; past it the flight aborts (``refused``)."""
+    deck_max_tilt_deg: float
+    """Deck pose sanity check: a deck normal more than this from vertical [deg] is implausible (a stream
+    in the wrong frame or quaternion order) and aborts (``deck-implausible``)."""
+    deck_height_range: tuple[float, float]
+    """Deck pose sanity check: plausible heights of the deck centre [m], world z up (origin at the deck's
+    mean position, as the geofence's)."""
+    param_timeout: float
+    """Wait this long [s, wall] for the PX4 parameters read before taking control (PARAM_VALUE)."""
+    max_offboard_loss_t: float
+    """Largest acceptable COM_OF_LOSS_T [s]: a vehicle reporting more is refused (PX4 flies the last
+    setpoint that long when the bridge dies; the kill table of docs/flying.md)."""
+    allow_unsafe_params: bool
+    """Fly although a PX4 parameter is unsafe or unreadable (logged as a warning); also
+    ``rvhmpc fly --allow-unsafe-params``."""
+    setpoint: str
+    """"rates": body rates + thrust; "attitude": the attitude the plan reaches + thrust
+    (SET_ATTITUDE_TARGET with the body rates ignored), which a dead bridge freezes as an attitude."""
+    attitude_lead: tuple[float, float, float]
+    """"attitude" setpoints: the attitude sent is the measured one rotated by the commanded body rates
+    (roll, pitch, yaw) over this long [s], so that PX4's P attitude loop (gain K) turns the vehicle by
+    the planned rotation within the control period dt: ``dt / (1 - exp(-K dt))``."""
 
     def __post_init__(self) -> None:
         _positive(
@@ -93,7 +126,20 @@ class BridgeConfig:
             "command_timeout",
             "abort_timeout",
             "lockstep_timeout",
+            "offboard_retry_s",
+            "param_timeout",
+            "max_offboard_loss_t",
         )
+        if not 0 < self.deck_max_tilt_deg < 90:
+            raise ConfigError(f"deck_max_tilt_deg: must be in (0, 90) deg, got {self.deck_max_tilt_deg!r}")
+        hr = self.deck_height_range
+        if len(hr) != 2 or not all(math.isfinite(v) for v in hr) or not hr[0] < hr[1]:
+            raise ConfigError(f"deck_height_range: need [low, high] in m with low < high, got {hr!r}")
+        if self.setpoint not in SETPOINT_MODES:
+            raise ConfigError(f"setpoint: must be one of {SETPOINT_MODES}, got {self.setpoint!r}")
+        al = self.attitude_lead
+        if len(al) != 3 or not all(math.isfinite(v) and 0 < v <= 2 for v in al):
+            raise ConfigError(f"attitude_lead: need three times in (0, 2] s (roll, pitch, yaw), got {al!r}")
         if self.hover_thrust is not None and not (0.0 < self.hover_thrust < 1.0):
             raise ConfigError(f"hover_thrust: must be in (0, 1) or 'auto', got {self.hover_thrust!r}")
         if not (0 <= self.touchdown_idle_time <= 10):
@@ -190,6 +236,13 @@ class StandInConfig:
     engages the landing bridge.observe_time + bridge.stream_lead_time + two ACK periods +
     mission.hover_time after the start (25.6 s by default): minus that puts the deck at the phase
     ``rvhmpc land`` engages at."""
+    offboard_min_stream: float
+    """OFFBOARD is TEMPORARILY_REJECTED until the setpoint stream has lasted this long [s] (PX4: the
+    vehicle must already receive setpoints before the switch)."""
+    offboard_rejects: int
+    """Answer the first this many OFFBOARD requests TEMPORARILY_REJECTED (a busy commander), for tests."""
+    odometry_velocity: str
+    """ODOMETRY velocity frame: "ned" (LOCAL_NED, what PX4 >= 1.14 sends) or "body" (BODY_FRD, older)."""
 
     def __post_init__(self) -> None:
         _positive(
@@ -213,3 +266,9 @@ class StandInConfig:
                 f"physics_dt: must be at most 0.05 s (one control period), got {self.physics_dt!r}"
             )
         _integer(self, "deck_system", 2, 255, "a MAVLink id (1 is the vehicle)")
+        _non_negative(self, "offboard_min_stream")
+        _integer(self, "offboard_rejects", 0, 1000)
+        if self.odometry_velocity not in ODOMETRY_VELOCITIES:
+            raise ConfigError(
+                f"odometry_velocity: must be one of {ODOMETRY_VELOCITIES}, got {self.odometry_velocity!r}"
+            )
