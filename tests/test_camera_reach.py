@@ -22,6 +22,7 @@ CHANGES = {
     "resolution": (640, 480),
     "fov_deg": 70.0,
     "calibration": "FILE",
+    "distortion": (-0.1, 0.02, 0.0, 0.0, 0.0),
     "mount_offset": (0.05, 0.0, -0.05),
     "mount_euler_deg": (0.0, 10.0, 0.0),
     "frame_rate": 15.0,

@@ -14,6 +14,8 @@ __all__ = ["CAMERA_DICTIONARIES", "DECK_SENSORS", "CameraConfig"]
 DECK_SENSORS = ("mocap", "camera")
 #: White margin around each marker, as a fraction of its side (one cell of an 8-cell AprilTag 36h11).
 QUIET_ZONE = 1.0 / 8.0
+#: Numbers of distortion coefficients OpenCV's lens models take.
+DISTORTION_SIZES = (4, 5, 8)
 #: Marker dictionaries of ``camera.dictionary`` (OpenCV's ``cv2.aruco.DICT_*`` of the same name).
 CAMERA_DICTIONARIES = ("apriltag_36h11", "apriltag_25h9", "4x4_50", "5x5_100", "6x6_250")
 
@@ -41,6 +43,10 @@ class CameraConfig:
     calibration: str | None = field(metadata={"none": "none"})
     """OpenCV FileStorage file (YAML/JSON with ``camera_matrix`` and ``distortion_coefficients``) whose
     intrinsics the detector uses, or "none" for the ideal pinhole of ``fov_deg``."""
+    distortion: tuple[float, ...]
+    """OpenCV distortion coefficients (k1, k2, p1, p2[, k3[, k4, k5, k6]]) of the ``fov_deg`` camera: the
+    simulation renders through them and the detector's PnP undistorts with them (a calibration file
+    brings its own)."""
     mount_offset: tuple[float, float, float]
     """Camera centre in the body frame (FLU) [m]."""
     mount_euler_deg: tuple[float, float, float]
@@ -86,6 +92,12 @@ class CameraConfig:
             raise ConfigError(f"resolution: width and height must be integers in [16, 8192] px, got {[w, h]}")
         if not (10 <= self.fov_deg <= 170):
             raise ConfigError(f"fov_deg: must be in [10, 170] deg (a pinhole), got {self.fov_deg}")
+        if len(self.distortion) not in DISTORTION_SIZES:
+            raise ConfigError(
+                f"distortion: needs one of {DISTORTION_SIZES} coefficients (OpenCV's k1, k2, p1, p2, k3...), "
+                f"got {len(self.distortion)}"
+            )
+        _finite_tuple("distortion", self.distortion, -10.0, 10.0)
         _finite_tuple("mount_offset", self.mount_offset, -2.0, 2.0)
         _finite_tuple("mount_euler_deg", self.mount_euler_deg, -180.0, 180.0)
         if not (0 < self.frame_rate <= 1000):

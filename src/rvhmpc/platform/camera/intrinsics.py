@@ -1,6 +1,6 @@
 """Camera intrinsics: the ideal pinhole of a field of view, or an OpenCV calibration file.
 
-A calibration file is OpenCV's FileStorage format (YAML or JSON, as written by ``cv2.FileStorage`` or
+A calibration file is OpenCV's FileStorage format (YAML, XML or JSON, as written by ``cv2.FileStorage`` or
 OpenCV's ``calibrateCamera`` samples) holding ``camera_matrix`` (3 x 3) and ``distortion_coefficients``
 (4, 5, 8, 12 or 14 values); ``image_width`` and ``image_height`` are optional. Anything else is a
 :class:`CalibrationError` naming the file, the node and the fix.
@@ -47,11 +47,35 @@ class Intrinsics:
     height: int
 
     @classmethod
-    def from_fov(cls, width: int, height: int, fov_deg: float) -> Intrinsics:
-        """Square pixels, principal point at the image centre, horizontal field of view ``fov_deg``."""
+    def from_fov(cls, width: int, height: int, fov_deg: float, dist=None) -> Intrinsics:
+        """Square pixels, principal point at the image centre, horizontal field of view ``fov_deg``, the
+        distortion coefficients ``dist`` (default none)."""
         f = 0.5 * width / math.tan(math.radians(fov_deg) / 2.0)
         K = np.array([[f, 0.0, (width - 1) / 2.0], [0.0, f, (height - 1) / 2.0], [0.0, 0.0, 1.0]])
-        return cls(K, np.zeros(5), int(width), int(height))
+        d = np.zeros(5) if dist is None else np.asarray(dist, dtype=float).ravel()
+        return cls(K, d, int(width), int(height))
+
+    @classmethod
+    def from_config(cls, cam) -> Intrinsics:
+        """The camera of ``[camera]`` (a :class:`~rvhmpc.config.camera.CameraConfig`): its calibration file,
+        or the pinhole of ``fov_deg`` with ``distortion``."""
+        w, h = cam.resolution
+        if cam.calibration is None:
+            return cls.from_fov(w, h, cam.fov_deg, cam.distortion)
+        return cls.from_file(cam.calibration, w, h)
+
+    def write(self, path: str | Path) -> None:
+        """Write OpenCV's FileStorage calibration file (YAML, or XML/JSON by the suffix) that
+        :meth:`from_file` reads."""
+        cv = cv2()
+        fs = cv.FileStorage(str(path), cv.FILE_STORAGE_WRITE)
+        try:
+            fs.write("image_width", int(self.width))
+            fs.write("image_height", int(self.height))
+            fs.write("camera_matrix", np.asarray(self.K, dtype=float))
+            fs.write("distortion_coefficients", np.asarray(self.dist, dtype=float).reshape(1, -1))
+        finally:
+            fs.release()
 
     @classmethod
     def from_file(cls, path: str | Path, width: int, height: int) -> Intrinsics:

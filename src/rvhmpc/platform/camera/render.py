@@ -5,8 +5,8 @@ A plane maps into a pinhole image by a homography, so warping a marker's bitmap 
 corners renders it exactly (up to the bitmap's sampling: each marker is drawn from the bitmap whose cell
 size is the power of two just above its projected cell size, a mip-map). The deck surface is a white
 polygon on a darker background (the sea); the image smears along the board's image motion during the
-exposure (a line kernel) and gets Gaussian pixel noise. Lens distortion is not rendered: the simulated
-camera is the ideal pinhole of its camera matrix.
+exposure (a line kernel) and gets Gaussian pixel noise. Lens distortion (``dist``, OpenCV's model) resamples
+the ideal image through the lens (:mod:`~rvhmpc.platform.camera.distortion`) before the noise is added.
 
 Only the region of interest around the deck's image is drawn (``roi=True``): the rest of a frame is
 the uniform background, on which the detector finds nothing; the full frame is drawn with ``roi=False``.
@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from rvhmpc.platform.camera._cv import cv2
 from rvhmpc.platform.camera.board import QUIET_CELLS, FiducialBoard
+from rvhmpc.platform.camera.distortion import distorted, distorted_roi, has_distortion, project_distorted
 from rvhmpc.platform.camera.geometry import project
 
 __all__ = ["BACKGROUND", "BLACK", "NEAR", "ROI_PAD", "WHITE", "Frame", "render_frame"]
@@ -153,8 +154,9 @@ def render_frame(
     roi: bool = True,
     max_roi: int = 480,
     noise_bank: NDArray[np.int16] | None = None,
+    dist: NDArray[np.float64] | None = None,
 ) -> Frame:
-    """Render the board seen by a pinhole camera.
+    """Render the board seen by a pinhole camera (with lens distortion ``dist``).
 
     Parameters
     ----------
@@ -184,14 +186,19 @@ def render_frame(
     noise_bank : (H, W) int16 ndarray, optional
         Unit-variance noise x 64 (:func:`noise_bank`): each frame adds a random crop of it (cheaper than
         drawing fresh noise); default fresh Gaussian noise.
+    dist : (n,) ndarray, optional
+        OpenCV distortion coefficients (k1, k2, p1, p2[, k3, ...]); default none (the ideal pinhole).
 
     Returns
     -------
     Frame
     """
-    L, W = deck_size
-    deck = np.array([[-L / 2, W / 2, 0.0], [L / 2, W / 2, 0.0], [L / 2, -W / 2, 0.0], [-L / 2, -W / 2, 0.0]])
-    deck_c = _clip_near(deck @ R_cd.T + t_cd)
+    if has_distortion(dist):
+        frame = _render_distorted(
+            board, K, resolution, R_cd, t_cd, deck_size, dist, blur, min_marker_pixels, roi, max_roi
+        )
+        return _noisy(frame, pixel_noise, rng, noise_bank)
+    deck_c = _clip_near(_deck_outline(deck_size) @ R_cd.T + t_cd)
     deck_uv = project(K, deck_c) if deck_c.shape[0] else np.zeros((0, 2))
     scale = _scale(deck_uv, resolution, max_roi) if roi else 1.0
     K = scaled_camera_matrix(K, scale)
@@ -208,12 +215,49 @@ def render_frame(
         cv2().fillConvexPoly(canvas, pts, WHITE, lineType=cv2().LINE_AA, shift=4)
     _draw_markers(frame, board, K, R_cd, t_cd, (width, height), min_marker_pixels * scale)
     canvas = _blur(canvas, frame.blur)
-    if pixel_noise > 0:
+    frame.image = canvas
+    return _noisy(frame, pixel_noise, rng, noise_bank)
+
+
+def _noisy(frame: Frame, pixel_noise: float, rng, bank) -> Frame:
+    if pixel_noise > 0 and frame.image.size:
         if rng is None:
             raise ValueError("rng: pixel_noise > 0 needs a generator")
-        canvas = _add_noise(canvas, pixel_noise * scale, rng, noise_bank)
-    frame.image = canvas
+        frame.image = _add_noise(frame.image, pixel_noise * frame.scale, rng, bank)
     return frame
+
+
+def _deck_outline(deck_size: tuple[float, float]) -> NDArray[np.float64]:
+    L, W = deck_size
+    return np.array([[-L / 2, W / 2, 0.0], [L / 2, W / 2, 0.0], [L / 2, -W / 2, 0.0], [-L / 2, -W / 2, 0.0]])
+
+
+def _render_distorted(board, K, resolution, R_cd, t_cd, deck_size, dist, blur, min_px, roi, max_roi) -> Frame:
+    """The ideal frame (no noise) resampled through the lens: the distorted region around the deck."""
+    ideal = render_frame(
+        board,
+        K,
+        resolution,
+        R_cd,
+        t_cd,
+        deck_size,
+        blur=blur,
+        min_marker_pixels=min_px,
+        roi=roi,
+        max_roi=max_roi,
+    )
+    s = ideal.scale
+    size = (int(resolution[0] * s), int(resolution[1] * s))
+    deck_c = _clip_near(_deck_outline(deck_size) @ R_cd.T + t_cd)
+    if not roi:
+        r = (0, 0, *size)
+    elif deck_c.shape[0] >= 3:
+        r = distorted_roi(K, dist, deck_c, size, s, ROI_PAD)
+    else:
+        r = (0, 0, 0, 0)
+    image = distorted(ideal.image, ideal.offset, K, dist, resolution, s, r, BACKGROUND)
+    corners = {i: project_distorted(K, dist, board.corners[i] @ R_cd.T + t_cd) for i in ideal.corners}
+    return Frame(image, np.array(r[:2]), s, corners, ideal.blur)
 
 
 def noise_bank(resolution: tuple[int, int], rng: np.random.Generator) -> NDArray[np.int16]:

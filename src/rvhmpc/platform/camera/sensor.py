@@ -31,7 +31,14 @@ from rvhmpc.platform.state import DeckMotion
 from rvhmpc.rotations import euler_to_matrix
 from rvhmpc.types import DeckMeasurement, VehicleState
 
-__all__ = ["CameraDeckSensor", "CameraSample", "annotated", "deck_measurement"]
+__all__ = [
+    "CameraDeckSensor",
+    "CameraSample",
+    "annotated",
+    "camera_world_pose",
+    "deck_measurement",
+    "interpolate_state",
+]
 
 log = logging.getLogger(__name__)
 
@@ -120,8 +127,18 @@ def deck_measurement(
     )
 
 
-def _interpolate(a: tuple[float, VehicleState], b: tuple[float, VehicleState], t: float):
-    """(position, velocity, quaternion, body rates) at ``t`` between the states given at times a[0], b[0]."""
+def camera_world_pose(
+    p_wb: NDArray[np.float64], q_wb: NDArray[np.float64], R_bc: NDArray[np.float64], t_bc: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(R_wc, p_wc) of a camera mounted at (R_bc, t_bc) on a body at position ``p_wb`` [m] with attitude
+    quaternion ``q_wb`` (scalar last, :class:`~rvhmpc.types.VehicleState`'s)."""
+    R_wb = VehicleState.from_quaternion(0.0, p_wb, np.zeros(3), q_wb).rotation
+    return R_wb @ R_bc, p_wb + R_wb @ t_bc
+
+
+def interpolate_state(a: tuple[float, VehicleState], b: tuple[float, VehicleState], t: float):
+    """(position, velocity, quaternion, body rates) at ``t`` between the states given at times a[0], b[0]
+    (clamped to [a[0], b[0]]; the attitude by normalised quaternion interpolation)."""
     (ta, sa), (tb, sb) = a, b
     s = 0.0 if tb <= ta else min(max((t - ta) / (tb - ta), 0.0), 1.0)
     qa, qb = sa.quaternion, sb.quaternion
@@ -149,8 +166,8 @@ class CameraDeckSensor:
     rng : numpy.random.Generator
         Pixel noise.
     intrinsics : Intrinsics, optional
-        Default: the ideal pinhole of ``cam.fov_deg`` (or of ``cam.calibration``; the rendering ignores
-        its distortion, and so does the simulated detector).
+        Default: :meth:`Intrinsics.from_config` (``cam.calibration``, or the pinhole of ``cam.fov_deg``
+        with ``cam.distortion``); the rendering and the detector use its distortion.
     roi : bool
         Render and search only the deck's region of interest (:mod:`~rvhmpc.platform.camera.render`).
 
@@ -171,19 +188,14 @@ class CameraDeckSensor:
         intrinsics: Intrinsics | None = None,
         roi: bool = True,
     ) -> None:
-        w, h = cam.resolution
         if intrinsics is None:
-            intrinsics = (
-                Intrinsics.from_fov(w, h, cam.fov_deg)
-                if cam.calibration is None
-                else Intrinsics.from_file(cam.calibration, w, h)
-            )
+            intrinsics = Intrinsics.from_config(cam)
         self.cam, self.deck, self.rng, self.roi = cam, deck, rng, roi
         self.deck_size = tuple(float(v) for v in deck_size)
         self.intrinsics = intrinsics
         self.board = FiducialBoard.from_config(cam)
         self.detector = BoardDetector(
-            self.board, intrinsics.K, np.zeros_like(intrinsics.dist), cam.corner_std, cam.min_marker_pixels
+            self.board, intrinsics.K, intrinsics.dist, cam.corner_std, cam.min_marker_pixels
         )
         self.R_bc = mount_rotation(cam.mount_euler_deg)
         self.t_bc = np.asarray(cam.mount_offset, dtype=float)
@@ -212,6 +224,16 @@ class CameraDeckSensor:
     def measure(self, t: float, vehicle: VehicleState | None = None) -> list[DeckMeasurement]:
         """The measurements delivered by time ``t`` [s] since the last call, oldest first (each stamped
         with its exposure time); ``vehicle`` is the vehicle's true state at ``t``."""
+        out = []
+        for t_exp in self.due(t, vehicle):
+            m = self.frame(t_exp)
+            if m is not None:
+                out.append(m)
+        return out
+
+    def due(self, t: float, vehicle: VehicleState | None) -> list[float]:
+        """Record the vehicle's state at ``t`` [s]; the exposure times [s] of the frames delivered by ``t``
+        since the last call (exposed at least ``camera.latency`` before it), oldest first."""
         if vehicle is None:
             raise ValueError(
                 "vehicle: the camera deck sensor needs the vehicle's state (deck.sensor = 'camera')"
@@ -225,26 +247,23 @@ class CameraDeckSensor:
             self._next_frame = math.ceil(t / self.period - 1e-9)
         out = []
         while self._next_frame * self.period <= ready + 1e-9:
-            m = self.frame(self._next_frame * self.period)
+            out.append(self._next_frame * self.period)
             self._next_frame += 1
-            if m is not None:
-                out.append(m)
         return out
 
     def _vehicle_at(self, t: float):
         h = self._history
         if t <= h[0][0]:
-            return _interpolate(h[0], h[0], t)
+            return interpolate_state(h[0], h[0], t)
         for a, b in zip(h, h[1:]):
             if a[0] <= t <= b[0]:
-                return _interpolate(a, b, t)
-        return _interpolate(h[-1], h[-1], t)
+                return interpolate_state(a, b, t)
+        return interpolate_state(h[-1], h[-1], t)
 
     def camera_pose(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(R_wc, p_wc): the camera's world pose at ``t`` from the vehicle history."""
         p, _, q, _ = self._vehicle_at(t)
-        R_wb = VehicleState.from_quaternion(0.0, p, np.zeros(3), q).rotation
-        return R_wb @ self.R_bc, p + R_wb @ self.t_bc
+        return camera_world_pose(p, q, self.R_bc, self.t_bc)
 
     def _blur(self, t: float, R_wc, p_wc, R_wd, p_wd) -> NDArray[np.float64]:
         """Image motion [px] of the deck centre over the exposure centred at ``t``."""
@@ -261,13 +280,14 @@ class CameraDeckSensor:
             ends.append(project(self.intrinsics.K, x[None])[0] if x[2] > 0 else np.zeros(2))
         return ends[1] - ends[0]
 
-    def frame(self, t: float) -> DeckMeasurement | None:
-        """Render, detect and measure the frame exposed at ``t`` [s]; None for a dropout."""
+    def render(self, t: float, roi: bool | None = None) -> Frame:
+        """The frame exposed at ``t`` [s] (within the recorded vehicle history); ``roi`` defaults to the
+        sensor's (False: the whole frame, as a camera delivers it)."""
         R_wc, p_wc = self.camera_pose(t)
         d = self.deck.state(t)
         R_wd, p_wd = euler_to_matrix(np.asarray(d.euler)), np.asarray(d.position)
         R_cd, t_cd = R_wc.T @ R_wd, R_wc.T @ (p_wd - p_wc)
-        f = render_frame(
+        return render_frame(
             self.board,
             self.intrinsics.K,
             self.cam.resolution,
@@ -278,9 +298,17 @@ class CameraDeckSensor:
             pixel_noise=self.cam.pixel_noise,
             blur=self._blur(t, R_wc, p_wc, R_wd, p_wd),
             min_marker_pixels=self.cam.min_marker_pixels,
-            roi=self.roi,
+            roi=self.roi if roi is None else roi,
             noise_bank=self._bank,
+            dist=self.intrinsics.dist,
         )
+
+    def frame(self, t: float) -> DeckMeasurement | None:
+        """Render, detect and measure the frame exposed at ``t`` [s]; None for a dropout."""
+        R_wc, p_wc = self.camera_pose(t)
+        d = self.deck.state(t)
+        R_wd, p_wd = euler_to_matrix(np.asarray(d.euler)), np.asarray(d.position)
+        f = self.render(t)
         self.last_frame = f
         pose = self.detector.detect(f.image, f.offset, f.scale)
         height = float(R_wd[:, 2] @ (p_wc - p_wd))
