@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from rvhmpc.bridge.camera_deck import camera_sources, check_camera_source
 from rvhmpc.bridge.clock import LockstepClock, RealTimeClock
 from rvhmpc.bridge.flightlog import FlightLogWriter
 from rvhmpc.bridge.fly import Bridge
@@ -109,6 +110,7 @@ def run_fly(
     """
     bs = cfg.bridge
     spec = parse_deck_source(deck, bs.allow_remote)
+    check_camera_source(spec, cfg, lockstep)  # the onboard camera (issue 20): checked before the set-up
     check_listen_url(connect, "--connect", bs.allow_remote)  # bad input fails before the slow set-up
     if not cfg.deck.use_ekf:
         raise ConfigError("deck.use_ekf: a flight has no true deck motion to read; set deck.use_ekf = true")
@@ -136,6 +138,7 @@ def run_fly(
     sources: list[Any] = []
     try:
         sources.extend(_deck_sources(spec, stamp, bs, same_link))
+        sources.extend(camera_sources(spec, cfg, tel, stamp, lockstep))  # the onboard camera (issue 20)
         with FlightLogWriter(log_path, header) as log:
             bridge = Bridge(cfg, pilot, link, tel, None, log, arm)
             holder["clock"] = bridge.clock = _clock(cfg, link, tel, _Pump(bridge, sources), lockstep)
@@ -149,6 +152,8 @@ def run_fly(
 
 
 def _deck_sources(spec: Any, stamp: Any, bs: Any, same_link: bool) -> list[Any]:
+    if spec.kind == "camera":
+        return []  # built with the telemetry: rvhmpc.bridge.camera_deck.open_camera_deck
     if spec.kind == "udp-json":
         return [JsonUdpDeckSource(spec.host, spec.port, stamp)]
     if not same_link:
@@ -174,8 +179,11 @@ def run_vehicle(
     lockstep: bool = False,
     faults: Sequence[VehicleFault] = (),
     result_path: str | Path | None = None,
+    camera: str | None = None,
 ) -> dict[str, Any]:
-    """Run the loopback PX4 stand-in on ``listen`` until the flight ends (see :mod:`rvhmpc.bridge.standin`).
+    """Run the loopback PX4 stand-in on ``listen`` until the flight ends (see :mod:`rvhmpc.bridge.standin`);
+    ``camera`` (``tcp:HOST:PORT``) serves its camera's frames
+    (:class:`~rvhmpc.bridge.camera_stream.StandInCamera`).
 
     Returns
     -------
@@ -184,9 +192,17 @@ def run_vehicle(
     """
     out = parse_deck_output(deck)
     link = open_link(listen, 1, 1, option="--listen", allow_remote=cfg.bridge.allow_remote)
+    standin = None
     try:
-        result = StandIn(cfg, link, out, lockstep=lockstep, faults=tuple(faults)).run()
+        standin = StandIn(cfg, link, out, lockstep=lockstep, faults=tuple(faults))
+        if camera is not None:  # the stand-in's camera (issue 20)
+            from rvhmpc.bridge.camera_stream import StandInCamera, parse_camera_output
+
+            standin.camera = StandInCamera(cfg, standin.deck, *parse_camera_output(camera))
+        result = standin.run()
     finally:
+        if standin is not None and standin.camera is not None:
+            standin.camera.close()
         link.close()
     if result_path is not None:
         p = Path(result_path)

@@ -6,6 +6,8 @@
     NED world, FRD deck body, quaternion ``[w, x, y, z]`` (converted, :mod:`~rvhmpc.bridge.frames`).
 ``mavlink:SYSID@URL``
     The same messages on a separate MAVLink link ``URL`` (e.g. ``mavlink:2@udpin:127.0.0.1:14600``).
+``camera:SOURCE``
+    The vehicle's own camera looking at the deck's fiducial board (:mod:`~rvhmpc.bridge.camera_deck`).
 ``udp-json:HOST:PORT``
     UDP datagrams on HOST:PORT, each one or more lines ``{"t": s, "p": [x, y, z], "q": [x, y, z, w]}``
     in the project's frames (ENU world, FLU deck body, scalar-last quaternion). ``t`` is the sender's
@@ -60,7 +62,11 @@ def parse_deck_source(spec: str, allow_remote: bool = False) -> DeckSourceSpec:
     ConfigError
         Naming ``--deck`` and the accepted forms.
     """
-    forms = "mavlink:SYSID, mavlink:SYSID@URL or udp-json:HOST:PORT"
+    forms = "mavlink:SYSID, mavlink:SYSID@URL, udp-json:HOST:PORT or camera:SOURCE"
+    if spec.startswith("camera:"):  # the onboard camera: rvhmpc.bridge.camera_deck (issue 20)
+        from rvhmpc.bridge.camera_deck import parse_camera_source
+
+        return DeckSourceSpec("camera", url=parse_camera_source(spec[len("camera:") :], allow_remote).source)
     if spec.startswith("mavlink:"):
         sysid, _, url = spec[len("mavlink:") :].partition("@")
         if not sysid.isdigit() or not 1 <= int(sysid) <= 255:

@@ -132,6 +132,7 @@ class StandIn:
         self.partner_lost_t: float | None = None
         self._waiting = True
         self._disarmed_t: float | None = None
+        self.camera: Any = None  # the camera's frame server (rvhmpc.bridge.camera_stream.StandInCamera)
 
     # ------------------------------------------------------------------ faults and timing
     def _t_rel(self, t: float) -> float | None:
@@ -303,6 +304,8 @@ class StandIn:
         for text in self._texts:
             mav.statustext_send(6, text.encode()[:50])
         self._texts.clear()
+        if self.camera is not None:
+            self.camera.publish(t, self.state)
 
     def _send_odometry(self, t: float) -> None:
         state = self.state

@@ -22,6 +22,7 @@ import logging
 import os
 import sys
 
+from rvhmpc.cli.camera import _add_camera
 from rvhmpc.cli.common import EPILOG, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_NEVER_FEASIBLE, EXIT_OK
 from rvhmpc.cli.flight import _add_fly, _add_report, _add_vehicle
 from rvhmpc.cli.simulation import _add_bench, _add_config, _add_example, _add_experiment, _add_land
@@ -52,6 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_fly(sub)
     _add_vehicle(sub)
     _add_report(sub)
+    _add_camera(sub)
     return parser
 
 

@@ -34,8 +34,14 @@ def _add_fly(sub) -> None:
     p.add_argument(
         "--deck",
         default="mavlink:2",
-        help="deck pose source: mavlink:SYSID (on the vehicle link), mavlink:SYSID@URL or "
-        "udp-json:HOST:PORT (default: mavlink:2)",
+        help="deck pose source: mavlink:SYSID (on the vehicle link), mavlink:SYSID@URL, "
+        "udp-json:HOST:PORT or camera:INDEX|FILE|URL|standin://HOST:PORT (default: mavlink:2)",
+    )
+    p.add_argument(
+        "--calibration",
+        metavar="FILE",
+        help="camera calibration (OpenCV FileStorage: camera_matrix, distortion_coefficients) for "
+        "--deck camera:...; overrides camera.calibration",
     )
     p.add_argument("--config", help="TOML config file ([bridge], [supervisor], ...), read over the default")
     add_method(p)
@@ -50,9 +56,12 @@ def _cmd_fly(args: argparse.Namespace) -> int:
 
     if args.log:
         out_file(args.log, "--log")
-    result = run_fly(
-        config_of(args), args.connect, args.deck, arm=args.arm, log_path=args.log, lockstep=args.lockstep
-    )
+    cfg = config_of(args)
+    if args.calibration is not None:
+        cfg = dataclasses.replace(
+            cfg, camera=override(cfg.camera, "--calibration", calibration=args.calibration)
+        )
+    result = run_fly(cfg, args.connect, args.deck, arm=args.arm, log_path=args.log, lockstep=args.lockstep)
     sys.stdout.write(f"{result.outcome.value}: {result.message}\n")
     return result.exit_code
 
@@ -80,6 +89,11 @@ def _add_vehicle(sub) -> None:
         "link-drop or state-jump",
     )
     p.add_argument("--duration", type=float, help="override standin.duration [s, simulated]")
+    p.add_argument(
+        "--camera",
+        metavar="tcp:HOST:PORT",
+        help="serve the frames of the vehicle's camera ([camera]) for rvhmpc fly --deck camera:standin://HOST:PORT",
+    )
     p.add_argument("--result", help="write the outcome (touchdown, modes, setpoints) to this JSON file")
     p.set_defaults(func=_cmd_vehicle)
 
@@ -95,7 +109,13 @@ def _cmd_vehicle(args: argparse.Namespace) -> int:
         cfg = dataclasses.replace(cfg, standin=override(cfg.standin, "--duration", duration=args.duration))
     faults = [parse_fault(f) for f in args.fault]
     result = run_vehicle(
-        cfg, args.listen, args.deck, lockstep=args.lockstep, faults=faults, result_path=args.result
+        cfg,
+        args.listen,
+        args.deck,
+        lockstep=args.lockstep,
+        faults=faults,
+        result_path=args.result,
+        camera=args.camera,
     )
     sys.stdout.write(f"{result['outcome']}\n")
     return EXIT_OK if result["outcome"] != "no-bridge" else EXIT_FAILED
