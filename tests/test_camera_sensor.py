@@ -156,3 +156,27 @@ def test_nothing_but_the_camera_needs_opencv():
         "assert sys.modules['cv2'] is None\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_the_world_transform_uses_the_estimated_vehicle_state():
+    """With a biased state estimate the camera's deck position is off by that bias (the image is the
+    truth's; the transform takes the estimator's camera position): closed form, p_wd = p_wc_seen + R t_cd."""
+    bias = (0.05, -0.03, 0.02)
+    se = dataclasses.replace(CFG.state_estimate, position_bias=bias)
+    cfg = dataclasses.replace(CFG, state_estimate=se)
+    errs = {}
+    for name, c in (("exact", CFG), ("biased", cfg)):
+        s = _sensor(c)
+        e = []
+        for k in range(12):
+            t = 0.05 * k
+            for m in s.measure(t, _hover(t, (0.2, 0.1, 1.2))):
+                e.append(m.position)  # the static deck is at the origin
+        errs[name] = np.mean(e, axis=0)
+    assert np.linalg.norm(errs["exact"]) < 0.005
+    assert np.allclose(errs["biased"] - errs["exact"], bias, atol=1e-6)
+    # attitude noise of the estimate spreads the camera's deck position (0.5 deg at 1.2 m: ~1 cm)
+    se = dataclasses.replace(CFG.state_estimate, attitude_std_deg=0.5)
+    s = _sensor(dataclasses.replace(CFG, state_estimate=se))
+    e = [m.position for k in range(30) for m in s.measure(0.05 * k, _hover(0.05 * k, (0.2, 0.1, 1.2)))]
+    assert 0.003 < np.std(np.asarray(e)[:, 0]) < 0.03

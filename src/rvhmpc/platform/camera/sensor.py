@@ -5,8 +5,11 @@ its exposure time, detected, and delivered ``camera.latency`` later, stamped wit
 It renders every frame exposed since the last call whose latency has elapsed, with the vehicle's state at
 the exposure time (linear interpolation of the states it was given, attitude by normalised quaternion
 interpolation) and the true deck pose then; the board pose found in the image is moved to the world frame
-with that same vehicle state (the onboard state estimate, here the truth). A frame with no marker is a
-dropout: no measurement, and the deck EKF predicts through it.
+with the vehicle state the onboard estimator gives at the exposure time: the truth, or with
+``[state_estimate]`` not exact its model (delayed, biased, noisy:
+:class:`~rvhmpc.plants.state_estimate.StateEstimate`, an independent draw of its noise from the
+controller's, the same bias and latency). A frame with no marker is a dropout: no measurement, and the
+deck EKF predicts through it.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -170,6 +174,9 @@ class CameraDeckSensor:
         with ``cam.distortion``); the rendering and the detector use its distortion.
     roi : bool
         Render and search only the deck's region of interest (:mod:`~rvhmpc.platform.camera.render`).
+    estimate : callable, optional
+        ``estimate(t, true_state) -> seen_state``, called once per :meth:`due`: the vehicle state the
+        world transform uses (default the truth); the rendering always uses the truth.
 
     Attributes
     ----------
@@ -187,10 +194,12 @@ class CameraDeckSensor:
         rng: np.random.Generator,
         intrinsics: Intrinsics | None = None,
         roi: bool = True,
+        estimate: Callable[[float, VehicleState], VehicleState] | None = None,
     ) -> None:
         if intrinsics is None:
             intrinsics = Intrinsics.from_config(cam)
         self.cam, self.deck, self.rng, self.roi = cam, deck, rng, roi
+        self.estimate = estimate
         self.deck_size = tuple(float(v) for v in deck_size)
         self.intrinsics = intrinsics
         self.board = FiducialBoard.from_config(cam)
@@ -206,13 +215,21 @@ class CameraDeckSensor:
     def from_config(cls, cfg: Config, deck: DeckMotion, rng: np.random.Generator) -> CameraDeckSensor:
         """The camera of ``cfg.camera`` on the deck of ``cfg.deck.size``; the approach must keep the deck in
         view (:func:`~rvhmpc.platform.camera.view.check_camera_view`)."""
-        sensor = cls(cfg.camera, deck, cfg.deck.size, rng)
+        estimate = None
+        if not cfg.state_estimate.exact:  # the estimator's state, with its own noise draws
+            from rvhmpc.plants.state_estimate import StateEstimate
+
+            estimate = StateEstimate(cfg.state_estimate, rng.spawn(1)[0])
+        sensor = cls(cfg.camera, deck, cfg.deck.size, rng, estimate=estimate)
         check_camera_view(cfg, sensor.intrinsics.K)
         return sensor
 
     def reset(self) -> None:
         """Forget the vehicle history, the frames and the samples."""
         self._history: list[tuple[float, VehicleState]] = []
+        self._seen: list[tuple[float, VehicleState]] = []
+        if hasattr(self.estimate, "reset"):
+            self.estimate.reset()
         self._next_frame: int | None = None
         self.samples: list[CameraSample] = []
         self.last_frame: Frame | None = None
@@ -240,8 +257,10 @@ class CameraDeckSensor:
             )
         t = float(t)
         self._history.append((t, vehicle))
-        if len(self._history) > 8:
-            del self._history[:-8]
+        if self.estimate is not None:
+            self._seen.append((t, self.estimate(t, vehicle)))
+        for h in (self._history, self._seen):
+            del h[:-8]
         ready = t - self.cam.latency
         if self._next_frame is None:  # the first frame exposed once the vehicle's state is known
             self._next_frame = math.ceil(t / self.period - 1e-9)
@@ -251,8 +270,8 @@ class CameraDeckSensor:
             self._next_frame += 1
         return out
 
-    def _vehicle_at(self, t: float):
-        h = self._history
+    def _vehicle_at(self, t: float, seen: bool = False):
+        h = self._seen if (seen and self.estimate is not None) else self._history
         if t <= h[0][0]:
             return interpolate_state(h[0], h[0], t)
         for a, b in zip(h, h[1:]):
@@ -260,9 +279,10 @@ class CameraDeckSensor:
                 return interpolate_state(a, b, t)
         return interpolate_state(h[-1], h[-1], t)
 
-    def camera_pose(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """(R_wc, p_wc): the camera's world pose at ``t`` from the vehicle history."""
-        p, _, q, _ = self._vehicle_at(t)
+    def camera_pose(self, t: float, seen: bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(R_wc, p_wc): the camera's world pose at ``t`` from the vehicle history (``seen``: from the
+        estimated states)."""
+        p, _, q, _ = self._vehicle_at(t, seen)
         return camera_world_pose(p, q, self.R_bc, self.t_bc)
 
     def _blur(self, t: float, R_wc, p_wc, R_wd, p_wd) -> NDArray[np.float64]:
@@ -313,7 +333,7 @@ class CameraDeckSensor:
         pose = self.detector.detect(f.image, f.offset, f.scale)
         height = float(R_wd[:, 2] @ (p_wc - p_wd))
         truth = np.r_[p_wd, np.asarray(d.euler)]
-        m = None if pose is None else deck_measurement(pose, R_wc, p_wc, t)
+        m = None if pose is None else deck_measurement(pose, *self.camera_pose(t, seen=True), t)
         self._record(t, height, truth, pose, m, f)
         return m
 
