@@ -5,8 +5,11 @@ its exposure time, detected, and delivered ``camera.latency`` later, stamped wit
 It renders every frame exposed since the last call whose latency has elapsed, with the vehicle's state at
 the exposure time (linear interpolation of the states it was given, attitude by normalised quaternion
 interpolation) and the true deck pose then; the board pose found in the image is moved to the world frame
-with that same vehicle state (the onboard state estimate, here the truth). A frame with no marker is a
-dropout: no measurement, and the deck EKF predicts through it.
+with the vehicle state the onboard estimator gives at the exposure time: the truth, or with
+``[state_estimate]`` not exact its model (delayed, biased, noisy:
+:class:`~rvhmpc.plants.state_estimate.StateEstimate`, an independent draw of its noise from the
+controller's, the same bias and latency). A frame with no marker is a dropout: no measurement, and the
+deck EKF predicts through it.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,7 +35,14 @@ from rvhmpc.platform.state import DeckMotion
 from rvhmpc.rotations import euler_to_matrix
 from rvhmpc.types import DeckMeasurement, VehicleState
 
-__all__ = ["CameraDeckSensor", "CameraSample", "annotated", "deck_measurement"]
+__all__ = [
+    "CameraDeckSensor",
+    "CameraSample",
+    "annotated",
+    "camera_world_pose",
+    "deck_measurement",
+    "interpolate_state",
+]
 
 log = logging.getLogger(__name__)
 
@@ -120,8 +131,18 @@ def deck_measurement(
     )
 
 
-def _interpolate(a: tuple[float, VehicleState], b: tuple[float, VehicleState], t: float):
-    """(position, velocity, quaternion, body rates) at ``t`` between the states given at times a[0], b[0]."""
+def camera_world_pose(
+    p_wb: NDArray[np.float64], q_wb: NDArray[np.float64], R_bc: NDArray[np.float64], t_bc: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(R_wc, p_wc) of a camera mounted at (R_bc, t_bc) on a body at position ``p_wb`` [m] with attitude
+    quaternion ``q_wb`` (scalar last, :class:`~rvhmpc.types.VehicleState`'s)."""
+    R_wb = VehicleState.from_quaternion(0.0, p_wb, np.zeros(3), q_wb).rotation
+    return R_wb @ R_bc, p_wb + R_wb @ t_bc
+
+
+def interpolate_state(a: tuple[float, VehicleState], b: tuple[float, VehicleState], t: float):
+    """(position, velocity, quaternion, body rates) at ``t`` between the states given at times a[0], b[0]
+    (clamped to [a[0], b[0]]; the attitude by normalised quaternion interpolation)."""
     (ta, sa), (tb, sb) = a, b
     s = 0.0 if tb <= ta else min(max((t - ta) / (tb - ta), 0.0), 1.0)
     qa, qb = sa.quaternion, sb.quaternion
@@ -149,10 +170,13 @@ class CameraDeckSensor:
     rng : numpy.random.Generator
         Pixel noise.
     intrinsics : Intrinsics, optional
-        Default: the ideal pinhole of ``cam.fov_deg`` (or of ``cam.calibration``; the rendering ignores
-        its distortion, and so does the simulated detector).
+        Default: :meth:`Intrinsics.from_config` (``cam.calibration``, or the pinhole of ``cam.fov_deg``
+        with ``cam.distortion``); the rendering and the detector use its distortion.
     roi : bool
         Render and search only the deck's region of interest (:mod:`~rvhmpc.platform.camera.render`).
+    estimate : callable, optional
+        ``estimate(t, true_state) -> seen_state``, called once per :meth:`due`: the vehicle state the
+        world transform uses (default the truth); the rendering always uses the truth.
 
     Attributes
     ----------
@@ -170,20 +194,17 @@ class CameraDeckSensor:
         rng: np.random.Generator,
         intrinsics: Intrinsics | None = None,
         roi: bool = True,
+        estimate: Callable[[float, VehicleState], VehicleState] | None = None,
     ) -> None:
-        w, h = cam.resolution
         if intrinsics is None:
-            intrinsics = (
-                Intrinsics.from_fov(w, h, cam.fov_deg)
-                if cam.calibration is None
-                else Intrinsics.from_file(cam.calibration, w, h)
-            )
+            intrinsics = Intrinsics.from_config(cam)
         self.cam, self.deck, self.rng, self.roi = cam, deck, rng, roi
+        self.estimate = estimate
         self.deck_size = tuple(float(v) for v in deck_size)
         self.intrinsics = intrinsics
         self.board = FiducialBoard.from_config(cam)
         self.detector = BoardDetector(
-            self.board, intrinsics.K, np.zeros_like(intrinsics.dist), cam.corner_std, cam.min_marker_pixels
+            self.board, intrinsics.K, intrinsics.dist, cam.corner_std, cam.min_marker_pixels
         )
         self.R_bc = mount_rotation(cam.mount_euler_deg)
         self.t_bc = np.asarray(cam.mount_offset, dtype=float)
@@ -194,13 +215,21 @@ class CameraDeckSensor:
     def from_config(cls, cfg: Config, deck: DeckMotion, rng: np.random.Generator) -> CameraDeckSensor:
         """The camera of ``cfg.camera`` on the deck of ``cfg.deck.size``; the approach must keep the deck in
         view (:func:`~rvhmpc.platform.camera.view.check_camera_view`)."""
-        sensor = cls(cfg.camera, deck, cfg.deck.size, rng)
+        estimate = None
+        if not cfg.state_estimate.exact:  # the estimator's state, with its own noise draws
+            from rvhmpc.plants.state_estimate import StateEstimate
+
+            estimate = StateEstimate(cfg.state_estimate, rng.spawn(1)[0])
+        sensor = cls(cfg.camera, deck, cfg.deck.size, rng, estimate=estimate)
         check_camera_view(cfg, sensor.intrinsics.K)
         return sensor
 
     def reset(self) -> None:
         """Forget the vehicle history, the frames and the samples."""
         self._history: list[tuple[float, VehicleState]] = []
+        self._seen: list[tuple[float, VehicleState]] = []
+        if hasattr(self.estimate, "reset"):
+            self.estimate.reset()
         self._next_frame: int | None = None
         self.samples: list[CameraSample] = []
         self.last_frame: Frame | None = None
@@ -212,39 +241,49 @@ class CameraDeckSensor:
     def measure(self, t: float, vehicle: VehicleState | None = None) -> list[DeckMeasurement]:
         """The measurements delivered by time ``t`` [s] since the last call, oldest first (each stamped
         with its exposure time); ``vehicle`` is the vehicle's true state at ``t``."""
+        out = []
+        for t_exp in self.due(t, vehicle):
+            m = self.frame(t_exp)
+            if m is not None:
+                out.append(m)
+        return out
+
+    def due(self, t: float, vehicle: VehicleState | None) -> list[float]:
+        """Record the vehicle's state at ``t`` [s]; the exposure times [s] of the frames delivered by ``t``
+        since the last call (exposed at least ``camera.latency`` before it), oldest first."""
         if vehicle is None:
             raise ValueError(
                 "vehicle: the camera deck sensor needs the vehicle's state (deck.sensor = 'camera')"
             )
         t = float(t)
         self._history.append((t, vehicle))
-        if len(self._history) > 8:
-            del self._history[:-8]
+        if self.estimate is not None:
+            self._seen.append((t, self.estimate(t, vehicle)))
+        for h in (self._history, self._seen):
+            del h[:-8]
         ready = t - self.cam.latency
         if self._next_frame is None:  # the first frame exposed once the vehicle's state is known
             self._next_frame = math.ceil(t / self.period - 1e-9)
         out = []
         while self._next_frame * self.period <= ready + 1e-9:
-            m = self.frame(self._next_frame * self.period)
+            out.append(self._next_frame * self.period)
             self._next_frame += 1
-            if m is not None:
-                out.append(m)
         return out
 
-    def _vehicle_at(self, t: float):
-        h = self._history
+    def _vehicle_at(self, t: float, seen: bool = False):
+        h = self._seen if (seen and self.estimate is not None) else self._history
         if t <= h[0][0]:
-            return _interpolate(h[0], h[0], t)
+            return interpolate_state(h[0], h[0], t)
         for a, b in zip(h, h[1:]):
             if a[0] <= t <= b[0]:
-                return _interpolate(a, b, t)
-        return _interpolate(h[-1], h[-1], t)
+                return interpolate_state(a, b, t)
+        return interpolate_state(h[-1], h[-1], t)
 
-    def camera_pose(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """(R_wc, p_wc): the camera's world pose at ``t`` from the vehicle history."""
-        p, _, q, _ = self._vehicle_at(t)
-        R_wb = VehicleState.from_quaternion(0.0, p, np.zeros(3), q).rotation
-        return R_wb @ self.R_bc, p + R_wb @ self.t_bc
+    def camera_pose(self, t: float, seen: bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(R_wc, p_wc): the camera's world pose at ``t`` from the vehicle history (``seen``: from the
+        estimated states)."""
+        p, _, q, _ = self._vehicle_at(t, seen)
+        return camera_world_pose(p, q, self.R_bc, self.t_bc)
 
     def _blur(self, t: float, R_wc, p_wc, R_wd, p_wd) -> NDArray[np.float64]:
         """Image motion [px] of the deck centre over the exposure centred at ``t``."""
@@ -261,13 +300,14 @@ class CameraDeckSensor:
             ends.append(project(self.intrinsics.K, x[None])[0] if x[2] > 0 else np.zeros(2))
         return ends[1] - ends[0]
 
-    def frame(self, t: float) -> DeckMeasurement | None:
-        """Render, detect and measure the frame exposed at ``t`` [s]; None for a dropout."""
+    def render(self, t: float, roi: bool | None = None) -> Frame:
+        """The frame exposed at ``t`` [s] (within the recorded vehicle history); ``roi`` defaults to the
+        sensor's (False: the whole frame, as a camera delivers it)."""
         R_wc, p_wc = self.camera_pose(t)
         d = self.deck.state(t)
         R_wd, p_wd = euler_to_matrix(np.asarray(d.euler)), np.asarray(d.position)
         R_cd, t_cd = R_wc.T @ R_wd, R_wc.T @ (p_wd - p_wc)
-        f = render_frame(
+        return render_frame(
             self.board,
             self.intrinsics.K,
             self.cam.resolution,
@@ -278,14 +318,22 @@ class CameraDeckSensor:
             pixel_noise=self.cam.pixel_noise,
             blur=self._blur(t, R_wc, p_wc, R_wd, p_wd),
             min_marker_pixels=self.cam.min_marker_pixels,
-            roi=self.roi,
+            roi=self.roi if roi is None else roi,
             noise_bank=self._bank,
+            dist=self.intrinsics.dist,
         )
+
+    def frame(self, t: float) -> DeckMeasurement | None:
+        """Render, detect and measure the frame exposed at ``t`` [s]; None for a dropout."""
+        R_wc, p_wc = self.camera_pose(t)
+        d = self.deck.state(t)
+        R_wd, p_wd = euler_to_matrix(np.asarray(d.euler)), np.asarray(d.position)
+        f = self.render(t)
         self.last_frame = f
         pose = self.detector.detect(f.image, f.offset, f.scale)
         height = float(R_wd[:, 2] @ (p_wc - p_wd))
         truth = np.r_[p_wd, np.asarray(d.euler)]
-        m = None if pose is None else deck_measurement(pose, R_wc, p_wc, t)
+        m = None if pose is None else deck_measurement(pose, *self.camera_pose(t, seen=True), t)
         self._record(t, height, truth, pose, m, f)
         return m
 
