@@ -104,6 +104,7 @@ def test_the_camera_source_measures_the_deck_from_a_video_file(tmp_path):
         time.sleep(0.01)
     src.close()
     assert len(got) == len(times)
+    assert src.stats["tracked"] >= len(times) - 2  # after the first, found in the last detection's region
     for t, m in got:
         assert m is not None, f"dropout at t={t}"
         truth = deck.state(t)
@@ -134,7 +135,14 @@ def test_a_frame_of_the_wrong_size_or_without_a_state_is_a_dropout(tmp_path):
     assert src.measure(np.full((480, 640), 100, np.uint8), 0.0) is None  # no board: a dropout
     assert src.measure(np.full((100, 100), 100, np.uint8), 0.0) is None  # not the calibrated size
     assert src.measure(np.full((480, 640), 100, np.uint8), 5.0) is None  # beyond the state history
-    assert src.stats == {**src.stats, "frames": 4, "detected": 0, "no_state": 2, "wrong_size": 1}
+    assert src.stats == {
+        **src.stats,
+        "frames": 4,
+        "detected": 0,
+        "tracked": 0,
+        "no_state": 2,
+        "wrong_size": 1,
+    }
 
 
 def test_bad_camera_input_is_a_named_error(tmp_path):

@@ -57,6 +57,10 @@ logger = logging.getLogger(__name__)
 
 #: Vehicle states kept for the interpolation at the exposure times (ODOMETRY at 50 Hz: 2 s).
 STATE_HISTORY = 100
+#: Tracking: the next frame is searched first around the last detection's corners, their bounding box
+#: grown by this fraction of its size on each side plus TRACK_PAD px (the whole frame when nothing is
+#: found there): what an onboard pipeline does to stay within its budget on a full frame.
+TRACK_MARGIN, TRACK_PAD = 0.5, 16
 #: A frame exposed longer than this before the oldest kept state, or after the newest, is not measured [s].
 STATE_REACH = 0.1
 
@@ -133,7 +137,15 @@ class CameraDeckSource:
         self.R_bc = mount_rotation(cam.mount_euler_deg)
         self.t_bc = np.asarray(cam.mount_offset, dtype=float)
         self.history: deque[tuple[float, VehicleState]] = deque(maxlen=STATE_HISTORY)
-        self.stats = {"frames": 0, "detected": 0, "no_state": 0, "wrong_size": 0, "detect_s": 0.0}
+        self.stats = {
+            "frames": 0,
+            "detected": 0,
+            "tracked": 0,
+            "no_state": 0,
+            "wrong_size": 0,
+            "detect_s": 0.0,
+        }
+        self._roi: tuple[int, int, int, int] | None = None
         self.non_finite: list[str] = []
 
     def fileno(self) -> int:
@@ -196,12 +208,26 @@ class CameraDeckSource:
             self.stats["no_state"] += 1
             return None
         t0 = time.perf_counter()
-        pose = self.detector.detect(image if image.ndim == 2 else image[..., 0])
+        pose = self.detect(image if image.ndim == 2 else image[..., 0])
         self.stats["detect_s"] += time.perf_counter() - t0
         if pose is None:
             return None
         self.stats["detected"] += 1
         return deck_measurement(pose, *pose_wc, t)
+
+    def detect(self, image: np.ndarray) -> Any:
+        """The board pose in ``image`` (a :class:`~rvhmpc.platform.camera.BoardPose`, or None), searched
+        first in the region of the last detection (:data:`TRACK_MARGIN`)."""
+        if self._roi is not None:
+            u0, v0, u1, v1 = self._roi
+            pose = self.detector.detect(image[v0:v1, u0:u1], offset=(u0, v0))
+            if pose is not None:
+                self.stats["tracked"] += 1
+                self._roi = _track(pose.corners, image.shape)
+                return pose
+        pose = self.detector.detect(image)
+        self._roi = None if pose is None else _track(pose.corners, image.shape)
+        return pose
 
     def take_non_finite(self) -> tuple[str, ...]:
         out, self.non_finite = tuple(self.non_finite), []
@@ -211,15 +237,26 @@ class CameraDeckSource:
         s = self.stats
         n = max(s["frames"], 1)
         logger.info(
-            "camera: %d frames, %d with the board, %d without a vehicle state, %d of the wrong size; "
-            "detection %.1f ms per frame",
+            "camera: %d frames, %d with the board (%d found in the tracked region), %d without a vehicle "
+            "state, %d of the wrong size; detection %.1f ms per frame",
             s["frames"],
             s["detected"],
+            s["tracked"],
             s["no_state"],
             s["wrong_size"],
             1e3 * s["detect_s"] / n,
         )
         self.frames.close()
+
+
+def _track(corners: np.ndarray, shape: tuple[int, ...]) -> tuple[int, int, int, int]:
+    """(u0, v0, u1, v1) [px]: the region searched first in the next frame (:data:`TRACK_MARGIN`)."""
+    c = corners.reshape(-1, 2)
+    lo, hi = c.min(axis=0), c.max(axis=0)
+    grow = TRACK_MARGIN * (hi - lo) + TRACK_PAD
+    lo, hi = np.floor(lo - grow), np.ceil(hi + grow) + 1
+    h, w = shape[:2]
+    return int(max(lo[0], 0)), int(max(lo[1], 0)), int(min(hi[0], w)), int(min(hi[1], h))
 
 
 def camera_intrinsics(cfg: Config, text: str, lockstep: bool) -> Any:
