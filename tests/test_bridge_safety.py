@@ -335,3 +335,128 @@ def test_attitude_setpoints_land(cfg, tubes, tmp_path):
     assert r.exit_code == 0 and v["outcome"] == "landed", r.message
     assert v["setpoints"]["attitude"] > 20 and v["setpoints"]["invalid"] == 0
     assert all("q_wxyz" in s["setpoint"] for s in log.steps if s["setpoint"] and s["setpoint"]["thrust"] > 0)
+
+
+def test_kill_rows_classify_what_the_vehicle_did(cfg):
+    """The kill table's verdicts (docs/results/bridge-kill), from stand-in results."""
+    from rvhmpc.bridge.kill_table import kill_row
+
+    def vehicle(td=None, failed=(), mode="HOLD"):
+        track = [[9.9, 1.6, 1.2, 1.0], [10.0, 1.5, 1.1, 1.0], [10.5, 0.9, 0.4, 1.5], [11.0, 0.8, 0.3, 0.1]]
+        final = {"mode": mode}
+        return {
+            "track": track,
+            "offboard_lost_t": 11.0,
+            "touchdown": td,
+            "failed_criteria": list(failed),
+            "final": final,
+            "outcome": "airborne",
+        }
+
+    row = kill_row(cfg, vehicle(), 10.0)
+    assert (
+        row["outcome"] == "hold in the air" and row["hold_after_s"] == 1.0 and row["min_clearance_m"] == 0.3
+    )
+    assert row["max_speed_mps"] == 1.5
+    td = {"time_s": 10.6, "on_deck": True}
+    assert kill_row(cfg, vehicle(td), 10.0)["outcome"] == "touchdown within [touchdown]"
+    assert (
+        "CRASH: touchdown out of tolerance (attitude)"
+        == kill_row(cfg, vehicle(td, ["attitude"]), 10.0)["outcome"]
+    )
+    assert kill_row(cfg, vehicle({**td, "on_deck": False}), 10.0)["outcome"] == "CRASH: missed the deck"
+
+
+# ------------------------------------------------------------------------------------------ signing
+def _key(tmp_path, name, hexdigits):
+    p = tmp_path / name
+    p.write_text(hexdigits + "\n")
+    return str(p)
+
+
+KEY_A, KEY_B = "11" * 32, "22" * 32
+
+
+def test_signing_key_files(tmp_path):
+    from rvhmpc.bridge.link import read_signing_key
+
+    assert read_signing_key(_key(tmp_path, "a", KEY_A), "bridge.signing_key") == bytes.fromhex(KEY_A)
+    raw = tmp_path / "raw"
+    raw.write_bytes(bytes(range(32)))
+    assert read_signing_key(raw, "bridge.signing_key") == bytes(range(32))
+    with pytest.raises(ConfigError, match=r"^bridge.signing_key: .* holds 5 bytes; a MAVLink 2 key is 32"):
+        read_signing_key(_key(tmp_path, "short", "abcd"), "bridge.signing_key")
+    with pytest.raises(ConfigError, match=r"^standin.signing_key: cannot read"):
+        read_signing_key(tmp_path / "missing", "standin.signing_key")
+
+
+def test_a_wrong_key_never_moves_the_vehicle(cfg, tubes, tmp_path):
+    """The stand-in signs with key A, the bridge with key B: neither accepts a packet of the other, the
+    bridge finds no vehicle, the vehicle never arms and receives no setpoint (it counts the dropped
+    packets)."""
+    c = _short(
+        cfg,
+        duration=2.0,
+        standin={"signing_key": _key(tmp_path, "a", KEY_A), "connect_timeout": 4.0},
+        bridge={"signing_key": _key(tmp_path, "b", KEY_B), "heartbeat_timeout": 2.0},
+    )
+    port = _free_udp_port()
+    out: dict = {}
+    import threading
+
+    from rvhmpc.bridge.runner import run_vehicle
+
+    th = threading.Thread(target=lambda: out.update(v=run_vehicle(c, f"udpin:127.0.0.1:{port}")), daemon=True)
+    th.start()
+    with pytest.raises(BridgeInputError, match=r"no HEARTBEAT from a vehicle"):  # it never answers
+        run_fly(c, f"udpout:127.0.0.1:{port}", tubes=tubes)
+    th.join(timeout=30)
+    v = out["v"]
+    assert v["outcome"] == "no-bridge" and v["rejected_packets"] > 0 and v["setpoints"]["received"] == 0
+    assert not any(m["armed"] for m in v["modes"])
+
+
+def test_a_signed_flight_lands(cfg, tubes, tmp_path):
+    key = _key(tmp_path, "a", KEY_A)
+    c = _short(cfg, standin={"signing_key": key}, bridge={"signing_key": key})
+    r, v, log = _fly_pair(c, tubes, tmp_path)
+    assert r.exit_code == 0 and v["outcome"] == "landed" and v["rejected_packets"] == 0, r.message
+
+
+def test_unsigned_deck_packets_are_counted_and_ignored(tmp_path):
+    """A separate MAVLink deck link with signing on: an unsigned ATT_POS_MOCAP is dropped and counted, a
+    signed one is read."""
+    from rvhmpc.bridge.link import open_link
+    from rvhmpc.bridge.sources import DeckSourceSpec, MavlinkDeckSource
+
+    port = _free_udp_port()
+    key = bytes.fromhex(KEY_A)
+    src = MavlinkDeckSource(
+        DeckSourceSpec("mavlink", system=2, url=f"udpin:127.0.0.1:{port}"),
+        lambda t: t or 0.0,
+        1,
+        191,
+        False,
+        key,
+    )
+    unsigned = open_link(f"udpout:127.0.0.1:{port}", 2, 1)
+    signed = open_link(f"udpout:127.0.0.1:{port}", 2, 1, signing_key=key)
+    try:
+        cov = [math.nan] + [0.0] * 20
+
+        def receive():
+            got = []
+            for _ in range(20):
+                src.link.wait(0.05)
+                got += src.poll()
+            return got
+
+        unsigned.mav.att_pos_mocap_send(1000, [1, 0, 0, 0], 0.1, 0.2, -0.3, cov)
+        assert receive() == [] and src.link.rejected == 1
+        signed.mav.att_pos_mocap_send(2000, [1, 0, 0, 0], 0.1, 0.2, -0.3, cov)
+        (m,) = receive()
+        np.testing.assert_allclose(m.position, [0.2, 0.1, 0.3]) and src.link.rejected == 1
+    finally:
+        for link in (unsigned, signed):
+            link.close()
+        src.close()

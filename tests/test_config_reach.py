@@ -191,6 +191,7 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     "bridge.allow_unsafe_params": ("behaviour", True, {}),
     "bridge.setpoint": ("behaviour", "attitude", {}),
     "bridge.attitude_lead": ("behaviour", (0.1, 0.1, 0.2), {}),
+    "bridge.signing_key": ("behaviour", "key", {}),
     # [supervisor] (the flight: a short run has no bridge; tests/test_bridge_reach.py)
     "supervisor.state_max_age": ("behaviour", 0.5, {}),
     "supervisor.deck_max_age": ("behaviour", 0.6, {}),
@@ -218,6 +219,7 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     "standin.offboard_min_stream": ("behaviour", 0.3, {}),
     "standin.offboard_rejects": ("behaviour", 2, {}),
     "standin.odometry_velocity": ("behaviour", "body", {}),
+    "standin.signing_key": ("behaviour", "key", {}),
     # [camera] (the camera deck sensor: tests/test_camera_reach.py)
     "camera.resolution": ("behaviour", None, {}),
     "camera.fov_deg": ("behaviour", None, {}),
@@ -307,6 +309,8 @@ BEHAVIOUR = {
     "standin.offboard_min_stream": _REACH + "test_the_flight_sequence_timings",
     "standin.offboard_rejects": _SAFETY + "test_offboard_is_retried_when_temporarily_rejected",
     "standin.odometry_velocity": _SAFETY + "test_a_disarm_with_the_touchdown_is_a_landing",
+    "bridge.signing_key": _SAFETY + "test_a_wrong_key_never_moves_the_vehicle",
+    "standin.signing_key": _SAFETY + "test_a_wrong_key_never_moves_the_vehicle",
     "camera.resolution": _CAMERA + "[resolution]",
     "camera.fov_deg": _CAMERA + "[fov_deg]",
     "camera.calibration": _CAMERA + "[calibration]",

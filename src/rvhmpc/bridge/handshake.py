@@ -53,9 +53,16 @@ def connect_vehicle(
         if telemetry.deck_autopilot is not None:
             raise deck_is_vehicle_error(telemetry.deck_autopilot[0], "its HEARTBEAT is an autopilot's")
         if time.perf_counter() > t_end:
+            signed = getattr(link, "rejected", 0)
+            hint = (
+                f" ({signed} packet(s) dropped for a missing or wrong signature: check bridge.signing_key "
+                "against the vehicle's key)"
+                if signed
+                else ""
+            )
             raise BridgeInputError(
                 f"--connect: no HEARTBEAT from a vehicle on {link.url} within {timeout:g} s; check the "
-                "URL, the cable or PX4's MAVLink instance"
+                f"URL, the cable or PX4's MAVLink instance{hint}"
             )
         send_heartbeat(link)
         pump(0.2)

@@ -4,8 +4,8 @@
 lockstep (deterministic): for each ``bridge.setpoint`` ("rates", "attitude") one reference landing, and
 then the same flight with the bridge silenced (nothing it sends reaches the vehicle from then on: for
 PX4 the same as a dead bridge) when the vehicle's centre of mass first comes within 2.0, 1.5, 1.0 and
-0.6 m of the deck centre's height, with COM_OF_LOSS_T = 1.0 s (PX4's default) and 0.3 s. For each
-flight it records what the vehicle did: held in the air (Hold), touched the deck (within the
+0.6 m of the deck centre's height, with COM_OF_LOSS_T = 1.0 s (PX4's default), 0.5 s and 0.3 s. For
+each flight it records what the vehicle did: held in the air (Hold), touched the deck (within the
 ``[touchdown]`` tolerances or not), or missed it.
 
 The flights observe 10 s and hold 1 s (no wind to estimate), from ``scenario.initial_offset`` over the
@@ -32,15 +32,23 @@ from rvhmpc.bridge.standin_setup import FaultKind, VehicleFault
 from rvhmpc.config import Config, load_config
 from rvhmpc.mission import LandingPilot
 
-__all__ = ["HEIGHTS", "LOSS_TIMES", "fly_pair", "kill_row", "main"]
+__all__ = ["HEIGHTS", "LOSS_TIMES", "TRACKING_CASES", "fly_pair", "kill_row", "main", "tracking_table"]
 
 logger = logging.getLogger(__name__)
 
 HEIGHTS = (2.0, 1.5, 1.0, 0.6)
 """Heights of the centre of mass above the deck centre at which the bridge is killed [m]."""
-LOSS_TIMES = (1.0, 0.3)
-"""COM_OF_LOSS_T of the kill flights [s]: PX4's default and the value docs/flying.md asks for."""
+LOSS_TIMES = (1.0, 0.5, 0.3)
+"""COM_OF_LOSS_T of the kill flights [s]: PX4's default, bridge.max_offboard_loss_t and the value
+docs/flying.md asks for."""
 OBSERVE, HOVER, DT = 10.0, 1.0, 0.05
+TRACKING_CASES: dict[str, dict[str, dict[str, Any]]] = {
+    "Table III deck": {},
+    "Stewart deck 15 deg / 7 s": {"deck": {"kind": "stewart_pitch"}},
+    "static deck": {"deck": {"kind": "static"}},
+    "wind 2 m/s": {"wind": {"mean": (2.0, 0.0, 0.0)}},
+}
+"""``--tracking``: the flight cases both setpoint modes land (section -> field overrides)."""
 ENGAGE = OBSERVE + 0.5 + 2 * DT + HOVER
 
 
@@ -160,6 +168,32 @@ def run_table(cfg: Config, tubes: Any, modes: tuple[str, ...] = ("rates", "attit
     return out
 
 
+def tracking_table(cfg: Config, tubes_of: Any, modes: tuple[str, ...]) -> str:
+    """Touchdown figures of one landing per case of :data:`TRACKING_CASES` and mode (a markdown table)."""
+    lines = [
+        "# Tracking: rates vs attitude setpoints (loopback stand-in, lockstep)",
+        "",
+        "Regenerate: `python -m rvhmpc.bridge.kill_table --tracking --out docs/results/bridge-kill`.",
+        "",
+        "| case | setpoint | outcome | error [m] | normal speed [m/s] | tangential [m/s] | attitude [deg] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, over in TRACKING_CASES.items():
+        c = dataclasses.replace(
+            cfg, **{k: dataclasses.replace(getattr(cfg, k), **v) for k, v in over.items()}
+        )
+        for mode in modes:
+            _, v = fly_pair(flight_config(c, mode, 0.3, ENGAGE + 10.0), tubes_of(c))
+            td = v["touchdown"] or {}
+            lines.append(
+                f"| {name} | {mode} | {v['outcome']} | {_fmt(td.get('position_error_m'), '.3f')} | "
+                f"{_fmt(td.get('normal_speed_mps'))} | {_fmt(td.get('tangential_speed_mps'))} | "
+                f"{_fmt(td.get('attitude_error_deg'), '.1f')} |"
+            )
+            logger.warning("%s", lines[-1])
+    return "\n".join(lines) + "\n"
+
+
 def _fmt(v: Any, spec: str = ".2f") -> str:
     return "-" if v is None else format(v, spec)
 
@@ -211,6 +245,7 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs/results/bridge-kill")
     ap.add_argument("--modes", nargs="+", default=["rates", "attitude"])
+    ap.add_argument("--tracking", action="store_true", help="the tracking table instead of the kill table")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(message)s")
     logging.getLogger("rvhmpc").setLevel(logging.ERROR)
@@ -218,9 +253,14 @@ def main(argv: list[str] | None = None) -> None:
     cfg = load_config()
     tubes = cached_tubes(cfg)
     warm_up(LandingPilot.from_config(cfg, tubes))
-    res = run_table(cfg, tubes, tuple(args.modes))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.tracking:
+        text = tracking_table(cfg, cached_tubes, tuple(args.modes))
+        (out / "tracking.md").write_text(text)
+        print(text)
+        return
+    res = run_table(cfg, tubes, tuple(args.modes))
     (out / "kill_table.json").write_text(json.dumps(res, indent=1, default=float))
     (out / "kill_table.md").write_text(markdown(res))
     print(markdown(res))

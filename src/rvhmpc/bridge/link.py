@@ -7,6 +7,11 @@ explicitly (``bridge.allow_remote``): a socket open to the network accepts a veh
 pose from anyone. The link always speaks MAVLink 2 with the ``common`` dialect (ODOMETRY, id 331, only
 exists in MAVLink 2).
 
+MAVLink 2 signing: with a key (:func:`read_signing_key`: a file holding 32 bytes, raw or as 64 hex
+digits; never on the command line) every packet sent is signed and every packet received must carry a
+valid signature; unsigned packets and wrong signatures are dropped and counted in
+:attr:`MavlinkLink.rejected` (pymavlink's ``setup_signing``).
+
 pymavlink is imported on the first :func:`open_link`, never at import time.
 """
 
@@ -22,7 +27,14 @@ from typing import Any
 
 from rvhmpc.errors import ConfigError, RvhmpcError
 
-__all__ = ["MavlinkLink", "MissingDependencyError", "check_listen_url", "mavlink_module", "open_link"]
+__all__ = [
+    "MavlinkLink",
+    "MissingDependencyError",
+    "check_listen_url",
+    "mavlink_module",
+    "open_link",
+    "read_signing_key",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -104,10 +116,15 @@ class MavlinkLink:
     url : str
     """
 
-    def __init__(self, conn: Any, url: str) -> None:
+    def __init__(self, conn: Any, url: str, signing_key: bytes | None = None) -> None:
         self.conn = conn
         self.url = url
         self.mavlink = mavlink_module()
+        self.signed = signing_key is not None
+        self.rejected = 0
+        """Packets dropped for a missing or wrong signature (signed links only)."""
+        if signing_key is not None:
+            conn.setup_signing(signing_key, sign_outgoing=True, allow_unsigned_callback=_refuse_unsigned)
 
     @property
     def mav(self) -> Any:
@@ -116,7 +133,10 @@ class MavlinkLink:
 
     def encoder(self, source_system: int, source_component: int) -> Any:
         """A second encoder writing to this link with another source id (e.g. a mocap system)."""
-        return self.mavlink.MAVLink(self.conn, srcSystem=source_system, srcComponent=source_component)
+        enc = self.mavlink.MAVLink(self.conn, srcSystem=source_system, srcComponent=source_component)
+        if self.signed:
+            enc.signing = self.conn.mav.signing  # the same key, timestamps and link id
+        return enc
 
     def messages(self, limit: int = 10000) -> Iterator[Any]:
         """Every message already received, without blocking (bad data skipped)."""
@@ -125,6 +145,8 @@ class MavlinkLink:
             if msg is None:
                 return
             if msg.get_type() == "BAD_DATA":
+                if "signature" in str(getattr(msg, "reason", "")):
+                    self.rejected += 1
                 continue
             yield msg
 
@@ -146,6 +168,36 @@ class MavlinkLink:
             logger.debug("closing %s failed", self.url, exc_info=True)
 
 
+def _refuse_unsigned(mav: Any, msg_id: int) -> bool:
+    return False  # counted by pymavlink (reject_count), dropped as BAD_DATA
+
+
+def read_signing_key(path: str | os.PathLike, field: str) -> bytes:
+    """The 32-byte MAVLink 2 signing key in the file ``path`` (raw bytes or 64 hex digits).
+
+    Raises
+    ------
+    ConfigError
+        Naming ``field`` (e.g. ``bridge.signing_key``): unreadable, or not a 32-byte key.
+    """
+    try:
+        data = open(path, "rb").read()  # noqa: SIM115 - a small file read at once
+    except OSError as exc:
+        raise ConfigError(f"{field}: cannot read the signing key file {str(path)!r}: {exc}") from None
+    text = data.strip()
+    if len(text) == 64:
+        try:
+            return bytes.fromhex(text.decode("ascii"))
+        except (UnicodeDecodeError, ValueError):
+            pass
+    if len(data) == 32:
+        return data
+    raise ConfigError(
+        f"{field}: {str(path)!r} holds {len(data)} bytes; a MAVLink 2 key is 32 bytes (raw) or 64 hex "
+        'digits, e.g. python -c "import secrets; print(secrets.token_hex(32))" > key'
+    )
+
+
 def open_link(
     url: str,
     source_system: int,
@@ -153,8 +205,12 @@ def open_link(
     *,
     option: str = "--connect",
     allow_remote: bool = False,
+    signing_key: bytes | None = None,
 ) -> MavlinkLink:
     """Open a MAVLink 2 link (see the module docstring for the URLs).
+
+    signing_key : bytes, optional
+        Sign and require signatures (module docstring).
 
     Raises
     ------
@@ -183,6 +239,10 @@ def open_link(
     except OSError as exc:
         raise ConfigError(f"{option}: cannot open {url!r}: {exc}") from None
     logger.info(
-        "MAVLink link %s open (MAVLink 2, system %d component %d)", url, source_system, source_component
+        "MAVLink link %s open (MAVLink 2%s, system %d component %d)",
+        url,
+        ", signed" if signing_key is not None else "",
+        source_system,
+        source_component,
     )
-    return MavlinkLink(conn, url)
+    return MavlinkLink(conn, url, signing_key)

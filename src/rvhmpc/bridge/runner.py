@@ -16,7 +16,7 @@ from rvhmpc.bridge.clock import LockstepClock, RealTimeClock
 from rvhmpc.bridge.flightlog import FlightLogWriter
 from rvhmpc.bridge.fly import Bridge
 from rvhmpc.bridge.handshake import deck_is_vehicle_error
-from rvhmpc.bridge.link import check_listen_url, open_link
+from rvhmpc.bridge.link import check_listen_url, open_link, read_signing_key
 from rvhmpc.bridge.sources import JsonUdpDeckSource, MavlinkDeckSource, parse_deck_source
 from rvhmpc.bridge.standin import StandIn
 from rvhmpc.bridge.standin_setup import VehicleFault, parse_deck_output
@@ -115,13 +115,19 @@ def run_fly(
             spec.system, f"bridge.source_system = {bs.source_system}: a companion shares its vehicle's id"
         )
     check_listen_url(connect, "--connect", bs.allow_remote)  # bad input fails before the slow set-up
+    key = None if bs.signing_key is None else read_signing_key(bs.signing_key, "bridge.signing_key")
     if not cfg.deck.use_ekf:
         raise ConfigError("deck.use_ekf: a flight has no true deck motion to read; set deck.use_ekf = true")
     pilot = LandingPilot.from_config(cfg, tubes)
     warm = warm_up(pilot)
     logger.info("controller ready (first step %.2f s)", warm)
     link = open_link(
-        connect, bs.source_system, bs.source_component, option="--connect", allow_remote=bs.allow_remote
+        connect,
+        bs.source_system,
+        bs.source_component,
+        option="--connect",
+        allow_remote=bs.allow_remote,
+        signing_key=key,
     )
     holder: dict[str, Any] = {}
 
@@ -140,7 +146,7 @@ def run_fly(
     }
     sources: list[Any] = []
     try:
-        sources.extend(_deck_sources(spec, stamp, bs, same_link))
+        sources.extend(_deck_sources(spec, stamp, bs, same_link, key))
         with FlightLogWriter(log_path, header) as log:
             bridge = Bridge(cfg, pilot, link, tel, None, log, arm)
             holder["clock"] = bridge.clock = _clock(cfg, link, tel, _Pump(bridge, sources), lockstep)
@@ -153,11 +159,11 @@ def run_fly(
     return result
 
 
-def _deck_sources(spec: Any, stamp: Any, bs: Any, same_link: bool) -> list[Any]:
+def _deck_sources(spec: Any, stamp: Any, bs: Any, same_link: bool, key: bytes | None) -> list[Any]:
     if spec.kind == "udp-json":
         return [JsonUdpDeckSource(spec.host, spec.port, stamp)]
     if not same_link:
-        return [MavlinkDeckSource(spec, stamp, bs.source_system, bs.source_component, bs.allow_remote)]
+        return [MavlinkDeckSource(spec, stamp, bs.source_system, bs.source_component, bs.allow_remote, key)]
     return []
 
 
@@ -188,7 +194,9 @@ def run_vehicle(
         :meth:`StandIn.result`, also written to ``result_path`` as JSON when given.
     """
     out = parse_deck_output(deck)
-    link = open_link(listen, 1, 1, option="--listen", allow_remote=cfg.bridge.allow_remote)
+    s = cfg.standin
+    key = None if s.signing_key is None else read_signing_key(s.signing_key, "standin.signing_key")
+    link = open_link(listen, 1, 1, option="--listen", allow_remote=cfg.bridge.allow_remote, signing_key=key)
     try:
         result = StandIn(cfg, link, out, lockstep=lockstep, faults=tuple(faults)).run()
     finally:

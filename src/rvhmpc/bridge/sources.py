@@ -198,7 +198,9 @@ class JsonUdpDeckSource:
 
 
 class MavlinkDeckSource:
-    """Deck poses from a separate MAVLink link (``mavlink:SYSID@URL``); decoding as on the vehicle link."""
+    """Deck poses from a separate MAVLink link (``mavlink:SYSID@URL``); decoding as on the vehicle link,
+    signed with ``bridge.signing_key`` when one is set (unsigned poses then dropped, counted in
+    ``link.rejected``)."""
 
     def __init__(
         self,
@@ -207,12 +209,18 @@ class MavlinkDeckSource:
         source_system: int,
         source_component: int,
         allow_remote: bool,
+        signing_key: bytes | None = None,
     ) -> None:
         from rvhmpc.bridge.telemetry import Telemetry
 
         assert spec.url is not None and spec.system is not None
         self.link: MavlinkLink = open_link(
-            spec.url, source_system, source_component, option="--deck", allow_remote=allow_remote
+            spec.url,
+            source_system,
+            source_component,
+            option="--deck",
+            allow_remote=allow_remote,
+            signing_key=signing_key,
         )
         self.telemetry = Telemetry(stamp, deck_system=spec.system)
 

@@ -480,6 +480,7 @@ class StandIn:
             if math.isfinite(self.modes.last_setpoint_t)
             else None,
             "setpoints": dict(self.sp_stats),
+            "rejected_packets": self.link.rejected,
             "partner_lost_t": self.partner_lost_t,
             "final": {
                 "t": st.t,

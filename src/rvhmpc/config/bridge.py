@@ -53,9 +53,9 @@ class BridgeConfig:
 
     hover_thrust: float | None = field(metadata={"none": "auto"})
     """Normalised thrust [0-1] that holds the vehicle at hover (PX4's MPC_THR_HOVER or its hover-thrust
-    estimate); thrust T [N] is sent as ``hover_thrust T / (m g)``, clipped to [0, 1]. "auto" assumes a
-    linear thrust curve up to ``vehicle.max_thrust``: m g / max_thrust (0.592 for the X500 model), which
-    is what the loopback stand-in implements."""
+    estimate); thrust T [N] is sent as ``hover_thrust T / (m g)``, clipped to [0, 1]. "auto": the
+    vehicle's MPC_THR_HOVER when it reports one in (0, 1) (read before taking control), else a linear
+    thrust curve up to ``vehicle.max_thrust``: m g / max_thrust (0.592 for the X500 model)."""
     observe_time: float
     """Deck observation by the EKF before the bridge takes control [s]: the bridge streams setpoints and
     requests OFFBOARD only after it, and the vehicle then holds ``mission.hover_time`` more before the
@@ -112,6 +112,10 @@ class BridgeConfig:
     setpoint: str
     """"rates": body rates + thrust; "attitude": the attitude the plan reaches + thrust
     (SET_ATTITUDE_TARGET with the body rates ignored), which a dead bridge freezes as an attitude."""
+    signing_key: str | None = field(metadata={"none": "none"})
+    """File holding the MAVLink 2 signing key (32 bytes raw, or 64 hex digits) of the vehicle link and a
+    separate MAVLink deck link; "none": unsigned. With a key, unsigned or wrongly signed packets are
+    dropped and counted. The key lives in a file (mode 600), never on the command line."""
     attitude_lead: tuple[float, float, float]
     """"attitude" setpoints: the attitude sent is the measured one rotated by the commanded body rates
     (roll, pitch, yaw) over this long [s], so that PX4's P attitude loop (gain K) turns the vehicle by
@@ -236,6 +240,8 @@ class StandInConfig:
     engages the landing bridge.observe_time + bridge.stream_lead_time + two ACK periods +
     mission.hover_time after the start (25.6 s by default): minus that puts the deck at the phase
     ``rvhmpc land`` engages at."""
+    signing_key: str | None = field(metadata={"none": "none"})
+    """MAVLink 2 signing key file of the stand-in's link (as ``bridge.signing_key``); "none": unsigned."""
     offboard_min_stream: float
     """OFFBOARD is TEMPORARILY_REJECTED until the setpoint stream has lasted this long [s] (PX4: the
     vehicle must already receive setpoints before the switch)."""
