@@ -31,15 +31,24 @@ HOLD = (1, 4, 3)
 LAND = (1, 4, 6)
 
 
+def _stream(mm, t0, t1, dt=0.05):
+    """Setpoints every ``dt`` from ``t0`` to ``t1`` [s]."""
+    for k in range(round((t1 - t0) / dt) + 1):
+        mm.setpoint_received(t0 + k * dt)
+
+
 def test_offboard_needs_a_recent_setpoint_and_falls_back_to_hold_after_com_of_loss_t():
     mm = ModeMachine(S, armed=True)
     assert mm.command(1.0, MAV_CMD_DO_SET_MODE, OFFBOARD) == MAV_RESULT_TEMPORARILY_REJECTED
-    mm.setpoint_received(1.0)
+    _stream(mm, 1.0, 1.4)  # a stream shorter than standin.offboard_min_stream (0.5 s)
+    assert mm.command(1.4, MAV_CMD_DO_SET_MODE, OFFBOARD) == MAV_RESULT_TEMPORARILY_REJECTED
+    mm.setpoint_received(1.45)
+    mm.setpoint_received(1.5)
     assert mm.command(1.5, MAV_CMD_DO_SET_MODE, OFFBOARD) == MAV_RESULT_ACCEPTED
     assert mm.mode is Px4Mode.OFFBOARD and mm.offboard_entered_t == 1.5
-    assert mm.update(1.0 + S.com_of_loss_t) is None  # exactly COM_OF_LOSS_T: still fresh
+    assert mm.update(1.5 + S.com_of_loss_t - 1e-9) is None  # within COM_OF_LOSS_T: still fresh
     assert mm.mode is Px4Mode.OFFBOARD
-    assert "offboard lost" in mm.update(1.0 + S.com_of_loss_t + 0.01)
+    assert "offboard lost" in mm.update(1.5 + S.com_of_loss_t + 0.01)
     assert mm.mode is Px4Mode.HOLD and mm.history[-1].why.startswith("offboard lost")
     # a stale stream cannot re-enter OFFBOARD
     assert mm.command(2.5, MAV_CMD_DO_SET_MODE, OFFBOARD) == MAV_RESULT_TEMPORARILY_REJECTED
@@ -47,14 +56,14 @@ def test_offboard_needs_a_recent_setpoint_and_falls_back_to_hold_after_com_of_lo
 
 def test_arming_and_disarming_rules():
     mm = ModeMachine(S, armed=False)
-    mm.setpoint_received(0.0)
+    _stream(mm, 0.0, S.offboard_min_stream)
     assert mm.command(S.offboard_min_stream, MAV_CMD_DO_SET_MODE, OFFBOARD) == MAV_RESULT_ACCEPTED
-    assert mm.command(0.2, MAV_CMD_COMPONENT_ARM_DISARM, (1,)) == MAV_RESULT_ACCEPTED and mm.armed
-    assert mm.command(0.3, MAV_CMD_COMPONENT_ARM_DISARM, (0,)) == MAV_RESULT_DENIED  # in the air
+    assert mm.command(0.55, MAV_CMD_COMPONENT_ARM_DISARM, (1,)) == MAV_RESULT_ACCEPTED and mm.armed
+    assert mm.command(0.6, MAV_CMD_COMPONENT_ARM_DISARM, (0,)) == MAV_RESULT_DENIED  # in the air
     mm.on_touchdown(5.0)
     assert mm.command(5.1, MAV_CMD_COMPONENT_ARM_DISARM, (0,)) == MAV_RESULT_ACCEPTED and not mm.armed
     mm2 = ModeMachine(S, armed=False)
-    mm2.setpoint_received(0.0)
+    _stream(mm2, 0.0, S.offboard_min_stream)
     assert mm2.command(S.offboard_min_stream, MAV_CMD_DO_SET_MODE, OFFBOARD) == MAV_RESULT_ACCEPTED
     assert (
         mm2.command(5.0, MAV_CMD_COMPONENT_ARM_DISARM, (1,)) == MAV_RESULT_TEMPORARILY_REJECTED
@@ -128,7 +137,13 @@ def test_standin_refuses_offboard_without_a_stream_over_mavlink(cfg):
     from rvhmpc.bridge.runner import run_vehicle
 
     port = _free_udp_port()
-    fly = dataclasses.replace(cfg, standin=dataclasses.replace(S, duration=5.0, start_armed=True))
+    # PX4's default COM_OF_LOSS_T and offboard_min_stream 0: a real-time stand-in on a loaded machine falls
+    # behind the wall clock and catches up in bursts, which stretch or shrink the client's stream in its
+    # simulated time (both rules have their own test above)
+    standin = dataclasses.replace(
+        S, duration=5.0, start_armed=True, offboard_min_stream=0.0, com_of_loss_t=1.0
+    )
+    fly = dataclasses.replace(cfg, standin=standin)
     out = {}
     th = threading.Thread(
         target=lambda: out.update(r=run_vehicle(fly, f"udpin:127.0.0.1:{port}")), daemon=True
@@ -155,9 +170,9 @@ def test_standin_refuses_offboard_without_a_stream_over_mavlink(cfg):
         client.mav.command_long_send(1, 1, MAV_CMD_DO_SET_MODE, 0, 1, 6, 0, 0, 0, 0, 0)
         pump(0.3)
         assert acks == [MAV_RESULT_TEMPORARILY_REJECTED]
-        pump(0.6, stream=True)  # a stream of standin.offboard_min_stream (0.5 s) first
+        pump(0.3, stream=True)
         client.mav.command_long_send(1, 1, MAV_CMD_DO_SET_MODE, 0, 1, 6, 0, 0, 0, 0, 0)
-        pump(1.2, stream=True)
+        pump(2.2, stream=True)  # two 1 Hz HEARTBEATs: the second shows the switch
         assert acks[-1] == MAV_RESULT_ACCEPTED and modes[-1] == 6  # HEARTBEAT main mode OFFBOARD
         pump(2.2)  # the stream stops: Hold after COM_OF_LOSS_T (seen in the next 1 Hz HEARTBEAT)
         assert modes[-1] == 4
@@ -165,5 +180,5 @@ def test_standin_refuses_offboard_without_a_stream_over_mavlink(cfg):
         th.join(timeout=10)
         client.close()
     r = out["r"]
-    assert r["offboard_lost_t"] - r["last_setpoint_t"] == pytest.approx(S.com_of_loss_t, abs=0.05)
+    assert r["offboard_lost_t"] - r["last_setpoint_t"] == pytest.approx(1.0, abs=0.05)
     assert r["setpoints"]["invalid"] == 0 and r["final"]["mode"] == "HOLD"
