@@ -460,3 +460,25 @@ def test_unsigned_deck_packets_are_counted_and_ignored(tmp_path):
         for link in (unsigned, signed):
             link.close()
         src.close()
+
+
+# ------------------------------------------------------------------------------------------ kill
+@pytest.mark.slow
+@pytest.mark.parametrize("setpoint", ["rates", "attitude"])
+def test_a_bridge_killed_at_1_m_with_the_safe_com_of_loss_t_holds_in_the_air(cfg, tubes, setpoint):
+    """One cell of the kill table (docs/results/bridge-kill) per setpoint mode, re-flown: silenced when the
+    vehicle is 1.0 m above the deck, COM_OF_LOSS_T = bridge.max_offboard_loss_t: Hold within it, in the
+    air, clear of the deck. (Two flights each, ~1 min.)"""
+    from rvhmpc.bridge.kill_table import ENGAGE as K_ENGAGE
+    from rvhmpc.bridge.kill_table import _kill_time, flight_config, fly_pair, kill_row
+    from rvhmpc.bridge.standin_setup import FaultKind, VehicleFault
+
+    loss = cfg.bridge.max_offboard_loss_t
+    _, ref = fly_pair(flight_config(cfg, setpoint, loss, K_ENGAGE + 10.0), tubes)
+    assert ref["outcome"] == "landed"
+    t_kill = _kill_time(ref["track"], 1.0, K_ENGAGE)
+    fault = VehicleFault(FaultKind.LINK_DROP, round(t_kill - ref["offboard_entered_t"], 6), math.inf)
+    _, v = fly_pair(flight_config(cfg, setpoint, loss, t_kill + 6.0), tubes, (fault,))
+    row = kill_row(cfg, v, t_kill)
+    assert row["outcome"] == "hold in the air" and row["hold_after_s"] <= loss + 1e-9
+    assert row["min_clearance_m"] > 0.3 and v["touchdown"] is None
