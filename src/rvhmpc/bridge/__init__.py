@@ -7,7 +7,9 @@ install "rvhmpc[fly]"``) is imported only when a MAVLink link is opened, RotorPy
 built.
 
 The bridge (``rvhmpc fly``, :func:`rvhmpc.bridge.runner.run_fly`):
-:mod:`~rvhmpc.bridge.fly` (the flight sequence), :mod:`~rvhmpc.bridge.supervisor` (the safety rules),
+:mod:`~rvhmpc.bridge.fly` (the flight sequence), :mod:`~rvhmpc.bridge.takeover` (stream lead, OFFBOARD
+with retries, arming), :mod:`~rvhmpc.bridge.params` (PX4 parameters checked before taking control),
+:mod:`~rvhmpc.bridge.supervisor` (the safety rules),
 :mod:`~rvhmpc.bridge.abort` (the abort procedure), :mod:`~rvhmpc.bridge.setpoint` (thrust and rates to
 PX4's setpoint), :mod:`~rvhmpc.bridge.touchdown` (the bridge's touchdown estimate),
 :mod:`~rvhmpc.bridge.clock` (real-time and lockstep loops), :mod:`~rvhmpc.bridge.flightlog` and
@@ -21,5 +23,7 @@ MAVLink and PX4: :mod:`~rvhmpc.bridge.link` (transport), :mod:`~rvhmpc.bridge.te
 
 The loopback vehicle (``rvhmpc vehicle``, :func:`rvhmpc.bridge.runner.run_vehicle`):
 :mod:`~rvhmpc.bridge.standin`, :mod:`~rvhmpc.bridge.standin_setup` (its world, deck output, faults),
-:mod:`~rvhmpc.bridge.px4_emulation` (PX4's mode rules and position hold).
+:mod:`~rvhmpc.bridge.px4_emulation` (PX4's mode rules, position hold, attitude loop and parameters);
+:mod:`~rvhmpc.bridge.kill_table` (``python -m rvhmpc.bridge.kill_table``: the bridge killed mid-descent,
+docs/results/bridge-kill).
 """
