@@ -109,15 +109,7 @@ def run_fly(
         Bad options or a vehicle that cannot be flown (the CLI's exit code 2).
     """
     bs = cfg.bridge
-    spec = parse_deck_source(deck, bs.allow_remote)
-    if spec.kind == "mavlink" and spec.system == bs.source_system:
-        raise deck_is_vehicle_error(
-            spec.system, f"bridge.source_system = {bs.source_system}: a companion shares its vehicle's id"
-        )
-    check_listen_url(connect, "--connect", bs.allow_remote)  # bad input fails before the slow set-up
-    key = None if bs.signing_key is None else read_signing_key(bs.signing_key, "bridge.signing_key")
-    if not cfg.deck.use_ekf:
-        raise ConfigError("deck.use_ekf: a flight has no true deck motion to read; set deck.use_ekf = true")
+    spec, key = _checked_input(cfg, connect, deck)  # bad input fails before the slow set-up
     pilot = LandingPilot.from_config(cfg, tubes)
     warm = warm_up(pilot)
     logger.info("controller ready (first step %.2f s)", warm)
@@ -157,6 +149,21 @@ def run_fly(
         link.close()
     logger.info("%s: %s", result.outcome.value, result.message)
     return result
+
+
+def _checked_input(cfg: Config, connect: str, deck: str) -> tuple[Any, bytes | None]:
+    """The parsed ``--deck`` and the signing key, or the named error of a bad option or field."""
+    bs = cfg.bridge
+    spec = parse_deck_source(deck, bs.allow_remote)
+    if spec.kind == "mavlink" and spec.system == bs.source_system:
+        raise deck_is_vehicle_error(
+            spec.system, f"bridge.source_system = {bs.source_system}: a companion shares its vehicle's id"
+        )
+    check_listen_url(connect, "--connect", bs.allow_remote)
+    key = None if bs.signing_key is None else read_signing_key(bs.signing_key, "bridge.signing_key")
+    if not cfg.deck.use_ekf:
+        raise ConfigError("deck.use_ekf: a flight has no true deck motion to read; set deck.use_ekf = true")
+    return spec, key
 
 
 def _deck_sources(spec: Any, stamp: Any, bs: Any, same_link: bool, key: bytes | None) -> list[Any]:
