@@ -5,10 +5,12 @@ The sequence (one phase per row; every step is checked by the supervisor before 
 =============  =================================================================================
 phase          what the bridge does
 =============  =================================================================================
-``observe``    receive the vehicle state and the deck pose; feed the deck EKF for ``bridge.observe_time``
-``stream``     stream the pilot's position hold where the vehicle is, for ``bridge.stream_lead_time``:
-               PX4 refuses OFFBOARD without a recent setpoint
-``offboard``   keep streaming; request OFFBOARD (MAV_CMD_DO_SET_MODE) until its COMMAND_ACK
+``observe``    receive the vehicle state and the deck pose (each checked, ``deck-implausible``); feed the
+               deck EKF for ``bridge.observe_time``
+``stream``     stream the pilot's position hold where the vehicle is, until the setpoints sent span
+               ``bridge.stream_lead_time``: PX4 refuses OFFBOARD without a setpoint stream
+``offboard``   keep streaming; request OFFBOARD (MAV_CMD_DO_SET_MODE) until its COMMAND_ACK, again on
+               TEMPORARILY_REJECTED for ``bridge.offboard_retry_s`` (:mod:`~rvhmpc.bridge.takeover`)
 ``arm``        only with ``--arm``: request arming (MAV_CMD_COMPONENT_ARM_DISARM), keep streaming
 ``fly``        the pilot has the vehicle: it holds where it is, facing the deck's heading, for
                ``mission.hover_time`` (the disturbance estimate converges), then the bridge engages the
@@ -22,7 +24,9 @@ phase          what the bridge does
 =============  =================================================================================
 
 If the vehicle leaves OFFBOARD or disarms on its own during ``fly`` (a pilot took over, a PX4
-failsafe), the bridge stops streaming and does not command anything: the operator has the vehicle. No
+failsafe), the bridge stops streaming and does not command anything: the operator has the vehicle (a
+disarm that comes with the touchdown or after it ends the landing instead: the touchdown is judged
+first). No
 touchdown within ``mission.t_max`` of the engage aborts (``never-feasible`` when the pilot never
 committed, ``landing-timeout`` otherwise), as ``rvhmpc land`` ends such a run.
 """
