@@ -8,14 +8,20 @@ within 1 MB); the step time is reported as median / p99.
 
 Usage::
 
-    python benchmarks/soak.py [--steps 100000] [--warmup 10000] [--seed 0]
+    python benchmarks/soak.py [--steps 100000] [--warmup 10000] [--seed 0] [--out docs/results/soak]
+
+With ``--out`` the figures are also written to ``DIR/soak.json`` and ``DIR/soak.txt`` (the README cites
+them).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import time
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
 
@@ -31,6 +37,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=100_000)
     ap.add_argument("--warmup", type=int, default=10_000)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default=None, help="directory for soak.json and soak.txt")
     args = ap.parse_args()
     cfg = load_config()
     tubes = cached_tubes(cfg)
@@ -75,16 +82,37 @@ def main() -> None:
     tracemalloc.stop()
     growth = (end - (base or end)) / 1e6
     ms = times * 1e3
-    print(f"soak: {args.steps} steps ({args.warmup} warm-up), seed {args.seed}")
-    print(
+    lines = [
+        f"soak: {args.steps} steps ({args.warmup} warm-up), seed {args.seed}",
         f"  memory after warm-up {base / 1e6:.2f} MB, at the end {end / 1e6:.2f} MB: growth {growth:+.3f} MB "
-        f"(target within 1 MB): {'OK' if abs(growth) <= 1.0 else 'MISSED'}; peak {peak / 1e6:.2f} MB"
-    )
-    print(
+        f"(target within 1 MB): {'OK' if abs(growth) <= 1.0 else 'MISSED'}; peak {peak / 1e6:.2f} MB",
         f"  step time median {np.median(ms):.3f} ms, p99 {np.percentile(ms, 99):.3f} ms, "
-        f"max {ms.max():.3f} ms"
-    )
-    print(f"  statuses: {statuses}")
+        f"max {ms.max():.3f} ms (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)",
+        f"  statuses: {statuses}",
+    ]
+    print("\n".join(lines))
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "soak.txt").write_text("\n".join(lines) + "\n")
+        summary = {
+            "command": "python benchmarks/soak.py "
+            + f"--steps {args.steps} --warmup {args.warmup} --seed {args.seed} --out {args.out}",
+            "steps": args.steps,
+            "warmup": args.warmup,
+            "seed": args.seed,
+            "memory_growth_mb": round(growth, 4),
+            "peak_mb": round(peak / 1e6, 3),
+            "step_ms": {
+                "median": round(float(np.median(ms)), 4),
+                "p99": round(float(np.percentile(ms, 99)), 4),
+                "max": round(float(ms.max()), 4),
+            },
+            "load_average": round(os.getloadavg()[0], 2),
+            "statuses": statuses,
+            "non_finite_inputs": 0,
+        }
+        (out / "soak.json").write_text(json.dumps(summary, indent=2) + "\n")
 
 
 if __name__ == "__main__":

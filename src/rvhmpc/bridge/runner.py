@@ -17,7 +17,7 @@ from rvhmpc.bridge.clock import LockstepClock, RealTimeClock
 from rvhmpc.bridge.flightlog import FlightLogWriter
 from rvhmpc.bridge.fly import Bridge
 from rvhmpc.bridge.handshake import deck_is_vehicle_error
-from rvhmpc.bridge.link import check_listen_url, open_link
+from rvhmpc.bridge.link import check_listen_url, open_link, read_signing_key
 from rvhmpc.bridge.sources import JsonUdpDeckSource, MavlinkDeckSource, parse_deck_source
 from rvhmpc.bridge.standin import StandIn
 from rvhmpc.bridge.standin_setup import VehicleFault, parse_deck_output
@@ -110,20 +110,17 @@ def run_fly(
         Bad options or a vehicle that cannot be flown (the CLI's exit code 2).
     """
     bs = cfg.bridge
-    spec = parse_deck_source(deck, bs.allow_remote)
-    if spec.kind == "mavlink" and spec.system == bs.source_system:
-        raise deck_is_vehicle_error(
-            spec.system, f"bridge.source_system = {bs.source_system}: a companion shares its vehicle's id"
-        )
-    check_camera_source(spec, cfg, lockstep)  # the onboard camera (issue 20): checked before the set-up
-    check_listen_url(connect, "--connect", bs.allow_remote)  # bad input fails before the slow set-up
-    if not cfg.deck.use_ekf:
-        raise ConfigError("deck.use_ekf: a flight has no true deck motion to read; set deck.use_ekf = true")
+    spec, key = _checked_input(cfg, connect, deck, lockstep)  # bad input fails before the slow set-up
     pilot = LandingPilot.from_config(cfg, tubes)
     warm = warm_up(pilot)
     logger.info("controller ready (first step %.2f s)", warm)
     link = open_link(
-        connect, bs.source_system, bs.source_component, option="--connect", allow_remote=bs.allow_remote
+        connect,
+        bs.source_system,
+        bs.source_component,
+        option="--connect",
+        allow_remote=bs.allow_remote,
+        signing_key=key,
     )
     holder: dict[str, Any] = {}
 
@@ -142,7 +139,7 @@ def run_fly(
     }
     sources: list[Any] = []
     try:
-        sources.extend(_deck_sources(spec, stamp, bs, same_link))
+        sources.extend(_deck_sources(spec, stamp, bs, same_link, key))
         sources.extend(camera_sources(spec, cfg, tel, stamp, lockstep))  # the onboard camera (issue 20)
         with FlightLogWriter(log_path, header) as log:
             bridge = Bridge(cfg, pilot, link, tel, None, log, arm)
@@ -156,13 +153,29 @@ def run_fly(
     return result
 
 
-def _deck_sources(spec: Any, stamp: Any, bs: Any, same_link: bool) -> list[Any]:
+def _checked_input(cfg: Config, connect: str, deck: str, lockstep: bool) -> tuple[Any, bytes | None]:
+    """The parsed ``--deck`` and the signing key, or the named error of a bad option or field."""
+    bs = cfg.bridge
+    spec = parse_deck_source(deck, bs.allow_remote)
+    if spec.kind == "mavlink" and spec.system == bs.source_system:
+        raise deck_is_vehicle_error(
+            spec.system, f"bridge.source_system = {bs.source_system}: a companion shares its vehicle's id"
+        )
+    check_camera_source(spec, cfg, lockstep)  # the onboard camera (issue 20)
+    check_listen_url(connect, "--connect", bs.allow_remote)
+    key = None if bs.signing_key is None else read_signing_key(bs.signing_key, "bridge.signing_key")
+    if not cfg.deck.use_ekf:
+        raise ConfigError("deck.use_ekf: a flight has no true deck motion to read; set deck.use_ekf = true")
+    return spec, key
+
+
+def _deck_sources(spec: Any, stamp: Any, bs: Any, same_link: bool, key: bytes | None) -> list[Any]:
     if spec.kind == "camera":
         return []  # built with the telemetry: rvhmpc.bridge.camera_deck.open_camera_deck
     if spec.kind == "udp-json":
         return [JsonUdpDeckSource(spec.host, spec.port, stamp)]
     if not same_link:
-        return [MavlinkDeckSource(spec, stamp, bs.source_system, bs.source_component, bs.allow_remote)]
+        return [MavlinkDeckSource(spec, stamp, bs.source_system, bs.source_component, bs.allow_remote, key)]
     return []
 
 
@@ -196,7 +209,9 @@ def run_vehicle(
         :meth:`StandIn.result`, also written to ``result_path`` as JSON when given.
     """
     out = parse_deck_output(deck)
-    link = open_link(listen, 1, 1, option="--listen", allow_remote=cfg.bridge.allow_remote)
+    s = cfg.standin
+    key = None if s.signing_key is None else read_signing_key(s.signing_key, "standin.signing_key")
+    link = open_link(listen, 1, 1, option="--listen", allow_remote=cfg.bridge.allow_remote, signing_key=key)
     standin = None
     try:
         standin = StandIn(cfg, link, out, lockstep=lockstep, faults=tuple(faults))
