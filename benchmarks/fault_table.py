@@ -22,8 +22,11 @@ from pathlib import Path
 import numpy as np
 
 from rvhmpc.config import load_config
-from rvhmpc.experiments.faults import FAULTS, check_commands, run_fault
+from rvhmpc.experiments.faults import FAULTS, Fault, check_commands, run_fault
 from rvhmpc.tube import cached_tubes
+
+#: The row every fault compares with: the same landings without a fault.
+BASELINE = Fault("none", "no fault (the baseline of the same seeds)")
 
 
 def _cfg(plant: str):
@@ -72,7 +75,7 @@ def main() -> None:
     for plant in ("linear", "rotorpy"):
         cfg, start = _cfg(plant)
         tubes = cached_tubes(cfg)
-        for name, fault in FAULTS.items():
+        for fault in (BASELINE, *FAULTS.values()):
             if fault.w_scale != 1.0 and plant != "linear":
                 continue
             rows.append(_cell(cfg, tubes, fault, start, seeds))
@@ -87,7 +90,8 @@ def main() -> None:
         "with a touchdown. *commands*: commands issued, summed over the landings. *commands ok*: landings in",
         "which every command the pilot issued was finite, with thrust in [0, T_max] and body rates within",
         "the vehicle's limits. *statuses*: how the steps were reported, summed (optimal, fallback-widened,",
-        "safe-input, dropout, state-lost, guarded, invalid-input, ...).",
+        "safe-input, dropout, state-lost, guarded, invalid-input, ...). The row *none* is the baseline: the",
+        "same landings without a fault.",
         "",
         "| fault | plant | outcomes | position error [m] | commands | commands ok | statuses |",
         "|---|---|---|---|---|---|---|",

@@ -82,6 +82,19 @@ def test_supervisor_limits(cfg, name):
     assert default.ok != perturbed.ok, name
 
 
+def test_a_camera_flight_uses_the_camera_deck_age(cfg):
+    """supervisor.camera_deck_max_age replaces deck_max_age when the deck is measured by the camera: a deck
+    pose 1.0 s old aborts a motion-capture flight (0.25 s) and passes a camera flight (2.5 s), and fails it
+    again with camera_deck_max_age = 0.5 s."""
+    old = 1.0
+
+    def ok(c, camera):
+        return Supervisor.from_config(c, camera=camera).check(_T, _LEVEL, _T, _T - old, _T).ok
+
+    assert not ok(cfg, False) and ok(cfg, True)
+    assert not ok(_replace(cfg, supervisor={"camera_deck_max_age": 0.5}), True)
+
+
 def test_supervisor_abort_mode_land_and_the_stand_ins_land_speed(cfg, tubes, tmp_path, fly_pair):
     """supervisor.abort_mode = "land": the deck stream stops mid-descent, the bridge commands LAND and the
     stand-in descends at standin.land_speed (0.4 m/s, not PX4's 0.7)."""
@@ -119,6 +132,27 @@ def test_hover_thrust_maps_the_hover_command(cfg):
     hover = Command(mg, np.zeros(3), np.zeros(3))
     assert _bridge(cfg).setpoint(hover).thrust == pytest.approx(mg / cfg.vehicle.max_thrust)  # "auto"
     assert _bridge(_replace(cfg, bridge={"hover_thrust": 0.4})).setpoint(hover).thrust == pytest.approx(0.4)
+
+
+def test_setpoint_and_attitude_lead_shape_the_bridges_setpoint(cfg):
+    """bridge.setpoint = "attitude" adds the attitude the rates reach over bridge.attitude_lead; a longer
+    lead turns the target further from the measured attitude (rates mode: no attitude)."""
+    from scipy.spatial.transform import Rotation
+
+    from rvhmpc.bridge.frames import attitude_from_mavlink
+
+    cmd = Command(cfg.vehicle.hover_thrust, [0.4, -0.3, 0.1], np.zeros(3))
+    st = VehicleState.hover([0.0, 0.0, 2.0])
+    assert _bridge(_replace(cfg, bridge={"setpoint": "rates"})).setpoint(cmd, st).q_wxyz is None
+
+    def turn(lead):
+        c = _replace(cfg, bridge={"setpoint": "attitude", "attitude_lead": lead})
+        q = _bridge(c).setpoint(cmd, st).q_wxyz
+        return (
+            Rotation.from_quat(st.quaternion).inv() * Rotation.from_quat(attitude_from_mavlink(q))
+        ).magnitude()
+
+    assert turn((0.2, 0.2, 0.4)) > turn((0.1, 0.1, 0.2)) > 0.0
 
 
 def test_rate_limits_saturate_the_setpoint_and_bound_the_pre_send_check(cfg):

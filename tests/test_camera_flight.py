@@ -234,8 +234,9 @@ def _loop_config(cfg, tmp_path):
         bridge={"observe_time": OBSERVE},
         standin={"duration": LAND_T + 6.0, "deck_time_offset": -LAND_T, "lockstep_timeout": 30.0},
         # the camera loses the board while the vehicle pitches towards the deck (docs/camera.md: dropouts
-        # up to 2.1 s in the simulated envelope): the deck EKF predicts through, the supervisor must wait
-        supervisor={"deck_max_age": DECK_MAX_AGE},
+        # up to 2.1 s in the simulated envelope): the deck EKF predicts through, and the supervisor's
+        # camera_deck_max_age (not deck_max_age, kept at its motion-capture value) waits for it
+        supervisor={"deck_max_age": 0.25, "camera_deck_max_age": DECK_MAX_AGE},
     )
     return _replace(fly, camera={"calibration": _calibration(tmp_path, fly.camera)})
 

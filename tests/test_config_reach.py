@@ -196,6 +196,7 @@ PERTURB: dict[str, tuple[str, object, dict]] = {
     # [supervisor] (the flight: a short run has no bridge; tests/test_bridge_reach.py)
     "supervisor.state_max_age": ("behaviour", 0.5, {}),
     "supervisor.deck_max_age": ("behaviour", 0.6, {}),
+    "supervisor.camera_deck_max_age": ("behaviour", 1.0, {}),
     "supervisor.link_timeout": ("behaviour", 5.0, {}),
     "supervisor.geofence_min": ("behaviour", (-1.0, -6.0, -0.5), {}),
     "supervisor.geofence_max": ("behaviour", (6.0, 6.0, 3.0), {}),
@@ -278,6 +279,7 @@ BEHAVIOUR = {
     "bridge.allow_remote": _REACH + "test_the_bridge_identifies_itself_and_listens_where_allowed",
     "supervisor.state_max_age": _REACH + "test_supervisor_limits[state_max_age]",
     "supervisor.deck_max_age": _REACH + "test_supervisor_limits[deck_max_age]",
+    "supervisor.camera_deck_max_age": _REACH + "test_a_camera_flight_uses_the_camera_deck_age",
     "supervisor.link_timeout": _REACH + "test_supervisor_limits[link_timeout]",
     "supervisor.geofence_min": _REACH + "test_supervisor_limits[geofence_min]",
     "supervisor.geofence_max": _REACH + "test_supervisor_limits[geofence_max]",
@@ -306,8 +308,7 @@ BEHAVIOUR = {
     "bridge.allow_unsafe_params": _SAFETY
     + "test_the_override_flies_with_a_warning_and_mpc_thr_hover_is_used",
     "bridge.setpoint": _SAFETY + "test_attitude_setpoints_land",
-    "bridge.attitude_lead": _SAFETY
-    + "test_attitude_setpoint_turns_the_measured_attitude_by_the_rates_over_the_lead",
+    "bridge.attitude_lead": _REACH + "test_setpoint_and_attitude_lead_shape_the_bridges_setpoint",
     "standin.offboard_min_stream": _REACH + "test_the_flight_sequence_timings",
     "standin.offboard_rejects": _SAFETY + "test_offboard_is_retried_when_temporarily_rejected",
     "standin.odometry_velocity": _SAFETY + "test_a_disarm_with_the_touchdown_is_a_landing",

@@ -74,7 +74,22 @@ def _largest(field: str, fmt: str) -> str:
     return format(max(r[field]["max"] for r in envelope()["rows"] if r[field]["n"]), fmt)
 
 
+@cache
+def soak() -> dict:
+    return json.loads((RESULTS / "soak" / "soak.json").read_text())
+
+
 CLAIMS = (
+    Claim(
+        "README.md",
+        r"(\d+) steps \((\d+) warm-up\):\s+traced memory grew by ([\d.]+) MB after the warm-up",
+        lambda: (str(soak()["steps"]), str(soak()["warmup"]), f"{soak()['memory_growth_mb']:.3f}"),
+    ),
+    Claim(
+        "README.md",
+        r"Step time: median ([\d.]+) ms on a machine at load ([\d.]+) on 2 cores",
+        lambda: (f"{soak()['step_ms']['median']:.3f}", f"{soak()['load_average']:.1f}"),
+    ),
     Claim("README.md", r"(\d+) of (\d+) landings \(([\d.]+) %\), (\d+) s on 2 cores", _totals),
     Claim(
         "README.md",

@@ -105,6 +105,8 @@ class Bridge:
     log : FlightLogWriter
     arm : bool
         Arm the vehicle if it is disarmed (``--arm``).
+    camera : bool
+        The deck is measured by the onboard camera (the supervisor's ``camera_deck_max_age``).
     """
 
     def __init__(
@@ -116,6 +118,7 @@ class Bridge:
         clock: Any,
         log: Any,
         arm: bool,
+        camera: bool = False,
     ) -> None:
         self.cfg, self.bs = cfg, cfg.bridge
         self.pilot, self.link, self.tel = pilot, link, telemetry
@@ -123,7 +126,7 @@ class Bridge:
         self.pending_notes: list[str] = []
         self.clock, self.log, self.arm = clock, log, arm
         self.recorder = FlightRecorder(log)
-        self.supervisor = Supervisor.from_config(cfg)
+        self.supervisor = Supervisor.from_config(cfg, camera=camera)
         self.watch = TouchdownWatch.from_config(cfg)
         self.schedule = Schedule.from_config(cfg.mission)  # its hold and t_max (the bridge observes itself)
         v = cfg.vehicle

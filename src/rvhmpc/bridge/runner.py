@@ -142,7 +142,7 @@ def run_fly(
         sources.extend(_deck_sources(spec, stamp, bs, same_link, key))
         sources.extend(camera_sources(spec, cfg, tel, stamp, lockstep))  # the onboard camera (issue 20)
         with FlightLogWriter(log_path, header) as log:
-            bridge = Bridge(cfg, pilot, link, tel, None, log, arm)
+            bridge = Bridge(cfg, pilot, link, tel, None, log, arm, camera=spec.kind == "camera")
             holder["clock"] = bridge.clock = _clock(cfg, link, tel, _Pump(bridge, sources), lockstep)
             result = bridge.run()
     finally:

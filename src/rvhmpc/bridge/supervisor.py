@@ -28,6 +28,7 @@ Any violation means abort: the bridge stops the offboard stream and commands ``a
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import logging
 import math
@@ -206,9 +207,11 @@ class Supervisor:
         self.infeasible_streak = 0
 
     @classmethod
-    def from_config(cls, cfg: Config) -> Supervisor:
-        """The supervisor of ``cfg.supervisor``."""
-        return cls(cfg.supervisor)
+    def from_config(cls, cfg: Config, camera: bool = False) -> Supervisor:
+        """The supervisor of ``cfg.supervisor``; ``camera``: the deck is measured by an onboard camera
+        (``camera_deck_max_age`` is the deck-age limit)."""
+        s = cfg.supervisor
+        return cls(dataclasses.replace(s, deck_max_age=s.camera_deck_max_age) if camera else s)
 
     def record_step(self, infeasible_landing_step: bool) -> None:
         """Count consecutive landing steps with no feasible horizon; any other step (a feasible one, an

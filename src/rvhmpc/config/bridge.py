@@ -169,6 +169,10 @@ class SupervisorConfig:
     deck_max_age: float
     """Oldest acceptable deck pose [s]; the EKF bridges short gaps, a longer one means its prediction is
     no longer fed."""
+    camera_deck_max_age: float
+    """Oldest acceptable deck pose of an onboard camera (``--deck camera:...``) [s], in place of
+    ``deck_max_age``: the board leaves the image while the vehicle pitches towards the deck, and the EKF
+    predicts through it (docs/camera.md)."""
     link_timeout: float
     """No HEARTBEAT from the vehicle for this long is a lost link [s]."""
     geofence_min: tuple[float, float, float]
@@ -189,7 +193,15 @@ class SupervisorConfig:
     """PX4 mode commanded on abort: "hold" (AUTO_LOITER: stays in the air for the operator) or "land"."""
 
     def __post_init__(self) -> None:
-        _positive(self, "state_max_age", "deck_max_age", "link_timeout", "max_tilt_deg", "max_body_rate")
+        _positive(
+            self,
+            "state_max_age",
+            "deck_max_age",
+            "camera_deck_max_age",
+            "link_timeout",
+            "max_tilt_deg",
+            "max_body_rate",
+        )
         if self.max_tilt_deg >= 90:
             raise ConfigError(f"max_tilt_deg: must be below 90 deg, got {self.max_tilt_deg!r}")
         lo, hi = self.geofence_min, self.geofence_max
