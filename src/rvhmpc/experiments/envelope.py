@@ -48,6 +48,7 @@ import numpy as np
 
 from rvhmpc.config import Config
 from rvhmpc.mission import LandingResult
+from rvhmpc.mission.guarantee import BOUND_KEYS
 
 __all__ = ["SCENARIOS", "EnvelopeRun", "Scenario", "scenario_config"]
 
@@ -242,6 +243,19 @@ class EnvelopeRun:
         and the measured deck position's error (nan: a dropout); empty otherwise.
     camera_dropout_time : float  [s]
         Time without a deck measurement in those frames (nan without a camera).
+    w_steps : int
+        Landing steps with a residual (:mod:`rvhmpc.mission.guarantee`).
+    w_in : (4,) tuple of int
+        Of those, the steps whose residual vector lies in W on x, y, z and on all axes at once.
+    e_steps, e_in : int
+        Landing steps with a nominal plan; of those, the steps with x - z_0 in E.
+    bound : tuple of float
+        The certified touchdown bound (position [m], tangential speed [m/s], normal speed [m/s], attitude
+        [deg]; E's projection plus the deck prediction error bound).
+    prediction_measured : bool
+        A deck prediction bound is in ``bound`` (the run's deck set-up was measured).
+    delayed : bool
+        The commands took effect late (the residuals are not measured).
     """
 
     scenario: str
@@ -263,6 +277,13 @@ class EnvelopeRun:
     camera_heights: tuple[float, ...] = ()
     camera_errors: tuple[float, ...] = ()
     camera_dropout_time: float = math.nan
+    w_steps: int = 0
+    w_in: tuple[int, int, int, int] = (0, 0, 0, 0)
+    e_steps: int = 0
+    e_in: int = 0
+    bound: tuple[float, ...] = ()
+    prediction_measured: bool = False
+    delayed: bool = False
 
     @property
     def cause(self) -> str:
@@ -293,6 +314,7 @@ class EnvelopeRun:
             go_arounds=res.go_arounds,
             message=res.message,
             **_camera_fields(res),
+            **_guarantee_fields(res),
         )
 
     @classmethod
@@ -329,4 +351,20 @@ def _camera_fields(res: LandingResult) -> dict[str, Any]:
         "camera_heights": tuple(round(float(f.height), 4) for f in frames),
         "camera_errors": errors,
         "camera_dropout_time": sum(math.isnan(e) for e in errors) / res.config.camera.frame_rate,
+    }
+
+
+def _guarantee_fields(res: LandingResult) -> dict[str, Any]:
+    """The guarantee columns of a run (:class:`EnvelopeRun`), from its :meth:`LandingResult.guarantee`."""
+    if not res.tubes:
+        return {}
+    g = res.guarantee()
+    return {
+        "w_steps": g.steps,
+        "w_in": (g.in_w["x"], g.in_w["y"], g.in_w["z"], g.in_w_all),
+        "e_steps": g.plan_steps,
+        "e_in": g.in_e,
+        "bound": tuple(float(g.bound[k]) for k, _ in BOUND_KEYS),
+        "prediction_measured": g.prediction is not None,
+        "delayed": g.delayed,
     }

@@ -41,6 +41,7 @@ __all__ = [
     "delay_model",
     "make_plant",
     "run_streams",
+    "seen_through",
     "start_state",
 ]
 
@@ -148,16 +149,21 @@ def make_plant(
     rng: np.random.Generator,
     wind: WindField | None = None,
     w_scale: float = 1.0,
+    tubes: Mapping[str, AxisTube] | None = None,
 ) -> Plant:
     """The plant of ``scenario.plant``, from ``cfg.vehicle``.
 
-    "linear": eq. (11) with disturbance rates drawn uniformly from Box(w_scale w_max
-    tube.disturbance_scale) of every axis, once per period (``rng``; ``w_scale`` > 1: a disturbance
-    beyond the design's, a fault); "rotorpy": the X500 of ``cfg.vehicle`` in ``wind``.
+    "linear": eq. (11) with disturbance rates drawn uniformly from Box(w_scale w_max) of every axis,
+    once per period (``rng``; ``w_scale`` > 1: a disturbance beyond the design's, a fault), w_max the W
+    of the tubes flown (``tubes``: a tube file's W from data included) or, without ``tubes``,
+    ``tube.disturbance_scale`` x ``axes.*.w_max``; "rotorpy": the X500 of ``cfg.vehicle`` in ``wind``.
     """
     if cfg.scenario.plant == "linear":
-        scale = w_scale * cfg.tube.disturbance_scale
-        bounds = [scale * np.asarray(cfg.axes[a].w_max, float) for a in ("x", "y", "z")]
+        if tubes is not None:
+            bounds = [w_scale * np.asarray(tubes[a].W.w_max, float) for a in ("x", "y", "z")]
+        else:
+            scale = w_scale * cfg.tube.disturbance_scale
+            bounds = [scale * np.asarray(cfg.axes[a].w_max, float) for a in ("x", "y", "z")]
         return LinearPlant.from_config(
             cfg, disturbance=UniformBoxDisturbance(bounds, rng), initial_state=start
         )
@@ -178,6 +184,24 @@ def delay_model(cfg: Config) -> Callable[[float], float] | None:
         return lambda solve_time: solve_time
     fixed = float(d)
     return lambda _solve_time: fixed
+
+
+def seen_through(
+    estimate: Callable[[float, VehicleState], VehicleState | None] | None,
+    fault: Callable[[float, VehicleState], VehicleState | None] | None,
+) -> Callable[[float, VehicleState], VehicleState | None] | None:
+    """The state the pilot sees: the true state through ``estimate`` (``[state_estimate]``: noise,
+    latency), then through ``fault`` (a fault of the state stream: a dropout returns None); either may
+    be None (left out). The estimate sees every true state, so its latency buffer does not depend on
+    the fault."""
+    if estimate is None or fault is None:
+        return estimate if fault is None else fault
+
+    def sense(t: float, state: VehicleState) -> VehicleState | None:
+        seen = estimate(t, state)
+        return None if seen is None else fault(t, seen)
+
+    return sense
 
 
 @dataclass(frozen=True, eq=False)
@@ -230,7 +254,7 @@ class Scenario:
         sensor = deck_sensor(cfg, deck)
         start = start_state(cfg, deck, initial_offset)
         wind = WindField(cfg.wind, streams.wind)
-        plant = make_plant(cfg, start, streams.plant, wind, w_scale)
+        plant = make_plant(cfg, start, streams.plant, wind, w_scale, tubes)
         return cls(cfg, deck, sensor, start, wind, plant, StateEstimate.from_config(cfg, streams.state))
 
     def pilot(self, tubes: Mapping[str, AxisTube], pilot: LandingPilot | None = None) -> LandingPilot:
@@ -250,8 +274,10 @@ class Scenario:
     ) -> LandingResult:
         """Land ``pilot`` in the run (:func:`~rvhmpc.experiments.simulate.simulate`: ``scenario.delay``,
         the gust started at the first commit); ``sensor``: another deck source than :attr:`sensor` (e.g. a
-        faulty one); ``on_step``, ``state_sensor``: as :func:`simulate`'s (default: :attr:`state_estimate`).
-        A camera sensor's per-frame records are kept in the result's ``deck_samples``."""
+        faulty one); ``on_step``: as :func:`simulate`'s; ``state_sensor``: a fault of the state stream (e.g.
+        a dropout) applied to the state the pilot sees through :attr:`state_estimate` (composed with it,
+        not replacing it: :func:`seen_through`). A camera sensor's per-frame records are kept in the result's
+        ``deck_samples``."""
         source = self.sensor if sensor is None else sensor
         res = simulate(
             pilot,
@@ -261,7 +287,7 @@ class Scenario:
             delay=delay_model(self.cfg),
             on_step=on_step,
             on_commit=self.wind.start_gust,
-            state_sensor=self.state_estimate if state_sensor is None else state_sensor,
+            state_sensor=seen_through(self.state_estimate, state_sensor),
         )
         samples = getattr(source, "samples", None)  # a camera's per-frame pose errors
         return dataclasses.replace(res, deck_samples=tuple(samples)) if samples else res

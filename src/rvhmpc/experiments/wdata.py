@@ -26,15 +26,14 @@ import numpy as np
 from rvhmpc.config import Config
 from rvhmpc.errors import ConfigError, RvhmpcError
 from rvhmpc.mission import LandingResult, Phase
+from rvhmpc.mission.guarantee import step_rates
 from rvhmpc.models import axis_model, disturbance_map
 from rvhmpc.tube.identify import (
     WProposal,
-    axis_residuals,
     box_coverage,
     component_coverage,
     propose_w_max,
     propose_w_vectors,
-    residual_rates,
 )
 
 __all__ = [
@@ -110,11 +109,6 @@ def load_step_log(path: str | Path) -> dict[str, Any]:
     return data
 
 
-def _consecutive(t: np.ndarray, dt: float) -> np.ndarray:
-    """Mask of steps k whose successor is one period later."""
-    return np.isclose(np.diff(t), dt, rtol=0, atol=1e-6)
-
-
 def log_rates(
     cfg: Config, log: Mapping[str, Any]
 ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, np.ndarray]]]:
@@ -135,28 +129,22 @@ def log_rates(
     dt = float(log["dt"])
     if not math.isclose(dt, cfg.mpc.dt):
         raise StepLogError(f"the step log has dt = {dt} s but mpc.dt = {cfg.mpc.dt} s; use the same period")
-    models = {a: axis_model(a).discretize(dt) for a in AXES}
-    G = {a: disturbance_map(axis_model(a).A, dt, "zoh") for a in AXES}
+    models = {}
+    for a in AXES:
+        m = axis_model(a)
+        d = m.discretize(dt)
+        models[a] = (d.A, d.B, disturbance_map(m.A, dt, "zoh"))
     pooled: dict[str, list[np.ndarray]] = defaultdict(list)
     per_scen: dict[str, dict[str, list[np.ndarray]]] = defaultdict(lambda: defaultdict(list))
     for run in log["runs"]:
         if run.get("delayed"):
             continue
-        t = np.asarray(run["t"], float)
-        if len(t) < 2:
-            continue
-        keep = _consecutive(t, dt)
-        if "phase" in run:  # logs without phases (older files): every step
-            keep &= np.asarray(run["phase"][:-1]) == LANDING_PHASE
-        U = np.asarray(run["u"], float)
+        # logs without phases (older files): every step
+        rates = step_rates(run["t"], run.get("phase"), run["x"], np.asarray(run["u"], float), models, dt)
         for a in AXES:
-            X = np.asarray(run["x"][a], float)
-            rates = residual_rates(axis_residuals(X, U[:, INPUT_INDEX[a]], models[a].A, models[a].B), G[a])[
-                keep
-            ]
-            pooled[a].append(rates)
-            per_scen[run["scenario"]][a].append(rates)
-    out = {a: np.vstack(pooled[a]) if pooled[a] else np.zeros((0, models[a].n)) for a in AXES}
+            pooled[a].append(rates[a])
+            per_scen[run["scenario"]][a].append(rates[a])
+    out = {a: np.vstack(pooled[a]) if pooled[a] else np.zeros((0, len(models[a][0]))) for a in AXES}
     scen = {s: {a: np.vstack(v[a]) for a in AXES} for s, v in per_scen.items()}
     return out, scen
 

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from rvhmpc.config import Config, config_to_dict
 from rvhmpc.config.method import method_summary
+from rvhmpc.mission.guarantee import Guarantee, landing_guarantee
 from rvhmpc.mission.touchdown import TouchdownReport
 from rvhmpc.mpc.result import StepStatus
 from rvhmpc.tube.design import AxisTube
@@ -360,5 +361,11 @@ class LandingResult:
                 "p99": float(np.percentile(st, 99)) if len(st) else None,
                 "max": float(np.max(st)) if len(st) else None,
             },
+            "guarantee": _plain(self.guarantee().to_dict()),
             "config": _plain(config_to_dict(self.config)),
         }
+
+    def guarantee(self) -> Guarantee:
+        """What the robustness guarantee covered in this landing (:func:`rvhmpc.mission.guarantee.
+        landing_guarantee`: residuals in W, x - z_0 in E, the certified touchdown bound)."""
+        return landing_guarantee(self)

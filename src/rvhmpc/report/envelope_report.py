@@ -14,11 +14,12 @@ from typing import Any
 
 import numpy as np
 
+from rvhmpc.mission.guarantee import BOUND_KEYS, guarantee_failures, verdict_text
 from rvhmpc.report._experiment_common import fail_note, header, md_table, pct
 from rvhmpc.report.camera_report import camera_section
 from rvhmpc.report.experiment_figures import pyplot
 
-__all__ = ["envelope_figures", "envelope_markdown", "figure_name"]
+__all__ = ["envelope_figures", "envelope_markdown", "figure_name", "guarantee_section"]
 
 
 def figure_name(scenario: str) -> str:
@@ -78,6 +79,44 @@ def _causes(result: Any) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _share(v: float) -> str:
+    return "---" if not math.isfinite(v) else f"{100 * v:.1f} %"
+
+
+def _verdict(g: Any, tol: dict[str, float]) -> str:
+    if not g.bound:
+        return "no runs"
+    bound = dict(zip((k for k, _ in BOUND_KEYS), g.bound))
+    return verdict_text(guarantee_failures(g.in_w[3], g.in_e, g.prediction_measured, bound, tol, g.delayed))
+
+
+def guarantee_section(result: Any) -> str:
+    """The guarantee table: per scenario the landing steps' residuals in W, x - z_0 in E, the certified
+    touchdown bound beside the tolerances and the verdict (:mod:`rvhmpc.mission.guarantee`)."""
+    td = result.touchdown
+    tol = {k: float(getattr(td, k)) for k, _ in BOUND_KEYS}
+    rows = []
+    for r in result.rows:
+        g = getattr(r, "guarantee", None)
+        if g is None:
+            continue
+        b = ["---"] * 4 if not g.bound else [f"{v:.3g}" for v in g.bound]
+        rows.append(
+            [r.scenario, str(g.w_steps), *(_share(v) for v in g.in_w), _share(g.in_e), *b, _verdict(g, tol)]
+        )
+    head = ["scenario", "residual steps", "in W: x", "y", "z", "all axes", "x - z_0 in E"]
+    head += [f"bound: {k.replace('_deg', '')} {u}" for k, u in BOUND_KEYS] + ["verdict"]
+    tols = ", ".join(f"{k.replace('_deg', '')} {tol[k]:g} {u}" for k, u in BOUND_KEYS)
+    return (
+        "\n## Guarantee\n\nPer scenario, over every run's landing steps: the share of residual vectors of "
+        "eq. (11) inside the tube's W (per axis and on all axes at once), the share of steps with "
+        "x - z_0 in E, and the certified touchdown bound (the largest over the runs: E's projection plus the "
+        "deck EKF's prediction error bound, docs/results/prediction-error) beside the `[touchdown]` "
+        f"tolerances ({tols}). The guarantee holds only with every residual in W (Proposition 1).\n\n"
+        + md_table(head, rows)
+    )
+
+
 def _scenarios(result: Any) -> str:
     lines = ["\n## Scenarios\n"]
     lines += [f"- `{r.scenario}`: {r.description} ({r.overrides})." for r in result.rows]
@@ -107,6 +146,7 @@ def envelope_markdown(result: Any) -> str:
         + f"\nOverall: {landed}/{total} landed ({pct(landed / total if total else math.nan)}).\n"
         + fail_note(result.runs)
         + _causes(result)
+        + guarantee_section(result)
         + _scenarios(result)
         + camera_section(result)
         + "\n## Touchdowns per scenario\n\nEach run's touchdown figures against the tolerances (dashed); "

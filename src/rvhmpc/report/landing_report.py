@@ -14,8 +14,9 @@
     Cost of every candidate horizon at every step, the chosen N and the infeasible candidates, and the
     solve time per step (:mod:`.fig9_cost`).
 ``summary.txt``
-    Outcome, touchdown errors, horizon history, fallback count and solve-time statistics
-    (:func:`format_landing_summary`, this module).
+    Outcome, touchdown errors, horizon history, fallback count, solve-time statistics and the guarantee
+    (residuals in W, x - z_0 in E, the certified touchdown bound beside the tolerances, the verdict:
+    :mod:`rvhmpc.mission.guarantee`) (:func:`format_landing_summary`, this module).
 
 Steps without a nominal plan (``z`` is None: safe input), an empty fine trajectory and runs without a
 touchdown are all drawn (with what is available) rather than refused.
@@ -29,11 +30,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from rvhmpc.config.method import describe_method
-from rvhmpc.models import AXES
-from rvhmpc.report._landing_common import control_period, nominal0, stamp_method
+from rvhmpc.report._landing_common import control_period, stamp_method
 from rvhmpc.report.camera_report import plot_camera
 from rvhmpc.report.fig7_trajectory import plot_trajectory_3d
 from rvhmpc.report.fig8_states import plot_states
@@ -95,24 +93,6 @@ def compress_horizons(horizons: Sequence[int]) -> str:
         parts.append(f"{h[i]}..{h[j]}" if j > i else f"{h[i]}")
         i = j + 1
     return ", ".join(parts)
-
-
-def _tube_membership(result: LandingResult) -> tuple[int, int]:
-    """(steps with x(k) - z_k(0) in E on every axis, steps with a nominal plan on every axis)."""
-    inside = total = 0
-    for s in result.steps:
-        ok, have = True, True
-        for a in AXES:
-            z0 = nominal0(s, a)
-            tube = (result.tubes or {}).get(a)
-            if z0 is None or tube is None or a not in s.x:
-                have = False
-                break
-            ok &= bool(tube.E.contains(np.asarray(s.x[a], dtype=float) - z0, tol=1e-6))
-        if have:
-            total += 1
-            inside += ok
-    return inside, total
 
 
 def _touchdown_lines(result: LandingResult, td: dict[str, Any] | None) -> list[str]:
@@ -190,9 +170,6 @@ def format_landing_summary(result: LandingResult) -> str:
             f"({', '.join(f'{k}: {v}' for k, v in sorted(statuses.items())) or 'no steps'})"
         ),
     ]
-    inside, total = _tube_membership(result)
-    if total:
-        lines.append(f"tube         : x(k) - z_k(0) in E at {inside} of {total} steps with a nominal plan")
     st = summ["solve_time_ms"]
     if st["median"] is None:
         lines.append("solve time   : n/a (no steps)")
@@ -202,6 +179,8 @@ def format_landing_summary(result: LandingResult) -> str:
             f"max {_fmt_num(st['max'], '.2f')} ms"
         )
     lines.append(f"total cost   : {summ['cumulative_cost']:.6g}")
+    if result.tubes:
+        lines += ["", *result.guarantee().lines()]
     return "\n".join(lines) + "\n"
 
 

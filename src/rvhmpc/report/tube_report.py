@@ -8,6 +8,7 @@ from typing import Mapping
 import numpy as np
 
 from rvhmpc.config import Config
+from rvhmpc.mission.guarantee import PredictionBound, load_prediction_bound, touchdown_bound
 from rvhmpc.models import INPUT_NAMES, STATE_NAMES
 from rvhmpc.tube.design import AxisTube
 
@@ -56,43 +57,28 @@ def format_tube_report(tubes: Mapping[str, AxisTube]) -> str:
     return "\n".join(lines)
 
 
-def touchdown_bound(tubes: Mapping[str, AxisTube]) -> dict[str, float]:
-    """E's projection at touchdown: the largest offset of the state from its plan allowed by E.
-
-    At the plan's end z_N = r(k + N) exactly and x - z_N in E (Proposition 1, while the residuals stay
-    in W), so the state's offset from the reference at arrival is bounded by E's projections: the
-    horizontal position by the corner of E's x/y boxes, the tangential speed by that of the velocity
-    boxes, the normal speed by z's velocity box and the tilt by the larger x/y tilt box (deck-plane
-    frame = the axes' frame on a level deck). Not covered: the deck prediction error of r(k + N).
-
-    Returns
-    -------
-    dict
-        "position" [m], "tangential_speed" [m/s], "normal_speed" [m/s], "attitude_deg" [deg].
-    """
-    hx, hy, hz = (np.maximum(*np.abs(tubes[a].E_bounds())) for a in ("x", "y", "z"))
-    return {
-        "position": float(np.hypot(hx[0], hy[0])),
-        "tangential_speed": float(np.hypot(hx[1], hy[1])),
-        "normal_speed": float(hz[1]),
-        "attitude_deg": float(np.degrees(max(hx[2], hy[2]))),
-    }
-
-
 def format_guarantee(
     tubes: Mapping[str, AxisTube],
     tolerances: Mapping[str, float],
     feasible: list[tuple[float, float]] | None = None,
+    prediction: PredictionBound | None = None,
 ) -> str:
     """The guarantee of a tube set: its gain and W source, the touchdown bound beside the tolerances
-    (``[touchdown]``: position, normal_speed, tangential_speed, attitude_deg) and, when given, the
-    feasible region from hover (Sec. V-B, per axis x, y, z) [m]."""
+    (``[touchdown]``: position, normal_speed, tangential_speed, attitude_deg), the bound being E's
+    projection plus ``prediction``'s deck prediction error bound when given
+    (:func:`rvhmpc.mission.guarantee.touchdown_bound`), and, when given, the feasible region from hover
+    (Sec. V-B, per axis x, y, z) [m]."""
     lines = ["guarantee (Proposition 1 while every residual stays in W):"]
     for name, t in tubes.items():
         share = "" if t.input_share is None else f", K E within {t.input_share:g} of U"
         lines.append(f"  axis {name}: gain {t.gain}{share}; W from {t.w_source}")
-    bound = touchdown_bound(tubes)
-    lines.append("  guaranteed touchdown bound (E's projection; the deck prediction error is not in it):")
+    bound = touchdown_bound(tubes, prediction)
+    what = (
+        "E's projection; the deck prediction error is not in it"
+        if prediction is None
+        else f"E's projection + the deck prediction error, {100 * prediction.coverage:g} % of predictions"
+    )
+    lines.append(f"  guaranteed touchdown bound ({what}):")
     for key, unit in (("position", "m"), ("tangential_speed", "m/s"), ("normal_speed", "m/s"),
                       ("attitude_deg", "deg")):  # fmt: skip
         tol = tolerances[key]
@@ -110,4 +96,5 @@ def tube_design_report(cfg: Config, tubes: Mapping[str, AxisTube], feasibility: 
     from rvhmpc.experiments.wdata import hover_feasible_region
 
     feasible = hover_feasible_region(cfg, tubes) if feasibility else None
-    return format_tube_report(tubes) + format_guarantee(tubes, dataclasses.asdict(cfg.touchdown), feasible)
+    tol = dataclasses.asdict(cfg.touchdown)
+    return format_tube_report(tubes) + format_guarantee(tubes, tol, feasible, load_prediction_bound(cfg))

@@ -29,6 +29,7 @@ __all__ = [
     "WProposal",
     "axis_residuals",
     "box_coverage",
+    "box_inside",
     "component_coverage",
     "propose_w_max",
     "propose_w_vectors",
@@ -112,14 +113,20 @@ def propose_w_vectors(rates: NDArray[np.float64], coverage: float) -> NDArray[np
     return w
 
 
+def box_inside(
+    rates: NDArray[np.float64], w_max: NDArray[np.float64], rel_tol: float = 1e-9
+) -> NDArray[np.bool_]:
+    """(K,) mask of the residual rates d_k with |d_k| <= w_max in every component."""
+    rates = np.asarray(rates, dtype=float).reshape(len(rates), -1)
+    w = np.asarray(w_max, dtype=float)
+    return np.all(np.abs(rates) <= w * (1 + rel_tol) + 1e-12, axis=1)
+
+
 def box_coverage(rates: NDArray[np.float64], w_max: NDArray[np.float64], rel_tol: float = 1e-9) -> float:
     """Fraction of residual rates d_k with |d_k| <= w_max in every component (NaN without data)."""
-    rates = np.asarray(rates, dtype=float)
     if len(rates) == 0:
         return float("nan")
-    w = np.asarray(w_max, dtype=float)
-    inside = np.all(np.abs(rates) <= w * (1 + rel_tol) + 1e-12, axis=1)
-    return float(np.mean(inside))
+    return float(np.mean(box_inside(rates, w_max, rel_tol)))
 
 
 def component_coverage(

@@ -76,6 +76,54 @@ class CauseCount:
 
 
 @dataclass(frozen=True)
+class RowGuarantee:
+    """A scenario's guarantee, its runs' landing steps pooled (:mod:`rvhmpc.mission.guarantee`).
+
+    Attributes
+    ----------
+    w_steps : int
+        Landing steps with a residual (runs with delayed commands have none).
+    in_w : (4,) tuple of float
+        Share of them whose residual vector lies in W on x, y, z and on all axes at once (nan: none).
+    e_steps : int
+        Landing steps with a nominal plan.
+    in_e : float
+        Share of them with x - z_0 in E (nan: none).
+    bound : tuple of float
+        The largest certified touchdown bound over the runs (position [m], tangential speed [m/s], normal
+        speed [m/s], attitude [deg]); empty without runs.
+    prediction_measured : bool
+        Every run's bound has the deck prediction error in it.
+    delayed : bool
+        Some run's commands took effect late.
+    """
+
+    w_steps: int = 0
+    in_w: tuple[float, ...] = (math.nan,) * 4
+    e_steps: int = 0
+    in_e: float = math.nan
+    bound: tuple[float, ...] = ()
+    prediction_measured: bool = False
+    delayed: bool = False
+
+
+def row_guarantee(sel: list[EnvelopeRun]) -> RowGuarantee:
+    """The pooled guarantee of a scenario's runs ``sel``."""
+    w = sum(r.w_steps for r in sel)
+    e = sum(r.e_steps for r in sel)
+    bounds = [r.bound for r in sel if r.bound]
+    return RowGuarantee(
+        w_steps=w,
+        in_w=tuple(sum(r.w_in[i] for r in sel) / w if w else math.nan for i in range(4)),
+        e_steps=e,
+        in_e=sum(r.e_in for r in sel) / e if e else math.nan,
+        bound=tuple(float(max(b[i] for b in bounds)) for i in range(4)) if bounds else (),
+        prediction_measured=bool(bounds) and all(r.prediction_measured for r in sel if r.bound),
+        delayed=any(r.delayed for r in sel),
+    )
+
+
+@dataclass(frozen=True)
 class EnvelopeRow:
     """One scenario of the envelope table.
 
@@ -99,6 +147,8 @@ class EnvelopeRow:
         Over all runs.
     causes : tuple of CauseCount
         Most frequent first.
+    guarantee : RowGuarantee
+        The runs' guarantee pooled (:mod:`rvhmpc.mission.guarantee`).
     """
 
     scenario: str
@@ -117,6 +167,7 @@ class EnvelopeRow:
     fallback_steps: MeanStd
     go_arounds: int
     causes: tuple[CauseCount, ...]
+    guarantee: RowGuarantee = RowGuarantee()
 
     @property
     def meets_target(self) -> bool | None:
@@ -208,6 +259,7 @@ def summarize(runs: tuple[EnvelopeRun, ...], names: tuple[str, ...]) -> tuple[En
                 causes=tuple(
                     CauseCount(c, n) for c, n in sorted(causes.items(), key=lambda kv: (-kv[1], kv[0]))
                 ),
+                guarantee=row_guarantee(sel),
             )
         )
     return tuple(rows)

@@ -156,8 +156,8 @@ class LinearLanding:
         self.pilots = PilotPool(tubes)
         self._rng = np.random.default_rng(0)  # re-seeded before every run
         self.plant = make_plant(
-            cfg, VehicleState.hover(np.array([0.0, 0.0, 5.0])), self._rng
-        )  # reset per run
+            cfg, VehicleState.hover(np.array([0.0, 0.0, 5.0])), self._rng, tubes=tubes
+        )  # reset per run; the disturbances drawn from the flown tubes' W
         self.detector = TouchdownDetector.from_config(cfg)
         self.controller_only = _constant_pilot_work(cfg)
         """The controller-only path of :meth:`run_fast` applies (module docstring); else it is :meth:`run`."""
