@@ -3,9 +3,10 @@
 ``rvhmpc experiment envelope`` seeds run i of every scenario with ``spawn_seeds(seed, runs)[i]`` whatever
 scenarios are selected, so campaigns of single scenarios with the same ``--seed``, ``--runs`` and
 ``--config`` are the one campaign of them all, split (a long campaign that can be stopped between
-scenarios). This checks that (same seed, run count and base configuration), concatenates the rows and
-runs in the order given and writes the report of the whole (``report.md``, ``results.json``, ``runs.csv``,
-the figures).
+scenarios); a part with fewer runs has the first runs of the longer one. This checks that (same seed and
+base configuration), concatenates the rows and runs in the order given and writes the report of the whole
+(``report.md``, ``results.json``, ``runs.csv``, the figures); when the parts' run counts differ, the
+report's set-up says so (each row's ``landed`` column gives its count).
 
     PYTHONPATH=src python benchmarks/merge_envelope.py --out DIR PART_DIR [PART_DIR ...]
 """
@@ -32,8 +33,8 @@ def main(argv: list[str] | None = None) -> int:
         results.append(res)
     first = results[0]
     for d, r in zip(args.parts, results):
-        if (r.seed, r.settings.runs, r.config) != (first.seed, first.settings.runs, first.config):
-            raise SystemExit(f"{d}: another seed, run count or base configuration than {args.parts[0]}")
+        if (r.seed, r.config) != (first.seed, first.config):
+            raise SystemExit(f"{d}: another seed or base configuration than {args.parts[0]}")
     merged = dataclasses.replace(
         first,
         settings=dataclasses.replace(
@@ -45,7 +46,18 @@ def main(argv: list[str] | None = None) -> int:
     )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    for f in write_experiment_report("envelope", merged, out):
+    files = write_experiment_report("envelope", merged, out)
+    counts = [r.settings.runs for r in results]
+    if len(set(counts)) > 1:
+        report = out / "report.md"
+        said = ", ".join(
+            f"{n} ({', '.join(s for r in results if r.settings.runs == n for s in r.settings.scenarios)})"
+            for n in sorted(set(counts), reverse=True)
+        )
+        old = f"{first.settings.runs} runs per scenario"
+        text = report.read_text().replace(old, f"{said} runs per scenario")
+        report.write_text(text)
+    for f in files:
         print(f)
     return 0
 

@@ -127,6 +127,112 @@ CLAIMS = (
 )
 
 
+# ------------------------------------------------------------------ docs/results/realistic-vehicle.md
+REALISTIC_DOC = "docs/results/realistic-vehicle.md"
+REALISTIC_SCENARIOS = ("mismatch", "estimate", "sea", "combined", "payload", "weak")
+
+
+@cache
+def realistic() -> dict:
+    return json.loads((RESULTS / "envelope-realistic" / "results.json").read_text())["result"]
+
+
+def _words(pattern: str) -> str:
+    """``pattern`` with each space matching any run of white space (the document's line breaks)."""
+    return pattern.replace(" ", r"\s+")
+
+
+def _realistic_row(name: str) -> Callable[[], tuple[str, ...]]:
+    def expected() -> tuple[str, ...]:
+        r = {x["scenario"]: x for x in realistic()["rows"]}[name]
+        g, pos, att = r["guarantee"], r["position_error"], r["attitude_error_deg"]
+        b = g["bound"]
+        return (
+            str(r["landed"]),
+            str(r["runs"]),
+            f"{pos['median']:.3f}",
+            f"{pos['max']:.3f}",
+            f"{r['tangential_speed']['max']:.2f}",
+            f"{att['median']:.1f}",
+            f"{att['max']:.1f}",
+            f"{100 * g['in_w'][3]:.1f}",
+            f"{100 * g['in_e']:.1f}",
+            f"{b[0]:.3f}",
+            f"{b[1]:.3f}",
+            f"{b[3]:.2f}",
+        )
+
+    return expected
+
+
+def _realistic_total() -> tuple[str, ...]:
+    rows = realistic()["rows"]
+    return str(sum(r["landed"] for r in rows)), str(sum(r["runs"] for r in rows))
+
+
+def _prediction(deck: str, comp: str) -> tuple[str, ...]:
+    m = re.search(
+        rf"\| {re.escape(deck)} \| {re.escape(comp)} \| ([\d.]+) \| [\d.]+ \| [\d.]+ \| [\d.]+ \| ([\d.]+) "
+        r"\| [\d.]+ \| ([\d.]+) %",
+        (RESULTS / "prediction-error" / "report.md").read_text(),
+    )
+    assert m, f"prediction-error/report.md: no row {deck} {comp}"
+    return m.groups()
+
+
+def _terms(term: str) -> tuple[str, ...]:
+    m = re.search(
+        rf"\| {re.escape(term)} \| ([\d.]+) \| ([\d.]+) \| ([\d.-]+) \| ([\d.-]+) \|",
+        (RESULTS / "tube-from-data" / "residual_terms.md").read_text(),
+    )
+    assert m, f"tube-from-data/residual_terms.md: no row {term!r}"
+    return m.groups()
+
+
+REALISTIC = (
+    *(
+        Claim(
+            REALISTIC_DOC,
+            rf"\| `{name}` \| (\d+)/(\d+) \| ([\d.]+) / ([\d.]+) \| ([\d.]+) \| ([\d.]+) / ([\d.]+) "
+            r"\| ([\d.]+) % \| ([\d.]+) % \| ([\d.]+) / ([\d.]+) / ([\d.]+) \|",
+            _realistic_row(name),
+        )
+        for name in REALISTIC_SCENARIOS
+    ),
+    Claim(REALISTIC_DOC, r"In all: (\d+)/(\d+) landed", _realistic_total),
+    Claim(
+        REALISTIC_DOC,
+        _words(
+            r"position reference is ([\d.]+) m one step ahead and ([\d.]+) m at j = 30 \(held out on "
+            r"other seeds: ([\d.]+) %"
+        ),  # fmt: skip
+        lambda: _prediction("table3 (table_iii)", "p_x m"),
+    ),
+    Claim(
+        REALISTIC_DOC,
+        _words(r"vertical reference's bound reaches ([\d.]+) m \(held out ([\d.]+) %\)"),
+        lambda: _prediction("sea (sea_state)", "p_z m")[1:],
+    ),
+    Claim(
+        REALISTIC_DOC,
+        _words(r"\(`residual_terms.md`, ([\d.]+) m/s\^2 on v and ([\d.]+) rad/s on theta"),
+        lambda: _terms("residual (eq. 11)")[:2],
+    ),
+    Claim(
+        REALISTIC_DOC,
+        _words(r"the theta rate falls to ([\d.]+) rad/s without it"),
+        lambda: _terms("rate loop")[3:],
+    ),
+    Claim(
+        REALISTIC_DOC,
+        _words(r"v falls to ([\d.]+) m/s\^2 without it"),
+        lambda: _terms("vertical thrust")[2:3],
+    ),
+    Claim(REALISTIC_DOC, _words(r"thrust map, is ([\d.]+) m/s\^2"), lambda: _terms("remainder")[:1]),
+)
+CLAIMS = CLAIMS + REALISTIC
+
+
 def mismatches(claim: Claim, text: str) -> list[str]:
     """What is wrong with ``claim`` in the document ``text`` (empty when every quote is right)."""
     found = re.findall(claim.pattern, text)
