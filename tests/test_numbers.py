@@ -79,7 +79,26 @@ def soak() -> dict:
     return json.loads((RESULTS / "soak" / "soak.json").read_text())
 
 
+_WORDS = {1: "one", 2: "two", 3: "three", 4: "four"}
+
+
+def _kill_claim() -> tuple[str, ...]:
+    """The README's kill-table sentence: crashes at 1.0 s out of the heights (the same in both modes)."""
+    d = json.loads((RESULTS / "bridge-kill" / "kill_table.json").read_text())
+    crashes = {
+        mode: sum(k["com_of_loss_t"] == 1.0 and k["outcome"].startswith("CRASH") for k in v["kills"])
+        for mode, v in d["modes"].items()
+    }
+    assert len(set(crashes.values())) == 1, crashes
+    return _WORDS[crashes["rates"]], _WORDS[len(d["heights_m"])]
+
+
 CLAIMS = (
+    Claim(
+        "README.md",
+        r"setpoint fly into the deck at (\w+) of (\w+) heights",
+        _kill_claim,
+    ),
     Claim(
         "README.md",
         r"(\d+) steps \((\d+) warm-up\):\s+traced memory grew by ([\d.]+) MB after the warm-up",
@@ -273,7 +292,12 @@ def test_a_number_edited_by_hand_fails(claim):
     text = (ROOT / claim.doc).read_text()
     m = re.search(claim.pattern, text)
     old = m.group(1)
-    new = str(int(old) + 1) if old.isdigit() else f"{float(old) + 0.1:.{len(old.split('.')[1])}f}"
+    if old in _WORDS.values():  # a number in words
+        new = next(w for w in _WORDS.values() if w != old)
+    elif old.isdigit():
+        new = str(int(old) + 1)
+    else:
+        new = f"{float(old) + 0.1:.{len(old.split('.')[1])}f}"
     edited = text[: m.start(1)] + new + text[m.end(1) :]
     assert mismatches(claim, edited)
 
