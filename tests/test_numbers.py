@@ -93,7 +93,19 @@ def _kill_claim() -> tuple[str, ...]:
     return _WORDS[crashes["rates"]], _WORDS[len(d["heights_m"])]
 
 
+def _conventions_claim() -> tuple[str, ...]:
+    d = json.loads((RESULTS / "feasibility-conventions" / "results.json").read_text())
+    best = min(d["rows"], key=lambda r: r["distance_m"])
+    assert best["reading"] == "deck v_y sign" and best["v_max"] == 6.0, best
+    return tuple(f"{v:.2f}" for v in (*best["x"], *best["y"]))
+
+
 CLAIMS = (
+    Claim(
+        "docs/results/README.md",
+        r"m/s, gives x \[(-?[\d.]+), (-?[\d.]+)\] and y \[(-?[\d.]+), (-?[\d.]+)\] m\. No single reading",
+        _conventions_claim,
+    ),
     Claim(
         "README.md",
         r"setpoint fly into the deck at (\w+) of (\w+) heights",
