@@ -66,7 +66,7 @@ def test_bench_rows_and_verdicts(linear_cfg, tubes, replay):
     settings = BenchSettings(dN_values=(1, "all"), repeats=2, max_slow_steps=3, first_step=False)
     res = run_bench(linear_cfg, tubes, replay[:25], settings)
     assert {(r.solver, r.dN) for r in res.rows} == {
-        (s, d) for s in ("fast", "daqp-loop", "reference", "cvxpy") for d in (1, "all")
+        (s, d) for s in ("fast", "fast-step", "daqp-loop", "reference", "cvxpy") for d in (1, "all")
     }
     for r in res.rows:
         assert r.median_ms > 0 and r.p99_ms >= r.median_ms and r.max_ms >= r.p99_ms

@@ -5,7 +5,10 @@ What is measured: seeded closed-loop landings (RotorPy if installed, else the li
 once (axis states x(k) and references r(k + j)); every row then replays those steps.
 
 - ``fast``: the whole step of :class:`rvhmpc.mpc.vhmpc.RobustVHMPC` with ``solver="fast"`` (one compiled
-  call: 3 axes, the window of eq. 7g with its own evolution for the given dN, proofs, pick, input);
+  call: 3 axes, the window of eq. 7g with its own evolution for the given dN, proofs, pick, input) by
+  :meth:`~rvhmpc.mpc.vhmpc.RobustVHMPC.step_into`, which returns what the DAQP loop returns, (N*, u);
+- ``fast-step``: the same step by :meth:`~rvhmpc.mpc.vhmpc.RobustVHMPC.step` (a second controller), which
+  also builds the :class:`~rvhmpc.mpc.result.StepResult` (its per-horizon tables, lazily);
 - ``daqp-loop``: the peer a careful engineer would write: a Python loop over persistent, warm-started
   ``daqp.Model`` objects (one per axis and horizon, the same condensed QPs), solving the horizons the fast
   step evaluated, then the eq. (13) pick and the input;
@@ -161,29 +164,38 @@ def _stats(ms: Sequence[float]) -> tuple[float, float, float]:
 
 
 def _interleaved(cfg: Config, qps, u_max, replay: Replay, dN, repeats: int):
-    """fast and daqp-loop, step by step, ``repeats`` times; per-step times [ms] and the profile."""
+    """fast (``step_into``), fast-step (``step``, a second controller) and daqp-loop, step by step,
+    ``repeats`` times; per-step times [ms] and the profile of the ``step_into`` controller."""
     d = None if dN == "all" else int(dN)
     ctl = RobustVHMPC(qps, gamma=cfg.mpc.gamma, dN=d, solver="fast", u_max=u_max)
+    full = RobustVHMPC(qps, gamma=cfg.mpc.gamma, dN=d, solver="fast", u_max=u_max)
     loop = DaqpLoop(qps, cfg.mpc.gamma, u_max)
+    u_out = {a: np.zeros(qp.m) for a, qp in qps.items()}
     reps = []
     eng = ctl.engine
     for _ in range(repeats):
         ctl.reset()
-        tf, td, ev, comp = [], [], [], []
+        full.reset()
+        tf, td, ts, ev, comp = [], [], [], [], []
         c0 = _settled(eng)
         for x, r in replay:
             k0 = eng.stats.times["kernel"]
             t0 = time.perf_counter()
-            res = ctl.step(x, r)
+            ctl.step_into(x, r, u_out)
             t1 = time.perf_counter()
-            loop.step(x, r, res.evaluated)
+            evaluated = tuple(sorted(ctl.last_record.order.tolist()))
             t2 = time.perf_counter()
+            loop.step(x, r, evaluated)
+            t3 = time.perf_counter()
+            full.step(x, r)
+            t4 = time.perf_counter()
             tf.append(1e3 * (t1 - t0))
-            td.append(1e3 * (t2 - t1))
+            td.append(1e3 * (t3 - t2))
+            ts.append(1e3 * (t4 - t3))
             comp.append(1e3 * (eng.stats.times["kernel"] - k0))
-            ev.append(res.evaluated)
+            ev.append(evaluated)
         settled = {k: (v - c0.get(k, 0)) / len(replay) for k, v in _settled(eng).items()}
-        reps.append((tf, td, ev, comp, settled))
+        reps.append((tf, td, ev, comp, settled, ts))
     return reps, eng.nbytes()
 
 
@@ -274,11 +286,28 @@ def run_bench(
     nbytes = 0
     for dN in settings.dN_values:
         reps, nbytes = _interleaved(cfg, qps, u_max, replay, dN, settings.repeats)
-        tf, td, ev, comp, settled = reps[-1]
+        tf, td, ev, comp, settled, ts = reps[-1]
         ratios = [float(np.median(r[1]) / np.median(r[0])) for r in reps]
+        sratios = [float(np.median(r[5]) / np.median(r[0])) for r in reps]
         nh = float(np.mean([len(e) for e in ev]))
         mf, pf, xf = _stats(tf)
         rows.append(BenchRow("fast", dN, nh, len(qps) * nh, len(tf), mf, pf, xf, 1.0, 1.0, 1.0))
+        ms_, ps_, xs_ = _stats(ts)
+        rows.append(
+            BenchRow(
+                "fast-step",
+                dN,
+                nh,
+                len(qps) * nh,
+                len(ts),
+                ms_,
+                ps_,
+                xs_,
+                float(np.median(sratios)),
+                min(sratios),
+                max(sratios),
+            )
+        )
         md, pd, xd = _stats(td)
         rows.append(
             BenchRow(
@@ -350,7 +379,7 @@ def format_bench(res: BenchResult) -> str:
     )
     lines = [head, "-" * len(head)]
     for r in res.rows:
-        spread = f"{r.ratio_lo:.2f}-{r.ratio_hi:.2f}" if r.solver == "daqp-loop" else ""
+        spread = f"{r.ratio_lo:.2f}-{r.ratio_hi:.2f}" if r.solver in ("daqp-loop", "fast-step") else ""
         lines.append(
             f"{r.solver:<11}{r.dN!s:>5}{r.horizons:>10.1f}{r.qps:>7.1f}{r.steps:>7d}{r.median_ms:>11.3f}"
             f"{r.p99_ms:>10.3f}{r.max_ms:>10.3f}{r.ratio:>9.2f}{spread:>14}"

@@ -202,6 +202,12 @@ class CompiledSearch:
         pk = self.packed
         self._shape = (len(self.names), self.N_max, pk.n_max, pk.m_max, pk.D_max)
         self._lay = kv.step_layout(*self._shape)
+        self._bufs = [
+            (np.zeros(self._lay[kv.L_FLEN]), np.zeros(self._lay[kv.L_ILEN], np.int64)) for _ in "ab"
+        ]
+        self._turn, self._slope = 0, [False, False]
+        self._i_code = int(self._lay[kv.L_INFO]) + kv.I_CODE
+        self._u_views = [CompiledStep(fb, ib, False, self._shape, self._lay).U for fb, ib in self._bufs]
         self.build_time = perf_counter() - t0
         t1 = perf_counter()
         self.warm_up()
@@ -280,6 +286,83 @@ class CompiledSearch:
             rec = CompiledStep(fb, ib, has_slope, self._shape, lay)
         self.stats.add_time("kernel", perf_counter() - t0)
         return rec
+
+    def run_into(
+        self,
+        xs: Sequence[NDArray],
+        rs: Sequence[NDArray],
+        slopes: Sequence[NDArray] | None,
+        n_prev: int | None,
+        dN: int | None,
+        deadline_ns: int,
+    ) -> int:
+        """:meth:`run` into this search's own buffers instead of new ones; returns the buffer set used
+        (read it with :meth:`outcome`, :meth:`inputs`, :meth:`record`). The two sets are used in turn, so a
+        step's buffers stay valid until the next call but one. For
+        :meth:`rvhmpc.mpc.vhmpc.RobustVHMPC.step_into`; the results are those of :meth:`run` bit for bit
+        (the buffers are cleared first)."""
+        pk, lay, Nm = self.packed, self._lay, self.N_max
+        self._turn = turn = self._turn ^ 1
+        fb, ib = self._bufs[turn]
+        fb.fill(0.0)
+        ib.fill(0)
+        ctl = lay[kv.L_CTL]
+        ib[ctl] = n_prev or 0
+        ib[ctl + 1] = -1 if dN is None else dN
+        ib[ctl + 2] = deadline_ns
+        ib[ctl + 3] = self._reach
+        ib[ctl + 4] = 1
+        c = _kernel_array
+        xs = tuple(map(c, xs))
+        rs = tuple(map(c, rs))
+        has_slope = slopes is not None
+        ss = tuple(map(c, slopes)) if has_slope else rs
+        self._slope[turn] = has_slope
+        t0 = perf_counter()
+        sk.control_step(pk.hdr, pk.F, pk.IX, pk.SF, pk.SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, self.gamma)
+        self.stats.add_time("kernel", perf_counter() - t0)
+        if ib[self._i_code] == sk.R_NEED_DAQP:  # rare: DAQP settles the pending entries (same buffers)
+            self._resume(fb, ib, xs, rs, ss, has_slope)
+        return turn
+
+    def outcome(self, turn: int) -> tuple[int, int]:
+        """(``step_kernel.R_*`` code, N*) of the step in buffer set ``turn`` of :meth:`run_into`."""
+        ib, i = self._bufs[turn][1], self._i_code
+        return int(ib[i]), int(ib[i - kv.I_CODE + kv.I_N])
+
+    def inputs(self, turn: int) -> NDArray[np.float64]:
+        """(n_axes, m_max) view of the applied inputs in buffer set ``turn`` of :meth:`run_into`."""
+        return self._u_views[turn]
+
+    def record(self, turn: int) -> CompiledStep:
+        """The :class:`CompiledStep` over buffer set ``turn`` of :meth:`run_into` (valid as the buffers)."""
+        fb, ib = self._bufs[turn]
+        return CompiledStep(fb, ib, self._slope[turn], self._shape, self._lay)
+
+    def _resume(self, fb, ib, xs, rs, ss, has_slope) -> None:
+        """Settle by DAQP what the kernel handed back, and call it again, until the step is done."""
+        pk, lay, Nm = self.packed, self._lay, self.N_max
+        rec = CompiledStep(fb, ib, has_slope, self._shape, lay)
+        while rec.code == sk.R_NEED_DAQP:
+            t1 = perf_counter()
+            self._settle_by_daqp(
+                int(rec.info[kv.I_PEND_AXIS]),
+                int(rec.info[kv.I_PEND_H]),
+                rec.X,
+                rec.RF,
+                rec.SL,
+                has_slope,
+                rec.status,
+                rec.cost,
+                rec.Y,
+            )
+            t2 = perf_counter()
+            self.stats.add_time("daqp", t2 - t1)
+            sk.control_step(
+                pk.hdr, pk.F, pk.IX, pk.SF, pk.SI, Nm, lay, fb, ib, xs, rs, ss, has_slope, self.gamma
+            )
+            self.stats.add_time("kernel", perf_counter() - t2)
+            rec = CompiledStep(fb, ib, has_slope, self._shape, lay)
 
     def _settle_by_daqp(self, a, h, X, RF, SF, has_slope, status, cost, Y) -> None:
         n, Nm = self._n[a], self.N_max

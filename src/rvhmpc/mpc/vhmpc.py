@@ -153,6 +153,8 @@ class RobustVHMPC:
         else:
             self.solvers = {name: make_solver(qp, solver) for name, qp in self.qps.items()}
         self._dims = [(a, qp.n, qp.m) for a, qp in self.qps.items()]
+        self._names = list(self.qps)
+        self._into_turn = None
         self.reset_plan()
 
     @classmethod
@@ -218,7 +220,7 @@ class RobustVHMPC:
 
     # ------------------------------------------------------------------ inputs
     def _as_map(self, value, what: str) -> dict[str, NDArray[np.float64]]:
-        if isinstance(value, Mapping):
+        if type(value) is dict or isinstance(value, Mapping):
             missing = set(self.qps) - set(value)
             if missing:
                 raise ValueError(f"{what}: missing axes {sorted(missing)}")
@@ -358,6 +360,9 @@ class RobustVHMPC:
         except Exception:  # a failure of the compiled layer must not stop a running controller
             log.exception("compiled horizon search failed")
             return self._degraded(StepStatus.SOLVER_ERROR, xm, window, n_prev, t0)
+        return self._compiled_result(rec, xm, n_prev, window, t0)
+
+    def _compiled_result(self, rec, xm, n_prev, window, t0) -> StepResult:
         if rec.code == _R_INVALID:
             return self._degraded(StepStatus.INVALID_INPUT, xm, window, n_prev, t0)
         order = tuple(rec.order.tolist())
@@ -372,6 +377,83 @@ class RobustVHMPC:
         return self._applied(
             N, u, z, v, window, n_prev, order, rec.fallback, rec.deadline_hit, rec.n_errors > 0, t0, *tables
         )
+
+    def step_into(self, x, r, u_out, slope=None) -> int:
+        """One control step that writes the applied input into ``u_out`` and returns N* -- :meth:`step`
+        without building its :class:`StepResult`, for a loop that reads only the input.
+
+        The input, N*, the controller's state (N*_{k-1}, the plan kept for the safe input, the warm starts)
+        and every rule of the module docstring are those of :meth:`step`, bit for bit; with
+        ``solver="fast"`` the step runs in the controller's own preallocated buffers. Any other solver,
+        and a step that applies no plan, go through :meth:`step`.
+
+        Parameters
+        ----------
+        x, r, slope : as for :meth:`step`.
+        u_out : mapping of str -> (m_i,) ndarray, or (m,) ndarray for a one-axis controller
+            Written in place with the applied input u(k) of each axis.
+
+        Returns
+        -------
+        int
+            N* (0: no plan; the safe input was written and the step's status was not optimal).
+        """
+        um = u_out if isinstance(u_out, Mapping) else {next(iter(self.qps)): u_out}
+        if self.engine is None:
+            return self._into_from(self.step(x, r, slope), um)
+        t0 = time.perf_counter_ns()
+        xm, rm = self._as_map(x, "x"), self._as_map(r, "r")
+        sm = None if slope is None else self._as_map(slope, "slope")
+        self._check_shapes(xm, rm, sm)
+        n_prev, names = self.N_prev, self._names
+        deadline = 0 if self.deadline_ms is None else t0 + int(self.deadline_ms * 1e6)
+        eng = self.engine
+        try:
+            turn = eng.run_into(
+                [xm[a] for a in names],
+                [rm[a] for a in names],
+                None if sm is None else [sm[a] for a in names],
+                n_prev,
+                self.dN,
+                deadline,
+            )
+        except Exception:  # as in step: a failure of the compiled layer must not stop the controller
+            log.exception("compiled horizon search failed")
+            turn = None
+        self._into_turn = turn
+        code, N = (_R_INVALID, 0) if turn is None else eng.outcome(turn)
+        if code != _R_FOUND:
+            window = candidate_horizons(n_prev, self.dN, self.N_max)
+            if turn is None:
+                res = self._degraded(StepStatus.SOLVER_ERROR, xm, window, n_prev, t0)
+            else:
+                res = self._compiled_result(eng.record(turn), xm, n_prev, window, t0)
+            if self._last_plan is not None:  # it may view a buffer the next step_into reuses
+                self._last_plan = tuple({a: np.array(p[a]) for a in names} for p in self._last_plan)
+            return self._into_from(res, um)
+        Uo, dims = eng.inputs(turn), self._dims
+        for i, (a, _, m) in enumerate(dims):
+            um[a][:] = Uo[i, :m]
+        self.N_prev = N
+        self._last_plan = (
+            LazyMapping(lambda: {a: eng.record(turn).Z[i, : N + 1, :n] for i, (a, n, m) in enumerate(dims)}),
+            LazyMapping(lambda: {a: eng.record(turn).V[i, :N, :m] for i, (a, n, m) in enumerate(dims)}),
+        )
+        self._since_plan = 0
+        return N
+
+    @property
+    def last_record(self):
+        """The compiled record (:class:`rvhmpc.mpc.engine.CompiledStep`) of the last :meth:`step_into`
+        with the fast solver (valid until the next step_into; None if there is none), for tools that read
+        what the step evaluated."""
+        turn = getattr(self, "_into_turn", None)
+        return None if turn is None or self.engine is None else self.engine.record(turn)
+
+    def _into_from(self, res: StepResult, um) -> int:
+        for a in self.qps:
+            um[a][:] = res.u[a]
+        return res.N
 
     def _applied(
         self,
