@@ -9,12 +9,17 @@ the CPU times do not.
 
 Usage::
 
-    python benchmarks/first_run.py [--config FILE] [--keep DIR]
+    python benchmarks/first_run.py [--config FILE] [--keep DIR] [--json FILE]
+
+``--json FILE`` writes the figures (seconds; ``load_average``: the 1-minute load average before and after
+the runs) for the documents that quote them (docs/results/bench/first_run.json, read by
+tests/test_numbers.py).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import os
 import resource
@@ -51,12 +56,14 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", help="TOML config file passed to rvhmpc land")
     ap.add_argument("--keep", help="use (and keep) this directory instead of a temporary one; must not exist")
+    ap.add_argument("--json", help="write the figures to this JSON file")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     if args.keep and Path(args.keep).exists():
         ap.error(f"--keep: {args.keep} exists; give a new directory so that the first run is cold")
     tmp = None
     root = Path(args.keep) if args.keep else Path(tmp := tempfile.mkdtemp(prefix="rvhmpc-first-run-"))
+    load0 = os.getloadavg()[0]
     try:
         env = dict(os.environ, NUMBA_CACHE_DIR=str(root / "numba"), RVHMPC_CACHE_DIR=str(root / "tubes"))
         extra = ["--config", args.config] if args.config else []
@@ -66,12 +73,17 @@ def main(argv: list[str] | None = None) -> int:
             times[name] = _run(cmd, env)
             logger.info("%-5s landing: %6.1f s wall, %6.1f s CPU", name, *times[name])
         (fw, fc), (ww, wc) = times["first"], times["warm"]
+        load = (load0, os.getloadavg()[0])
         logger.info(
-            "ratio first / warm: %.1fx wall, %.1fx CPU (load average %.1f)",
+            "ratio first / warm: %.1fx wall, %.1fx CPU (load average %.1f before, %.1f after)",
             fw / ww,
             fc / wc,
-            os.getloadavg()[0],
+            *load,
         )
+        if args.json:
+            fig = {k: {"wall_s": round(w, 2), "cpu_s": round(c, 2)} for k, (w, c) in times.items()}
+            fig |= {"ratio_cpu": round(fc / wc, 2), "ratio_wall": round(fw / ww, 2), "load_average": load}
+            Path(args.json).write_text(json.dumps(fig, indent=1) + "\n")
     finally:
         if tmp:
             shutil.rmtree(tmp, ignore_errors=True)

@@ -70,6 +70,28 @@ def _camera_claim() -> tuple[str, ...]:
     )
 
 
+@cache
+def _bench() -> dict:
+    return json.loads((RESULTS / "bench" / "bench.json").read_text())
+
+
+def _bench_claim() -> tuple[str, ...]:
+    """`rvhmpc bench --json docs/results/bench/bench.json`: the fast row's median / p99 and the DAQP
+    loop's ratio, for all horizons and dN = 1."""
+    rows = {(r["solver"], str(r["dN"])): r for r in _bench()["rows"]}
+    out = []
+    for dN in ("all", "1"):
+        f = rows["fast", dN]
+        out += [f"{f['median_ms']:.2f}", f"{f['p99_ms']:.2f}", f"{rows['daqp-loop', dN]['ratio']:.1f}"]
+    return tuple(out)
+
+
+@cache
+def _first_run() -> dict:
+    """`python benchmarks/first_run.py --json docs/results/bench/first_run.json`."""
+    return json.loads((RESULTS / "bench" / "first_run.json").read_text())
+
+
 def _largest(field: str, fmt: str) -> str:
     return format(max(r[field]["max"] for r in envelope()["rows"] if r[field]["n"]), fmt)
 
@@ -103,6 +125,23 @@ CLAIMS = (
         r"landed\s+(\d+) of (\d+) runs, with a median position error of ([\d.]+) m "
         r"\(camera\) and ([\d.]+) m \(camera-stewart\)",
         _camera_claim,
+    ),
+    Claim(
+        "README.md",
+        r"searching\s+every\s+horizon\s+takes\s+([\d.]+)\s+ms\s+\(median\)\s+/\s+([\d.]+)\s+ms\s+\(p99\)\s+per\s+"
+        r"step,\s+([\d.]+)x\s+faster\s+than\s+the\s+DAQP\s+loop;\s+dN\s+=\s+1\s+takes\s+([\d.]+)\s+/\s+([\d.]+)\s+ms,\s+"
+        r"([\d.]+)x",
+        _bench_claim,
+    ),
+    Claim(
+        "README.md",
+        r"compiles\s+the\s+kernels\s+once:\s+(\d+)\s+s\s+of\s+CPU\s+against\s+([\d.]+)\s+s\s+for\s+a\s+warm\s+landing",
+        lambda: (f"{_first_run()['first']['cpu_s']:.0f}", f"{_first_run()['warm']['cpu_s']:.1f}"),
+    ),
+    Claim(
+        "README.md",
+        r"compiles\s+the\s+solver,\s+(\d+)\s+s\s+of\s+CPU\s+\(([\d.]+)\s+min\s+on\s+a\s+busy\s+2-core\s+VM\)",
+        lambda: (f"{_first_run()['first']['cpu_s']:.0f}", f"{_first_run()['first']['wall_s'] / 60:.1f}"),
     ),
     Claim(
         "docs/results/README.md",
