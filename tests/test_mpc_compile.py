@@ -93,22 +93,3 @@ def test_fast_solver_is_exported_by_rvhmpc_mpc():
     assert rvhmpc.mpc.FastSolverSettings is fast.FastSolverSettings
     with pytest.raises(AttributeError, match="NoSuchSolver"):
         rvhmpc.mpc.NoSuchSolver  # noqa: B018
-
-
-def test_kernel_compilation_is_scoped():
-    """The lower function-pass level applies inside the layer's compile context only, and is restored."""
-    from numba.core.registry import cpu_target
-
-    from rvhmpc.mpc import numba_jit
-
-    codegen = cpu_target.target_context.codegen()
-    assert "_function_pass_manager" not in vars(codegen)
-    with numba_jit.kernel_compilation():
-        hook = vars(codegen)["_function_pass_manager"]
-        assert hook.keywords == {"opt": numba_jit._FUNCTION_PASS_OPT}
-        with numba_jit.kernel_compilation():  # nested: unchanged
-            assert vars(codegen)["_function_pass_manager"] is hook
-    assert "_function_pass_manager" not in vars(codegen)
-    with pytest.raises(RuntimeError), numba_jit.kernel_compilation():
-        raise RuntimeError
-    assert "_function_pass_manager" not in vars(codegen)

@@ -224,11 +224,8 @@ class CompiledSearch:
         pk, Nm = self.packed, self.N_max
         xs = [np.zeros(n) for n in self._n]
         rs = [np.zeros((Nm + 1, n)) for n in self._n]
-        from rvhmpc.mpc.numba_jit import kernel_compilation
-
         for slope in (None, [np.zeros((Nm + 1, n)) for n in self._n]):
-            with kernel_compilation():  # control_step's first compilation (per axis count), if any
-                rec = self.run(xs, rs, slope, None, None, 0)
+            rec = self.run(xs, rs, slope, None, None, 0)
             for a in range(len(self.names)):
                 for N in rec.order[:2].tolist():
                     self.solution(rec, a, int(N))

@@ -16,8 +16,6 @@ the control loop.
 
 from __future__ import annotations
 
-import contextlib
-import functools
 import sys
 
 import numpy as np
@@ -46,7 +44,6 @@ __all__ = [
     "jit_exact",
     "jit_inline",
     "kernel",
-    "kernel_compilation",
     "kernel_exact",
     "monotonic_ns",
 ]
@@ -74,53 +71,15 @@ jit_inline = njit(cache=True, fastmath=FASTMATH, inline="always")
 jit_exact = njit(cache=True)
 
 
-#: LLVM level of the *function* passes numba runs on each function of ours before linking its callees
-#: (numba's default: ``NUMBA_OPT``, 3). The module passes after linking, which optimise the whole compiled
-#: unit, and the machine-code generation keep numba's level. Issue 18: at 1 the first compilation takes
-#: about a third less CPU time (most of it was these passes on the large inlined ``control_step``), with
-#: the same results bit for bit and no measurable change of the step time.
-_FUNCTION_PASS_OPT = 1
-
-
-@contextlib.contextmanager
-def kernel_compilation():
-    """Context of every compilation of this layer's kernels: numba's per-function LLVM passes at
-    :data:`_FUNCTION_PASS_OPT`. Scoped: held under numba's compiler lock (no other thread compiles
-    meanwhile) and restored on exit, so the user's own numba code is compiled as numba would; nothing is
-    set at import. A numba without the hook (``CPUCodegen._function_pass_manager``) compiles as usual."""
-    from numba.core.compiler_lock import global_compiler_lock
-    from numba.core.registry import cpu_target
-
-    with global_compiler_lock:
-        codegen = cpu_target.target_context.codegen()
-        original = getattr(codegen, "_function_pass_manager", None)
-        if original is None or "_function_pass_manager" in vars(codegen):  # no hook, or already inside
-            yield
-            return
-        codegen._function_pass_manager = functools.partial(original, opt=_FUNCTION_PASS_OPT)
-        try:
-            yield
-        finally:
-            del codegen._function_pass_manager
-
-
-def _compiled_in_context(decorator):
-    def wrap(fn):
-        with kernel_compilation():
-            return decorator(fn)
-
-    return wrap
-
-
 def kernel(*argtypes):
     """:data:`jit` with the explicit signature ``argtypes`` (return type inferred): compiled (or loaded
-    from the cache) once, at import, in :func:`kernel_compilation`."""
-    return _compiled_in_context(njit(argtypes, cache=True, fastmath=FASTMATH))
+    from the cache) once, at import."""
+    return njit(argtypes, cache=True, fastmath=FASTMATH)
 
 
 def kernel_exact(*argtypes):
     """:data:`jit_exact` with an explicit signature (see :func:`kernel`)."""
-    return _compiled_in_context(njit(argtypes, cache=True))
+    return njit(argtypes, cache=True)
 
 
 #: CLOCK_MONOTONIC of clock_gettime(2); the same clock as Python's ``time.perf_counter_ns`` on Linux.
