@@ -13,7 +13,7 @@ Per step:
      the a_z tan(tilt) term is left to the disturbance set, as the paper's remark on linearisation says;
    - "flat": theta = a_x / g, phi = -a_y / g, with a_z the vertical acceleration currently held; exact
      for the translational dynamics, but at low thrust it asks for large rotations that the rate limit
-     can clip (in our RotorPy campaign 18/20 landings against 20/20 for "hover").
+     can clip (3/8 RotorPy landings against 8/8 for "hover": docs/results/tilt-model).
    The drag term makes eq. (11) exact for the drag the controller knows (a feed-forward);
    Optionally (``control.disturbance_observer_tau`` > 0) an unknown, slowly varying acceleration d
    (steady wind, a payload, thrust-model error) is estimated from the velocity change over each period,
