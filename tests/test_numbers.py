@@ -122,7 +122,20 @@ def _conventions_claim() -> tuple[str, ...]:
     return tuple(f"{v:.2f}" for v in (*best["x"], *best["y"]))
 
 
+def _tilt_model(name: str) -> tuple[str, ...]:
+    """Landed / runs of docs/results/tilt-model/NAME (an envelope campaign)."""
+    res = json.loads((RESULTS / "tilt-model" / name / "results.json").read_text())["result"]
+    rows = res["rows"]
+    return str(sum(r["landed"] for r in rows)), str(sum(r["runs"] for r in rows))
+
+
 CLAIMS = (
+    Claim(
+        "docs/results/tilt-model/README.md",
+        r"\| hover \(default\) \| (\d+)/(\d+) \|",
+        lambda: _tilt_model("hover"),
+    ),
+    Claim("docs/results/tilt-model/README.md", r"\| flat \| (\d+)/(\d+) \|", lambda: _tilt_model("flat")),
     Claim(
         "docs/results/README.md",
         r"m/s, gives x \[(-?[\d.]+), (-?[\d.]+)\] and y \[(-?[\d.]+), (-?[\d.]+)\] m\. No single reading",
