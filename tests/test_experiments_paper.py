@@ -165,7 +165,7 @@ def test_table4_and_hardware_identical_on_dask(cfg, dask_address, tmp_path):
     from rvhmpc.report.experiment_report import write_experiment_report
 
     s = Table4Settings(
-        dNs=("1",), groups=("pi5",), trace_dNs=("0",)
+        dNs=("1",), groups=("pi5",), trace_dNs=("0",), methods=("rvhmpc",)
     )  # fixed delays: runs do not depend on timing
     a = run_table4(ExperimentRequest(cfg, runs=2, seed=9, workers=2, progress=False), s)
     b = run_table4(

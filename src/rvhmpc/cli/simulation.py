@@ -155,9 +155,10 @@ def _experiment_request(args: argparse.Namespace):
     if args.seed is not None and args.seed < 0:
         raise UsageError(f"--seed: must be >= 0, got {args.seed}")
     scenarios = None
-    if args.name != "envelope" and (args.scenarios is not None or args.steps is not None):
-        option = "--scenarios" if args.scenarios is not None else "--steps"
-        raise UsageError(f"{option}: only the envelope experiment has scenarios and step logs")
+    if args.name != "envelope" and args.steps is not None:
+        raise UsageError("--steps: only the envelope experiment has step logs")
+    if args.name not in ("envelope", "ablation") and args.scenarios is not None:
+        raise UsageError("--scenarios: only the envelope and ablation experiments have scenarios")
     if args.scenarios is not None:
         scenarios = tuple(n.strip() for n in args.scenarios.split(",") if n.strip())
         unknown = [n for n in scenarios if n not in SCENARIOS]
@@ -178,6 +179,7 @@ def _experiment_request(args: argparse.Namespace):
         progress=True,
         scenarios=scenarios,
         steps_path=steps,
+        method=args.method,
     )
 
 

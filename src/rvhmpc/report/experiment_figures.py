@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["fig_feasibility", "fig_fig3", "fig_hardware", "fig_table2", "fig_table4", "fig_traces", "pyplot"]
+__all__ = ["fig_feasibility", "fig_fig3", "fig_hardware", "fig_table2", "pyplot"]
 
 
 def pyplot():
@@ -59,50 +59,6 @@ def fig_table2(result: Any, path: Path) -> None:
         ax.legend(fontsize=8)
     axes[0].set_yscale("log")
     fig.suptitle("Table II: ours beside the paper")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def fig_table4(result: Any, path: Path) -> None:
-    """Table IV: success rate per dN for each delay model, beside the paper's."""
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4))
-    groups = list(dict.fromkeys(r.group for r in result.rows))
-    for g in groups:
-        rows = [r for r in result.rows if r.group == g]
-        ax.plot([r.dN for r in rows], [100 * r.success_rate for r in rows], "o-", label=f"ours, delay {g}")
-    rows = [r for r in result.rows if r.group == groups[0]]
-    ax.plot([r.dN for r in rows], [100 * r.paper_success_rate for r in rows], "ks--", label="paper (Gazebo)")
-    ax.set_xlabel(r"$\Delta N$")
-    ax.set_ylabel("success rate [%]")
-    ax.set_ylim(-5, 105)
-    ax.legend(fontsize=8)
-    ax.set_title("Table IV: success rate with computation delays")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def fig_traces(result: Any, path: Path) -> None:
-    """The traced landings of Table IV: the tube offset x - z0 on x and y, and the chosen N, over time."""
-    plt = pyplot()
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    for i, tr in enumerate(result.traces):
-        c = f"C{i}"
-        ax1.plot(tr.t, tr.offset_x, "-", color=c, label=f"dN = {tr.dN}: x axis")
-        ax1.plot(tr.t, tr.offset_y, "--", color=c, label=f"dN = {tr.dN}: y axis")
-        ax2.step(tr.t, tr.N, where="post", color=c, label=f"dN = {tr.dN}")
-    if result.traces:
-        h = result.traces[0].tube_halfwidth_x
-        for v in (h, -h):
-            ax1.axhline(v, color="k", lw=0.8, ls=":")
-    ax1.set_ylabel(r"$x(k) - z_k(0)$, position [m]")
-    ax1.legend(fontsize=7, ncol=2)
-    ax1.set_title("Tube offset chosen by the optimiser (dotted: E's half-width)")
-    ax2.set_ylabel("chosen N")
-    ax2.set_xlabel("t [s]")
-    ax2.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -6,12 +6,10 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numpy as np
-
-from rvhmpc.experiments.paper.common import dN_label, mean_std
+from rvhmpc.experiments.paper.common import dN_label
 from rvhmpc.report._experiment_common import causes_line, fail_note, header, md_table, pct, result_config
 
-__all__ = ["md_feasibility", "md_fig3", "md_hardware", "md_table2", "md_table4"]
+__all__ = ["md_feasibility", "md_fig3", "md_hardware", "md_table2"]
 
 
 def md_table2(result: Any) -> str:
@@ -116,120 +114,6 @@ def _notes_table2(result: Any) -> str:
             "ms): the worker was stalled on the shared machine (see the load average above); such a step "
             "moves the mean and std, not the median and p99."
         )
-    return "\n".join(lines) + "\n"
-
-
-def md_table4(result: Any) -> str:
-    s = result.settings
-    setup = (
-        f"RotorPy X500, Table III deck and starts, deck EKF, {s.runs} runs per (delay model, dN), the same "
-        "starts and seeds for every dN. Delay models: `measured` = each command applied after its measured "
-        "solve time; `pi5` = the paper's Raspberry Pi 5 solve times (Table II) as fixed delays. Success: "
-        "touchdown within every `[touchdown]` tolerance; figures over successful runs. `tube exits`: steps "
-        "after which the state left the predicted tube z_k(1) + E (a disturbance outside W)."
-    )
-    if s.initial_tube_scale != 1.0:
-        setup += (
-            f" Diagnostic: the initial constraint uses {s.initial_tube_scale:g} E (tightening unchanged)."
-        )
-    rows = [
-        [
-            r.group,
-            r.dN,
-            f"{r.delay_ms:.1f}",
-            f"{r.landed}/{r.runs}",
-            pct(r.success_rate),
-            pct(r.paper_success_rate),
-            r.landing_time.fmt(2),
-            r.paper_landing_time.fmt(2),
-            r.accuracy.fmt(3),
-            r.paper_accuracy.fmt(2),
-            r.total_cost.fmt(0),
-            r.paper_total_cost.fmt(1),
-            r.fallback_steps.fmt(1),
-            r.tube_exits.fmt(1),
-        ]
-        for r in result.rows
-    ]
-    table = md_table(
-        [
-            "delay",
-            "dN",
-            "delay ms",
-            "landed",
-            "success (ours)",
-            "success (paper)",
-            "landing s (ours)",
-            "landing s (paper)",
-            "accuracy m (ours)",
-            "accuracy m (paper)",
-            "cost (ours)",
-            "cost (paper)",
-            "fallback steps",
-            "tube exits",
-        ],
-        rows,
-    )
-    outcomes = ", ".join(f"{k}: {v}" for k, v in sorted(result.outcomes.items()))
-    return (
-        header("table4", result, setup)
-        + "\n## Table IV\n\n"
-        + table
-        + f"\nOutcomes: {outcomes}.\n"
-        + causes_line(result.runs)
-        + fail_note(result.runs)
-        + _notes_table4(result)
-        + "\n![Table IV](table4.png)\n"
-        + _md_traces(result)
-    )
-
-
-def _md_traces(result: Any) -> str:
-    if not result.traces:
-        return ""
-    intro = (
-        "The position part of the tube offset x(k) - z_k(0), which the initial constraint x(k) in "
-        "z_k(0) + E (eq. 7b) allows up to E's half-width; compare the offset left at the plan's arrival "
-        "with the touchdown error.\n"
-    )
-    lines = ["\n## Traced landings (first start, no delay)\n", intro]
-    for tr in result.traces:
-        ox = np.abs(np.asarray(tr.offset_x, float))
-        at_edge = int(np.sum(ox >= 0.99 * tr.tube_halfwidth_x))
-        arrival = next((k for k, n in enumerate(tr.N) if n == 1), None)
-        left = f"{ox[arrival]:.3f} m" if arrival is not None else "never arrived"
-        lines.append(
-            f"- dN = {tr.dN}: {tr.outcome}, position error {tr.position_error:.3f} m; |x - z0| on x at E's "
-            f"half-width ({tr.tube_halfwidth_x:.3f} m) in {at_edge}/{len(ox)} steps; at the plan's arrival "
-            f"{left}; {sum(tr.exits)} steps left the predicted tube."
-        )
-    return "\n".join(lines) + "\n\n![traces](table4_traces.png)\n"
-
-
-def _notes_table4(result: Any) -> str:
-    """Where the touchdown errors come from, per delay model and dN (computed from the runs)."""
-    lines = [
-        "\n## Where the errors come from\n",
-        (
-            "| delay | dN | touchdowns | position error m | failed on position | plan arrival s | touchdown "
-            "s |"
-            " tube exits / run |"
-        ),
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for g in dict.fromkeys(r.group for r in result.runs):
-        for d in dict.fromkeys(r.dN for r in result.runs):
-            sel = [r for r in result.runs if r.group == g and r.dN == d]
-            td = [r for r in sel if math.isfinite(r.position_error)]
-            if not sel:
-                continue
-            pos = sum("position" in r.reasons.split(";") for r in td)
-            arr = mean_std([r.arrival_time for r in td])
-            lines.append(
-                f"| {g} | {d} | {len(td)}/{len(sel)} | {mean_std([r.position_error for r in td]).fmt(3)} | "
-                f"{pos} | {arr.fmt(2)} | {mean_std([r.landing_time for r in td]).fmt(2)} | "
-                f"{mean_std([r.tube_exits for r in sel]).fmt(1)} |"
-            )
     return "\n".join(lines) + "\n"
 
 

@@ -29,7 +29,9 @@ from rvhmpc.report import experiment_markdown as md
 from rvhmpc.report._experiment_common import (
     CONFIG_FILE,
 )
+from rvhmpc.report.ablation_report import ablation_figures, md_ablation
 from rvhmpc.report.envelope_report import envelope_figures, envelope_markdown
+from rvhmpc.report.table4_report import md_table4, table4_figures
 
 __all__ = ["ExperimentResultError", "load_experiment_result", "write_experiment_report"]
 
@@ -49,23 +51,15 @@ def _one_figure(draw: Callable[[Any, Path], None], png: str) -> Callable[[Any, P
     return figures
 
 
-def _table4_figures(result: Any, out: Path) -> list[Path]:
-    files = [out / "table4.png"]
-    figs.fig_table4(result, files[0])
-    if result.traces:
-        files.append(out / "table4_traces.png")
-        figs.fig_traces(result, files[1])
-    return files
-
-
 #: name -> (markdown of the result, figures written into a directory -> their paths)
 _RENDER: dict[str, tuple[Callable[[Any], str], Callable[[Any, Path], list[Path]]]] = {
     "table2": (md.md_table2, _one_figure(figs.fig_table2, "table2.png")),
-    "table4": (md.md_table4, _table4_figures),
+    "table4": (md_table4, table4_figures),
     "fig3": (md.md_fig3, _one_figure(figs.fig_fig3, "fig3.png")),
     "feasibility": (md.md_feasibility, _one_figure(figs.fig_feasibility, "feasibility.png")),
     "hardware": (md.md_hardware, _one_figure(figs.fig_hardware, "hardware.png")),
     "envelope": (envelope_markdown, envelope_figures),
+    "ablation": (md_ablation, ablation_figures),
 }
 
 

@@ -10,9 +10,11 @@ per run and the aggregate rows beside the paper's numbers. :func:`get_experiment
 table2        Sec. V-A, Table II: linear plant, static 15/30 deg deck, dN in {0, 1, 2, 4, 10, all}
 fig3          Fig. 3: cost of every candidate horizon over a landing, several gamma
 feasibility   Sec. V-B: initial-position ranges (hover/flat and the moving case), by bisection
-table4        Sec. V-C, Table IV: RotorPy, Table III deck and starts, EKF, measured / Pi 5 delays
+table4        Sec. V-C, Table IV: RotorPy, Table III deck and starts, EKF, measured / Pi 5 delays, both
+              methods (the paper's controller and ours)
 hardware      Sec. V-D: the Stewart platform (pitch 15 deg, 7 s) from 0.75-1.4 m above
 envelope      issue 9's envelope campaign: deck phase, Stewart deck, wind, gust, noise, delay (RotorPy)
+ablation      envelope scenarios with each departure from the paper switched off in turn (issue 17)
 ============  ====================================================================================
 """
 
@@ -45,6 +47,7 @@ _MODULES = {
     "table4": "rvhmpc.experiments.paper.table4",
     "hardware": "rvhmpc.experiments.paper.hardware",
     "envelope": "rvhmpc.experiments.paper.envelope",
+    "ablation": "rvhmpc.experiments.ablation",
 }
 _REGISTRY: dict[str, Experiment] = {}
 
@@ -73,6 +76,9 @@ class ExperimentRequest:
     steps_path : str or None
         Envelope only: write the step log of every run to this JSON file
         (:func:`rvhmpc.experiments.wdata.step_log`, read by ``rvhmpc tube --w-from``).
+    method : str or None
+        ``--method`` as given (``cfg`` already has it): the experiments that compare methods (table4,
+        ablation) run this one alone; None: each its own (table4: both).
     """
 
     cfg: Config
@@ -83,6 +89,7 @@ class ExperimentRequest:
     progress: bool = True
     scenarios: tuple[str, ...] | None = None
     steps_path: str | None = None
+    method: str | None = None
 
     def seed_or(self, default: int) -> int:
         """``seed`` or the experiment's ``default``, validated."""

@@ -22,7 +22,9 @@ from typing import Any, Union, get_args, get_origin, get_type_hints
 
 import numpy as np
 
-from rvhmpc.config import Config, dump_config, parse_config
+from rvhmpc.config import Config, dump_config, load_config, parse_config
+from rvhmpc.config.method import METHODS, method_overrides
+from rvhmpc.errors import ConfigError
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -43,6 +45,7 @@ __all__ = [
     "software_versions",
     "spread",
     "to_jsonable",
+    "with_method",
 ]
 
 #: The paper's horizon search widths (Tables II and IV); None = all horizons.
@@ -103,6 +106,27 @@ def config_text(cfg: Config) -> str:
 def config_from_text(text: str) -> Config:
     """Inverse of :func:`config_text` (an equal :class:`Config`)."""
     return parse_config(tomllib.loads(text))
+
+
+def with_method(cfg: Config, name: str) -> Config:
+    """``cfg`` with every field of a departure (:data:`rvhmpc.config.method.DEPARTURES`) at method
+    ``name``'s value: the paper's value for "paper", the packaged default's for "rvhmpc"; every other field
+    of ``cfg`` is kept (an experiment that runs both methods on one configuration).
+
+    Raises
+    ------
+    ConfigError
+        An unknown method, naming ``method`` and the known ones.
+    """
+    if name not in METHODS:
+        raise ConfigError(f"method: unknown name {name!r}; choose one of {', '.join(METHODS)}")
+    fields = method_overrides("paper")
+    if name != "paper":
+        default = load_config()
+        fields = {sec: {f: getattr(getattr(default, sec), f) for f in table} for sec, table in fields.items()}
+    for section, table in fields.items():
+        cfg = dataclasses.replace(cfg, **{section: dataclasses.replace(getattr(cfg, section), **table)})
+    return cfg
 
 
 @dataclass(frozen=True)

@@ -107,6 +107,8 @@ class LandingRun:
     solve_ms_max: float
     reasons: str
     error: str = ""
+    method: str = ""
+    """The controller (:func:`rvhmpc.config.method.method_name`) where a campaign compares methods."""
 
 
 def tube_exits(result: LandingResult, tubes: Mapping[str, AxisTube], tol: float = 1e-9) -> int:
@@ -162,6 +164,8 @@ class LandingTrace:
     tube_halfwidth_x: float
     tube_halfwidth_y: float
     exits: tuple[bool, ...]
+    method: str = ""
+    """The controller of the landing where a campaign compares methods."""
 
 
 def _exits(result: LandingResult, tubes: Mapping[str, AxisTube], tol: float = 1e-9) -> list[bool]:
