@@ -88,3 +88,27 @@ def test_ablation_pairs_runs_across_variants_and_reports_them(cfg, tmp_path):
     assert "| `paper` |" in md and "no tube-offset" in md and (tmp_path / "ablation.png").is_file()
     with pytest.raises(ConfigError, match="--method"):
         run_ablation(ExperimentRequest(cfg, runs=1, progress=False, method="paper"), s)
+
+
+def test_an_older_results_configuration_is_completed_with_the_defaults(cfg):
+    from rvhmpc.experiments.paper.common import completed_config, config_text
+
+    text = config_text(cfg)
+    assert completed_config(text) == (cfg, ())
+    lines = text.splitlines()
+    tube = lines.index("[tube]")
+    gain = next(i for i in range(tube, len(lines)) if lines[i].startswith("gain = "))
+    older = "\n".join(lines[:gain] + lines[gain + 1 :])
+    assert completed_config(older) == (cfg, ("tube.gain",))
+
+
+def test_the_hardware_median_run_is_the_lower_middle_landed_run():
+    from pathlib import Path
+
+    from rvhmpc.report.hardware_report import median_run
+
+    _, result = load_experiment_result(Path(__file__).resolve().parents[1] / "docs/results/hardware")
+    errors = sorted(r.position_error for r in result.runs if r.success)
+    run = median_run(result)
+    assert run.success and run.position_error == errors[(len(errors) - 1) // 2]
+    assert median_run(dataclasses.replace(result, runs=())) is None

@@ -3,16 +3,18 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
 from rvhmpc.config import Config
 from rvhmpc.config.method import ARCHITECTURE, departures, method_name
 from rvhmpc.experiments.paper import get_experiment
-from rvhmpc.experiments.paper.common import config_from_text
+from rvhmpc.experiments.paper.common import completed_config
 
 __all__ = [
     "CONFIG_FILE",
+    "added_fields_line",
     "causes_line",
     "fail_note",
     "header",
@@ -39,8 +41,31 @@ def pct(x: float | None) -> str:
 
 
 def result_config(result: Any) -> Config:
-    """The configuration stored in ``result.config`` (TOML)."""
-    return config_from_text(result.config)
+    """The configuration stored in ``result.config`` (TOML); a result of an older rvhmpc has the fields
+    added since at their defaults (:func:`~rvhmpc.experiments.paper.common.completed_config`)."""
+    return completed_config(result.config)[0]
+
+
+def added_fields_line(text: str) -> str:
+    """For a configuration of an older rvhmpc: which fields it lacks (read at their defaults); else ""."""
+    added = completed_config(text)[1]
+    if not added:
+        return ""
+    by: dict[str, list[str]] = {}
+    for name in added:
+        sec, field = name.split(".", 1)
+        by.setdefault(sec, []).append(field)
+    default = completed_config(text)[0]
+    parts = [
+        f"`{sec}.*`"
+        if len(fields) == len(dataclasses.fields(getattr(default, sec)))
+        else f"`{sec}.{{{', '.join(fields)}}}`"
+        for sec, fields in by.items()
+    ]
+    return (
+        f"Written by an older rvhmpc: its configuration lacks {len(added)} fields added since, read here at "
+        f"their packaged defaults ({', '.join(parts)}); the runs are not re-run with this code.\n"
+    )
 
 
 def header(name: str, result: Any, setup: str) -> str:
@@ -59,6 +84,8 @@ def header(name: str, result: Any, setup: str) -> str:
     if getattr(result, "config", None):
         lines.append(method_lines(result_config(result)))
         lines.append(f"Configuration of the runs: [`{CONFIG_FILE}`]({CONFIG_FILE}) (every field).\n")
+        if added_fields_line(result.config):
+            lines.append(added_fields_line(result.config))
     versions = ", ".join(f"{k} {v}" for k, v in result.versions.items())
     lines.append(f"Wall time: {result.wall_time_s:.1f} s. Environment: {versions}.\n")
     return "\n".join(lines)

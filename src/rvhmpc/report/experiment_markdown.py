@@ -8,6 +8,7 @@ from typing import Any
 
 from rvhmpc.experiments.paper.common import dN_label
 from rvhmpc.report._experiment_common import causes_line, fail_note, header, md_table, pct, result_config
+from rvhmpc.report.hardware_report import median_section
 
 __all__ = ["md_feasibility", "md_fig3", "md_hardware", "md_table2"]
 
@@ -252,4 +253,5 @@ def md_hardware(result: Any) -> str:
         + causes_line(result.runs)
         + fail_note(result.runs)
         + "\n![landings](hardware.png)\n"
+        + median_section(result)
     )

@@ -31,6 +31,7 @@ from rvhmpc.report._experiment_common import (
 )
 from rvhmpc.report.ablation_report import ablation_figures, md_ablation
 from rvhmpc.report.envelope_report import envelope_figures, envelope_markdown
+from rvhmpc.report.hardware_report import hardware_figures
 from rvhmpc.report.table4_report import md_table4, table4_figures
 
 __all__ = ["ExperimentResultError", "load_experiment_result", "write_experiment_report"]
@@ -57,7 +58,7 @@ _RENDER: dict[str, tuple[Callable[[Any], str], Callable[[Any, Path], list[Path]]
     "table4": (md_table4, table4_figures),
     "fig3": (md.md_fig3, _one_figure(figs.fig_fig3, "fig3.png")),
     "feasibility": (md.md_feasibility, _one_figure(figs.fig_feasibility, "feasibility.png")),
-    "hardware": (md.md_hardware, _one_figure(figs.fig_hardware, "hardware.png")),
+    "hardware": (md.md_hardware, hardware_figures),
     "envelope": (envelope_markdown, envelope_figures),
     "ablation": (md_ablation, ablation_figures),
 }

@@ -17,8 +17,9 @@ from typing import Any
 import numpy as np
 
 from rvhmpc.config.method import method_name
-from rvhmpc.experiments.paper.common import config_from_text, mean_std
+from rvhmpc.experiments.paper.common import completed_config, mean_std
 from rvhmpc.report._experiment_common import (
+    added_fields_line,
     causes_line,
     fail_note,
     header,
@@ -73,7 +74,8 @@ def _methods_section(result: Any) -> str:
     out = ["\n## Methods\n"]
     for m, text in configs.items():
         out.append(f"`{m}` (configuration: `config-{m}.toml`):\n")
-        out.append(method_lines(config_from_text(text)))
+        out.append(method_lines(completed_config(text)[0]))
+        out.append(added_fields_line(text))
     return "\n".join(out) + "\n"
 
 

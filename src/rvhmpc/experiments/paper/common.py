@@ -22,7 +22,8 @@ from typing import Any, Union, get_args, get_origin, get_type_hints
 
 import numpy as np
 
-from rvhmpc.config import Config, dump_config, load_config, parse_config
+from rvhmpc.config import Config, default_config_text, dump_config, load_config, parse_config
+from rvhmpc.config.loader import MOVED_FIELDS
 from rvhmpc.config.method import METHODS, method_overrides
 from rvhmpc.errors import ConfigError
 
@@ -33,6 +34,7 @@ else:  # pragma: no cover
 
 __all__ = [
     "HORIZON_SETS",
+    "completed_config",
     "MeanStd",
     "PaperMeanStd",
     "Spread",
@@ -106,6 +108,36 @@ def config_text(cfg: Config) -> str:
 def config_from_text(text: str) -> Config:
     """Inverse of :func:`config_text` (an equal :class:`Config`)."""
     return parse_config(tomllib.loads(text))
+
+
+def completed_config(text: str) -> tuple[Config, tuple[str, ...]]:
+    """The configuration of a result written by an older rvhmpc: ``text`` read over the packaged default,
+    so each field added since takes its default; and those fields ("section.field"), empty when ``text``
+    holds every field.
+
+    Raises
+    ------
+    ConfigError
+        A field of ``text`` that this rvhmpc refuses (named).
+    """
+    try:
+        return config_from_text(text), ()
+    except ConfigError:
+        pass
+    default = tomllib.loads(default_config_text())
+    old = tomllib.loads(text)
+    moved = {(new, f) for (sec, f), new in MOVED_FIELDS.items() if f in old.get(sec, {})}
+    added = tuple(
+        f"{sec}.{f}"
+        for sec, table in default.items()
+        if sec != "axes"
+        for f in table
+        if f not in old.get(sec, {}) and (sec, f) not in moved
+    )
+    merged = dict(default)
+    for k, v in old.items():
+        merged[k] = {**merged[k], **v} if isinstance(v, dict) and isinstance(merged.get(k), dict) else v
+    return parse_config(merged), added
 
 
 def with_method(cfg: Config, name: str) -> Config:

@@ -41,7 +41,7 @@ from rvhmpc.experiments.paper.common import (
     HORIZON_SETS,
     MeanStd,
     PaperMeanStd,
-    config_from_text,
+    completed_config,
     config_text,
     dN_label,
     mean_std,
@@ -288,7 +288,7 @@ def merge_table4(parts: Sequence[Table4Result]) -> Table4Result:
         raise ValueError("merge_table4: no result to merge")
     methods, runs, traces, configs = [], [], [], {}
     for p in parts:
-        m = method_name(config_from_text(p.config))
+        m = method_name(completed_config(p.config)[0])
         if m in methods:
             raise ValueError(f"merge_table4: two results of method {m!r}")
         if p.seed != parts[0].seed or dataclasses.replace(p.settings, methods=()) != dataclasses.replace(
