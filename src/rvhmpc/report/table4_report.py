@@ -10,6 +10,7 @@ a method) renders with the method of its configuration.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 from typing import Any
@@ -18,6 +19,8 @@ import numpy as np
 
 from rvhmpc.config.method import method_name
 from rvhmpc.experiments.paper.common import completed_config, mean_std
+from rvhmpc.experiments.paper.table2 import PAPER_TABLE2
+from rvhmpc.experiments.paper.table4 import PAPER_TABLE4
 from rvhmpc.report._experiment_common import (
     added_fields_line,
     causes_line,
@@ -41,7 +44,7 @@ def _method(result: Any, x: Any) -> str:
 def like_for_like(method: str, group: str) -> str:
     """Why the row of ``method`` and delay model ``group`` is, or is not, like-for-like with the paper."""
     if method != "paper":
-        return "no: our controller (its departures are listed above); shows what they change"
+        return "no: our controller (departures above)"
     if group == "pi5":
         return (
             "closest: the paper's problem with the solve times of the paper's Pi 5 (Table II) as delays; "
@@ -66,14 +69,20 @@ def _setup(result: Any) -> str:
     )
     if s.initial_tube_scale != 1.0:
         text += f" Diagnostic: the initial constraint uses {s.initial_tube_scale:g} E (tightening unchanged)."
+    for note in result.notes:
+        text += f"\n\n{note}"
     return text
 
 
 def _methods_section(result: Any) -> str:
     configs = result.method_configs or {method_name(result_config(result)): result.config}
-    out = ["\n## Methods\n"]
+    out = [
+        "\n## Methods\n",
+        f"Configuration of the runs: [`config.toml`](config.toml) (`{method_name(result_config(result))}`; "
+        "every field), and one file per method:\n",
+    ]
     for m, text in configs.items():
-        out.append(f"`{m}` (configuration: `config-{m}.toml`):\n")
+        out.append(f"`{m}` ([`config-{m}.toml`](config-{m}.toml)):\n")
         out.append(method_lines(completed_config(text)[0]))
         out.append(added_fields_line(text))
     return "\n".join(out) + "\n"
@@ -126,14 +135,20 @@ def _table(result: Any) -> str:
 
 def _cost_note(result: Any) -> str:
     """Why the paper's cost column is not comparable: the same paper's Table II sum is 10^2 times larger."""
+    dt = result_config(result).mpc.dt
+    _, t2_time, _, t2_cost = PAPER_TABLE2["1"]
+    per_step = 1e3 * t2_cost.mean * dt / t2_time.mean
+    lo = min(c.mean for _, _, _, c in PAPER_TABLE4.values() if c.mean is not None)
+    hi = max(c.mean for _, _, _, c in PAPER_TABLE4.values() if c.mean is not None)
     lines = [
-        "\n## The cost column\n",
-        "`cost (ours)` is the sum over the landing's steps of the optimal cost J* of eq. (7), the sum that "
-        "reproduces the paper's Table II (docs/results/table2: 10.9e3 against the paper's 14.4e3 at "
-        "dN = 1, for landings from 1 m above and 1 m beside). The paper does not define Table IV's "
-        "`Total Cost`; its 88.7-116.2 for landings from 3.7 m away cannot be that sum (Table II's landings, "
-        "shorter and closer, sum to 14.4e3), nor its mean per step (Table II: 14.4e3 over 34 steps = 420). "
-        "No definition of ours reproduces it, so the paper's column is shown as printed and not compared; "
+        "\n## The cost column\n\n",
+        "`cost (ours)` is the sum over the landing's steps of the optimal cost J* of eq. (7): the sum of "
+        "Table II, whose size docs/results/table2 reproduces (the paper prints Table II's costs x 10^3: "
+        f"{t2_cost.mean:g}e3 at dN = 1, for landings from 1 m above and 1 m beside). The paper does not "
+        f"define Table IV's `Total Cost`; its {lo:g}-{hi:g} for landings from 3.7 m away cannot be that sum "
+        f"(Table II's shorter, closer landings sum to {t2_cost.mean:g}e3), nor its mean per step (Table II: "
+        f"{t2_cost.mean:g}e3 over {t2_time.mean / dt:.0f} steps = {per_step:.0f})."
+        " No definition of ours reproduces it, so the paper's column is shown as printed and not compared; "
         "`cost / step` (total / steps, over the successful runs) compares our two methods across landing "
         "times.",
     ]
@@ -216,7 +231,7 @@ def md_table4(result: Any) -> str:
     """The report.md of Table IV."""
     outcomes = ", ".join(f"{k}: {v}" for k, v in sorted(result.outcomes.items()))
     return (
-        header("table4", result, _setup(result))
+        header("table4", dataclasses.replace(result, config=""), _setup(result))
         + _methods_section(result)
         + "\n## Table IV\n\n"
         + _table(result)

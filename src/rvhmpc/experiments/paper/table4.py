@@ -148,6 +148,8 @@ class Table4Result:
     rvhmpc method's when it ran, else the first method's."""
     method_configs: dict[str, str] = field(default_factory=dict)
     """Each method's configuration (TOML)."""
+    notes: tuple[str, ...] = ()
+    """How the result was assembled, when not by one ``run_table4`` (:func:`merge_table4`)."""
 
 
 def table4_config(cfg: Config) -> Config:
@@ -273,9 +275,10 @@ def _outcomes(runs: Sequence[LandingRun]) -> dict[str, int]:
     return out
 
 
-def merge_table4(parts: Sequence[Table4Result]) -> Table4Result:
+def merge_table4(parts: Sequence[Table4Result], notes: Sequence[str] = ()) -> Table4Result:
     """One Table IV of campaigns run separately, e.g. ``--method paper`` and ``--method rvhmpc`` with the
-    same settings and seed: their runs side by side, the rows recomputed, wall times added.
+    same settings and seed: their runs side by side, the rows recomputed, wall times added; ``notes`` say
+    how the parts were made (the report prints them).
 
     A part written before the methods (runs without a method) takes the method of its configuration.
 
@@ -311,6 +314,7 @@ def merge_table4(parts: Sequence[Table4Result]) -> Table4Result:
         traces=tuple(traces),
         config=configs.get("rvhmpc", configs[methods[0]]),
         method_configs=configs,
+        notes=tuple(notes),
     )
 
 
