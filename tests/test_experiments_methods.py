@@ -112,3 +112,15 @@ def test_the_hardware_median_run_is_the_lower_middle_landed_run():
     run = median_run(result)
     assert run.success and run.position_error == errors[(len(errors) - 1) // 2]
     assert median_run(dataclasses.replace(result, runs=())) is None
+
+
+def test_cli_ablation_refuses_bad_scenarios_and_a_method(capsys, tmp_path):
+    from rvhmpc.cli import main
+
+    for argv, option in (
+        (["--scenarios", "typhoon"], "--scenarios"),
+        (["--method", "paper", "--runs", "1", "--scenarios", "table3"], "--method"),
+    ):
+        assert main(["experiment", "ablation", "--out", str(tmp_path / "a"), *argv]) != 0, argv
+        err = capsys.readouterr().err
+        assert option in err and "Traceback" not in err, argv
