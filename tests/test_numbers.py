@@ -70,11 +70,42 @@ def _camera_claim() -> tuple[str, ...]:
     )
 
 
+@cache
+def table4() -> dict:
+    return json.loads((RESULTS / "table4" / "results.json").read_text())["result"]
+
+
+def _t4_runs(method: str, group: str, dN: str) -> list[dict]:
+    return [r for r in table4()["runs"] if (r["method"], r["group"], r["dN"]) == (method, group, dN)]
+
+
+def _table4_claim() -> tuple[str, ...]:
+    """The README's Table IV sentence: Pi 5 delays, dN = 1, each method."""
+    paper, ours = _t4_runs("paper", "pi5", "1"), _t4_runs("rvhmpc", "pi5", "1")
+    touch = [r["position_error"] for r in paper if r["position_error"] != "nan"]
+    landed = [r["position_error"] for r in ours if r["success"]]
+    return (
+        str(sum(r["success"] for r in paper)),
+        str(len(paper)),
+        f"{sum(touch) / len(touch):.3f}",
+        str(len(landed)),
+        str(len(ours)),
+        f"{sum(landed) / len(landed):.3f}",
+    )
+
+
 def _largest(field: str, fmt: str) -> str:
     return format(max(r[field]["max"] for r in envelope()["rows"] if r[field]["n"]), fmt)
 
 
 CLAIMS = (
+    Claim(
+        "README.md",
+        r"controller \(`--method paper`\) lands (\d+) of (\d+) runs: its touchdowns lie ([\d.]+) m from the "
+        r"target on average,\s+beyond the 0.25 m tolerance \(the paper: 70.8 % and 0.16 m\)\. Ours lands "
+        r"(\d+) of (\d+), ([\d.]+) m from it",
+        _table4_claim,
+    ),
     Claim("README.md", r"(\d+) of (\d+) landings \(([\d.]+) %\), (\d+) s on 2 cores", _totals),
     Claim(
         "README.md",
