@@ -94,11 +94,52 @@ def _table4_claim() -> tuple[str, ...]:
     )
 
 
+@cache
+def ablation() -> dict[tuple[str, str], dict]:
+    rows = json.loads((RESULTS / "ablation" / "results.json").read_text())["result"]["rows"]
+    return {(r["variant"], r["scenario"]): r for r in rows}
+
+
+def _ablation_claim() -> tuple[str, ...]:
+    """The README's ablation sentences; "matters most" holds when no single departure's removal lands fewer
+    gust runs than the tube offset's."""
+    a = ablation()
+
+    def frac(variant: str, scenario: str) -> tuple[str, str]:
+        return str(a[(variant, scenario)]["landed"]), str(a[(variant, scenario)]["runs"])
+
+    singles = [v for v, sc in a if sc == "gust" and v.startswith("no ")]
+    most = min(a[(v, "gust")]["landed"] for v in singles) == a[("no tube-offset", "gust")]["landed"]
+    runs = a[("rvhmpc", "gust")]["runs"]
+    return (
+        str(runs),
+        f"{100 / runs:.0f}" if most else "not the largest effect",
+        *frac("rvhmpc", "gust"),
+        *frac("no tube-offset", "gust"),
+        *frac("no disturbance-estimate", "gust"),
+        *frac("no drag-feedforward", "gust"),
+        *frac("no terminal-tilt", "gust"),
+        *frac("paper", "gust"),
+        *frac("paper", "wind"),
+        *frac("paper", "table3"),
+    )
+
+
 def _largest(field: str, fmt: str) -> str:
     return format(max(r[field]["max"] for r in envelope()["rows"] if r[field]["n"]), fmt)
 
 
 CLAIMS = (
+    Claim(
+        "README.md",
+        r"\(`rvhmpc experiment ablation`, (\d+) runs per scenario on paired seeds: a screening, one run is "
+        r"(\d+) %\)\.\s+In the gust, where ours landed (\d+)/(\d+), the tube-offset weight matters most "
+        r"\((\d+)/(\d+) without it\), then the\s+disturbance estimate and the drag feed-forward "
+        r"\((\d+)/(\d+) and (\d+)/(\d+) without\) and the terminal tilt weight \((\d+)/(\d+)\)\.\s+The paper's controller, "
+        r"every departure off, lands (\d+)/(\d+) in the gust, (\d+)/(\d+) in the wind and (\d+)/(\d+) on "
+        r"Table III",
+        _ablation_claim,
+    ),
     Claim(
         "README.md",
         r"controller \(`--method paper`\) lands (\d+) of (\d+) runs: its touchdowns lie ([\d.]+) m from the "

@@ -29,7 +29,9 @@ def _setup(result: Any) -> str:
         f"within position {t.position:g} m, normal speed {t.normal_speed:g} m/s, tangential "
         f"speed {t.tangential_speed:g} m/s, attitude {t.attitude_deg:g} deg. With {s.runs} runs a "
         "success count moves by one run in "
-        f"{s.runs}: read differences of one or two runs as noise."
+        f"{s.runs}: read differences of one or two runs as noise. Regenerate with `rvhmpc experiment "
+        f"ablation --runs {s.runs} --scenarios {','.join(s.scenarios)} --seed {result.seed} --workers 1 "
+        "--out docs/results/ablation`."
     )
 
 
@@ -38,7 +40,7 @@ def _variants_section() -> str:
         [
             f"`no {d.name}`",
             ", ".join(f"`{s}.{f} = {v!r}`" for s, tb in d.paper.items() for f, v in tb.items()),
-            d.what,
+            d.what.replace("|", "\\|"),
         ]
         for d in DEPARTURES
     ]
