@@ -135,9 +135,9 @@ CLAIMS = (
         r"\(`rvhmpc experiment ablation`, (\d+) runs per scenario on paired seeds: a screening, one run is "
         r"(\d+) %\)\.\s+In the gust, where ours landed (\d+)/(\d+), the tube-offset weight matters most "
         r"\((\d+)/(\d+) without it\), then the\s+disturbance estimate and the drag feed-forward "
-        r"\((\d+)/(\d+) and (\d+)/(\d+) without\) and the terminal tilt weight \((\d+)/(\d+)\)\.\s+The paper's controller, "
-        r"every departure off, lands (\d+)/(\d+) in the gust, (\d+)/(\d+) in the wind and (\d+)/(\d+) on "
-        r"Table III",
+        r"\((\d+)/(\d+) and (\d+)/(\d+) without\) and the terminal tilt weight \((\d+)/(\d+)\)\.\s+"
+        r"The paper's controller, every departure off, lands (\d+)/(\d+) in the gust, (\d+)/(\d+) in the "
+        r"wind and (\d+)/(\d+) on Table III",
         _ablation_claim,
     ),
     Claim(
