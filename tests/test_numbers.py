@@ -92,6 +92,60 @@ def _first_run() -> dict:
     return json.loads((RESULTS / "bench" / "first_run.json").read_text())
 
 
+def table4() -> dict:
+    return json.loads((RESULTS / "table4" / "results.json").read_text())["result"]
+
+
+def _t4_runs(method: str, group: str, dN: str) -> list[dict]:
+    return [r for r in table4()["runs"] if (r["method"], r["group"], r["dN"]) == (method, group, dN)]
+
+
+def _table4_claim() -> tuple[str, ...]:
+    """The README's Table IV sentence: Pi 5 delays, dN = 1, each method."""
+    paper, ours = _t4_runs("paper", "pi5", "1"), _t4_runs("rvhmpc", "pi5", "1")
+    touch = [r["position_error"] for r in paper if r["position_error"] != "nan"]
+    landed = [r["position_error"] for r in ours if r["success"]]
+    return (
+        str(sum(r["success"] for r in paper)),
+        str(len(paper)),
+        f"{sum(touch) / len(touch):.3f}",
+        str(len(landed)),
+        str(len(ours)),
+        f"{sum(landed) / len(landed):.3f}",
+    )
+
+
+@cache
+def ablation() -> dict[tuple[str, str], dict]:
+    rows = json.loads((RESULTS / "ablation" / "results.json").read_text())["result"]["rows"]
+    return {(r["variant"], r["scenario"]): r for r in rows}
+
+
+def _ablation_claim() -> tuple[str, ...]:
+    """The README's ablation sentences; "matters most" holds when no single departure's removal lands fewer
+    gust runs than the tube offset's."""
+    a = ablation()
+
+    def frac(variant: str, scenario: str) -> tuple[str, str]:
+        return str(a[(variant, scenario)]["landed"]), str(a[(variant, scenario)]["runs"])
+
+    singles = [v for v, sc in a if sc == "gust" and v.startswith("no ")]
+    most = min(a[(v, "gust")]["landed"] for v in singles) == a[("no tube-offset", "gust")]["landed"]
+    runs = a[("rvhmpc", "gust")]["runs"]
+    return (
+        str(runs),
+        f"{100 / runs:.0f}" if most else "not the largest effect",
+        *frac("rvhmpc", "gust"),
+        *frac("no tube-offset", "gust"),
+        *frac("no disturbance-estimate", "gust"),
+        *frac("no drag-feedforward", "gust"),
+        *frac("no terminal-tilt", "gust"),
+        *frac("paper", "gust"),
+        *frac("paper", "wind"),
+        *frac("paper", "table3"),
+    )
+
+
 def _largest(field: str, fmt: str) -> str:
     return format(max(r[field]["max"] for r in envelope()["rows"] if r[field]["n"]), fmt)
 
@@ -155,6 +209,23 @@ CLAIMS = (
         "README.md",
         r"Step time: median ([\d.]+) ms on a machine at load ([\d.]+) on 2 cores",
         lambda: (f"{soak()['step_ms']['median']:.3f}", f"{soak()['load_average']:.1f}"),
+    ),
+    Claim(
+        "README.md",
+        r"\(`rvhmpc experiment ablation`, (\d+) runs per scenario on paired seeds: a screening, one run is "
+        r"(\d+) %\)\.\s+In the gust, where ours landed (\d+)/(\d+), the tube-offset weight matters most "
+        r"\((\d+)/(\d+) without it\), then the\s+disturbance estimate and the drag feed-forward "
+        r"\((\d+)/(\d+) and (\d+)/(\d+) without\) and the terminal tilt weight \((\d+)/(\d+)\)\.\s+"
+        r"The paper's controller, every departure off, lands (\d+)/(\d+) in the gust, (\d+)/(\d+) in the "
+        r"wind and (\d+)/(\d+) on Table III",
+        _ablation_claim,
+    ),
+    Claim(
+        "README.md",
+        r"controller \(`--method paper`\) lands (\d+) of (\d+) runs: its touchdowns lie ([\d.]+) m from the "
+        r"target on average,\s+beyond the 0.25 m tolerance \(the paper: 70.8 % and 0.16 m\)\. Ours lands "
+        r"(\d+) of (\d+), ([\d.]+) m from it",
+        _table4_claim,
     ),
     Claim("README.md", r"(\d+) of (\d+) landings \(([\d.]+) %\), (\d+) s on 2 cores", _totals),
     Claim(

@@ -22,7 +22,10 @@ from typing import Any, Union, get_args, get_origin, get_type_hints
 
 import numpy as np
 
-from rvhmpc.config import Config, dump_config, parse_config
+from rvhmpc.config import Config, default_config_text, dump_config, load_config, parse_config
+from rvhmpc.config.loader import MOVED_FIELDS
+from rvhmpc.config.method import METHODS, method_overrides
+from rvhmpc.errors import ConfigError
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -31,6 +34,7 @@ else:  # pragma: no cover
 
 __all__ = [
     "HORIZON_SETS",
+    "completed_config",
     "MeanStd",
     "PaperMeanStd",
     "Spread",
@@ -43,6 +47,7 @@ __all__ = [
     "software_versions",
     "spread",
     "to_jsonable",
+    "with_method",
 ]
 
 #: The paper's horizon search widths (Tables II and IV); None = all horizons.
@@ -103,6 +108,57 @@ def config_text(cfg: Config) -> str:
 def config_from_text(text: str) -> Config:
     """Inverse of :func:`config_text` (an equal :class:`Config`)."""
     return parse_config(tomllib.loads(text))
+
+
+def completed_config(text: str) -> tuple[Config, tuple[str, ...]]:
+    """The configuration of a result written by an older rvhmpc: ``text`` read over the packaged default,
+    so each field added since takes its default; and those fields ("section.field"), empty when ``text``
+    holds every field.
+
+    Raises
+    ------
+    ConfigError
+        A field of ``text`` that this rvhmpc refuses (named).
+    """
+    try:
+        return config_from_text(text), ()
+    except ConfigError:
+        pass
+    default = tomllib.loads(default_config_text())
+    old = tomllib.loads(text)
+    moved = {(new, f) for (sec, f), new in MOVED_FIELDS.items() if f in old.get(sec, {})}
+    added = tuple(
+        f"{sec}.{f}"
+        for sec, table in default.items()
+        if sec != "axes"
+        for f in table
+        if f not in old.get(sec, {}) and (sec, f) not in moved
+    )
+    merged = dict(default)
+    for k, v in old.items():
+        merged[k] = {**merged[k], **v} if isinstance(v, dict) and isinstance(merged.get(k), dict) else v
+    return parse_config(merged), added
+
+
+def with_method(cfg: Config, name: str) -> Config:
+    """``cfg`` with every field of a departure (:data:`rvhmpc.config.method.DEPARTURES`) at method
+    ``name``'s value: the paper's value for "paper", the packaged default's for "rvhmpc"; every other field
+    of ``cfg`` is kept (an experiment that runs both methods on one configuration).
+
+    Raises
+    ------
+    ConfigError
+        An unknown method, naming ``method`` and the known ones.
+    """
+    if name not in METHODS:
+        raise ConfigError(f"method: unknown name {name!r}; choose one of {', '.join(METHODS)}")
+    fields = method_overrides("paper")
+    if name != "paper":
+        default = load_config()
+        fields = {sec: {f: getattr(getattr(default, sec), f) for f in table} for sec, table in fields.items()}
+    for section, table in fields.items():
+        cfg = dataclasses.replace(cfg, **{section: dataclasses.replace(getattr(cfg, section), **table)})
+    return cfg
 
 
 @dataclass(frozen=True)
