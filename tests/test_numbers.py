@@ -122,6 +122,7 @@ def _ablation_claim() -> tuple[str, ...]:
         *frac("paper", "gust"),
         *frac("paper", "wind"),
         *frac("paper", "table3"),
+        *frac("paper", "stewart"),
     )
 
 
@@ -137,7 +138,7 @@ CLAIMS = (
         r"\((\d+)/(\d+) without it\), then the\s+disturbance estimate and the drag feed-forward "
         r"\((\d+)/(\d+) and (\d+)/(\d+) without\) and the terminal tilt weight \((\d+)/(\d+)\)\.\s+"
         r"The paper's controller, every departure off, lands (\d+)/(\d+) in the gust, (\d+)/(\d+) in the "
-        r"wind and (\d+)/(\d+) on Table III",
+        r"wind, (\d+)/(\d+) on Table III\s+and (\d+)/(\d+) on the Stewart deck",
         _ablation_claim,
     ),
     Claim(
