@@ -263,3 +263,40 @@ def test_readme_envelope_table_is_the_committed_campaign():
         assert (failures == "") == (failed == 0), r["scenario"]
         if failed:
             assert failures.startswith(f"{failed} "), r["scenario"]
+
+
+def _fmt_range(row: dict) -> str:
+    def f(v) -> str:
+        return "nan" if v == "nan" else f"{v:.3f}"
+
+    return f"[{f(row['lo'])}, {f(row['hi'])}]"
+
+
+def test_velocity_bound_table_is_the_committed_sweep():
+    """docs/results/feasibility/velocity-bound.md, row by row, against each bound's results.json."""
+    base = RESULTS / "feasibility"
+    text = (base / "velocity-bound.md").read_text()
+    table = [line for line in text.splitlines() if line.startswith("| ") and "velocity bound" not in line]
+    dirs = {"3": base / "velocity-bound/v3", "4": base, "6": base / "velocity-bound/v6"}
+    dirs["10"] = base / "velocity-bound/v10"
+    assert len(table) == len(dirs)
+    for line in table:
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        rows = json.loads((dirs[cells[0]] / "results.json").read_text())["result"]["rows"]
+        by = {(r["case"], r["variant"], r["axis"]): r for r in rows}
+        assert cells[2] == _fmt_range(by[("hover, flat deck", "ours", "x")]), cells[0]
+        assert cells[3] == _fmt_range(by[("moving", "ours", "x")]), cells[0]
+        assert cells[4] == _fmt_range(by[("moving", "ours", "y")]), cells[0]
+        assert (cells[5] == "-") == (by[("moving", "ours", "x")]["infeasible_axes"] == ""), cells[0]
+    v3 = {
+        (r["case"], r["axis"]): r
+        for r in json.loads((dirs["3"] / "results.json").read_text())["result"]["rows"]
+    }
+    v6 = {
+        (r["case"], r["axis"]): r
+        for r in json.loads((dirs["6"] / "results.json").read_text())["result"]["rows"]
+    }
+    quoted = [f"±{v3[('hover, flat deck', 'x')]['hi']:.2f}"]  # the prose rounds the table
+    quoted += [f"[{v6[('moving', a)]['lo']:.2f}, {v6[('moving', a)]['hi']:.2f}]" for a in ("x", "y")]
+    for q in quoted:
+        assert q in text, q
