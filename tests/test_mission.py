@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rvhmpc.mission import LandingPilot, Phase
+from rvhmpc.mission import LandingPilot, Phase, PilotEvent
 from rvhmpc.mission.latency import LatencyPredictor
 from rvhmpc.plants import LinearPlant
 from rvhmpc.platform import make_deck
@@ -72,6 +72,41 @@ def test_go_around_after_infeasible_steps(cfg, tubes):
         all(never.step(0.05 * k, far(k)).phase is Phase.LANDING for k in range(1, 6))
         and never.go_arounds == 0
     )
+
+
+def test_a_lost_deck_is_a_go_around_until_measured_again(cfg, tubes):
+    """No deck measurement fused for mission.deck_lost_time while landing: the pilot goes around (event
+    deck-lost), does not commit while the deck stays lost, and commits again once it is measured."""
+    deck = make_deck(dataclasses.replace(cfg, deck=dataclasses.replace(cfg.deck, kind="static")))
+
+    def pilot_after_observing(deck_lost_time):
+        c = dataclasses.replace(
+            cfg,
+            deck=dataclasses.replace(cfg.deck, kind="static", use_ekf=True),
+            mission=dataclasses.replace(cfg.mission, deck_lost_time=deck_lost_time),
+        )
+        p = LandingPilot.from_config(c, tubes, deck)
+        for k in range(40):  # 2 s of motion capture, up to t = 0
+            s = deck.state(0.05 * (k - 39))
+            p.observe(DeckMeasurement(0.05 * (k - 39), s.position, s.euler))
+        p.engage(0.0)
+        return p
+
+    def near(t):
+        return VehicleState.hover([1.0, 0.0, 1.2], t=t)
+
+    pilot = pilot_after_observing(0.5)
+    assert pilot.step(0.0, near(0.0)).committed and not pilot.deck_lost(0.5)
+    steps = [pilot.step(0.05 * k, near(0.05 * k)) for k in range(1, 14)]  # no measurement since t = 0
+    lost = [s for s in steps if s.record.event is PilotEvent.DECK_LOST]
+    assert pilot.go_arounds == 1 and lost and all(s.phase is Phase.APPROACH for s in lost)
+    assert lost[0].record.t == pytest.approx(0.55) and not any(s.committed for s in steps)
+    s = deck.state(0.7)
+    pilot.observe(DeckMeasurement(0.7, s.position, s.euler))
+    assert pilot.step(0.7, near(0.7)).committed  # measured again: commits
+    off = pilot_after_observing(0.0)  # the rule off: the same steps never report a lost deck
+    off.step(0.0, near(0.0))
+    assert not any(off.step(0.05 * k, near(0.05 * k)).record.event for k in range(1, 14))
 
 
 def test_observe_feeds_the_ekf(cfg, tubes):

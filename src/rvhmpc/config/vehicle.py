@@ -269,6 +269,10 @@ class MissionConfig:
     max_dropout_steps: int
     """Steps a dropout (no valid, fresh vehicle state) re-sends the previous command; after that the
     pilot commands a blind hover (hover thrust, zero body rates) until a state arrives."""
+    deck_lost_time: float
+    """No deck measurement fused for this long [s] while landing is a lost deck (a camera that has not
+    re-acquired the board): the pilot goes around, and does not commit again until one is fused; 0 =
+    never. Applies to the deck EKF (``deck.use_ekf``), which predicts through shorter gaps."""
     descent: str
     """Reference of the final descent: "normal" (every candidate plan closes on the deck along its normal
     at the landing speed over its time to go, :func:`rvhmpc.platform.reference.descent_slope`) or "none"
@@ -293,6 +297,8 @@ class MissionConfig:
             raise ConfigError(f"max_state_age: must be in (0, 5] s, got {self.max_state_age}")
         if isinstance(self.max_dropout_steps, bool) or self.max_dropout_steps < 0:
             raise ConfigError(f"max_dropout_steps: must be an integer >= 0, got {self.max_dropout_steps}")
+        if not (0 <= self.deck_lost_time <= 60):
+            raise ConfigError(f"deck_lost_time: must be in [0, 60] s (0 = never), got {self.deck_lost_time}")
         if self.descent not in DESCENTS:
             raise ConfigError(f"descent: must be one of {DESCENTS}, got {self.descent!r}")
         if isinstance(self.go_around_steps, bool) or self.go_around_steps < 0:

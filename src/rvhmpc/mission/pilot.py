@@ -17,7 +17,9 @@ One object, built from the configuration (:meth:`LandingPilot.from_config`), ser
   - ``LANDING``: committed at the first feasible step (the time to commit is recorded). From here the
     horizon search of eq. (7g) runs, Proposition 1 keeping the problem feasible while the disturbance
     stays in W; after ``mission.go_around_steps`` consecutive steps with no feasible horizon at all the
-    pilot goes around (back to ``APPROACH``);
+    pilot goes around (back to ``APPROACH``), and so it does when no deck measurement has been fused for
+    ``mission.deck_lost_time`` (a camera that lost the board; the EKF predicts through shorter gaps): it
+    commits again only once a measurement is fused (event "deck-lost" on those approach steps);
 * with ``control.delay_compensation`` > 0 each step plans from the state predicted at the time its
   command takes effect (:mod:`rvhmpc.mission.latency`);
 * a step without a valid vehicle state (None, or one older than ``mission.max_state_age``) is a dropout:
@@ -159,6 +161,7 @@ class LandingPilot:
         self._infeasible_run = 0
         self._dropouts = 0
         self._last_cmd: Command | None = None
+        self._t_deck: float | None = None  # time of the last fused deck measurement
 
     def restart_control(self) -> None:
         """The controller starts afresh (disturbance estimate, plan, warm starts), the deck estimate and the
@@ -191,7 +194,18 @@ class LandingPilot:
     # ------------------------------------------------------------------ inputs
     def observe(self, meas: DeckMeasurement) -> EKFUpdate | None:
         """Fuse one deck measurement (see :class:`~rvhmpc.platform.sensing.DeckPredictor`)."""
-        return self.predictor.observe(meas)
+        upd = self.predictor.observe(meas)
+        if upd is not None and upd.accepted:
+            self._t_deck = float(meas.t)
+        return upd
+
+    def deck_lost(self, t: float) -> bool:
+        """No deck measurement fused for longer than ``mission.deck_lost_time`` at ``t`` [s] (module
+        docstring; False without the EKF, or with the rule off)."""
+        limit = self.cfg.mission.deck_lost_time
+        if limit <= 0 or not self.cfg.deck.use_ekf:
+            return False
+        return self._t_deck is None or t - self._t_deck > limit
 
     def hold_at(self, position: NDArray[np.float64], yaw: float) -> None:
         """Set the position [m] and heading [rad] held in ``HOLD`` (default: where the first step finds the
@@ -305,10 +319,16 @@ class LandingPilot:
         out = ctl.step(v_plan, ref, x_plan, slope, exact=axis_states is not None)
         res = out.mpc
         infeasible = res.N == 0  # no plan: nothing feasible, invalid input or a solver error
-        committed = False
-        if self.phase is Phase.APPROACH and not infeasible:
+        committed, lost = False, self.deck_lost(t)
+        if self.phase is Phase.APPROACH and not infeasible and not lost:
             self.phase, committed, self.t_commit = Phase.LANDING, True, t
             log.info("landing committed at t = %.2f s (N* = %d)", t, res.N)
+        elif self.phase is Phase.LANDING and lost:
+            log.warning(
+                "t = %.2f s: no deck measurement for %.2f s: going around", t, t - (self._t_deck or t)
+            )
+            self.phase, self._infeasible_run = Phase.APPROACH, 0
+            self.go_arounds += 1
         elif self.phase is Phase.LANDING:
             self._infeasible_run = self._infeasible_run + 1 if infeasible else 0
             go = cfg.mission.go_around_steps
@@ -328,7 +348,8 @@ class LandingPilot:
                 np.asarray(deck.velocity),
                 cfg.mission.approach_speed,
             )
-            rec = self._record(t, Phase.APPROACH, vehicle, out.x, out.ref, res.z, cmd, res, deck)
+            event = PilotEvent.DECK_LOST if lost else None
+            rec = self._record(t, Phase.APPROACH, vehicle, out.x, out.ref, res.z, cmd, res, deck, event=event)
             return PilotStep(cmd, Phase.APPROACH, rec, res, out)
         rec = self._record(t, Phase.LANDING, vehicle, out.x, out.ref, res.z, out.command, res, predicted[0])
         return PilotStep(out.command, Phase.LANDING, rec, res, out, committed)

@@ -58,6 +58,8 @@ class PilotEvent(str, enum.Enum):
     """No valid, fresh vehicle state for longer than ``mission.max_dropout_steps``: a blind hover."""
     GUARDED = "guarded"
     """A non-finite command replaced by the blind hover."""
+    DECK_LOST = "deck-lost"
+    """No deck measurement for ``mission.deck_lost_time``: the pilot went around (or does not commit)."""
 
     def __str__(self) -> str:
         return self.value
