@@ -44,7 +44,14 @@ from rvhmpc.bridge.link import MavlinkLink
 from rvhmpc.bridge.px4 import Px4Mode, TypeMask, encode_custom_mode
 from rvhmpc.bridge.px4_emulation import ModeMachine, PositionController, attitude_rates, px4_params
 from rvhmpc.bridge.sources import deck_json_line
-from rvhmpc.bridge.standin_setup import STATE_JUMP, DeckOutput, FaultKind, VehicleFault, build_world
+from rvhmpc.bridge.standin_setup import (
+    STATE_JUMP,
+    DeckOutput,
+    FaultKind,
+    VehicleFault,
+    build_world,
+    touchdown_dict,
+)
 from rvhmpc.bridge.telemetry import param_to_wire
 from rvhmpc.config import Config
 from rvhmpc.mission.touchdown import TouchdownDetector, TouchdownReport, deck_angular_velocity
@@ -58,20 +65,6 @@ _NAN_COV = [math.nan] + [0.0] * 20
 _LANDED_ON_GROUND, _LANDED_IN_AIR = 1, 2
 _MAV_FRAME_LOCAL_NED, _MAV_FRAME_BODY_FRD = 1, 12
 _RATES_NEEDED = TypeMask.BODY_ROLL_RATE_IGNORE | TypeMask.BODY_PITCH_RATE_IGNORE | TypeMask.THROTTLE_IGNORE
-
-
-def _touchdown_dict(td: TouchdownReport | None) -> dict[str, Any] | None:
-    if td is None:
-        return None
-    return {
-        "time_s": td.time,
-        "position_error_m": td.position_error,
-        "normal_speed_mps": td.normal_speed,
-        "tangential_speed_mps": td.tangential_speed,
-        "attitude_error_deg": math.degrees(td.attitude_error),
-        "clearance_m": td.clearance,
-        "on_deck": td.on_deck,
-    }
 
 
 class StandIn:
@@ -474,7 +467,7 @@ class StandIn:
         lost = next((h.t for h in self.modes.history if h.why.startswith("offboard lost")), None)
         return {
             "outcome": outcome,
-            "touchdown": _touchdown_dict(td),
+            "touchdown": touchdown_dict(td),
             "failed_criteria": failed,
             "modes": [dataclasses.asdict(h) for h in self.modes.history],
             "offboard_entered_t": self.modes.offboard_entered_t,

@@ -1,4 +1,5 @@
-"""What the loopback stand-in simulates besides the vehicle: the deck's timing, where its pose goes, faults.
+"""What the loopback stand-in simulates besides the vehicle: the deck's timing, where its pose goes, faults,
+and how it records a touchdown.
 
 Faults (``rvhmpc vehicle --fault KIND@T[+D]``) start T seconds after the vehicle first entered OFFBOARD
 (the one instant every bridge shares with the stand-in) and last D seconds (default: to the end;
@@ -22,6 +23,7 @@ import numpy as np
 
 from rvhmpc.config import Config
 from rvhmpc.errors import ConfigError
+from rvhmpc.mission.touchdown import TouchdownReport
 from rvhmpc.plants.wind import WindField
 from rvhmpc.platform import make_deck
 from rvhmpc.platform.sensing import DeckSensor
@@ -32,6 +34,7 @@ __all__ = [
     "STATE_JUMP",
     "DeckOutput",
     "VehicleFault",
+    "touchdown_dict",
     "FaultKind",
     "ShiftedDeck",
     "StandInWorld",
@@ -172,3 +175,18 @@ def build_world(cfg: Config) -> StandInWorld:
     )
     plant = RotorPyPlant.from_config(cfg, wind=None if wind.calm else wind, seed=seed, initial_state=start)
     return StandInWorld(deck, sensor, wind, start, plant)
+
+
+def touchdown_dict(td: TouchdownReport | None) -> dict[str, Any] | None:
+    """The stand-in's JSON record of a touchdown (SI units, the attitude error in degrees)."""
+    if td is None:
+        return None
+    return {
+        "time_s": td.time,
+        "position_error_m": td.position_error,
+        "normal_speed_mps": td.normal_speed,
+        "tangential_speed_mps": td.tangential_speed,
+        "attitude_error_deg": math.degrees(td.attitude_error),
+        "clearance_m": td.clearance,
+        "on_deck": td.on_deck,
+    }
