@@ -98,6 +98,15 @@ def test_report_has_the_table_the_causes_and_a_figure_per_scenario(small, tmp_pa
         assert text in md
     name, back = load_experiment_result(tmp_path)
     assert name == "envelope" and to_jsonable(back) == to_jsonable(res)
+    assert "## Guarantee" in md and "Not measured" not in md  # these runs recorded the guarantee
+    older = dataclasses.replace(
+        res, rows=summarize(tuple(_run("table3", i, "landed") for i in range(3)), ("table3",))
+    )
+    from rvhmpc.report.envelope_report import guarantee_section
+
+    assert "Not measured" in guarantee_section(
+        older
+    )  # runs without the figures: said, not a table of "no runs"
 
 
 def _run(scenario, i, outcome, reasons=(), pos=0.1):

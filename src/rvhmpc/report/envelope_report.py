@@ -95,6 +95,13 @@ def guarantee_section(result: Any) -> str:
     touchdown bound beside the tolerances and the verdict (:mod:`rvhmpc.mission.guarantee`)."""
     td = result.touchdown
     tol = {k: float(getattr(td, k)) for k, _ in BOUND_KEYS}
+    measured = [getattr(r, "guarantee", None) for r in result.rows]
+    if not any(g is not None and (g.w_steps or g.bound) for g in measured):
+        return (
+            "\n## Guarantee\n\nNot measured: the runs of this result were recorded before rvhmpc kept "
+            "the guarantee's figures (residuals in W, x - z_0 in E, the touchdown bound); re-run the "
+            "campaign to measure them.\n"
+        )
     rows = []
     for r in result.rows:
         g = getattr(r, "guarantee", None)
