@@ -413,7 +413,7 @@ def test_fly_and_vehicle_processes_land_on_the_table_iii_deck(cfg, tubes, tmp_pa
     names = sorted(p.name for p in (tmp_path / "report").iterdir())
     assert names == ["fig7_trajectory_3d.png", "fig8_states.png", "fig9_cost_per_horizon.png", "summary.txt"]
     text = (tmp_path / "report" / "summary.txt").read_text()
-    assert "outcome      : landed (SUCCESS)" in text and "tube         : x(k) - z_k(0) in E" in text
+    assert "outcome      : landed (SUCCESS)" in text and "  x - z_0 in E       : " in text  # the guarantee
 
 
 def test_bridge_killed_mid_descent_standin_falls_back_to_hold(tmp_path, proc_env):

@@ -141,7 +141,7 @@ def test_standin_refuses_offboard_without_a_stream_over_mavlink(cfg):
     # behind the wall clock and catches up in bursts, which stretch or shrink the client's stream in its
     # simulated time (both rules have their own test above)
     standin = dataclasses.replace(
-        S, duration=7.0, start_armed=True, offboard_min_stream=0.0, com_of_loss_t=1.0
+        S, duration=12.0, start_armed=True, offboard_min_stream=0.0, com_of_loss_t=1.0
     )
     fly = dataclasses.replace(cfg, standin=standin)
     out = {}
@@ -174,11 +174,15 @@ def test_standin_refuses_offboard_without_a_stream_over_mavlink(cfg):
         client.mav.command_long_send(1, 1, MAV_CMD_DO_SET_MODE, 0, 1, 6, 0, 0, 0, 0, 0)
         pump(2.2, stream=True)  # two 1 Hz HEARTBEATs: the second shows the switch
         assert acks[-1] == MAV_RESULT_ACCEPTED and modes[-1] == 6  # HEARTBEAT main mode OFFBOARD
-        pump(3.2)  # the stream stops: Hold after COM_OF_LOSS_T (seen in a later 1 Hz HEARTBEAT; the slack
-        # is for a real-time stand-in that lags the wall clock on a loaded machine)
+        # the stream stops: Hold after COM_OF_LOSS_T, seen in a later 1 Hz HEARTBEAT. The wait is on the wall
+        # clock, which a real-time stand-in on a loaded machine lags: up to 8 s; the rule itself is checked
+        # on the stand-in's own clock below
+        t_end = time.perf_counter() + 8.0
+        while not (modes and modes[-1] == 4) and time.perf_counter() < t_end:
+            pump(0.5)
         assert modes[-1] == 4
     finally:
-        th.join(timeout=10)
+        th.join(timeout=30)
         client.close()
     r = out["r"]
     assert r["offboard_lost_t"] - r["last_setpoint_t"] == pytest.approx(1.0, abs=0.05)

@@ -40,5 +40,5 @@ def test_readme_example_runs(tmp_path):
 
 def test_readme_has_no_placeholders():
     """Every section is written out: no all-caps token such as ``SOME_SECTION`` or ``TODO`` left in."""
-    text = README.read_text()
+    text = re.sub(r"`[^`\n]*`", "", README.read_text())  # code spans name real things (PX4's COM_OF_LOSS_T)
     assert not re.findall(r"\b[A-Z]{3,}_[A-Z_]{3,}\b|\bTODO\b|\bTBD\b", text)
