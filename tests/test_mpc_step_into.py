@@ -4,27 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_mpc_compile import _reference  # the drifting, heaving deck of the compile tests
 
 from rvhmpc.mpc.result import StepStatus
 from rvhmpc.mpc.vhmpc import RobustVHMPC
 
 pytest.importorskip("numba")
-
-DT = 0.05
-
-
-def _reference(k: int, slope: bool):
-    t = DT * (k + np.arange(31))
-    r = {
-        "x": np.c_[0.3 * t, np.full_like(t, 0.3), np.full_like(t, 0.05)],
-        "y": np.c_[-0.1 * t, np.full_like(t, -0.1), np.zeros_like(t)],
-        "z": np.c_[0.1 * np.sin(t), 0.1 * np.cos(t) - 0.35],
-    }
-    s = None
-    if slope:
-        s = {a: np.zeros_like(v) for a, v in r.items()}
-        s["z"][:, 0] = 0.35 * DT
-    return r, s
 
 
 def _pair(tubes, axis_qps, dN):
