@@ -268,7 +268,7 @@ class LandingPilot:
         event = PilotEvent.DROPOUT if repeat else PilotEvent.STATE_LOST
         log.warning("t = %.2f s: no fresh vehicle state (%s)", t, event.value)
         deck = self.deck_estimate(t)
-        rec = self._record(t, self.phase, vehicle, {}, {}, {}, cmd, None, deck, event=event)
+        rec = self.record(t, self.phase, vehicle, {}, {}, {}, cmd, None, deck, event=event)
         return PilotStep(cmd, self.phase, rec)
 
     def _guarded(self, out: PilotStep) -> PilotStep:
@@ -306,7 +306,7 @@ class LandingPilot:
         ctl = self.controller
         cmd = ctl.hold_command(vehicle, p_hold, yaw, axis_states)
         deck = self.deck_estimate(t)
-        rec = self._record(t, Phase.HOLD, vehicle, ctl.last_axis_states, {}, {}, cmd, None, deck)
+        rec = self.record(t, Phase.HOLD, vehicle, ctl.last_axis_states, {}, {}, cmd, None, deck)
         return PilotStep(cmd, Phase.HOLD, rec)
 
     def _mpc_step(self, t, vehicle, axis_states) -> PilotStep:
@@ -349,12 +349,12 @@ class LandingPilot:
                 cfg.mission.approach_speed,
             )
             event = PilotEvent.DECK_LOST if lost else None
-            rec = self._record(t, Phase.APPROACH, vehicle, out.x, out.ref, res.z, cmd, res, deck, event=event)
+            rec = self.record(t, Phase.APPROACH, vehicle, out.x, out.ref, res.z, cmd, res, deck, event=event)
             return PilotStep(cmd, Phase.APPROACH, rec, res, out)
-        rec = self._record(t, Phase.LANDING, vehicle, out.x, out.ref, res.z, out.command, res, predicted[0])
+        rec = self.record(t, Phase.LANDING, vehicle, out.x, out.ref, res.z, out.command, res, predicted[0])
         return PilotStep(out.command, Phase.LANDING, rec, res, out, committed)
 
-    def _record(
+    def record(
         self,
         t,
         phase,
@@ -367,7 +367,8 @@ class LandingPilot:
         deck: DeckState | None,
         event: PilotEvent | None = None,
     ) -> StepRecord:
-        """The step's record (appended to the log by :meth:`step`, after the guard)."""
+        """The step's record (appended to the log by :meth:`step`, after the guard; a lighter pilot built
+        on this one, the paper's controller-only runs, records its steps with it too)."""
         nan3 = np.full(3, math.nan)
         return StepRecord(
             t=float(t),

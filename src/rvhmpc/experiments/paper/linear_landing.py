@@ -278,33 +278,11 @@ class ControllerPilot:
         res = out.mpc
         if res.status not in _PLANNED:
             raise _NoPlan
-        cmd, d = out.command, self._deck
-        rec = StepRecord(
-            t=float(t),
-            phase=Phase.LANDING,
-            position=vehicle.position,
-            velocity=vehicle.velocity,
-            euler=vehicle.euler,
-            x={k: np.asarray(v) for k, v in out.x.items()},
-            ref=dict(out.ref),
-            z=dict(res.z),
-            u=cmd.axis_inputs,
-            thrust=cmd.thrust,
-            body_rates=cmd.body_rates,
-            N=res.N,
-            solver_status=res.status,
-            event=None,
-            guarantee=bool(res.guarantee),
-            candidates=tuple(res.candidates),
-            cost=dict(res.cost),
-            solve_time=res.solve_time,
-            deck_position=d.position,
-            deck_euler=d.euler,
-            d_hat=self.controller.d_hat.copy(),
-            thrust_gain=self.controller.thrust_gain,
+        rec = self._pilot.record(
+            t, Phase.LANDING, vehicle, out.x, out.ref, res.z, out.command, res, self._deck
         )
         self.records.append(rec)
-        return PilotStep(cmd, Phase.LANDING, rec, res, out)
+        return PilotStep(out.command, Phase.LANDING, rec, res, out)
 
 
 class _StepVehicle:
